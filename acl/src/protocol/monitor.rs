@@ -1,0 +1,297 @@
+//! The conformance monitor: checks a recorded trace, conversation by conversation.
+//!
+//! A trace is the messages in the order they were sent. Messages are grouped by
+//! conversation-id; the first message of a conversation names the protocol and the
+//! initiator, and each of its receivers opens a session. Every later message is checked
+//! against the session table ([`super::step`]) and the reply rules: an answer must carry,
+//! in `in-reply-to`, the `reply-with` of a message the other party sent in that session.
+//! An AMS delivery failure (a `failure` from the AMS carrying
+//! [`super::UNDELIVERABLE_PARAM`]) ends the session with the agent it names. The report
+//! gives, for each bad conversation, the first violating message. A trace that stops while
+//! sessions still wait is not a violation: deadlines are the live machines' business.
+
+use std::collections::HashMap;
+use std::fmt;
+
+use crate::message::AclMessage;
+use crate::performative::Performative;
+
+use super::{
+    step, undeliverable_to, Outcome, Party, Protocol, ProtocolError, SessionState, StepError,
+};
+
+/// The verdict on one conversation.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Verdict {
+    /// Every message conforms.
+    Conforms,
+    /// The conversation carries no `:protocol`; nothing was checked.
+    Unchecked,
+    /// The first violating message: its position in the trace (0-based) and the error.
+    Violation { index: usize, error: ProtocolError },
+}
+
+/// The report on one conversation.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ConversationReport {
+    /// The conversation id (`(none)` for a protocol message without one).
+    pub conversation_id: String,
+    pub protocol: Option<String>,
+    /// How many messages of the trace belong to it.
+    pub messages: usize,
+    pub verdict: Verdict,
+}
+
+impl ConversationReport {
+    /// True unless there is a violation.
+    pub fn is_ok(&self) -> bool {
+        !matches!(self.verdict, Verdict::Violation { .. })
+    }
+}
+
+impl fmt::Display for ConversationReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let proto = self.protocol.as_deref().unwrap_or("no protocol");
+        write!(
+            f,
+            "{} ({}, {} messages): ",
+            self.conversation_id, proto, self.messages
+        )?;
+        match &self.verdict {
+            Verdict::Conforms => f.write_str("ok"),
+            Verdict::Unchecked => f.write_str("ok (unchecked: no protocol)"),
+            Verdict::Violation { index, error } => {
+                write!(f, "violation at message {}: {error}", index + 1)
+            }
+        }
+    }
+}
+
+#[derive(Debug)]
+struct MonSession {
+    state: SessionState,
+    from_initiator: Vec<String>,
+    from_responder: Vec<String>,
+}
+
+#[derive(Debug)]
+struct Conv {
+    id: String,
+    protocol_name: Option<String>,
+    protocol: Option<Protocol>,
+    initiator: String,
+    sessions: HashMap<String, MonSession>,
+    messages: usize,
+    verdict: Verdict,
+}
+
+/// Checks a whole trace. Reports come in the order conversations first appear.
+pub fn check_trace(trace: &[AclMessage]) -> Vec<ConversationReport> {
+    let mut order: Vec<String> = Vec::new();
+    let mut convs: HashMap<String, Conv> = HashMap::new();
+    let mut loose: Vec<ConversationReport> = Vec::new();
+    for (index, msg) in trace.iter().enumerate() {
+        let Some(cid) = msg.conversation_id.clone() else {
+            if let Some(p) = &msg.protocol {
+                loose.push(ConversationReport {
+                    conversation_id: "(none)".into(),
+                    protocol: Some(p.clone()),
+                    messages: 1,
+                    verdict: Verdict::Violation {
+                        index,
+                        error: ProtocolError::MissingConversationId {
+                            protocol: p.clone(),
+                            got: msg.performative,
+                        },
+                    },
+                });
+            }
+            continue;
+        };
+        match convs.get_mut(&cid) {
+            None => {
+                order.push(cid.clone());
+                convs.insert(cid.clone(), open(cid, index, msg));
+            }
+            Some(c) => {
+                c.messages += 1;
+                if matches!(c.verdict, Verdict::Conforms) {
+                    if let Err(error) = check(c, msg) {
+                        c.verdict = Verdict::Violation { index, error };
+                    }
+                }
+            }
+        }
+    }
+    let mut out: Vec<ConversationReport> = order
+        .into_iter()
+        .filter_map(|id| convs.remove(&id))
+        .map(|c| ConversationReport {
+            conversation_id: c.id,
+            protocol: c.protocol_name,
+            messages: c.messages,
+            verdict: c.verdict,
+        })
+        .collect();
+    out.extend(loose);
+    out
+}
+
+fn open(id: String, index: usize, msg: &AclMessage) -> Conv {
+    let mut c = Conv {
+        id: id.clone(),
+        protocol_name: msg.protocol.clone(),
+        protocol: None,
+        initiator: msg.sender_name().to_string(),
+        sessions: HashMap::new(),
+        messages: 1,
+        verdict: Verdict::Conforms,
+    };
+    let Some(name) = &msg.protocol else {
+        c.verdict = Verdict::Unchecked;
+        return c;
+    };
+    let Some(protocol) = Protocol::from_name(name) else {
+        c.verdict = Verdict::Violation {
+            index,
+            error: ProtocolError::UnknownProtocol {
+                got: Some(name.clone()),
+            },
+        };
+        return c;
+    };
+    c.protocol = Some(protocol);
+    if !protocol.initiating().contains(&msg.performative) {
+        c.verdict = Verdict::Violation {
+            index,
+            error: ProtocolError::NotInitiating {
+                protocol,
+                got: msg.performative,
+                expected: super::Performatives(protocol.initiating().to_vec()),
+            },
+        };
+        return c;
+    }
+    if msg.receivers.is_empty() {
+        c.verdict = Verdict::Violation {
+            index,
+            error: ProtocolError::NoReceivers { protocol },
+        };
+        return c;
+    }
+    for r in &msg.receivers {
+        c.sessions.insert(
+            r.name.clone(),
+            MonSession {
+                state: SessionState::AwaitingResponse,
+                from_initiator: msg.reply_with.iter().cloned().collect(),
+                from_responder: Vec::new(),
+            },
+        );
+    }
+    c
+}
+
+fn check(c: &mut Conv, msg: &AclMessage) -> Result<(), ProtocolError> {
+    let Some(protocol) = c.protocol else {
+        return Ok(());
+    };
+    if let Some(p) = &msg.protocol {
+        if !p.eq_ignore_ascii_case(protocol.name()) {
+            return Err(ProtocolError::ProtocolMismatch {
+                conversation: c.id.clone(),
+                expected: protocol,
+                got: p.clone(),
+            });
+        }
+    }
+    let sender = msg.sender_name();
+    if sender == c.initiator {
+        if msg.receivers.is_empty() {
+            return Err(ProtocolError::NoReceivers { protocol });
+        }
+        for r in &msg.receivers {
+            let s = c
+                .sessions
+                .get_mut(&r.name)
+                .ok_or_else(|| ProtocolError::NotAParty {
+                    conversation: c.id.clone(),
+                    sender: r.name.clone(),
+                })?;
+            let answers = matches!(
+                msg.performative,
+                Performative::AcceptProposal | Performative::RejectProposal
+            );
+            if answers {
+                check_in_reply_to(&c.id, sender, msg, &s.from_responder)?;
+            }
+            s.state = advance(&c.id, protocol, &s.state, Party::Initiator, sender, msg)?;
+            s.from_initiator.extend(msg.reply_with.iter().cloned());
+        }
+        return Ok(());
+    }
+    if let Some(s) = c.sessions.get_mut(sender) {
+        check_in_reply_to(&c.id, sender, msg, &s.from_initiator)?;
+        s.state = advance(&c.id, protocol, &s.state, Party::Responder, sender, msg)?;
+        s.from_responder.extend(msg.reply_with.iter().cloned());
+        return Ok(());
+    }
+    if let Some(to) = undeliverable_to(msg) {
+        if msg.sender.as_ref().is_some_and(|a| a.local_name() == "ams") {
+            if let Some(s) = c.sessions.get_mut(to) {
+                s.state = SessionState::Done(Outcome::Undeliverable);
+                return Ok(());
+            }
+        }
+    }
+    Err(ProtocolError::NotAParty {
+        conversation: c.id.clone(),
+        sender: sender.to_string(),
+    })
+}
+
+fn check_in_reply_to(
+    conversation: &str,
+    sender: &str,
+    msg: &AclMessage,
+    sent: &[String],
+) -> Result<(), ProtocolError> {
+    if sent.is_empty() {
+        return Ok(());
+    }
+    match &msg.in_reply_to {
+        Some(irt) if sent.iter().any(|s| s == irt) => Ok(()),
+        other => Err(ProtocolError::InReplyToMismatch {
+            conversation: conversation.to_string(),
+            sender: sender.to_string(),
+            got: msg.performative,
+            got_in_reply_to: other.clone(),
+            expected: sent.to_vec(),
+        }),
+    }
+}
+
+fn advance(
+    conversation: &str,
+    protocol: Protocol,
+    state: &SessionState,
+    from: Party,
+    sender: &str,
+    msg: &AclMessage,
+) -> Result<SessionState, ProtocolError> {
+    step(protocol, state, from, msg).map_err(|e| match e {
+        StepError::Unexpected(expected) => ProtocolError::UnexpectedPerformative {
+            conversation: conversation.to_string(),
+            from,
+            got: msg.performative,
+            state: state.name(),
+            expected,
+        },
+        StepError::Over(outcome) => ProtocolError::SessionOver {
+            conversation: conversation.to_string(),
+            sender: sender.to_string(),
+            got: msg.performative,
+            outcome,
+        },
+    })
+}
