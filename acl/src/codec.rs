@@ -497,6 +497,9 @@ impl<'a> Parser<'a> {
                     Ok(Expr::DateTime(d))
                 } else if is_number(t) {
                     Ok(Expr::Num(t.to_string()))
+                } else if b == b'+' || b == b'.' {
+                    // SC00070 does not forbid words that start with these.
+                    Ok(Expr::Word(t.to_string()))
                 } else {
                     Err(self.error_at(start, "a number or a DateTime", format!("`{t}`")))
                 }

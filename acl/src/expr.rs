@@ -119,15 +119,16 @@ impl<'a> Frame<'a> {
 }
 
 /// True if `s` can be written as a bare FIPA `Word`: non-empty, no white space or
-/// parentheses, and not starting with `#`, a digit, `-`, `@` or `"`.
+/// parentheses or quotes, and not starting with `#`, a digit, `-`, `@` or `"`. rade also quotes words
+/// that start with `+` or `.`, which readers could take for numbers.
 pub fn is_word(s: &str) -> bool {
     let mut bytes = s.bytes();
     match bytes.next() {
         None => false,
-        Some(b) if b <= 0x20 || b"()#-@\"".contains(&b) || b.is_ascii_digit() || b == 0x7f => {
+        Some(b) if b <= 0x20 || b"()#-@\"+.".contains(&b) || b.is_ascii_digit() || b == 0x7f => {
             false
         }
-        Some(_) => bytes.all(|b| b > 0x20 && b != b'(' && b != b')' && b != 0x7f),
+        Some(_) => bytes.all(|b| b > 0x20 && !b"()\"".contains(&b) && b != 0x7f),
     }
 }
 

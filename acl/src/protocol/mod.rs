@@ -431,6 +431,9 @@ fn next_state(
                 Some(S::Done(O::Cancelled))
             } else if answers_cancel && p == P::Failure {
                 Some(S::Done(O::CancelFailed))
+            } else if answers_cancel && cancel_reply_with.is_some() {
+                // Only inform or failure may answer a cancel.
+                None
             } else {
                 // A message the responder sent before it saw the cancel.
                 match next_state(protocol, before, R, msg)? {

@@ -211,6 +211,20 @@ fn check(c: &mut Conv, msg: &AclMessage) -> Result<(), ProtocolError> {
             return Err(ProtocolError::NoReceivers { protocol });
         }
         for r in &msg.receivers {
+            // One initiating message per receiver (JADE clones the cfp) opens a session each.
+            if protocol.initiating().contains(&msg.performative)
+                && !c.sessions.contains_key(&r.name)
+            {
+                c.sessions.insert(
+                    r.name.clone(),
+                    MonSession {
+                        state: SessionState::AwaitingResponse,
+                        from_initiator: msg.reply_with.iter().cloned().collect(),
+                        from_responder: Vec::new(),
+                    },
+                );
+                continue;
+            }
             let s = c
                 .sessions
                 .get_mut(&r.name)
