@@ -1,0 +1,968 @@
+//! The agent API users write against, and the actor that runs it.
+//!
+//! # Agent life cycle
+//!
+//! An agent is a plain struct implementing [`Agent`]. The platform wraps it in an actix
+//! actor and registers it with the AMS under `local@platform`.
+//!
+//! 1. **Initiated.** [`Platform::spawn`] registered it; nothing has run yet.
+//! 2. **Setup.** [`Agent::setup`] runs once (and again after each supervised restart). This
+//!    is the place to register protocol responders and schedule timers. The agent is then
+//!    **Active**.
+//! 3. **Running.** Each message is routed, in this order: to the initiator of its
+//!    conversation if this agent started one; to the responder session of its conversation
+//!    if this agent is answering one; to a new responder session if it opens a protocol
+//!    for which [`AgentContext::register_responder`] installed a handler; otherwise to
+//!    [`Agent::handle_message`]. Protocol violations, late and stray protocol messages go
+//!    to [`Agent::handle_protocol_error`] or the handler's `handle_out_of_sequence`, as
+//!    typed errors. Timers fire [`Agent::handle_timer`].
+//! 4. **Suspended / Waiting.** The AMS can suspend an agent (its messages wait, in order,
+//!    until it resumes); an agent can [`AgentContext::wait`], and the next message wakes it.
+//! 5. **Takedown.** [`Agent::takedown`] runs when the agent stops itself
+//!    ([`AgentContext::stop`]) or the AMS deletes it; then it is deregistered and messages
+//!    to it come back as failures from the AMS.
+//!
+//! A handler that panics does not take the platform down: the panic is caught and
+//! counted, the agent's open responder sessions are answered with `failure`, and the agent
+//! is rebuilt and set up again ([`Platform::spawn_supervised`]) or deregistered.
+//!
+//! [`Platform::spawn`]: crate::Platform::spawn
+//! [`Platform::spawn_supervised`]: crate::Platform::spawn_supervised
+
+use std::collections::{HashMap, VecDeque};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::time::Duration;
+
+use actix::prelude::*;
+use rade_acl::protocol::{
+    Decision, Initiator, InitiatorEvent, Performatives, Protocol, ProtocolError, Responder,
+    ResponderEvent,
+};
+use rade_acl::{AclMessage, AgentId, Performative, Timestamp};
+
+use crate::ams::Transition;
+use crate::platform::{GatewayError, Platform};
+
+/// How many ended conversation ids an agent remembers, to tell late messages from strays.
+const ENDED_MEMORY: usize = 4096;
+
+/// An agent. Only [`Agent::handle_message`] is required. See the module docs for the life
+/// cycle.
+pub trait Agent: Unpin + Sized + 'static {
+    /// Runs once when the agent starts (and after each supervised restart).
+    fn setup(&mut self, _ctx: &mut AgentContext<Self>) {}
+
+    /// A message that no protocol session of this agent claimed.
+    fn handle_message(&mut self, msg: AclMessage, ctx: &mut AgentContext<Self>);
+
+    /// A timer set with [`AgentContext::schedule`] fired.
+    fn handle_timer(&mut self, _tag: u64, _ctx: &mut AgentContext<Self>) {}
+
+    /// A protocol message this agent could not accept: out of sequence, late, from a
+    /// stranger, or for a conversation that has ended. The default logs it.
+    fn handle_protocol_error(
+        &mut self,
+        msg: AclMessage,
+        err: ProtocolError,
+        ctx: &mut AgentContext<Self>,
+    ) {
+        tracing::warn!(agent = %ctx.aid(), from = msg.sender_name(), "{err}");
+    }
+
+    /// Runs when the agent stops or is deleted.
+    fn takedown(&mut self, _ctx: &mut AgentContext<Self>) {}
+}
+
+/// A protocol message delivered to an agent's mailbox.
+#[derive(Debug, Message)]
+#[rtype(result = "()")]
+pub struct Deliver(pub AclMessage);
+
+/// Life-cycle commands from the AMS.
+#[derive(Debug, Message)]
+#[rtype(result = "()")]
+pub(crate) enum Control {
+    Suspend,
+    Resume,
+    Kill,
+}
+
+/// What happens to an agent whose handler panics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RestartPolicy {
+    /// Deregister it.
+    Deregister,
+    /// Rebuild it from its factory, at most this many times, then deregister it.
+    Restart { max_restarts: u32 },
+}
+
+/// A responder's answer. `Later` sends nothing now: answer later with
+/// [`AgentContext::respond`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Reply {
+    Agree,
+    Refuse(String),
+    NotUnderstood(String),
+    Failure(String),
+    Inform(String),
+    Propose(String),
+    AcceptProposal(String),
+    RejectProposal(String),
+    Later,
+}
+
+impl Reply {
+    fn parts(self) -> Option<(Performative, Option<String>)> {
+        Some(match self {
+            Reply::Agree => (Performative::Agree, None),
+            Reply::Refuse(c) => (Performative::Refuse, Some(c)),
+            Reply::NotUnderstood(c) => (Performative::NotUnderstood, Some(c)),
+            Reply::Failure(c) => (Performative::Failure, Some(c)),
+            Reply::Inform(c) => (Performative::Inform, Some(c)),
+            Reply::Propose(c) => (Performative::Propose, Some(c)),
+            Reply::AcceptProposal(c) => (Performative::AcceptProposal, Some(c)),
+            Reply::RejectProposal(c) => (Performative::RejectProposal, Some(c)),
+            Reply::Later => return None,
+        })
+    }
+}
+
+/// Callbacks of an initiator role, in JADE's spirit (`AchieveREInitiator`,
+/// `ContractNetInitiator`, `SubscriptionInitiator`). All have defaults.
+#[allow(unused_variables)]
+pub trait InitiatorHandler<A: Agent>: 'static {
+    fn handle_agree(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
+    fn handle_refuse(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
+    fn handle_not_understood(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
+    fn handle_failure(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
+    /// A result (request, query), a notification (subscribe) or a done (contract net).
+    fn handle_inform(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
+    /// Contract Net: a proposal arrived (decide them all in [`InitiatorHandler::decide`]).
+    fn handle_propose(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
+    /// fipa-propose: the responder accepted or rejected our proposal.
+    fn handle_proposal_answer(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
+    /// A deadline passed while waiting for `responder`.
+    fn handle_timeout(&mut self, agent: &mut A, responder: &str, expected: &Performatives, ctx: &mut AgentContext<A>) {}
+    /// The AMS could not deliver to `responder`.
+    fn handle_undeliverable(&mut self, agent: &mut A, responder: &str, reason: &str, ctx: &mut AgentContext<A>) {}
+    /// The answer to our cancel.
+    fn handle_cancel_answered(&mut self, agent: &mut A, responder: &str, cancelled: bool, ctx: &mut AgentContext<A>) {}
+    /// Every responder answered or timed out.
+    fn handle_all_responses(&mut self, agent: &mut A, ctx: &mut AgentContext<A>) {}
+    /// Contract Net: decide the proposals (in the order given); missing decisions reject.
+    fn decide(&mut self, agent: &mut A, proposals: &[AclMessage], ctx: &mut AgentContext<A>) -> Vec<Decision> {
+        proposals.iter().map(|_| Decision::Reject(None)).collect()
+    }
+    /// Every session is over.
+    fn handle_finished(&mut self, agent: &mut A, ctx: &mut AgentContext<A>) {}
+    /// A message of this conversation that breaks the protocol or is late.
+    fn handle_out_of_sequence(&mut self, agent: &mut A, msg: &AclMessage, err: &ProtocolError, ctx: &mut AgentContext<A>) {
+        tracing::warn!(agent = %ctx.aid(), "{err}");
+    }
+}
+
+/// Callbacks of a responder role (`AchieveREResponder`, `ContractNetResponder`,
+/// `SubscriptionResponder`). One handler serves every conversation of its protocol.
+#[allow(unused_variables)]
+pub trait ResponderHandler<A: Agent>: 'static {
+    /// The answer to the opening message (agree, refuse, not-understood, inform, failure,
+    /// propose, ...).
+    fn prepare_response(&mut self, agent: &mut A, opening: &AclMessage, ctx: &mut AgentContext<A>) -> Reply;
+    /// After an `agree`: the result (inform or failure), or `Later`.
+    fn prepare_result(&mut self, agent: &mut A, opening: &AclMessage, ctx: &mut AgentContext<A>) -> Reply {
+        Reply::Later
+    }
+    /// Contract Net: our proposal was accepted; the result.
+    fn handle_accept_proposal(&mut self, agent: &mut A, opening: &AclMessage, accept: &AclMessage, ctx: &mut AgentContext<A>) -> Reply {
+        Reply::Failure("(unimplemented)".into())
+    }
+    /// Contract Net: our proposal was rejected.
+    fn handle_reject_proposal(&mut self, agent: &mut A, opening: &AclMessage, reject: &AclMessage, ctx: &mut AgentContext<A>) {}
+    /// The initiator cancels: inform (cancelled) or failure (could not).
+    fn handle_cancel(&mut self, agent: &mut A, opening: &AclMessage, cancel: &AclMessage, ctx: &mut AgentContext<A>) -> Reply {
+        Reply::Inform(String::new())
+    }
+    /// The wait for the initiator's decision timed out.
+    fn handle_timeout(&mut self, agent: &mut A, opening: &AclMessage, ctx: &mut AgentContext<A>) {}
+    /// The initiator did not understand us.
+    fn handle_not_understood(&mut self, agent: &mut A, opening: &AclMessage, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
+}
+
+type Key = (String, String);
+
+struct InitiatorSlot<A: Agent> {
+    machine: Initiator,
+    handler: Option<Box<dyn InitiatorHandler<A>>>,
+    timer: Option<SpawnHandle>,
+}
+
+struct ResponderSlot {
+    machine: Responder,
+    timer: Option<SpawnHandle>,
+}
+
+/// The platform-side state of an agent (everything but the user's struct).
+pub(crate) struct Core<A: Agent> {
+    aid: AgentId,
+    platform: Platform,
+    initiators: HashMap<String, InitiatorSlot<A>>,
+    responders: HashMap<Key, ResponderSlot>,
+    handlers: HashMap<Protocol, Box<dyn ResponderHandler<A>>>,
+    suspended: bool,
+    waiting: bool,
+    buffered: VecDeque<AclMessage>,
+    ended: VecDeque<String>,
+    next_timer: u64,
+    timers: HashMap<u64, SpawnHandle>,
+    stop_requested: bool,
+    restarts: u32,
+    /// Work queued by the context for the actor to do after the callback returns.
+    rearm: Vec<Rearm>,
+}
+
+enum Rearm {
+    Initiator(String),
+    Responder(Key),
+}
+
+/// What an agent's callbacks can do: send, start and answer protocols, set timers, stop.
+pub struct AgentContext<'a, A: Agent> {
+    core: &'a mut Core<A>,
+    actx: &'a mut Context<AgentActor<A>>,
+}
+
+impl<A: Agent> std::fmt::Debug for AgentContext<'_, A> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AgentContext").field("aid", &self.core.aid).finish()
+    }
+}
+
+/// A timer set with [`AgentContext::schedule`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct TimerId(u64);
+
+impl<'a, A: Agent> AgentContext<'a, A> {
+    /// This agent's identifier.
+    pub fn aid(&self) -> &AgentId {
+        &self.core.aid
+    }
+
+    /// The platform.
+    pub fn platform(&self) -> &Platform {
+        &self.core.platform
+    }
+
+    /// The current time.
+    pub fn now(&self) -> Timestamp {
+        Timestamp::now()
+    }
+
+    /// Sends a message (the sender is filled in if unset).
+    pub fn send(&mut self, mut msg: AclMessage) {
+        if msg.sender.is_none() {
+            msg.sender = Some(self.core.aid.clone());
+        }
+        self.core.platform.route(msg);
+    }
+
+    /// Calls [`Agent::handle_timer`] with `tag` after `after`.
+    pub fn schedule(&mut self, after: Duration, tag: u64) -> TimerId {
+        let id = self.core.next_timer;
+        self.core.next_timer += 1;
+        let h = self.actx.run_later(after, move |act, ctx| act.fire_timer(id, tag, ctx));
+        self.core.timers.insert(id, h);
+        TimerId(id)
+    }
+
+    /// Cancels a timer (no effect if it already fired).
+    pub fn cancel_timer(&mut self, t: TimerId) {
+        if let Some(h) = self.core.timers.remove(&t.0) {
+            self.actx.cancel_future(h);
+        }
+    }
+
+    /// Stops this agent once the current callback returns (its takedown runs).
+    pub fn stop(&mut self) {
+        self.core.stop_requested = true;
+    }
+
+    /// Enters the Waiting state; the next message wakes the agent.
+    pub fn wait(&mut self) {
+        if self.core.platform.transition(&self.core.aid.name, Transition::Wait).is_ok() {
+            self.core.waiting = true;
+        }
+    }
+
+    /// A conversation id unique on this platform.
+    pub fn new_conversation_id(&self) -> String {
+        self.core.platform.new_conversation_id(&self.core.aid.name)
+    }
+
+    /// Starts a protocol as initiator; `handler` receives its events. Returns the
+    /// conversation id.
+    pub fn initiate(
+        &mut self,
+        protocol: Protocol,
+        mut msg: AclMessage,
+        handler: impl InitiatorHandler<A>,
+    ) -> Result<String, ProtocolError> {
+        msg.sender.get_or_insert_with(|| self.core.aid.clone());
+        self.core.platform.qualify(&mut msg);
+        if msg.conversation_id.is_none() {
+            msg.conversation_id = Some(self.new_conversation_id());
+        }
+        if let Some(cid) = &msg.conversation_id {
+            if self.core.initiators.contains_key(cid) {
+                return Err(ProtocolError::NotReady {
+                    conversation: cid.clone(),
+                    action: "initiate",
+                    reason: "this agent already runs a conversation with that id".into(),
+                });
+            }
+        }
+        let (machine, out) =
+            Initiator::start(protocol, msg, Timestamp::now(), self.core.platform.timeouts())?;
+        let cid = machine.conversation_id().to_string();
+        self.core.initiators.insert(
+            cid.clone(),
+            InitiatorSlot {
+                machine,
+                handler: Some(Box::new(handler)),
+                timer: None,
+            },
+        );
+        for m in out {
+            self.core.platform.route(m);
+        }
+        self.core.rearm.push(Rearm::Initiator(cid.clone()));
+        Ok(cid)
+    }
+
+    /// Cancels (part of) a conversation this agent initiated.
+    pub fn cancel(
+        &mut self,
+        conversation_id: &str,
+        responder: Option<&str>,
+        content: Option<String>,
+    ) -> Result<(), ProtocolError> {
+        let slot = self.core.initiators.get_mut(conversation_id).ok_or_else(|| {
+            ProtocolError::NotReady {
+                conversation: conversation_id.to_string(),
+                action: "cancel",
+                reason: "this agent runs no such conversation".into(),
+            }
+        })?;
+        let out = slot.machine.cancel(responder, content, Timestamp::now())?;
+        for mut m in out {
+            m.sender = Some(self.core.aid.clone());
+            self.core.platform.route(m);
+        }
+        self.core.rearm.push(Rearm::Initiator(conversation_id.to_string()));
+        Ok(())
+    }
+
+    /// Installs the handler that answers every conversation of `protocol` opened with
+    /// this agent.
+    pub fn register_responder(&mut self, protocol: Protocol, handler: impl ResponderHandler<A>) {
+        self.core.handlers.insert(protocol, Box::new(handler));
+    }
+
+    /// Answers, later, a conversation this agent responds to (after `Reply::Later`, or a
+    /// subscription notification).
+    pub fn respond(
+        &mut self,
+        conversation_id: &str,
+        initiator: &str,
+        reply: Reply,
+    ) -> Result<(), ProtocolError> {
+        let key = (conversation_id.to_string(), self.core.platform.full_name(initiator));
+        let key = if self.core.responders.contains_key(&key) {
+            key
+        } else {
+            (conversation_id.to_string(), initiator.to_string())
+        };
+        let Some((p, c)) = reply.parts() else {
+            return Ok(());
+        };
+        let slot = self.core.responders.get_mut(&key).ok_or_else(|| ProtocolError::NotReady {
+            conversation: conversation_id.to_string(),
+            action: "respond",
+            reason: format!("this agent answers no conversation with {initiator}"),
+        })?;
+        let mut m = slot.machine.reply(p, c, Timestamp::now())?;
+        m.sender = Some(self.core.aid.clone());
+        let done = slot.machine.is_done();
+        self.core.platform.route(m);
+        if done {
+            self.core.end_responder(&key, self.actx);
+        } else {
+            self.core.rearm.push(Rearm::Responder(key));
+        }
+        Ok(())
+    }
+
+    /// The open responder sessions of `protocol` (conversation id, initiator name).
+    pub fn responder_sessions(&self, protocol: Protocol) -> Vec<(String, String)> {
+        self.core
+            .responders
+            .iter()
+            .filter(|(_, s)| s.machine.protocol() == protocol)
+            .map(|(k, _)| k.clone())
+            .collect()
+    }
+}
+
+impl<A: Agent> Core<A> {
+    fn remember_ended(&mut self, cid: String) {
+        if self.ended.len() >= ENDED_MEMORY {
+            self.ended.pop_front();
+        }
+        self.ended.push_back(cid);
+    }
+
+    fn end_responder(&mut self, key: &Key, actx: &mut Context<AgentActor<A>>) {
+        if let Some(slot) = self.responders.remove(key) {
+            if let Some(t) = slot.timer {
+                actx.cancel_future(t);
+            }
+            self.remember_ended(key.0.clone());
+        }
+    }
+}
+
+/// The actor that runs an [`Agent`].
+pub(crate) struct AgentActor<A: Agent> {
+    agent: A,
+    core: Core<A>,
+    factory: Option<Box<dyn Fn() -> A>>,
+    policy: RestartPolicy,
+}
+
+impl<A: Agent> AgentActor<A> {
+    pub(crate) fn new(
+        aid: AgentId,
+        platform: Platform,
+        agent: A,
+        factory: Option<Box<dyn Fn() -> A>>,
+        policy: RestartPolicy,
+    ) -> Self {
+        AgentActor {
+            agent,
+            core: Core {
+                aid,
+                platform,
+                initiators: HashMap::new(),
+                responders: HashMap::new(),
+                handlers: HashMap::new(),
+                suspended: false,
+                waiting: false,
+                buffered: VecDeque::new(),
+                ended: VecDeque::new(),
+                next_timer: 0,
+                timers: HashMap::new(),
+                stop_requested: false,
+                restarts: 0,
+                rearm: Vec::new(),
+            },
+            factory,
+            policy,
+        }
+    }
+
+    /// Runs user code with panics caught; afterwards re-arms protocol deadlines and honours
+    /// a stop request.
+    fn guarded(&mut self, ctx: &mut Context<Self>, f: impl FnOnce(&mut Self, &mut Context<Self>)) {
+        let r = catch_unwind(AssertUnwindSafe(|| f(self, ctx)));
+        if let Err(payload) = r {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "a non-string panic".into());
+            self.crashed(&what, ctx);
+            return;
+        }
+        self.rearm_all(ctx);
+        if self.core.stop_requested {
+            self.core.stop_requested = false;
+            self.finish(ctx, Transition::Quit);
+        }
+    }
+
+    fn cx<'a>(core: &'a mut Core<A>, actx: &'a mut Context<Self>) -> AgentContext<'a, A> {
+        AgentContext { core, actx }
+    }
+
+    fn finish(&mut self, ctx: &mut Context<Self>, t: Transition) {
+        let AgentActor { agent, core, .. } = self;
+        let r = catch_unwind(AssertUnwindSafe(|| agent.takedown(&mut Self::cx(core, ctx))));
+        if r.is_err() {
+            core.platform.stats().panics.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            tracing::error!(agent = %core.aid, "takedown panicked");
+        }
+        if t == Transition::Quit {
+            let _ = core.platform.transition(&core.aid.name, Transition::Quit);
+        }
+        ctx.stop();
+    }
+
+    fn crashed(&mut self, what: &str, ctx: &mut Context<Self>) {
+        let stats = self.core.platform.stats();
+        stats.panics.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        tracing::error!(agent = %self.core.aid, "handler panicked: {what}");
+        // Answer every open responder session: the work it promised will not happen.
+        let keys: Vec<Key> = self.core.responders.keys().cloned().collect();
+        for key in keys {
+            if let Some(mut slot) = self.core.responders.remove(&key) {
+                if let Ok(mut m) = slot.machine.reply(
+                    Performative::Failure,
+                    Some(rade_acl::content::reason(None, "internal-error", Some("the agent crashed"))),
+                    Timestamp::now(),
+                ) {
+                    m.sender = Some(self.core.aid.clone());
+                    self.core.platform.route(m);
+                }
+                if let Some(t) = slot.timer {
+                    ctx.cancel_future(t);
+                }
+            }
+        }
+        for (_, slot) in self.core.initiators.drain() {
+            if let Some(t) = slot.timer {
+                ctx.cancel_future(t);
+            }
+        }
+        for (_, h) in self.core.timers.drain() {
+            ctx.cancel_future(h);
+        }
+        self.core.handlers.clear();
+        self.core.rearm.clear();
+        self.core.stop_requested = false;
+        match (self.policy, &self.factory) {
+            (RestartPolicy::Restart { max_restarts }, Some(factory))
+                if self.core.restarts < max_restarts =>
+            {
+                self.core.restarts += 1;
+                stats.restarts.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                self.agent = factory();
+                let AgentActor { agent, core, .. } = self;
+                let r = catch_unwind(AssertUnwindSafe(|| agent.setup(&mut Self::cx(core, ctx))));
+                if r.is_err() {
+                    tracing::error!(agent = %self.core.aid, "setup panicked after a restart");
+                    let _ = self.core.platform.transition(&self.core.aid.name, Transition::Destroy);
+                    ctx.stop();
+                }
+            }
+            _ => {
+                let _ = self.core.platform.transition(&self.core.aid.name, Transition::Destroy);
+                ctx.stop();
+            }
+        }
+    }
+
+    fn fire_timer(&mut self, id: u64, tag: u64, ctx: &mut Context<Self>) {
+        if self.core.timers.remove(&id).is_none() {
+            return;
+        }
+        self.guarded(ctx, |act, ctx| {
+            let AgentActor { agent, core, .. } = act;
+            agent.handle_timer(tag, &mut Self::cx(core, ctx));
+        });
+    }
+
+    fn rearm_all(&mut self, ctx: &mut Context<Self>) {
+        let work = std::mem::take(&mut self.core.rearm);
+        for w in work {
+            match w {
+                Rearm::Initiator(cid) => self.rearm_initiator(&cid, ctx),
+                Rearm::Responder(key) => self.rearm_responder(&key, ctx),
+            }
+        }
+    }
+
+    fn rearm_initiator(&mut self, cid: &str, ctx: &mut Context<Self>) {
+        let Some(slot) = self.core.initiators.get_mut(cid) else {
+            return;
+        };
+        if let Some(t) = slot.timer.take() {
+            ctx.cancel_future(t);
+        }
+        if let Some(d) = slot.machine.next_deadline() {
+            let wait = Timestamp::now().until(d) + Duration::from_millis(1);
+            let cid = cid.to_string();
+            slot.timer = Some(ctx.run_later(wait, move |act, ctx| {
+                let Some(slot) = act.core.initiators.get_mut(&cid) else {
+                    return;
+                };
+                slot.timer = None;
+                let events = slot.machine.poll(Timestamp::now());
+                act.guarded(ctx, |act, ctx| act.initiator_events(&cid, events, ctx));
+                act.core.rearm.push(Rearm::Initiator(cid));
+                act.rearm_all(ctx);
+            }));
+        }
+    }
+
+    fn rearm_responder(&mut self, key: &Key, ctx: &mut Context<Self>) {
+        let Some(slot) = self.core.responders.get_mut(key) else {
+            return;
+        };
+        if let Some(t) = slot.timer.take() {
+            ctx.cancel_future(t);
+        }
+        if let Some(d) = slot.machine.next_deadline() {
+            let wait = Timestamp::now().until(d) + Duration::from_millis(1);
+            let key = key.clone();
+            slot.timer = Some(ctx.run_later(wait, move |act, ctx| {
+                let Some(slot) = act.core.responders.get_mut(&key) else {
+                    return;
+                };
+                slot.timer = None;
+                if let Some(ev) = slot.machine.poll(Timestamp::now()) {
+                    act.guarded(ctx, |act, ctx| act.responder_event(&key, ev, ctx));
+                } else {
+                    act.core.rearm.push(Rearm::Responder(key));
+                    act.rearm_all(ctx);
+                }
+            }));
+        }
+    }
+
+    fn dispatch(&mut self, msg: AclMessage, ctx: &mut Context<Self>) {
+        if self.core.waiting {
+            self.core.waiting = false;
+            let _ = self.core.platform.transition(&self.core.aid.name, Transition::WakeUp);
+        }
+        if let Some(cid) = msg.conversation_id.clone() {
+            if let Some(slot) = self.core.initiators.get_mut(&cid) {
+                match slot.machine.handle(&msg, Timestamp::now()) {
+                    Ok(events) => self.initiator_events(&cid, events, ctx),
+                    Err(err) => {
+                        if let Some(mut h) = slot.handler.take() {
+                            let AgentActor { agent, core, .. } = self;
+                            h.handle_out_of_sequence(agent, &msg, &err, &mut Self::cx(core, ctx));
+                            if let Some(slot) = self.core.initiators.get_mut(&cid) {
+                                slot.handler = Some(h);
+                            }
+                        }
+                    }
+                }
+                self.core.rearm.push(Rearm::Initiator(cid));
+                return;
+            }
+            let key = (cid.clone(), msg.sender_name().to_string());
+            if let Some(slot) = self.core.responders.get_mut(&key) {
+                match slot.machine.handle(&msg, Timestamp::now()) {
+                    Ok(ev) => self.responder_event(&key, ev, ctx),
+                    Err(err) => {
+                        let AgentActor { agent, core, .. } = self;
+                        agent.handle_protocol_error(msg, err, &mut Self::cx(core, ctx));
+                    }
+                }
+                return;
+            }
+            let protocol = msg.protocol.as_deref().and_then(Protocol::from_name);
+            if let Some(protocol) = protocol {
+                if protocol.initiating().contains(&msg.performative)
+                    && self.core.handlers.contains_key(&protocol)
+                {
+                    self.open_responder(protocol, msg, ctx);
+                    return;
+                }
+                if self.core.ended.contains(&cid) {
+                    let err = ProtocolError::NotReady {
+                        conversation: cid,
+                        action: "accept this message",
+                        reason: format!("the conversation has ended; {} came too late", msg.performative),
+                    };
+                    let AgentActor { agent, core, .. } = self;
+                    agent.handle_protocol_error(msg, err, &mut Self::cx(core, ctx));
+                    return;
+                }
+            }
+        }
+        let AgentActor { agent, core, .. } = self;
+        agent.handle_message(msg, &mut Self::cx(core, ctx));
+    }
+
+    fn initiator_events(&mut self, cid: &str, events: Vec<InitiatorEvent>, ctx: &mut Context<Self>) {
+        let Some(mut h) = self.core.initiators.get_mut(cid).and_then(|s| s.handler.take()) else {
+            return;
+        };
+        let mut finished = false;
+        for ev in events {
+            let AgentActor { agent, core, .. } = self;
+            let cx = &mut Self::cx(core, ctx);
+            match ev {
+                InitiatorEvent::Message(m) => match m.performative {
+                    Performative::Agree => h.handle_agree(agent, &m, cx),
+                    Performative::Refuse => h.handle_refuse(agent, &m, cx),
+                    Performative::NotUnderstood => h.handle_not_understood(agent, &m, cx),
+                    Performative::Failure => h.handle_failure(agent, &m, cx),
+                    Performative::Inform => h.handle_inform(agent, &m, cx),
+                    Performative::Propose => h.handle_propose(agent, &m, cx),
+                    _ => h.handle_proposal_answer(agent, &m, cx),
+                },
+                InitiatorEvent::CancelAnswered { responder, cancelled, .. } => {
+                    h.handle_cancel_answered(agent, &responder, cancelled, cx)
+                }
+                InitiatorEvent::Undeliverable { responder, reason } => {
+                    h.handle_undeliverable(agent, &responder, &reason, cx)
+                }
+                InitiatorEvent::TimedOut { responder, expected } => {
+                    h.handle_timeout(agent, &responder, &expected, cx)
+                }
+                InitiatorEvent::AllResponses => {
+                    h.handle_all_responses(agent, cx);
+                    let slot = cx.core.initiators.get_mut(cid);
+                    if let Some(slot) = slot {
+                        if slot.machine.protocol() == Protocol::ContractNet {
+                            let proposals: Vec<AclMessage> =
+                                slot.machine.proposals().into_iter().cloned().collect();
+                            let decisions = h.decide(agent, &proposals, cx);
+                            if let Some(slot) = cx.core.initiators.get_mut(cid) {
+                                let mut by_sender: HashMap<String, Decision> = proposals
+                                    .iter()
+                                    .map(|p| p.sender_name().to_string())
+                                    .zip(decisions)
+                                    .collect();
+                                match slot.machine.award(Timestamp::now(), |p| {
+                                    by_sender.remove(p.sender_name()).unwrap_or(Decision::Reject(None))
+                                }) {
+                                    Ok(out) => {
+                                        for mut m in out {
+                                            m.sender = Some(cx.core.aid.clone());
+                                            cx.core.platform.route(m);
+                                        }
+                                        // Accepting nobody may already end every session.
+                                        if slot.machine.is_done() {
+                                            finished = true;
+                                        }
+                                    }
+                                    Err(e) => tracing::error!(agent = %cx.core.aid, "award: {e}"),
+                                }
+                            }
+                        }
+                    }
+                }
+                InitiatorEvent::Finished => finished = true,
+            }
+        }
+        if finished {
+            let AgentActor { agent, core, .. } = self;
+            h.handle_finished(agent, &mut Self::cx(core, ctx));
+            if let Some(slot) = self.core.initiators.remove(cid) {
+                if let Some(t) = slot.timer {
+                    ctx.cancel_future(t);
+                }
+            }
+            self.core.remember_ended(cid.to_string());
+        } else if let Some(slot) = self.core.initiators.get_mut(cid) {
+            slot.handler = Some(h);
+            self.core.rearm.push(Rearm::Initiator(cid.to_string()));
+        }
+    }
+
+    fn open_responder(&mut self, protocol: Protocol, msg: AclMessage, ctx: &mut Context<Self>) {
+        let machine = match Responder::new(&msg, Timestamp::now(), self.core.platform.timeouts()) {
+            Ok(m) => m,
+            Err(err) => {
+                let mut r = msg.reply(Performative::NotUnderstood);
+                r.content = Some(rade_acl::content::reason(None, "unexpected-act", Some(&err.to_string())));
+                r.sender = Some(self.core.aid.clone());
+                self.core.platform.route(r);
+                let AgentActor { agent, core, .. } = self;
+                agent.handle_protocol_error(msg, err, &mut Self::cx(core, ctx));
+                return;
+            }
+        };
+        let key = (machine.conversation_id().to_string(), machine.initiator().name.clone());
+        self.core.responders.insert(key.clone(), ResponderSlot { machine, timer: None });
+        let Some(mut h) = self.core.handlers.remove(&protocol) else {
+            return;
+        };
+        let reply = {
+            let AgentActor { agent, core, .. } = self;
+            h.prepare_response(agent, &msg, &mut Self::cx(core, ctx))
+        };
+        let agreed = reply == Reply::Agree;
+        self.send_reply(&key, reply, ctx);
+        if agreed && self.core.responders.contains_key(&key) {
+            let reply = {
+                let AgentActor { agent, core, .. } = self;
+                h.prepare_result(agent, &msg, &mut Self::cx(core, ctx))
+            };
+            self.send_reply(&key, reply, ctx);
+        }
+        self.core.handlers.entry(protocol).or_insert(h);
+    }
+
+    fn send_reply(&mut self, key: &Key, reply: Reply, ctx: &mut Context<Self>) {
+        let Some((p, c)) = reply.parts() else {
+            return;
+        };
+        let Some(slot) = self.core.responders.get_mut(key) else {
+            return;
+        };
+        match slot.machine.reply(p, c, Timestamp::now()) {
+            Ok(mut m) => {
+                m.sender = Some(self.core.aid.clone());
+                let done = slot.machine.is_done();
+                self.core.platform.route(m);
+                if done {
+                    self.core.end_responder(key, ctx);
+                } else {
+                    self.core.rearm.push(Rearm::Responder(key.clone()));
+                }
+            }
+            Err(e) => tracing::error!(agent = %self.core.aid, "the responder handler answered wrongly: {e}"),
+        }
+    }
+
+    fn responder_event(&mut self, key: &Key, ev: ResponderEvent, ctx: &mut Context<Self>) {
+        let Some(slot) = self.core.responders.get(key) else {
+            return;
+        };
+        let protocol = slot.machine.protocol();
+        let opening = slot.machine.initiating().clone();
+        let Some(mut h) = self.core.handlers.remove(&protocol) else {
+            self.core.end_responder(key, ctx);
+            return;
+        };
+        let reply = {
+            let AgentActor { agent, core, .. } = self;
+            let cx = &mut Self::cx(core, ctx);
+            match &ev {
+                ResponderEvent::ProposalAccepted(m) => Some(h.handle_accept_proposal(agent, &opening, m, cx)),
+                ResponderEvent::ProposalRejected(m) => {
+                    h.handle_reject_proposal(agent, &opening, m, cx);
+                    None
+                }
+                ResponderEvent::CancelRequested(m) => Some(h.handle_cancel(agent, &opening, m, cx)),
+                ResponderEvent::NotUnderstood(m) => {
+                    h.handle_not_understood(agent, &opening, m, cx);
+                    None
+                }
+                ResponderEvent::TimedOut { .. } => {
+                    h.handle_timeout(agent, &opening, cx);
+                    None
+                }
+            }
+        };
+        self.core.handlers.entry(protocol).or_insert(h);
+        match reply {
+            Some(r) => self.send_reply(key, r, ctx),
+            None => self.core.end_responder(key, ctx),
+        }
+    }
+}
+
+impl<A: Agent> Actor for AgentActor<A> {
+    type Context = Context<Self>;
+
+    fn started(&mut self, ctx: &mut Context<Self>) {
+        // Capacity 0 is actix's unbounded mailbox: `try_send` never reports it full, and
+        // delivery is unbounded, like JADE's default.
+        ctx.set_mailbox_capacity(0);
+        let _ = self.core.platform.transition(&self.core.aid.name, Transition::Invoke);
+        self.guarded(ctx, |act, ctx| {
+            let AgentActor { agent, core, .. } = act;
+            agent.setup(&mut Self::cx(core, ctx));
+        });
+    }
+
+    fn stopped(&mut self, _ctx: &mut Context<Self>) {
+        let _ = self.core.platform.transition(&self.core.aid.name, Transition::Quit);
+    }
+}
+
+impl<A: Agent> Handler<Deliver> for AgentActor<A> {
+    type Result = ();
+
+    fn handle(&mut self, Deliver(msg): Deliver, ctx: &mut Context<Self>) {
+        if self.core.suspended {
+            self.core.buffered.push_back(msg);
+            return;
+        }
+        self.guarded(ctx, |act, ctx| act.dispatch(msg, ctx));
+    }
+}
+
+impl<A: Agent> Handler<Control> for AgentActor<A> {
+    type Result = ();
+
+    fn handle(&mut self, c: Control, ctx: &mut Context<Self>) {
+        match c {
+            Control::Suspend => self.core.suspended = true,
+            Control::Resume => {
+                self.core.suspended = false;
+                while let Some(m) = self.core.buffered.pop_front() {
+                    self.guarded(ctx, |act, ctx| act.dispatch(m, ctx));
+                    if self.core.suspended {
+                        break;
+                    }
+                }
+            }
+            Control::Kill => self.finish(ctx, Transition::Destroy),
+        }
+    }
+}
+
+/// The temporary agent behind [`Platform::request`].
+pub(crate) struct Gateway {
+    msg: Option<AclMessage>,
+    tx: Option<tokio::sync::oneshot::Sender<Result<AclMessage, GatewayError>>>,
+    deadline: Duration,
+    conversation: String,
+}
+
+impl Gateway {
+    pub(crate) fn new(
+        msg: AclMessage,
+        tx: tokio::sync::oneshot::Sender<Result<AclMessage, GatewayError>>,
+        deadline: Duration,
+    ) -> Self {
+        Gateway {
+            msg: Some(msg),
+            tx: Some(tx),
+            deadline,
+            conversation: String::new(),
+        }
+    }
+}
+
+impl Agent for Gateway {
+    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
+        if let Some(mut m) = self.msg.take() {
+            let cid = m.conversation_id.get_or_insert_with(|| ctx.new_conversation_id()).clone();
+            m.reply_with.get_or_insert_with(|| format!("{cid}.g"));
+            if m.reply_by.is_none() {
+                m.reply_by = Some(rade_acl::AclDateTime::from_timestamp(Timestamp::now().after(self.deadline)));
+            }
+            self.conversation = cid;
+            ctx.send(m);
+        }
+        ctx.schedule(self.deadline, 0);
+    }
+
+    fn handle_message(&mut self, msg: AclMessage, ctx: &mut AgentContext<Self>) {
+        if msg.conversation_id.as_deref() != Some(self.conversation.as_str()) {
+            return;
+        }
+        // An agree promises a result: keep waiting for it.
+        if msg.performative == Performative::Agree {
+            return;
+        }
+        if let Some(tx) = self.tx.take() {
+            let _ = tx.send(Ok(msg));
+        }
+        ctx.stop();
+    }
+
+    fn handle_timer(&mut self, _tag: u64, ctx: &mut AgentContext<Self>) {
+        if let Some(tx) = self.tx.take() {
+            let _ = tx.send(Err(GatewayError::Timeout(self.deadline)));
+        }
+        ctx.stop();
+    }
+}

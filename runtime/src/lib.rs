@@ -1,0 +1,42 @@
+//! The rade agent platform on actix: agents, the AMS, the message transport, the protocol
+//! drivers and the sniffer.
+//!
+//! This crate owns *running* agents. It knows the FIPA machinery of `rade-acl` (messages,
+//! protocol state machines) and drives it: every agent is an actix actor; routing hands a
+//! message straight from sender to receiver mailbox; protocol deadlines become actor
+//! timers. It knows nothing of the Directory Facilitator or of any concrete agent beyond
+//! the AMS.
+//!
+//! ```no_run
+//! use rade_runtime::{Agent, AgentContext, Platform, PlatformConfig};
+//! use rade_acl::{AclMessage, Performative};
+//!
+//! struct Echo;
+//! impl Agent for Echo {
+//!     fn handle_message(&mut self, msg: AclMessage, ctx: &mut AgentContext<Self>) {
+//!         let mut r = msg.reply(Performative::Inform);
+//!         r.content = msg.content.clone();
+//!         ctx.send(r);
+//!     }
+//! }
+//!
+//! #[actix::main]
+//! async fn main() {
+//!     let platform = Platform::start(PlatformConfig::named("demo"));
+//!     platform.spawn("echo", Echo).expect("spawned");
+//! }
+//! ```
+//!
+//! See [`agent`] for the life cycle and the protocol callbacks, [`Platform`] for the
+//! transport and the AMS, [`ams`] for life-cycle states.
+
+pub mod agent;
+pub mod ams;
+pub mod platform;
+
+pub use agent::{
+    Agent, AgentContext, Deliver, InitiatorHandler, Reply, ResponderHandler, RestartPolicy,
+    TimerId,
+};
+pub use ams::{AgentState, AmsError, Transition};
+pub use platform::{AgentInfo, GatewayError, Platform, PlatformConfig, Stats, TraceEntry};

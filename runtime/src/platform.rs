@@ -1,0 +1,473 @@
+//! The agent platform: directory (the AMS's white pages), message transport, sniffer.
+//!
+//! A [`Platform`] is a cheap, cloneable handle. Routing reads the directory under a read
+//! lock and hands the message straight to the receiver's mailbox, so a message costs one
+//! hop, as with a raw actix `do_send`. A message to an unknown, deleted or stopped agent
+//! comes back to its sender as a `failure` from the AMS, with the reason in the content and
+//! the receiver's name in the `X-rade-undeliverable` parameter; a failure that cannot be
+//! returned either is logged and counted, never dropped silently.
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, RwLock};
+use std::time::Duration;
+
+use actix::prelude::*;
+use rade_acl::protocol::{Timeouts, UNDELIVERABLE_PARAM};
+use rade_acl::{content, AclMessage, AgentId, Expr, Performative, Timestamp};
+
+use crate::agent::{Agent, AgentActor, Control, Deliver, RestartPolicy};
+use crate::ams::{AgentState, AmsAgent, AmsError, Transition};
+
+/// How to build a platform.
+#[derive(Debug, Clone)]
+pub struct PlatformConfig {
+    /// The platform name; agents are named `local@name`.
+    pub name: String,
+    /// Default protocol deadlines.
+    pub timeouts: Timeouts,
+    /// Record every routed message (see [`Platform::trace`]).
+    pub sniff: bool,
+}
+
+impl Default for PlatformConfig {
+    fn default() -> Self {
+        PlatformConfig {
+            name: "rade".into(),
+            timeouts: Timeouts::default(),
+            sniff: false,
+        }
+    }
+}
+
+impl PlatformConfig {
+    /// A config with this platform name.
+    pub fn named(name: impl Into<String>) -> Self {
+        PlatformConfig {
+            name: name.into(),
+            ..Default::default()
+        }
+    }
+
+    /// Turns the sniffer on.
+    pub fn sniffing(mut self) -> Self {
+        self.sniff = true;
+        self
+    }
+
+    /// Sets the default deadlines.
+    pub fn with_timeouts(mut self, t: Timeouts) -> Self {
+        self.timeouts = t;
+        self
+    }
+}
+
+/// What the AMS knows of one agent.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct AgentInfo {
+    pub aid: AgentId,
+    pub state: AgentState,
+}
+
+struct Entry {
+    aid: AgentId,
+    state: AgentState,
+    mailbox: Recipient<Deliver>,
+    control: Recipient<Control>,
+}
+
+/// Counters of the message transport.
+#[derive(Debug, Default)]
+pub struct Stats {
+    /// Messages handed to the transport.
+    pub routed: AtomicU64,
+    /// Copies put into a receiver's mailbox.
+    pub delivered: AtomicU64,
+    /// Copies that could not be delivered (a failure went back to the sender).
+    pub undeliverable: AtomicU64,
+    /// Failures that could not be returned to their sender either (logged).
+    pub lost: AtomicU64,
+    /// Agent handlers that panicked.
+    pub panics: AtomicU64,
+    /// Agents restarted after a panic.
+    pub restarts: AtomicU64,
+}
+
+/// One recorded message.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TraceEntry {
+    pub at: Timestamp,
+    pub msg: AclMessage,
+}
+
+struct Inner {
+    name: String,
+    timeouts: Timeouts,
+    directory: RwLock<HashMap<String, Entry>>,
+    sniffing: AtomicBool,
+    trace: Mutex<Vec<TraceEntry>>,
+    stats: Stats,
+    conversation_counter: AtomicU64,
+    shut_down: AtomicBool,
+}
+
+/// A handle on a running agent platform.
+#[derive(Clone)]
+pub struct Platform {
+    inner: Arc<Inner>,
+}
+
+impl std::fmt::Debug for Platform {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Platform").field("name", &self.inner.name).finish()
+    }
+}
+
+impl Platform {
+    /// Starts a platform with its AMS. Must be called inside a running actix `System`
+    /// (`#[actix::main]`, `#[actix::test]`, or `System::new().block_on`).
+    pub fn start(config: PlatformConfig) -> Platform {
+        let p = Platform {
+            inner: Arc::new(Inner {
+                name: config.name,
+                timeouts: config.timeouts,
+                directory: RwLock::new(HashMap::new()),
+                sniffing: AtomicBool::new(config.sniff),
+                trace: Mutex::new(Vec::new()),
+                stats: Stats::default(),
+                conversation_counter: AtomicU64::new(0),
+                shut_down: AtomicBool::new(false),
+            }),
+        };
+        if let Err(e) = p.spawn("ams", AmsAgent) {
+            tracing::error!("could not start the AMS: {e}");
+        }
+        p
+    }
+
+    /// The platform name.
+    pub fn name(&self) -> &str {
+        &self.inner.name
+    }
+
+    /// The default protocol deadlines.
+    pub fn timeouts(&self) -> Timeouts {
+        self.inner.timeouts
+    }
+
+    /// The AMS's identifier.
+    pub fn ams(&self) -> AgentId {
+        AgentId::new(self.full_name("ams"))
+    }
+
+    /// `local@platform` for a local name; a name with `@` is returned as it is.
+    pub fn full_name(&self, name: &str) -> String {
+        if name.contains('@') {
+            name.to_string()
+        } else {
+            format!("{name}@{}", self.inner.name)
+        }
+    }
+
+    /// Rewrites local names (without `@`) of sender, receivers and reply-to as
+    /// `local@platform`, so that replies from the full name match.
+    pub fn qualify(&self, msg: &mut AclMessage) {
+        let fix = |a: &mut AgentId| {
+            if !a.name.contains('@') {
+                a.name = self.full_name(&a.name);
+            }
+        };
+        if let Some(s) = msg.sender.as_mut() {
+            fix(s);
+        }
+        msg.receivers.iter_mut().for_each(fix);
+        msg.reply_to.iter_mut().for_each(fix);
+    }
+
+    /// True if the two names denote the same agent of this platform.
+    pub fn same_agent(&self, a: &str, b: &str) -> bool {
+        self.full_name(a) == self.full_name(b)
+    }
+
+    /// A conversation id unique on this platform.
+    pub fn new_conversation_id(&self, who: &str) -> String {
+        let n = self.inner.conversation_counter.fetch_add(1, Ordering::Relaxed);
+        format!("C{n}-{}", who.split('@').next().unwrap_or(who))
+    }
+
+    /// Registers and starts an agent on the current arbiter. If the agent panics it is
+    /// deregistered (use [`Platform::spawn_supervised`] to restart it instead).
+    pub fn spawn<A: Agent>(&self, local_name: &str, agent: A) -> Result<AgentId, AmsError> {
+        self.spawn_inner(local_name, agent, None, RestartPolicy::Deregister)
+    }
+
+    /// Registers and starts an agent that the platform rebuilds with `factory` after a
+    /// panicking handler, up to `max_restarts` times; after that it is deregistered.
+    pub fn spawn_supervised<A: Agent>(
+        &self,
+        local_name: &str,
+        factory: impl Fn() -> A + 'static,
+        max_restarts: u32,
+    ) -> Result<AgentId, AmsError> {
+        self.spawn_inner(
+            local_name,
+            factory(),
+            Some(Box::new(factory)),
+            RestartPolicy::Restart { max_restarts },
+        )
+    }
+
+    fn spawn_inner<A: Agent>(
+        &self,
+        local_name: &str,
+        agent: A,
+        factory: Option<Box<dyn Fn() -> A>>,
+        policy: RestartPolicy,
+    ) -> Result<AgentId, AmsError> {
+        if self.inner.shut_down.load(Ordering::Relaxed) {
+            return Err(AmsError::ShutDown);
+        }
+        if !rade_acl::expr::is_word(local_name) {
+            return Err(AmsError::BadName(local_name.to_string()));
+        }
+        let full = self.full_name(local_name);
+        let aid = AgentId::new(full.clone());
+        let mut dir = self.inner.directory.write().map_err(|_| AmsError::ShutDown)?;
+        if dir.contains_key(&full) {
+            return Err(AmsError::AlreadyRegistered(full));
+        }
+        let actor = AgentActor::new(aid.clone(), self.clone(), agent, factory, policy);
+        let addr = actor.start();
+        dir.insert(
+            full,
+            Entry {
+                aid: aid.clone(),
+                state: AgentState::Initiated,
+                mailbox: addr.clone().recipient(),
+                control: addr.recipient(),
+            },
+        );
+        Ok(aid)
+    }
+
+    /// Applies a life-cycle transition in the white pages.
+    pub(crate) fn transition(&self, name: &str, t: Transition) -> Result<AgentState, AmsError> {
+        let full = self.full_name(name);
+        let mut dir = self.inner.directory.write().map_err(|_| AmsError::ShutDown)?;
+        let e = dir.get_mut(&full).ok_or_else(|| AmsError::NotRegistered(full.clone()))?;
+        let next = e.state.apply(t)?;
+        if next == AgentState::Deleted {
+            dir.remove(&full);
+        } else {
+            e.state = next;
+        }
+        Ok(next)
+    }
+
+    fn control(&self, name: &str, t: Transition, c: Control) -> Result<(), AmsError> {
+        let full = self.full_name(name);
+        let target = {
+            let dir = self.inner.directory.read().map_err(|_| AmsError::ShutDown)?;
+            let e = dir.get(&full).ok_or_else(|| AmsError::NotRegistered(full.clone()))?;
+            e.state.apply(t)?;
+            e.control.clone()
+        };
+        self.transition(&full, t)?;
+        target.do_send(c);
+        Ok(())
+    }
+
+    /// Suspends an agent: its messages wait until it is resumed.
+    pub fn suspend(&self, name: &str) -> Result<(), AmsError> {
+        self.control(name, Transition::Suspend, Control::Suspend)
+    }
+
+    /// Resumes a suspended agent; the messages that waited are handled in order.
+    pub fn resume(&self, name: &str) -> Result<(), AmsError> {
+        self.control(name, Transition::Resume, Control::Resume)
+    }
+
+    /// Deletes an agent (its takedown runs); later messages to it fail.
+    pub fn kill(&self, name: &str) -> Result<(), AmsError> {
+        self.control(name, Transition::Destroy, Control::Kill)
+    }
+
+    /// The state of an agent.
+    pub fn state_of(&self, name: &str) -> Option<AgentState> {
+        let dir = self.inner.directory.read().ok()?;
+        dir.get(&self.full_name(name)).map(|e| e.state)
+    }
+
+    /// Every registered agent.
+    pub fn agents(&self) -> Vec<AgentInfo> {
+        let Ok(dir) = self.inner.directory.read() else {
+            return Vec::new();
+        };
+        let mut v: Vec<AgentInfo> = dir
+            .values()
+            .map(|e| AgentInfo {
+                aid: e.aid.clone(),
+                state: e.state,
+            })
+            .collect();
+        v.sort_by(|a, b| a.aid.name.cmp(&b.aid.name));
+        v
+    }
+
+    /// Transport counters.
+    pub fn stats(&self) -> &Stats {
+        &self.inner.stats
+    }
+
+    /// Turns the sniffer on or off.
+    pub fn set_sniffing(&self, on: bool) {
+        self.inner.sniffing.store(on, Ordering::Relaxed);
+    }
+
+    /// The messages routed while the sniffer was on, in routing order.
+    pub fn trace(&self) -> Vec<TraceEntry> {
+        self.inner.trace.lock().map(|t| t.clone()).unwrap_or_default()
+    }
+
+    /// The trace in FIPA string form, one message per line (what `rade trace check` reads).
+    pub fn trace_fipa(&self) -> String {
+        let mut s = String::new();
+        for e in self.trace() {
+            s.push_str(&e.msg.to_fipa_string());
+            s.push('\n');
+        }
+        s
+    }
+
+    /// The trace as JSON lines: `{"at": <ms>, "message": {...}}`.
+    pub fn trace_json(&self) -> String {
+        let mut s = String::new();
+        for e in self.trace() {
+            let v = serde_json::json!({ "at": e.at.0, "message": e.msg });
+            s.push_str(&v.to_string());
+            s.push('\n');
+        }
+        s
+    }
+
+    /// Sends a message on behalf of its sender. Every receiver gets its own copy; each copy
+    /// that cannot be delivered produces a failure back to the sender.
+    pub fn route(&self, mut msg: AclMessage) {
+        let inner = &*self.inner;
+        self.qualify(&mut msg);
+        inner.stats.routed.fetch_add(1, Ordering::Relaxed);
+        if inner.sniffing.load(Ordering::Relaxed) {
+            if let Ok(mut t) = inner.trace.lock() {
+                t.push(TraceEntry {
+                    at: Timestamp::now(),
+                    msg: msg.clone(),
+                });
+            }
+        }
+        let n = msg.receivers.len();
+        if n == 0 {
+            self.bounce(&msg, "", "the message has no receiver");
+            return;
+        }
+        let mut failed: Vec<(String, &'static str)> = Vec::new();
+        {
+            let Ok(dir) = inner.directory.read() else {
+                return;
+            };
+            for i in 0..n {
+                let name = &msg.receivers[i].name;
+                let entry = dir.get(name.as_str());
+                let Some(entry) = entry else {
+                    failed.push((name.clone(), "agent not found"));
+                    continue;
+                };
+                let copy = if i + 1 == n {
+                    std::mem::replace(&mut msg, AclMessage::new(Performative::Inform))
+                } else {
+                    msg.clone()
+                };
+                match entry.mailbox.try_send(Deliver(copy)) {
+                    Ok(()) => {
+                        inner.stats.delivered.fetch_add(1, Ordering::Relaxed);
+                    }
+                    Err(SendError::Full(d)) => {
+                        entry.mailbox.do_send(d);
+                        inner.stats.delivered.fetch_add(1, Ordering::Relaxed);
+                    }
+                    Err(SendError::Closed(d)) => {
+                        if i + 1 == n {
+                            msg = d.0;
+                        }
+                        failed.push((entry.aid.name.clone(), "agent unreachable: it has stopped"));
+                    }
+                }
+            }
+        }
+        for (to, why) in failed {
+            self.bounce(&msg, &to, why);
+        }
+    }
+
+    /// Returns a failure from the AMS to the sender of `original`.
+    fn bounce(&self, original: &AclMessage, to: &str, why: &str) {
+        let inner = &*self.inner;
+        inner.stats.undeliverable.fetch_add(1, Ordering::Relaxed);
+        let ams = self.ams();
+        let Some(sender) = original.sender.clone() else {
+            inner.stats.lost.fetch_add(1, Ordering::Relaxed);
+            tracing::warn!(to, why, "undeliverable anonymous message");
+            return;
+        };
+        if original.performative == Performative::Failure && original.sender_name() == ams.name {
+            inner.stats.lost.fetch_add(1, Ordering::Relaxed);
+            tracing::warn!(to, why, "undeliverable AMS failure");
+            return;
+        }
+        let mut f = original.reply(Performative::Failure);
+        f.receivers = vec![sender];
+        f.sender = Some(ams);
+        f.content = Some(content::content_of([
+            Expr::list([Expr::word("MTS-error"), content::aid_expr(&AgentId::new(to)), Expr::string(format!("{why}: {to}"))]),
+        ]));
+        f.user_params.push(rade_acl::UserParam {
+            name: UNDELIVERABLE_PARAM.into(),
+            value: Expr::word(to.to_string()),
+        });
+        if !rade_acl::expr::is_word(to) {
+            f.user_params.last_mut().map(|p| p.value = Expr::string(to.to_string()));
+        }
+        self.route(f);
+    }
+
+    /// Sends `msg` from a temporary gateway agent and waits for the first reply in its
+    /// conversation, for at most `deadline` (JADE's gateway, for code that is not an agent).
+    pub async fn request(&self, msg: AclMessage, deadline: Duration) -> Result<AclMessage, GatewayError> {
+        let (tx, rx) = tokio::sync::oneshot::channel();
+        let n = self.inner.conversation_counter.fetch_add(1, Ordering::Relaxed);
+        let name = format!("gateway-{n}");
+        self.spawn(&name, crate::agent::Gateway::new(msg, tx, deadline))
+            .map_err(GatewayError::Spawn)?;
+        match actix::clock::timeout(deadline + Duration::from_millis(100), rx).await {
+            Ok(Ok(r)) => r,
+            _ => Err(GatewayError::Timeout(deadline)),
+        }
+    }
+
+    /// Stops accepting new agents and deletes every agent (their takedowns run).
+    pub fn shutdown(&self) {
+        self.inner.shut_down.store(true, Ordering::Relaxed);
+        for a in self.agents() {
+            let _ = self.kill(&a.aid.name);
+        }
+    }
+}
+
+/// Why [`Platform::request`] got no reply.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum GatewayError {
+    #[error("no reply within {0:?}")]
+    Timeout(Duration),
+    #[error("could not start the gateway agent: {0}")]
+    Spawn(AmsError),
+}

@@ -1,0 +1,261 @@
+//! The agent platform end to end: real actors exchanging real ACL messages. Each test says
+//! what a user relies on; it passes when the observed messages and states are exactly so.
+
+use std::time::Duration;
+
+use rade_acl::protocol::monitor::check_trace;
+use rade_acl::protocol::Performatives;
+use rade_acl::{AclMessage, Performative as P, Protocol};
+use rade_runtime::{
+    Agent, AgentContext, AgentState, InitiatorHandler, Platform, PlatformConfig, Reply,
+    ResponderHandler,
+};
+use tokio::sync::mpsc::{unbounded_channel, UnboundedReceiver, UnboundedSender};
+
+type Tx = UnboundedSender<String>;
+
+async fn next(rx: &mut UnboundedReceiver<String>) -> String {
+    actix::clock::timeout(Duration::from_secs(5), rx.recv())
+        .await
+        .expect("an event within 5 s")
+        .expect("channel open")
+}
+
+/// Answers fipa-request: "ok" → agree then inform; "no" → refuse; "later" → agree, inform
+/// after 20 ms; "boom" → panics.
+struct Worker;
+struct WorkerRequests;
+
+impl Agent for Worker {
+    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
+        ctx.register_responder(Protocol::Request, WorkerRequests);
+    }
+    fn handle_message(&mut self, _msg: AclMessage, _ctx: &mut AgentContext<Self>) {}
+    fn handle_timer(&mut self, tag: u64, ctx: &mut AgentContext<Self>) {
+        for (cid, ini) in ctx.responder_sessions(Protocol::Request) {
+            let _ = ctx.respond(&cid, &ini, Reply::Inform(format!("late {tag}")));
+        }
+    }
+}
+
+impl ResponderHandler<Worker> for WorkerRequests {
+    fn prepare_response(&mut self, _: &mut Worker, req: &AclMessage, ctx: &mut AgentContext<Worker>) -> Reply {
+        match req.content.as_deref() {
+            Some("no") => Reply::Refuse("(busy)".into()),
+            Some("boom") => panic!("worker exploded"),
+            Some("later") => {
+                ctx.schedule(Duration::from_millis(20), 7);
+                Reply::Agree
+            }
+            _ => Reply::Agree,
+        }
+    }
+    fn prepare_result(&mut self, _: &mut Worker, req: &AclMessage, _: &mut AgentContext<Worker>) -> Reply {
+        match req.content.as_deref() {
+            Some("later") => Reply::Later,
+            _ => Reply::Inform("(done)".into()),
+        }
+    }
+}
+
+/// Sends one request to `to` with `content` and reports every callback on `tx`.
+struct Client {
+    to: String,
+    content: String,
+    tx: Tx,
+}
+struct ClientEvents(Tx);
+
+impl Agent for Client {
+    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
+        let m = AclMessage::new(P::Request).with_receiver(self.to.as_str()).with_content(self.content.clone());
+        ctx.initiate(Protocol::Request, m, ClientEvents(self.tx.clone())).expect("initiate");
+    }
+    fn handle_message(&mut self, msg: AclMessage, _: &mut AgentContext<Self>) {
+        let _ = self.tx.send(format!("stray {}", msg.performative));
+    }
+}
+
+impl InitiatorHandler<Client> for ClientEvents {
+    fn handle_agree(&mut self, _: &mut Client, _: &AclMessage, _: &mut AgentContext<Client>) {
+        let _ = self.0.send("agree".into());
+    }
+    fn handle_refuse(&mut self, _: &mut Client, m: &AclMessage, _: &mut AgentContext<Client>) {
+        let _ = self.0.send(format!("refuse {}", m.content.clone().unwrap_or_default()));
+    }
+    fn handle_inform(&mut self, _: &mut Client, m: &AclMessage, _: &mut AgentContext<Client>) {
+        let _ = self.0.send(format!("inform {}", m.content.clone().unwrap_or_default()));
+    }
+    fn handle_failure(&mut self, _: &mut Client, m: &AclMessage, _: &mut AgentContext<Client>) {
+        let _ = self.0.send(format!("failure {}", m.content.clone().unwrap_or_default()));
+    }
+    fn handle_undeliverable(&mut self, _: &mut Client, r: &str, reason: &str, _: &mut AgentContext<Client>) {
+        let _ = self.0.send(format!("undeliverable {r}: {reason}"));
+    }
+    fn handle_timeout(&mut self, _: &mut Client, r: &str, e: &Performatives, _: &mut AgentContext<Client>) {
+        let _ = self.0.send(format!("timeout {r} expecting {e}"));
+    }
+    fn handle_finished(&mut self, _: &mut Client, _: &mut AgentContext<Client>) {
+        let _ = self.0.send("finished".into());
+    }
+}
+
+fn client(p: &Platform, name: &str, to: &str, content: &str) -> UnboundedReceiver<String> {
+    let (tx, rx) = unbounded_channel();
+    p.spawn(name, Client { to: to.into(), content: content.into(), tx }).expect("spawn client");
+    rx
+}
+
+#[actix::test]
+async fn request_round_trip_through_handlers_and_the_trace_conforms() {
+    let p = Platform::start(PlatformConfig::named("t").sniffing());
+    p.spawn("worker", Worker).expect("spawn");
+    let mut rx = client(&p, "client", "worker", "ok");
+    assert_eq!(next(&mut rx).await, "agree");
+    assert_eq!(next(&mut rx).await, "inform (done)");
+    assert_eq!(next(&mut rx).await, "finished");
+    let trace: Vec<AclMessage> = p.trace().into_iter().map(|e| e.msg).collect();
+    assert_eq!(trace.len(), 3);
+    assert_eq!(trace[0].sender_name(), "client@t");
+    for r in check_trace(&trace) {
+        assert!(r.is_ok(), "{r}");
+    }
+}
+
+#[actix::test]
+async fn refusal_and_deferred_results() {
+    let p = Platform::start(PlatformConfig::named("t"));
+    p.spawn("worker", Worker).expect("spawn");
+    let mut rx = client(&p, "c1", "worker", "no");
+    assert_eq!(next(&mut rx).await, "refuse (busy)");
+    assert_eq!(next(&mut rx).await, "finished");
+    let mut rx = client(&p, "c2", "worker", "later");
+    assert_eq!(next(&mut rx).await, "agree");
+    assert_eq!(next(&mut rx).await, "inform late 7");
+    assert_eq!(next(&mut rx).await, "finished");
+}
+
+#[actix::test]
+async fn messages_to_unknown_or_deleted_agents_come_back_as_ams_failures() {
+    let p = Platform::start(PlatformConfig::named("t"));
+    let mut rx = client(&p, "c1", "nobody", "ok");
+    assert_eq!(next(&mut rx).await, "undeliverable nobody@t: ((MTS-error (agent-identifier :name nobody@t) \"agent not found: nobody@t\"))");
+    assert_eq!(next(&mut rx).await, "finished");
+    p.spawn("worker", Worker).expect("spawn");
+    p.kill("worker").expect("kill");
+    assert_eq!(p.state_of("worker"), None);
+    let mut rx = client(&p, "c2", "worker", "ok");
+    assert!(next(&mut rx).await.starts_with("undeliverable worker@t"));
+    assert!(p.stats().undeliverable.load(std::sync::atomic::Ordering::Relaxed) >= 2);
+}
+
+#[actix::test]
+async fn silent_responders_time_out() {
+    struct Mute;
+    impl Agent for Mute {
+        fn handle_message(&mut self, _: AclMessage, _: &mut AgentContext<Self>) {}
+    }
+    let t = rade_acl::protocol::Timeouts { response: Duration::from_millis(50), ..Default::default() };
+    let p = Platform::start(PlatformConfig::named("t").with_timeouts(t));
+    p.spawn("mute", Mute).expect("spawn");
+    let mut rx = client(&p, "c", "mute", "ok");
+    assert_eq!(next(&mut rx).await, "timeout mute@t expecting agree, failure, inform, not-understood, refuse");
+    assert_eq!(next(&mut rx).await, "finished");
+}
+
+#[actix::test]
+async fn suspended_agents_keep_their_messages_until_resumed() {
+    let p = Platform::start(PlatformConfig::named("t"));
+    p.spawn("worker", Worker).expect("spawn");
+    actix::clock::sleep(Duration::from_millis(10)).await;
+    assert_eq!(p.state_of("worker"), Some(AgentState::Active));
+    p.suspend("worker").expect("suspend");
+    assert_eq!(p.state_of("worker"), Some(AgentState::Suspended));
+    assert!(p.suspend("worker").is_err(), "suspending twice is an illegal transition");
+    let mut rx = client(&p, "c", "worker", "ok");
+    assert!(actix::clock::timeout(Duration::from_millis(100), rx.recv()).await.is_err(), "no answer while suspended");
+    p.resume("worker").expect("resume");
+    assert_eq!(next(&mut rx).await, "agree");
+    assert_eq!(next(&mut rx).await, "inform (done)");
+}
+
+#[actix::test]
+async fn a_panicking_handler_is_contained_and_the_platform_keeps_running() {
+    let p = Platform::start(PlatformConfig::named("t"));
+    // Not supervised: deregistered, and its open session is answered with failure.
+    p.spawn("fragile", Worker).expect("spawn");
+    let mut rx = client(&p, "c1", "fragile", "boom");
+    assert!(next(&mut rx).await.starts_with("failure"), "the crash answers the open request");
+    actix::clock::sleep(Duration::from_millis(20)).await;
+    assert_eq!(p.state_of("fragile"), None);
+    // Supervised: rebuilt, set up again, and serving.
+    p.spawn_supervised("sturdy", || Worker, 3).expect("spawn");
+    let mut rx = client(&p, "c2", "sturdy", "boom");
+    assert!(next(&mut rx).await.starts_with("failure"));
+    let mut rx = client(&p, "c3", "sturdy", "ok");
+    assert_eq!(next(&mut rx).await, "agree");
+    assert_eq!(next(&mut rx).await, "inform (done)");
+    assert_eq!(p.stats().restarts.load(std::sync::atomic::Ordering::Relaxed), 1);
+    assert!(p.stats().panics.load(std::sync::atomic::Ordering::Relaxed) >= 2);
+}
+
+#[actix::test]
+async fn ams_answers_fipa_requests_over_acl() {
+    let p = Platform::start(PlatformConfig::named("t"));
+    p.spawn("worker", Worker).expect("spawn");
+    actix::clock::sleep(Duration::from_millis(10)).await;
+    let q = AclMessage::new(P::Request)
+        .with_receiver(p.ams())
+        .with_protocol("fipa-request")
+        .with_language("fipa-sl0")
+        .with_ontology("FIPA-Agent-Management")
+        .with_content("((action (agent-identifier :name ams@t) (search (ams-agent-description :state active) (search-constraints :max-results -1))))");
+    let r = p.request(q, Duration::from_secs(2)).await.expect("reply");
+    assert_eq!(r.performative, P::Inform);
+    let c = r.content.expect("content");
+    assert!(c.contains("worker@t") && c.contains("ams@t"), "{c}");
+    // Only the agent itself may deregister itself.
+    let d = AclMessage::new(P::Request)
+        .with_receiver(p.ams())
+        .with_protocol("fipa-request")
+        .with_content("((action (agent-identifier :name ams@t) (deregister (ams-agent-description :name (agent-identifier :name worker@t)))))");
+    let r = p.request(d, Duration::from_secs(2)).await.expect("reply");
+    assert_eq!(r.performative, P::Refuse);
+    assert!(r.content.expect("content").contains("unauthorised"));
+    let bad = AclMessage::new(P::Request).with_receiver(p.ams()).with_protocol("fipa-request").with_content("((nonsense");
+    let r = p.request(bad, Duration::from_secs(2)).await.expect("reply");
+    assert_eq!(r.performative, P::NotUnderstood);
+}
+
+#[actix::test]
+async fn many_agents_register_concurrently() {
+    let p = Platform::start(PlatformConfig::named("t"));
+    // Spawn from several tasks at once; names collide on purpose.
+    let mut tasks = Vec::new();
+    for t in 0..4 {
+        let p = p.clone();
+        tasks.push(actix::spawn(async move {
+            let mut ok = 0;
+            for i in 0..300 {
+                if p.spawn(&format!("a{}", (t * 250 + i) % 1000), Worker).is_ok() {
+                    ok += 1;
+                }
+                if i % 50 == 0 {
+                    actix::clock::sleep(Duration::from_millis(0)).await;
+                }
+            }
+            ok
+        }));
+    }
+    let mut total = 0;
+    for t in tasks {
+        total += t.await.expect("task");
+    }
+    assert_eq!(total, 1000, "each distinct name registered exactly once");
+    actix::clock::sleep(Duration::from_millis(50)).await;
+    let agents = p.agents();
+    assert_eq!(agents.len(), 1001, "1000 workers and the AMS");
+    assert!(agents.iter().all(|a| a.state == AgentState::Active));
+    assert!(p.spawn("a1", Worker).is_err());
+    assert!(p.spawn("bad name", Worker).is_err());
+}
