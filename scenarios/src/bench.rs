@@ -1,0 +1,264 @@
+//! `rade bench messaging`: rade's message transport against raw actix, side by side in one
+//! run.
+//!
+//! * Throughput: N messages from one sender to one receiver on the same arbiter. The
+//!   baseline sends the very same pre-built `AclMessage` values with `do_send` between two
+//!   plain actors, so the two runs differ only by rade's transport (directory lookup,
+//!   name qualification, counters, protocol dispatch), not by message size.
+//! * Latency: sequential FIPA Request round trips (request → inform) between two agents,
+//!   each driven by the full protocol machines on both sides.
+//! * Scale: A agents with M messages routed before any is handled (all in flight at once);
+//!   every one must arrive.
+
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+use actix::prelude::*;
+use rade_acl::{AclMessage, Performative, Protocol};
+use rade_runtime::{Agent, AgentContext, InitiatorHandler, Platform, PlatformConfig, Reply, ResponderHandler};
+use tokio::sync::oneshot;
+
+/// The message every throughput run sends (about the size of a small delegation reply).
+pub fn sample_message() -> AclMessage {
+    AclMessage::new(Performative::Inform)
+        .with_sender("sender@bench")
+        .with_receiver("receiver@bench")
+        .with_content("((done (action (agent-identifier :name receiver@bench) (scan area-1))))")
+        .with_language("fipa-sl0")
+        .with_ontology("delegation")
+        .with_conversation_id("C1-sender")
+}
+
+#[derive(Message)]
+#[rtype(result = "()")]
+struct Raw(#[allow(dead_code)] AclMessage);
+
+struct RawReceiver {
+    left: usize,
+    done: Option<oneshot::Sender<()>>,
+}
+impl Actor for RawReceiver {
+    type Context = Context<Self>;
+    fn started(&mut self, ctx: &mut Context<Self>) {
+        ctx.set_mailbox_capacity(0);
+    }
+}
+impl Handler<Raw> for RawReceiver {
+    type Result = ();
+    fn handle(&mut self, _m: Raw, _: &mut Context<Self>) {
+        self.left -= 1;
+        if self.left == 0 {
+            if let Some(d) = self.done.take() {
+                let _ = d.send(());
+            }
+        }
+    }
+}
+
+#[derive(Message)]
+#[rtype(result = "()")]
+struct Go(Vec<AclMessage>, Addr<RawReceiver>);
+
+struct RawSender;
+impl Actor for RawSender {
+    type Context = Context<Self>;
+}
+impl Handler<Go> for RawSender {
+    type Result = ();
+    fn handle(&mut self, Go(msgs, to): Go, _: &mut Context<Self>) {
+        for m in msgs {
+            to.do_send(Raw(m));
+        }
+    }
+}
+
+/// Messages per second with raw actix `do_send`.
+pub async fn raw_actix(n: usize) -> f64 {
+    let msgs = vec![sample_message(); n];
+    let (tx, rx) = oneshot::channel();
+    let recv = RawReceiver { left: n, done: Some(tx) }.start();
+    let send = RawSender.start();
+    let t = Instant::now();
+    send.do_send(Go(msgs, recv));
+    let _ = rx.await;
+    n as f64 / t.elapsed().as_secs_f64()
+}
+
+struct Counter {
+    left: usize,
+    done: Option<oneshot::Sender<()>>,
+}
+impl Agent for Counter {
+    fn handle_message(&mut self, _m: AclMessage, _: &mut AgentContext<Self>) {
+        self.left -= 1;
+        if self.left == 0 {
+            if let Some(d) = self.done.take() {
+                let _ = d.send(());
+            }
+        }
+    }
+}
+
+struct Blaster {
+    msgs: Vec<AclMessage>,
+}
+impl Agent for Blaster {
+    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
+        ctx.schedule(Duration::ZERO, 0);
+    }
+    fn handle_timer(&mut self, _: u64, ctx: &mut AgentContext<Self>) {
+        for m in std::mem::take(&mut self.msgs) {
+            ctx.send(m);
+        }
+    }
+    fn handle_message(&mut self, _m: AclMessage, _: &mut AgentContext<Self>) {}
+}
+
+/// Messages per second between two rade agents through the transport.
+pub async fn rade_transport(n: usize) -> anyhow::Result<f64> {
+    let p = Platform::start(PlatformConfig::named("bench"));
+    let msgs = vec![sample_message(); n];
+    let (tx, rx) = oneshot::channel();
+    p.spawn("receiver", Counter { left: n, done: Some(tx) })?;
+    let t = Instant::now();
+    p.spawn("sender", Blaster { msgs })?;
+    rx.await?;
+    let rate = n as f64 / t.elapsed().as_secs_f64();
+    anyhow::ensure!(p.stats().lost.load(Ordering::Relaxed) == 0, "messages were lost");
+    p.shutdown();
+    Ok(rate)
+}
+
+struct Server;
+struct ServerRequests;
+impl Agent for Server {
+    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
+        ctx.register_responder(Protocol::Request, ServerRequests);
+    }
+    fn handle_message(&mut self, _m: AclMessage, _: &mut AgentContext<Self>) {}
+}
+impl ResponderHandler<Server> for ServerRequests {
+    fn prepare_response(&mut self, _: &mut Server, _: &AclMessage, _: &mut AgentContext<Server>) -> Reply {
+        Reply::Inform("((done ping))".into())
+    }
+}
+
+struct Pinger {
+    left: usize,
+    started: Instant,
+    samples: Vec<Duration>,
+    done: Option<oneshot::Sender<Vec<Duration>>>,
+}
+struct PingEvents;
+impl Pinger {
+    fn ping(&mut self, ctx: &mut AgentContext<Self>) {
+        self.started = Instant::now();
+        let m = AclMessage::new(Performative::Request).with_receiver("server").with_content("((action ping))");
+        if let Err(e) = ctx.initiate(Protocol::Request, m, PingEvents) {
+            tracing::error!("ping: {e}");
+        }
+    }
+}
+impl Agent for Pinger {
+    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
+        self.ping(ctx);
+    }
+    fn handle_message(&mut self, _m: AclMessage, _: &mut AgentContext<Self>) {}
+}
+impl InitiatorHandler<Pinger> for PingEvents {
+    fn handle_finished(&mut self, p: &mut Pinger, ctx: &mut AgentContext<Pinger>) {
+        p.samples.push(p.started.elapsed());
+        p.left -= 1;
+        if p.left == 0 {
+            if let Some(d) = p.done.take() {
+                let _ = d.send(std::mem::take(&mut p.samples));
+            }
+        } else {
+            p.ping(ctx);
+        }
+    }
+}
+
+/// Round-trip times of `n` sequential FIPA Requests.
+pub async fn request_round_trips(n: usize) -> anyhow::Result<Vec<Duration>> {
+    let p = Platform::start(PlatformConfig::named("rtt"));
+    p.spawn("server", Server)?;
+    let (tx, rx) = oneshot::channel();
+    p.spawn("pinger", Pinger { left: n, started: Instant::now(), samples: Vec::with_capacity(n), done: Some(tx) })?;
+    let mut s = rx.await?;
+    s.sort();
+    p.shutdown();
+    Ok(s)
+}
+
+/// Routes `messages` spread over `agents` receivers before any is handled; returns the
+/// seconds until all arrived and how many were delivered.
+pub async fn in_flight(agents: usize, messages: usize) -> anyhow::Result<(f64, u64)> {
+    let p = Platform::start(PlatformConfig::named("scale"));
+    let per = messages / agents;
+    let mut waits = Vec::with_capacity(agents);
+    for i in 0..agents {
+        let (tx, rx) = oneshot::channel();
+        p.spawn(&format!("a{i}"), Counter { left: per, done: Some(tx) })?;
+        waits.push(rx);
+    }
+    let t = Instant::now();
+    for k in 0..per * agents {
+        let m = sample_message().with_sender("driver@scale");
+        let mut m = m;
+        m.receivers = vec![rade_acl::AgentId::new(format!("a{}@scale", k % agents))];
+        p.route(m);
+    }
+    for w in waits {
+        actix::clock::timeout(Duration::from_secs(60), w).await??;
+    }
+    let secs = t.elapsed().as_secs_f64();
+    let delivered = p.stats().delivered.load(Ordering::Relaxed);
+    anyhow::ensure!(p.stats().undeliverable.load(Ordering::Relaxed) == 0, "undeliverable messages");
+    p.shutdown();
+    Ok((secs, delivered))
+}
+
+fn pct(s: &[Duration], q: f64) -> Duration {
+    if s.is_empty() {
+        return Duration::ZERO;
+    }
+    s[((s.len() - 1) as f64 * q).round() as usize]
+}
+
+/// Runs the whole benchmark and returns a Markdown report.
+pub async fn messaging(messages: usize, round_trips: usize, agents: usize, in_flight_n: usize, rounds: usize) -> anyhow::Result<String> {
+    let mut raw = Vec::new();
+    let mut rade = Vec::new();
+    for _ in 0..rounds {
+        raw.push(raw_actix(messages).await);
+        rade.push(rade_transport(messages).await?);
+    }
+    raw.sort_by(f64::total_cmp);
+    rade.sort_by(f64::total_cmp);
+    let med = |v: &[f64]| v[v.len() / 2];
+    let rtt = request_round_trips(round_trips).await?;
+    let mean = rtt.iter().sum::<Duration>() / rtt.len().max(1) as u32;
+    let (secs, delivered) = in_flight(agents, in_flight_n).await?;
+    let mut out = String::new();
+    out.push_str(&format!("| measure | rade | raw actix | ratio |\n|---|---|---|---|\n"));
+    out.push_str(&format!(
+        "| throughput, {messages} msgs, median of {rounds} (msg/s) | {:.0} | {:.0} | {:.2} |\n",
+        med(&rade),
+        med(&raw),
+        med(&rade) / med(&raw)
+    ));
+    out.push_str(&format!(
+        "| FIPA Request round trip, {round_trips} sequential | mean {:.1} µs, p50 {:.1} µs, p99 {:.1} µs | | |\n",
+        mean.as_secs_f64() * 1e6,
+        pct(&rtt, 0.5).as_secs_f64() * 1e6,
+        pct(&rtt, 0.99).as_secs_f64() * 1e6
+    ));
+    out.push_str(&format!(
+        "| {agents} agents, {} msgs in flight | all delivered ({delivered}) in {:.3} s | | |\n",
+        (in_flight_n / agents) * agents,
+        secs
+    ));
+    out.push_str(&format!("\nraw rounds: {:?}\nrade rounds: {:?}\n", raw.iter().map(|x| *x as u64).collect::<Vec<_>>(), rade.iter().map(|x| *x as u64).collect::<Vec<_>>()));
+    Ok(out)
+}

@@ -1,0 +1,8 @@
+//! The `rade` command and the programs built on the whole stack: ACL tools, the trace
+//! checker, the Contract Net demonstration and the messaging benchmark.
+//!
+//! Binaries only wire the layers below together; what is reusable lives in those layers.
+//! `anyhow` is allowed here and nowhere below.
+
+pub mod bench;
+pub mod cnet;

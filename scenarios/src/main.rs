@@ -1,0 +1,133 @@
+//! The `rade` command.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use rade_acl::protocol::monitor::check_trace;
+use rade_acl::{codec, AclMessage};
+
+#[derive(Parser)]
+#[command(name = "rade", version, about = "rade: a FIPA agent platform and delegation framework")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// FIPA ACL messages in string form.
+    Acl {
+        #[command(subcommand)]
+        command: AclCommand,
+    },
+    /// Message traces.
+    Trace {
+        #[command(subcommand)]
+        command: TraceCommand,
+    },
+    /// Benchmarks.
+    Bench {
+        #[command(subcommand)]
+        command: BenchCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum AclCommand {
+    /// Print each message of FILE as one line of JSON.
+    Parse { file: PathBuf },
+    /// Print each message of FILE in canonical FIPA string form.
+    Fmt { file: PathBuf },
+}
+
+#[derive(Subcommand)]
+enum TraceCommand {
+    /// Check every conversation of FILE (messages in sending order) against its protocol.
+    Check { file: PathBuf },
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// Message transport throughput against raw actix, Request round trips, and scale.
+    Messaging {
+        #[arg(long, default_value_t = 200_000)]
+        messages: usize,
+        #[arg(long, default_value_t = 10_000)]
+        round_trips: usize,
+        #[arg(long, default_value_t = 1_000)]
+        agents: usize,
+        #[arg(long, default_value_t = 100_000)]
+        in_flight: usize,
+        #[arg(long, default_value_t = 5)]
+        rounds: usize,
+    },
+}
+
+/// Reads FILE and parses its messages; on error prints `FILE:offset: ...` and returns 2.
+fn read_messages(file: &Path) -> Result<Vec<AclMessage>, ExitCode> {
+    let text = match std::fs::read_to_string(file) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("{}: cannot read: {e}", file.display());
+            return Err(ExitCode::from(2));
+        }
+    };
+    codec::parse_messages(&text).map_err(|e| {
+        eprintln!("{}:{}: expected {}, found {}", file.display(), e.offset, e.expected, e.found);
+        ExitCode::from(2)
+    })
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Acl { command: AclCommand::Parse { file } } => match read_messages(&file) {
+            Ok(ms) => {
+                for m in ms {
+                    println!("{}", m.to_json());
+                }
+                ExitCode::SUCCESS
+            }
+            Err(c) => c,
+        },
+        Command::Acl { command: AclCommand::Fmt { file } } => match read_messages(&file) {
+            Ok(ms) => {
+                for m in ms {
+                    println!("{}", m.to_fipa_string_pretty());
+                }
+                ExitCode::SUCCESS
+            }
+            Err(c) => c,
+        },
+        Command::Trace { command: TraceCommand::Check { file } } => match read_messages(&file) {
+            Ok(ms) => {
+                let reports = check_trace(&ms);
+                let mut ok = true;
+                for r in &reports {
+                    ok &= r.is_ok();
+                    println!("{r}");
+                }
+                if ok {
+                    ExitCode::SUCCESS
+                } else {
+                    ExitCode::FAILURE
+                }
+            }
+            Err(c) => c,
+        },
+        Command::Bench { command: BenchCommand::Messaging { messages, round_trips, agents, in_flight, rounds } } => {
+            let sys = actix::System::new();
+            match sys.block_on(rade::bench::messaging(messages, round_trips, agents.max(1), in_flight, rounds.max(1))) {
+                Ok(report) => {
+                    println!("{report}");
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("bench failed: {e:#}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+    }
+}
