@@ -1,0 +1,58 @@
+//! Tidy checks of the workspace itself: every Rust file opens with a `//!` doc, and the
+//! crate graph keeps its layers (dependencies point down, `acl` knows nothing of actix).
+
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    let Ok(rd) = std::fs::read_dir(dir) else { return };
+    for e in rd.flatten() {
+        let p = e.path();
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        if name == "target" || name.starts_with('.') {
+            continue;
+        }
+        if p.is_dir() {
+            rust_files(&p, out);
+        } else if name.ends_with(".rs") {
+            out.push(p);
+        }
+    }
+}
+
+#[test]
+fn every_rust_file_opens_with_a_module_doc() {
+    let mut files = Vec::new();
+    for c in ["acl", "runtime", "df", "scenarios", "tests", "fuzz"] {
+        rust_files(&root().join(c), &mut files);
+    }
+    assert!(files.len() > 20);
+    let missing: Vec<_> = files
+        .iter()
+        .filter(|f| !std::fs::read_to_string(f).unwrap_or_default().trim_start().starts_with("//!"))
+        .collect();
+    assert!(missing.is_empty(), "files without a //! doc: {missing:?}");
+}
+
+fn deps(krate: &str) -> String {
+    let toml = std::fs::read_to_string(root().join(krate).join("Cargo.toml")).expect("Cargo.toml");
+    let start = toml.find("[dependencies]").map(|i| i + 14).unwrap_or(toml.len());
+    let rest = &toml[start..];
+    rest[..rest.find("\n[").unwrap_or(rest.len())].to_string()
+}
+
+#[test]
+fn layers_point_down() {
+    let acl = deps("acl");
+    for forbidden in ["actix", "tokio", "rade-runtime", "rade-df"] {
+        assert!(!acl.contains(forbidden), "acl must not depend on {forbidden}");
+    }
+    let runtime = deps("runtime");
+    assert!(!runtime.contains("rade-df"), "runtime must not know the DF");
+    for lib in ["acl", "runtime", "df"] {
+        assert!(!deps(lib).contains("anyhow"), "{lib}: anyhow only in scenarios and tests");
+    }
+}
