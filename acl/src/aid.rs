@@ -23,7 +23,11 @@ pub struct AgentId {
     pub addresses: Vec<String>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub resolvers: Vec<AgentId>,
-    #[serde(default, skip_serializing_if = "Vec::is_empty", rename = "user-defined")]
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        rename = "user-defined"
+    )]
     pub user_params: Vec<UserParam>,
 }
 

@@ -302,17 +302,13 @@ impl<'a> Parser<'a> {
                             aid.name = n;
                             Ok(aid)
                         }
-                        None => Err(self.error_at(
-                            close,
-                            "`:name` in agent-identifier",
-                            "`)`".into(),
-                        )),
+                        None => {
+                            Err(self.error_at(close, "`:name` in agent-identifier", "`)`".into()))
+                        }
                     };
                 }
                 Some(b':') => {}
-                _ => {
-                    return Err(self.error("`:name`, `:addresses`, `:resolvers`, `:X-...` or `)`"))
-                }
+                _ => return Err(self.error("`:name`, `:addresses`, `:resolvers`, `:X-...` or `)`")),
             }
             let pstart = self.pos;
             let pname = self.token();
@@ -717,7 +713,10 @@ mod tests {
         );
         assert_eq!(m.user_param("trace-id"), Some(&Expr::word("abc-1")));
         assert_eq!(parse_message(&m.to_fipa_string()).expect("reparses"), m);
-        assert_eq!(parse_message(&m.to_fipa_string_pretty()).expect("reparses"), m);
+        assert_eq!(
+            parse_message(&m.to_fipa_string_pretty()).expect("reparses"),
+            m
+        );
     }
 
     #[test]
@@ -779,10 +778,22 @@ mod tests {
             ("(informx)", 1, "a performative"),
             ("(inform :sender)", 15, "`(agent-identifier`"),
             ("(inform :bogus 1)", 8, "a message parameter"),
-            ("(inform :content \"abc", 21, "closing the string opened at offset 17"),
+            (
+                "(inform :content \"abc",
+                21,
+                "closing the string opened at offset 17",
+            ),
             ("(inform :reply-by tomorrow)", 18, "a DateTime"),
-            ("(inform :receiver (set (agent-identifier :addresses (sequence a))))", 64, "`:name`"),
-            ("(inform :content a :content b)", 19, "each parameter at most once"),
+            (
+                "(inform :receiver (set (agent-identifier :addresses (sequence a))))",
+                64,
+                "`:name`",
+            ),
+            (
+                "(inform :content a :content b)",
+                19,
+                "each parameter at most once",
+            ),
             ("(inform :content x", 18, "a `:parameter` or `)`"),
             ("(inform) junk", 9, "end of input"),
         ];

@@ -44,7 +44,9 @@ pub fn aid_expr(aid: &AgentId) -> Expr {
 
 /// Reads an agent identifier expression.
 pub fn aid_from_expr(e: &Expr) -> Result<AgentId, ContentError> {
-    let f = e.frame().ok_or(ContentError::Missing("(agent-identifier ...)"))?;
+    let f = e
+        .frame()
+        .ok_or(ContentError::Missing("(agent-identifier ...)"))?;
     if !f.is("agent-identifier") {
         return Err(ContentError::Unexpected {
             expected: "agent-identifier".into(),
@@ -130,8 +132,9 @@ mod tests {
     #[test]
     fn action_round_trip() {
         let df = AgentId::new("df@p");
-        let act = Expr::parse("(search (df-agent-description) (search-constraints :max-results -1))")
-            .expect("expr");
+        let act =
+            Expr::parse("(search (df-agent-description) (search-constraints :max-results -1))")
+                .expect("expr");
         let c = content_of([action(&df, act.clone())]);
         let ts = terms(&c).expect("terms");
         let (actor, got) = read_action(&ts[0]).expect("action");

@@ -40,7 +40,11 @@ pub struct AclMessage {
     pub in_reply_to: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reply_by: Option<AclDateTime>,
-    #[serde(default, skip_serializing_if = "Vec::is_empty", rename = "user-defined")]
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        rename = "user-defined"
+    )]
     pub user_params: Vec<UserParam>,
 }
 

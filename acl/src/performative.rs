@@ -124,10 +124,7 @@ mod tests {
     fn names_round_trip_and_are_case_insensitive() {
         for p in Performative::ALL {
             assert_eq!(Performative::from_name(p.as_str()), Some(p));
-            assert_eq!(
-                Performative::from_name(&p.as_str().to_uppercase()),
-                Some(p)
-            );
+            assert_eq!(Performative::from_name(&p.as_str().to_uppercase()), Some(p));
         }
         assert_eq!(Performative::from_name("inform-all"), None);
     }

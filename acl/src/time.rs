@@ -286,7 +286,10 @@ mod tests {
     #[test]
     fn missing_millis_is_accepted_and_garbage_is_not() {
         assert!(AclDateTime::parse("20250101T120000").is_some());
-        assert!(AclDateTime::parse("20251301T120000000").is_none(), "month 13");
+        assert!(
+            AclDateTime::parse("20251301T120000000").is_none(),
+            "month 13"
+        );
         assert!(AclDateTime::parse("2025010T120000000").is_none());
         assert!(AclDateTime::parse("+00000000T000030000Z").is_none());
         assert!(AclDateTime::parse("").is_none());

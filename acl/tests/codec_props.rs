@@ -16,17 +16,40 @@ fn text() -> impl Strategy<Value = String> {
 
 fn datetime() -> impl Strategy<Value = AclDateTime> {
     prop_oneof![
-        (0i64..4_000_000_000_000, prop_oneof![Just(None), Just(Some('Z')), Just(Some('B'))])
+        (
+            0i64..4_000_000_000_000,
+            prop_oneof![Just(None), Just(Some('Z')), Just(Some('B'))]
+        )
             .prop_map(|(ms, d)| {
                 let at = chrono::DateTime::from_timestamp_millis(ms)
                     .expect("in range")
                     .naive_utc();
                 AclDateTime::Absolute { at, designator: d }
             }),
-        (any::<bool>(), 0u16..9999, 0u8..99, 0u8..99, 0u8..99, 0u8..99, 0u8..99, 0u16..999)
-            .prop_map(|(negative, years, months, days, hours, minutes, seconds, millis)| {
-                AclDateTime::Relative { negative, years, months, days, hours, minutes, seconds, millis }
-            }),
+        (
+            any::<bool>(),
+            0u16..9999,
+            0u8..99,
+            0u8..99,
+            0u8..99,
+            0u8..99,
+            0u8..99,
+            0u16..999
+        )
+            .prop_map(
+                |(negative, years, months, days, hours, minutes, seconds, millis)| {
+                    AclDateTime::Relative {
+                        negative,
+                        years,
+                        months,
+                        days,
+                        hours,
+                        minutes,
+                        seconds,
+                        millis,
+                    }
+                }
+            ),
     ]
 }
 
@@ -38,7 +61,9 @@ fn expr() -> impl Strategy<Value = Expr> {
         (-1e6f64..1e6).prop_map(|f| Expr::Num(format!("{f:e}"))),
         datetime().prop_map(Expr::DateTime),
     ];
-    leaf.prop_recursive(3, 16, 4, |inner| prop::collection::vec(inner, 0..4).prop_map(Expr::List))
+    leaf.prop_recursive(3, 16, 4, |inner| {
+        prop::collection::vec(inner, 0..4).prop_map(Expr::List)
+    })
 }
 
 fn user_params() -> impl Strategy<Value = Vec<UserParam>> {
@@ -55,8 +80,17 @@ fn user_params() -> impl Strategy<Value = Vec<UserParam>> {
 }
 
 fn base_aid() -> impl Strategy<Value = AgentId> {
-    (text().prop_filter("names are not empty", |s| !s.is_empty()), prop::collection::vec(text(), 0..2), user_params())
-        .prop_map(|(name, addresses, user_params)| AgentId { name, addresses, resolvers: vec![], user_params })
+    (
+        text().prop_filter("names are not empty", |s| !s.is_empty()),
+        prop::collection::vec(text(), 0..2),
+        user_params(),
+    )
+        .prop_map(|(name, addresses, user_params)| AgentId {
+            name,
+            addresses,
+            resolvers: vec![],
+            user_params,
+        })
 }
 
 fn aid() -> impl Strategy<Value = AgentId> {
@@ -90,7 +124,15 @@ fn message() -> impl Strategy<Value = AclMessage> {
         .prop_map(
             |(
                 (performative, sender, receivers, reply_to, content, language, encoding),
-                (ontology, protocol, conversation_id, reply_with, in_reply_to, reply_by, user_params),
+                (
+                    ontology,
+                    protocol,
+                    conversation_id,
+                    reply_with,
+                    in_reply_to,
+                    reply_by,
+                    user_params,
+                ),
             )| AclMessage {
                 performative,
                 sender,

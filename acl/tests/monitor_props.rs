@@ -34,8 +34,14 @@ fn base_scripts(proto: Protocol) -> Vec<(Vec<(Party, P)>, bool)> {
             (vec![(R, P::Refuse)], true),
             (vec![(R, P::Failure)], true),
             (vec![(R, P::Propose), (I, P::RejectProposal)], true),
-            (vec![(R, P::Propose), (I, P::AcceptProposal), (R, P::Inform)], true),
-            (vec![(R, P::Propose), (I, P::AcceptProposal), (R, P::Failure)], true),
+            (
+                vec![(R, P::Propose), (I, P::AcceptProposal), (R, P::Inform)],
+                true,
+            ),
+            (
+                vec![(R, P::Propose), (I, P::AcceptProposal), (R, P::Failure)],
+                true,
+            ),
         ],
         Protocol::Subscribe => {
             let mut v = vec![(vec![(R, P::Refuse)], true), (vec![(R, P::Failure)], true)];
@@ -125,7 +131,10 @@ fn norm(proto: Protocol, toks: &[Tok]) -> Vec<Tok> {
 
 fn legal_prefix(proto: Protocol, toks: &[Tok]) -> bool {
     let toks = norm(proto, toks);
-    all_scripts(proto).iter().map(|s| norm(proto, s)).any(|s| s.len() >= toks.len() && s[..toks.len()] == *toks)
+    all_scripts(proto)
+        .iter()
+        .map(|s| norm(proto, s))
+        .any(|s| s.len() >= toks.len() && s[..toks.len()] == *toks)
 }
 
 #[derive(Debug, Clone)]
@@ -138,8 +147,15 @@ struct Conv {
 fn conv() -> impl Strategy<Value = Conv> {
     prop::sample::select(Protocol::ALL.to_vec()).prop_flat_map(|proto| {
         let scripts = all_scripts(proto);
-        (prop::sample::select(scripts), prop::sample::select(proto.initiating().to_vec()))
-            .prop_map(move |(script, opening)| Conv { proto, opening, script })
+        (
+            prop::sample::select(scripts),
+            prop::sample::select(proto.initiating().to_vec()),
+        )
+            .prop_map(move |(script, opening)| Conv {
+                proto,
+                opening,
+                script,
+            })
     })
 }
 
@@ -175,9 +191,15 @@ fn messages(k: usize, c: &Conv) -> Vec<AclMessage> {
             }
             Party::Responder => {
                 let rw = format!("{cid}.r{}", n + 1);
-                let irt = if *answers_cancel { cancel_rw.clone().unwrap_or_default() } else { last_i.clone() };
+                let irt = if *answers_cancel {
+                    cancel_rw.clone().unwrap_or_default()
+                } else {
+                    last_i.clone()
+                };
                 last_r = Some(rw.clone());
-                base(*p, &res, &ini).with_reply_with(rw).with_in_reply_to(irt)
+                base(*p, &res, &ini)
+                    .with_reply_with(rw)
+                    .with_in_reply_to(irt)
             }
         };
         out.push(m);
@@ -203,10 +225,13 @@ fn interleave(convs: &[Vec<AclMessage>], picks: &[usize]) -> Vec<(usize, usize, 
 }
 
 fn violation_index(trace: &[AclMessage], cid: &str) -> Option<usize> {
-    check_trace(trace).into_iter().find(|r| r.conversation_id == cid).and_then(|r| match r.verdict {
-        Verdict::Violation { index, .. } => Some(index),
-        _ => None,
-    })
+    check_trace(trace)
+        .into_iter()
+        .find(|r| r.conversation_id == cid)
+        .and_then(|r| match r.verdict {
+            Verdict::Violation { index, .. } => Some(index),
+            _ => None,
+        })
 }
 
 fn tokens_of(c: &Conv) -> Vec<Tok> {

@@ -58,7 +58,9 @@ fn perfs(events: &[InitiatorEvent]) -> Vec<String> {
         .iter()
         .map(|e| match e {
             InitiatorEvent::Message(m) => m.performative.to_string(),
-            InitiatorEvent::CancelAnswered { cancelled, .. } => format!("cancel-answered:{cancelled}"),
+            InitiatorEvent::CancelAnswered { cancelled, .. } => {
+                format!("cancel-answered:{cancelled}")
+            }
             InitiatorEvent::Undeliverable { responder, .. } => format!("undeliverable:{responder}"),
             InitiatorEvent::TimedOut { responder, .. } => format!("timeout:{responder}"),
             InitiatorEvent::AllResponses => "all-responses".into(),
@@ -80,11 +82,18 @@ fn request_happy_path_with_agree() {
     let agree = as_from(r.reply(P::Agree, None, at(1)).expect("agree"), "b");
     let ev = ini.handle(&agree, at(2)).expect("agree ok");
     assert_eq!(perfs(&ev), ["agree", "all-responses"]);
-    let inform = as_from(r.reply(P::Inform, Some("((done (act)))".into()), at(3)).expect("inform"), "b");
+    let inform = as_from(
+        r.reply(P::Inform, Some("((done (act)))".into()), at(3))
+            .expect("inform"),
+        "b",
+    );
     let ev = ini.handle(&inform, at(4)).expect("inform ok");
     assert_eq!(perfs(&ev), ["inform", "finished"]);
     assert!(r.is_done() && ini.is_done());
-    assert_eq!(inform.in_reply_to, trace[0].reply_with, "the reply answers the request");
+    assert_eq!(
+        inform.in_reply_to, trace[0].reply_with,
+        "the reply answers the request"
+    );
     trace.extend([agree, inform]);
     assert_trace_conforms(&trace);
 }
@@ -109,20 +118,43 @@ fn request_result_without_agree_and_every_negative_answer() {
 fn request_out_of_sequence_names_the_expected_performatives() {
     let (mut ini, mut rs, _) = start(Protocol::Request, P::Request, &["b"]);
     // The responder machine refuses to build an illegal message...
-    let err = rs[0].reply(P::Propose, None, at(1)).expect_err("propose is not allowed");
-    assert!(matches!(err, ProtocolError::UnexpectedPerformative { got: P::Propose, .. }));
-    assert!(err.to_string().contains("expected agree, failure, inform, not-understood, refuse"), "{err}");
+    let err = rs[0]
+        .reply(P::Propose, None, at(1))
+        .expect_err("propose is not allowed");
+    assert!(matches!(
+        err,
+        ProtocolError::UnexpectedPerformative {
+            got: P::Propose,
+            ..
+        }
+    ));
+    assert!(
+        err.to_string()
+            .contains("expected agree, failure, inform, not-understood, refuse"),
+        "{err}"
+    );
     // ...and the initiator rejects one that arrives anyway, without changing state.
     let bogus = as_from(AclMessage::new(P::Propose).with_conversation_id("c1"), "b");
     let err = ini.handle(&bogus, at(1)).expect_err("out of sequence");
-    assert!(matches!(err, ProtocolError::UnexpectedPerformative { .. }), "{err}");
-    assert_eq!(ini.session_state("b"), Some(&SessionState::AwaitingResponse));
+    assert!(
+        matches!(err, ProtocolError::UnexpectedPerformative { .. }),
+        "{err}"
+    );
+    assert_eq!(
+        ini.session_state("b"),
+        Some(&SessionState::AwaitingResponse)
+    );
     let agree = as_from(rs[0].reply(P::Agree, None, at(1)).expect("agree"), "b");
     ini.handle(&agree, at(2)).expect("agree");
     let again = as_from(AclMessage::new(P::Agree).with_conversation_id("c1"), "b");
     match ini.handle(&again, at(3)).expect_err("second agree") {
-        ProtocolError::UnexpectedPerformative { expected, state, .. } => {
-            assert_eq!(expected, Performatives(vec![P::Failure, P::Inform, P::NotUnderstood]));
+        ProtocolError::UnexpectedPerformative {
+            expected, state, ..
+        } => {
+            assert_eq!(
+                expected,
+                Performatives(vec![P::Failure, P::Inform, P::NotUnderstood])
+            );
             assert_eq!(state, "awaiting-result");
         }
         e => panic!("wrong error {e}"),
@@ -132,15 +164,29 @@ fn request_out_of_sequence_names_the_expected_performatives() {
 #[test]
 fn request_strangers_wrong_conversations_and_wrong_in_reply_to_are_errors() {
     let (mut ini, _, _) = start(Protocol::Request, P::Request, &["b"]);
-    let stranger = as_from(AclMessage::new(P::Agree).with_conversation_id("c1"), "mallory");
-    assert!(matches!(ini.handle(&stranger, at(1)), Err(ProtocolError::NotAParty { .. })));
+    let stranger = as_from(
+        AclMessage::new(P::Agree).with_conversation_id("c1"),
+        "mallory",
+    );
+    assert!(matches!(
+        ini.handle(&stranger, at(1)),
+        Err(ProtocolError::NotAParty { .. })
+    ));
     let other = as_from(AclMessage::new(P::Agree).with_conversation_id("c2"), "b");
-    assert!(matches!(ini.handle(&other, at(1)), Err(ProtocolError::WrongConversation { .. })));
+    assert!(matches!(
+        ini.handle(&other, at(1)),
+        Err(ProtocolError::WrongConversation { .. })
+    ));
     let wrong = as_from(
-        AclMessage::new(P::Agree).with_conversation_id("c1").with_in_reply_to("nope"),
+        AclMessage::new(P::Agree)
+            .with_conversation_id("c1")
+            .with_in_reply_to("nope"),
         "b",
     );
-    assert!(matches!(ini.handle(&wrong, at(1)), Err(ProtocolError::InReplyToMismatch { .. })));
+    assert!(matches!(
+        ini.handle(&wrong, at(1)),
+        Err(ProtocolError::InReplyToMismatch { .. })
+    ));
 }
 
 #[test]
@@ -151,7 +197,10 @@ fn request_times_out_waiting_for_the_response_and_rejects_late_answers() {
     let ev = ini.poll(at(100));
     assert_eq!(perfs(&ev), ["timeout:b", "all-responses", "finished"]);
     let late = as_from(rs[0].reply(P::Agree, None, at(150)).expect("agree"), "b");
-    assert!(matches!(ini.handle(&late, at(150)), Err(ProtocolError::Late { .. })));
+    assert!(matches!(
+        ini.handle(&late, at(150)),
+        Err(ProtocolError::Late { .. })
+    ));
 }
 
 #[test]
@@ -165,7 +214,10 @@ fn request_times_out_waiting_for_the_result_after_agree() {
     assert_eq!(perfs(&ev), ["timeout:b", "finished"]);
     match &ev[0] {
         InitiatorEvent::TimedOut { expected, .. } => {
-            assert_eq!(expected, &Performatives(vec![P::Failure, P::Inform, P::NotUnderstood]))
+            assert_eq!(
+                expected,
+                &Performatives(vec![P::Failure, P::Inform, P::NotUnderstood])
+            )
         }
         e => panic!("{e:?}"),
     }
@@ -177,8 +229,16 @@ fn request_cancel_both_answers() {
         let (mut ini, mut rs, mut trace) = start(Protocol::Request, P::Request, &["b"]);
         let agree = as_from(rs[0].reply(P::Agree, None, at(1)).expect("agree"), "b");
         ini.handle(&agree, at(1)).expect("agree");
-        let cancel = as_from(ini.cancel(None, Some("(act)".into()), at(2)).expect("cancel").remove(0), "init");
-        match rs[0].handle(&cancel, at(3)).expect("cancel reaches responder") {
+        let cancel = as_from(
+            ini.cancel(None, Some("(act)".into()), at(2))
+                .expect("cancel")
+                .remove(0),
+            "init",
+        );
+        match rs[0]
+            .handle(&cancel, at(3))
+            .expect("cancel reaches responder")
+        {
             ResponderEvent::CancelRequested(_) => {}
             e => panic!("{e:?}"),
         }
@@ -187,7 +247,13 @@ fn request_cancel_both_answers() {
         let ans = as_from(rs[0].reply(answer, None, at(4)).expect("answer"), "b");
         assert_eq!(ans.in_reply_to, cancel.reply_with);
         let ev = ini.handle(&ans, at(5)).expect("answer");
-        assert_eq!(perfs(&ev), [format!("cancel-answered:{cancelled}"), "finished".to_string()]);
+        assert_eq!(
+            perfs(&ev),
+            [
+                format!("cancel-answered:{cancelled}"),
+                "finished".to_string()
+            ]
+        );
         trace.extend([agree, cancel, ans]);
         assert_trace_conforms(&trace);
     }
@@ -197,7 +263,10 @@ fn request_cancel_both_answers() {
 fn cancel_that_is_never_answered_times_out() {
     let (mut ini, _, _) = start(Protocol::Request, P::Request, &["b"]);
     ini.cancel(Some("b"), None, at(1)).expect("cancel");
-    assert_eq!(perfs(&ini.poll(at(51))), ["timeout:b", "all-responses", "finished"]);
+    assert_eq!(
+        perfs(&ini.poll(at(51))),
+        ["timeout:b", "all-responses", "finished"]
+    );
 }
 
 #[test]
@@ -209,12 +278,17 @@ fn ams_delivery_failure_ends_the_session() {
         .with_content("agent not found")
         .with_user_param(UNDELIVERABLE_PARAM, Expr::word("ghost"));
     let ev = ini.handle(&fail, at(1)).expect("handled");
-    assert_eq!(perfs(&ev), ["undeliverable:ghost", "all-responses", "finished"]);
+    assert_eq!(
+        perfs(&ev),
+        ["undeliverable:ghost", "all-responses", "finished"]
+    );
 }
 
 #[test]
 fn responder_rejects_bad_openings() {
-    let no_proto = AclMessage::new(P::Request).with_sender("a").with_conversation_id("c");
+    let no_proto = AclMessage::new(P::Request)
+        .with_sender("a")
+        .with_conversation_id("c");
     assert!(matches!(
         Responder::new(&no_proto, T0, timeouts()),
         Err(ProtocolError::UnknownProtocol { .. })
@@ -224,13 +298,20 @@ fn responder_rejects_bad_openings() {
         Responder::new(&wrong, T0, timeouts()),
         Err(ProtocolError::NotInitiating { .. })
     ));
-    let no_conv = AclMessage::new(P::Request).with_sender("a").with_protocol("fipa-request");
+    let no_conv = AclMessage::new(P::Request)
+        .with_sender("a")
+        .with_protocol("fipa-request");
     assert!(matches!(
         Responder::new(&no_conv, T0, timeouts()),
         Err(ProtocolError::MissingConversationId { .. })
     ));
     assert!(matches!(
-        Initiator::start(Protocol::Request, AclMessage::new(P::Request), T0, timeouts()),
+        Initiator::start(
+            Protocol::Request,
+            AclMessage::new(P::Request),
+            T0,
+            timeouts()
+        ),
         Err(ProtocolError::NoReceivers { .. })
     ));
 }
@@ -249,8 +330,16 @@ fn responder_cannot_speak_after_the_end() {
 fn query_if_and_query_ref() {
     for p in [P::QueryIf, P::QueryRef] {
         let (mut ini, mut rs, mut trace) = start(Protocol::Query, p, &["b"]);
-        let inform = as_from(rs[0].reply(P::Inform, Some("((= (iota ?x (p ?x)) 3))".into()), at(1)).expect("inform"), "b");
-        assert_eq!(perfs(&ini.handle(&inform, at(1)).expect("ok")), ["inform", "all-responses", "finished"]);
+        let inform = as_from(
+            rs[0]
+                .reply(P::Inform, Some("((= (iota ?x (p ?x)) 3))".into()), at(1))
+                .expect("inform"),
+            "b",
+        );
+        assert_eq!(
+            perfs(&ini.handle(&inform, at(1)).expect("ok")),
+            ["inform", "all-responses", "finished"]
+        );
         trace.push(inform);
         assert_trace_conforms(&trace);
     }
@@ -266,7 +355,10 @@ fn request_when_agrees_then_informs() {
     let agree = as_from(rs[0].reply(P::Agree, None, at(1)).expect("agree"), "b");
     ini.handle(&agree, at(1)).expect("agree");
     let inform = as_from(rs[0].reply(P::Inform, None, at(2)).expect("inform"), "b");
-    assert_eq!(perfs(&ini.handle(&inform, at(2)).expect("inform")), ["inform", "finished"]);
+    assert_eq!(
+        perfs(&ini.handle(&inform, at(2)).expect("inform")),
+        ["inform", "finished"]
+    );
 }
 
 /// The mixed flow of JADE's contract-net test: five responders, of which one refuses, one
@@ -275,7 +367,10 @@ fn request_when_agrees_then_informs() {
 fn contract_net_mixed_flow() {
     let names = ["win", "lose", "refuser", "confused", "silent", "late"];
     let (mut ini, mut rs, mut trace) = start(Protocol::ContractNet, P::Cfp, &names);
-    assert!(trace.iter().all(|m| m.reply_by.is_some()), "cfps carry the proposal deadline");
+    assert!(
+        trace.iter().all(|m| m.reply_by.is_some()),
+        "cfps carry the proposal deadline"
+    );
     let mut all = Vec::new();
     for (i, (p, content)) in [
         (P::Propose, "(price 5)"),
@@ -286,7 +381,12 @@ fn contract_net_mixed_flow() {
     .into_iter()
     .enumerate()
     {
-        let m = as_from(rs[i].reply(p, Some(content.into()), at(10)).expect("answer"), names[i]);
+        let m = as_from(
+            rs[i]
+                .reply(p, Some(content.into()), at(10))
+                .expect("answer"),
+            names[i],
+        );
         all.extend(ini.handle(&m, at(10 + i as u64)).expect("accepted"));
         trace.push(m);
     }
@@ -297,9 +397,20 @@ fn contract_net_mixed_flow() {
     ));
     assert_eq!(ini.proposals().len(), 2);
     let ev = ini.poll(at(100));
-    assert_eq!(perfs(&ev), ["timeout:silent", "timeout:late", "all-responses"]);
-    let late = as_from(rs[5].reply(P::Propose, Some("(price 1)".into()), at(101)).expect("p"), "late");
-    assert!(matches!(ini.handle(&late, at(101)), Err(ProtocolError::Late { .. })));
+    assert_eq!(
+        perfs(&ev),
+        ["timeout:silent", "timeout:late", "all-responses"]
+    );
+    let late = as_from(
+        rs[5]
+            .reply(P::Propose, Some("(price 1)".into()), at(101))
+            .expect("p"),
+        "late",
+    );
+    assert!(matches!(
+        ini.handle(&late, at(101)),
+        Err(ProtocolError::Late { .. })
+    ));
     let best = ini
         .proposals()
         .into_iter()
@@ -317,11 +428,19 @@ fn contract_net_mixed_flow() {
         })
         .expect("award");
     assert_eq!(decisions.len(), 2);
-    assert!(ini.award(at(102), |_| Decision::Reject(None)).is_err(), "award only once");
+    assert!(
+        ini.award(at(102), |_| Decision::Reject(None)).is_err(),
+        "award only once"
+    );
     let decisions: Vec<_> = decisions.into_iter().map(|m| as_from(m, "init")).collect();
     for d in &decisions {
-        let i = names.iter().position(|n| d.receivers[0].name == *n).expect("receiver");
-        let ev = rs[i].handle(d, at(110)).expect("decision reaches responder");
+        let i = names
+            .iter()
+            .position(|n| d.receivers[0].name == *n)
+            .expect("receiver");
+        let ev = rs[i]
+            .handle(d, at(110))
+            .expect("decision reaches responder");
         match (d.performative, ev) {
             (P::AcceptProposal, ResponderEvent::ProposalAccepted(_)) => {}
             (P::RejectProposal, ResponderEvent::ProposalRejected(_)) => {}
@@ -329,8 +448,16 @@ fn contract_net_mixed_flow() {
         }
         trace.push(d.clone());
     }
-    let inform = as_from(rs[0].reply(P::Inform, Some("(done)".into()), at(120)).expect("inform"), "win");
-    assert_eq!(perfs(&ini.handle(&inform, at(120)).expect("inform")), ["inform", "finished"]);
+    let inform = as_from(
+        rs[0]
+            .reply(P::Inform, Some("(done)".into()), at(120))
+            .expect("inform"),
+        "win",
+    );
+    assert_eq!(
+        perfs(&ini.handle(&inform, at(120)).expect("inform")),
+        ["inform", "finished"]
+    );
     trace.push(inform);
     assert_trace_conforms(&trace);
 }
@@ -339,12 +466,21 @@ fn contract_net_mixed_flow() {
 fn contract_net_responder_times_out_waiting_for_the_decision() {
     let (_, mut rs, out) = start(Protocol::ContractNet, P::Cfp, &["b"]);
     let propose = rs[0].reply(P::Propose, None, at(1)).expect("propose");
-    assert!(propose.reply_by.is_some(), "the proposal states how long it stands");
+    assert!(
+        propose.reply_by.is_some(),
+        "the proposal states how long it stands"
+    );
     assert_eq!(rs[0].next_deadline(), Some(at(301)));
     assert!(rs[0].poll(at(300)).is_none());
-    assert!(matches!(rs[0].poll(at(301)), Some(ResponderEvent::TimedOut { .. })));
+    assert!(matches!(
+        rs[0].poll(at(301)),
+        Some(ResponderEvent::TimedOut { .. })
+    ));
     let accept = as_from(propose.reply(P::AcceptProposal), "init");
-    assert!(matches!(rs[0].handle(&accept, at(400)), Err(ProtocolError::Late { .. })));
+    assert!(matches!(
+        rs[0].handle(&accept, at(400)),
+        Err(ProtocolError::Late { .. })
+    ));
     let _ = out;
 }
 
@@ -355,11 +491,27 @@ fn contract_net_failure_after_accept_and_wrong_decisions() {
     ini.handle(&propose, at(1)).expect("propose");
     // The responder must not inform before the decision.
     assert!(rs[0].reply(P::Inform, None, at(2)).is_err());
-    let accept = as_from(ini.award(at(2), |_| Decision::Accept(None)).expect("award").remove(0), "init");
+    let accept = as_from(
+        ini.award(at(2), |_| Decision::Accept(None))
+            .expect("award")
+            .remove(0),
+        "init",
+    );
     rs[0].handle(&accept, at(3)).expect("accept");
-    let failure = as_from(rs[0].reply(P::Failure, Some("(crashed)".into()), at(4)).expect("failure"), "b");
-    assert_eq!(perfs(&ini.handle(&failure, at(5)).expect("failure")), ["failure", "finished"]);
-    assert_eq!(ini.session_state("b"), Some(&SessionState::Done(Outcome::Failed)));
+    let failure = as_from(
+        rs[0]
+            .reply(P::Failure, Some("(crashed)".into()), at(4))
+            .expect("failure"),
+        "b",
+    );
+    assert_eq!(
+        perfs(&ini.handle(&failure, at(5)).expect("failure")),
+        ["failure", "finished"]
+    );
+    assert_eq!(
+        ini.session_state("b"),
+        Some(&SessionState::Done(Outcome::Failed))
+    );
 }
 
 #[test]
@@ -369,18 +521,44 @@ fn subscribe_notifications_then_cancel_with_a_crossing_notification() {
     ini.handle(&agree, at(1)).expect("agree");
     trace.push(agree);
     for i in 0..3 {
-        let n = as_from(rs[0].reply(P::Inform, Some(format!("(n {i})")), at(2 + i)).expect("notify"), "df");
-        assert_eq!(perfs(&ini.handle(&n, at(2 + i)).expect("notify")), ["inform"]);
+        let n = as_from(
+            rs[0]
+                .reply(P::Inform, Some(format!("(n {i})")), at(2 + i))
+                .expect("notify"),
+            "df",
+        );
+        assert_eq!(
+            perfs(&ini.handle(&n, at(2 + i)).expect("notify")),
+            ["inform"]
+        );
         trace.push(n);
     }
-    assert_eq!(ini.next_deadline(), None, "a standing subscription is not a wait");
-    let cancel = as_from(ini.cancel(None, None, at(10)).expect("cancel").remove(0), "init");
+    assert_eq!(
+        ini.next_deadline(),
+        None,
+        "a standing subscription is not a wait"
+    );
+    let cancel = as_from(
+        ini.cancel(None, None, at(10)).expect("cancel").remove(0),
+        "init",
+    );
     // A notification sent before the responder saw the cancel.
-    let crossing = as_from(rs[0].reply(P::Inform, Some("(n 3)".into()), at(10)).expect("notify"), "df");
-    assert_eq!(perfs(&ini.handle(&crossing, at(11)).expect("crossing")), ["inform"]);
+    let crossing = as_from(
+        rs[0]
+            .reply(P::Inform, Some("(n 3)".into()), at(10))
+            .expect("notify"),
+        "df",
+    );
+    assert_eq!(
+        perfs(&ini.handle(&crossing, at(11)).expect("crossing")),
+        ["inform"]
+    );
     rs[0].handle(&cancel, at(12)).expect("cancel");
     let done = as_from(rs[0].reply(P::Inform, None, at(13)).expect("done"), "df");
-    assert_eq!(perfs(&ini.handle(&done, at(14)).expect("done")), ["cancel-answered:true", "finished"]);
+    assert_eq!(
+        perfs(&ini.handle(&done, at(14)).expect("done")),
+        ["cancel-answered:true", "finished"]
+    );
     trace.extend([cancel, crossing, done]);
     assert_trace_conforms(&trace);
 }
@@ -389,16 +567,29 @@ fn subscribe_notifications_then_cancel_with_a_crossing_notification() {
 fn subscribe_refused_and_failed() {
     let (mut ini, mut rs, _) = start(Protocol::Subscribe, P::Subscribe, &["df"]);
     let refuse = as_from(rs[0].reply(P::Refuse, None, at(1)).expect("refuse"), "df");
-    assert_eq!(perfs(&ini.handle(&refuse, at(1)).expect("refuse")), ["refuse", "all-responses", "finished"]);
+    assert_eq!(
+        perfs(&ini.handle(&refuse, at(1)).expect("refuse")),
+        ["refuse", "all-responses", "finished"]
+    );
     let (mut ini, mut rs, _) = start(Protocol::Subscribe, P::Subscribe, &["df"]);
-    ini.handle(&as_from(rs[0].reply(P::Agree, None, at(1)).expect("agree"), "df"), at(1)).expect("agree");
+    ini.handle(
+        &as_from(rs[0].reply(P::Agree, None, at(1)).expect("agree"), "df"),
+        at(1),
+    )
+    .expect("agree");
     let fail = as_from(rs[0].reply(P::Failure, None, at(2)).expect("failure"), "df");
-    assert_eq!(perfs(&ini.handle(&fail, at(2)).expect("failure")), ["failure", "finished"]);
+    assert_eq!(
+        perfs(&ini.handle(&fail, at(2)).expect("failure")),
+        ["failure", "finished"]
+    );
 }
 
 #[test]
 fn propose_protocol_accept_and_reject() {
-    for (p, o) in [(P::AcceptProposal, Outcome::Accepted), (P::RejectProposal, Outcome::Rejected)] {
+    for (p, o) in [
+        (P::AcceptProposal, Outcome::Accepted),
+        (P::RejectProposal, Outcome::Rejected),
+    ] {
         let (mut ini, mut rs, _) = start(Protocol::Propose, P::Propose, &["b"]);
         let m = as_from(rs[0].reply(p, None, at(1)).expect("answer"), "b");
         ini.handle(&m, at(1)).expect("answer");
@@ -411,6 +602,9 @@ fn not_understood_from_the_initiator_ends_the_responder_session() {
     let (_, mut rs, _) = start(Protocol::ContractNet, P::Cfp, &["b"]);
     let propose = rs[0].reply(P::Propose, None, at(1)).expect("propose");
     let nu = as_from(propose.reply(P::NotUnderstood), "init");
-    assert!(matches!(rs[0].handle(&nu, at(2)), Ok(ResponderEvent::NotUnderstood(_))));
+    assert!(matches!(
+        rs[0].handle(&nu, at(2)),
+        Ok(ResponderEvent::NotUnderstood(_))
+    ));
     assert!(rs[0].is_done());
 }

@@ -26,7 +26,10 @@ pub fn modify(df: &AgentId, d: &DfAgentDescription) -> AclMessage {
 
 /// `deregister` the entry of `name`.
 pub fn deregister(df: &AgentId, name: &AgentId) -> AclMessage {
-    let d = DfAgentDescription { name: Some(name.clone()), ..Default::default() };
+    let d = DfAgentDescription {
+        name: Some(name.clone()),
+        ..Default::default()
+    };
     request(df, Expr::list([Expr::word("deregister"), d.to_expr()]))
 }
 
@@ -47,7 +50,11 @@ pub fn subscribe(df: &AgentId, template: &DfAgentDescription) -> AclMessage {
     let iota = Expr::list([
         Expr::word("iota"),
         Expr::word("?x"),
-        Expr::list([Expr::word("result"), content::action(df, search_act(template, None)), Expr::word("?x")]),
+        Expr::list([
+            Expr::word("result"),
+            content::action(df, search_act(template, None)),
+            Expr::word("?x"),
+        ]),
     ]);
     AclMessage::new(Performative::Subscribe)
         .with_receiver(df.clone())
@@ -58,11 +65,19 @@ pub fn subscribe(df: &AgentId, template: &DfAgentDescription) -> AclMessage {
 }
 
 /// The content of a notification: `((= (iota ?x (result (action df (search t)) ?x)) (sequence d...)))`.
-pub fn notification_content(df: &AgentId, template: &DfAgentDescription, ds: &[DfAgentDescription]) -> String {
+pub fn notification_content(
+    df: &AgentId,
+    template: &DfAgentDescription,
+    ds: &[DfAgentDescription],
+) -> String {
     let iota = Expr::list([
         Expr::word("iota"),
         Expr::word("?x"),
-        Expr::list([Expr::word("result"), content::action(df, search_act(template, None)), Expr::word("?x")]),
+        Expr::list([
+            Expr::word("result"),
+            content::action(df, search_act(template, None)),
+            Expr::word("?x"),
+        ]),
     ]);
     let mut seq = vec![Expr::word("sequence")];
     seq.extend(ds.iter().map(DfAgentDescription::to_expr));
@@ -73,13 +88,23 @@ pub fn notification_content(df: &AgentId, template: &DfAgentDescription, ds: &[D
 /// `(sequence ...)` of the content's term.
 pub fn read_descriptions(content_text: &str) -> Result<Vec<DfAgentDescription>, ContentError> {
     let terms = content::terms(content_text)?;
-    let term = terms.first().ok_or(ContentError::Missing("a result term"))?;
-    let items = term.as_list().ok_or(ContentError::Missing("(result ...) or (= ...)"))?;
+    let term = terms
+        .first()
+        .ok_or(ContentError::Missing("a result term"))?;
+    let items = term
+        .as_list()
+        .ok_or(ContentError::Missing("(result ...) or (= ...)"))?;
     let seq = items
         .iter()
         .rev()
-        .find(|e| e.as_list().is_some_and(|l| l.first().is_some_and(|h| h.is_word("sequence"))))
+        .find(|e| {
+            e.as_list()
+                .is_some_and(|l| l.first().is_some_and(|h| h.is_word("sequence")))
+        })
         .and_then(Expr::as_list)
         .ok_or(ContentError::Missing("(sequence ...) of descriptions"))?;
-    seq.iter().skip(1).map(DfAgentDescription::from_expr).collect()
+    seq.iter()
+        .skip(1)
+        .map(DfAgentDescription::from_expr)
+        .collect()
 }

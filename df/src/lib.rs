@@ -62,11 +62,18 @@ impl Agent for DfAgent {
     }
 
     fn handle_message(&mut self, msg: AclMessage, ctx: &mut AgentContext<Self>) {
-        if matches!(msg.performative, Performative::NotUnderstood | Performative::Failure) {
+        if matches!(
+            msg.performative,
+            Performative::NotUnderstood | Performative::Failure
+        ) {
             return;
         }
         let mut r = msg.reply(Performative::NotUnderstood);
-        r.content = Some(content::reason(None, "unsupported-act", Some("the DF speaks fipa-request and fipa-subscribe")));
+        r.content = Some(content::reason(
+            None,
+            "unsupported-act",
+            Some("the DF speaks fipa-request and fipa-subscribe"),
+        ));
         ctx.send(r);
     }
 
@@ -81,7 +88,10 @@ fn notify(ctx: &mut AgentContext<DfAgent>, changes: Vec<(Subscription, Change)>)
     for (sub, change) in changes {
         let d = match change {
             Change::Registered(d) => d,
-            Change::Removed(d) => DfAgentDescription { name: d.name, ..Default::default() },
+            Change::Removed(d) => DfAgentDescription {
+                name: d.name,
+                ..Default::default()
+            },
         };
         let c = client::notification_content(&df_aid(ctx.platform()), &sub.template, &[d]);
         if let Err(e) = ctx.respond(&sub.conversation_id, &sub.subscriber, Reply::Inform(c)) {
@@ -100,19 +110,32 @@ fn find<'a>(e: &'a Expr, head: &str) -> Option<&'a Expr> {
 }
 
 fn not_understood(e: &ContentError) -> Reply {
-    Reply::NotUnderstood(content::reason(None, "unrecognised-value", Some(&e.to_string())))
+    Reply::NotUnderstood(content::reason(
+        None,
+        "unrecognised-value",
+        Some(&e.to_string()),
+    ))
 }
 
 struct DfRequests;
 
 impl ResponderHandler<DfAgent> for DfRequests {
-    fn prepare_response(&mut self, df: &mut DfAgent, request: &AclMessage, ctx: &mut AgentContext<DfAgent>) -> Reply {
+    fn prepare_response(
+        &mut self,
+        df: &mut DfAgent,
+        request: &AclMessage,
+        ctx: &mut AgentContext<DfAgent>,
+    ) -> Reply {
         let terms = match content::terms(request.content.as_deref().unwrap_or("")) {
             Ok(t) => t,
             Err(e) => return not_understood(&e),
         };
         let Some(action) = terms.first() else {
-            return Reply::NotUnderstood(content::reason(None, "missing-argument", Some("empty content")));
+            return Reply::NotUnderstood(content::reason(
+                None,
+                "missing-argument",
+                Some("empty content"),
+            ));
         };
         let act = match content::read_action(action) {
             Ok((_, act)) => act,
@@ -121,10 +144,20 @@ impl ResponderHandler<DfAgent> for DfRequests {
         let Some(frame) = act.frame() else {
             return Reply::NotUnderstood(content::reason(Some(action), "unsupported-act", None));
         };
-        let description = match frame.positional.first().map(|e| DfAgentDescription::from_expr(e)) {
+        let description = match frame
+            .positional
+            .first()
+            .map(|e| DfAgentDescription::from_expr(e))
+        {
             Some(Ok(d)) => d,
             Some(Err(e)) => return not_understood(&e),
-            None => return Reply::Refuse(content::reason(Some(action), "missing-argument", Some("df-agent-description"))),
+            None => {
+                return Reply::Refuse(content::reason(
+                    Some(action),
+                    "missing-argument",
+                    Some("df-agent-description"),
+                ))
+            }
         };
         let now = Timestamp::now();
         let requester = request.sender_name().to_string();
@@ -140,24 +173,50 @@ impl ResponderHandler<DfAgent> for DfRequests {
                     .positional
                     .get(1)
                     .and_then(|c| c.frame())
-                    .and_then(|c| c.slot("max-results").and_then(Expr::as_text).and_then(|t| t.parse::<i64>().ok()))
+                    .and_then(|c| {
+                        c.slot("max-results")
+                            .and_then(Expr::as_text)
+                            .and_then(|t| t.parse::<i64>().ok())
+                    })
                     .and_then(|m| usize::try_from(m).ok());
                 let found = df.directory.search(&description, max, now);
                 let mut seq = vec![Expr::word("sequence")];
                 seq.extend(found.iter().map(DfAgentDescription::to_expr));
                 return Reply::Inform(content::result(action, Expr::List(seq)));
             }
-            other => return Reply::Refuse(content::reason(Some(action), "unsupported-function", Some(other))),
+            other => {
+                return Reply::Refuse(content::reason(
+                    Some(action),
+                    "unsupported-function",
+                    Some(other),
+                ))
+            }
         };
         match outcome {
             Ok(changes) => {
                 notify(ctx, changes);
                 Reply::Inform(content::done(action))
             }
-            Err(e @ DfError::Unauthorised { .. }) => Reply::Refuse(content::reason(Some(action), "unauthorised", Some(&e.to_string()))),
-            Err(e @ DfError::MissingName) => Reply::Refuse(content::reason(Some(action), "missing-argument", Some(&e.to_string()))),
-            Err(e @ DfError::AlreadyRegistered(_)) => Reply::Failure(content::reason(Some(action), "already-registered", Some(&e.to_string()))),
-            Err(e @ DfError::NotRegistered(_)) => Reply::Failure(content::reason(Some(action), "not-registered", Some(&e.to_string()))),
+            Err(e @ DfError::Unauthorised { .. }) => Reply::Refuse(content::reason(
+                Some(action),
+                "unauthorised",
+                Some(&e.to_string()),
+            )),
+            Err(e @ DfError::MissingName) => Reply::Refuse(content::reason(
+                Some(action),
+                "missing-argument",
+                Some(&e.to_string()),
+            )),
+            Err(e @ DfError::AlreadyRegistered(_)) => Reply::Failure(content::reason(
+                Some(action),
+                "already-registered",
+                Some(&e.to_string()),
+            )),
+            Err(e @ DfError::NotRegistered(_)) => Reply::Failure(content::reason(
+                Some(action),
+                "not-registered",
+                Some(&e.to_string()),
+            )),
         }
     }
 }
@@ -169,7 +228,12 @@ struct DfSubscriptions {
 }
 
 impl ResponderHandler<DfAgent> for DfSubscriptions {
-    fn prepare_response(&mut self, df: &mut DfAgent, opening: &AclMessage, _ctx: &mut AgentContext<DfAgent>) -> Reply {
+    fn prepare_response(
+        &mut self,
+        df: &mut DfAgent,
+        opening: &AclMessage,
+        _ctx: &mut AgentContext<DfAgent>,
+    ) -> Reply {
         let terms = match content::terms(opening.content.as_deref().unwrap_or("")) {
             Ok(t) => t,
             Err(e) => return not_understood(&e),
@@ -179,7 +243,13 @@ impl ResponderHandler<DfAgent> for DfSubscriptions {
                 Ok(d) => d,
                 Err(e) => return not_understood(&e),
             },
-            None => return Reply::Refuse(content::reason(None, "missing-argument", Some("df-agent-description template"))),
+            None => {
+                return Reply::Refuse(content::reason(
+                    None,
+                    "missing-argument",
+                    Some("df-agent-description template"),
+                ))
+            }
         };
         let s = Subscription {
             conversation_id: opening.conversation_id.clone().unwrap_or_default(),
@@ -190,22 +260,41 @@ impl ResponderHandler<DfAgent> for DfSubscriptions {
         Reply::Agree
     }
 
-    fn prepare_result(&mut self, _df: &mut DfAgent, opening: &AclMessage, ctx: &mut AgentContext<DfAgent>) -> Reply {
+    fn prepare_result(
+        &mut self,
+        _df: &mut DfAgent,
+        opening: &AclMessage,
+        ctx: &mut AgentContext<DfAgent>,
+    ) -> Reply {
         match self.initial.take() {
             Some(found) if !found.is_empty() => {
                 let template = terms_template(opening).unwrap_or_default();
-                Reply::Inform(client::notification_content(&df_aid(ctx.platform()), &template, &found))
+                Reply::Inform(client::notification_content(
+                    &df_aid(ctx.platform()),
+                    &template,
+                    &found,
+                ))
             }
             _ => Reply::Later,
         }
     }
 
-    fn handle_cancel(&mut self, df: &mut DfAgent, opening: &AclMessage, cancel: &AclMessage, _ctx: &mut AgentContext<DfAgent>) -> Reply {
+    fn handle_cancel(
+        &mut self,
+        df: &mut DfAgent,
+        opening: &AclMessage,
+        cancel: &AclMessage,
+        _ctx: &mut AgentContext<DfAgent>,
+    ) -> Reply {
         let cid = opening.conversation_id.clone().unwrap_or_default();
         if df.directory.unsubscribe(&cid, cancel.sender_name()) {
             Reply::Inform(String::new())
         } else {
-            Reply::Failure(content::reason(None, "not-registered", Some("no such subscription")))
+            Reply::Failure(content::reason(
+                None,
+                "not-registered",
+                Some("no such subscription"),
+            ))
         }
     }
 }

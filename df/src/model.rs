@@ -90,7 +90,11 @@ impl ServiceDescription {
             for p in items.iter().skip(1) {
                 let pf = frame(p, "property")?;
                 let k = text(pf.slot("name")).ok_or(ContentError::Missing(":name in property"))?;
-                let v = pf.slot("value").map(|v| v.as_text().map(str::to_string).unwrap_or_else(|| v.to_string()));
+                let v = pf.slot("value").map(|v| {
+                    v.as_text()
+                        .map(str::to_string)
+                        .unwrap_or_else(|| v.to_string())
+                });
                 s.properties.push((k, v.unwrap_or_default()));
             }
         }
@@ -110,11 +114,15 @@ impl DfAgentDescription {
 
     /// Does this entry match `template`? Each template service must match some service.
     pub fn matches(&self, t: &DfAgentDescription) -> bool {
-        t.name.as_ref().is_none_or(|n| self.name.as_ref().is_some_and(|m| m.name == n.name))
+        t.name
+            .as_ref()
+            .is_none_or(|n| self.name.as_ref().is_some_and(|m| m.name == n.name))
             && subset(&t.protocols, &self.protocols)
             && subset(&t.ontologies, &self.ontologies)
             && subset(&t.languages, &self.languages)
-            && t.services.iter().all(|ts| self.services.iter().any(|s| s.matches(ts)))
+            && t.services
+                .iter()
+                .all(|ts| self.services.iter().any(|s| s.matches(ts)))
     }
 
     /// The FIPA-SL form.
@@ -197,7 +205,14 @@ fn text(e: Option<&Expr>) -> Option<String> {
 
 fn set(e: Option<&Expr>) -> Vec<String> {
     e.and_then(Expr::as_list)
-        .map(|items| items.iter().skip(1).filter_map(Expr::as_text).map(str::to_string).collect())
+        .map(|items| {
+            items
+                .iter()
+                .skip(1)
+                .filter_map(Expr::as_text)
+                .map(str::to_string)
+                .collect()
+        })
         .unwrap_or_default()
 }
 
@@ -231,12 +246,18 @@ mod tests {
         let e = d.to_expr();
         assert_eq!(DfAgentDescription::from_expr(&e).expect("reads"), d);
         let t = DfAgentDescription {
-            services: vec![ServiceDescription { service_type: Some("scan".into()), ..Default::default() }],
+            services: vec![ServiceDescription {
+                service_type: Some("scan".into()),
+                ..Default::default()
+            }],
             ..Default::default()
         };
         assert!(d.matches(&t));
         let t2 = DfAgentDescription {
-            services: vec![ServiceDescription { service_type: Some("flyto".into()), ..Default::default() }],
+            services: vec![ServiceDescription {
+                service_type: Some("flyto".into()),
+                ..Default::default()
+            }],
             ..Default::default()
         };
         assert!(!d.matches(&t2));

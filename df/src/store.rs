@@ -54,22 +54,45 @@ pub struct Directory {
 
 impl Directory {
     /// Registers `d` for `owner` (the requesting agent).
-    pub fn register(&mut self, owner: &str, d: DfAgentDescription, now: Timestamp) -> Result<Vec<(Subscription, Change)>, DfError> {
+    pub fn register(
+        &mut self,
+        owner: &str,
+        d: DfAgentDescription,
+        now: Timestamp,
+    ) -> Result<Vec<(Subscription, Change)>, DfError> {
         let name = d.name.as_ref().ok_or(DfError::MissingName)?.name.clone();
         if self.entries.contains_key(&name) {
             return Err(DfError::AlreadyRegistered(name));
         }
         let expires = d.lease_time.map(|l| l.resolve(now));
-        self.entries.insert(name, Registration { owner: owner.to_string(), description: d.clone(), expires });
+        self.entries.insert(
+            name,
+            Registration {
+                owner: owner.to_string(),
+                description: d.clone(),
+                expires,
+            },
+        );
         Ok(self.notify(Change::Registered(d)))
     }
 
     /// Replaces the entry of `d.name`; only its owner may.
-    pub fn modify(&mut self, requester: &str, d: DfAgentDescription, now: Timestamp) -> Result<Vec<(Subscription, Change)>, DfError> {
+    pub fn modify(
+        &mut self,
+        requester: &str,
+        d: DfAgentDescription,
+        now: Timestamp,
+    ) -> Result<Vec<(Subscription, Change)>, DfError> {
         let name = d.name.as_ref().ok_or(DfError::MissingName)?.name.clone();
-        let r = self.entries.get_mut(&name).ok_or_else(|| DfError::NotRegistered(name.clone()))?;
+        let r = self
+            .entries
+            .get_mut(&name)
+            .ok_or_else(|| DfError::NotRegistered(name.clone()))?;
         if r.owner != requester {
-            return Err(DfError::Unauthorised { requester: requester.into(), entry: name });
+            return Err(DfError::Unauthorised {
+                requester: requester.into(),
+                entry: name,
+            });
         }
         r.expires = d.lease_time.map(|l| l.resolve(now));
         r.description = d.clone();
@@ -77,17 +100,35 @@ impl Directory {
     }
 
     /// Removes the entry of `name`; only its owner may.
-    pub fn deregister(&mut self, requester: &str, name: &str) -> Result<Vec<(Subscription, Change)>, DfError> {
-        let r = self.entries.get(name).ok_or_else(|| DfError::NotRegistered(name.into()))?;
+    pub fn deregister(
+        &mut self,
+        requester: &str,
+        name: &str,
+    ) -> Result<Vec<(Subscription, Change)>, DfError> {
+        let r = self
+            .entries
+            .get(name)
+            .ok_or_else(|| DfError::NotRegistered(name.into()))?;
         if r.owner != requester {
-            return Err(DfError::Unauthorised { requester: requester.into(), entry: name.into() });
+            return Err(DfError::Unauthorised {
+                requester: requester.into(),
+                entry: name.into(),
+            });
         }
-        let r = self.entries.remove(name).ok_or_else(|| DfError::NotRegistered(name.into()))?;
+        let r = self
+            .entries
+            .remove(name)
+            .ok_or_else(|| DfError::NotRegistered(name.into()))?;
         Ok(self.notify(Change::Removed(r.description)))
     }
 
     /// The live entries matching `template`, at most `max` (all if `None`), in name order.
-    pub fn search(&self, template: &DfAgentDescription, max: Option<usize>, now: Timestamp) -> Vec<DfAgentDescription> {
+    pub fn search(
+        &self,
+        template: &DfAgentDescription,
+        max: Option<usize>,
+        now: Timestamp,
+    ) -> Vec<DfAgentDescription> {
         self.entries
             .values()
             .filter(|r| r.expires.is_none_or(|e| e > now))
@@ -129,7 +170,8 @@ impl Directory {
     /// Removes a subscription.
     pub fn unsubscribe(&mut self, conversation_id: &str, subscriber: &str) -> bool {
         let before = self.subscriptions.len();
-        self.subscriptions.retain(|s| !(s.conversation_id == conversation_id && s.subscriber == subscriber));
+        self.subscriptions
+            .retain(|s| !(s.conversation_id == conversation_id && s.subscriber == subscriber));
         before != self.subscriptions.len()
     }
 
@@ -147,7 +189,11 @@ impl Directory {
         let d = match &c {
             Change::Registered(d) | Change::Removed(d) => d,
         };
-        self.subscriptions.iter().filter(|s| d.matches(&s.template)).map(|s| (s.clone(), c.clone())).collect()
+        self.subscriptions
+            .iter()
+            .filter(|s| d.matches(&s.template))
+            .map(|s| (s.clone(), c.clone()))
+            .collect()
     }
 }
 
@@ -165,21 +211,49 @@ mod tests {
     fn ownership_leases_and_subscriptions() {
         let mut d = Directory::default();
         let now = Timestamp(1000);
-        let sub = Subscription { conversation_id: "s".into(), subscriber: "watcher".into(), template: entry("x", "scan").with_no_name() };
+        let sub = Subscription {
+            conversation_id: "s".into(),
+            subscriber: "watcher".into(),
+            template: entry("x", "scan").with_no_name(),
+        };
         assert!(d.subscribe(sub, now).is_empty());
-        let n = d.register("uav1", entry("uav1", "scan"), now).expect("register");
+        let n = d
+            .register("uav1", entry("uav1", "scan"), now)
+            .expect("register");
         assert_eq!(n.len(), 1, "the scan subscriber hears of it");
         assert!(d.register("uav1", entry("uav1", "scan"), now).is_err());
-        assert_eq!(d.deregister("mallory", "uav1").err(), Some(DfError::Unauthorised { requester: "mallory".into(), entry: "uav1".into() }));
+        assert_eq!(
+            d.deregister("mallory", "uav1").err(),
+            Some(DfError::Unauthorised {
+                requester: "mallory".into(),
+                entry: "uav1".into()
+            })
+        );
         assert!(d.modify("mallory", entry("uav1", "flyto"), now).is_err());
         let mut leased = entry("uav2", "flyto");
         leased.lease_time = AclDateTime::parse("+00000000T000001000");
-        assert!(d.register("uav2", leased, now).expect("register").is_empty(), "not a scan entry");
+        assert!(
+            d.register("uav2", leased, now)
+                .expect("register")
+                .is_empty(),
+            "not a scan entry"
+        );
         assert_eq!(d.search(&DfAgentDescription::default(), None, now).len(), 2);
-        assert_eq!(d.search(&DfAgentDescription::default(), Some(1), now).len(), 1);
-        assert_eq!(d.search(&DfAgentDescription::default(), None, Timestamp(2000)).len(), 1, "the lease ran out");
+        assert_eq!(
+            d.search(&DfAgentDescription::default(), Some(1), now).len(),
+            1
+        );
+        assert_eq!(
+            d.search(&DfAgentDescription::default(), None, Timestamp(2000))
+                .len(),
+            1,
+            "the lease ran out"
+        );
         assert_eq!(d.next_expiry(), Some(Timestamp(2000)));
-        assert!(d.expire(Timestamp(2000)).is_empty(), "no one subscribed to flyto");
+        assert!(
+            d.expire(Timestamp(2000)).is_empty(),
+            "no one subscribed to flyto"
+        );
         assert_eq!(d.len(), 1);
         let n = d.deregister("uav1", "uav1").expect("owner deregisters");
         assert!(matches!(n[0].1, Change::Removed(_)));

@@ -11,12 +11,18 @@ use tokio::sync::mpsc::{unbounded_channel, UnboundedSender};
 const WAIT: Duration = Duration::from_secs(3);
 
 fn uav(name: &str, capability: &str) -> DfAgentDescription {
-    DfAgentDescription::new(AgentId::new(name), vec![ServiceDescription::new(capability, capability)])
+    DfAgentDescription::new(
+        AgentId::new(name),
+        vec![ServiceDescription::new(capability, capability)],
+    )
 }
 
 fn of_type(t: &str) -> DfAgentDescription {
     DfAgentDescription {
-        services: vec![ServiceDescription { service_type: Some(t.into()), ..Default::default() }],
+        services: vec![ServiceDescription {
+            service_type: Some(t.into()),
+            ..Default::default()
+        }],
         ..Default::default()
     }
 }
@@ -31,23 +37,58 @@ async fn setup() -> Platform {
 async fn register_search_and_ownership() {
     let p = setup().await;
     let df = df_aid(&p);
-    let r = p.request(client::register(&df, &uav("uav1@p", "scan")), WAIT).await.expect("reply");
+    let r = p
+        .request(client::register(&df, &uav("uav1@p", "scan")), WAIT)
+        .await
+        .expect("reply");
     assert_eq!(r.performative, P::Inform, "{:?}", r.content);
-    let again = p.request(client::register(&df, &uav("uav1@p", "scan")), WAIT).await.expect("reply");
+    let again = p
+        .request(client::register(&df, &uav("uav1@p", "scan")), WAIT)
+        .await
+        .expect("reply");
     assert_eq!(again.performative, P::Failure);
-    assert!(again.content.expect("content").contains("already-registered"));
-    p.request(client::register(&df, &uav("uav2@p", "flyto")), WAIT).await.expect("reply");
-    let s = p.request(client::search(&df, &of_type("scan"), None), WAIT).await.expect("reply");
+    assert!(again
+        .content
+        .expect("content")
+        .contains("already-registered"));
+    p.request(client::register(&df, &uav("uav2@p", "flyto")), WAIT)
+        .await
+        .expect("reply");
+    let s = p
+        .request(client::search(&df, &of_type("scan"), None), WAIT)
+        .await
+        .expect("reply");
     let found = client::read_descriptions(&s.content.expect("content")).expect("descriptions");
     assert_eq!(found, vec![uav("uav1@p", "scan")]);
-    let all = p.request(client::search(&df, &DfAgentDescription::default(), Some(1)), WAIT).await.expect("reply");
-    assert_eq!(client::read_descriptions(&all.content.expect("content")).expect("d").len(), 1, "max-results");
+    let all = p
+        .request(
+            client::search(&df, &DfAgentDescription::default(), Some(1)),
+            WAIT,
+        )
+        .await
+        .expect("reply");
+    assert_eq!(
+        client::read_descriptions(&all.content.expect("content"))
+            .expect("d")
+            .len(),
+        1,
+        "max-results"
+    );
     // Each request comes from a different gateway agent, which does not own the entry.
-    let d = p.request(client::deregister(&df, &AgentId::new("uav1@p")), WAIT).await.expect("reply");
+    let d = p
+        .request(client::deregister(&df, &AgentId::new("uav1@p")), WAIT)
+        .await
+        .expect("reply");
     assert_eq!(d.performative, P::Refuse);
     assert!(d.content.expect("content").contains("unauthorised"));
     let bad = p
-        .request(AclMessage::new(P::Request).with_receiver(df.clone()).with_protocol("fipa-request").with_content("((action (agent-identifier :name df@p) (register (nonsense))))"), WAIT)
+        .request(
+            AclMessage::new(P::Request)
+                .with_receiver(df.clone())
+                .with_protocol("fipa-request")
+                .with_content("((action (agent-identifier :name df@p) (register (nonsense))))"),
+            WAIT,
+        )
         .await
         .expect("reply");
     assert_eq!(bad.performative, P::NotUnderstood);
@@ -59,12 +100,27 @@ async fn leases_expire() {
     let df = df_aid(&p);
     let mut d = uav("short@p", "scan");
     d.lease_time = Some(AclDateTime::relative(Duration::from_millis(150)));
-    p.request(client::register(&df, &d), WAIT).await.expect("reply");
-    let s = p.request(client::search(&df, &of_type("scan"), None), WAIT).await.expect("reply");
-    assert_eq!(client::read_descriptions(&s.content.expect("c")).expect("d").len(), 1);
+    p.request(client::register(&df, &d), WAIT)
+        .await
+        .expect("reply");
+    let s = p
+        .request(client::search(&df, &of_type("scan"), None), WAIT)
+        .await
+        .expect("reply");
+    assert_eq!(
+        client::read_descriptions(&s.content.expect("c"))
+            .expect("d")
+            .len(),
+        1
+    );
     actix::clock::sleep(Duration::from_millis(300)).await;
-    let s = p.request(client::search(&df, &of_type("scan"), None), WAIT).await.expect("reply");
-    assert!(client::read_descriptions(&s.content.expect("c")).expect("d").is_empty());
+    let s = p
+        .request(client::search(&df, &of_type("scan"), None), WAIT)
+        .await
+        .expect("reply");
+    assert!(client::read_descriptions(&s.content.expect("c"))
+        .expect("d")
+        .is_empty());
 }
 
 /// Subscribes to scan services and forwards each notification's entries.
@@ -74,14 +130,21 @@ struct WatcherEvents(UnboundedSender<Vec<DfAgentDescription>>);
 impl Agent for Watcher {
     fn setup(&mut self, ctx: &mut AgentContext<Self>) {
         let df = df_aid(ctx.platform());
-        ctx.initiate(Protocol::Subscribe, client::subscribe(&df, &of_type("scan")), WatcherEvents(self.0.clone())).expect("subscribe");
+        ctx.initiate(
+            Protocol::Subscribe,
+            client::subscribe(&df, &of_type("scan")),
+            WatcherEvents(self.0.clone()),
+        )
+        .expect("subscribe");
     }
     fn handle_message(&mut self, _: AclMessage, _: &mut AgentContext<Self>) {}
 }
 
 impl InitiatorHandler<Watcher> for WatcherEvents {
     fn handle_inform(&mut self, _: &mut Watcher, m: &AclMessage, _: &mut AgentContext<Watcher>) {
-        let _ = self.0.send(client::read_descriptions(m.content.as_deref().unwrap_or("")).expect("notification"));
+        let _ = self.0.send(
+            client::read_descriptions(m.content.as_deref().unwrap_or("")).expect("notification"),
+        );
     }
 }
 
@@ -91,7 +154,13 @@ impl Agent for SelfRegistrar {
     fn setup(&mut self, ctx: &mut AgentContext<Self>) {
         let df = df_aid(ctx.platform());
         let me = ctx.aid().clone();
-        ctx.send(client::register(&df, &DfAgentDescription::new(me, vec![ServiceDescription::new("scan", "scan")])).with_conversation_id("reg"));
+        ctx.send(
+            client::register(
+                &df,
+                &DfAgentDescription::new(me, vec![ServiceDescription::new("scan", "scan")]),
+            )
+            .with_conversation_id("reg"),
+        );
         ctx.schedule(Duration::from_millis(100), 0);
     }
     fn handle_timer(&mut self, _: u64, ctx: &mut AgentContext<Self>) {
@@ -102,26 +171,42 @@ impl Agent for SelfRegistrar {
     fn handle_message(&mut self, _: AclMessage, _: &mut AgentContext<Self>) {}
 }
 
-async fn recv(rx: &mut tokio::sync::mpsc::UnboundedReceiver<Vec<DfAgentDescription>>) -> Vec<DfAgentDescription> {
-    actix::clock::timeout(WAIT, rx.recv()).await.expect("a notification").expect("open")
+async fn recv(
+    rx: &mut tokio::sync::mpsc::UnboundedReceiver<Vec<DfAgentDescription>>,
+) -> Vec<DfAgentDescription> {
+    actix::clock::timeout(WAIT, rx.recv())
+        .await
+        .expect("a notification")
+        .expect("open")
 }
 
 #[actix::test]
 async fn subscribers_hear_of_new_and_removed_entries() {
     let p = setup().await;
     let df = df_aid(&p);
-    p.request(client::register(&df, &uav("old@p", "scan")), WAIT).await.expect("reply");
+    p.request(client::register(&df, &uav("old@p", "scan")), WAIT)
+        .await
+        .expect("reply");
     let (tx, mut rx) = unbounded_channel();
     p.spawn("watcher", Watcher(tx)).expect("spawn");
-    assert_eq!(recv(&mut rx).await, vec![uav("old@p", "scan")], "the current matches come first");
-    p.request(client::register(&df, &uav("other@p", "flyto")), WAIT).await.expect("reply");
+    assert_eq!(
+        recv(&mut rx).await,
+        vec![uav("old@p", "scan")],
+        "the current matches come first"
+    );
+    p.request(client::register(&df, &uav("other@p", "flyto")), WAIT)
+        .await
+        .expect("reply");
     p.spawn("r1", SelfRegistrar).expect("spawn");
     let n = recv(&mut rx).await;
     assert_eq!(n[0].name.as_ref().map(|a| a.name.as_str()), Some("r1@p"));
     assert_eq!(n[0].services.len(), 1);
     let n = recv(&mut rx).await;
     assert_eq!(n[0].name.as_ref().map(|a| a.name.as_str()), Some("r1@p"));
-    assert!(n[0].services.is_empty(), "a removal is notified without services");
+    assert!(
+        n[0].services.is_empty(),
+        "a removal is notified without services"
+    );
 }
 
 #[actix::test]
@@ -132,9 +217,25 @@ async fn many_agents_register_concurrently() {
     }
     actix::clock::sleep(Duration::from_millis(60)).await;
     let df = df_aid(&p);
-    let s = p.request(client::search(&df, &of_type("scan"), None), WAIT).await.expect("reply");
-    assert_eq!(client::read_descriptions(&s.content.expect("c")).expect("d").len(), 300);
+    let s = p
+        .request(client::search(&df, &of_type("scan"), None), WAIT)
+        .await
+        .expect("reply");
+    assert_eq!(
+        client::read_descriptions(&s.content.expect("c"))
+            .expect("d")
+            .len(),
+        300
+    );
     actix::clock::sleep(Duration::from_millis(200)).await;
-    let s = p.request(client::search(&df, &of_type("scan"), None), WAIT).await.expect("reply");
-    assert!(client::read_descriptions(&s.content.expect("c")).expect("d").is_empty(), "all deregistered themselves");
+    let s = p
+        .request(client::search(&df, &of_type("scan"), None), WAIT)
+        .await
+        .expect("reply");
+    assert!(
+        client::read_descriptions(&s.content.expect("c"))
+            .expect("d")
+            .is_empty(),
+        "all deregistered themselves"
+    );
 }

@@ -133,30 +133,74 @@ impl Reply {
 pub trait InitiatorHandler<A: Agent>: 'static {
     fn handle_agree(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
     fn handle_refuse(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
-    fn handle_not_understood(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
+    fn handle_not_understood(
+        &mut self,
+        agent: &mut A,
+        msg: &AclMessage,
+        ctx: &mut AgentContext<A>,
+    ) {
+    }
     fn handle_failure(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
     /// A result (request, query), a notification (subscribe) or a done (contract net).
     fn handle_inform(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
     /// Contract Net: a proposal arrived (decide them all in [`InitiatorHandler::decide`]).
     fn handle_propose(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
     /// fipa-propose: the responder accepted or rejected our proposal.
-    fn handle_proposal_answer(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
+    fn handle_proposal_answer(
+        &mut self,
+        agent: &mut A,
+        msg: &AclMessage,
+        ctx: &mut AgentContext<A>,
+    ) {
+    }
     /// A deadline passed while waiting for `responder`.
-    fn handle_timeout(&mut self, agent: &mut A, responder: &str, expected: &Performatives, ctx: &mut AgentContext<A>) {}
+    fn handle_timeout(
+        &mut self,
+        agent: &mut A,
+        responder: &str,
+        expected: &Performatives,
+        ctx: &mut AgentContext<A>,
+    ) {
+    }
     /// The AMS could not deliver to `responder`.
-    fn handle_undeliverable(&mut self, agent: &mut A, responder: &str, reason: &str, ctx: &mut AgentContext<A>) {}
+    fn handle_undeliverable(
+        &mut self,
+        agent: &mut A,
+        responder: &str,
+        reason: &str,
+        ctx: &mut AgentContext<A>,
+    ) {
+    }
     /// The answer to our cancel.
-    fn handle_cancel_answered(&mut self, agent: &mut A, responder: &str, cancelled: bool, ctx: &mut AgentContext<A>) {}
+    fn handle_cancel_answered(
+        &mut self,
+        agent: &mut A,
+        responder: &str,
+        cancelled: bool,
+        ctx: &mut AgentContext<A>,
+    ) {
+    }
     /// Every responder answered or timed out.
     fn handle_all_responses(&mut self, agent: &mut A, ctx: &mut AgentContext<A>) {}
     /// Contract Net: decide the proposals (in the order given); missing decisions reject.
-    fn decide(&mut self, agent: &mut A, proposals: &[AclMessage], ctx: &mut AgentContext<A>) -> Vec<Decision> {
+    fn decide(
+        &mut self,
+        agent: &mut A,
+        proposals: &[AclMessage],
+        ctx: &mut AgentContext<A>,
+    ) -> Vec<Decision> {
         proposals.iter().map(|_| Decision::Reject(None)).collect()
     }
     /// Every session is over.
     fn handle_finished(&mut self, agent: &mut A, ctx: &mut AgentContext<A>) {}
     /// A message of this conversation that breaks the protocol or is late.
-    fn handle_out_of_sequence(&mut self, agent: &mut A, msg: &AclMessage, err: &ProtocolError, ctx: &mut AgentContext<A>) {
+    fn handle_out_of_sequence(
+        &mut self,
+        agent: &mut A,
+        msg: &AclMessage,
+        err: &ProtocolError,
+        ctx: &mut AgentContext<A>,
+    ) {
         tracing::warn!(agent = %ctx.aid(), "{err}");
     }
 }
@@ -167,25 +211,61 @@ pub trait InitiatorHandler<A: Agent>: 'static {
 pub trait ResponderHandler<A: Agent>: 'static {
     /// The answer to the opening message (agree, refuse, not-understood, inform, failure,
     /// propose, ...).
-    fn prepare_response(&mut self, agent: &mut A, opening: &AclMessage, ctx: &mut AgentContext<A>) -> Reply;
+    fn prepare_response(
+        &mut self,
+        agent: &mut A,
+        opening: &AclMessage,
+        ctx: &mut AgentContext<A>,
+    ) -> Reply;
     /// After an `agree`: the result (inform or failure), or `Later`.
-    fn prepare_result(&mut self, agent: &mut A, opening: &AclMessage, ctx: &mut AgentContext<A>) -> Reply {
+    fn prepare_result(
+        &mut self,
+        agent: &mut A,
+        opening: &AclMessage,
+        ctx: &mut AgentContext<A>,
+    ) -> Reply {
         Reply::Later
     }
     /// Contract Net: our proposal was accepted; the result.
-    fn handle_accept_proposal(&mut self, agent: &mut A, opening: &AclMessage, accept: &AclMessage, ctx: &mut AgentContext<A>) -> Reply {
+    fn handle_accept_proposal(
+        &mut self,
+        agent: &mut A,
+        opening: &AclMessage,
+        accept: &AclMessage,
+        ctx: &mut AgentContext<A>,
+    ) -> Reply {
         Reply::Failure("(unimplemented)".into())
     }
     /// Contract Net: our proposal was rejected.
-    fn handle_reject_proposal(&mut self, agent: &mut A, opening: &AclMessage, reject: &AclMessage, ctx: &mut AgentContext<A>) {}
+    fn handle_reject_proposal(
+        &mut self,
+        agent: &mut A,
+        opening: &AclMessage,
+        reject: &AclMessage,
+        ctx: &mut AgentContext<A>,
+    ) {
+    }
     /// The initiator cancels: inform (cancelled) or failure (could not).
-    fn handle_cancel(&mut self, agent: &mut A, opening: &AclMessage, cancel: &AclMessage, ctx: &mut AgentContext<A>) -> Reply {
+    fn handle_cancel(
+        &mut self,
+        agent: &mut A,
+        opening: &AclMessage,
+        cancel: &AclMessage,
+        ctx: &mut AgentContext<A>,
+    ) -> Reply {
         Reply::Inform(String::new())
     }
     /// The wait for the initiator's decision timed out.
     fn handle_timeout(&mut self, agent: &mut A, opening: &AclMessage, ctx: &mut AgentContext<A>) {}
     /// The initiator did not understand us.
-    fn handle_not_understood(&mut self, agent: &mut A, opening: &AclMessage, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
+    fn handle_not_understood(
+        &mut self,
+        agent: &mut A,
+        opening: &AclMessage,
+        msg: &AclMessage,
+        ctx: &mut AgentContext<A>,
+    ) {
+    }
 }
 
 type Key = (String, String);
@@ -233,7 +313,9 @@ pub struct AgentContext<'a, A: Agent> {
 
 impl<A: Agent> std::fmt::Debug for AgentContext<'_, A> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("AgentContext").field("aid", &self.core.aid).finish()
+        f.debug_struct("AgentContext")
+            .field("aid", &self.core.aid)
+            .finish()
     }
 }
 
@@ -269,7 +351,9 @@ impl<'a, A: Agent> AgentContext<'a, A> {
     pub fn schedule(&mut self, after: Duration, tag: u64) -> TimerId {
         let id = self.core.next_timer;
         self.core.next_timer += 1;
-        let h = self.actx.run_later(after, move |act, ctx| act.fire_timer(id, tag, ctx));
+        let h = self
+            .actx
+            .run_later(after, move |act, ctx| act.fire_timer(id, tag, ctx));
         self.core.timers.insert(id, h);
         TimerId(id)
     }
@@ -288,7 +372,12 @@ impl<'a, A: Agent> AgentContext<'a, A> {
 
     /// Enters the Waiting state; the next message wakes the agent.
     pub fn wait(&mut self) {
-        if self.core.platform.transition(&self.core.aid.name, Transition::Wait).is_ok() {
+        if self
+            .core
+            .platform
+            .transition(&self.core.aid.name, Transition::Wait)
+            .is_ok()
+        {
             self.core.waiting = true;
         }
     }
@@ -320,8 +409,12 @@ impl<'a, A: Agent> AgentContext<'a, A> {
                 });
             }
         }
-        let (machine, out) =
-            Initiator::start(protocol, msg, Timestamp::now(), self.core.platform.timeouts())?;
+        let (machine, out) = Initiator::start(
+            protocol,
+            msg,
+            Timestamp::now(),
+            self.core.platform.timeouts(),
+        )?;
         let cid = machine.conversation_id().to_string();
         self.core.initiators.insert(
             cid.clone(),
@@ -345,19 +438,23 @@ impl<'a, A: Agent> AgentContext<'a, A> {
         responder: Option<&str>,
         content: Option<String>,
     ) -> Result<(), ProtocolError> {
-        let slot = self.core.initiators.get_mut(conversation_id).ok_or_else(|| {
-            ProtocolError::NotReady {
+        let slot = self
+            .core
+            .initiators
+            .get_mut(conversation_id)
+            .ok_or_else(|| ProtocolError::NotReady {
                 conversation: conversation_id.to_string(),
                 action: "cancel",
                 reason: "this agent runs no such conversation".into(),
-            }
-        })?;
+            })?;
         let out = slot.machine.cancel(responder, content, Timestamp::now())?;
         for mut m in out {
             m.sender = Some(self.core.aid.clone());
             self.core.platform.route(m);
         }
-        self.core.rearm.push(Rearm::Initiator(conversation_id.to_string()));
+        self.core
+            .rearm
+            .push(Rearm::Initiator(conversation_id.to_string()));
         Ok(())
     }
 
@@ -375,7 +472,10 @@ impl<'a, A: Agent> AgentContext<'a, A> {
         initiator: &str,
         reply: Reply,
     ) -> Result<(), ProtocolError> {
-        let key = (conversation_id.to_string(), self.core.platform.full_name(initiator));
+        let key = (
+            conversation_id.to_string(),
+            self.core.platform.full_name(initiator),
+        );
         let key = if self.core.responders.contains_key(&key) {
             key
         } else {
@@ -384,11 +484,15 @@ impl<'a, A: Agent> AgentContext<'a, A> {
         let Some((p, c)) = reply.parts() else {
             return Ok(());
         };
-        let slot = self.core.responders.get_mut(&key).ok_or_else(|| ProtocolError::NotReady {
-            conversation: conversation_id.to_string(),
-            action: "respond",
-            reason: format!("this agent answers no conversation with {initiator}"),
-        })?;
+        let slot = self
+            .core
+            .responders
+            .get_mut(&key)
+            .ok_or_else(|| ProtocolError::NotReady {
+                conversation: conversation_id.to_string(),
+                action: "respond",
+                reason: format!("this agent answers no conversation with {initiator}"),
+            })?;
         let mut m = slot.machine.reply(p, c, Timestamp::now())?;
         m.sender = Some(self.core.aid.clone());
         let done = slot.machine.is_done();
@@ -495,9 +599,14 @@ impl<A: Agent> AgentActor<A> {
 
     fn finish(&mut self, ctx: &mut Context<Self>, t: Transition) {
         let AgentActor { agent, core, .. } = self;
-        let r = catch_unwind(AssertUnwindSafe(|| agent.takedown(&mut Self::cx(core, ctx))));
+        let r = catch_unwind(AssertUnwindSafe(|| {
+            agent.takedown(&mut Self::cx(core, ctx))
+        }));
         if r.is_err() {
-            core.platform.stats().panics.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            core.platform
+                .stats()
+                .panics
+                .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             tracing::error!(agent = %core.aid, "takedown panicked");
         }
         if t == Transition::Quit {
@@ -508,7 +617,9 @@ impl<A: Agent> AgentActor<A> {
 
     fn crashed(&mut self, what: &str, ctx: &mut Context<Self>) {
         let stats = self.core.platform.stats();
-        stats.panics.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        stats
+            .panics
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         tracing::error!(agent = %self.core.aid, "handler panicked: {what}");
         // Answer every open responder session: the work it promised will not happen.
         let keys: Vec<Key> = self.core.responders.keys().cloned().collect();
@@ -516,7 +627,11 @@ impl<A: Agent> AgentActor<A> {
             if let Some(mut slot) = self.core.responders.remove(&key) {
                 if let Ok(mut m) = slot.machine.reply(
                     Performative::Failure,
-                    Some(rade_acl::content::reason(None, "internal-error", Some("the agent crashed"))),
+                    Some(rade_acl::content::reason(
+                        None,
+                        "internal-error",
+                        Some("the agent crashed"),
+                    )),
                     Timestamp::now(),
                 ) {
                     m.sender = Some(self.core.aid.clone());
@@ -543,18 +658,26 @@ impl<A: Agent> AgentActor<A> {
                 if self.core.restarts < max_restarts =>
             {
                 self.core.restarts += 1;
-                stats.restarts.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                stats
+                    .restarts
+                    .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 self.agent = factory();
                 let AgentActor { agent, core, .. } = self;
                 let r = catch_unwind(AssertUnwindSafe(|| agent.setup(&mut Self::cx(core, ctx))));
                 if r.is_err() {
                     tracing::error!(agent = %self.core.aid, "setup panicked after a restart");
-                    let _ = self.core.platform.transition(&self.core.aid.name, Transition::Destroy);
+                    let _ = self
+                        .core
+                        .platform
+                        .transition(&self.core.aid.name, Transition::Destroy);
                     ctx.stop();
                 }
             }
             _ => {
-                let _ = self.core.platform.transition(&self.core.aid.name, Transition::Destroy);
+                let _ = self
+                    .core
+                    .platform
+                    .transition(&self.core.aid.name, Transition::Destroy);
                 ctx.stop();
             }
         }
@@ -631,7 +754,10 @@ impl<A: Agent> AgentActor<A> {
     fn dispatch(&mut self, msg: AclMessage, ctx: &mut Context<Self>) {
         if self.core.waiting {
             self.core.waiting = false;
-            let _ = self.core.platform.transition(&self.core.aid.name, Transition::WakeUp);
+            let _ = self
+                .core
+                .platform
+                .transition(&self.core.aid.name, Transition::WakeUp);
         }
         if let Some(cid) = msg.conversation_id.clone() {
             if let Some(slot) = self.core.initiators.get_mut(&cid) {
@@ -673,7 +799,10 @@ impl<A: Agent> AgentActor<A> {
                     let err = ProtocolError::NotReady {
                         conversation: cid,
                         action: "accept this message",
-                        reason: format!("the conversation has ended; {} came too late", msg.performative),
+                        reason: format!(
+                            "the conversation has ended; {} came too late",
+                            msg.performative
+                        ),
                     };
                     let AgentActor { agent, core, .. } = self;
                     agent.handle_protocol_error(msg, err, &mut Self::cx(core, ctx));
@@ -685,8 +814,18 @@ impl<A: Agent> AgentActor<A> {
         agent.handle_message(msg, &mut Self::cx(core, ctx));
     }
 
-    fn initiator_events(&mut self, cid: &str, events: Vec<InitiatorEvent>, ctx: &mut Context<Self>) {
-        let Some(mut h) = self.core.initiators.get_mut(cid).and_then(|s| s.handler.take()) else {
+    fn initiator_events(
+        &mut self,
+        cid: &str,
+        events: Vec<InitiatorEvent>,
+        ctx: &mut Context<Self>,
+    ) {
+        let Some(mut h) = self
+            .core
+            .initiators
+            .get_mut(cid)
+            .and_then(|s| s.handler.take())
+        else {
             return;
         };
         let mut finished = false;
@@ -703,15 +842,18 @@ impl<A: Agent> AgentActor<A> {
                     Performative::Propose => h.handle_propose(agent, &m, cx),
                     _ => h.handle_proposal_answer(agent, &m, cx),
                 },
-                InitiatorEvent::CancelAnswered { responder, cancelled, .. } => {
-                    h.handle_cancel_answered(agent, &responder, cancelled, cx)
-                }
+                InitiatorEvent::CancelAnswered {
+                    responder,
+                    cancelled,
+                    ..
+                } => h.handle_cancel_answered(agent, &responder, cancelled, cx),
                 InitiatorEvent::Undeliverable { responder, reason } => {
                     h.handle_undeliverable(agent, &responder, &reason, cx)
                 }
-                InitiatorEvent::TimedOut { responder, expected } => {
-                    h.handle_timeout(agent, &responder, &expected, cx)
-                }
+                InitiatorEvent::TimedOut {
+                    responder,
+                    expected,
+                } => h.handle_timeout(agent, &responder, &expected, cx),
                 InitiatorEvent::AllResponses => {
                     h.handle_all_responses(agent, cx);
                     let slot = cx.core.initiators.get_mut(cid);
@@ -727,7 +869,9 @@ impl<A: Agent> AgentActor<A> {
                                     .zip(decisions)
                                     .collect();
                                 match slot.machine.award(Timestamp::now(), |p| {
-                                    by_sender.remove(p.sender_name()).unwrap_or(Decision::Reject(None))
+                                    by_sender
+                                        .remove(p.sender_name())
+                                        .unwrap_or(Decision::Reject(None))
                                 }) {
                                     Ok(out) => {
                                         for mut m in out {
@@ -768,7 +912,11 @@ impl<A: Agent> AgentActor<A> {
             Ok(m) => m,
             Err(err) => {
                 let mut r = msg.reply(Performative::NotUnderstood);
-                r.content = Some(rade_acl::content::reason(None, "unexpected-act", Some(&err.to_string())));
+                r.content = Some(rade_acl::content::reason(
+                    None,
+                    "unexpected-act",
+                    Some(&err.to_string()),
+                ));
                 r.sender = Some(self.core.aid.clone());
                 self.core.platform.route(r);
                 let AgentActor { agent, core, .. } = self;
@@ -776,8 +924,17 @@ impl<A: Agent> AgentActor<A> {
                 return;
             }
         };
-        let key = (machine.conversation_id().to_string(), machine.initiator().name.clone());
-        self.core.responders.insert(key.clone(), ResponderSlot { machine, timer: None });
+        let key = (
+            machine.conversation_id().to_string(),
+            machine.initiator().name.clone(),
+        );
+        self.core.responders.insert(
+            key.clone(),
+            ResponderSlot {
+                machine,
+                timer: None,
+            },
+        );
         let Some(mut h) = self.core.handlers.remove(&protocol) else {
             return;
         };
@@ -815,7 +972,9 @@ impl<A: Agent> AgentActor<A> {
                     self.core.rearm.push(Rearm::Responder(key.clone()));
                 }
             }
-            Err(e) => tracing::error!(agent = %self.core.aid, "the responder handler answered wrongly: {e}"),
+            Err(e) => {
+                tracing::error!(agent = %self.core.aid, "the responder handler answered wrongly: {e}")
+            }
         }
     }
 
@@ -833,7 +992,9 @@ impl<A: Agent> AgentActor<A> {
             let AgentActor { agent, core, .. } = self;
             let cx = &mut Self::cx(core, ctx);
             match &ev {
-                ResponderEvent::ProposalAccepted(m) => Some(h.handle_accept_proposal(agent, &opening, m, cx)),
+                ResponderEvent::ProposalAccepted(m) => {
+                    Some(h.handle_accept_proposal(agent, &opening, m, cx))
+                }
                 ResponderEvent::ProposalRejected(m) => {
                     h.handle_reject_proposal(agent, &opening, m, cx);
                     None
@@ -864,7 +1025,10 @@ impl<A: Agent> Actor for AgentActor<A> {
         // Capacity 0 is actix's unbounded mailbox: `try_send` never reports it full, and
         // delivery is unbounded, like JADE's default.
         ctx.set_mailbox_capacity(0);
-        let _ = self.core.platform.transition(&self.core.aid.name, Transition::Invoke);
+        let _ = self
+            .core
+            .platform
+            .transition(&self.core.aid.name, Transition::Invoke);
         self.guarded(ctx, |act, ctx| {
             let AgentActor { agent, core, .. } = act;
             agent.setup(&mut Self::cx(core, ctx));
@@ -872,7 +1036,10 @@ impl<A: Agent> Actor for AgentActor<A> {
     }
 
     fn stopped(&mut self, _ctx: &mut Context<Self>) {
-        let _ = self.core.platform.transition(&self.core.aid.name, Transition::Quit);
+        let _ = self
+            .core
+            .platform
+            .transition(&self.core.aid.name, Transition::Quit);
     }
 }
 
@@ -934,10 +1101,15 @@ impl Gateway {
 impl Agent for Gateway {
     fn setup(&mut self, ctx: &mut AgentContext<Self>) {
         if let Some(mut m) = self.msg.take() {
-            let cid = m.conversation_id.get_or_insert_with(|| ctx.new_conversation_id()).clone();
+            let cid = m
+                .conversation_id
+                .get_or_insert_with(|| ctx.new_conversation_id())
+                .clone();
             m.reply_with.get_or_insert_with(|| format!("{cid}.g"));
             if m.reply_by.is_none() {
-                m.reply_by = Some(rade_acl::AclDateTime::from_timestamp(Timestamp::now().after(self.deadline)));
+                m.reply_by = Some(rade_acl::AclDateTime::from_timestamp(
+                    Timestamp::now().after(self.deadline),
+                ));
             }
             self.conversation = cid;
             ctx.send(m);

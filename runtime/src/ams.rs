@@ -64,7 +64,12 @@ impl AgentState {
             (S::Active, T::Wait) => S::Waiting,
             (S::Waiting, T::WakeUp) => S::Active,
             (s, T::Destroy | T::Quit) if s != S::Deleted => S::Deleted,
-            (from, t) => return Err(AmsError::IllegalTransition { from, transition: t }),
+            (from, t) => {
+                return Err(AmsError::IllegalTransition {
+                    from,
+                    transition: t,
+                })
+            }
         };
         Ok(next)
     }
@@ -123,7 +128,11 @@ impl Agent for AmsAgent {
             && msg.performative != rade_acl::Performative::Failure
         {
             let mut r = msg.reply(rade_acl::Performative::NotUnderstood);
-            r.content = Some(content::reason(None, "unsupported-act", Some("use fipa-request")));
+            r.content = Some(content::reason(
+                None,
+                "unsupported-act",
+                Some("use fipa-request"),
+            ));
             ctx.send(r);
         }
     }
@@ -151,14 +160,30 @@ impl ResponderHandler<AmsAgent> for AmsRequests {
         let text = request.content.as_deref().unwrap_or("");
         let terms = match content::terms(text) {
             Ok(t) => t,
-            Err(e) => return Reply::NotUnderstood(content::reason(None, "unrecognised-value", Some(&e.to_string()))),
+            Err(e) => {
+                return Reply::NotUnderstood(content::reason(
+                    None,
+                    "unrecognised-value",
+                    Some(&e.to_string()),
+                ))
+            }
         };
         let Some(first) = terms.first() else {
-            return Reply::NotUnderstood(content::reason(None, "missing-argument", Some("empty content")));
+            return Reply::NotUnderstood(content::reason(
+                None,
+                "missing-argument",
+                Some("empty content"),
+            ));
         };
         let (_, act) = match content::read_action(first) {
             Ok(a) => a,
-            Err(e) => return Reply::NotUnderstood(content::reason(None, "unrecognised-value", Some(&e.to_string()))),
+            Err(e) => {
+                return Reply::NotUnderstood(content::reason(
+                    None,
+                    "unrecognised-value",
+                    Some(&e.to_string()),
+                ))
+            }
         };
         let Some(frame) = act.frame() else {
             return Reply::NotUnderstood(content::reason(Some(first), "unsupported-act", None));
@@ -181,12 +206,20 @@ impl ResponderHandler<AmsAgent> for AmsRequests {
                     .positional
                     .get(1)
                     .and_then(|c| c.frame())
-                    .and_then(|c| c.slot("max-results").and_then(Expr::as_text).and_then(|t| t.parse::<i64>().ok()))
+                    .and_then(|c| {
+                        c.slot("max-results")
+                            .and_then(Expr::as_text)
+                            .and_then(|t| t.parse::<i64>().ok())
+                    })
                     .unwrap_or(-1);
                 let mut found: Vec<Expr> = platform
                     .agents()
                     .iter()
-                    .filter(|i| wanted_name.as_ref().is_none_or(|n| platform.same_agent(&n.name, &i.aid.name)))
+                    .filter(|i| {
+                        wanted_name
+                            .as_ref()
+                            .is_none_or(|n| platform.same_agent(&n.name, &i.aid.name))
+                    })
                     .filter(|i| wanted_state.is_none_or(|s| s == i.state))
                     .map(describe)
                     .collect();
@@ -207,10 +240,18 @@ impl ResponderHandler<AmsAgent> for AmsRequests {
             )),
             "modify" | "deregister" => {
                 let Some(target) = wanted_name else {
-                    return Reply::Refuse(content::reason(Some(first), "missing-argument", Some(":name")));
+                    return Reply::Refuse(content::reason(
+                        Some(first),
+                        "missing-argument",
+                        Some(":name"),
+                    ));
                 };
                 if !platform.same_agent(&target.name, &sender) {
-                    return Reply::Refuse(content::reason(Some(first), "unauthorised", Some("only the agent itself may change its registration")));
+                    return Reply::Refuse(content::reason(
+                        Some(first),
+                        "unauthorised",
+                        Some("only the agent itself may change its registration"),
+                    ));
                 }
                 let res = if frame.is("deregister") {
                     platform.kill(&target.name)
@@ -218,16 +259,34 @@ impl ResponderHandler<AmsAgent> for AmsRequests {
                     match wanted_state {
                         Some(AgentState::Suspended) => platform.suspend(&target.name),
                         Some(AgentState::Active) => platform.resume(&target.name),
-                        _ => return Reply::Refuse(content::reason(Some(first), "unsupported-value", Some(":state"))),
+                        _ => {
+                            return Reply::Refuse(content::reason(
+                                Some(first),
+                                "unsupported-value",
+                                Some(":state"),
+                            ))
+                        }
                     }
                 };
                 match res {
                     Ok(()) => Reply::Inform(content::done(first)),
-                    Err(e) => Reply::Failure(content::reason(Some(first), "internal-error", Some(&e.to_string()))),
+                    Err(e) => Reply::Failure(content::reason(
+                        Some(first),
+                        "internal-error",
+                        Some(&e.to_string()),
+                    )),
                 }
             }
-            "register" => Reply::Refuse(content::reason(Some(first), "unsupported-function", Some("agents are registered when the platform spawns them"))),
-            _ => Reply::Refuse(content::reason(Some(first), "unsupported-function", Some(frame.head))),
+            "register" => Reply::Refuse(content::reason(
+                Some(first),
+                "unsupported-function",
+                Some("agents are registered when the platform spawns them"),
+            )),
+            _ => Reply::Refuse(content::reason(
+                Some(first),
+                "unsupported-function",
+                Some(frame.head),
+            )),
         }
     }
 }

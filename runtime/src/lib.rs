@@ -35,8 +35,7 @@ pub mod ams;
 pub mod platform;
 
 pub use agent::{
-    Agent, AgentContext, Deliver, InitiatorHandler, Reply, ResponderHandler, RestartPolicy,
-    TimerId,
+    Agent, AgentContext, Deliver, InitiatorHandler, Reply, ResponderHandler, RestartPolicy, TimerId,
 };
 pub use ams::{AgentState, AmsError, Transition};
 pub use platform::{AgentInfo, GatewayError, Platform, PlatformConfig, Stats, TraceEntry};

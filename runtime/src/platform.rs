@@ -119,7 +119,9 @@ pub struct Platform {
 
 impl std::fmt::Debug for Platform {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Platform").field("name", &self.inner.name).finish()
+        f.debug_struct("Platform")
+            .field("name", &self.inner.name)
+            .finish()
     }
 }
 
@@ -191,7 +193,10 @@ impl Platform {
 
     /// A conversation id unique on this platform.
     pub fn new_conversation_id(&self, who: &str) -> String {
-        let n = self.inner.conversation_counter.fetch_add(1, Ordering::Relaxed);
+        let n = self
+            .inner
+            .conversation_counter
+            .fetch_add(1, Ordering::Relaxed);
         format!("C{n}-{}", who.split('@').next().unwrap_or(who))
     }
 
@@ -232,7 +237,11 @@ impl Platform {
         }
         let full = self.full_name(local_name);
         let aid = AgentId::new(full.clone());
-        let mut dir = self.inner.directory.write().map_err(|_| AmsError::ShutDown)?;
+        let mut dir = self
+            .inner
+            .directory
+            .write()
+            .map_err(|_| AmsError::ShutDown)?;
         if dir.contains_key(&full) {
             return Err(AmsError::AlreadyRegistered(full));
         }
@@ -253,8 +262,14 @@ impl Platform {
     /// Applies a life-cycle transition in the white pages.
     pub(crate) fn transition(&self, name: &str, t: Transition) -> Result<AgentState, AmsError> {
         let full = self.full_name(name);
-        let mut dir = self.inner.directory.write().map_err(|_| AmsError::ShutDown)?;
-        let e = dir.get_mut(&full).ok_or_else(|| AmsError::NotRegistered(full.clone()))?;
+        let mut dir = self
+            .inner
+            .directory
+            .write()
+            .map_err(|_| AmsError::ShutDown)?;
+        let e = dir
+            .get_mut(&full)
+            .ok_or_else(|| AmsError::NotRegistered(full.clone()))?;
         let next = e.state.apply(t)?;
         if next == AgentState::Deleted {
             dir.remove(&full);
@@ -267,8 +282,14 @@ impl Platform {
     fn control(&self, name: &str, t: Transition, c: Control) -> Result<(), AmsError> {
         let full = self.full_name(name);
         let target = {
-            let dir = self.inner.directory.read().map_err(|_| AmsError::ShutDown)?;
-            let e = dir.get(&full).ok_or_else(|| AmsError::NotRegistered(full.clone()))?;
+            let dir = self
+                .inner
+                .directory
+                .read()
+                .map_err(|_| AmsError::ShutDown)?;
+            let e = dir
+                .get(&full)
+                .ok_or_else(|| AmsError::NotRegistered(full.clone()))?;
             e.state.apply(t)?;
             e.control.clone()
         };
@@ -326,7 +347,11 @@ impl Platform {
 
     /// The messages routed while the sniffer was on, in routing order.
     pub fn trace(&self) -> Vec<TraceEntry> {
-        self.inner.trace.lock().map(|t| t.clone()).unwrap_or_default()
+        self.inner
+            .trace
+            .lock()
+            .map(|t| t.clone())
+            .unwrap_or_default()
     }
 
     /// The trace in FIPA string form, one message per line (what `rade trace check` reads).
@@ -426,24 +451,35 @@ impl Platform {
         let mut f = original.reply(Performative::Failure);
         f.receivers = vec![sender];
         f.sender = Some(ams);
-        f.content = Some(content::content_of([
-            Expr::list([Expr::word("MTS-error"), content::aid_expr(&AgentId::new(to)), Expr::string(format!("{why}: {to}"))]),
-        ]));
+        f.content = Some(content::content_of([Expr::list([
+            Expr::word("MTS-error"),
+            content::aid_expr(&AgentId::new(to)),
+            Expr::string(format!("{why}: {to}")),
+        ])]));
+        let value = if rade_acl::expr::is_word(to) {
+            Expr::word(to.to_string())
+        } else {
+            Expr::string(to.to_string())
+        };
         f.user_params.push(rade_acl::UserParam {
             name: UNDELIVERABLE_PARAM.into(),
-            value: Expr::word(to.to_string()),
+            value,
         });
-        if !rade_acl::expr::is_word(to) {
-            f.user_params.last_mut().map(|p| p.value = Expr::string(to.to_string()));
-        }
         self.route(f);
     }
 
     /// Sends `msg` from a temporary gateway agent and waits for the first reply in its
     /// conversation, for at most `deadline` (JADE's gateway, for code that is not an agent).
-    pub async fn request(&self, msg: AclMessage, deadline: Duration) -> Result<AclMessage, GatewayError> {
+    pub async fn request(
+        &self,
+        msg: AclMessage,
+        deadline: Duration,
+    ) -> Result<AclMessage, GatewayError> {
         let (tx, rx) = tokio::sync::oneshot::channel();
-        let n = self.inner.conversation_counter.fetch_add(1, Ordering::Relaxed);
+        let n = self
+            .inner
+            .conversation_counter
+            .fetch_add(1, Ordering::Relaxed);
         let name = format!("gateway-{n}");
         self.spawn(&name, crate::agent::Gateway::new(msg, tx, deadline))
             .map_err(GatewayError::Spawn)?;

@@ -39,7 +39,12 @@ impl Agent for Worker {
 }
 
 impl ResponderHandler<Worker> for WorkerRequests {
-    fn prepare_response(&mut self, _: &mut Worker, req: &AclMessage, ctx: &mut AgentContext<Worker>) -> Reply {
+    fn prepare_response(
+        &mut self,
+        _: &mut Worker,
+        req: &AclMessage,
+        ctx: &mut AgentContext<Worker>,
+    ) -> Reply {
         match req.content.as_deref() {
             Some("no") => Reply::Refuse("(busy)".into()),
             Some("boom") => panic!("worker exploded"),
@@ -50,7 +55,12 @@ impl ResponderHandler<Worker> for WorkerRequests {
             _ => Reply::Agree,
         }
     }
-    fn prepare_result(&mut self, _: &mut Worker, req: &AclMessage, _: &mut AgentContext<Worker>) -> Reply {
+    fn prepare_result(
+        &mut self,
+        _: &mut Worker,
+        req: &AclMessage,
+        _: &mut AgentContext<Worker>,
+    ) -> Reply {
         match req.content.as_deref() {
             Some("later") => Reply::Later,
             _ => Reply::Inform("(done)".into()),
@@ -68,8 +78,11 @@ struct ClientEvents(Tx);
 
 impl Agent for Client {
     fn setup(&mut self, ctx: &mut AgentContext<Self>) {
-        let m = AclMessage::new(P::Request).with_receiver(self.to.as_str()).with_content(self.content.clone());
-        ctx.initiate(Protocol::Request, m, ClientEvents(self.tx.clone())).expect("initiate");
+        let m = AclMessage::new(P::Request)
+            .with_receiver(self.to.as_str())
+            .with_content(self.content.clone());
+        ctx.initiate(Protocol::Request, m, ClientEvents(self.tx.clone()))
+            .expect("initiate");
     }
     fn handle_message(&mut self, msg: AclMessage, _: &mut AgentContext<Self>) {
         let _ = self.tx.send(format!("stray {}", msg.performative));
@@ -81,18 +94,36 @@ impl InitiatorHandler<Client> for ClientEvents {
         let _ = self.0.send("agree".into());
     }
     fn handle_refuse(&mut self, _: &mut Client, m: &AclMessage, _: &mut AgentContext<Client>) {
-        let _ = self.0.send(format!("refuse {}", m.content.clone().unwrap_or_default()));
+        let _ = self
+            .0
+            .send(format!("refuse {}", m.content.clone().unwrap_or_default()));
     }
     fn handle_inform(&mut self, _: &mut Client, m: &AclMessage, _: &mut AgentContext<Client>) {
-        let _ = self.0.send(format!("inform {}", m.content.clone().unwrap_or_default()));
+        let _ = self
+            .0
+            .send(format!("inform {}", m.content.clone().unwrap_or_default()));
     }
     fn handle_failure(&mut self, _: &mut Client, m: &AclMessage, _: &mut AgentContext<Client>) {
-        let _ = self.0.send(format!("failure {}", m.content.clone().unwrap_or_default()));
+        let _ = self
+            .0
+            .send(format!("failure {}", m.content.clone().unwrap_or_default()));
     }
-    fn handle_undeliverable(&mut self, _: &mut Client, r: &str, reason: &str, _: &mut AgentContext<Client>) {
+    fn handle_undeliverable(
+        &mut self,
+        _: &mut Client,
+        r: &str,
+        reason: &str,
+        _: &mut AgentContext<Client>,
+    ) {
         let _ = self.0.send(format!("undeliverable {r}: {reason}"));
     }
-    fn handle_timeout(&mut self, _: &mut Client, r: &str, e: &Performatives, _: &mut AgentContext<Client>) {
+    fn handle_timeout(
+        &mut self,
+        _: &mut Client,
+        r: &str,
+        e: &Performatives,
+        _: &mut AgentContext<Client>,
+    ) {
         let _ = self.0.send(format!("timeout {r} expecting {e}"));
     }
     fn handle_finished(&mut self, _: &mut Client, _: &mut AgentContext<Client>) {
@@ -102,7 +133,15 @@ impl InitiatorHandler<Client> for ClientEvents {
 
 fn client(p: &Platform, name: &str, to: &str, content: &str) -> UnboundedReceiver<String> {
     let (tx, rx) = unbounded_channel();
-    p.spawn(name, Client { to: to.into(), content: content.into(), tx }).expect("spawn client");
+    p.spawn(
+        name,
+        Client {
+            to: to.into(),
+            content: content.into(),
+            tx,
+        },
+    )
+    .expect("spawn client");
     rx
 }
 
@@ -146,7 +185,12 @@ async fn messages_to_unknown_or_deleted_agents_come_back_as_ams_failures() {
     assert_eq!(p.state_of("worker"), None);
     let mut rx = client(&p, "c2", "worker", "ok");
     assert!(next(&mut rx).await.starts_with("undeliverable worker@t"));
-    assert!(p.stats().undeliverable.load(std::sync::atomic::Ordering::Relaxed) >= 2);
+    assert!(
+        p.stats()
+            .undeliverable
+            .load(std::sync::atomic::Ordering::Relaxed)
+            >= 2
+    );
 }
 
 #[actix::test]
@@ -155,11 +199,17 @@ async fn silent_responders_time_out() {
     impl Agent for Mute {
         fn handle_message(&mut self, _: AclMessage, _: &mut AgentContext<Self>) {}
     }
-    let t = rade_acl::protocol::Timeouts { response: Duration::from_millis(50), ..Default::default() };
+    let t = rade_acl::protocol::Timeouts {
+        response: Duration::from_millis(50),
+        ..Default::default()
+    };
     let p = Platform::start(PlatformConfig::named("t").with_timeouts(t));
     p.spawn("mute", Mute).expect("spawn");
     let mut rx = client(&p, "c", "mute", "ok");
-    assert_eq!(next(&mut rx).await, "timeout mute@t expecting agree, failure, inform, not-understood, refuse");
+    assert_eq!(
+        next(&mut rx).await,
+        "timeout mute@t expecting agree, failure, inform, not-understood, refuse"
+    );
     assert_eq!(next(&mut rx).await, "finished");
 }
 
@@ -171,9 +221,17 @@ async fn suspended_agents_keep_their_messages_until_resumed() {
     assert_eq!(p.state_of("worker"), Some(AgentState::Active));
     p.suspend("worker").expect("suspend");
     assert_eq!(p.state_of("worker"), Some(AgentState::Suspended));
-    assert!(p.suspend("worker").is_err(), "suspending twice is an illegal transition");
+    assert!(
+        p.suspend("worker").is_err(),
+        "suspending twice is an illegal transition"
+    );
     let mut rx = client(&p, "c", "worker", "ok");
-    assert!(actix::clock::timeout(Duration::from_millis(100), rx.recv()).await.is_err(), "no answer while suspended");
+    assert!(
+        actix::clock::timeout(Duration::from_millis(100), rx.recv())
+            .await
+            .is_err(),
+        "no answer while suspended"
+    );
     p.resume("worker").expect("resume");
     assert_eq!(next(&mut rx).await, "agree");
     assert_eq!(next(&mut rx).await, "inform (done)");
@@ -185,7 +243,10 @@ async fn a_panicking_handler_is_contained_and_the_platform_keeps_running() {
     // Not supervised: deregistered, and its open session is answered with failure.
     p.spawn("fragile", Worker).expect("spawn");
     let mut rx = client(&p, "c1", "fragile", "boom");
-    assert!(next(&mut rx).await.starts_with("failure"), "the crash answers the open request");
+    assert!(
+        next(&mut rx).await.starts_with("failure"),
+        "the crash answers the open request"
+    );
     actix::clock::sleep(Duration::from_millis(20)).await;
     assert_eq!(p.state_of("fragile"), None);
     // Supervised: rebuilt, set up again, and serving.
@@ -195,7 +256,12 @@ async fn a_panicking_handler_is_contained_and_the_platform_keeps_running() {
     let mut rx = client(&p, "c3", "sturdy", "ok");
     assert_eq!(next(&mut rx).await, "agree");
     assert_eq!(next(&mut rx).await, "inform (done)");
-    assert_eq!(p.stats().restarts.load(std::sync::atomic::Ordering::Relaxed), 1);
+    assert_eq!(
+        p.stats()
+            .restarts
+            .load(std::sync::atomic::Ordering::Relaxed),
+        1
+    );
     assert!(p.stats().panics.load(std::sync::atomic::Ordering::Relaxed) >= 2);
 }
 
@@ -222,7 +288,10 @@ async fn ams_answers_fipa_requests_over_acl() {
     let r = p.request(d, Duration::from_secs(2)).await.expect("reply");
     assert_eq!(r.performative, P::Refuse);
     assert!(r.content.expect("content").contains("unauthorised"));
-    let bad = AclMessage::new(P::Request).with_receiver(p.ams()).with_protocol("fipa-request").with_content("((nonsense");
+    let bad = AclMessage::new(P::Request)
+        .with_receiver(p.ams())
+        .with_protocol("fipa-request")
+        .with_content("((nonsense");
     let r = p.request(bad, Duration::from_secs(2)).await.expect("reply");
     assert_eq!(r.performative, P::NotUnderstood);
 }
@@ -237,7 +306,9 @@ async fn many_agents_register_concurrently() {
         tasks.push(actix::spawn(async move {
             let mut ok = 0;
             for i in 0..300 {
-                if p.spawn(&format!("a{}", (t * 250 + i) % 1000), Worker).is_ok() {
+                if p.spawn(&format!("a{}", (t * 250 + i) % 1000), Worker)
+                    .is_ok()
+                {
                     ok += 1;
                 }
                 if i % 50 == 0 {

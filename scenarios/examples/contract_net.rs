@@ -11,10 +11,16 @@ async fn main() -> anyhow::Result<()> {
     let path = std::env::args().nth(1).unwrap_or_else(|| "cnet.acl".into());
     let (outcome, platform) = rade::cnet::run(Duration::from_millis(300)).await?;
     println!("proposals: {:?}", outcome.proposals);
-    println!("refused: {:?}; not understood: {:?}; timed out: {:?}", outcome.refused, outcome.not_understood, outcome.timed_out);
+    println!(
+        "refused: {:?}; not understood: {:?}; timed out: {:?}",
+        outcome.refused, outcome.not_understood, outcome.timed_out
+    );
     println!("winner: {:?}; result: {:?}", outcome.winner, outcome.result);
     std::fs::write(&path, platform.trace_fipa())?;
     std::fs::write(format!("{path}.json"), platform.trace_json())?;
-    println!("trace: {} messages written to {path} (and {path}.json)", platform.trace().len());
+    println!(
+        "trace: {} messages written to {path} (and {path}.json)",
+        platform.trace().len()
+    );
     Ok(())
 }

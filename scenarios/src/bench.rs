@@ -15,7 +15,9 @@ use std::time::{Duration, Instant};
 
 use actix::prelude::*;
 use rade_acl::{AclMessage, Performative, Protocol};
-use rade_runtime::{Agent, AgentContext, InitiatorHandler, Platform, PlatformConfig, Reply, ResponderHandler};
+use rade_runtime::{
+    Agent, AgentContext, InitiatorHandler, Platform, PlatformConfig, Reply, ResponderHandler,
+};
 use tokio::sync::oneshot;
 
 /// The message every throughput run sends (about the size of a small delegation reply).
@@ -76,7 +78,11 @@ impl Handler<Go> for RawSender {
 pub async fn raw_actix(n: usize) -> f64 {
     let msgs = vec![sample_message(); n];
     let (tx, rx) = oneshot::channel();
-    let recv = RawReceiver { left: n, done: Some(tx) }.start();
+    let recv = RawReceiver {
+        left: n,
+        done: Some(tx),
+    }
+    .start();
     let send = RawSender.start();
     let t = Instant::now();
     send.do_send(Go(msgs, recv));
@@ -119,12 +125,21 @@ pub async fn rade_transport(n: usize) -> anyhow::Result<f64> {
     let p = Platform::start(PlatformConfig::named("bench"));
     let msgs = vec![sample_message(); n];
     let (tx, rx) = oneshot::channel();
-    p.spawn("receiver", Counter { left: n, done: Some(tx) })?;
+    p.spawn(
+        "receiver",
+        Counter {
+            left: n,
+            done: Some(tx),
+        },
+    )?;
     let t = Instant::now();
     p.spawn("sender", Blaster { msgs })?;
     rx.await?;
     let rate = n as f64 / t.elapsed().as_secs_f64();
-    anyhow::ensure!(p.stats().lost.load(Ordering::Relaxed) == 0, "messages were lost");
+    anyhow::ensure!(
+        p.stats().lost.load(Ordering::Relaxed) == 0,
+        "messages were lost"
+    );
     p.shutdown();
     Ok(rate)
 }
@@ -138,7 +153,12 @@ impl Agent for Server {
     fn handle_message(&mut self, _m: AclMessage, _: &mut AgentContext<Self>) {}
 }
 impl ResponderHandler<Server> for ServerRequests {
-    fn prepare_response(&mut self, _: &mut Server, _: &AclMessage, _: &mut AgentContext<Server>) -> Reply {
+    fn prepare_response(
+        &mut self,
+        _: &mut Server,
+        _: &AclMessage,
+        _: &mut AgentContext<Server>,
+    ) -> Reply {
         Reply::Inform("((done ping))".into())
     }
 }
@@ -153,7 +173,9 @@ struct PingEvents;
 impl Pinger {
     fn ping(&mut self, ctx: &mut AgentContext<Self>) {
         self.started = Instant::now();
-        let m = AclMessage::new(Performative::Request).with_receiver("server").with_content("((action ping))");
+        let m = AclMessage::new(Performative::Request)
+            .with_receiver("server")
+            .with_content("((action ping))");
         if let Err(e) = ctx.initiate(Protocol::Request, m, PingEvents) {
             tracing::error!("ping: {e}");
         }
@@ -184,7 +206,15 @@ pub async fn request_round_trips(n: usize) -> anyhow::Result<Vec<Duration>> {
     let p = Platform::start(PlatformConfig::named("rtt"));
     p.spawn("server", Server)?;
     let (tx, rx) = oneshot::channel();
-    p.spawn("pinger", Pinger { left: n, started: Instant::now(), samples: Vec::with_capacity(n), done: Some(tx) })?;
+    p.spawn(
+        "pinger",
+        Pinger {
+            left: n,
+            started: Instant::now(),
+            samples: Vec::with_capacity(n),
+            done: Some(tx),
+        },
+    )?;
     let mut s = rx.await?;
     s.sort();
     p.shutdown();
@@ -199,13 +229,18 @@ pub async fn in_flight(agents: usize, messages: usize) -> anyhow::Result<(f64, u
     let mut waits = Vec::with_capacity(agents);
     for i in 0..agents {
         let (tx, rx) = oneshot::channel();
-        p.spawn(&format!("a{i}"), Counter { left: per, done: Some(tx) })?;
+        p.spawn(
+            &format!("a{i}"),
+            Counter {
+                left: per,
+                done: Some(tx),
+            },
+        )?;
         waits.push(rx);
     }
     let t = Instant::now();
     for k in 0..per * agents {
-        let m = sample_message().with_sender("driver@scale");
-        let mut m = m;
+        let mut m = sample_message().with_sender("driver@scale");
         m.receivers = vec![rade_acl::AgentId::new(format!("a{}@scale", k % agents))];
         p.route(m);
     }
@@ -214,7 +249,10 @@ pub async fn in_flight(agents: usize, messages: usize) -> anyhow::Result<(f64, u
     }
     let secs = t.elapsed().as_secs_f64();
     let delivered = p.stats().delivered.load(Ordering::Relaxed);
-    anyhow::ensure!(p.stats().undeliverable.load(Ordering::Relaxed) == 0, "undeliverable messages");
+    anyhow::ensure!(
+        p.stats().undeliverable.load(Ordering::Relaxed) == 0,
+        "undeliverable messages"
+    );
     p.shutdown();
     Ok((secs, delivered))
 }
@@ -227,7 +265,13 @@ fn pct(s: &[Duration], q: f64) -> Duration {
 }
 
 /// Runs the whole benchmark and returns a Markdown report.
-pub async fn messaging(messages: usize, round_trips: usize, agents: usize, in_flight_n: usize, rounds: usize) -> anyhow::Result<String> {
+pub async fn messaging(
+    messages: usize,
+    round_trips: usize,
+    agents: usize,
+    in_flight_n: usize,
+    rounds: usize,
+) -> anyhow::Result<String> {
     let mut raw = Vec::new();
     let mut rade = Vec::new();
     for _ in 0..rounds {
@@ -241,7 +285,7 @@ pub async fn messaging(messages: usize, round_trips: usize, agents: usize, in_fl
     let mean = rtt.iter().sum::<Duration>() / rtt.len().max(1) as u32;
     let (secs, delivered) = in_flight(agents, in_flight_n).await?;
     let mut out = String::new();
-    out.push_str(&format!("| measure | rade | raw actix | ratio |\n|---|---|---|---|\n"));
+    out.push_str("| measure | rade | raw actix | ratio |\n|---|---|---|---|\n");
     out.push_str(&format!(
         "| throughput, {messages} msgs, median of {rounds} (msg/s) | {:.0} | {:.0} | {:.2} |\n",
         med(&rade),
@@ -259,6 +303,10 @@ pub async fn messaging(messages: usize, round_trips: usize, agents: usize, in_fl
         (in_flight_n / agents) * agents,
         secs
     ));
-    out.push_str(&format!("\nraw rounds: {:?}\nrade rounds: {:?}\n", raw.iter().map(|x| *x as u64).collect::<Vec<_>>(), rade.iter().map(|x| *x as u64).collect::<Vec<_>>()));
+    out.push_str(&format!(
+        "\nraw rounds: {:?}\nrade rounds: {:?}\n",
+        raw.iter().map(|x| *x as u64).collect::<Vec<_>>(),
+        rade.iter().map(|x| *x as u64).collect::<Vec<_>>()
+    ));
     Ok(out)
 }

@@ -7,7 +7,9 @@ use std::time::Duration;
 
 use rade_acl::protocol::{Decision, Performatives, Timeouts};
 use rade_acl::{AclDateTime, AclMessage, Performative, Protocol, Timestamp};
-use rade_runtime::{Agent, AgentContext, InitiatorHandler, Platform, PlatformConfig, Reply, ResponderHandler};
+use rade_runtime::{
+    Agent, AgentContext, InitiatorHandler, Platform, PlatformConfig, Reply, ResponderHandler,
+};
 use tokio::sync::oneshot;
 
 /// How a scripted responder behaves.
@@ -36,7 +38,12 @@ impl Agent for Bidder {
 }
 
 impl ResponderHandler<Bidder> for BidderCn {
-    fn prepare_response(&mut self, b: &mut Bidder, _cfp: &AclMessage, _ctx: &mut AgentContext<Bidder>) -> Reply {
+    fn prepare_response(
+        &mut self,
+        b: &mut Bidder,
+        _cfp: &AclMessage,
+        _ctx: &mut AgentContext<Bidder>,
+    ) -> Reply {
         match b.0 {
             Behaviour::Propose(p) => Reply::Propose(format!("((price {p}))")),
             Behaviour::Refuse => Reply::Refuse("((busy))".into()),
@@ -44,7 +51,13 @@ impl ResponderHandler<Bidder> for BidderCn {
             Behaviour::Silent => Reply::Later,
         }
     }
-    fn handle_accept_proposal(&mut self, _b: &mut Bidder, _cfp: &AclMessage, _a: &AclMessage, _ctx: &mut AgentContext<Bidder>) -> Reply {
+    fn handle_accept_proposal(
+        &mut self,
+        _b: &mut Bidder,
+        _cfp: &AclMessage,
+        _a: &AclMessage,
+        _ctx: &mut AgentContext<Bidder>,
+    ) -> Reply {
         Reply::Inform("((done (deliver box)))".into())
     }
 }
@@ -69,7 +82,9 @@ pub struct Caller {
 
 impl std::fmt::Debug for Caller {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Caller").field("responders", &self.responders).finish()
+        f.debug_struct("Caller")
+            .field("responders", &self.responders)
+            .finish()
     }
 }
 
@@ -77,7 +92,11 @@ struct CallerCn(Outcome);
 
 fn price(m: &AclMessage) -> Option<u32> {
     let c = m.content.as_deref()?;
-    c.trim_matches(|ch| ch == '(' || ch == ')').split_whitespace().nth(1)?.parse().ok()
+    c.trim_matches(|ch| ch == '(' || ch == ')')
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()
 }
 
 impl Agent for Caller {
@@ -86,7 +105,9 @@ impl Agent for Caller {
             .with_content("((action (deliver box)))")
             .with_language("fipa-sl0")
             .with_ontology("delivery")
-            .with_reply_by(AclDateTime::from_timestamp(Timestamp::now().after(self.deadline)));
+            .with_reply_by(AclDateTime::from_timestamp(
+                Timestamp::now().after(self.deadline),
+            ));
         for r in &self.responders {
             cfp = cfp.with_receiver(r.as_str());
         }
@@ -99,19 +120,40 @@ impl Agent for Caller {
 
 impl InitiatorHandler<Caller> for CallerCn {
     fn handle_propose(&mut self, _: &mut Caller, m: &AclMessage, _: &mut AgentContext<Caller>) {
-        self.0.proposals.push((m.sender_name().into(), price(m).unwrap_or(u32::MAX)));
+        self.0
+            .proposals
+            .push((m.sender_name().into(), price(m).unwrap_or(u32::MAX)));
     }
     fn handle_refuse(&mut self, _: &mut Caller, m: &AclMessage, _: &mut AgentContext<Caller>) {
         self.0.refused.push(m.sender_name().into());
     }
-    fn handle_not_understood(&mut self, _: &mut Caller, m: &AclMessage, _: &mut AgentContext<Caller>) {
+    fn handle_not_understood(
+        &mut self,
+        _: &mut Caller,
+        m: &AclMessage,
+        _: &mut AgentContext<Caller>,
+    ) {
         self.0.not_understood.push(m.sender_name().into());
     }
-    fn handle_timeout(&mut self, _: &mut Caller, r: &str, _: &Performatives, _: &mut AgentContext<Caller>) {
+    fn handle_timeout(
+        &mut self,
+        _: &mut Caller,
+        r: &str,
+        _: &Performatives,
+        _: &mut AgentContext<Caller>,
+    ) {
         self.0.timed_out.push(r.into());
     }
-    fn decide(&mut self, _: &mut Caller, proposals: &[AclMessage], _: &mut AgentContext<Caller>) -> Vec<Decision> {
-        let best = proposals.iter().min_by_key(|m| price(m).unwrap_or(u32::MAX)).map(|m| m.sender_name().to_string());
+    fn decide(
+        &mut self,
+        _: &mut Caller,
+        proposals: &[AclMessage],
+        _: &mut AgentContext<Caller>,
+    ) -> Vec<Decision> {
+        let best = proposals
+            .iter()
+            .min_by_key(|m| price(m).unwrap_or(u32::MAX))
+            .map(|m| m.sender_name().to_string());
         self.0.winner = best.clone();
         proposals
             .iter()
@@ -138,7 +180,11 @@ impl InitiatorHandler<Caller> for CallerCn {
 /// Runs the demonstration on a fresh sniffing platform; returns the outcome and the
 /// platform (whose trace holds every message).
 pub async fn run(deadline: Duration) -> anyhow::Result<(Outcome, Platform)> {
-    let t = Timeouts { response: deadline, result: Duration::from_secs(5), ..Default::default() };
+    let t = Timeouts {
+        response: deadline,
+        result: Duration::from_secs(5),
+        ..Default::default()
+    };
     let platform = Platform::start(PlatformConfig::named("demo").sniffing().with_timeouts(t));
     let bidders = [
         ("uav1", Behaviour::Propose(12)),

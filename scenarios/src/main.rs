@@ -8,7 +8,11 @@ use rade_acl::protocol::monitor::check_trace;
 use rade_acl::{codec, AclMessage};
 
 #[derive(Parser)]
-#[command(name = "rade", version, about = "rade: a FIPA agent platform and delegation framework")]
+#[command(
+    name = "rade",
+    version,
+    about = "rade: a FIPA agent platform and delegation framework"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -74,7 +78,13 @@ fn read_messages(file: &Path) -> Result<Vec<AclMessage>, ExitCode> {
         }
     };
     codec::parse_messages(&text).map_err(|e| {
-        eprintln!("{}:{}: expected {}, found {}", file.display(), e.offset, e.expected, e.found);
+        eprintln!(
+            "{}:{}: expected {}, found {}",
+            file.display(),
+            e.offset,
+            e.expected,
+            e.found
+        );
         ExitCode::from(2)
     })
 }
@@ -82,7 +92,9 @@ fn read_messages(file: &Path) -> Result<Vec<AclMessage>, ExitCode> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Acl { command: AclCommand::Parse { file } } => match read_messages(&file) {
+        Command::Acl {
+            command: AclCommand::Parse { file },
+        } => match read_messages(&file) {
             Ok(ms) => {
                 for m in ms {
                     println!("{}", m.to_json());
@@ -91,7 +103,9 @@ fn main() -> ExitCode {
             }
             Err(c) => c,
         },
-        Command::Acl { command: AclCommand::Fmt { file } } => match read_messages(&file) {
+        Command::Acl {
+            command: AclCommand::Fmt { file },
+        } => match read_messages(&file) {
             Ok(ms) => {
                 for m in ms {
                     println!("{}", m.to_fipa_string_pretty());
@@ -100,7 +114,9 @@ fn main() -> ExitCode {
             }
             Err(c) => c,
         },
-        Command::Trace { command: TraceCommand::Check { file } } => match read_messages(&file) {
+        Command::Trace {
+            command: TraceCommand::Check { file },
+        } => match read_messages(&file) {
             Ok(ms) => {
                 let reports = check_trace(&ms);
                 let mut ok = true;
@@ -116,9 +132,24 @@ fn main() -> ExitCode {
             }
             Err(c) => c,
         },
-        Command::Bench { command: BenchCommand::Messaging { messages, round_trips, agents, in_flight, rounds } } => {
+        Command::Bench {
+            command:
+                BenchCommand::Messaging {
+                    messages,
+                    round_trips,
+                    agents,
+                    in_flight,
+                    rounds,
+                },
+        } => {
             let sys = actix::System::new();
-            match sys.block_on(rade::bench::messaging(messages, round_trips, agents.max(1), in_flight, rounds.max(1))) {
+            match sys.block_on(rade::bench::messaging(
+                messages,
+                round_trips,
+                agents.max(1),
+                in_flight,
+                rounds.max(1),
+            )) {
                 Ok(report) => {
                     println!("{report}");
                     ExitCode::SUCCESS

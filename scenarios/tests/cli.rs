@@ -8,28 +8,51 @@ fn rade() -> Command {
 }
 
 fn data(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tests/data/acl").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/data/acl")
+        .join(name)
 }
 
 #[test]
 fn acl_parse_prints_one_json_object_per_message() {
-    let out = rade().args(["acl", "parse"]).arg(data("spec_example.acl")).output().expect("runs");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = rade()
+        .args(["acl", "parse"])
+        .arg(data("spec_example.acl"))
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let stdout = String::from_utf8(out.stdout).expect("utf-8");
-    let lines: Vec<serde_json::Value> = stdout.lines().map(|l| serde_json::from_str(l).expect("json")).collect();
+    let lines: Vec<serde_json::Value> = stdout
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("json"))
+        .collect();
     assert_eq!(lines.len(), 2);
     assert_eq!(lines[0]["performative"], "request");
     assert_eq!(lines[0]["conversation-id"], "C123_alice_1735732800000_0");
-    assert_eq!(lines[1]["content"], "((done (search x)))\"x)", "byte-length string read by bytes");
+    assert_eq!(
+        lines[1]["content"], "((done (search x)))\"x)",
+        "byte-length string read by bytes"
+    );
 }
 
 #[test]
 fn acl_fmt_output_reads_back_to_the_same_messages() {
-    let out = rade().args(["acl", "fmt"]).arg(data("spec_example.acl")).output().expect("runs");
+    let out = rade()
+        .args(["acl", "fmt"])
+        .arg(data("spec_example.acl"))
+        .output()
+        .expect("runs");
     assert!(out.status.success());
     let printed = String::from_utf8(out.stdout).expect("utf-8");
     let again = rade_acl::codec::parse_messages(&printed).expect("canonical form parses");
-    let orig = rade_acl::codec::parse_messages(&std::fs::read_to_string(data("spec_example.acl")).expect("read")).expect("parses");
+    let orig = rade_acl::codec::parse_messages(
+        &std::fs::read_to_string(data("spec_example.acl")).expect("read"),
+    )
+    .expect("parses");
     assert_eq!(again, orig);
     assert!(printed.starts_with("(request\n  :sender"), "{printed}");
 }
@@ -37,22 +60,47 @@ fn acl_fmt_output_reads_back_to_the_same_messages() {
 #[test]
 fn malformed_input_exits_2_with_file_and_offset() {
     let f = data("unterminated.acl");
-    let out = rade().args(["acl", "parse"]).arg(&f).output().expect("runs");
+    let out = rade()
+        .args(["acl", "parse"])
+        .arg(&f)
+        .output()
+        .expect("runs");
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8(out.stderr).expect("utf-8");
-    assert_eq!(err.trim(), format!("{}:114: expected `\"` closing the string opened at offset 99, found end of input", f.display()));
-    let out = rade().args(["acl", "parse", "/nonexistent.acl"]).output().expect("runs");
+    assert_eq!(
+        err.trim(),
+        format!(
+            "{}:114: expected `\"` closing the string opened at offset 99, found end of input",
+            f.display()
+        )
+    );
+    let out = rade()
+        .args(["acl", "parse", "/nonexistent.acl"])
+        .output()
+        .expect("runs");
     assert_eq!(out.status.code(), Some(2));
 }
 
 #[test]
 fn trace_check_reports_each_conversation_and_fails_on_a_violation() {
-    let out = rade().args(["trace", "check"]).arg(data("bad_request_trace.acl")).output().expect("runs");
+    let out = rade()
+        .args(["trace", "check"])
+        .arg(data("bad_request_trace.acl"))
+        .output()
+        .expect("runs");
     assert_eq!(out.status.code(), Some(1));
     let stdout = String::from_utf8(out.stdout).expect("utf-8");
     let lines: Vec<&str> = stdout.lines().collect();
     assert_eq!(lines.len(), 2, "{stdout}");
-    assert!(lines[0].starts_with("c1 (fipa-request, 3 messages): violation at message 3:"), "{}", lines[0]);
-    assert!(lines[0].contains("expected failure, inform, not-understood"), "{}", lines[0]);
+    assert!(
+        lines[0].starts_with("c1 (fipa-request, 3 messages): violation at message 3:"),
+        "{}",
+        lines[0]
+    );
+    assert!(
+        lines[0].contains("expected failure, inform, not-understood"),
+        "{}",
+        lines[0]
+    );
     assert_eq!(lines[1], "c2 (fipa-query, 2 messages): ok");
 }

@@ -8,7 +8,9 @@ fn root() -> PathBuf {
 }
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
-    let Ok(rd) = std::fs::read_dir(dir) else { return };
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return;
+    };
     for e in rd.flatten() {
         let p = e.path();
         let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
@@ -32,14 +34,22 @@ fn every_rust_file_opens_with_a_module_doc() {
     assert!(files.len() > 20);
     let missing: Vec<_> = files
         .iter()
-        .filter(|f| !std::fs::read_to_string(f).unwrap_or_default().trim_start().starts_with("//!"))
+        .filter(|f| {
+            !std::fs::read_to_string(f)
+                .unwrap_or_default()
+                .trim_start()
+                .starts_with("//!")
+        })
         .collect();
     assert!(missing.is_empty(), "files without a //! doc: {missing:?}");
 }
 
 fn deps(krate: &str) -> String {
     let toml = std::fs::read_to_string(root().join(krate).join("Cargo.toml")).expect("Cargo.toml");
-    let start = toml.find("[dependencies]").map(|i| i + 14).unwrap_or(toml.len());
+    let start = toml
+        .find("[dependencies]")
+        .map(|i| i + 14)
+        .unwrap_or(toml.len());
     let rest = &toml[start..];
     rest[..rest.find("\n[").unwrap_or(rest.len())].to_string()
 }
@@ -48,11 +58,17 @@ fn deps(krate: &str) -> String {
 fn layers_point_down() {
     let acl = deps("acl");
     for forbidden in ["actix", "tokio", "rade-runtime", "rade-df"] {
-        assert!(!acl.contains(forbidden), "acl must not depend on {forbidden}");
+        assert!(
+            !acl.contains(forbidden),
+            "acl must not depend on {forbidden}"
+        );
     }
     let runtime = deps("runtime");
     assert!(!runtime.contains("rade-df"), "runtime must not know the DF");
     for lib in ["acl", "runtime", "df"] {
-        assert!(!deps(lib).contains("anyhow"), "{lib}: anyhow only in scenarios and tests");
+        assert!(
+            !deps(lib).contains("anyhow"),
+            "{lib}: anyhow only in scenarios and tests"
+        );
     }
 }

@@ -188,7 +188,11 @@ impl Initiator {
             });
         }
         let sender = msg.sender_name();
-        let idx = match self.sessions.iter().position(|s| s.responder.name == sender) {
+        let idx = match self
+            .sessions
+            .iter()
+            .position(|s| s.responder.name == sender)
+        {
             Some(i) => i,
             None => {
                 if let Some(to) = undeliverable_to(msg) {

@@ -284,7 +284,9 @@ pub enum ProtocolError {
     },
     #[error("unknown or missing :protocol {got:?}; expected one of fipa-request, fipa-query, fipa-request-when, fipa-contract-net, fipa-subscribe, fipa-propose")]
     UnknownProtocol { got: Option<String> },
-    #[error("conversation {conversation}: :protocol {got:?} differs from the conversation's {expected}")]
+    #[error(
+        "conversation {conversation}: :protocol {got:?} differs from the conversation's {expected}"
+    )]
     ProtocolMismatch {
         conversation: String,
         expected: Protocol,
@@ -520,10 +522,21 @@ mod tests {
         let s = SessionState::Notifying;
         let s = step(pr, &s, Party::Initiator, &m(P::Cancel).with_reply_with("k")).expect("cancel");
         // A notification crossing the cancel keeps the session cancelling.
-        let s = step(pr, &s, Party::Responder, &m(P::Inform).with_in_reply_to("other"))
-            .expect("crossing notification");
+        let s = step(
+            pr,
+            &s,
+            Party::Responder,
+            &m(P::Inform).with_in_reply_to("other"),
+        )
+        .expect("crossing notification");
         assert!(matches!(s, SessionState::Cancelling { .. }));
-        let s = step(pr, &s, Party::Responder, &m(P::Inform).with_in_reply_to("k")).expect("done");
+        let s = step(
+            pr,
+            &s,
+            Party::Responder,
+            &m(P::Inform).with_in_reply_to("k"),
+        )
+        .expect("done");
         assert_eq!(s, SessionState::Done(Outcome::Cancelled));
     }
 

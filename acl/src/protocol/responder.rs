@@ -240,21 +240,22 @@ impl Responder {
                 }
             }
         }
-        let next = step(self.protocol, &self.state, Party::Initiator, msg).map_err(|e| match e {
-            StepError::Unexpected(expected) => ProtocolError::UnexpectedPerformative {
-                conversation: self.conversation_id.clone(),
-                from: Party::Initiator,
-                got: msg.performative,
-                state: self.state.name(),
-                expected,
-            },
-            StepError::Over(outcome) => ProtocolError::SessionOver {
-                conversation: self.conversation_id.clone(),
-                sender: self.initiator.name.clone(),
-                got: msg.performative,
-                outcome,
-            },
-        })?;
+        let next =
+            step(self.protocol, &self.state, Party::Initiator, msg).map_err(|e| match e {
+                StepError::Unexpected(expected) => ProtocolError::UnexpectedPerformative {
+                    conversation: self.conversation_id.clone(),
+                    from: Party::Initiator,
+                    got: msg.performative,
+                    state: self.state.name(),
+                    expected,
+                },
+                StepError::Over(outcome) => ProtocolError::SessionOver {
+                    conversation: self.conversation_id.clone(),
+                    sender: self.initiator.name.clone(),
+                    got: msg.performative,
+                    outcome,
+                },
+            })?;
         self.state = next;
         self.last_in = msg.clone();
         self.deadline = None;
