@@ -508,7 +508,7 @@ impl<'a> Parser<'a> {
 
 /// SC00070 numbers: optional sign, decimal digits with an optional fraction and exponent,
 /// or `0x` hexadecimal.
-fn is_number(t: &str) -> bool {
+pub(crate) fn is_number(t: &str) -> bool {
     let b = t.as_bytes();
     let b = match b.first() {
         Some(b'+') | Some(b'-') => &b[1..],
@@ -802,6 +802,14 @@ mod tests {
             assert_eq!(e.offset, *offset, "{text}: {e}");
             assert!(e.expected.contains(expected), "{text}: {e}");
         }
+    }
+
+    /// Found by the fuzzer: a bare `+` is a word (SL's `(+ 1 2)`) and must print bare.
+    #[test]
+    fn regression_plus_is_a_word_both_ways() {
+        let m = parse_message("(inform :X-sum (+ 1 2) :X-dot .x)").expect("parses");
+        assert_eq!(m.to_fipa_string(), "(inform :X-sum (+ 1 2) :X-dot .x)");
+        assert_eq!(parse_message(&m.to_fipa_string()).expect("reparses"), m);
     }
 
     #[test]

@@ -118,17 +118,24 @@ impl<'a> Frame<'a> {
     }
 }
 
-/// True if `s` can be written as a bare FIPA `Word`: non-empty, no white space or
-/// parentheses or quotes, and not starting with `#`, a digit, `-`, `@` or `"`. rade also quotes words
-/// that start with `+` or `.`, which readers could take for numbers.
+/// True if `s` can be written as a bare FIPA `Word`: non-empty, no white space,
+/// parentheses or quotes, and not starting with `#`, a digit, `-`, `@` or `"`. A word may
+/// start with `+` or `.` (SL's `(+ 1 2)`) only if it does not read as a number or a
+/// date-time, which is how the parser reads such tokens back.
 pub fn is_word(s: &str) -> bool {
     let mut bytes = s.bytes();
+    let rest_ok = |b: u8| b > 0x20 && !b"()\"".contains(&b) && b != 0x7f;
     match bytes.next() {
         None => false,
-        Some(b) if b <= 0x20 || b"()#-@\"+.".contains(&b) || b.is_ascii_digit() || b == 0x7f => {
+        Some(b'+') | Some(b'.') => {
+            bytes.all(rest_ok)
+                && !crate::codec::is_number(s)
+                && crate::time::AclDateTime::parse(s).is_none()
+        }
+        Some(b) if b <= 0x20 || b"()#-@\"".contains(&b) || b.is_ascii_digit() || b == 0x7f => {
             false
         }
-        Some(_) => bytes.all(|b| b > 0x20 && !b"()\"".contains(&b) && b != 0x7f),
+        Some(_) => bytes.all(rest_ok),
     }
 }
 
@@ -221,6 +228,10 @@ mod tests {
         assert!(!is_word("a b"));
         assert!(!is_word("a(b"));
         assert!(!is_word(""));
+        assert!(is_word("+"), "SL function symbols");
+        assert!(is_word(".x"));
+        assert!(!is_word("+5"), "a number");
+        assert!(!is_word("+00000000T000030000"), "a relative date-time");
     }
 
     #[test]

@@ -759,6 +759,25 @@ impl<A: Agent> AgentActor<A> {
                 .platform
                 .transition(&self.core.aid.name, Transition::WakeUp);
         }
+        // The common case (no open sessions, no protocol) must not allocate: only clone the
+        // conversation id on the branches that keep it.
+        let claimed = match msg.conversation_id.as_deref() {
+            None => false,
+            Some(cid) => {
+                self.core.initiators.contains_key(cid)
+                    || (!self.core.responders.is_empty()
+                        && self
+                            .core
+                            .responders
+                            .contains_key(&(cid.to_string(), msg.sender_name().to_string())))
+                    || msg.protocol.is_some()
+            }
+        };
+        if !claimed {
+            let AgentActor { agent, core, .. } = self;
+            agent.handle_message(msg, &mut Self::cx(core, ctx));
+            return;
+        }
         if let Some(cid) = msg.conversation_id.clone() {
             if let Some(slot) = self.core.initiators.get_mut(&cid) {
                 match slot.machine.handle(&msg, Timestamp::now()) {
