@@ -132,9 +132,7 @@ pub fn is_word(s: &str) -> bool {
                 && !crate::codec::is_number(s)
                 && crate::time::AclDateTime::parse(s).is_none()
         }
-        Some(b) if b <= 0x20 || b"()#-@\"".contains(&b) || b.is_ascii_digit() || b == 0x7f => {
-            false
-        }
+        Some(b) if b <= 0x20 || b"()#-@\"".contains(&b) || b.is_ascii_digit() || b == 0x7f => false,
         Some(_) => bytes.all(rest_ok),
     }
 }
