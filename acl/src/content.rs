@@ -101,6 +101,21 @@ pub fn read_action(e: &Expr) -> Result<(AgentId, &Expr), ContentError> {
     }
 }
 
+/// The `:max-results` of a `(search <template> (search-constraints ...))` act, if it is
+/// given and not negative (a negative value, as JADE sends, means no limit).
+pub fn max_results(search: &crate::expr::Frame<'_>) -> Option<usize> {
+    search
+        .positional
+        .get(1)
+        .and_then(|c| c.frame())
+        .and_then(|c| {
+            c.slot("max-results")
+                .and_then(Expr::as_text)
+                .and_then(|t| t.parse::<i64>().ok())
+        })
+        .and_then(|m| usize::try_from(m).ok())
+}
+
 /// `((done <action>))`.
 pub fn done(action: &Expr) -> String {
     content_of([Expr::list([Expr::word("done"), action.clone()])])

@@ -45,9 +45,9 @@ pub fn search(df: &AgentId, template: &DfAgentDescription, max_results: Option<i
     request(df, search_act(template, max_results))
 }
 
-/// A `fipa-subscribe` to changes of the entries matching `template`.
-pub fn subscribe(df: &AgentId, template: &DfAgentDescription) -> AclMessage {
-    let iota = Expr::list([
+/// `(iota ?x (result (action df (search template)) ?x))`: the referent of a DF subscription.
+fn search_iota(df: &AgentId, template: &DfAgentDescription) -> Expr {
+    Expr::list([
         Expr::word("iota"),
         Expr::word("?x"),
         Expr::list([
@@ -55,7 +55,12 @@ pub fn subscribe(df: &AgentId, template: &DfAgentDescription) -> AclMessage {
             content::action(df, search_act(template, None)),
             Expr::word("?x"),
         ]),
-    ]);
+    ])
+}
+
+/// A `fipa-subscribe` to changes of the entries matching `template`.
+pub fn subscribe(df: &AgentId, template: &DfAgentDescription) -> AclMessage {
+    let iota = search_iota(df, template);
     AclMessage::new(Performative::Subscribe)
         .with_receiver(df.clone())
         .with_protocol("fipa-subscribe")
@@ -70,15 +75,7 @@ pub fn notification_content(
     template: &DfAgentDescription,
     ds: &[DfAgentDescription],
 ) -> String {
-    let iota = Expr::list([
-        Expr::word("iota"),
-        Expr::word("?x"),
-        Expr::list([
-            Expr::word("result"),
-            content::action(df, search_act(template, None)),
-            Expr::word("?x"),
-        ]),
-    ]);
+    let iota = search_iota(df, template);
     let mut seq = vec![Expr::word("sequence")];
     seq.extend(ds.iter().map(DfAgentDescription::to_expr));
     content::content_of([Expr::list([Expr::word("="), iota, Expr::List(seq)])])

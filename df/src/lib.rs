@@ -169,16 +169,7 @@ impl ResponderHandler<DfAgent> for DfRequests {
                 None => Err(DfError::MissingName),
             },
             "search" => {
-                let max = frame
-                    .positional
-                    .get(1)
-                    .and_then(|c| c.frame())
-                    .and_then(|c| {
-                        c.slot("max-results")
-                            .and_then(Expr::as_text)
-                            .and_then(|t| t.parse::<i64>().ok())
-                    })
-                    .and_then(|m| usize::try_from(m).ok());
+                let max = content::max_results(&frame);
                 let found = df.directory.search(&description, max, now);
                 let mut seq = vec![Expr::word("sequence")];
                 seq.extend(found.iter().map(DfAgentDescription::to_expr));

@@ -202,16 +202,7 @@ impl ResponderHandler<AmsAgent> for AmsRequests {
         let sender = request.sender_name().to_string();
         match frame.head.to_ascii_lowercase().as_str() {
             "search" => {
-                let max = frame
-                    .positional
-                    .get(1)
-                    .and_then(|c| c.frame())
-                    .and_then(|c| {
-                        c.slot("max-results")
-                            .and_then(Expr::as_text)
-                            .and_then(|t| t.parse::<i64>().ok())
-                    })
-                    .unwrap_or(-1);
+                let max = content::max_results(&frame);
                 let mut found: Vec<Expr> = platform
                     .agents()
                     .iter()
@@ -223,8 +214,8 @@ impl ResponderHandler<AmsAgent> for AmsRequests {
                     .filter(|i| wanted_state.is_none_or(|s| s == i.state))
                     .map(describe)
                     .collect();
-                if max >= 0 {
-                    found.truncate(max as usize);
+                if let Some(max) = max {
+                    found.truncate(max);
                 }
                 let mut seq = vec![Expr::word("sequence")];
                 seq.extend(found);

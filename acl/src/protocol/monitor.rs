@@ -74,6 +74,16 @@ struct MonSession {
     from_responder: Vec<String>,
 }
 
+impl MonSession {
+    fn opened_by(msg: &AclMessage) -> MonSession {
+        MonSession {
+            state: SessionState::AwaitingResponse,
+            from_initiator: msg.reply_with.iter().cloned().collect(),
+            from_responder: Vec::new(),
+        }
+    }
+}
+
 #[derive(Debug)]
 struct Conv {
     id: String,
@@ -180,14 +190,8 @@ fn open(id: String, index: usize, msg: &AclMessage) -> Conv {
         return c;
     }
     for r in &msg.receivers {
-        c.sessions.insert(
-            r.name.clone(),
-            MonSession {
-                state: SessionState::AwaitingResponse,
-                from_initiator: msg.reply_with.iter().cloned().collect(),
-                from_responder: Vec::new(),
-            },
-        );
+        c.sessions
+            .insert(r.name.clone(), MonSession::opened_by(msg));
     }
     c
 }
@@ -215,14 +219,8 @@ fn check(c: &mut Conv, msg: &AclMessage) -> Result<(), ProtocolError> {
             if protocol.initiating().contains(&msg.performative)
                 && !c.sessions.contains_key(&r.name)
             {
-                c.sessions.insert(
-                    r.name.clone(),
-                    MonSession {
-                        state: SessionState::AwaitingResponse,
-                        from_initiator: msg.reply_with.iter().cloned().collect(),
-                        from_responder: Vec::new(),
-                    },
-                );
+                c.sessions
+                    .insert(r.name.clone(), MonSession::opened_by(msg));
                 continue;
             }
             let s = c
