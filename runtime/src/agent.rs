@@ -815,13 +815,10 @@ impl<A: Agent> AgentActor<A> {
                     return;
                 }
                 if self.core.ended.contains(&cid) {
-                    let err = ProtocolError::NotReady {
+                    let err = ProtocolError::ConversationEnded {
                         conversation: cid,
-                        action: "accept this message",
-                        reason: format!(
-                            "the conversation has ended; {} came too late",
-                            msg.performative
-                        ),
+                        sender: msg.sender_name().to_string(),
+                        got: msg.performative,
                     };
                     let AgentActor { agent, core, .. } = self;
                     agent.handle_protocol_error(msg, err, &mut Self::cx(core, ctx));

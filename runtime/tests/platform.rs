@@ -330,3 +330,137 @@ async fn many_agents_register_concurrently() {
     assert!(p.spawn("a1", Worker).is_err());
     assert!(p.spawn("bad name", Worker).is_err());
 }
+
+/// Waits after setup; a message must wake it (FIPA Wait / Wake Up).
+struct Sleeper(Tx);
+impl Agent for Sleeper {
+    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
+        ctx.wait();
+    }
+    fn handle_message(&mut self, msg: AclMessage, _: &mut AgentContext<Self>) {
+        let _ = self.0.send(msg.content.unwrap_or_default());
+    }
+}
+
+#[actix::test]
+async fn a_waiting_agent_is_woken_by_a_message() {
+    let p = Platform::start(PlatformConfig::named("t"));
+    let (tx, mut rx) = unbounded_channel();
+    p.spawn("sleeper", Sleeper(tx)).expect("spawn");
+    actix::clock::sleep(Duration::from_millis(10)).await;
+    assert_eq!(p.state_of("sleeper"), Some(AgentState::Waiting));
+    p.route(
+        AclMessage::new(P::Inform)
+            .with_sender("x")
+            .with_receiver("sleeper")
+            .with_content("wake"),
+    );
+    assert_eq!(next(&mut rx).await, "wake");
+    assert_eq!(p.state_of("sleeper"), Some(AgentState::Active));
+}
+
+/// Agrees to a request and never finishes it; answers cancel with inform.
+struct Slow;
+struct SlowRequests;
+impl Agent for Slow {
+    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
+        ctx.register_responder(Protocol::Request, SlowRequests);
+    }
+    fn handle_message(&mut self, _: AclMessage, _: &mut AgentContext<Self>) {}
+}
+impl ResponderHandler<Slow> for SlowRequests {
+    fn prepare_response(
+        &mut self,
+        _: &mut Slow,
+        _: &AclMessage,
+        _: &mut AgentContext<Slow>,
+    ) -> Reply {
+        Reply::Agree
+    }
+    fn handle_cancel(
+        &mut self,
+        _: &mut Slow,
+        _: &AclMessage,
+        _: &AclMessage,
+        _: &mut AgentContext<Slow>,
+    ) -> Reply {
+        Reply::Inform("((done cancelled))".into())
+    }
+}
+
+/// Requests, and cancels as soon as the responder agrees.
+struct Canceller(Tx);
+struct CancellerEvents(Tx);
+impl Agent for Canceller {
+    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
+        let m = AclMessage::new(P::Request)
+            .with_receiver("slow")
+            .with_content("(work)");
+        ctx.initiate(Protocol::Request, m, CancellerEvents(self.0.clone()))
+            .expect("initiate");
+    }
+    fn handle_message(&mut self, m: AclMessage, _: &mut AgentContext<Self>) {
+        let _ = self.0.send(format!("stray {}", m.performative));
+    }
+    fn handle_protocol_error(
+        &mut self,
+        m: AclMessage,
+        e: rade_acl::ProtocolError,
+        _: &mut AgentContext<Self>,
+    ) {
+        let _ = self.0.send(format!("error {} {e}", m.performative));
+    }
+}
+impl InitiatorHandler<Canceller> for CancellerEvents {
+    fn handle_agree(
+        &mut self,
+        _: &mut Canceller,
+        m: &AclMessage,
+        ctx: &mut AgentContext<Canceller>,
+    ) {
+        let cid = m.conversation_id.clone().expect("conversation id");
+        ctx.cancel(&cid, None, Some("(work)".into()))
+            .expect("cancel");
+        let _ = self.0.send("agree, cancelling".into());
+    }
+    fn handle_cancel_answered(
+        &mut self,
+        _: &mut Canceller,
+        r: &str,
+        cancelled: bool,
+        _: &mut AgentContext<Canceller>,
+    ) {
+        let _ = self.0.send(format!("cancel answered by {r}: {cancelled}"));
+    }
+    fn handle_finished(&mut self, _: &mut Canceller, _: &mut AgentContext<Canceller>) {
+        let _ = self.0.send("finished".into());
+    }
+}
+
+#[actix::test]
+async fn cancel_meta_protocol_through_the_runtime_and_late_messages_are_typed_errors() {
+    let p = Platform::start(PlatformConfig::named("t").sniffing());
+    p.spawn("slow", Slow).expect("spawn");
+    let (tx, mut rx) = unbounded_channel();
+    p.spawn("canceller", Canceller(tx)).expect("spawn");
+    assert_eq!(next(&mut rx).await, "agree, cancelling");
+    assert_eq!(next(&mut rx).await, "cancel answered by slow@t: true");
+    assert_eq!(next(&mut rx).await, "finished");
+    let trace: Vec<AclMessage> = p.trace().into_iter().map(|e| e.msg).collect();
+    assert_eq!(
+        trace.iter().map(|m| m.performative).collect::<Vec<_>>(),
+        [P::Request, P::Agree, P::Cancel, P::Inform]
+    );
+    for r in check_trace(&trace) {
+        assert!(r.is_ok(), "{r}");
+    }
+    // A reply in the ended conversation reaches the agent as a typed error, not a stray.
+    let mut late = trace[1].clone();
+    late.receivers = vec!["canceller@t".into()];
+    p.route(late);
+    let e = next(&mut rx).await;
+    assert!(
+        e.starts_with("error agree conversation") && e.contains("has ended"),
+        "{e}"
+    );
+}

@@ -47,7 +47,8 @@ enum AclCommand {
 
 #[derive(Subcommand)]
 enum TraceCommand {
-    /// Check every conversation of FILE (messages in sending order) against its protocol.
+    /// Check every conversation of FILE (messages in sending order, FIPA string form or
+    /// JSON lines) against its protocol.
     Check { file: PathBuf },
 }
 
@@ -77,6 +78,33 @@ fn read_messages(file: &Path) -> Result<Vec<AclMessage>, ExitCode> {
             return Err(ExitCode::from(2));
         }
     };
+    // A JSON trace (one object per line, as `Platform::trace_json` writes: either a message
+    // or {"at": ms, "message": {...}}) is read too.
+    if text.trim_start().starts_with('{') {
+        let mut out = Vec::new();
+        for (i, line) in text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty())
+        {
+            let parsed = serde_json::from_str::<serde_json::Value>(line).and_then(|v| {
+                let m = v.get("message").cloned().unwrap_or(v);
+                serde_json::from_value::<AclMessage>(m)
+            });
+            match parsed {
+                Ok(m) => out.push(m),
+                Err(e) => {
+                    eprintln!(
+                        "{}:{}: expected a JSON ACL message, found {e}",
+                        file.display(),
+                        i + 1
+                    );
+                    return Err(ExitCode::from(2));
+                }
+            }
+        }
+        return Ok(out);
+    }
     codec::parse_messages(&text).map_err(|e| {
         eprintln!(
             "{}:{}: expected {}, found {}",

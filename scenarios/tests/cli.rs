@@ -104,3 +104,34 @@ fn trace_check_reports_each_conversation_and_fails_on_a_violation() {
     );
     assert_eq!(lines[1], "c2 (fipa-query, 2 messages): ok");
 }
+
+#[test]
+fn trace_check_reads_json_lines_too() {
+    let json = rade()
+        .args(["acl", "parse"])
+        .arg(data("bad_request_trace.acl"))
+        .output()
+        .expect("runs");
+    let path = std::env::temp_dir().join(format!("rade-trace-{}.jsonl", std::process::id()));
+    std::fs::write(&path, &json.stdout).expect("write");
+    let out = rade()
+        .args(["trace", "check"])
+        .arg(&path)
+        .output()
+        .expect("runs");
+    let _ = std::fs::remove_file(&path);
+    assert_eq!(out.status.code(), Some(1));
+    let stdout = String::from_utf8(out.stdout).expect("utf-8");
+    assert!(
+        stdout
+            .lines()
+            .next()
+            .expect("a line")
+            .contains("violation at message 3"),
+        "{stdout}"
+    );
+    assert_eq!(
+        stdout.lines().nth(1),
+        Some("c2 (fipa-query, 2 messages): ok")
+    );
+}

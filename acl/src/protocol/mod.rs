@@ -304,6 +304,12 @@ pub enum ProtocolError {
     MissingConversationId { protocol: String, got: Performative },
     #[error("a {protocol} initiation needs at least one receiver")]
     NoReceivers { protocol: Protocol },
+    #[error("conversation {conversation} has ended: {got} from {sender} came after it; expected nothing")]
+    ConversationEnded {
+        conversation: String,
+        sender: String,
+        got: Performative,
+    },
     #[error("conversation {conversation}: cannot {action} now: {reason}")]
     NotReady {
         conversation: String,
