@@ -812,6 +812,14 @@ mod tests {
         assert_eq!(parse_message(&m.to_fipa_string()).expect("reparses"), m);
     }
 
+    /// Found by the fuzzer: DEL (0x7f) may stand inside a word and must print bare.
+    #[test]
+    fn regression_del_inside_a_word() {
+        let m = parse_message("(inform :ontology on\u{7f}tology :X-w (a\u{7f}b))").expect("parses");
+        assert_eq!(m.ontology.as_deref(), Some("on\u{7f}tology"));
+        assert_eq!(parse_message(&m.to_fipa_string()).expect("reparses"), m);
+    }
+
     #[test]
     fn many_messages_in_one_text() {
         let ms = parse_messages("(inform)\n(agree :content x)  (cfp)").expect("parses");

@@ -124,7 +124,8 @@ impl<'a> Frame<'a> {
 /// date-time, which is how the parser reads such tokens back.
 pub fn is_word(s: &str) -> bool {
     let mut bytes = s.bytes();
-    let rest_ok = |b: u8| b > 0x20 && !b"()\"".contains(&b) && b != 0x7f;
+    // SC00070 excludes only 0x00-0x20 and parentheses; the quote ends a token in our reader.
+    let rest_ok = |b: u8| b > 0x20 && !b"()\"".contains(&b);
     match bytes.next() {
         None => false,
         Some(b'+') | Some(b'.') => {
@@ -132,7 +133,7 @@ pub fn is_word(s: &str) -> bool {
                 && !crate::codec::is_number(s)
                 && crate::time::AclDateTime::parse(s).is_none()
         }
-        Some(b) if b <= 0x20 || b"()#-@\"".contains(&b) || b.is_ascii_digit() || b == 0x7f => false,
+        Some(b) if b <= 0x20 || b"()#-@\"".contains(&b) || b.is_ascii_digit() => false,
         Some(_) => bytes.all(rest_ok),
     }
 }
@@ -227,6 +228,10 @@ mod tests {
         assert!(!is_word("a(b"));
         assert!(!is_word(""));
         assert!(is_word("+"), "SL function symbols");
+        assert!(
+            is_word("a\u{7f}b"),
+            "DEL is allowed in words (found by the fuzzer)"
+        );
         assert!(is_word(".x"));
         assert!(!is_word("+5"), "a number");
         assert!(!is_word("+00000000T000030000"), "a relative date-time");
