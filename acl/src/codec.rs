@@ -34,6 +34,15 @@ pub fn parse_message(text: &str) -> Result<AclMessage, ParseError> {
     Ok(m)
 }
 
+/// Parses one message at the start of `text` (after optional white space) and returns it
+/// with the byte offset just past it, for languages that embed messages (TST conditions).
+pub fn parse_message_prefix(text: &str) -> Result<(AclMessage, usize), ParseError> {
+    let mut p = Parser::new(text);
+    p.skip_ws();
+    let m = p.message()?;
+    Ok((m, p.pos))
+}
+
 /// Parses a sequence of messages separated by white space (a trace file).
 pub fn parse_messages(text: &str) -> Result<Vec<AclMessage>, ParseError> {
     let mut p = Parser::new(text);

@@ -119,8 +119,9 @@ impl fmt::Display for Expr {
                     write!(f, "{a}")?;
                 }
                 write!(f, " {} ", op.symbol())?;
-                // Right operands of - and / need parentheses at equal precedence.
-                if b.prec() < p || (b.prec() == p && matches!(op, Op::Sub | Op::Div)) {
+                // Operators group to the left, so a right operand of equal precedence is
+                // parenthesised: the printed text reads back as the same tree.
+                if b.prec() <= p && matches!(**b, Expr::Bin(..)) {
                     write!(f, "({b})")
                 } else {
                     write!(f, "{b}")

@@ -1,0 +1,17 @@
+//! Task Specification Trees (thesis chapter 3): the model, the text syntax and its
+//! constraint semantics.
+//!
+//! This crate owns what a delegated task *is*: [`model`] (the six node types, node
+//! interfaces, `with` variables, `where` constraints, compound tasks, pre-assigned
+//! platforms and per-node status), [`syntax`] (the section 3.2 text form with its grammar,
+//! located errors and a printer that round-trips), JSON through serde, and [`semantics`]
+//! (the constraint network of section 4.1). It depends on `rade-acl` (conditions are FIPA
+//! `query-if` messages) and `rade-constraints`, never on actix or on the agents.
+
+pub mod model;
+pub mod semantics;
+pub mod syntax;
+
+pub use model::{Arg, Node, Status, Task};
+pub use semantics::{derive, derive_with, Network, Origin};
+pub use syntax::{parse, print, SyntaxError};

@@ -1,0 +1,302 @@
+//! Task Specification Trees as users write them: the thesis's Figure 3.1, located errors,
+//! conditions, platforms, and the print/parse round trip.
+
+use proptest::prelude::*;
+
+use rade_constraints::expr::{Expr, Op, Relation};
+use rade_constraints::Cmp;
+use rade_tst::{derive, parse, print, Arg, Node, Task};
+
+fn fixture(name: &str) -> String {
+    std::fs::read_to_string(format!("{}/data/{name}", env!("CARGO_MANIFEST_DIR"))).expect("fixture")
+}
+
+fn strings(rels: &[&Relation]) -> Vec<String> {
+    rels.iter().map(|r| r.to_string()).collect()
+}
+
+const CONS_TAU0: [&str; 5] = [
+    "TS0 <= TS1",
+    "TS1 <= TE1",
+    "TE1 <= TS4",
+    "TS4 <= TE4",
+    "TE4 <= TE0",
+];
+const CONS_TAU1: [&str; 6] = [
+    "TS1 <= TS2",
+    "TS2 <= TE2",
+    "TE2 <= TE1",
+    "TS1 <= TS3",
+    "TS3 <= TE3",
+    "TE3 <= TE1",
+];
+
+#[test]
+fn figure_3_1_structure_gives_cons_tau0_and_cons_tau1() {
+    let t = parse(&fixture("figure_3_1_plain.tst")).expect("parses");
+    assert_eq!(t.name, "tau0");
+    assert_eq!(t.kind(), "sequence");
+    assert_eq!(
+        t.walk().iter().map(|n| n.kind()).collect::<Vec<_>>(),
+        ["sequence", "concurrent", "scan", "scan", "flyto"]
+    );
+    let net = derive(&t);
+    assert_eq!(strings(&net.of_node("tau0")), CONS_TAU0);
+    assert_eq!(strings(&net.of_node("tau1")), CONS_TAU1);
+    assert_eq!(
+        net.variables,
+        ["TS0", "TS1", "TE1", "TS4", "TE4", "TE0", "TS2", "TE2", "TS3", "TE3"]
+    );
+}
+
+#[test]
+fn figure_3_1_where_clauses_land_on_the_nodes_whose_scope_they_use() {
+    let t = parse(&fixture("figure_3_1.tst")).expect("parses");
+    let written = |n: &Node| {
+        n.constraints
+            .iter()
+            .map(|r| r.to_string())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(
+        written(&t),
+        CONS_TAU0,
+        "cons_tau0 follows tau4 but belongs to tau0"
+    );
+    assert_eq!(
+        written(t.find("tau1").expect("tau1")),
+        CONS_TAU1,
+        "cons_tau1 follows tau3 but belongs to tau1"
+    );
+    assert!(t.find("tau3").expect("tau3").constraints.is_empty());
+    let Task::Action { name, args } = &t.find("tau2").expect("tau2").task else {
+        panic!("an action")
+    };
+    assert_eq!(name, "scan");
+    assert_eq!(args[3], Arg::Name("AreaA".into()));
+    // Printing needs braces here: cons_tau1 would otherwise fit tau3's own scope? No: it
+    // names TS1, so it cannot; but the round trip must hold either way.
+    assert_eq!(parse(&print(&t)).expect("reparses"), t);
+    // The whole network is temporally consistent, with every time 0 at the earliest.
+    let (stn, points) = derive(&t).to_stn(&|_| None).expect("temporal");
+    assert!(points.values().all(|p| stn.earliest(*p) == 0));
+}
+
+#[test]
+fn a_parent_clause_that_fits_its_last_child_is_printed_in_braces() {
+    // `Y <= X + 5` fits both a and b; braces make it a's.
+    let src = "a(S, E) = with X, Y concurrent { b(X, Y) = go(1) } where Y <= X + 5";
+    let t = parse(src).expect("parses");
+    assert_eq!(t.constraints.len(), 1);
+    let printed = print(&t);
+    assert!(printed.contains('{'), "{printed}");
+    assert_eq!(parse(&printed).expect("reparses"), t);
+    // Without braces the same clause belongs to b, the innermost node whose scope fits...
+    let t3 =
+        parse("a(S, E) = with X, Y concurrent b(X, Y) = go(1) where Y <= X + 5").expect("parses");
+    assert_eq!(t3.find("b").expect("b").constraints.len(), 1);
+    assert_eq!(parse(&print(&t3)).expect("reparses"), t3);
+    // ...while a clause naming E, which only a's scope has, climbs to a.
+    let t2 = parse("a(S, E) = with X, Y concurrent b(X, Y) = go(1) where Y <= E").expect("parses");
+    assert_eq!(t2.constraints.len(), 1);
+    assert!(
+        !print(&t2).contains('{'),
+        "no braces where position is not ambiguous"
+    );
+}
+
+#[test]
+fn conditions_are_query_if_messages() {
+    let src = r#"
+        patrol(TS, TE) = while (query-if :receiver (set (agent-identifier :name uav1)) :content "((fuel-above 20))" :language fipa-sl)
+            leg(T1, T2) = flyto(T1, T2, 10, Base);
+        "#;
+    let e = parse(src).expect_err("a trailing `;` at top level is an error");
+    assert_eq!((e.line, e.column), (3, 50), "{e}");
+    let t = parse(src.trim_end().trim_end_matches(';')).expect("parses");
+    let Task::Loop { condition, body } = &t.task else {
+        panic!("a loop")
+    };
+    assert_eq!(condition.content.as_deref(), Some("((fuel-above 20))"));
+    assert_eq!(body.name, "leg");
+    assert_eq!(parse(&print(&t)).expect("reparses"), t);
+    let sel = "s = if (query-if :content \"((victim-found))\") then a = help(X) else b = search(Y)";
+    let t = parse(sel).expect("parses");
+    assert!(matches!(t.task, Task::Select { .. }));
+    assert_eq!(parse(&print(&t)).expect("reparses"), t);
+    let e = parse("s = while (inform :content x) a = go()").expect_err("not a query-if");
+    assert!(e.expected.contains("query-if"), "{e}");
+    let e = parse("s = while (query-if :content \"x) a = go()").expect_err("broken message");
+    assert!(e.expected.contains("FIPA ACL"), "{e}");
+}
+
+#[test]
+fn located_errors() {
+    let cases: &[(&str, usize, usize, &str)] = &[
+        ("", 1, 1, "a node name"),
+        ("t = ", 1, 5, "a task"),
+        ("t(TS, ) = go()", 1, 7, "a variable name"),
+        ("t = go(1,)", 1, 10, "an argument"),
+        ("t = go() where TS <", 1, 20, "an expression"),
+        ("t = go() where TS ~ 1", 1, 19, "a name, number"),
+        (
+            "t = sequence\n  a = go();\n  b = go()\nwhere X <= 1",
+            4,
+            1,
+            "scope of an enclosing node",
+        ),
+        ("t = go() where t.TS <= 1\nu = go()", 2, 1, "end of input"),
+        ("t = sequence a = x(); a = y()", 1, 1, "unique node names"),
+        ("t = go() where TS <= \"s\"", 1, 22, "an expression"),
+        ("t = sequence { a = go() ", 1, 25, "closing the list"),
+    ];
+    for (src, line, column, expected) in cases {
+        let e = parse(src).expect_err(src);
+        assert_eq!((e.line, e.column), (*line, *column), "{src:?}: {e}");
+        assert!(e.expected.contains(expected), "{src:?}: {e}");
+    }
+}
+
+#[test]
+fn platforms_and_compound_tasks() {
+    let src = "t = with X concurrent a = load-box(1) where a.P = uav1; b = fly-carrier(2) where b.P = a.P; c = go(3) where c.P = a.P";
+    let t = parse(src).expect("parses");
+    assert_eq!(
+        t.find("a").expect("a").kind(),
+        "load-box",
+        "hyphenated action names"
+    );
+    assert_eq!(t.find("a").expect("a").platform.as_deref(), Some("uav1"));
+    assert_eq!(t.find("b").expect("b").compound.as_deref(), Some("a"));
+    assert_eq!(t.find("c").expect("c").compound.as_deref(), Some("a"));
+    assert_eq!(t.find("a").expect("a").compound.as_deref(), Some("a"));
+    assert_eq!(parse(&print(&t)).expect("reparses"), t);
+    assert!(
+        parse("t = load -box(1)").is_err(),
+        "hyphens join names only without spaces"
+    );
+}
+
+#[test]
+fn json_round_trip() {
+    let t = parse(&fixture("figure_3_1.tst")).expect("parses");
+    let j = t.to_json();
+    assert!(j.contains("\"scan\""), "{j}");
+    assert_eq!(serde_json::from_str::<Node>(&j).expect("reads"), t);
+}
+
+#[test]
+fn a_deadline_makes_the_network_inconsistent_with_a_minimum_duration() {
+    let src = "m(S, E) = with A, B sequence a(A, B) = go(1) where B - A >= 30 where E <= 20";
+    let t = parse(src).expect("parses");
+    let err = derive(&t)
+        .to_stn(&|_| None)
+        .expect_err("30 units cannot fit in 20");
+    assert!(err.to_string().contains("inconsistent"), "{err}");
+    let ok = parse("m(S, E) = with A, B sequence a(A, B) = go(1) where B - A >= 30 where E <= 40")
+        .expect("parses");
+    let (stn, p) = derive(&ok).to_stn(&|_| None).expect("consistent");
+    assert_eq!(stn.earliest(p["E"]), 30);
+}
+
+// ---- the round trip over generated trees ----
+
+fn gen_expr(names: Vec<String>) -> impl Strategy<Value = Expr> {
+    let leaf = prop_oneof![
+        (0i64..50).prop_map(Expr::Num),
+        prop::sample::select(names).prop_map(Expr::Name)
+    ];
+    leaf.prop_recursive(2, 6, 2, |inner| {
+        prop_oneof![
+            (
+                prop::sample::select(vec![Op::Add, Op::Sub, Op::Mul, Op::Div]),
+                inner.clone(),
+                inner.clone()
+            )
+                .prop_map(|(o, a, b)| Expr::bin(o, a, b)),
+            inner.prop_map(|e| Expr::Neg(Box::new(e))),
+        ]
+    })
+}
+
+fn gen_node(depth: u32, id: String) -> BoxedStrategy<Node> {
+    let params = vec![format!("{id}s"), format!("{id}e")];
+    let with = vec![format!("{id}w")];
+    let scope: Vec<String> = params.iter().chain(&with).cloned().collect();
+    let rels = prop::collection::vec(
+        (
+            gen_expr(scope.clone()),
+            prop::sample::select(vec![Cmp::Le, Cmp::Lt, Cmp::Eq, Cmp::Ne, Cmp::Ge, Cmp::Gt]),
+            gen_expr(scope),
+        )
+            .prop_map(|(lhs, cmp, rhs)| Relation { lhs, cmp, rhs }),
+        0..3,
+    );
+    let leaf = (
+        prop::sample::select(vec!["scan", "flyto", "load-box"]),
+        prop::collection::vec(
+            prop_oneof![
+                (-5i64..50).prop_map(Arg::Num),
+                "[A-Z][a-z]{0,4}".prop_map(Arg::Name),
+                "[ -~]{0,6}".prop_map(Arg::Str)
+            ],
+            0..3,
+        ),
+        any::<bool>(),
+    )
+        .prop_map(|(n, args, goal)| {
+            if goal {
+                Task::Goal {
+                    name: n.into(),
+                    args,
+                }
+            } else {
+                Task::Action {
+                    name: n.into(),
+                    args,
+                }
+            }
+        });
+    let task: BoxedStrategy<Task> = if depth == 0 {
+        leaf.boxed()
+    } else {
+        let kids = move |k: usize, id: &str| {
+            (0..k)
+                .map(|i| gen_node(depth - 1, format!("{id}{i}")))
+                .collect::<Vec<_>>()
+        };
+        let id2 = id.clone();
+        prop_oneof![
+            2 => leaf,
+            2 => (1usize..4).prop_flat_map(move |k| kids(k, &id2)).prop_map(Task::Sequence),
+            1 => kids(2, &id).prop_map(Task::Concurrent),
+            1 => gen_node(depth - 1, format!("{id}b")).prop_map(|b| Task::Loop {
+                condition: rade_acl::AclMessage::new(rade_acl::Performative::QueryIf).with_content("((ok))"),
+                body: Box::new(b),
+            }),
+        ]
+        .boxed()
+    };
+    (task, rels, any::<bool>())
+        .prop_map(move |(task, constraints, has_params)| {
+            let mut n = Node::new(id.clone(), task);
+            if has_params {
+                n.params = params.clone();
+                n.with = with.clone();
+                n.constraints = constraints;
+            }
+            n
+        })
+        .boxed()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, .. ProptestConfig::default() })]
+
+    #[test]
+    fn print_then_parse_is_the_identity(t in gen_node(3, "n".to_string())) {
+        let text = print(&t);
+        let back = parse(&text);
+        prop_assert_eq!(back.as_ref().map_err(|e| e.to_string()), Ok(&t), "{}", text);
+    }
+}
