@@ -30,6 +30,11 @@ enum Command {
         #[command(subcommand)]
         command: TraceCommand,
     },
+    /// Task Specification Trees.
+    Tst {
+        #[command(subcommand)]
+        command: TstCommand,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -43,6 +48,15 @@ enum AclCommand {
     Parse { file: PathBuf },
     /// Print each message of FILE in canonical FIPA string form.
     Fmt { file: PathBuf },
+}
+
+#[derive(Subcommand)]
+enum TstCommand {
+    /// Print the TST of FILE as JSON.
+    Parse { file: PathBuf },
+    /// Print the constraint network the TST of FILE derives (one constraint a line), and
+    /// whether its temporal part is consistent.
+    Constraints { file: PathBuf },
 }
 
 #[derive(Subcommand)]
@@ -117,6 +131,25 @@ fn read_messages(file: &Path) -> Result<Vec<AclMessage>, ExitCode> {
     })
 }
 
+/// Reads FILE and parses its TST; on error prints `FILE:line:column: ...` and returns 2.
+fn read_tst(file: &Path) -> Result<rade_tst::Node, ExitCode> {
+    let text = std::fs::read_to_string(file).map_err(|e| {
+        eprintln!("{}: cannot read: {e}", file.display());
+        ExitCode::from(2)
+    })?;
+    rade_tst::parse(&text).map_err(|e| {
+        eprintln!(
+            "{}:{}:{}: expected {}, found {}",
+            file.display(),
+            e.line,
+            e.column,
+            e.expected,
+            e.found
+        );
+        ExitCode::from(2)
+    })
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
@@ -137,6 +170,38 @@ fn main() -> ExitCode {
             Ok(ms) => {
                 for m in ms {
                     println!("{}", m.to_fipa_string_pretty());
+                }
+                ExitCode::SUCCESS
+            }
+            Err(c) => c,
+        },
+        Command::Tst {
+            command: TstCommand::Parse { file },
+        } => match read_tst(&file) {
+            Ok(t) => {
+                println!("{}", t.to_json());
+                ExitCode::SUCCESS
+            }
+            Err(c) => c,
+        },
+        Command::Tst {
+            command: TstCommand::Constraints { file },
+        } => match read_tst(&file) {
+            Ok(t) => {
+                let net = rade_tst::derive(&t);
+                print!("{net}");
+                match net.to_stn(&|_| None) {
+                    Ok((stn, points)) => {
+                        let end = points
+                            .get(&t.end())
+                            .map(|p| stn.earliest(*p).to_string())
+                            .unwrap_or_else(|| "?".into());
+                        println!(
+                            "# temporal part consistent; earliest end of {}: {end}",
+                            t.name
+                        );
+                    }
+                    Err(e) => println!("# {e}"),
                 }
                 ExitCode::SUCCESS
             }

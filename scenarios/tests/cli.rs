@@ -135,3 +135,61 @@ fn trace_check_reads_json_lines_too() {
         Some("c2 (fipa-query, 2 messages): ok")
     );
 }
+
+fn tst_data(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../tst/data")
+        .join(name)
+}
+
+#[test]
+fn tst_parse_prints_json_and_locates_errors() {
+    let out = rade()
+        .args(["tst", "parse"])
+        .arg(tst_data("figure_3_1.tst"))
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["name"], "tau0");
+    let bad = std::env::temp_dir().join(format!("rade-bad-{}.tst", std::process::id()));
+    std::fs::write(&bad, "t = sequence\n  a = go(;\n").expect("write");
+    let out = rade()
+        .args(["tst", "parse"])
+        .arg(&bad)
+        .output()
+        .expect("runs");
+    let _ = std::fs::remove_file(&bad);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8(out.stderr).expect("utf-8");
+    assert_eq!(
+        err.trim(),
+        format!(
+            "{}:2:10: expected an argument (a variable, number or string), found `;`",
+            bad.display()
+        )
+    );
+}
+
+#[test]
+fn tst_constraints_prints_the_network_one_constraint_a_line() {
+    let out = rade()
+        .args(["tst", "constraints"])
+        .arg(tst_data("figure_3_1_plain.tst"))
+        .output()
+        .expect("runs");
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).expect("utf-8");
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 12, "{text}");
+    assert_eq!(lines[0], "TS0 <= TS1    # tau0: sequence");
+    assert_eq!(lines[5], "TS1 <= TS2    # tau1: concurrent");
+    assert_eq!(
+        lines[11],
+        "# temporal part consistent; earliest end of tau0: 0"
+    );
+}

@@ -90,6 +90,10 @@ const KEYWORDS: [&str; 10] = [
     "goal",
 ];
 
+/// A `where` clause that fits none of the nodes it closes, with its offset, handed up to an
+/// enclosing node.
+type Pending = Option<(Vec<Relation>, usize)>;
+
 struct Parser<'a> {
     src: &'a str,
     pos: usize,
@@ -312,7 +316,7 @@ impl<'a> Parser<'a> {
 
     /// A TST and, if a `where` clause after it fits none of the nodes it closes, that
     /// clause (with its offset) for an enclosing node to take.
-    fn tst(&mut self) -> Result<(Node, Option<(Vec<Relation>, usize)>), SyntaxError> {
+    fn tst(&mut self) -> Result<(Node, Pending), SyntaxError> {
         let name = self.name("a node name")?;
         let mut params = Vec::new();
         if self.is_sym("(")? {
@@ -350,7 +354,7 @@ impl<'a> Parser<'a> {
         }
     }
 
-    fn task(&mut self) -> Result<(Task, Option<(Vec<Relation>, usize)>), SyntaxError> {
+    fn task(&mut self) -> Result<(Task, Pending), SyntaxError> {
         let (t, start, _) = self.peek()?;
         let Tok::Name(word) = t.clone() else {
             return Err(self.error_at(
@@ -444,7 +448,7 @@ impl<'a> Parser<'a> {
     }
 
     /// A loop body or else branch, optionally in braces that close it.
-    fn body(&mut self) -> Result<(Node, Option<(Vec<Relation>, usize)>), SyntaxError> {
+    fn body(&mut self) -> Result<(Node, Pending), SyntaxError> {
         if !self.is_sym("{")? {
             return self.tst();
         }
