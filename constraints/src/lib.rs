@@ -18,6 +18,7 @@
 //! for backjumping), which no solver crate offers incrementally; the general solver is small
 //! and deterministic, which the distributed algorithms and their message counts rely on.
 
+pub mod discsp;
 pub mod expr;
 pub mod model;
 pub mod solver;

@@ -28,7 +28,16 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
 #[test]
 fn every_rust_file_opens_with_a_module_doc() {
     let mut files = Vec::new();
-    for c in ["acl", "constraints", "tst", "runtime", "df", "scenarios", "tests", "fuzz"] {
+    for c in [
+        "acl",
+        "constraints",
+        "tst",
+        "runtime",
+        "df",
+        "scenarios",
+        "tests",
+        "fuzz",
+    ] {
         rust_files(&root().join(c), &mut files);
     }
     assert!(files.len() > 20);
@@ -66,10 +75,16 @@ fn layers_point_down() {
     for sans_io in ["constraints", "tst"] {
         let d = deps(sans_io);
         for forbidden in ["actix", "tokio", "rade-runtime", "rade-df"] {
-            assert!(!d.contains(forbidden), "{sans_io} must not depend on {forbidden}");
+            assert!(
+                !d.contains(forbidden),
+                "{sans_io} must not depend on {forbidden}"
+            );
         }
     }
-    assert!(!deps("constraints").contains("rade-acl"), "constraints knows nothing of ACL");
+    assert!(
+        !deps("constraints").contains("rade-acl"),
+        "constraints knows nothing of ACL"
+    );
     let runtime = deps("runtime");
     assert!(!runtime.contains("rade-df"), "runtime must not know the DF");
     for lib in ["acl", "constraints", "tst", "runtime", "df"] {
