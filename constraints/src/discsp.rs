@@ -34,6 +34,8 @@
 use std::collections::{BTreeMap, BTreeSet, HashMap, VecDeque};
 use std::fmt::Debug;
 
+use serde::{Deserialize, Serialize};
+
 use crate::model::{Constraint, Var};
 
 /// A node (one per platform).
@@ -125,7 +127,7 @@ pub enum Verdict {
 }
 
 /// What a node reports when the computation is over.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub enum NodeResult {
     /// Values of this node's variables.
     Values(Vec<(Var, i64)>),
@@ -135,7 +137,7 @@ pub enum NodeResult {
 
 /// A participant of a distributed check: message in, messages out.
 pub trait DisCspNode {
-    type Msg: Clone + Debug;
+    type Msg: Clone + Debug + Serialize + serde::de::DeserializeOwned;
     /// Called once when the node joins.
     fn start(&mut self) -> Vec<(NodeId, Self::Msg)>;
     /// A message from another node.
@@ -155,6 +157,13 @@ pub trait Strategy {
     fn node(problem: &Problem, id: NodeId) -> Result<Self::Node, ProblemError>;
 }
 
+impl<N: DisCspNode> Terminating<N> {
+    /// True while this node is part of the computation (node 0 always is).
+    pub fn engaged(&self) -> bool {
+        self.engaged
+    }
+}
+
 /// A problem a strategy cannot take.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
@@ -169,7 +178,7 @@ pub enum ProblemError {
 // Termination detection
 
 /// Messages of the termination detection layer around a strategy's own.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Wrapped<M> {
     /// Node 0 engages another node, which then starts.
     Start,
@@ -269,7 +278,7 @@ impl<N: DisCspNode> Terminating<N> {
 /// Message counts between different nodes, by kind.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Counts {
-    pub by_kind: BTreeMap<&'static str, u64>,
+    pub by_kind: BTreeMap<String, u64>,
     /// Termination detection's own messages (start and ack).
     pub detection: u64,
 }
@@ -405,7 +414,7 @@ pub fn collect(problem: &Problem, results: &[NodeResult]) -> Result<Verdict, Str
 pub type Nogood = Vec<(Var, i64)>;
 
 /// AWCS messages between nodes.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub enum AwcsMsg {
     /// `ok?`: `var` now has `value` at `priority`.
     Ok { var: Var, value: i64, priority: u64 },
@@ -859,7 +868,7 @@ impl DisCspNode for AwcsNode {
 // Distributed bounds propagation
 
 /// Bounds messages between nodes.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub enum BoundsMsg {
     /// `var`'s lower bound is now at least `lower`.
     Lower { var: Var, lower: i64 },

@@ -87,7 +87,8 @@ fn layers_point_down() {
     );
     let runtime = deps("runtime");
     assert!(!runtime.contains("rade-df"), "runtime must not know the DF");
-    for lib in ["acl", "constraints", "tst", "runtime", "df"] {
+    assert!(!deps("agents").contains("rade-platforms"), "agents must not depend on platforms");
+    for lib in ["acl", "constraints", "tst", "runtime", "df", "agents"] {
         assert!(
             !deps(lib).contains("anyhow"),
             "{lib}: anyhow only in scenarios and tests"

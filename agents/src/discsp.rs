@@ -1,0 +1,317 @@
+//! The DisCSP node as a rade agent: the actor adapter of `rade_constraints::discsp`.
+//!
+//! Every node of a distributed check is an agent. The sans-IO node (with its termination
+//! detection) decides what to send; this adapter only carries its messages as ACL `inform`s
+//! (ontology [`ONTOLOGY`], language `json`, one conversation id for the whole check), and,
+//! once node 0 has detected termination, gathers every node's result and message counts,
+//! combines them and re-verifies a claimed solution before reporting. Every wait has a
+//! deadline: node 0 reports a timeout if no verdict is reached in time.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+use std::time::Duration;
+
+use rade_acl::{AclMessage, AgentId, Performative};
+use rade_constraints::discsp::{
+    collect, verify, Counts, DisCspNode, NodeId, NodeResult, Problem, Report, Strategy,
+    Terminating, Wrapped,
+};
+use rade_runtime::{Agent, AgentContext, Platform};
+use serde::{Deserialize, Serialize};
+use tokio::sync::oneshot;
+
+/// The ontology of DisCSP messages.
+pub const ONTOLOGY: &str = "rade-discsp";
+
+/// What travels in the content of a DisCSP message.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+enum Envelope<M> {
+    /// A message of the algorithm or of termination detection.
+    Node(Wrapped<M>),
+    /// Node 0 asks for results after termination.
+    ResultRequest,
+    /// A node's result and the messages it sent.
+    Result {
+        result: NodeResult,
+        sent: BTreeMap<String, u64>,
+        detection: u64,
+    },
+}
+
+/// Why a distributed check gave no verdict.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CheckError {
+    #[error("the problem cannot be run: {0}")]
+    Problem(String),
+    #[error("no verdict within {0:?}")]
+    Timeout(Duration),
+    #[error("could not start the node agents: {0}")]
+    Spawn(String),
+    #[error("the nodes' results do not make a verdict: {0}")]
+    Results(String),
+}
+
+/// One node of a distributed check, as an agent.
+pub struct DisCspAgent<S: Strategy> {
+    node: Terminating<S::Node>,
+    id: NodeId,
+    peers: Arc<Vec<AgentId>>,
+    conversation: String,
+    sent: BTreeMap<String, u64>,
+    detection: u64,
+    /// Node 0 only.
+    root: Option<Root>,
+}
+
+struct Root {
+    problem: Arc<Problem>,
+    results: Vec<Option<(NodeResult, BTreeMap<String, u64>, u64)>>,
+    done: Option<oneshot::Sender<Result<Report, CheckError>>>,
+    deadline: Duration,
+    gathering: bool,
+}
+
+impl<S: Strategy> std::fmt::Debug for DisCspAgent<S> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DisCspAgent")
+            .field("id", &self.id)
+            .field("conversation", &self.conversation)
+            .finish()
+    }
+}
+
+impl<S: Strategy + 'static> DisCspAgent<S>
+where
+    S::Node: Unpin + 'static,
+{
+    fn post(
+        &mut self,
+        ctx: &mut AgentContext<Self>,
+        out: Vec<(NodeId, Wrapped<<S::Node as DisCspNode>::Msg>)>,
+    ) {
+        for (to, m) in out {
+            match &m {
+                Wrapped::Basic(b) => {
+                    *self
+                        .sent
+                        .entry(<S::Node as DisCspNode>::kind(b).to_string())
+                        .or_default() += 1
+                }
+                _ => self.detection += 1,
+            }
+            self.send(ctx, to, &Envelope::Node(m));
+        }
+        self.maybe_gather(ctx);
+    }
+
+    fn send(
+        &self,
+        ctx: &mut AgentContext<Self>,
+        to: NodeId,
+        e: &Envelope<<S::Node as DisCspNode>::Msg>,
+    ) {
+        let content = match serde_json::to_string(e) {
+            Ok(c) => c,
+            Err(err) => {
+                tracing::error!("DisCSP message not serialisable: {err}");
+                return;
+            }
+        };
+        ctx.send(
+            AclMessage::new(Performative::Inform)
+                .with_receiver(self.peers[to].clone())
+                .with_ontology(ONTOLOGY)
+                .with_language("json")
+                .with_conversation_id(self.conversation.clone())
+                .with_content(content),
+        );
+    }
+
+    fn maybe_gather(&mut self, ctx: &mut AgentContext<Self>) {
+        let terminated = self.node.terminated;
+        let Some(root) = self.root.as_mut() else {
+            return;
+        };
+        if !terminated || root.gathering {
+            return;
+        }
+        root.gathering = true;
+        root.results[0] = Some((self.node.inner.result(), self.sent.clone(), self.detection));
+        for to in 1..self.peers.len() {
+            self.send(ctx, to, &Envelope::ResultRequest);
+        }
+        self.maybe_finish(ctx);
+    }
+
+    fn maybe_finish(&mut self, ctx: &mut AgentContext<Self>) {
+        let Some(root) = self.root.as_mut() else {
+            return;
+        };
+        if root.results.iter().any(Option::is_none) {
+            return;
+        }
+        let mut counts = Counts::default();
+        let mut results = Vec::new();
+        for (r, sent, det) in root.results.iter().flatten() {
+            results.push(r.clone());
+            for (k, v) in sent {
+                *counts.by_kind.entry(k.clone()).or_default() += v;
+            }
+            counts.detection += det;
+        }
+        let outcome = collect(&root.problem, &results)
+            .map_err(CheckError::Results)
+            .and_then(|verdict| {
+                if let rade_constraints::discsp::Verdict::Consistent(a) = &verdict {
+                    verify(&root.problem, a).map_err(CheckError::Results)?;
+                }
+                Ok(Report {
+                    strategy: S::NAME,
+                    verdict,
+                    messages: counts,
+                })
+            });
+        if let Some(done) = root.done.take() {
+            let _ = done.send(outcome);
+        }
+        ctx.stop();
+    }
+}
+
+impl<S: Strategy + 'static> Agent for DisCspAgent<S>
+where
+    S::Node: Unpin + 'static,
+{
+    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
+        if let Some(root) = &self.root {
+            ctx.schedule(root.deadline, 0);
+            let out = self.node.start();
+            self.post(ctx, out);
+        }
+    }
+
+    fn handle_message(&mut self, msg: AclMessage, ctx: &mut AgentContext<Self>) {
+        if msg.ontology.as_deref() != Some(ONTOLOGY)
+            || msg.conversation_id.as_deref() != Some(self.conversation.as_str())
+        {
+            tracing::warn!(agent = %ctx.aid(), "not a message of this DisCSP check: {}", msg.to_fipa_string());
+            return;
+        }
+        let Some(from) = self.peers.iter().position(|p| p.name == msg.sender_name()) else {
+            tracing::warn!(agent = %ctx.aid(), "DisCSP message from a stranger: {}", msg.sender_name());
+            return;
+        };
+        let e: Envelope<<S::Node as DisCspNode>::Msg> =
+            match serde_json::from_str(msg.content.as_deref().unwrap_or("")) {
+                Ok(e) => e,
+                Err(err) => {
+                    tracing::warn!(agent = %ctx.aid(), "unreadable DisCSP message: {err}");
+                    return;
+                }
+            };
+        match e {
+            Envelope::Node(w) => {
+                let out = self.node.handle(from, w);
+                self.post(ctx, out);
+            }
+            Envelope::ResultRequest => {
+                let reply = Envelope::Result {
+                    result: self.node.inner.result(),
+                    sent: self.sent.clone(),
+                    detection: self.detection,
+                };
+                self.send(ctx, from, &reply);
+                ctx.stop();
+            }
+            Envelope::Result {
+                result,
+                sent,
+                detection,
+            } => {
+                if let Some(root) = self.root.as_mut() {
+                    root.results[from] = Some((result, sent, detection));
+                }
+                self.maybe_finish(ctx);
+            }
+        }
+    }
+
+    fn handle_timer(&mut self, _tag: u64, ctx: &mut AgentContext<Self>) {
+        if let Some(root) = self.root.as_mut() {
+            if let Some(done) = root.done.take() {
+                let _ = done.send(Err(CheckError::Timeout(root.deadline)));
+            }
+        }
+        ctx.stop();
+    }
+}
+
+/// Runs a distributed check of `problem` with one agent per node, named `{prefix}{i}`, on
+/// `platform`, and waits for the verdict for at most `deadline`.
+pub async fn check<S: Strategy + 'static>(
+    platform: &Platform,
+    problem: Problem,
+    prefix: &str,
+    deadline: Duration,
+) -> Result<Report, CheckError>
+where
+    S::Node: Unpin + 'static,
+{
+    let n = problem.nodes();
+    let peers: Arc<Vec<AgentId>> = Arc::new(
+        (0..n)
+            .map(|i| AgentId::new(platform.full_name(&format!("{prefix}{i}"))))
+            .collect(),
+    );
+    let conversation = platform.new_conversation_id(prefix);
+    let problem = Arc::new(problem);
+    let mut nodes = Vec::with_capacity(n);
+    for id in 0..n {
+        let inner = S::node(&problem, id).map_err(|e| CheckError::Problem(e.to_string()))?;
+        nodes.push(Terminating::new(inner, id, n));
+    }
+    let (tx, rx) = oneshot::channel();
+    // Spawn node 0 last: its setup starts the check, and every peer must be registered.
+    let mut root = None;
+    for (id, node) in nodes.into_iter().enumerate().rev() {
+        let agent = DisCspAgent::<S> {
+            node,
+            id,
+            peers: peers.clone(),
+            conversation: conversation.clone(),
+            sent: BTreeMap::new(),
+            detection: 0,
+            root: None,
+        };
+        if id == 0 {
+            root = Some(agent);
+        } else {
+            platform
+                .spawn(&format!("{prefix}{id}"), agent)
+                .map_err(|e| CheckError::Spawn(e.to_string()))?;
+        }
+    }
+    let Some(mut root) = root else {
+        return Err(CheckError::Problem("no nodes".into()));
+    };
+    root.root = Some(Root {
+        problem,
+        results: vec![None; n],
+        done: Some(tx),
+        deadline,
+        gathering: false,
+    });
+    platform
+        .spawn(&format!("{prefix}0"), root)
+        .map_err(|e| CheckError::Spawn(e.to_string()))?;
+    let out = match tokio::time::timeout(deadline + Duration::from_millis(200), rx).await {
+        Ok(Ok(r)) => r,
+        _ => Err(CheckError::Timeout(deadline)),
+    };
+    for id in 0..n {
+        let _ = platform.kill(&format!("{prefix}{id}"));
+    }
+    out
+}
