@@ -336,7 +336,7 @@ pub fn simulate<S: Strategy>(
                 Wrapped::Basic(b) => {
                     *counts
                         .by_kind
-                        .entry(<S::Node as DisCspNode>::kind(b))
+                        .entry(<S::Node as DisCspNode>::kind(b).to_string())
                         .or_default() += 1
                 }
                 _ => counts.detection += 1,

@@ -87,7 +87,10 @@ fn layers_point_down() {
     );
     let runtime = deps("runtime");
     assert!(!runtime.contains("rade-df"), "runtime must not know the DF");
-    assert!(!deps("agents").contains("rade-platforms"), "agents must not depend on platforms");
+    assert!(
+        !deps("agents").contains("rade-platforms"),
+        "agents must not depend on platforms"
+    );
     for lib in ["acl", "constraints", "tst", "runtime", "df", "agents"] {
         assert!(
             !deps(lib).contains("anyhow"),
