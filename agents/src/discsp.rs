@@ -65,9 +65,12 @@ pub struct DisCspAgent<S: Strategy> {
     root: Option<Root>,
 }
 
+/// A node's result, the algorithm messages it sent by kind, and its detection messages.
+type Gathered = (NodeResult, BTreeMap<String, u64>, u64);
+
 struct Root {
     problem: Arc<Problem>,
-    results: Vec<Option<(NodeResult, BTreeMap<String, u64>, u64)>>,
+    results: Vec<Option<Gathered>>,
     done: Option<oneshot::Sender<Result<Report, CheckError>>>,
     deadline: Duration,
     gathering: bool,
