@@ -5,4 +5,5 @@
 //! `anyhow` is allowed here and nowhere below.
 
 pub mod bench;
+pub mod bench_constraints;
 pub mod cnet;

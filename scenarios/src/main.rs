@@ -68,6 +68,16 @@ enum TraceCommand {
 
 #[derive(Subcommand)]
 enum BenchCommand {
+    /// The temporal core against from-scratch Bellman-Ford and Floyd-Warshall, and the
+    /// distributed check over 4 node agents against the centralized core.
+    Constraints {
+        /// Probe operations per network size.
+        #[arg(long, default_value_t = 1000)]
+        ops: usize,
+        /// Rounds of each distributed check (the median is reported).
+        #[arg(long, default_value_t = 5)]
+        rounds: usize,
+    },
     /// Message transport throughput against raw actix, Request round trips, and scale.
     Messaging {
         #[arg(long, default_value_t = 200_000)]
@@ -225,6 +235,25 @@ fn main() -> ExitCode {
             }
             Err(c) => c,
         },
+        Command::Bench {
+            command: BenchCommand::Constraints { ops, rounds },
+        } => {
+            println!(
+                "{}",
+                rade::bench_constraints::temporal(&[100, 400, 1000, 10_000], ops.max(1))
+            );
+            let sys = actix::System::new();
+            match sys.block_on(rade::bench_constraints::distributed(rounds.max(1))) {
+                Ok(report) => {
+                    println!("{report}");
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("bench failed: {e:#}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
         Command::Bench {
             command:
                 BenchCommand::Messaging {
