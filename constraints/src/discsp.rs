@@ -386,6 +386,45 @@ pub fn simulate<S: Strategy>(
     })
 }
 
+/// Runs strategy `S`, and, if it finds the problem consistent and every constraint is a
+/// difference constraint, a second distributed phase with [`Bounds`] that turns the verdict
+/// into the earliest schedule. The second phase's messages are counted under keys prefixed
+/// `schedule:`. For `S = Bounds` the first phase already gives the earliest schedule.
+pub fn simulate_with_schedule<S: Strategy>(
+    problem: &Problem,
+    seed: u64,
+    budget: u64,
+) -> Result<Report, SimError> {
+    let mut first = simulate::<S>(problem, seed, budget)?;
+    if S::NAME == Bounds::NAME || !matches!(first.verdict, Verdict::Consistent(_)) {
+        return Ok(first);
+    }
+    match simulate::<Bounds>(problem, seed, budget) {
+        Ok(second) => {
+            for (k, v) in second.messages.by_kind {
+                *first
+                    .messages
+                    .by_kind
+                    .entry(format!("schedule:{k}"))
+                    .or_default() += v;
+            }
+            first.messages.detection += second.messages.detection;
+            if let Verdict::Consistent(_) = second.verdict {
+                first.verdict = second.verdict;
+            } else {
+                return Err(SimError::Disagreement(format!(
+                    "{} found a solution, bounds propagation none",
+                    S::NAME
+                )));
+            }
+            Ok(first)
+        }
+        // Not temporal: the first phase's solution is the schedule there is.
+        Err(SimError::Problem(ProblemError::NotTemporal { .. })) => Ok(first),
+        Err(e) => Err(e),
+    }
+}
+
 /// Combines the nodes' results into a verdict.
 pub fn collect(problem: &Problem, results: &[NodeResult]) -> Result<Verdict, String> {
     if results.contains(&NodeResult::NoSolution) {

@@ -5,7 +5,9 @@
 
 use proptest::prelude::*;
 
-use rade_constraints::discsp::{simulate, verify, Awcs, Bounds, Problem, Verdict};
+use rade_constraints::discsp::{
+    simulate, simulate_with_schedule, verify, Awcs, Bounds, Problem, Verdict,
+};
 use rade_constraints::model::{Cmp, Constraint, Linear, Var};
 use rade_constraints::temporal::{Point, Stn, ORIGIN};
 use rade_constraints::{Outcome, Solver};
@@ -183,6 +185,17 @@ fn both_strategies_agree_on_a_distributed_temporal_chain() {
         panic!("AWCS must agree: {a:?}")
     };
     verify(&ok, sol).expect("AWCS's schedule is valid");
+    // With the schedule phase, AWCS's verdict comes with the earliest schedule too.
+    let s = simulate_with_schedule::<Awcs>(&ok, 1, BUDGET).expect("finishes");
+    assert_eq!(s.verdict, Verdict::Consistent(want.clone()));
+    assert!(
+        s.messages
+            .by_kind
+            .keys()
+            .any(|k| k.starts_with("schedule:")),
+        "{:?}",
+        s.messages
+    );
     let late = temporal(6, 4, &gaps, Some((5, 19)), 30);
     assert_eq!(
         simulate::<Bounds>(&late, 1, BUDGET)
