@@ -7,4 +7,5 @@
 //! on `rade-acl`, `rade-runtime`, `rade-df`, `rade-constraints` and `rade-tst`, never on
 //! `platforms` or `scenarios`.
 
+pub mod allocate;
 pub mod discsp;

@@ -1,0 +1,538 @@
+//! AllocateTST (thesis section 4.5) as plain types: the search that the delegation agents
+//! run, over a TST and a set of platforms.
+//!
+//! The search is depth-first over the TST's nodes. For each node it looks up the candidates
+//! (platforms with the capability), runs an auction among them with an [`AuctionStrategy`],
+//! and tries them in bid order: allocating a leaf adds its resource constraints (minimum
+//! duration from the platform's previous position) and its booking constraint (it starts
+//! after the platform's previous exclusive task) to the temporal network, which is checked
+//! at once; an inconsistent allocation is undone. When no candidate fits, the search
+//! backtracks, either chronologically or by conflict-directed backjumping: the temporal
+//! core explains every rejection by a cycle of constraints, each constraint is tagged with
+//! the decisions it depends on, and the search jumps back to the latest of them.
+//!
+//! Sound pruning keeps the search complete: every leaf not yet allocated is kept in the
+//! network with the shortest duration any capable platform could achieve, so a bound fails
+//! as early as the structure allows. With a bound, the search is exhaustive: it finds an
+//! allocation whenever one exists, or proves there is none (unless its time limit stops it,
+//! which the outcome says).
+//!
+//! Not here yet (issue 4): the agent layer that distributes this search over delegation,
+//! resource and interface agents exchanging ACL (capability lookup in the DF, the auction
+//! and delegation protocols); this module is what one delegator computes.
+
+use std::collections::{BTreeSet, HashMap};
+use std::time::{Duration, Instant};
+
+use rade_constraints::temporal::{Conflict, EdgeId, Point, Stn, ORIGIN};
+use rade_tst::{Node, Task};
+
+/// What AllocateTST needs to know about the platforms.
+pub trait PlatformModel {
+    /// How many platforms.
+    fn platforms(&self) -> usize;
+    /// A platform's name.
+    fn name(&self, p: usize) -> &str;
+    /// Can platform `p` take `node` (composite nodes included)?
+    fn capable(&self, p: usize, node: &Node) -> bool;
+    /// The minimum duration of leaf `node` on `p`, whose previous exclusive task was `prev`
+    /// (`None`: it starts from its start state).
+    fn duration(&self, p: usize, prev: Option<&Node>, node: &Node) -> i64;
+    /// A lower bound of the duration of `node` on any capable platform.
+    fn min_duration(&self, node: &Node) -> i64;
+    /// Does `node` occupy its platform exclusively?
+    fn exclusive(&self, node: &Node) -> bool;
+}
+
+/// How candidates bid for a node.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AuctionStrategy {
+    /// The thesis's marginal cost: how much later the platform is free again.
+    MarginalCost,
+    /// When the task would end on that platform.
+    EarliestFinish,
+    /// Team-aware: the whole TST's earliest end after tentatively allocating the node
+    /// (ties broken by the task's own end).
+    Makespan,
+}
+
+impl AuctionStrategy {
+    /// Every strategy, best first.
+    pub const ALL: [AuctionStrategy; 3] = [
+        AuctionStrategy::Makespan,
+        AuctionStrategy::EarliestFinish,
+        AuctionStrategy::MarginalCost,
+    ];
+
+    /// Its command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            AuctionStrategy::MarginalCost => "marginal-cost",
+            AuctionStrategy::EarliestFinish => "earliest-finish",
+            AuctionStrategy::Makespan => "makespan",
+        }
+    }
+
+    /// Looks a name up.
+    pub fn from_name(s: &str) -> Option<AuctionStrategy> {
+        AuctionStrategy::ALL.into_iter().find(|a| a.name() == s)
+    }
+}
+
+/// How the search backtracks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Backtracking {
+    Chronological,
+    Backjumping,
+}
+
+/// Search settings.
+#[derive(Debug, Clone, Copy)]
+pub struct Settings {
+    pub strategy: AuctionStrategy,
+    pub backtracking: Backtracking,
+    /// The user constraint `root.TE <= bound`.
+    pub bound: Option<i64>,
+    /// Stop searching after this long.
+    pub time_limit: Duration,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            strategy: AuctionStrategy::Makespan,
+            backtracking: Backtracking::Backjumping,
+            bound: None,
+            time_limit: Duration::from_secs(60),
+        }
+    }
+}
+
+/// One allocated node.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Allocated {
+    pub node: String,
+    pub platform: usize,
+    pub start: i64,
+    pub end: i64,
+}
+
+/// What the search found.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Outcome {
+    /// An allocation, every node in depth-first order, with its earliest schedule.
+    Allocated {
+        nodes: Vec<Allocated>,
+        makespan: i64,
+    },
+    /// The search was exhaustive: no allocation meets the constraints.
+    Infeasible,
+    /// The time limit stopped the search before it could decide.
+    Stopped,
+}
+
+/// Work counters.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Counters {
+    /// Auctions run.
+    pub auctions: u64,
+    /// Allocations tried (candidates whose constraints were added and checked).
+    pub tries: u64,
+    /// Consistency checks of the temporal network (local CSP invocations).
+    pub checks: u64,
+    /// Allocations undone.
+    pub undos: u64,
+    /// Backjumps over at least one decision.
+    pub backjumps: u64,
+}
+
+struct Decision {
+    platform: usize,
+    edges: Vec<EdgeId>,
+}
+
+/// One AllocateTST search over a TST.
+pub struct Search<'a, M: PlatformModel> {
+    model: &'a M,
+    order: Vec<&'a Node>,
+    start: Vec<Point>,
+    end: Vec<Point>,
+    stn: Stn,
+    root_end: Point,
+    decisions: Vec<Decision>,
+    /// Which decisions each edge depends on (edges of the structure depend on none).
+    edge_support: HashMap<EdgeId, BTreeSet<usize>>,
+    settings: Settings,
+    deadline: Instant,
+    stopped: bool,
+    pub counters: Counters,
+}
+
+/// Why a TST cannot be searched.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SearchError {
+    #[error("the TST's structure alone is inconsistent (check its where-constraints): {0}")]
+    Structure(String),
+    #[error("node {0} is a loop, select or goal, which must be expanded before allocation")]
+    Unexpanded(String),
+}
+
+impl<M: PlatformModel> std::fmt::Debug for Search<'_, M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Search")
+            .field("nodes", &self.order.len())
+            .field("allocated", &self.decisions.len())
+            .field("counters", &self.counters)
+            .finish()
+    }
+}
+
+impl<'a, M: PlatformModel> Search<'a, M> {
+    /// Sets up the temporal network of `tst` (structure, lower bounds, bound).
+    pub fn new(model: &'a M, tst: &'a Node, settings: Settings) -> Result<Self, SearchError> {
+        let order: Vec<&Node> = tst.walk();
+        let mut stn = Stn::new();
+        let mut index: HashMap<&str, usize> = HashMap::new();
+        let mut start = Vec::new();
+        let mut end = Vec::new();
+        for (i, n) in order.iter().enumerate() {
+            if matches!(
+                n.task,
+                Task::Loop { .. } | Task::Select { .. } | Task::Goal { .. }
+            ) {
+                return Err(SearchError::Unexpanded(n.name.clone()));
+            }
+            index.insert(n.name.as_str(), i);
+            start.push(stn.add_point());
+            end.push(stn.add_point());
+        }
+        let structure = |stn: &mut Stn, a: Point, b: Point, gap: i64| {
+            stn.add(a, b, gap)
+                .map(|_| ())
+                .map_err(|c| SearchError::Structure(c.to_string()))
+        };
+        for (i, n) in order.iter().enumerate() {
+            structure(&mut stn, start[i], end[i], 0)?;
+            let kids: Vec<usize> = n
+                .children()
+                .iter()
+                .filter_map(|c| index.get(c.name.as_str()).copied())
+                .collect();
+            match &n.task {
+                Task::Sequence(_) => {
+                    if let (Some(&f), Some(&l)) = (kids.first(), kids.last()) {
+                        structure(&mut stn, start[i], start[f], 0)?;
+                        structure(&mut stn, end[l], end[i], 0)?;
+                    }
+                    for w in kids.windows(2) {
+                        structure(&mut stn, end[w[0]], start[w[1]], 0)?;
+                    }
+                }
+                _ => {
+                    for &k in &kids {
+                        structure(&mut stn, start[i], start[k], 0)?;
+                        structure(&mut stn, end[k], end[i], 0)?;
+                    }
+                }
+            }
+            if n.is_leaf() {
+                structure(&mut stn, start[i], end[i], model.min_duration(n))?;
+            }
+        }
+        let root_end = end[0];
+        if let Some(b) = settings.bound {
+            stn.add_upper(ORIGIN, root_end, b).map_err(|_| {
+                SearchError::Structure(format!(
+                    "the bound {b} is below what the structure alone needs"
+                ))
+            })?;
+        }
+        let deadline = Instant::now() + settings.time_limit;
+        Ok(Search {
+            model,
+            order,
+            start,
+            end,
+            stn,
+            root_end,
+            decisions: Vec::new(),
+            edge_support: HashMap::new(),
+            settings,
+            deadline,
+            stopped: false,
+            counters: Counters::default(),
+        })
+    }
+
+    /// The exclusive predecessor of node `j` on platform `p` among decisions `< j`.
+    fn previous(&self, p: usize, j: usize) -> Option<usize> {
+        (0..j).rev().find(|&d| {
+            self.decisions[d].platform == p
+                && self.order[d].is_leaf()
+                && self.model.exclusive(self.order[d])
+        })
+    }
+
+    /// The constraints allocating leaf `j` to `p` adds, as (from, to, gap).
+    fn edges_for(&self, p: usize, j: usize) -> (Vec<(Point, Point, i64)>, BTreeSet<usize>) {
+        let node = self.order[j];
+        let mut support: BTreeSet<usize> = BTreeSet::new();
+        support.insert(j);
+        if !node.is_leaf() {
+            return (Vec::new(), support);
+        }
+        let prev = if self.model.exclusive(node) {
+            self.previous(p, j)
+        } else {
+            None
+        };
+        // Which task is p's previous one depends on every decision since it.
+        let from = prev.unwrap_or(0);
+        support.extend(from..j);
+        let d = self.model.duration(p, prev.map(|q| self.order[q]), node);
+        let mut out = vec![(self.start[j], self.end[j], d)];
+        if let Some(q) = prev {
+            out.push((self.end[q], self.start[j], 0));
+        }
+        (out, support)
+    }
+
+    fn try_add(&mut self, p: usize, j: usize) -> Result<Decision, BTreeSet<usize>> {
+        let (edges, support) = self.edges_for(p, j);
+        let mut ids = Vec::new();
+        for (a, b, g) in edges {
+            self.counters.checks += 1;
+            match self.stn.add(a, b, g) {
+                Ok(id) => {
+                    self.edge_support.insert(id, support.clone());
+                    ids.push(id);
+                }
+                Err(Conflict { cycle, .. }) => {
+                    let mut why = support.clone();
+                    for e in cycle {
+                        if let Some(s) = self.edge_support.get(&e) {
+                            why.extend(s.iter().copied());
+                        }
+                    }
+                    for id in ids.into_iter().rev() {
+                        self.stn.remove(id);
+                        self.edge_support.remove(&id);
+                    }
+                    why.remove(&j);
+                    return Err(why);
+                }
+            }
+        }
+        Ok(Decision {
+            platform: p,
+            edges: ids,
+        })
+    }
+
+    fn undo(&mut self) {
+        if let Some(d) = self.decisions.pop() {
+            self.counters.undos += 1;
+            for id in d.edges.into_iter().rev() {
+                self.stn.remove(id);
+                self.edge_support.remove(&id);
+            }
+        }
+    }
+
+    fn bid(&mut self, p: usize, j: usize) -> (i64, i64) {
+        let node = self.order[j];
+        let (edges, _) = self.edges_for(p, j);
+        let est = |s: &Self| s.stn.earliest(s.start[j]);
+        let task_end = || -> i64 {
+            let prev_end = self
+                .previous(p, j)
+                .map(|q| self.stn.earliest(self.end[q]))
+                .unwrap_or(0);
+            let d = edges.first().map(|e| e.2).unwrap_or(0);
+            est(self).max(prev_end) + d
+        };
+        match self.settings.strategy {
+            AuctionStrategy::MarginalCost => {
+                let prev_end = self
+                    .previous(p, j)
+                    .map(|q| self.stn.earliest(self.end[q]))
+                    .unwrap_or(0);
+                (task_end() - prev_end, p as i64)
+            }
+            AuctionStrategy::EarliestFinish => (task_end(), p as i64),
+            AuctionStrategy::Makespan => {
+                let own = task_end();
+                if !node.is_leaf() {
+                    return (0, p as i64);
+                }
+                let mut ids = Vec::new();
+                let mut ok = true;
+                for (a, b, g) in edges {
+                    match self.stn.add(a, b, g) {
+                        Ok(id) => ids.push(id),
+                        Err(_) => {
+                            ok = false;
+                            break;
+                        }
+                    }
+                }
+                let mk = if ok {
+                    self.stn.earliest(self.root_end)
+                } else {
+                    i64::MAX / 2
+                };
+                for id in ids.into_iter().rev() {
+                    self.stn.remove(id);
+                }
+                (mk, own)
+            }
+        }
+    }
+
+    /// Allocates node `j` and everything after it; on failure returns the conflict set.
+    fn allocate(&mut self, j: usize) -> Result<(), BTreeSet<usize>> {
+        if j == self.order.len() {
+            return Ok(());
+        }
+        if Instant::now() > self.deadline {
+            self.stopped = true;
+            return Err(BTreeSet::new());
+        }
+        let node = self.order[j];
+        let mut candidates: Vec<usize> = (0..self.model.platforms())
+            .filter(|&p| self.model.capable(p, node))
+            .collect();
+        self.counters.auctions += 1;
+        let mut bids: Vec<((i64, i64), usize)> =
+            candidates.iter().map(|&p| (self.bid(p, j), p)).collect();
+        bids.sort();
+        candidates = bids.into_iter().map(|(_, p)| p).collect();
+        let mut conflict: BTreeSet<usize> = BTreeSet::new();
+        for p in candidates {
+            self.counters.tries += 1;
+            match self.try_add(p, j) {
+                Err(why) => conflict.extend(why),
+                Ok(d) => {
+                    self.decisions.push(d);
+                    match self.allocate(j + 1) {
+                        Ok(()) => return Ok(()),
+                        Err(why) => {
+                            self.undo();
+                            if self.stopped {
+                                return Err(why);
+                            }
+                            if self.settings.backtracking == Backtracking::Backjumping
+                                && !why.contains(&j)
+                            {
+                                self.counters.backjumps += 1;
+                                return Err(why);
+                            }
+                            conflict.extend(why.into_iter().filter(|&d| d != j));
+                        }
+                    }
+                }
+            }
+        }
+        if self.settings.backtracking == Backtracking::Chronological {
+            // Without conflict sets every earlier decision is suspect.
+            return Err((0..j).collect());
+        }
+        Err(conflict)
+    }
+
+    /// Runs the search.
+    pub fn run(&mut self) -> Outcome {
+        match self.allocate(0) {
+            Ok(()) => {
+                let nodes = self
+                    .order
+                    .iter()
+                    .enumerate()
+                    .map(|(i, n)| Allocated {
+                        node: n.name.clone(),
+                        platform: self.decisions[i].platform,
+                        start: self.stn.earliest(self.start[i]),
+                        end: self.stn.earliest(self.end[i]),
+                    })
+                    .collect();
+                Outcome::Allocated {
+                    nodes,
+                    makespan: self.stn.earliest(self.root_end),
+                }
+            }
+            Err(_) if self.stopped => Outcome::Stopped,
+            Err(_) => Outcome::Infeasible,
+        }
+    }
+
+    /// The nodes in search (depth-first) order.
+    pub fn order(&self) -> &[&'a Node] {
+        &self.order
+    }
+}
+
+/// The result of a tightest-allocation search.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Tightest {
+    pub best: Outcome,
+    /// The search below the best makespan was exhaustive.
+    pub proven: bool,
+    pub counters: Counters,
+}
+
+/// Finds the tightest allocation by tightening the bound below each allocation found, until
+/// a search proves none is tighter (or the time limit runs out).
+pub fn tightest<M: PlatformModel>(
+    model: &M,
+    tst: &Node,
+    settings: Settings,
+) -> Result<Tightest, SearchError> {
+    let started = Instant::now();
+    let mut counters = Counters::default();
+    let mut s = Search::new(model, tst, settings)?;
+    let mut best = s.run();
+    add(&mut counters, &s.counters);
+    let mut proven = matches!(best, Outcome::Infeasible);
+    while let Outcome::Allocated { makespan, .. } = &best {
+        let left = settings.time_limit.saturating_sub(started.elapsed());
+        if left.is_zero() {
+            break;
+        }
+        let tighter = Settings {
+            bound: Some(makespan - 1),
+            time_limit: left,
+            ..settings
+        };
+        let next = match Search::new(model, tst, tighter) {
+            Ok(mut s) => {
+                let o = s.run();
+                add(&mut counters, &s.counters);
+                o
+            }
+            Err(SearchError::Structure(_)) => Outcome::Infeasible,
+            Err(e) => return Err(e),
+        };
+        match next {
+            Outcome::Allocated { .. } => best = next,
+            Outcome::Infeasible => {
+                proven = true;
+                break;
+            }
+            Outcome::Stopped => break,
+        }
+    }
+    Ok(Tightest {
+        best,
+        proven,
+        counters,
+    })
+}
+
+fn add(a: &mut Counters, b: &Counters) {
+    a.auctions += b.auctions;
+    a.tries += b.tries;
+    a.checks += b.checks;
+    a.undos += b.undos;
+    a.backjumps += b.backjumps;
+}

@@ -1,0 +1,514 @@
+//! The carrier-pattern benchmark of thesis chapter 7, as `../shared/benchmarks/carrier`
+//! makes it exact: the instance format (`carrier-benchmark/1`), the canonical generator for
+//! any `Cx-Py`, the TST of `Cx`, and the platforms' resource models (minimum durations).
+
+use serde::{Deserialize, Serialize};
+
+use rade_tst::{Arg, Node, Task};
+
+/// A point in the plane, in metres.
+pub type Pos = [f64; 2];
+
+/// The format tag of instance files.
+pub const FORMAT: &str = "carrier-benchmark/1";
+
+/// Timing constants.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Constants {
+    pub load_time: i64,
+    pub attach_time: i64,
+}
+
+/// One UAV.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Platform {
+    pub id: String,
+    pub start: Pos,
+    pub speed_empty: f64,
+    pub speed_box: f64,
+    pub speed_carrier: f64,
+    pub capabilities: Vec<String>,
+}
+
+/// One carrier pattern: four boxes to load into a carrier, the carrier to fly to its
+/// destination, four boxes to deliver to survivors.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Pattern {
+    pub carrier: Pos,
+    pub destination: Pos,
+    pub boxes: Vec<Pos>,
+    pub survivors: Vec<Pos>,
+}
+
+/// A benchmark instance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Instance {
+    pub format: String,
+    pub name: String,
+    pub constants: Constants,
+    pub platforms: Vec<Platform>,
+    pub patterns: Vec<Pattern>,
+    pub bound: Option<i64>,
+}
+
+/// Why an instance file was rejected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum InstanceError {
+    #[error("not JSON of the carrier-benchmark/1 format: {0}")]
+    Json(String),
+    #[error("format is {0:?}, expected \"carrier-benchmark/1\"")]
+    Format(String),
+    #[error("platform {platform}: {what}")]
+    Platform { platform: String, what: String },
+    #[error("pattern {pattern}: {what}")]
+    Pattern { pattern: usize, what: String },
+    #[error("{0}")]
+    Other(String),
+}
+
+/// The elementary actions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Action {
+    #[serde(rename = "load-box")]
+    LoadBox,
+    #[serde(rename = "fly-carrier")]
+    FlyCarrier,
+    #[serde(rename = "unload-box")]
+    UnloadBox,
+}
+
+impl Action {
+    /// The capability name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Action::LoadBox => "load-box",
+            Action::FlyCarrier => "fly-carrier",
+            Action::UnloadBox => "unload-box",
+        }
+    }
+
+    /// The sequence phase of the pattern it belongs to.
+    pub fn phase(self) -> usize {
+        match self {
+            Action::LoadBox => 0,
+            Action::FlyCarrier => 1,
+            Action::UnloadBox => 2,
+        }
+    }
+}
+
+/// The capability composite nodes need.
+pub const COORDINATE: &str = "coordinate";
+
+/// One elementary task of an instance, in depth-first order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Job {
+    pub action: Action,
+    pub pattern: usize,
+    /// The box (0..3); 0 for fly-carrier.
+    pub index: usize,
+    /// Where the platform must fly empty first.
+    pub go: Pos,
+    /// The loaded leg, from and to.
+    pub from: Pos,
+    pub to: Pos,
+}
+
+/// `ceil(|a - b| / v)`, rounded as the benchmark README says.
+pub fn travel(a: Pos, b: Pos, v: f64) -> i64 {
+    ((a[0] - b[0]).hypot(a[1] - b[1]) / v - 1e-9).ceil() as i64
+}
+
+impl Instance {
+    /// Reads and validates an instance.
+    pub fn from_json(text: &str) -> Result<Instance, InstanceError> {
+        let inst: Instance =
+            serde_json::from_str(text).map_err(|e| InstanceError::Json(e.to_string()))?;
+        inst.validate()?;
+        Ok(inst)
+    }
+
+    /// The JSON form.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_default()
+    }
+
+    /// Checks what the format requires beyond its shape.
+    pub fn validate(&self) -> Result<(), InstanceError> {
+        if self.format != FORMAT {
+            return Err(InstanceError::Format(self.format.clone()));
+        }
+        if self.platforms.is_empty() {
+            return Err(InstanceError::Other("no platforms".into()));
+        }
+        let mut ids: Vec<&str> = self.platforms.iter().map(|p| p.id.as_str()).collect();
+        ids.sort_unstable();
+        if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
+            return Err(InstanceError::Platform {
+                platform: w[0].into(),
+                what: "the id is used twice".into(),
+            });
+        }
+        for p in &self.platforms {
+            for (name, v) in [
+                ("speed_empty", p.speed_empty),
+                ("speed_box", p.speed_box),
+                ("speed_carrier", p.speed_carrier),
+            ] {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(InstanceError::Platform {
+                        platform: p.id.clone(),
+                        what: format!("{name} must be a positive number, not {v}"),
+                    });
+                }
+            }
+            if !p.start.iter().all(|c| c.is_finite()) {
+                return Err(InstanceError::Platform {
+                    platform: p.id.clone(),
+                    what: "start is not a finite point".into(),
+                });
+            }
+        }
+        for (k, pat) in self.patterns.iter().enumerate() {
+            if pat.boxes.len() != 4 || pat.survivors.len() != 4 {
+                return Err(InstanceError::Pattern {
+                    pattern: k,
+                    what: format!(
+                        "{} boxes and {} survivors, expected 4 and 4",
+                        pat.boxes.len(),
+                        pat.survivors.len()
+                    ),
+                });
+            }
+        }
+        if self.constants.load_time < 0 || self.constants.attach_time < 0 {
+            return Err(InstanceError::Other(
+                "load_time and attach_time must not be negative".into(),
+            ));
+        }
+        for (action, who) in [
+            (Action::LoadBox, "load-box"),
+            (Action::FlyCarrier, "fly-carrier"),
+            (Action::UnloadBox, "unload-box"),
+        ] {
+            if !self.patterns.is_empty()
+                && !self
+                    .platforms
+                    .iter()
+                    .any(|p| p.capabilities.iter().any(|c| c == action.name()))
+            {
+                return Err(InstanceError::Other(format!(
+                    "no platform has the capability {who}"
+                )));
+            }
+        }
+        if !self.patterns.is_empty()
+            && !self
+                .platforms
+                .iter()
+                .any(|p| p.capabilities.iter().any(|c| c == COORDINATE))
+        {
+            return Err(InstanceError::Other(
+                "no platform can coordinate (capability `coordinate`)".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The elementary tasks in depth-first order.
+    pub fn jobs(&self) -> Vec<Job> {
+        let mut out = Vec::with_capacity(self.patterns.len() * 9);
+        for (k, p) in self.patterns.iter().enumerate() {
+            for (i, b) in p.boxes.iter().enumerate() {
+                out.push(Job {
+                    action: Action::LoadBox,
+                    pattern: k,
+                    index: i,
+                    go: *b,
+                    from: *b,
+                    to: p.carrier,
+                });
+            }
+            out.push(Job {
+                action: Action::FlyCarrier,
+                pattern: k,
+                index: 0,
+                go: p.carrier,
+                from: p.carrier,
+                to: p.destination,
+            });
+            for (i, s) in p.survivors.iter().enumerate() {
+                out.push(Job {
+                    action: Action::UnloadBox,
+                    pattern: k,
+                    index: i,
+                    go: p.destination,
+                    from: p.destination,
+                    to: *s,
+                });
+            }
+        }
+        out
+    }
+
+    /// Can `platform` do `job`?
+    pub fn capable(&self, platform: usize, job: &Job) -> bool {
+        self.platforms[platform]
+            .capabilities
+            .iter()
+            .any(|c| c == job.action.name())
+    }
+
+    /// The loaded part of a job's duration on a platform (the part that does not depend on
+    /// where the platform comes from).
+    pub fn work(&self, platform: usize, job: &Job) -> i64 {
+        let p = &self.platforms[platform];
+        match job.action {
+            Action::FlyCarrier => {
+                self.constants.attach_time + travel(job.from, job.to, p.speed_carrier)
+            }
+            _ => self.constants.load_time + travel(job.from, job.to, p.speed_box),
+        }
+    }
+
+    /// The minimum duration of `job` on `platform` coming from `pos`.
+    pub fn duration(&self, platform: usize, pos: Pos, job: &Job) -> i64 {
+        travel(pos, job.go, self.platforms[platform].speed_empty) + self.work(platform, job)
+    }
+
+    /// The TST of this instance: `root = concurrent(pattern_k...)`, each
+    /// `pattern_k = sequence(concurrent(load-box...), fly-carrier, concurrent(unload-box...))`.
+    pub fn tst(&self) -> Node {
+        let leaf = |name: String, action: Action, k: usize, i: usize| {
+            let mut n = Node::new(
+                name.clone(),
+                Task::Action {
+                    name: action.name().into(),
+                    args: vec![Arg::Num(k as i64), Arg::Num(i as i64)],
+                },
+            );
+            n.params = vec![format!("{name}.TS"), format!("{name}.TE")];
+            n
+        };
+        let composite = |name: String, task: Task| {
+            let mut n = Node::new(name.clone(), task);
+            n.params = vec![format!("{name}.TS"), format!("{name}.TE")];
+            n
+        };
+        let patterns = (0..self.patterns.len())
+            .map(|k| {
+                let loads = composite(
+                    format!("loads{k}"),
+                    Task::Concurrent(
+                        (0..4)
+                            .map(|i| leaf(format!("load{k}_{i}"), Action::LoadBox, k, i))
+                            .collect(),
+                    ),
+                );
+                let fly = leaf(format!("fly{k}"), Action::FlyCarrier, k, 0);
+                let unloads = composite(
+                    format!("unloads{k}"),
+                    Task::Concurrent(
+                        (0..4)
+                            .map(|i| leaf(format!("unload{k}_{i}"), Action::UnloadBox, k, i))
+                            .collect(),
+                    ),
+                );
+                composite(
+                    format!("pattern{k}"),
+                    Task::Sequence(vec![loads, fly, unloads]),
+                )
+            })
+            .collect();
+        composite("root".into(), Task::Concurrent(patterns))
+    }
+}
+
+/// The canonical instance `Cx-Py` of the benchmark README's generator.
+pub fn canonical(x: usize, y: usize) -> Instance {
+    const STARTS: [Pos; 4] = [[0.0, -40.0], [160.0, 120.0], [380.0, 300.0], [-80.0, 160.0]];
+    let platforms = (0..y)
+        .map(|i| {
+            let mut capabilities: Vec<String> = ["load-box", "fly-carrier", "unload-box"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+            if i == 0 {
+                capabilities.push(COORDINATE.into());
+            }
+            Platform {
+                id: format!("P{i}"),
+                start: STARTS[i % 4],
+                speed_empty: 10.0,
+                speed_box: 5.0,
+                speed_carrier: 8.0,
+                capabilities,
+            }
+        })
+        .collect();
+    let patterns = (0..x)
+        .map(|k| {
+            let kf = k as f64;
+            let destination = [260.0 + 40.0 * (k % 3) as f64, 200.0 + 60.0 * (k / 3) as f64];
+            Pattern {
+                carrier: [90.0, 40.0 * kf + 10.0],
+                destination,
+                boxes: (0..4).map(|i| [10.0 * i as f64, 40.0 * kf]).collect(),
+                survivors: [[50.0, 0.0], [0.0, 50.0], [-50.0, 0.0], [0.0, -50.0]]
+                    .iter()
+                    .map(|d| [destination[0] + d[0], destination[1] + d[1]])
+                    .collect(),
+            }
+        })
+        .collect();
+    Instance {
+        format: FORMAT.into(),
+        name: format!("C{x}-P{y}"),
+        constants: Constants {
+            load_time: 3,
+            attach_time: 5,
+        },
+        platforms,
+        patterns,
+        bound: None,
+    }
+}
+
+/// The job a TST leaf of [`Instance::tst`] stands for: its index in [`Instance::jobs`].
+pub fn job_index(node: &Node) -> Option<usize> {
+    let Task::Action { name, args } = &node.task else {
+        return None;
+    };
+    let (k, i) = match args.as_slice() {
+        [Arg::Num(k), Arg::Num(i)] => (usize::try_from(*k).ok()?, usize::try_from(*i).ok()?),
+        _ => return None,
+    };
+    let offset = match name.as_str() {
+        "load-box" => i,
+        "fly-carrier" => 4,
+        "unload-box" => 5 + i,
+        _ => return None,
+    };
+    Some(k * 9 + offset)
+}
+
+/// An instance as AllocateTST sees its platforms.
+#[derive(Debug)]
+pub struct Model<'a> {
+    pub instance: &'a Instance,
+    jobs: Vec<Job>,
+}
+
+impl<'a> Model<'a> {
+    /// The platform model of an instance.
+    pub fn new(instance: &'a Instance) -> Self {
+        Model {
+            instance,
+            jobs: instance.jobs(),
+        }
+    }
+
+    fn job(&self, node: &Node) -> Option<&Job> {
+        self.jobs.get(job_index(node)?)
+    }
+}
+
+impl rade_agents::allocate::PlatformModel for Model<'_> {
+    fn platforms(&self) -> usize {
+        self.instance.platforms.len()
+    }
+    fn name(&self, p: usize) -> &str {
+        &self.instance.platforms[p].id
+    }
+    fn capable(&self, p: usize, node: &Node) -> bool {
+        match self.job(node) {
+            Some(j) => self.instance.capable(p, j),
+            None => self.instance.platforms[p]
+                .capabilities
+                .iter()
+                .any(|c| c == COORDINATE),
+        }
+    }
+    fn duration(&self, p: usize, prev: Option<&Node>, node: &Node) -> i64 {
+        let Some(job) = self.job(node) else { return 0 };
+        let pos = prev
+            .and_then(|n| self.job(n))
+            .map(|j| j.to)
+            .unwrap_or(self.instance.platforms[p].start);
+        self.instance.duration(p, pos, job)
+    }
+    fn min_duration(&self, node: &Node) -> i64 {
+        let Some(job) = self.job(node) else { return 0 };
+        (0..self.instance.platforms.len())
+            .filter(|&p| self.instance.capable(p, job))
+            .map(|p| self.instance.work(p, job))
+            .min()
+            .unwrap_or(0)
+    }
+    fn exclusive(&self, node: &Node) -> bool {
+        self.job(node).is_some()
+    }
+}
+
+/// One elementary action of an allocation report.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Elementary {
+    pub action: Action,
+    pub pattern: usize,
+    pub index: usize,
+    pub platform: String,
+    pub start: i64,
+    pub end: i64,
+}
+
+/// Recomputes the earliest schedule of an assignment (one platform index per job, in
+/// depth-first order) by the README's rules: each platform does its jobs in order from its
+/// start position; a job starts when its platform is free and the previous phase of its
+/// pattern is done. Returns the makespan and (start, end) per job, or the first job a
+/// platform cannot do.
+pub fn recompute(
+    instance: &Instance,
+    assignment: &[usize],
+) -> Result<(i64, Vec<(i64, i64)>), String> {
+    let jobs = instance.jobs();
+    if jobs.len() != assignment.len() {
+        return Err(format!(
+            "{} platforms for {} jobs",
+            assignment.len(),
+            jobs.len()
+        ));
+    }
+    let mut pos: Vec<Pos> = instance.platforms.iter().map(|p| p.start).collect();
+    let mut free = vec![0i64; instance.platforms.len()];
+    let mut phase_end: std::collections::HashMap<(usize, usize), i64> =
+        std::collections::HashMap::new();
+    let mut out = Vec::with_capacity(jobs.len());
+    for (j, (job, &p)) in jobs.iter().zip(assignment).enumerate() {
+        if p >= instance.platforms.len() || !instance.capable(p, job) {
+            return Err(format!(
+                "job {j} ({}) cannot be done by platform {p}",
+                job.action.name()
+            ));
+        }
+        let ready = if job.action.phase() > 0 {
+            phase_end
+                .get(&(job.pattern, job.action.phase() - 1))
+                .copied()
+                .unwrap_or(0)
+        } else {
+            0
+        };
+        let s = free[p].max(ready);
+        let e = s + instance.duration(p, pos[p], job);
+        free[p] = e;
+        pos[p] = job.to;
+        let k = phase_end
+            .entry((job.pattern, job.action.phase()))
+            .or_insert(0);
+        *k = (*k).max(e);
+        out.push((s, e));
+    }
+    let makespan = out.iter().map(|x| x.1).max().unwrap_or(0);
+    Ok((makespan, out))
+}

@@ -1,0 +1,9 @@
+//! Robotic platform specifications (thesis section 5.2) and the instances built on them.
+//!
+//! This crate owns what a *platform* (a UAV, an operator station) is and can do: its
+//! capabilities and its resource models. Today that is the carrier benchmark of thesis
+//! chapter 7 ([`carrier`]): the instance format, the canonical generator, the TST of `Cx`,
+//! and the minimum-duration models of `load-box`, `fly-carrier` and `unload-box`. It knows
+//! nothing of actix or ACL. Canonical instances ship in `data/carrier/`.
+
+pub mod carrier;
