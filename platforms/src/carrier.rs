@@ -12,6 +12,52 @@ pub type Pos = [f64; 2];
 /// The format tag of instance files.
 pub const FORMAT: &str = "carrier-benchmark/1";
 
+/// Serialises integral floats as integers, as the canonical files are written.
+mod numbers {
+    use serde::ser::SerializeSeq;
+    use serde::Serializer;
+
+    fn one<S: Serializer>(v: f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.fract() == 0.0 && v.abs() < 9.0e15 {
+            s.serialize_i64(v as i64)
+        } else {
+            s.serialize_f64(v)
+        }
+    }
+
+    struct N(f64);
+    impl serde::Serialize for N {
+        fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            one(self.0, s)
+        }
+    }
+
+    pub fn num<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        one(*v, s)
+    }
+
+    pub fn pos<S: Serializer>(p: &[f64; 2], s: S) -> Result<S::Ok, S::Error> {
+        let mut seq = s.serialize_seq(Some(2))?;
+        seq.serialize_element(&N(p[0]))?;
+        seq.serialize_element(&N(p[1]))?;
+        seq.end()
+    }
+
+    pub fn positions<S: Serializer>(ps: &[[f64; 2]], s: S) -> Result<S::Ok, S::Error> {
+        struct P<'a>(&'a [f64; 2]);
+        impl serde::Serialize for P<'_> {
+            fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                pos(self.0, s)
+            }
+        }
+        let mut seq = s.serialize_seq(Some(ps.len()))?;
+        for p in ps {
+            seq.serialize_element(&P(p))?;
+        }
+        seq.end()
+    }
+}
+
 /// Timing constants.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Constants {
@@ -23,9 +69,13 @@ pub struct Constants {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Platform {
     pub id: String,
+    #[serde(serialize_with = "numbers::pos")]
     pub start: Pos,
+    #[serde(serialize_with = "numbers::num")]
     pub speed_empty: f64,
+    #[serde(serialize_with = "numbers::num")]
     pub speed_box: f64,
+    #[serde(serialize_with = "numbers::num")]
     pub speed_carrier: f64,
     pub capabilities: Vec<String>,
 }
@@ -34,9 +84,13 @@ pub struct Platform {
 /// destination, four boxes to deliver to survivors.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Pattern {
+    #[serde(serialize_with = "numbers::pos")]
     pub carrier: Pos,
+    #[serde(serialize_with = "numbers::pos")]
     pub destination: Pos,
+    #[serde(serialize_with = "numbers::positions")]
     pub boxes: Vec<Pos>,
+    #[serde(serialize_with = "numbers::positions")]
     pub survivors: Vec<Pos>,
 }
 

@@ -4,6 +4,7 @@
 //! Binaries only wire the layers below together; what is reusable lives in those layers.
 //! `anyhow` is allowed here and nowhere below.
 
+pub mod allocate;
 pub mod bench;
 pub mod bench_constraints;
 pub mod cnet;

@@ -35,6 +35,34 @@ enum Command {
         #[command(subcommand)]
         command: TstCommand,
     },
+    /// Run AllocateTST on a carrier benchmark instance.
+    Allocate {
+        /// A carrier-benchmark/1 instance file.
+        #[arg(long)]
+        instance: PathBuf,
+        /// The user constraint root.TE <= N (overrides the instance's bound).
+        #[arg(long)]
+        bound: Option<i64>,
+        #[arg(long, default_value = "backjumping", value_parser = ["chronological", "backjumping"])]
+        backtracking: String,
+        /// The auction strategy: makespan (team-aware), earliest-finish, marginal-cost.
+        #[arg(long, default_value = "makespan")]
+        strategy: String,
+        /// Print the allocation report as JSON instead of a Gantt chart.
+        #[arg(long)]
+        json: bool,
+        /// Find the tightest allocation and prove that none is tighter.
+        #[arg(long)]
+        tightest: bool,
+        /// Stop searching after this many seconds (the report then says so).
+        #[arg(long, default_value_t = 60.0)]
+        time_limit: f64,
+    },
+    /// The carrier benchmark's instances.
+    Carrier {
+        #[command(subcommand)]
+        command: CarrierCommand,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -48,6 +76,17 @@ enum AclCommand {
     Parse { file: PathBuf },
     /// Print each message of FILE in canonical FIPA string form.
     Fmt { file: PathBuf },
+}
+
+#[derive(Subcommand)]
+enum CarrierCommand {
+    /// Print the canonical instance Cx-Py as JSON.
+    Generate {
+        /// x: the number of carrier patterns.
+        patterns: usize,
+        /// y: the number of platforms.
+        platforms: usize,
+    },
 }
 
 #[derive(Subcommand)]
@@ -185,6 +224,76 @@ fn main() -> ExitCode {
             }
             Err(c) => c,
         },
+        Command::Carrier {
+            command:
+                CarrierCommand::Generate {
+                    patterns,
+                    platforms,
+                },
+        } => {
+            if platforms == 0 {
+                eprintln!("a benchmark needs at least one platform");
+                return ExitCode::from(2);
+            }
+            println!(
+                "{}",
+                rade_platforms::carrier::canonical(patterns, platforms).to_json()
+            );
+            ExitCode::SUCCESS
+        }
+        Command::Allocate {
+            instance,
+            bound,
+            backtracking,
+            strategy,
+            json,
+            tightest,
+            time_limit,
+        } => {
+            let text = match std::fs::read_to_string(&instance) {
+                Ok(t) => t,
+                Err(e) => {
+                    eprintln!("{}: cannot read: {e}", instance.display());
+                    return ExitCode::from(2);
+                }
+            };
+            let inst = match rade_platforms::carrier::Instance::from_json(&text) {
+                Ok(i) => i,
+                Err(e) => {
+                    eprintln!("{}: {e}", instance.display());
+                    return ExitCode::from(2);
+                }
+            };
+            let Some(strategy) = rade_agents::allocate::AuctionStrategy::from_name(&strategy)
+            else {
+                eprintln!("unknown strategy {strategy:?}: expected makespan, earliest-finish or marginal-cost");
+                return ExitCode::from(2);
+            };
+            let backtracking = if backtracking == "chronological" {
+                rade_agents::allocate::Backtracking::Chronological
+            } else {
+                rade_agents::allocate::Backtracking::Backjumping
+            };
+            let limit = std::time::Duration::from_secs_f64(time_limit.clamp(0.0, 86_400.0));
+            match rade::allocate::run(inst, bound, strategy, backtracking, tightest, limit) {
+                Ok(run) => {
+                    if json {
+                        println!("{}", rade::allocate::report(&run));
+                    } else {
+                        print!("{}", rade::allocate::gantt(&run));
+                    }
+                    match run.outcome {
+                        rade_agents::allocate::Outcome::Allocated { .. } => ExitCode::SUCCESS,
+                        rade_agents::allocate::Outcome::Infeasible => ExitCode::from(1),
+                        rade_agents::allocate::Outcome::Stopped => ExitCode::from(3),
+                    }
+                }
+                Err(e) => {
+                    eprintln!("{e:#}");
+                    ExitCode::from(2)
+                }
+            }
+        }
         Command::Tst {
             command: TstCommand::Parse { file },
         } => match read_tst(&file) {

@@ -193,3 +193,133 @@ fn tst_constraints_prints_the_network_one_constraint_a_line() {
         "# temporal part consistent; earliest end of tau0: 0"
     );
 }
+
+fn carrier(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../platforms/data/carrier")
+        .join(name)
+}
+
+#[test]
+fn allocate_prints_a_report_the_independent_checker_accepts() {
+    let out = rade()
+        .args(["allocate", "--json", "--instance"])
+        .arg(carrier("C2-P3.json"))
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(r["allocated"], true);
+    assert_eq!(r["elementary"].as_array().map(Vec::len), Some(18));
+    // The benchmark's own checker, where the shared folder and Python are at hand.
+    let checker = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../shared/benchmarks/carrier/check_report.py");
+    if checker.exists() {
+        let rep = std::env::temp_dir().join(format!("rade-report-{}.json", std::process::id()));
+        std::fs::write(&rep, &out.stdout).expect("write");
+        if let Ok(o) = Command::new("python3")
+            .arg(&checker)
+            .arg(carrier("C2-P3.json"))
+            .arg(&rep)
+            .output()
+        {
+            assert!(
+                o.status.success(),
+                "check_report.py: {}",
+                String::from_utf8_lossy(&o.stdout)
+            );
+        }
+        let _ = std::fs::remove_file(&rep);
+    }
+}
+
+#[test]
+fn allocate_with_an_impossible_bound_exits_1_and_tightest_is_proven() {
+    let out = rade()
+        .args(["allocate", "--json", "--bound", "145", "--instance"])
+        .arg(carrier("C1-P2.json"))
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(1));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(r["allocated"], false);
+    assert_eq!(r["complete_search"], true);
+    let out = rade()
+        .args([
+            "allocate",
+            "--json",
+            "--tightest",
+            "--backtracking",
+            "chronological",
+            "--instance",
+        ])
+        .arg(carrier("C1-P2.json"))
+        .output()
+        .expect("runs");
+    assert!(out.status.success());
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(r["expected_execution_time"], 146);
+    assert_eq!(r["tightest_proven"], true);
+    let gantt = rade()
+        .args(["allocate", "--instance"])
+        .arg(carrier("C1-P2.json"))
+        .output()
+        .expect("runs");
+    let text = String::from_utf8(gantt.stdout).expect("utf-8");
+    assert!(
+        text.starts_with("C1-P2: expected execution time "),
+        "{text}"
+    );
+    assert!(
+        text.lines()
+            .nth(1)
+            .is_some_and(|l| l.trim_start().starts_with("P0 |")),
+        "{text}"
+    );
+}
+
+#[test]
+fn allocate_rejects_bad_input_clearly() {
+    let bad = std::env::temp_dir().join(format!("rade-bad-instance-{}.json", std::process::id()));
+    std::fs::write(&bad, "{\"format\": \"carrier-benchmark/1\"}").expect("write");
+    let out = rade()
+        .args(["allocate", "--instance"])
+        .arg(&bad)
+        .output()
+        .expect("runs");
+    let _ = std::fs::remove_file(&bad);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("not JSON of the carrier-benchmark/1 format")
+    );
+    let out = rade()
+        .args(["allocate", "--strategy", "vibes", "--instance"])
+        .arg(carrier("C1-P1.json"))
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn carrier_generate_reproduces_the_shipped_instances() {
+    let out = rade()
+        .args(["carrier", "generate", "3", "2"])
+        .output()
+        .expect("runs");
+    assert!(out.status.success());
+    let generated: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let shipped: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(carrier("C3-P2.json")).expect("read"))
+            .expect("json");
+    assert_eq!(generated, shipped);
+    let big = rade()
+        .args(["carrier", "generate", "100", "4"])
+        .output()
+        .expect("runs");
+    let v: serde_json::Value = serde_json::from_slice(&big.stdout).expect("json");
+    assert_eq!(v["patterns"].as_array().map(Vec::len), Some(100));
+}

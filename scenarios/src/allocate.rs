@@ -1,0 +1,168 @@
+//! `rade allocate`: AllocateTST on a carrier benchmark instance, printed as a text Gantt
+//! chart or as the benchmark's allocation report.
+
+use std::time::{Duration, Instant};
+
+use rade_agents::allocate::{
+    tightest, AuctionStrategy, Backtracking, Counters, Outcome, Search, Settings,
+};
+use rade_platforms::carrier::{job_index, Elementary, Instance, Model};
+use serde_json::json;
+
+/// What the command computed.
+#[derive(Debug)]
+pub struct Run {
+    pub instance: Instance,
+    pub outcome: Outcome,
+    pub tightest_proven: Option<bool>,
+    pub counters: Counters,
+    pub elapsed: Duration,
+}
+
+/// Runs AllocateTST (or the tightest search) on an instance.
+pub fn run(
+    instance: Instance,
+    bound: Option<i64>,
+    strategy: AuctionStrategy,
+    backtracking: Backtracking,
+    find_tightest: bool,
+    time_limit: Duration,
+) -> anyhow::Result<Run> {
+    let started = Instant::now();
+    let bound = bound.or(instance.bound);
+    let settings = Settings {
+        strategy,
+        backtracking,
+        bound,
+        time_limit,
+    };
+    let tst = instance.tst();
+    let model = Model::new(&instance);
+    let (outcome, counters, proven) = if find_tightest {
+        let t = tightest(&model, &tst, settings).map_err(|e| anyhow::anyhow!("{e}"))?;
+        (t.best, t.counters, Some(t.proven))
+    } else {
+        match Search::new(&model, &tst, settings) {
+            Ok(mut s) => {
+                let o = s.run();
+                (o, s.counters, None)
+            }
+            // A bound below what the structure needs: proven infeasible without search.
+            Err(rade_agents::allocate::SearchError::Structure(_)) if bound.is_some() => {
+                (Outcome::Infeasible, Counters::default(), None)
+            }
+            Err(e) => anyhow::bail!("{e}"),
+        }
+    };
+    Ok(Run {
+        instance,
+        outcome,
+        tightest_proven: proven,
+        counters,
+        elapsed: started.elapsed(),
+    })
+}
+
+/// The elementary actions of an allocation, in depth-first order.
+pub fn elementary(run: &Run) -> Vec<Elementary> {
+    let Outcome::Allocated { nodes, .. } = &run.outcome else {
+        return Vec::new();
+    };
+    let tst = run.instance.tst();
+    let jobs = run.instance.jobs();
+    tst.walk()
+        .into_iter()
+        .filter(|n| n.is_leaf())
+        .filter_map(|leaf| {
+            let a = nodes.iter().find(|a| a.node == leaf.name)?;
+            let job = &jobs[job_index(leaf)?];
+            Some(Elementary {
+                action: job.action,
+                pattern: job.pattern,
+                index: job.index,
+                platform: run.instance.platforms[a.platform].id.clone(),
+                start: a.start,
+                end: a.end,
+            })
+        })
+        .collect()
+}
+
+/// The allocation report of the benchmark README.
+pub fn report(run: &Run) -> serde_json::Value {
+    let mut v = json!({
+        "instance": run.instance.name,
+        "allocated": matches!(run.outcome, Outcome::Allocated { .. }),
+        "complete_search": !matches!(run.outcome, Outcome::Stopped),
+        // The agent layer that would exchange these messages is not built yet (issue 4).
+        "messages": null,
+        "awcs_invocations": 0,
+        "local_csp_invocations": run.counters.checks,
+        "search": { "auctions": run.counters.auctions, "tries": run.counters.tries, "undos": run.counters.undos, "backjumps": run.counters.backjumps, "seconds": run.elapsed.as_secs_f64() },
+    });
+    if let Outcome::Allocated { makespan, .. } = &run.outcome {
+        v["expected_execution_time"] = json!(makespan);
+        v["elementary"] = json!(elementary(run));
+    }
+    if let Some(p) = run.tightest_proven {
+        v["tightest_proven"] = json!(p);
+    }
+    v
+}
+
+/// A text Gantt chart: one row per platform, one letter per job (L load, F fly, U unload,
+/// lower case for odd patterns), time scaled to at most 100 columns.
+pub fn gantt(run: &Run) -> String {
+    let Outcome::Allocated { makespan, .. } = &run.outcome else {
+        return match run.outcome {
+            Outcome::Infeasible => format!("{}: no allocation meets the constraints (complete search)\n", run.instance.name),
+            _ => format!("{}: the time limit stopped the search before it found an allocation or proved there is none\n", run.instance.name),
+        };
+    };
+    let el = elementary(run);
+    let width = 100usize;
+    let scale = (*makespan as f64 / width as f64).max(1.0);
+    let mut out = format!(
+        "{}: expected execution time {makespan} ({} elementary actions)\n",
+        run.instance.name,
+        el.len()
+    );
+    for p in &run.instance.platforms {
+        let mut row = vec![' '; width + 1];
+        for e in el.iter().filter(|e| e.platform == p.id) {
+            let c = match (e.action, e.pattern % 2) {
+                (rade_platforms::carrier::Action::LoadBox, 0) => 'L',
+                (rade_platforms::carrier::Action::LoadBox, _) => 'l',
+                (rade_platforms::carrier::Action::FlyCarrier, 0) => 'F',
+                (rade_platforms::carrier::Action::FlyCarrier, _) => 'f',
+                (rade_platforms::carrier::Action::UnloadBox, 0) => 'U',
+                (rade_platforms::carrier::Action::UnloadBox, _) => 'u',
+            };
+            let a = (e.start as f64 / scale) as usize;
+            let b = ((e.end as f64 / scale).ceil() as usize)
+                .max(a + 1)
+                .min(width + 1);
+            for cell in row.iter_mut().take(b).skip(a) {
+                *cell = c;
+            }
+        }
+        out.push_str(&format!(
+            "{:>4} |{}|\n",
+            p.id,
+            row.iter().collect::<String>()
+        ));
+    }
+    out.push_str(&format!("     0{:>width$}\n", makespan, width = width));
+    for e in &el {
+        out.push_str(&format!(
+            "  {:<12} pattern {:>3} box {} on {:<4} {:>6} .. {:<6}\n",
+            e.action.name(),
+            e.pattern,
+            e.index,
+            e.platform,
+            e.start,
+            e.end
+        ));
+    }
+    out
+}
