@@ -54,11 +54,19 @@ pub enum AuctionStrategy {
     /// Team-aware: the whole TST's earliest end after tentatively allocating the node
     /// (ties broken by the task's own end).
     Makespan,
+    /// Team-aware with lookahead: the TST's earliest end after tentatively allocating the
+    /// node and then the next [`Settings::lookahead`] leaves greedily (earliest finish), so that a
+    /// bid accounts for what taking the task does to the tasks right after it.
+    Lookahead,
 }
+
+/// How many leaves the lookahead bid rolls out by default.
+pub const LOOKAHEAD: usize = 9;
 
 impl AuctionStrategy {
     /// Every strategy, best first.
-    pub const ALL: [AuctionStrategy; 3] = [
+    pub const ALL: [AuctionStrategy; 4] = [
+        AuctionStrategy::Lookahead,
         AuctionStrategy::Makespan,
         AuctionStrategy::EarliestFinish,
         AuctionStrategy::MarginalCost,
@@ -70,6 +78,7 @@ impl AuctionStrategy {
             AuctionStrategy::MarginalCost => "marginal-cost",
             AuctionStrategy::EarliestFinish => "earliest-finish",
             AuctionStrategy::Makespan => "makespan",
+            AuctionStrategy::Lookahead => "lookahead",
         }
     }
 
@@ -95,15 +104,18 @@ pub struct Settings {
     pub bound: Option<i64>,
     /// Stop searching after this long.
     pub time_limit: Duration,
+    /// Leaves the lookahead strategy rolls out per bid.
+    pub lookahead: usize,
 }
 
 impl Default for Settings {
     fn default() -> Self {
         Settings {
-            strategy: AuctionStrategy::Makespan,
+            strategy: AuctionStrategy::Lookahead,
             backtracking: Backtracking::Backjumping,
             bound: None,
             time_limit: Duration::from_secs(60),
+            lookahead: LOOKAHEAD,
         }
     }
 }
@@ -330,6 +342,60 @@ impl<'a, M: PlatformModel> Search<'a, M> {
         })
     }
 
+    /// Greedily allocates up to `horizon` leaves after `j` (earliest finish), reads the
+    /// TST's earliest end, and undoes them.
+    fn rollout(&mut self, j: usize, horizon: usize) -> i64 {
+        let mut pushed = 0;
+        let mut leaves = 0;
+        let mut k = j + 1;
+        while k < self.order.len() && leaves < horizon {
+            let node = self.order[k];
+            let cands: Vec<usize> = (0..self.model.platforms())
+                .filter(|&p| self.model.capable(p, node))
+                .collect();
+            let best = if node.is_leaf() {
+                cands.iter().copied().min_by_key(|&p| {
+                    let (edges, _) = self.edges_for(p, k);
+                    let prev_end = self
+                        .previous(p, k)
+                        .map(|q| self.stn.earliest(self.end[q]))
+                        .unwrap_or(0);
+                    let d = edges.first().map(|e| e.2).unwrap_or(0);
+                    (self.stn.earliest(self.start[k]).max(prev_end) + d, p)
+                })
+            } else {
+                cands.first().copied()
+            };
+            let Some(best) = best else { break };
+            match self.try_add(best, k) {
+                Ok(d) => {
+                    self.decisions.push(d);
+                    pushed += 1;
+                }
+                Err(_) => break,
+            }
+            if node.is_leaf() {
+                leaves += 1;
+            }
+            k += 1;
+        }
+        let mk = self.stn.earliest(self.root_end);
+        for _ in 0..pushed {
+            self.drop_last();
+        }
+        mk
+    }
+
+    /// Removes the latest decision without counting it as an undo of the search.
+    fn drop_last(&mut self) {
+        if let Some(d) = self.decisions.pop() {
+            for id in d.edges.into_iter().rev() {
+                self.stn.remove(id);
+                self.edge_support.remove(&id);
+            }
+        }
+    }
+
     fn undo(&mut self) {
         if let Some(d) = self.decisions.pop() {
             self.counters.undos += 1;
@@ -361,6 +427,21 @@ impl<'a, M: PlatformModel> Search<'a, M> {
                 (task_end() - prev_end, p as i64)
             }
             AuctionStrategy::EarliestFinish => (task_end(), p as i64),
+            AuctionStrategy::Lookahead => {
+                let own = task_end();
+                if !node.is_leaf() {
+                    return (0, p as i64);
+                }
+                match self.try_add(p, j) {
+                    Err(_) => (i64::MAX / 2, own),
+                    Ok(d) => {
+                        self.decisions.push(d);
+                        let mk = self.rollout(j, self.settings.lookahead);
+                        self.drop_last();
+                        (mk, own)
+                    }
+                }
+            }
             AuctionStrategy::Makespan => {
                 let own = task_end();
                 if !node.is_leaf() {

@@ -3,9 +3,7 @@
 
 use std::time::{Duration, Instant};
 
-use rade_agents::allocate::{
-    tightest, AuctionStrategy, Backtracking, Counters, Outcome, Search, Settings,
-};
+use rade_agents::allocate::{tightest, Counters, Outcome, Search, Settings};
 use rade_platforms::carrier::{job_index, Elementary, Instance, Model};
 use serde_json::json;
 
@@ -19,23 +17,12 @@ pub struct Run {
     pub elapsed: Duration,
 }
 
-/// Runs AllocateTST (or the tightest search) on an instance.
-pub fn run(
-    instance: Instance,
-    bound: Option<i64>,
-    strategy: AuctionStrategy,
-    backtracking: Backtracking,
-    find_tightest: bool,
-    time_limit: Duration,
-) -> anyhow::Result<Run> {
+/// Runs AllocateTST (or the tightest search) on an instance. The instance's own bound
+/// applies unless `settings` has one.
+pub fn run(instance: Instance, mut settings: Settings, find_tightest: bool) -> anyhow::Result<Run> {
     let started = Instant::now();
-    let bound = bound.or(instance.bound);
-    let settings = Settings {
-        strategy,
-        backtracking,
-        bound,
-        time_limit,
-    };
+    settings.bound = settings.bound.or(instance.bound);
+    let bound = settings.bound;
     let tst = instance.tst();
     let model = Model::new(&instance);
     let (outcome, counters, proven) = if find_tightest {

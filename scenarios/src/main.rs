@@ -45,9 +45,13 @@ enum Command {
         bound: Option<i64>,
         #[arg(long, default_value = "backjumping", value_parser = ["chronological", "backjumping"])]
         backtracking: String,
-        /// The auction strategy: makespan (team-aware), earliest-finish, marginal-cost.
-        #[arg(long, default_value = "makespan")]
+        /// The auction strategy: lookahead (team-aware with rollout), makespan (team-aware),
+        /// earliest-finish, marginal-cost (the thesis's).
+        #[arg(long, default_value = "lookahead")]
         strategy: String,
+        /// Leaves the lookahead strategy rolls out per bid.
+        #[arg(long, default_value_t = rade_agents::allocate::LOOKAHEAD)]
+        lookahead: usize,
         /// Print the allocation report as JSON instead of a Gantt chart.
         #[arg(long)]
         json: bool,
@@ -246,6 +250,7 @@ fn main() -> ExitCode {
             bound,
             backtracking,
             strategy,
+            lookahead,
             json,
             tightest,
             time_limit,
@@ -266,7 +271,7 @@ fn main() -> ExitCode {
             };
             let Some(strategy) = rade_agents::allocate::AuctionStrategy::from_name(&strategy)
             else {
-                eprintln!("unknown strategy {strategy:?}: expected makespan, earliest-finish or marginal-cost");
+                eprintln!("unknown strategy {strategy:?}: expected lookahead, makespan, earliest-finish or marginal-cost");
                 return ExitCode::from(2);
             };
             let backtracking = if backtracking == "chronological" {
@@ -275,7 +280,14 @@ fn main() -> ExitCode {
                 rade_agents::allocate::Backtracking::Backjumping
             };
             let limit = std::time::Duration::from_secs_f64(time_limit.clamp(0.0, 86_400.0));
-            match rade::allocate::run(inst, bound, strategy, backtracking, tightest, limit) {
+            let settings = rade_agents::allocate::Settings {
+                strategy,
+                backtracking,
+                bound,
+                time_limit: limit,
+                lookahead,
+            };
+            match rade::allocate::run(inst, settings, tightest) {
                 Ok(run) => {
                     if json {
                         println!("{}", rade::allocate::report(&run));

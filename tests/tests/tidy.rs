@@ -91,8 +91,19 @@ fn layers_point_down() {
         !deps("agents").contains("rade-platforms"),
         "agents must not depend on platforms"
     );
-    assert!(!deps("platforms").contains("actix"), "platforms knows nothing of actix");
-    for lib in ["acl", "constraints", "tst", "runtime", "df", "agents", "platforms"] {
+    assert!(
+        !deps("platforms").contains("actix"),
+        "platforms knows nothing of actix"
+    );
+    for lib in [
+        "acl",
+        "constraints",
+        "tst",
+        "runtime",
+        "df",
+        "agents",
+        "platforms",
+    ] {
         assert!(
             !deps(lib).contains("anyhow"),
             "{lib}: anyhow only in scenarios and tests"
