@@ -617,3 +617,44 @@ fn add(a: &mut Counters, b: &Counters) {
     a.undos += b.undos;
     a.backjumps += b.backjumps;
 }
+
+/// Runs the search once per auction strategy and keeps the allocation with the least
+/// makespan (the first strategy wins ties). Without a bound every run allocates, so this
+/// costs a few greedy passes; with a bound the first complete answer decides, since every
+/// strategy's search is complete and they differ only in the order they try candidates.
+pub fn portfolio<M: PlatformModel>(
+    model: &M,
+    tst: &Node,
+    settings: Settings,
+) -> Result<(Outcome, Counters, AuctionStrategy), SearchError> {
+    let mut best: Option<(Outcome, AuctionStrategy)> = None;
+    let mut counters = Counters::default();
+    for strategy in AuctionStrategy::ALL {
+        let mut s = Search::new(
+            model,
+            tst,
+            Settings {
+                strategy,
+                ..settings
+            },
+        )?;
+        let o = s.run();
+        add(&mut counters, &s.counters);
+        if settings.bound.is_some() && !matches!(o, Outcome::Stopped) {
+            return Ok((o, counters, strategy));
+        }
+        let better = match (&o, &best) {
+            (
+                Outcome::Allocated { makespan, .. },
+                Some((Outcome::Allocated { makespan: b, .. }, _)),
+            ) => makespan < b,
+            (Outcome::Allocated { .. }, _) => true,
+            _ => best.is_none(),
+        };
+        if better {
+            best = Some((o, strategy));
+        }
+    }
+    let (o, s) = best.unwrap_or((Outcome::Stopped, AuctionStrategy::Lookahead));
+    Ok((o, counters, s))
+}

@@ -176,3 +176,32 @@ fn large_instances_allocate_unbounded() {
     let o = run(&inst, Settings::default());
     check(&inst, &o);
 }
+
+#[test]
+fn the_portfolio_is_never_worse_than_any_single_strategy() {
+    for (x, y) in [(2, 2), (2, 3), (3, 4), (4, 2)] {
+        let inst = canonical(x, y);
+        let tst = inst.tst();
+        let model = Model::new(&inst);
+        let (best, _, _) = rade_agents::allocate::portfolio(&model, &tst, Settings::default())
+            .expect("searchable");
+        let mk = check(&inst, &best);
+        for strategy in AuctionStrategy::ALL {
+            let Outcome::Allocated { makespan, .. } = run(
+                &inst,
+                Settings {
+                    strategy,
+                    ..Default::default()
+                },
+            ) else {
+                panic!("allocates")
+            };
+            assert!(
+                mk <= makespan,
+                "{}: portfolio {mk} vs {} {makespan}",
+                inst.name,
+                strategy.name()
+            );
+        }
+    }
+}

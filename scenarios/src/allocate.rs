@@ -19,7 +19,12 @@ pub struct Run {
 
 /// Runs AllocateTST (or the tightest search) on an instance. The instance's own bound
 /// applies unless `settings` has one.
-pub fn run(instance: Instance, mut settings: Settings, find_tightest: bool) -> anyhow::Result<Run> {
+pub fn run(
+    instance: Instance,
+    mut settings: Settings,
+    find_tightest: bool,
+    use_portfolio: bool,
+) -> anyhow::Result<Run> {
     let started = Instant::now();
     settings.bound = settings.bound.or(instance.bound);
     let bound = settings.bound;
@@ -29,16 +34,26 @@ pub fn run(instance: Instance, mut settings: Settings, find_tightest: bool) -> a
         let t = tightest(&model, &tst, settings).map_err(|e| anyhow::anyhow!("{e}"))?;
         (t.best, t.counters, Some(t.proven))
     } else {
-        match Search::new(&model, &tst, settings) {
-            Ok(mut s) => {
-                let o = s.run();
-                (o, s.counters, None)
+        if use_portfolio {
+            match rade_agents::allocate::portfolio(&model, &tst, settings) {
+                Ok((o, c, _)) => (o, c, None),
+                Err(rade_agents::allocate::SearchError::Structure(_)) if bound.is_some() => {
+                    (Outcome::Infeasible, Counters::default(), None)
+                }
+                Err(e) => anyhow::bail!("{e}"),
             }
-            // A bound below what the structure needs: proven infeasible without search.
-            Err(rade_agents::allocate::SearchError::Structure(_)) if bound.is_some() => {
-                (Outcome::Infeasible, Counters::default(), None)
+        } else {
+            match Search::new(&model, &tst, settings) {
+                Ok(mut s) => {
+                    let o = s.run();
+                    (o, s.counters, None)
+                }
+                // A bound below what the structure needs: proven infeasible without search.
+                Err(rade_agents::allocate::SearchError::Structure(_)) if bound.is_some() => {
+                    (Outcome::Infeasible, Counters::default(), None)
+                }
+                Err(e) => anyhow::bail!("{e}"),
             }
-            Err(e) => anyhow::bail!("{e}"),
         }
     };
     Ok(Run {

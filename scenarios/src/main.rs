@@ -45,9 +45,10 @@ enum Command {
         bound: Option<i64>,
         #[arg(long, default_value = "backjumping", value_parser = ["chronological", "backjumping"])]
         backtracking: String,
-        /// The auction strategy: lookahead (team-aware with rollout), makespan (team-aware),
-        /// earliest-finish, marginal-cost (the thesis's).
-        #[arg(long, default_value = "lookahead")]
+        /// The auction strategy: portfolio (every strategy, the best allocation kept),
+        /// lookahead (team-aware with rollout), makespan (team-aware), earliest-finish,
+        /// marginal-cost (the thesis's).
+        #[arg(long, default_value = "portfolio")]
         strategy: String,
         /// Leaves the lookahead strategy rolls out per bid.
         #[arg(long, default_value_t = rade_agents::allocate::LOOKAHEAD)]
@@ -269,9 +270,15 @@ fn main() -> ExitCode {
                     return ExitCode::from(2);
                 }
             };
+            let use_portfolio = strategy == "portfolio";
+            let strategy = if use_portfolio {
+                "lookahead".to_string()
+            } else {
+                strategy
+            };
             let Some(strategy) = rade_agents::allocate::AuctionStrategy::from_name(&strategy)
             else {
-                eprintln!("unknown strategy {strategy:?}: expected lookahead, makespan, earliest-finish or marginal-cost");
+                eprintln!("unknown strategy {strategy:?}: expected portfolio, lookahead, makespan, earliest-finish or marginal-cost");
                 return ExitCode::from(2);
             };
             let backtracking = if backtracking == "chronological" {
@@ -287,7 +294,7 @@ fn main() -> ExitCode {
                 time_limit: limit,
                 lookahead,
             };
-            match rade::allocate::run(inst, settings, tightest) {
+            match rade::allocate::run(inst, settings, tightest, use_portfolio) {
                 Ok(run) => {
                     if json {
                         println!("{}", rade::allocate::report(&run));
