@@ -569,11 +569,31 @@ pub fn tightest<M: PlatformModel>(
     tst: &Node,
     settings: Settings,
 ) -> Result<Tightest, SearchError> {
+    tightest_from(model, tst, settings, None)
+}
+
+/// [`tightest`], starting from a known allocation (say, the [`portfolio`]'s) instead of a
+/// first search of its own.
+pub fn tightest_from<M: PlatformModel>(
+    model: &M,
+    tst: &Node,
+    settings: Settings,
+    initial: Option<(Outcome, Counters)>,
+) -> Result<Tightest, SearchError> {
     let started = Instant::now();
     let mut counters = Counters::default();
-    let mut s = Search::new(model, tst, settings)?;
-    let mut best = s.run();
-    add(&mut counters, &s.counters);
+    let mut best = match initial {
+        Some((o, c)) => {
+            add(&mut counters, &c);
+            o
+        }
+        None => {
+            let mut s = Search::new(model, tst, settings)?;
+            let o = s.run();
+            add(&mut counters, &s.counters);
+            o
+        }
+    };
     let mut proven = matches!(best, Outcome::Infeasible);
     while let Outcome::Allocated { makespan, .. } = &best {
         let left = settings.time_limit.saturating_sub(started.elapsed());

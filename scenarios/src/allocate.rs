@@ -31,7 +31,32 @@ pub fn run(
     let tst = instance.tst();
     let model = Model::new(&instance);
     let (outcome, counters, proven) = if find_tightest {
-        let t = tightest(&model, &tst, settings).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let t = if use_portfolio {
+            // The portfolio's best allocation to start from, then tightening searches with
+            // the cheap team-aware order.
+            let initial = rade_agents::allocate::portfolio(
+                &model,
+                &tst,
+                Settings {
+                    bound: settings.bound,
+                    ..settings
+                },
+            )
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+            let tighten = Settings {
+                strategy: rade_agents::allocate::AuctionStrategy::Makespan,
+                ..settings
+            };
+            rade_agents::allocate::tightest_from(
+                &model,
+                &tst,
+                tighten,
+                Some((initial.0, initial.1)),
+            )
+            .map_err(|e| anyhow::anyhow!("{e}"))?
+        } else {
+            tightest(&model, &tst, settings).map_err(|e| anyhow::anyhow!("{e}"))?
+        };
         (t.best, t.counters, Some(t.proven))
     } else {
         if use_portfolio {
