@@ -188,6 +188,12 @@ pub enum SearchError {
     Structure(String),
     #[error("node {0} is a loop, select or goal, which must be expanded before allocation")]
     Unexpanded(String),
+    #[error("node {node}: `{constraint}` cannot be searched: {reason}")]
+    Constraint {
+        node: String,
+        constraint: String,
+        reason: String,
+    },
 }
 
 impl<M: PlatformModel> std::fmt::Debug for Search<'_, M> {
@@ -253,6 +259,17 @@ impl<'a, M: PlatformModel> Search<'a, M> {
             }
         }
         let root_end = end[0];
+        // The nodes' own `where` constraints over start and end times (and constants).
+        let mut points: HashMap<String, Point> = HashMap::new();
+        for (i, n) in order.iter().enumerate() {
+            points.insert(n.start(), start[i]);
+            points.insert(n.end(), end[i]);
+        }
+        for n in &order {
+            for rel in &n.constraints {
+                add_where(&mut stn, &points, n, rel)?;
+            }
+        }
         if let Some(b) = settings.bound {
             stn.add_upper(ORIGIN, root_end, b).map_err(|_| {
                 SearchError::Structure(format!(
@@ -551,6 +568,65 @@ impl<'a, M: PlatformModel> Search<'a, M> {
     pub fn order(&self) -> &[&'a Node] {
         &self.order
     }
+}
+
+/// Adds a node's `where` constraint to the temporal network: it must be a difference
+/// constraint over start and end times (`a - b <= c`, `a <= c`, `a >= b + c`, ...).
+fn add_where(
+    stn: &mut Stn,
+    points: &HashMap<String, Point>,
+    node: &Node,
+    rel: &rade_constraints::expr::Relation,
+) -> Result<(), SearchError> {
+    use rade_constraints::expr::{instantiate, Env};
+    use rade_constraints::{Cmp, Constraint, Var};
+    let err = |reason: String| SearchError::Constraint {
+        node: node.name.clone(),
+        constraint: rel.to_string(),
+        reason,
+    };
+    let mut names = Vec::new();
+    rel.lhs.names(&mut names);
+    rel.rhs.names(&mut names);
+    let index: Vec<String> = names
+        .into_iter()
+        .filter(|n| points.contains_key(n))
+        .collect();
+    struct E<'a>(&'a [String]);
+    impl Env for E<'_> {
+        fn var(&self, n: &str) -> Option<Var> {
+            self.0.iter().position(|x| x == n).map(|i| Var(i as u32))
+        }
+    }
+    let c = instantiate(rel, &E(&index)).map_err(|e| {
+        err(format!(
+            "{e} (AllocateTST takes constraints over the nodes' start and end times)"
+        ))
+    })?;
+    let parts = match &c {
+        Constraint::Linear { expr, cmp: Cmp::Eq } => vec![
+            Constraint::Linear {
+                expr: expr.clone(),
+                cmp: Cmp::Le,
+            },
+            Constraint::Linear {
+                expr: expr.clone(),
+                cmp: Cmp::Ge,
+            },
+        ],
+        other => vec![other.clone()],
+    };
+    for part in parts {
+        let (x, y, k) = part.as_difference().ok_or_else(|| {
+            err("not a difference constraint, which the temporal network needs".into())
+        })?;
+        let px = x.map(|v| points[&index[v.0 as usize]]).unwrap_or(ORIGIN);
+        let py = y.map(|v| points[&index[v.0 as usize]]).unwrap_or(ORIGIN);
+        // x - y <= k  ⇔  t[y] >= t[x] - k.
+        stn.add(px, py, -k)
+            .map_err(|c| SearchError::Structure(format!("{}: {c}", rel)))?;
+    }
+    Ok(())
 }
 
 /// The result of a tightest-allocation search.

@@ -205,3 +205,47 @@ fn the_portfolio_is_never_worse_than_any_single_strategy() {
         }
     }
 }
+
+#[test]
+fn where_constraints_of_the_tst_bind_the_search() {
+    let inst = canonical(1, 2);
+    let mut tst = inst.tst();
+    let model = Model::new(&inst);
+    // The carrier must be under way by time 70: reachable only with both platforms loading.
+    tst.find_mut("fly0").expect("fly0").constraints.push(
+        rade_tst::parse("x = go() where fly0.TS <= 70")
+            .expect("clause")
+            .constraints
+            .remove(0),
+    );
+    let mut s = Search::new(&model, &tst, Settings::default()).expect("searchable");
+    match s.run() {
+        Outcome::Allocated { nodes, .. } => {
+            let fly = nodes.iter().find(|n| n.node == "fly0").expect("fly0");
+            assert!(fly.start <= 70, "{fly:?}");
+        }
+        o => panic!("{o:?}"),
+    }
+    tst.find_mut("fly0").expect("fly0").constraints.push(
+        rade_tst::parse("x = go() where fly0.TS <= 10")
+            .expect("clause")
+            .constraints
+            .remove(0),
+    );
+    // Refuted by the lower bounds of the loads alone, before any search.
+    assert!(matches!(
+        Search::new(&model, &tst, Settings::default()),
+        Err(rade_agents::allocate::SearchError::Structure(_))
+    ));
+    let mut bad = inst.tst();
+    bad.find_mut("fly0").expect("fly0").constraints.push(
+        rade_tst::parse("x = go() where fly0.TS * fly0.TE <= 10")
+            .expect("clause")
+            .constraints
+            .remove(0),
+    );
+    assert!(matches!(
+        Search::new(&model, &bad, Settings::default()),
+        Err(rade_agents::allocate::SearchError::Constraint { .. })
+    ));
+}

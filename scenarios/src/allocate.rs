@@ -27,7 +27,6 @@ pub fn run(
 ) -> anyhow::Result<Run> {
     let started = Instant::now();
     settings.bound = settings.bound.or(instance.bound);
-    let bound = settings.bound;
     let tst = instance.tst();
     let model = Model::new(&instance);
     let (outcome, counters, proven) = if find_tightest {
@@ -62,7 +61,7 @@ pub fn run(
         if use_portfolio {
             match rade_agents::allocate::portfolio(&model, &tst, settings) {
                 Ok((o, c, _)) => (o, c, None),
-                Err(rade_agents::allocate::SearchError::Structure(_)) if bound.is_some() => {
+                Err(rade_agents::allocate::SearchError::Structure(_)) => {
                     (Outcome::Infeasible, Counters::default(), None)
                 }
                 Err(e) => anyhow::bail!("{e}"),
@@ -74,7 +73,7 @@ pub fn run(
                     (o, s.counters, None)
                 }
                 // A bound below what the structure needs: proven infeasible without search.
-                Err(rade_agents::allocate::SearchError::Structure(_)) if bound.is_some() => {
+                Err(rade_agents::allocate::SearchError::Structure(_)) => {
                     (Outcome::Infeasible, Counters::default(), None)
                 }
                 Err(e) => anyhow::bail!("{e}"),
