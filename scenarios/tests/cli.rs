@@ -323,3 +323,49 @@ fn carrier_generate_reproduces_the_shipped_instances() {
     let v: serde_json::Value = serde_json::from_slice(&big.stdout).expect("json");
     assert_eq!(v["patterns"].as_array().map(Vec::len), Some(100));
 }
+
+#[test]
+fn allocate_says_when_its_time_limit_left_the_question_open() {
+    // Just below the best known C4-P4 allocation: hard to decide in 0.3 s.
+    let out = rade()
+        .args([
+            "allocate",
+            "--json",
+            "--bound",
+            "285",
+            "--time-limit",
+            "0.3",
+            "--instance",
+        ])
+        .arg(carrier("C4-P4.json"))
+        .output()
+        .expect("runs");
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    match out.status.code() {
+        Some(3) => assert_eq!(
+            (r["allocated"].clone(), r["complete_search"].clone()),
+            (serde_json::json!(false), serde_json::json!(false))
+        ),
+        Some(1) => assert_eq!(
+            r["complete_search"], true,
+            "a refusal is only given after a complete search"
+        ),
+        Some(0) => assert_eq!(r["allocated"], true),
+        other => panic!("unexpected exit {other:?}"),
+    }
+    let t = rade()
+        .args([
+            "allocate",
+            "--json",
+            "--tightest",
+            "--time-limit",
+            "0.3",
+            "--instance",
+        ])
+        .arg(carrier("C4-P4.json"))
+        .output()
+        .expect("runs");
+    assert!(t.status.success(), "the best allocation so far is reported");
+    let r: serde_json::Value = serde_json::from_slice(&t.stdout).expect("json");
+    assert_eq!(r["tightest_proven"], false, "0.3 s cannot prove C4-P4");
+}
