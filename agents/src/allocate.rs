@@ -579,7 +579,7 @@ fn add_where(
     rel: &rade_constraints::expr::Relation,
 ) -> Result<(), SearchError> {
     use rade_constraints::expr::{instantiate, Env};
-    use rade_constraints::{Cmp, Constraint, Var};
+    use rade_constraints::Var;
     let err = |reason: String| SearchError::Constraint {
         node: node.name.clone(),
         constraint: rel.to_string(),
@@ -603,28 +603,14 @@ fn add_where(
             "{e} (AllocateTST takes constraints over the nodes' start and end times)"
         ))
     })?;
-    let parts = match &c {
-        Constraint::Linear { expr, cmp: Cmp::Eq } => vec![
-            Constraint::Linear {
-                expr: expr.clone(),
-                cmp: Cmp::Le,
-            },
-            Constraint::Linear {
-                expr: expr.clone(),
-                cmp: Cmp::Ge,
-            },
-        ],
-        other => vec![other.clone()],
-    };
-    for part in parts {
-        let (x, y, k) = part.as_difference().ok_or_else(|| {
-            err("not a difference constraint, which the temporal network needs".into())
-        })?;
-        let px = x.map(|v| points[&index[v.0 as usize]]).unwrap_or(ORIGIN);
-        let py = y.map(|v| points[&index[v.0 as usize]]).unwrap_or(ORIGIN);
-        // x - y <= k  ⇔  t[y] >= t[x] - k.
-        stn.add(px, py, -k)
-            .map_err(|c| SearchError::Structure(format!("{}: {c}", rel)))?;
+    match stn.add_constraint(&c, |v| points[&index[v.0 as usize]]) {
+        Ok(Some(_)) => {}
+        Ok(None) => {
+            return Err(err(
+                "not a difference constraint, which the temporal network needs".into(),
+            ))
+        }
+        Err(conflict) => return Err(SearchError::Structure(format!("{rel}: {conflict}"))),
     }
     Ok(())
 }

@@ -949,38 +949,15 @@ impl Strategy for Bounds {
     fn node(problem: &Problem, id: NodeId) -> Result<BoundsNode, ProblemError> {
         let mut gaps = Vec::new();
         for (index, c) in problem.constraints.iter().enumerate() {
-            let not = || ProblemError::NotTemporal {
+            let parts = crate::temporal::gaps_of(c).ok_or_else(|| ProblemError::NotTemporal {
                 index,
                 constraint: format!("{c:?}"),
-            };
-            let parts = match c {
-                Constraint::Linear {
-                    expr,
-                    cmp: crate::Cmp::Eq,
-                } => vec![
-                    Constraint::Linear {
-                        expr: expr.clone(),
-                        cmp: crate::Cmp::Le,
-                    }
-                    .as_difference()
-                    .ok_or_else(not)?,
-                    Constraint::Linear {
-                        expr: expr.clone(),
-                        cmp: crate::Cmp::Ge,
-                    }
-                    .as_difference()
-                    .ok_or_else(not)?,
-                ],
-                other => vec![other.as_difference().ok_or_else(not)?],
-            };
-            for (x, y, k) in parts {
-                // x - y ≤ k  ⇔  t[y] ≥ t[x] - k.
-                gaps.push(Gap {
-                    from: x,
-                    to: y,
-                    gap: -k,
-                });
-            }
+            })?;
+            gaps.extend(
+                parts
+                    .into_iter()
+                    .map(|(from, to, gap)| Gap { from, to, gap }),
+            );
         }
         for d in &problem.vars {
             if d.lo > d.hi {

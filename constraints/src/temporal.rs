@@ -359,6 +359,64 @@ pub fn bellman_ford(points: usize, edges: &[Edge]) -> Option<Vec<i64>> {
     None
 }
 
+/// A gap `(from, to, gap)`: `t[to] ≥ t[from] + gap`, with `None` for the origin.
+pub type Gap = (Option<crate::Var>, Option<crate::Var>, i64);
+
+/// The difference constraints a model constraint stands for, as gaps
+/// `(from, to, gap)` meaning `t[to] ≥ t[from] + gap` over its variables (`None`: the
+/// origin). An equality gives two; a constraint that is not a difference constraint, none
+/// (`None` is returned).
+pub fn gaps_of(c: &crate::Constraint) -> Option<Vec<Gap>> {
+    use crate::{Cmp, Constraint};
+    let parts = match c {
+        Constraint::Linear { expr, cmp: Cmp::Eq } => vec![
+            Constraint::Linear {
+                expr: expr.clone(),
+                cmp: Cmp::Le,
+            }
+            .as_difference()?,
+            Constraint::Linear {
+                expr: expr.clone(),
+                cmp: Cmp::Ge,
+            }
+            .as_difference()?,
+        ],
+        other => vec![other.as_difference()?],
+    };
+    // x - y ≤ k  ⇔  t[y] ≥ t[x] - k.
+    Some(parts.into_iter().map(|(x, y, k)| (x, y, -k)).collect())
+}
+
+impl Stn {
+    /// Adds the difference constraints of a model constraint, with `point` mapping its
+    /// variables to time points. `Ok(None)` if it is not a difference constraint (nothing
+    /// is added); an inconsistency leaves the network as it was.
+    pub fn add_constraint(
+        &mut self,
+        c: &crate::Constraint,
+        point: impl Fn(crate::Var) -> Point,
+    ) -> Result<Option<Vec<EdgeId>>, Conflict> {
+        let Some(gaps) = gaps_of(c) else {
+            return Ok(None);
+        };
+        let mut ids = Vec::with_capacity(gaps.len());
+        for (x, y, g) in gaps {
+            let from = x.map(&point).unwrap_or(ORIGIN);
+            let to = y.map(&point).unwrap_or(ORIGIN);
+            match self.add(from, to, g) {
+                Ok(id) => ids.push(id),
+                Err(e) => {
+                    for id in ids.into_iter().rev() {
+                        self.remove(id);
+                    }
+                    return Err(e);
+                }
+            }
+        }
+        Ok(Some(ids))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

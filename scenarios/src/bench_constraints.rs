@@ -206,11 +206,7 @@ fn centralized(p: &Problem) -> (Option<Vec<i64>>, Duration) {
         ok &= s.add_upper(ORIGIN, pts[i], d.hi).is_ok();
     }
     for c in &p.constraints {
-        if let Some((x, y, k)) = c.as_difference() {
-            let px = x.map(|v| pts[v.0 as usize]).unwrap_or(ORIGIN);
-            let py = y.map(|v| pts[v.0 as usize]).unwrap_or(ORIGIN);
-            ok &= s.add(px, py, -k).is_ok();
-        }
+        ok &= matches!(s.add_constraint(c, |v| pts[v.0 as usize]), Ok(Some(_)));
     }
     let sched = ok.then(|| pts.iter().map(|p| s.earliest(*p)).collect());
     (sched, t.elapsed())

@@ -14,8 +14,8 @@ use std::collections::HashMap;
 use std::fmt;
 
 use rade_constraints::expr::{instantiate, Env, Expr, InstantiateError, Relation};
-use rade_constraints::temporal::{Conflict, Point, Stn, ORIGIN};
-use rade_constraints::{Cmp, Constraint, Solver, Var};
+use rade_constraints::temporal::{Conflict, Point, Stn};
+use rade_constraints::{Cmp, Solver, Var};
 
 use crate::model::{Node, Task};
 
@@ -241,31 +241,15 @@ impl Network {
             by_name.insert(n.clone(), p);
         }
         for ((_, c), nc) in solver.constraints().zip(&self.constraints) {
-            let not_temporal = || NetworkError::NotTemporal {
-                origin: nc.origin.to_string(),
-                relation: nc.relation.to_string(),
-            };
-            let mut parts = Vec::new();
-            match c {
-                Constraint::Linear { cmp: Cmp::Eq, expr } => {
-                    for cmp in [Cmp::Le, Cmp::Ge] {
-                        parts.push(
-                            Constraint::Linear {
-                                expr: expr.clone(),
-                                cmp,
-                            }
-                            .as_difference()
-                            .ok_or_else(not_temporal)?,
-                        );
-                    }
+            match stn.add_constraint(c, |v| points[&v]) {
+                Ok(Some(_)) => {}
+                Ok(None) => {
+                    return Err(NetworkError::NotTemporal {
+                        origin: nc.origin.to_string(),
+                        relation: nc.relation.to_string(),
+                    })
                 }
-                other => parts.push(other.as_difference().ok_or_else(not_temporal)?),
-            }
-            for (x, y, k) in parts {
-                // x - y ≤ k  ⇔  t[y] ≥ t[x] - k.
-                let px = x.map(|v| points[&v]).unwrap_or(ORIGIN);
-                let py = y.map(|v| points[&v]).unwrap_or(ORIGIN);
-                stn.add(px, py, -k).map_err(NetworkError::Inconsistent)?;
+                Err(conflict) => return Err(NetworkError::Inconsistent(conflict)),
             }
         }
         Ok((stn, by_name))
