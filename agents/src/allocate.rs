@@ -35,9 +35,9 @@ pub trait PlatformModel {
     fn name(&self, p: usize) -> &str;
     /// Can platform `p` take `node` (composite nodes included)?
     fn capable(&self, p: usize, node: &Node) -> bool;
-    /// The minimum duration of leaf `node` on `p`, whose previous exclusive task was `prev`
-    /// (`None`: it starts from its start state).
-    fn duration(&self, p: usize, prev: Option<&Node>, node: &Node) -> i64;
+    /// The minimum duration of leaf `node` on `p`, after `history`: the exclusive tasks `p`
+    /// does before it, in order (empty: it starts from its start state).
+    fn duration(&self, p: usize, history: &[&Node], node: &Node) -> i64;
     /// A lower bound of the duration of `node` on any capable platform.
     fn min_duration(&self, node: &Node) -> i64;
     /// Does `node` occupy its platform exclusively?
@@ -294,6 +294,26 @@ impl<'a, M: PlatformModel> Search<'a, M> {
         })
     }
 
+    /// Can `p` take node `j` here: capable, the operator's pre-assigned platform if there is
+    /// one, and the platform of any earlier node of the same compound task.
+    fn admissible(&self, p: usize, j: usize) -> bool {
+        let node = self.order[j];
+        if !self.model.capable(p, node) {
+            return false;
+        }
+        if let Some(want) = &node.platform {
+            if self.model.name(p) != want {
+                return false;
+            }
+        }
+        if let Some(g) = &node.compound {
+            if let Some(d) = (0..j).find(|&d| self.order[d].compound.as_ref() == Some(g)) {
+                return self.decisions[d].platform == p;
+            }
+        }
+        true
+    }
+
     /// The exclusive predecessor of node `j` on platform `p` among decisions `< j`.
     fn previous(&self, p: usize, j: usize) -> Option<usize> {
         (0..j).rev().find(|&d| {
@@ -319,7 +339,15 @@ impl<'a, M: PlatformModel> Search<'a, M> {
         // Which task is p's previous one depends on every decision since it.
         let from = prev.unwrap_or(0);
         support.extend(from..j);
-        let d = self.model.duration(p, prev.map(|q| self.order[q]), node);
+        let history: Vec<&Node> = (0..j)
+            .filter(|&d| {
+                self.decisions[d].platform == p
+                    && self.order[d].is_leaf()
+                    && self.model.exclusive(self.order[d])
+            })
+            .map(|d| self.order[d])
+            .collect();
+        let d = self.model.duration(p, &history, node);
         let mut out = vec![(self.start[j], self.end[j], d)];
         if let Some(q) = prev {
             out.push((self.end[q], self.start[j], 0));
@@ -368,7 +396,7 @@ impl<'a, M: PlatformModel> Search<'a, M> {
         while k < self.order.len() && leaves < horizon {
             let node = self.order[k];
             let cands: Vec<usize> = (0..self.model.platforms())
-                .filter(|&p| self.model.capable(p, node))
+                .filter(|&p| self.admissible(p, k))
                 .collect();
             let best = if node.is_leaf() {
                 cands.iter().copied().min_by_key(|&p| {
@@ -497,9 +525,8 @@ impl<'a, M: PlatformModel> Search<'a, M> {
             self.stopped = true;
             return Err(BTreeSet::new());
         }
-        let node = self.order[j];
         let mut candidates: Vec<usize> = (0..self.model.platforms())
-            .filter(|&p| self.model.capable(p, node))
+            .filter(|&p| self.admissible(p, j))
             .collect();
         self.counters.auctions += 1;
         let mut bids: Vec<((i64, i64), usize)> =

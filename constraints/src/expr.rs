@@ -324,6 +324,17 @@ fn term(e: &Expr, env: &dyn Env) -> Result<Term, InstantiateError> {
     })
 }
 
+/// Evaluates an expression that must come out as a number once its names and state
+/// functions are looked up (a duration model, say). Integer division rounds down.
+pub fn evaluate(e: &Expr, env: &dyn Env) -> Result<i64, InstantiateError> {
+    match term(e, env)? {
+        Term::Lin(l) if l.terms.is_empty() => Ok(l.constant),
+        _ => Err(InstantiateError::NonLinear(format!(
+            "{e} (it must be a number here, not depend on variables)"
+        ))),
+    }
+}
+
 /// Instantiates a relation into a concrete constraint.
 pub fn instantiate(rel: &Relation, env: &dyn Env) -> Result<Constraint, InstantiateError> {
     let diff = Expr::bin(Op::Sub, rel.lhs.clone(), rel.rhs.clone());

@@ -484,9 +484,10 @@ impl rade_agents::allocate::PlatformModel for Model<'_> {
                 .any(|c| c == COORDINATE),
         }
     }
-    fn duration(&self, p: usize, prev: Option<&Node>, node: &Node) -> i64 {
+    fn duration(&self, p: usize, history: &[&Node], node: &Node) -> i64 {
         let Some(job) = self.job(node) else { return 0 };
-        let pos = prev
+        let pos = history
+            .last()
             .and_then(|n| self.job(n))
             .map(|j| j.to)
             .unwrap_or(self.instance.platforms[p].start);

@@ -7,3 +7,4 @@
 //! nothing of actix or ACL. Canonical instances ship in `data/carrier/`.
 
 pub mod carrier;
+pub mod scenario;

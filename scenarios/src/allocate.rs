@@ -192,3 +192,111 @@ pub fn gantt(run: &Run) -> String {
     }
     out
 }
+
+/// Runs AllocateTST (or the tightest search) on a loaded scenario: the outcome, whether the
+/// tightest was proven (with `find_tightest`), and the counters.
+pub fn run_scenario(
+    loaded: &rade_platforms::scenario::Loaded,
+    settings: Settings,
+    find_tightest: bool,
+) -> (Outcome, Option<bool>, Counters, Duration) {
+    let started = Instant::now();
+    let tst = loaded.tst.clone();
+    let (o, proven, c) = if find_tightest {
+        match tightest(loaded, &tst, settings) {
+            Ok(t) => (t.best, Some(t.proven), t.counters),
+            Err(_) => (Outcome::Infeasible, Some(true), Counters::default()),
+        }
+    } else {
+        match Search::new(loaded, &tst, settings) {
+            Ok(mut s) => {
+                let o = s.run();
+                (o, None, s.counters)
+            }
+            // Refuted by the TST's structure and constraints before any search.
+            Err(_) => (Outcome::Infeasible, None, Counters::default()),
+        }
+    };
+    (o, proven, c, started.elapsed())
+}
+
+/// The report of a scenario run.
+pub fn scenario_report(
+    loaded: &rade_platforms::scenario::Loaded,
+    run: &(Outcome, Option<bool>, Counters, Duration),
+) -> serde_json::Value {
+    let (o, proven, c, t) = run;
+    let mut v = json!({
+        "scenario": loaded.scenario.name,
+        "allocated": matches!(o, Outcome::Allocated { .. }),
+        "complete_search": !matches!(o, Outcome::Stopped),
+        "local_csp_invocations": c.checks,
+        "search": { "auctions": c.auctions, "tries": c.tries, "undos": c.undos, "backjumps": c.backjumps, "seconds": t.as_secs_f64() },
+    });
+    if let Outcome::Allocated { nodes, makespan } = o {
+        v["expected_execution_time"] = json!(makespan);
+        v["nodes"] = json!(nodes
+            .iter()
+            .map(|n| json!({ "node": n.node, "platform": loaded.scenario.platforms[n.platform].id, "start": n.start, "end": n.end }))
+            .collect::<Vec<_>>());
+    }
+    if let Some(p) = proven {
+        v["tightest_proven"] = json!(p);
+    }
+    v
+}
+
+/// A text Gantt chart of a scenario run: one row per platform, the elementary actions as
+/// bars labelled with the first letter of their node name.
+pub fn scenario_gantt(
+    loaded: &rade_platforms::scenario::Loaded,
+    run: &(Outcome, Option<bool>, Counters, Duration),
+) -> String {
+    let Outcome::Allocated { nodes, makespan } = &run.0 else {
+        return match run.0 {
+            Outcome::Infeasible => format!(
+                "{}: no allocation meets the constraints (complete search)\n",
+                loaded.scenario.name
+            ),
+            _ => format!(
+                "{}: the time limit stopped the search before it decided\n",
+                loaded.scenario.name
+            ),
+        };
+    };
+    let width = 80usize;
+    let scale = (*makespan as f64 / width as f64).max(1.0);
+    let leaves: Vec<&rade_agents::allocate::Allocated> = nodes
+        .iter()
+        .filter(|n| loaded.tst.find(&n.node).is_some_and(|x| x.is_leaf()))
+        .collect();
+    let mut out = format!(
+        "{}: expected execution time {makespan}\n",
+        loaded.scenario.name
+    );
+    for (p, spec) in loaded.scenario.platforms.iter().enumerate() {
+        let mut row = vec![' '; width + 1];
+        for n in leaves.iter().filter(|n| n.platform == p) {
+            let c = n.node.chars().last().unwrap_or('#');
+            let a = (n.start as f64 / scale) as usize;
+            let b = ((n.end as f64 / scale).ceil() as usize)
+                .max(a + 1)
+                .min(width + 1);
+            for cell in row.iter_mut().take(b).skip(a) {
+                *cell = c;
+            }
+        }
+        out.push_str(&format!(
+            "{:>6} |{}|\n",
+            spec.id,
+            row.iter().collect::<String>()
+        ));
+    }
+    for n in nodes {
+        out.push_str(&format!(
+            "  {:<10} on {:<6} {:>6} .. {:<6}\n",
+            n.node, loaded.scenario.platforms[n.platform].id, n.start, n.end
+        ));
+    }
+    out
+}

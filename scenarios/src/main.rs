@@ -35,11 +35,13 @@ enum Command {
         #[command(subcommand)]
         command: TstCommand,
     },
-    /// Run AllocateTST on a carrier benchmark instance.
+    /// Run AllocateTST on a scenario file, or on a carrier benchmark instance.
     Allocate {
+        /// A rade-scenario/1 file (see `platforms/src/scenario.rs`).
+        scenario: Option<PathBuf>,
         /// A carrier-benchmark/1 instance file.
-        #[arg(long)]
-        instance: PathBuf,
+        #[arg(long, conflicts_with = "scenario")]
+        instance: Option<PathBuf>,
         /// The user constraint root.TE <= N (overrides the instance's bound).
         #[arg(long)]
         bound: Option<i64>,
@@ -247,6 +249,7 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Command::Allocate {
+            scenario,
             instance,
             bound,
             backtracking,
@@ -256,6 +259,66 @@ fn main() -> ExitCode {
             tightest,
             time_limit,
         } => {
+            let instance = match (scenario, instance) {
+                (Some(file), None) => {
+                    let text = match std::fs::read_to_string(&file) {
+                        Ok(t) => t,
+                        Err(e) => {
+                            eprintln!("{}: cannot read: {e}", file.display());
+                            return ExitCode::from(2);
+                        }
+                    };
+                    let loaded = match rade_platforms::scenario::Scenario::load(&text) {
+                        Ok(l) => l,
+                        Err(e) => {
+                            eprintln!("{}: {e}", file.display());
+                            return ExitCode::from(2);
+                        }
+                    };
+                    let Some(strategy) = rade_agents::allocate::AuctionStrategy::from_name(
+                        if strategy == "portfolio" {
+                            "lookahead"
+                        } else {
+                            &strategy
+                        },
+                    ) else {
+                        eprintln!("unknown strategy {strategy:?}");
+                        return ExitCode::from(2);
+                    };
+                    let backtracking = if backtracking == "chronological" {
+                        rade_agents::allocate::Backtracking::Chronological
+                    } else {
+                        rade_agents::allocate::Backtracking::Backjumping
+                    };
+                    let time_limit =
+                        std::time::Duration::from_secs_f64(time_limit.clamp(0.0, 86_400.0));
+                    let settings = rade_agents::allocate::Settings {
+                        strategy,
+                        backtracking,
+                        bound: bound.or(loaded.scenario.bound),
+                        time_limit,
+                        lookahead,
+                    };
+                    let run = rade::allocate::run_scenario(&loaded, settings, tightest);
+                    if json {
+                        println!("{}", rade::allocate::scenario_report(&loaded, &run));
+                    } else {
+                        print!("{}", rade::allocate::scenario_gantt(&loaded, &run));
+                    }
+                    return match run.0 {
+                        rade_agents::allocate::Outcome::Allocated { .. } => ExitCode::SUCCESS,
+                        rade_agents::allocate::Outcome::Infeasible => ExitCode::from(1),
+                        rade_agents::allocate::Outcome::Stopped => ExitCode::from(3),
+                    };
+                }
+                (None, Some(i)) => i,
+                _ => {
+                    eprintln!(
+                        "give a scenario file, or --instance with a carrier benchmark instance"
+                    );
+                    return ExitCode::from(2);
+                }
+            };
             let text = match std::fs::read_to_string(&instance) {
                 Ok(t) => t,
                 Err(e) => {

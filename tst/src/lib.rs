@@ -14,4 +14,4 @@ pub mod syntax;
 
 pub use model::{Arg, Node, Status, Task};
 pub use semantics::{derive, derive_with, Network, Origin};
-pub use syntax::{parse, print, SyntaxError};
+pub use syntax::{parse, parse_expr, print, SyntaxError};

@@ -779,6 +779,26 @@ fn needs_braces(parent: &Node, last: &Node) -> bool {
         .any(|n| rels.iter().any(|r| fits(n, std::slice::from_ref(r))))
 }
 
+/// Parses one arithmetic expression in the syntax of `where` clauses (a resource model's
+/// duration, say).
+pub fn parse_expr(text: &str) -> Result<Expr, SyntaxError> {
+    let mut p = Parser {
+        src: text,
+        pos: 0,
+        peeked: None,
+    };
+    let e = p.expr()?;
+    let (t, start, _) = p.peek()?;
+    if t != Tok::Eof {
+        return Err(p.error_at(
+            start,
+            "an operator or the end of the expression",
+            t.describe(),
+        ));
+    }
+    Ok(e)
+}
+
 /// Parses `rel and rel ...` (used by the printer to test its own output).
 fn parse_clauses(text: &str) -> Result<Vec<Relation>, SyntaxError> {
     let mut p = Parser {

@@ -1,0 +1,370 @@
+//! Scenario files (`rade-scenario/1`): any mission rade can allocate, beyond the carrier
+//! benchmark. A scenario names places, platforms with their start state, attributes and
+//! capabilities, a resource model per capability, a TST in the text syntax of thesis
+//! section 3.2, and optionally a bound on the mission's end.
+//!
+//! ```json
+//! {
+//!   "format": "rade-scenario/1",
+//!   "name": "figure-3.1",
+//!   "places": { "AreaA": { "at": [300, 0], "size": 8000 }, "Dest4": { "at": [600, 400] } },
+//!   "platforms": [
+//!     { "id": "P0", "start": [0, 0], "attributes": { "max_speed": 10, "coverage": 20 },
+//!       "capabilities": ["coordinate", "scan", "flyto"] }
+//!   ],
+//!   "capabilities": {
+//!     "scan":  { "params": ["TS", "TE", "Speed", "Area"],
+//!                "duration": "travel(Area) + size(Area) / (coverage * max_speed)", "ends_at": "Area" },
+//!     "flyto": { "params": ["TS", "TE", "Speed", "Dest"], "duration": "travel(Dest)", "ends_at": "Dest" }
+//!   },
+//!   "tst": "tau0(TS0, TE0) = ... ",
+//!   "bound": 300
+//! }
+//! ```
+//!
+//! A capability's `duration` is an abstract constraint (thesis section 5.3.1): an
+//! expression over the platform's attributes (`max_speed`, `coverage`, any number given),
+//! the action's arguments bound to the capability's `params` by position, and functions of
+//! the platform's state: `travel(Place)` is `ceil(distance(pos, Place) / max_speed)` from
+//! where the platform is when the action starts (its start, or where its previous action
+//! ended), `distance(Place)` the distance itself rounded up, `size(Place)` the place's size.
+//! The platform loader evaluates it for the platform's state, which makes it concrete: the
+//! minimum duration. `ends_at` names the parameter whose place the platform is at
+//! afterwards (absent: it stays). Actions occupy their platform one at a time unless
+//! `"exclusive": false`. Composite nodes need the capability `coordinate`. Integer division
+//! rounds down.
+
+use std::collections::BTreeMap;
+
+use rade_constraints::expr::{evaluate, Arg as XArg, Env, Expr};
+use rade_constraints::Var;
+use rade_tst::{Arg, Node, Task};
+use serde::{Deserialize, Serialize};
+
+use crate::carrier::COORDINATE;
+
+/// The format tag of scenario files.
+pub const FORMAT: &str = "rade-scenario/1";
+
+/// A named place.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Place {
+    pub at: [f64; 2],
+    #[serde(default)]
+    pub size: f64,
+}
+
+/// A platform and its start state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlatformSpec {
+    pub id: String,
+    pub start: [f64; 2],
+    #[serde(default)]
+    pub attributes: BTreeMap<String, f64>,
+    pub capabilities: Vec<String>,
+}
+
+/// The resource model of a capability.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CapabilityModel {
+    /// Names for the action's arguments, by position.
+    #[serde(default)]
+    pub params: Vec<String>,
+    /// The minimum duration, as an expression.
+    pub duration: String,
+    /// The parameter whose place the platform is at afterwards.
+    #[serde(default)]
+    pub ends_at: Option<String>,
+    #[serde(default = "yes")]
+    pub exclusive: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// A scenario file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Scenario {
+    pub format: String,
+    pub name: String,
+    #[serde(default)]
+    pub places: BTreeMap<String, Place>,
+    pub platforms: Vec<PlatformSpec>,
+    pub capabilities: BTreeMap<String, CapabilityModel>,
+    pub tst: String,
+    #[serde(default)]
+    pub bound: Option<i64>,
+}
+
+/// Why a scenario was rejected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ScenarioError {
+    #[error("not JSON of the rade-scenario/1 format: {0}")]
+    Json(String),
+    #[error("format is {0:?}, expected \"rade-scenario/1\"")]
+    Format(String),
+    #[error("the TST: line {}, column {}: expected {}, found {}", .0.line, .0.column, .0.expected, .0.found)]
+    Tst(rade_tst::SyntaxError),
+    #[error("capability {capability}: its duration `{text}` does not parse: {reason}")]
+    Duration {
+        capability: String,
+        text: String,
+        reason: String,
+    },
+    #[error("{context}: {reason}")]
+    Model { context: String, reason: String },
+}
+
+/// A loaded scenario: its TST and compiled duration models.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    pub scenario: Scenario,
+    pub tst: Node,
+    durations: BTreeMap<String, Expr>,
+}
+
+impl Scenario {
+    /// Reads, checks and compiles a scenario.
+    pub fn load(text: &str) -> Result<Loaded, ScenarioError> {
+        let scenario: Scenario =
+            serde_json::from_str(text).map_err(|e| ScenarioError::Json(e.to_string()))?;
+        if scenario.format != FORMAT {
+            return Err(ScenarioError::Format(scenario.format));
+        }
+        let tst = rade_tst::parse(&scenario.tst).map_err(ScenarioError::Tst)?;
+        let mut durations = BTreeMap::new();
+        for (name, cap) in &scenario.capabilities {
+            let expr =
+                rade_tst::parse_expr(&cap.duration).map_err(|e| ScenarioError::Duration {
+                    capability: name.clone(),
+                    text: cap.duration.clone(),
+                    reason: format!(
+                        "column {}: expected {}, found {}",
+                        e.column, e.expected, e.found
+                    ),
+                })?;
+            durations.insert(name.clone(), expr);
+        }
+        let ids: Vec<&str> = scenario.platforms.iter().map(|p| p.id.as_str()).collect();
+        for n in tst.walk() {
+            let ctx = || format!("node {}", n.name);
+            if n.is_leaf() {
+                let kind = n.kind();
+                if !scenario.capabilities.contains_key(kind) {
+                    return Err(ScenarioError::Model {
+                        context: ctx(),
+                        reason: format!("no resource model for capability `{kind}`"),
+                    });
+                }
+                if !scenario
+                    .platforms
+                    .iter()
+                    .any(|p| p.capabilities.iter().any(|c| c == kind))
+                {
+                    return Err(ScenarioError::Model {
+                        context: ctx(),
+                        reason: format!("no platform has the capability `{kind}`"),
+                    });
+                }
+            } else if !scenario
+                .platforms
+                .iter()
+                .any(|p| p.capabilities.iter().any(|c| c == COORDINATE))
+            {
+                return Err(ScenarioError::Model {
+                    context: ctx(),
+                    reason: "no platform can coordinate (capability `coordinate`)".into(),
+                });
+            }
+            if let Some(p) = &n.platform {
+                if !ids.contains(&p.as_str()) {
+                    return Err(ScenarioError::Model {
+                        context: ctx(),
+                        reason: format!("is assigned to unknown platform `{p}`"),
+                    });
+                }
+            }
+        }
+        let loaded = Loaded {
+            scenario,
+            tst,
+            durations,
+        };
+        // Evaluate every duration once for every capable platform, so that a bad model
+        // is an error now rather than in the middle of a search.
+        for n in loaded.tst.walk().into_iter().filter(|n| n.is_leaf()) {
+            for p in 0..loaded.scenario.platforms.len() {
+                if loaded.can(p, n) {
+                    loaded
+                        .duration_from(p, loaded.scenario.platforms[p].start, n)
+                        .map_err(|reason| ScenarioError::Model {
+                            context: format!(
+                                "node {} on {}",
+                                n.name, loaded.scenario.platforms[p].id
+                            ),
+                            reason,
+                        })?;
+                }
+            }
+        }
+        Ok(loaded)
+    }
+}
+
+struct StateEnv<'a> {
+    loaded: &'a Loaded,
+    platform: &'a PlatformSpec,
+    pos: [f64; 2],
+    args: BTreeMap<String, String>,
+    numbers: BTreeMap<String, i64>,
+}
+
+impl StateEnv<'_> {
+    fn place(&self, a: &XArg) -> Result<&Place, String> {
+        let name = match a {
+            XArg::Name(n) => self.args.get(n).cloned().unwrap_or_else(|| n.clone()),
+            XArg::Num(n) => return Err(format!("a place, not the number {n}")),
+        };
+        self.loaded
+            .scenario
+            .places
+            .get(&name)
+            .ok_or_else(|| format!("unknown place `{name}`"))
+    }
+}
+
+impl Env for StateEnv<'_> {
+    fn var(&self, _name: &str) -> Option<Var> {
+        None
+    }
+    fn constant(&self, name: &str) -> Option<i64> {
+        self.numbers
+            .get(name)
+            .copied()
+            .or_else(|| self.platform.attributes.get(name).map(|v| v.round() as i64))
+    }
+    fn call(&self, name: &str, args: &[XArg]) -> Result<i64, String> {
+        let dist = |p: &Place| (p.at[0] - self.pos[0]).hypot(p.at[1] - self.pos[1]);
+        match (name, args) {
+            ("travel", [a]) => {
+                let v = self
+                    .platform
+                    .attributes
+                    .get("max_speed")
+                    .copied()
+                    .filter(|v| *v > 0.0)
+                    .ok_or_else(|| {
+                        format!("platform {} has no positive max_speed", self.platform.id)
+                    })?;
+                Ok((dist(self.place(a)?) / v - 1e-9).ceil().max(0.0) as i64)
+            }
+            ("distance", [a]) => Ok((dist(self.place(a)?) - 1e-9).ceil().max(0.0) as i64),
+            ("size", [a]) => Ok(self.place(a)?.size.round() as i64),
+            _ => Err(format!(
+                "no state function {name}/{} (travel, distance and size take one place)",
+                args.len()
+            )),
+        }
+    }
+}
+
+impl Loaded {
+    fn can(&self, p: usize, n: &Node) -> bool {
+        let kind = if n.is_leaf() { n.kind() } else { COORDINATE };
+        self.scenario.platforms[p]
+            .capabilities
+            .iter()
+            .any(|c| c == kind)
+    }
+
+    fn bindings(&self, n: &Node) -> (BTreeMap<String, String>, BTreeMap<String, i64>) {
+        let mut names = BTreeMap::new();
+        let mut numbers = BTreeMap::new();
+        if let (Task::Action { args, .. }, Some(cap)) =
+            (&n.task, self.scenario.capabilities.get(n.kind()))
+        {
+            for (param, arg) in cap.params.iter().zip(args) {
+                match arg {
+                    Arg::Name(v) | Arg::Str(v) => {
+                        names.insert(param.clone(), v.clone());
+                    }
+                    Arg::Num(x) => {
+                        numbers.insert(param.clone(), *x);
+                    }
+                }
+            }
+        }
+        (names, numbers)
+    }
+
+    /// Where the platform is after doing `n`.
+    fn ends_at(&self, before: [f64; 2], n: &Node) -> [f64; 2] {
+        let (names, _) = self.bindings(n);
+        self.scenario
+            .capabilities
+            .get(n.kind())
+            .and_then(|c| c.ends_at.as_ref())
+            .and_then(|param| names.get(param))
+            .and_then(|place| self.scenario.places.get(place))
+            .map(|p| p.at)
+            .unwrap_or(before)
+    }
+
+    fn duration_from(&self, p: usize, pos: [f64; 2], n: &Node) -> Result<i64, String> {
+        let Some(expr) = self.durations.get(n.kind()) else {
+            return Ok(0);
+        };
+        let (args, numbers) = self.bindings(n);
+        let env = StateEnv {
+            loaded: self,
+            platform: &self.scenario.platforms[p],
+            pos,
+            args,
+            numbers,
+        };
+        evaluate(expr, &env)
+            .map_err(|e| e.to_string())
+            .map(|d| d.max(0))
+    }
+
+    /// Where platform `p` is after doing `history` in order.
+    fn position_after(&self, p: usize, history: &[&Node]) -> [f64; 2] {
+        history
+            .iter()
+            .fold(self.scenario.platforms[p].start, |pos, n| {
+                self.ends_at(pos, n)
+            })
+    }
+}
+
+impl rade_agents::allocate::PlatformModel for Loaded {
+    fn platforms(&self) -> usize {
+        self.scenario.platforms.len()
+    }
+    fn name(&self, p: usize) -> &str {
+        &self.scenario.platforms[p].id
+    }
+    fn capable(&self, p: usize, node: &Node) -> bool {
+        self.can(p, node)
+    }
+    fn duration(&self, p: usize, history: &[&Node], node: &Node) -> i64 {
+        let pos = self.position_after(p, history);
+        // Validated at load time for the start position; a place the model cannot
+        // evaluate from here is treated as unreachable.
+        self.duration_from(p, pos, node).unwrap_or(i64::MAX / 8)
+    }
+    fn min_duration(&self, _node: &Node) -> i64 {
+        // Sound for any duration model: nothing is assumed about its shape.
+        0
+    }
+    fn exclusive(&self, node: &Node) -> bool {
+        node.is_leaf()
+            && self
+                .scenario
+                .capabilities
+                .get(node.kind())
+                .is_none_or(|c| c.exclusive)
+    }
+}
