@@ -156,6 +156,8 @@ pub struct Counters {
     pub undos: u64,
     /// Backjumps over at least one decision.
     pub backjumps: u64,
+    /// Nodes cut by the energy lower bound.
+    pub energy_cuts: u64,
 }
 
 struct Decision {
@@ -177,6 +179,8 @@ pub struct Search<'a, M: PlatformModel> {
     settings: Settings,
     deadline: Instant,
     stopped: bool,
+    /// `remaining[j]`: the least work the exclusive leaves from `j` on need in all.
+    remaining: Vec<i64>,
     pub counters: Counters,
 }
 
@@ -277,6 +281,15 @@ impl<'a, M: PlatformModel> Search<'a, M> {
                 ))
             })?;
         }
+        let mut remaining = vec![0i64; order.len() + 1];
+        for j in (0..order.len()).rev() {
+            let w = if order[j].is_leaf() && model.exclusive(order[j]) {
+                model.min_duration(order[j])
+            } else {
+                0
+            };
+            remaining[j] = remaining[j + 1] + w;
+        }
         let deadline = Instant::now() + settings.time_limit;
         Ok(Search {
             model,
@@ -290,6 +303,7 @@ impl<'a, M: PlatformModel> Search<'a, M> {
             settings,
             deadline,
             stopped: false,
+            remaining,
             counters: Counters::default(),
         })
     }
@@ -312,6 +326,26 @@ impl<'a, M: PlatformModel> Search<'a, M> {
             }
         }
         true
+    }
+
+    /// A lower bound on the makespan of any completion of the first `j` decisions: every
+    /// platform does its remaining tasks after its current last one (tasks are booked in
+    /// depth-first order), so the platforms' free times plus the least remaining work, over
+    /// the number of platforms, cannot be beaten.
+    fn energy_bound(&self, j: usize) -> i64 {
+        let n = self.model.platforms() as i64;
+        if n == 0 || self.remaining[j] == 0 {
+            return 0;
+        }
+        let free: i64 = (0..self.model.platforms())
+            .map(|p| {
+                self.previous(p, j)
+                    .map(|q| self.stn.earliest(self.end[q]))
+                    .unwrap_or(0)
+            })
+            .sum();
+        let total = free + self.remaining[j];
+        (total + n - 1) / n
     }
 
     /// The exclusive predecessor of node `j` on platform `p` among decisions `< j`.
@@ -525,6 +559,13 @@ impl<'a, M: PlatformModel> Search<'a, M> {
             self.stopped = true;
             return Err(BTreeSet::new());
         }
+        if let Some(b) = self.settings.bound {
+            if self.energy_bound(j) > b {
+                self.counters.energy_cuts += 1;
+                // It depends on every earlier decision.
+                return Err((0..j).collect());
+            }
+        }
         let mut candidates: Vec<usize> = (0..self.model.platforms())
             .filter(|&p| self.admissible(p, j))
             .collect();
@@ -725,6 +766,7 @@ fn add(a: &mut Counters, b: &Counters) {
     a.checks += b.checks;
     a.undos += b.undos;
     a.backjumps += b.backjumps;
+    a.energy_cuts += b.energy_cuts;
 }
 
 /// Runs the search once per auction strategy and keeps the allocation with the least

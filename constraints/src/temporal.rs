@@ -26,7 +26,8 @@ pub struct Point(pub u32);
 /// The origin, fixed at 0.
 pub const ORIGIN: Point = Point(0);
 
-/// A constraint in the network.
+/// A constraint in the network. An id is valid until its edge is removed; the ids of
+/// removed edges may be given to later edges.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct EdgeId(pub u32);
 
@@ -255,6 +256,11 @@ impl Stn {
         };
         self.edges[id.0 as usize] = None;
         self.out[edge.from.0 as usize].retain(|e| *e != id);
+        // Give back the slots of removed edges at the end, so that add/remove cycles (the
+        // search's backtracking) do not grow memory. Ids of removed edges may be reused.
+        while matches!(self.edges.last(), Some(None)) {
+            self.edges.pop();
+        }
         let pos = self.frames.iter().rposition(|f| f.edge == id);
         match pos {
             Some(i) if i + 1 == self.frames.len() => {

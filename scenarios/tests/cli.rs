@@ -372,17 +372,38 @@ fn allocate_says_when_its_time_limit_left_the_question_open() {
 
 #[test]
 fn allocate_takes_scenario_files() {
-    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../platforms/data/scenarios/figure_3_1.json");
-    let out = rade().arg("allocate").arg(&file).args(["--json"]).output().expect("runs");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../platforms/data/scenarios/figure_3_1.json");
+    let out = rade()
+        .arg("allocate")
+        .arg(&file)
+        .args(["--json"])
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(r["scenario"], "figure-3.1");
     let mk = r["expected_execution_time"].as_i64().expect("a makespan");
     assert_eq!(r["nodes"].as_array().map(Vec::len), Some(5));
-    let below = rade().arg("allocate").arg(&file).args(["--json", "--bound", &(mk - 1).to_string()]).output().expect("runs");
-    assert_eq!(below.status.code(), Some(1), "one below the unbounded makespan of this tiny mission is infeasible");
+    let below = rade()
+        .arg("allocate")
+        .arg(&file)
+        .args(["--json", "--bound", &(mk - 1).to_string()])
+        .output()
+        .expect("runs");
+    assert_eq!(
+        below.status.code(),
+        Some(1),
+        "one below the unbounded makespan of this tiny mission is infeasible"
+    );
     let gantt = rade().arg("allocate").arg(&file).output().expect("runs");
-    assert!(String::from_utf8_lossy(&gantt.stdout).starts_with("figure-3.1: expected execution time "));
+    assert!(
+        String::from_utf8_lossy(&gantt.stdout).starts_with("figure-3.1: expected execution time ")
+    );
     let neither = rade().arg("allocate").output().expect("runs");
     assert_eq!(neither.status.code(), Some(2));
 }
