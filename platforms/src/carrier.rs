@@ -495,9 +495,22 @@ impl rade_agents::allocate::PlatformModel for Model<'_> {
     }
     fn min_duration(&self, node: &Node) -> i64 {
         let Some(job) = self.job(node) else { return 0 };
+        // Before any job a platform is at its start or where some job ends, so the empty
+        // leg is at least the shortest hop from one of those places to where this job
+        // begins (for load-box that is never zero: no job ends at a box).
         (0..self.instance.platforms.len())
             .filter(|&p| self.instance.capable(p, job))
-            .map(|p| self.instance.work(p, job))
+            .map(|p| {
+                let v = self.instance.platforms[p].speed_empty;
+                let from_start = travel(self.instance.platforms[p].start, job.go, v);
+                let from_jobs = self
+                    .jobs
+                    .iter()
+                    .map(|q| travel(q.to, job.go, v))
+                    .min()
+                    .unwrap_or(from_start);
+                from_start.min(from_jobs) + self.instance.work(p, job)
+            })
             .min()
             .unwrap_or(0)
     }
