@@ -295,10 +295,16 @@ fn term(e: &Expr, env: &dyn Env) -> Result<Term, InstantiateError> {
                     (Term::Lin(x), Some(c), _) => {
                         if x.terms.is_empty() {
                             Term::Lin(Linear::constant(crate::model::floor_div(x.constant, c)))
-                        } else if x.terms.iter().all(|(a, _)| a % c == 0) && x.constant % c == 0 {
+                        } else if x.terms.iter().all(|(a, _)| a.checked_rem(c) == Some(0))
+                            && x.constant.checked_rem(c) == Some(0)
+                        {
                             Term::Lin(Linear {
-                                terms: x.terms.iter().map(|&(a, v)| (a / c, v)).collect(),
-                                constant: x.constant / c,
+                                terms: x
+                                    .terms
+                                    .iter()
+                                    .map(|&(a, v)| (a.checked_div(c).unwrap_or(i64::MAX), v))
+                                    .collect(),
+                                constant: x.constant.checked_div(c).unwrap_or(i64::MAX),
                             })
                         } else {
                             return Err(nl());

@@ -82,20 +82,26 @@ impl Linear {
 
     /// `self + k·other`, merging terms of the same variable.
     pub fn plus(mut self, k: i64, other: &Linear) -> Linear {
+        // Saturating: coefficients come from user text, and must not overflow.
         for &(a, x) in &other.terms {
+            let ka = k.saturating_mul(a);
             match self.terms.iter_mut().find(|(_, y)| *y == x) {
-                Some(t) => t.0 += k * a,
-                None => self.terms.push((k * a, x)),
+                Some(t) => t.0 = t.0.saturating_add(ka),
+                None => self.terms.push((ka, x)),
             }
         }
         self.terms.retain(|(a, _)| *a != 0);
-        self.constant += k * other.constant;
+        self.constant = self
+            .constant
+            .saturating_add(k.saturating_mul(other.constant));
         self
     }
 
     /// The value under an assignment.
     pub fn eval(&self, value: impl Fn(Var) -> i64) -> i64 {
-        self.terms.iter().map(|&(a, x)| a * value(x)).sum::<i64>() + self.constant
+        self.terms.iter().fold(self.constant, |acc, &(a, x)| {
+            acc.saturating_add(a.saturating_mul(value(x)))
+        })
     }
 
     /// The variables.
@@ -209,12 +215,13 @@ impl Constraint {
 
 /// `ceil(a / b)` for `b > 0`.
 pub fn ceil_div(a: i64, b: i64) -> i64 {
-    a.div_euclid(b) + i64::from(a.rem_euclid(b) != 0)
+    a.div_euclid(b)
+        .saturating_add(i64::from(a.rem_euclid(b) != 0))
 }
 
 /// `floor(a / b)` for `b != 0`.
 pub fn floor_div(a: i64, b: i64) -> i64 {
-    let q = a / b;
+    let q = a.checked_div(b).unwrap_or(i64::MAX);
     if (a % b != 0) && ((a < 0) != (b < 0)) {
         q - 1
     } else {

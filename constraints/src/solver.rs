@@ -251,7 +251,7 @@ fn fixed_value(e: &Linear, b: &Bounds) -> Option<i64> {
         if lo != hi {
             return None;
         }
-        v += a * lo;
+        v = v.saturating_add(a.saturating_mul(lo));
     }
     Some(v)
 }
@@ -287,11 +287,12 @@ fn prop(c: &Constraint, b: &mut Bounds) -> Result<(), Empty> {
                             .terms
                             .iter()
                             .filter(|(_, y)| *y != x)
-                            .map(|&(k, y)| k * b[y.0 as usize].0)
-                            .sum::<i64>()
-                            + expr.constant;
-                        if (-rest) % a == 0 {
-                            let forbidden = -rest / a;
+                            .fold(expr.constant, |acc, &(k, y)| {
+                                acc.saturating_add(k.saturating_mul(b[y.0 as usize].0))
+                            });
+                        let target = rest.saturating_neg();
+                        if target.checked_rem(a) == Some(0) {
+                            let forbidden = target / a;
                             let (lo, hi) = b[x.0 as usize];
                             if forbidden == lo {
                                 set_lo(b, x, lo + 1)?;

@@ -133,7 +133,11 @@ impl Stn {
     }
 
     /// `t[to] ≥ t[from] + gap`. Rejected (and nothing changes) if it makes the network
-    /// inconsistent.
+    /// inconsistent. Times saturate at the ends of `i64` rather than overflow.
+    ///
+    /// # Panics
+    /// If `from` or `to` is not a point of this network (a programming error: points come
+    /// from [`Stn::add_point`]).
     pub fn add(&mut self, from: Point, to: Point, gap: i64) -> Result<EdgeId, Conflict> {
         self.additions += 1;
         let edge = Edge { from, to, gap };
@@ -230,8 +234,10 @@ impl Stn {
                     continue;
                 };
                 // Slack of e before any change: earliest[to] - earliest[from] - gap ≥ 0.
-                let slack = self.earliest[e.to.0 as usize] - self.earliest[x as usize] - e.gap;
-                let nd = d + slack;
+                let slack = self.earliest[e.to.0 as usize]
+                    .saturating_sub(self.earliest[x as usize])
+                    .saturating_sub(e.gap);
+                let nd = d.saturating_add(slack);
                 if nd < dist[e.to.0 as usize] {
                     dist[e.to.0 as usize] = nd;
                     pred[e.to.0 as usize] = Some(eid);
@@ -242,7 +248,7 @@ impl Stn {
         for (x, rise, why) in raised {
             let p = x as usize;
             changed.push((Point(x), self.earliest[p], self.reason[p]));
-            self.earliest[p] += rise;
+            self.earliest[p] = self.earliest[p].saturating_add(rise);
             self.reason[p] = why;
         }
         Ok(())
@@ -296,7 +302,7 @@ impl Stn {
                 let Some(e) = self.edges[eid.0 as usize] else {
                     continue;
                 };
-                let need = self.earliest[x as usize] + e.gap;
+                let need = self.earliest[x as usize].saturating_add(e.gap);
                 if need > self.earliest[e.to.0 as usize] {
                     self.earliest[e.to.0 as usize] = need;
                     self.reason[e.to.0 as usize] = Some(eid);

@@ -300,3 +300,20 @@ proptest! {
         prop_assert_eq!(back.as_ref().map_err(|e| e.to_string()), Ok(&t), "{}", text);
     }
 }
+
+#[test]
+fn huge_numbers_in_constraints_do_not_overflow() {
+    let src = "m(S, E) = with A, B sequence a(A, B) = go(1) where B - A >= 9223372036854775807 where E <= 2 * 9223372036854775807 and S >= -9223372036854775807 - 5";
+    let t = parse(src).expect("parses");
+    // Consistent or not, the answer must come without a panic.
+    let _ = derive(&t).to_stn(&|_| None);
+    let (mut solver, _) = derive(&t)
+        .to_solver(0, i64::MAX / 2, &|_| None)
+        .expect("instantiates");
+    solver.node_limit = 10_000;
+    let _ = solver.check();
+    assert!(
+        parse("t = go() where X <= 99999999999999999999").is_err(),
+        "a number that does not fit is an error"
+    );
+}
