@@ -259,6 +259,12 @@ fn main() -> ExitCode {
             tightest,
             time_limit,
         } => {
+            if !time_limit.is_finite() || time_limit < 0.0 {
+                eprintln!(
+                    "--time-limit must be a non-negative number of seconds, not {time_limit}"
+                );
+                return ExitCode::from(2);
+            }
             let instance = match (scenario, instance) {
                 (Some(file), None) => {
                     let text = match std::fs::read_to_string(&file) {

@@ -407,3 +407,20 @@ fn allocate_takes_scenario_files() {
     let neither = rade().arg("allocate").output().expect("runs");
     assert_eq!(neither.status.code(), Some(2));
 }
+
+#[test]
+fn a_nonsense_time_limit_is_an_error_not_a_panic() {
+    for bad in ["nan", "-1", "inf"] {
+        let out = rade()
+            .args(["allocate", "--time-limit", bad, "--instance"])
+            .arg(carrier("C1-P1.json"))
+            .output()
+            .expect("runs");
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{bad}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}
