@@ -33,6 +33,8 @@ pub trait PlatformModel {
     fn platforms(&self) -> usize;
     /// A platform's name.
     fn name(&self, p: usize) -> &str;
+    /// The capability names platform `p` registers in the DF.
+    fn capabilities(&self, p: usize) -> Vec<String>;
     /// Can platform `p` take `node` (composite nodes included)?
     fn capable(&self, p: usize, node: &Node) -> bool;
     /// The minimum duration of leaf `node` on `p`, after `history`: the exclusive tasks `p`

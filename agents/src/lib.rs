@@ -9,3 +9,4 @@
 
 pub mod allocate;
 pub mod discsp;
+pub mod resource;

@@ -475,6 +475,9 @@ impl rade_agents::allocate::PlatformModel for Model<'_> {
     fn name(&self, p: usize) -> &str {
         &self.instance.platforms[p].id
     }
+    fn capabilities(&self, p: usize) -> Vec<String> {
+        self.instance.platforms[p].capabilities.clone()
+    }
     fn capable(&self, p: usize, node: &Node) -> bool {
         match self.job(node) {
             Some(j) => self.instance.capable(p, j),

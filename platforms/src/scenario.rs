@@ -346,6 +346,9 @@ impl rade_agents::allocate::PlatformModel for Loaded {
     fn name(&self, p: usize) -> &str {
         &self.scenario.platforms[p].id
     }
+    fn capabilities(&self, p: usize) -> Vec<String> {
+        self.scenario.platforms[p].capabilities.clone()
+    }
     fn capable(&self, p: usize, node: &Node) -> bool {
         self.can(p, node)
     }

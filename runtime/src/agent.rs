@@ -339,10 +339,14 @@ impl<'a, A: Agent> AgentContext<'a, A> {
         Timestamp::now()
     }
 
-    /// Sends a message (the sender is filled in if unset).
+    /// Sends a message (the sender is filled in if unset, and a message of an interaction
+    /// protocol without a conversation-id gets a fresh one, as FIPA asks of initiators).
     pub fn send(&mut self, mut msg: AclMessage) {
         if msg.sender.is_none() {
             msg.sender = Some(self.core.aid.clone());
+        }
+        if msg.protocol.is_some() && msg.conversation_id.is_none() {
+            msg.conversation_id = Some(self.new_conversation_id());
         }
         self.core.platform.route(msg);
     }

@@ -1,0 +1,390 @@
+//! The resource agent of a platform (thesis sections 5.3.1, 5.4.2 and 5.4.8).
+//!
+//! It owns the platform's capabilities and its resource database. At setup it registers
+//! one DF service per capability (type = the capability name, property `platform` = the
+//! platform's id), which is what the Capability Lookup finds. It answers `fipa-request`s in
+//! the ontology [`ONTOLOGY`]:
+//!
+//! * **Auction** (section 5.4.2): `(bid :node N :earliest T)` → `inform`
+//!   `((result <action> (bid :node N :cost C :start S :end E)))`, where the task would run
+//!   from `S = max(T, free)` to `E = S + duration` given the platform's bookings, and the
+//!   cost is the thesis's marginal cost `E - free`; or `refuse` with
+//!   `(unsupported-capability ...)` when the platform cannot do N.
+//! * **Resource database** (section 5.4.8): `(book :node N :start S :end E)` adds a
+//!   booking (`failure` with `(booking-conflict ...)` if it overlaps one, or
+//!   `(too-short ...)` if it is shorter than the task's minimum duration),
+//!   `(unbook :node N)` removes one, `(bookings)` returns them as booking constraints
+//!   `(sequence (booking :node N :start S :end E) ...)`.
+//!
+//! Durations come from the platform's [`PlatformModel`], evaluated for the platform's state
+//! after its booked tasks (the capability loader's abstract → concrete step).
+
+use std::sync::Arc;
+
+use rade_acl::content;
+use rade_acl::Expr;
+use rade_acl::{AclMessage, Protocol};
+use rade_df::{client, df_aid, DfAgentDescription, ServiceDescription};
+use rade_runtime::{Agent, AgentContext, Reply, ResponderHandler};
+use rade_tst::Node;
+
+use crate::allocate::PlatformModel;
+
+/// The ontology of the delegation framework's messages.
+pub const ONTOLOGY: &str = "rade-delegation";
+
+/// One booked task.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Booking {
+    pub node: String,
+    pub start: i64,
+    pub end: i64,
+}
+
+/// A platform's resource agent.
+pub struct ResourceAgent<M: PlatformModel + 'static> {
+    model: Arc<M>,
+    platform: usize,
+    tst: Arc<Node>,
+    bookings: Vec<Booking>,
+}
+
+impl<M: PlatformModel + 'static> std::fmt::Debug for ResourceAgent<M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ResourceAgent")
+            .field("platform", &self.model.name(self.platform))
+            .field("bookings", &self.bookings)
+            .finish()
+    }
+}
+
+impl<M: PlatformModel + 'static> ResourceAgent<M> {
+    /// The resource agent of platform `platform` of `model`, for the nodes of `tst`.
+    pub fn new(model: Arc<M>, platform: usize, tst: Arc<Node>) -> Self {
+        ResourceAgent {
+            model,
+            platform,
+            tst,
+            bookings: Vec::new(),
+        }
+    }
+
+    /// The bookings, in the order they were made.
+    pub fn bookings(&self) -> &[Booking] {
+        &self.bookings
+    }
+
+    fn free(&self) -> i64 {
+        self.bookings.iter().map(|b| b.end).max().unwrap_or(0)
+    }
+
+    fn duration(&self, node: &Node) -> i64 {
+        let history: Vec<&Node> = self
+            .bookings
+            .iter()
+            .filter_map(|b| self.tst.find(&b.node))
+            .filter(|n| self.model.exclusive(n))
+            .collect();
+        self.model.duration(self.platform, &history, node)
+    }
+}
+
+impl<M: PlatformModel + 'static> Agent for ResourceAgent<M> {
+    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
+        let me = ctx.aid().clone();
+        let id = self.model.name(self.platform).to_string();
+        let services = self
+            .model
+            .capabilities(self.platform)
+            .into_iter()
+            .map(|cap| {
+                let mut s = ServiceDescription::new(&format!("{id}-{cap}"), &cap);
+                s.ontologies = vec![ONTOLOGY.into()];
+                s.properties = vec![("platform".into(), id.clone())];
+                s
+            })
+            .collect();
+        let df = df_aid(ctx.platform());
+        ctx.register_responder(Protocol::Request, ResourceRequests);
+        if let Err(e) = ctx.initiate(
+            Protocol::Request,
+            client::register(&df, &DfAgentDescription::new(me, services)),
+            Registration,
+        ) {
+            tracing::error!("resource agent of {id}: cannot register with the DF: {e}");
+        }
+    }
+
+    fn handle_message(&mut self, msg: AclMessage, _ctx: &mut AgentContext<Self>) {
+        // The DF's answer to our registration, and anything else unsolicited.
+        if msg.performative != rade_acl::Performative::Inform {
+            tracing::warn!(
+                "resource agent of {}: {}",
+                self.model.name(self.platform),
+                msg.to_fipa_string()
+            );
+        }
+    }
+}
+
+/// Watches the DF registration.
+struct Registration;
+
+impl<M: PlatformModel + 'static> rade_runtime::InitiatorHandler<ResourceAgent<M>> for Registration {
+    fn handle_refuse(
+        &mut self,
+        r: &mut ResourceAgent<M>,
+        m: &AclMessage,
+        _: &mut AgentContext<ResourceAgent<M>>,
+    ) {
+        tracing::error!(
+            "the DF refused {}'s capabilities: {:?}",
+            r.model.name(r.platform),
+            m.content
+        );
+    }
+    fn handle_failure(
+        &mut self,
+        r: &mut ResourceAgent<M>,
+        m: &AclMessage,
+        _: &mut AgentContext<ResourceAgent<M>>,
+    ) {
+        tracing::error!(
+            "the DF failed to register {}: {:?}",
+            r.model.name(r.platform),
+            m.content
+        );
+    }
+    fn handle_timeout(
+        &mut self,
+        r: &mut ResourceAgent<M>,
+        _: &str,
+        _: &rade_acl::protocol::Performatives,
+        _: &mut AgentContext<ResourceAgent<M>>,
+    ) {
+        tracing::error!(
+            "the DF did not answer {}'s registration",
+            r.model.name(r.platform)
+        );
+    }
+}
+
+struct ResourceRequests;
+
+fn number(f: &rade_acl::expr::Frame<'_>, slot: &str) -> Option<i64> {
+    f.slot(slot)
+        .and_then(Expr::as_text)
+        .and_then(|t| t.parse().ok())
+}
+
+impl<M: PlatformModel + 'static> ResponderHandler<ResourceAgent<M>> for ResourceRequests {
+    fn prepare_response(
+        &mut self,
+        r: &mut ResourceAgent<M>,
+        request: &AclMessage,
+        _ctx: &mut AgentContext<ResourceAgent<M>>,
+    ) -> Reply {
+        let terms = match content::terms(request.content.as_deref().unwrap_or("")) {
+            Ok(t) => t,
+            Err(e) => {
+                return Reply::NotUnderstood(content::reason(
+                    None,
+                    "unrecognised-value",
+                    Some(&e.to_string()),
+                ))
+            }
+        };
+        let Some(action) = terms.first() else {
+            return Reply::NotUnderstood(content::reason(
+                None,
+                "missing-argument",
+                Some("empty content"),
+            ));
+        };
+        let act = match content::read_action(action) {
+            Ok((_, act)) => act,
+            Err(e) => {
+                return Reply::NotUnderstood(content::reason(
+                    None,
+                    "unrecognised-value",
+                    Some(&e.to_string()),
+                ))
+            }
+        };
+        let Some(f) = act.frame() else {
+            return Reply::NotUnderstood(content::reason(Some(action), "unsupported-act", None));
+        };
+        let node_name = f.slot("node").and_then(Expr::as_text).map(str::to_string);
+        let tst = r.tst.clone();
+        let node = node_name.as_deref().and_then(|n| tst.find(n));
+        match f.head {
+            "bid" => {
+                let Some(node) = node else {
+                    return Reply::Refuse(content::reason(
+                        Some(action),
+                        "unrecognised-value",
+                        Some(&format!("no node {:?} in the TST", node_name)),
+                    ));
+                };
+                if !r.model.capable(r.platform, node) {
+                    return Reply::Refuse(content::reason(
+                        Some(action),
+                        "unsupported-capability",
+                        Some(node.kind()),
+                    ));
+                }
+                let earliest = number(&f, "earliest").unwrap_or(0);
+                let free = r.free();
+                let start = earliest.max(free);
+                let end = start.saturating_add(r.duration(node));
+                let bid = Expr::list([
+                    Expr::word("bid"),
+                    Expr::word(":node"),
+                    Expr::word(node.name.clone()),
+                    Expr::word(":cost"),
+                    Expr::Num((end - free).to_string()),
+                    Expr::word(":start"),
+                    Expr::Num(start.to_string()),
+                    Expr::word(":end"),
+                    Expr::Num(end.to_string()),
+                ]);
+                Reply::Inform(content::result(action, bid))
+            }
+            "book" => {
+                let (Some(node), Some(start), Some(end)) =
+                    (node, number(&f, "start"), number(&f, "end"))
+                else {
+                    return Reply::Refuse(content::reason(
+                        Some(action),
+                        "missing-argument",
+                        Some(":node, :start and :end"),
+                    ));
+                };
+                if !r.model.capable(r.platform, node) {
+                    return Reply::Refuse(content::reason(
+                        Some(action),
+                        "unsupported-capability",
+                        Some(node.kind()),
+                    ));
+                }
+                if r.bookings.iter().any(|b| b.node == node.name) {
+                    return Reply::Failure(content::reason(
+                        Some(action),
+                        "already-booked",
+                        Some(&node.name),
+                    ));
+                }
+                if r.model.exclusive(node) {
+                    if let Some(b) = r.bookings.iter().find(|b| start < b.end && b.start < end) {
+                        return Reply::Failure(content::reason(
+                            Some(action),
+                            "booking-conflict",
+                            Some(&format!("{} is booked {}..{}", b.node, b.start, b.end)),
+                        ));
+                    }
+                }
+                let need = r.duration(node);
+                if end - start < need {
+                    return Reply::Failure(content::reason(
+                        Some(action),
+                        "too-short",
+                        Some(&format!("{} needs at least {need}", node.name)),
+                    ));
+                }
+                r.bookings.push(Booking {
+                    node: node.name.clone(),
+                    start,
+                    end,
+                });
+                Reply::Inform(content::done(action))
+            }
+            "unbook" => {
+                let Some(name) = node_name else {
+                    return Reply::Refuse(content::reason(
+                        Some(action),
+                        "missing-argument",
+                        Some(":node"),
+                    ));
+                };
+                match r.bookings.iter().position(|b| b.node == name) {
+                    Some(i) => {
+                        r.bookings.remove(i);
+                        Reply::Inform(content::done(action))
+                    }
+                    None => {
+                        Reply::Failure(content::reason(Some(action), "not-booked", Some(&name)))
+                    }
+                }
+            }
+            "bookings" => {
+                let mut seq = vec![Expr::word("sequence")];
+                for b in &r.bookings {
+                    seq.push(Expr::list([
+                        Expr::word("booking"),
+                        Expr::word(":node"),
+                        Expr::word(b.node.clone()),
+                        Expr::word(":start"),
+                        Expr::Num(b.start.to_string()),
+                        Expr::word(":end"),
+                        Expr::Num(b.end.to_string()),
+                    ]));
+                }
+                Reply::Inform(content::result(action, Expr::List(seq)))
+            }
+            other => Reply::Refuse(content::reason(
+                Some(action),
+                "unsupported-function",
+                Some(other),
+            )),
+        }
+    }
+}
+
+/// A request to a resource agent.
+pub fn request(to: &rade_acl::AgentId, act: Expr) -> AclMessage {
+    AclMessage::new(rade_acl::Performative::Request)
+        .with_receiver(to.clone())
+        .with_protocol("fipa-request")
+        .with_language(content::SL0)
+        .with_ontology(ONTOLOGY)
+        .with_content(content::content_of([content::action(to, act)]))
+}
+
+/// `(bid :node N :earliest T)`.
+pub fn bid_act(node: &str, earliest: i64) -> Expr {
+    Expr::list([
+        Expr::word("bid"),
+        Expr::word(":node"),
+        Expr::word(node.to_string()),
+        Expr::word(":earliest"),
+        Expr::Num(earliest.to_string()),
+    ])
+}
+
+/// `(book :node N :start S :end E)`.
+pub fn book_act(node: &str, start: i64, end: i64) -> Expr {
+    Expr::list([
+        Expr::word("book"),
+        Expr::word(":node"),
+        Expr::word(node.to_string()),
+        Expr::word(":start"),
+        Expr::Num(start.to_string()),
+        Expr::word(":end"),
+        Expr::Num(end.to_string()),
+    ])
+}
+
+/// Reads `(bid :cost C :start S :end E)` out of an auction answer.
+pub fn read_bid(content_text: &str) -> Option<(i64, i64, i64)> {
+    let terms = content::terms(content_text).ok()?;
+    let items = terms.first()?.as_list()?;
+    let bid = items.last()?.frame()?;
+    if !bid.is("bid") {
+        return None;
+    }
+    Some((
+        number(&bid, "cost")?,
+        number(&bid, "start")?,
+        number(&bid, "end")?,
+    ))
+}
