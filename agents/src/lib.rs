@@ -9,4 +9,5 @@
 
 pub mod allocate;
 pub mod discsp;
+pub mod interface;
 pub mod resource;

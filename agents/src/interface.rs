@@ -1,0 +1,222 @@
+//! The interface agent of a platform (thesis section 5.3.1): the clearinghouse through
+//! which every message between platforms passes.
+//!
+//! It implements no protocol of its own. A `fipa-request` or `cfp` addressed to it is first
+//! put to the platform owner's [`Approval`] policy; if the policy declines, the caller gets
+//! `refuse` with the reason. Otherwise the interface forwards the message to the local agent
+//! its [`Routes`] name for the message's ontology and performative, in a conversation of its
+//! own, and relays every answer back to the caller in the caller's conversation, as itself.
+//! Both conversations are ordinary protocol conversations, so both pass the conformance
+//! monitor. Late or stray answers are logged, never forwarded twice.
+
+use std::collections::HashMap;
+
+use rade_acl::{content, AclMessage, AgentId, Performative};
+use rade_runtime::{Agent, AgentContext};
+
+/// Decides whether a request may reach the platform: `Err(reason)` to refuse it.
+pub type Approval = Box<dyn Fn(&AclMessage) -> Result<(), String>>;
+
+/// Which local agent takes a message, by (ontology, performative); `None` as the
+/// performative matches any.
+#[derive(Debug, Clone, Default)]
+pub struct Routes {
+    rules: Vec<(String, Option<Performative>, AgentId)>,
+}
+
+impl Routes {
+    /// Messages of `ontology` (and `performative`, if given) go to `agent`.
+    pub fn route(
+        mut self,
+        ontology: &str,
+        performative: Option<Performative>,
+        agent: AgentId,
+    ) -> Self {
+        self.rules.push((ontology.to_string(), performative, agent));
+        self
+    }
+
+    fn target(&self, m: &AclMessage) -> Option<&AgentId> {
+        let ontology = m.ontology.as_deref().unwrap_or("");
+        self.rules
+            .iter()
+            .find(|(o, p, _)| {
+                o.eq_ignore_ascii_case(ontology) && p.is_none_or(|p| p == m.performative)
+            })
+            .map(|(_, _, a)| a)
+    }
+}
+
+/// An approval policy that admits everyone.
+pub fn approve_all() -> Approval {
+    Box::new(|_| Ok(()))
+}
+
+/// An approval policy that admits only these senders (agent names).
+pub fn only_from(allowed: Vec<String>) -> Approval {
+    Box::new(move |m| {
+        if allowed.iter().any(|a| a == m.sender_name()) {
+            Ok(())
+        } else {
+            Err(format!("{} may not use this platform", m.sender_name()))
+        }
+    })
+}
+
+/// An open relay: the caller's message and the internal conversation carrying it.
+struct Relay {
+    original: AclMessage,
+    done: bool,
+}
+
+/// A platform's interface agent.
+pub struct InterfaceAgent {
+    approval: Approval,
+    routes: Routes,
+    /// Internal conversation id → the relay it carries.
+    relays: HashMap<String, Relay>,
+    /// Timer tag → the relay it bounds.
+    deadlines: HashMap<u64, String>,
+    next_tag: u64,
+    /// Requests refused by the policy.
+    pub refused: u64,
+}
+
+impl std::fmt::Debug for InterfaceAgent {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("InterfaceAgent")
+            .field("routes", &self.routes)
+            .field("open relays", &self.relays.len())
+            .finish()
+    }
+}
+
+impl InterfaceAgent {
+    /// An interface with this policy and these routes.
+    pub fn new(approval: Approval, routes: Routes) -> Self {
+        InterfaceAgent {
+            approval,
+            routes,
+            relays: HashMap::new(),
+            deadlines: HashMap::new(),
+            next_tag: 0,
+            refused: 0,
+        }
+    }
+
+    fn opening(m: &AclMessage) -> bool {
+        matches!(
+            m.performative,
+            Performative::Request
+                | Performative::Cfp
+                | Performative::QueryIf
+                | Performative::QueryRef
+                | Performative::Subscribe
+        )
+    }
+
+    fn answer(
+        &mut self,
+        ctx: &mut AgentContext<Self>,
+        to: &AclMessage,
+        performative: Performative,
+        content_text: String,
+    ) {
+        let mut r = to.reply(performative);
+        r.content = Some(content_text);
+        ctx.send(r);
+    }
+}
+
+impl Agent for InterfaceAgent {
+    fn handle_message(&mut self, msg: AclMessage, ctx: &mut AgentContext<Self>) {
+        // An answer from a local agent in one of our internal conversations.
+        if let Some(cid) = msg.conversation_id.clone() {
+            if let Some(relay) = self.relays.get_mut(&cid) {
+                if relay.done {
+                    tracing::warn!(agent = %ctx.aid(), "late answer in relay {cid}: {}", msg.performative);
+                    return;
+                }
+                let mut back = relay.original.reply(msg.performative);
+                back.content = msg.content.clone();
+                back.language = msg.language.clone().or(back.language);
+                // Agree and proposals are not the end of the conversation.
+                let terminal = !matches!(
+                    msg.performative,
+                    Performative::Agree | Performative::Propose
+                );
+                if terminal {
+                    relay.done = true;
+                }
+                ctx.send(back);
+                if terminal {
+                    self.relays.remove(&cid);
+                }
+                return;
+            }
+        }
+        if !Self::opening(&msg) {
+            tracing::warn!(agent = %ctx.aid(), "stray message for the interface: {}", msg.performative);
+            return;
+        }
+        if let Err(reason) = (self.approval)(&msg) {
+            self.refused += 1;
+            self.answer(
+                ctx,
+                &msg,
+                Performative::Refuse,
+                content::reason(None, "unauthorised", Some(&reason)),
+            );
+            return;
+        }
+        let Some(target) = self.routes.target(&msg).cloned() else {
+            let what = format!(
+                "no local agent takes {} in ontology {:?}",
+                msg.performative, msg.ontology
+            );
+            self.answer(
+                ctx,
+                &msg,
+                Performative::Refuse,
+                content::reason(None, "unsupported-function", Some(&what)),
+            );
+            return;
+        };
+        let internal = ctx.new_conversation_id();
+        let mut fwd = msg.clone();
+        fwd.sender = Some(ctx.aid().clone());
+        fwd.receivers = vec![target];
+        fwd.reply_to.clear();
+        fwd.conversation_id = Some(internal.clone());
+        fwd.reply_with = Some(format!("{internal}.0"));
+        self.relays.insert(
+            internal.clone(),
+            Relay {
+                original: msg,
+                done: false,
+            },
+        );
+        // Every wait has a deadline: the local agent must answer in time.
+        let t = ctx.platform().timeouts();
+        self.next_tag += 1;
+        self.deadlines.insert(self.next_tag, internal);
+        ctx.schedule(t.response + t.result, self.next_tag);
+        ctx.send(fwd);
+    }
+
+    fn handle_timer(&mut self, tag: u64, ctx: &mut AgentContext<Self>) {
+        let Some(cid) = self.deadlines.remove(&tag) else {
+            return;
+        };
+        if let Some(relay) = self.relays.remove(&cid) {
+            if !relay.done {
+                let why = content::reason(
+                    None,
+                    "internal-error",
+                    Some("the platform's local agent did not answer in time"),
+                );
+                self.answer(ctx, &relay.original, Performative::Failure, why);
+            }
+        }
+    }
+}
