@@ -116,6 +116,24 @@ pub fn max_results(search: &crate::expr::Frame<'_>) -> Option<usize> {
         .and_then(|m| usize::try_from(m).ok())
 }
 
+/// Reads the content of an agent-management style request, `((action <actor> <act>))`,
+/// into the action term and its act. On failure, returns the content of the
+/// `not-understood` to answer with.
+pub fn read_request(content_text: &str) -> Result<(Expr, Expr), String> {
+    let terms = terms(content_text)
+        .map_err(|e| reason(None, "unrecognised-value", Some(&e.to_string())))?;
+    let action = terms
+        .first()
+        .ok_or_else(|| reason(None, "missing-argument", Some("empty content")))?;
+    let (_, act) = read_action(action)
+        .map_err(|e| reason(None, "unrecognised-value", Some(&e.to_string())))?;
+    let act = act.clone();
+    if act.frame().is_none() {
+        return Err(reason(Some(action), "unsupported-act", None));
+    }
+    Ok((action.clone(), act))
+}
+
 /// `((done <action>))`.
 pub fn done(action: &Expr) -> String {
     content_of([Expr::list([Expr::word("done"), action.clone()])])

@@ -184,33 +184,11 @@ impl<M: PlatformModel + 'static> ResponderHandler<ResourceAgent<M>> for Resource
         request: &AclMessage,
         _ctx: &mut AgentContext<ResourceAgent<M>>,
     ) -> Reply {
-        let terms = match content::terms(request.content.as_deref().unwrap_or("")) {
-            Ok(t) => t,
-            Err(e) => {
-                return Reply::NotUnderstood(content::reason(
-                    None,
-                    "unrecognised-value",
-                    Some(&e.to_string()),
-                ))
-            }
+        let (action, act) = match content::read_request(request.content.as_deref().unwrap_or("")) {
+            Ok(x) => x,
+            Err(why) => return Reply::NotUnderstood(why),
         };
-        let Some(action) = terms.first() else {
-            return Reply::NotUnderstood(content::reason(
-                None,
-                "missing-argument",
-                Some("empty content"),
-            ));
-        };
-        let act = match content::read_action(action) {
-            Ok((_, act)) => act,
-            Err(e) => {
-                return Reply::NotUnderstood(content::reason(
-                    None,
-                    "unrecognised-value",
-                    Some(&e.to_string()),
-                ))
-            }
-        };
+        let action = &action;
         let Some(f) = act.frame() else {
             return Reply::NotUnderstood(content::reason(Some(action), "unsupported-act", None));
         };

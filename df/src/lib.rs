@@ -126,21 +126,11 @@ impl ResponderHandler<DfAgent> for DfRequests {
         request: &AclMessage,
         ctx: &mut AgentContext<DfAgent>,
     ) -> Reply {
-        let terms = match content::terms(request.content.as_deref().unwrap_or("")) {
-            Ok(t) => t,
-            Err(e) => return not_understood(&e),
+        let (action, act) = match content::read_request(request.content.as_deref().unwrap_or("")) {
+            Ok(x) => x,
+            Err(why) => return Reply::NotUnderstood(why),
         };
-        let Some(action) = terms.first() else {
-            return Reply::NotUnderstood(content::reason(
-                None,
-                "missing-argument",
-                Some("empty content"),
-            ));
-        };
-        let act = match content::read_action(action) {
-            Ok((_, act)) => act,
-            Err(e) => return not_understood(&e),
-        };
+        let action = &action;
         let Some(frame) = act.frame() else {
             return Reply::NotUnderstood(content::reason(Some(action), "unsupported-act", None));
         };

@@ -157,34 +157,11 @@ impl ResponderHandler<AmsAgent> for AmsRequests {
         request: &AclMessage,
         ctx: &mut AgentContext<AmsAgent>,
     ) -> Reply {
-        let text = request.content.as_deref().unwrap_or("");
-        let terms = match content::terms(text) {
-            Ok(t) => t,
-            Err(e) => {
-                return Reply::NotUnderstood(content::reason(
-                    None,
-                    "unrecognised-value",
-                    Some(&e.to_string()),
-                ))
-            }
+        let (action, act) = match content::read_request(request.content.as_deref().unwrap_or("")) {
+            Ok(x) => x,
+            Err(why) => return Reply::NotUnderstood(why),
         };
-        let Some(first) = terms.first() else {
-            return Reply::NotUnderstood(content::reason(
-                None,
-                "missing-argument",
-                Some("empty content"),
-            ));
-        };
-        let (_, act) = match content::read_action(first) {
-            Ok(a) => a,
-            Err(e) => {
-                return Reply::NotUnderstood(content::reason(
-                    None,
-                    "unrecognised-value",
-                    Some(&e.to_string()),
-                ))
-            }
-        };
+        let first = &action;
         let Some(frame) = act.frame() else {
             return Reply::NotUnderstood(content::reason(Some(first), "unsupported-act", None));
         };
