@@ -167,6 +167,37 @@ struct Decision {
     edges: Vec<EdgeId>,
 }
 
+/// A node of the depth-first search in progress.
+#[derive(Debug)]
+struct Frame {
+    j: usize,
+    /// The candidates in bid order, once the auction is done.
+    candidates: Option<Vec<usize>>,
+    next: usize,
+    conflict: BTreeSet<usize>,
+}
+
+impl Frame {
+    fn new(j: usize) -> Frame {
+        Frame {
+            j,
+            candidates: None,
+            next: 0,
+            conflict: BTreeSet::new(),
+        }
+    }
+}
+
+/// What the search needs next.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Step {
+    /// Auction node `node` (an index into [`Search::order`]) among `candidates` (platform
+    /// indices) and hand the result to [`Search::supply_bids`].
+    NeedAuction { node: usize, candidates: Vec<usize> },
+    /// The search is over.
+    Done(Outcome),
+}
+
 /// One AllocateTST search over a TST.
 pub struct Search<'a, M: PlatformModel> {
     model: &'a M,
@@ -183,6 +214,13 @@ pub struct Search<'a, M: PlatformModel> {
     stopped: bool,
     /// `remaining[j]`: the least work the exclusive leaves from `j` on need in all.
     remaining: Vec<i64>,
+    /// The depth-first search in progress, innermost frame last.
+    stack: Vec<Frame>,
+    /// A failed subtree's conflict set, for the top frame to take.
+    pending: Option<BTreeSet<usize>>,
+    /// The candidates of the auction the search waits for.
+    awaiting: Option<Vec<usize>>,
+    finished: Option<Outcome>,
     pub counters: Counters,
 }
 
@@ -306,6 +344,10 @@ impl<'a, M: PlatformModel> Search<'a, M> {
             deadline,
             stopped: false,
             remaining,
+            stack: vec![Frame::new(0)],
+            pending: None,
+            awaiting: None,
+            finished: None,
             counters: Counters::default(),
         })
     }
@@ -552,85 +594,173 @@ impl<'a, M: PlatformModel> Search<'a, M> {
         }
     }
 
-    /// Allocates node `j` and everything after it; on failure returns the conflict set.
-    fn allocate(&mut self, j: usize) -> Result<(), BTreeSet<usize>> {
-        if j == self.order.len() {
-            return Ok(());
-        }
-        if Instant::now() > self.deadline {
-            self.stopped = true;
-            return Err(BTreeSet::new());
-        }
-        if let Some(b) = self.settings.bound {
-            if self.energy_bound(j) > b {
-                self.counters.energy_cuts += 1;
-                // It depends on every earlier decision.
-                return Err((0..j).collect());
+    /// Advances the search until it needs an auction or is done. A delegation agent calls
+    /// this, runs the auction among the candidates it names (real ACL conversations), and
+    /// hands the result to [`Search::supply_bids`]; [`Search::run`] does the same with the
+    /// bids of [`Settings::strategy`] computed here.
+    pub fn step(&mut self) -> Step {
+        loop {
+            if let Some(o) = &self.finished {
+                return Step::Done(o.clone());
             }
-        }
-        let mut candidates: Vec<usize> = (0..self.model.platforms())
-            .filter(|&p| self.admissible(p, j))
-            .collect();
-        self.counters.auctions += 1;
-        let mut bids: Vec<((i64, i64), usize)> =
-            candidates.iter().map(|&p| (self.bid(p, j), p)).collect();
-        bids.sort();
-        candidates = bids.into_iter().map(|(_, p)| p).collect();
-        let mut conflict: BTreeSet<usize> = BTreeSet::new();
-        for p in candidates {
-            self.counters.tries += 1;
-            match self.try_add(p, j) {
-                Err(why) => conflict.extend(why),
-                Ok(d) => {
-                    self.decisions.push(d);
-                    match self.allocate(j + 1) {
-                        Ok(()) => return Ok(()),
-                        Err(why) => {
-                            self.undo();
-                            if self.stopped {
-                                return Err(why);
-                            }
-                            if self.settings.backtracking == Backtracking::Backjumping
-                                && !why.contains(&j)
-                            {
-                                self.counters.backjumps += 1;
-                                return Err(why);
-                            }
-                            conflict.extend(why.into_iter().filter(|&d| d != j));
-                        }
+            if let Some(c) = &self.awaiting {
+                let node = self.stack.last().map(|f| f.j).unwrap_or(0);
+                return Step::NeedAuction {
+                    node,
+                    candidates: c.clone(),
+                };
+            }
+            let Some(top) = self.stack.len().checked_sub(1) else {
+                self.finished = Some(Outcome::Infeasible);
+                continue;
+            };
+            let j = self.stack[top].j;
+            if let Some(why) = self.pending.take() {
+                // The subtree below the top frame's latest decision failed.
+                self.undo();
+                let jump =
+                    self.settings.backtracking == Backtracking::Backjumping && !why.contains(&j);
+                if self.stopped || jump {
+                    if !self.stopped {
+                        self.counters.backjumps += 1;
+                    }
+                    self.stack.pop();
+                    self.fail_up(why);
+                    continue;
+                }
+                self.stack[top]
+                    .conflict
+                    .extend(why.into_iter().filter(|&d| d != j));
+            }
+            if self.stack[top].candidates.is_none() {
+                if j == self.order.len() {
+                    self.succeed();
+                    continue;
+                }
+                if Instant::now() > self.deadline {
+                    self.stopped = true;
+                    self.stack.pop();
+                    self.fail_up(BTreeSet::new());
+                    continue;
+                }
+                if let Some(b) = self.settings.bound {
+                    if self.energy_bound(j) > b {
+                        self.counters.energy_cuts += 1;
+                        self.stack.pop();
+                        // It depends on every earlier decision.
+                        self.fail_up((0..j).collect());
+                        continue;
+                    }
+                }
+                let candidates: Vec<usize> = (0..self.model.platforms())
+                    .filter(|&p| self.admissible(p, j))
+                    .collect();
+                self.counters.auctions += 1;
+                self.awaiting = Some(candidates.clone());
+                return Step::NeedAuction {
+                    node: j,
+                    candidates,
+                };
+            }
+            // Try the top frame's next candidate.
+            let mut descended = false;
+            while let Some(p) = self.stack[top]
+                .candidates
+                .as_ref()
+                .and_then(|c| c.get(self.stack[top].next).copied())
+            {
+                self.stack[top].next += 1;
+                self.counters.tries += 1;
+                match self.try_add(p, j) {
+                    Err(why) => self.stack[top].conflict.extend(why),
+                    Ok(d) => {
+                        self.decisions.push(d);
+                        self.stack.push(Frame::new(j + 1));
+                        descended = true;
+                        break;
                     }
                 }
             }
+            if descended {
+                continue;
+            }
+            let frame = self.stack.pop();
+            let why = if self.settings.backtracking == Backtracking::Chronological {
+                // Without conflict sets every earlier decision is suspect.
+                (0..j).collect()
+            } else {
+                frame.map(|f| f.conflict).unwrap_or_default()
+            };
+            self.fail_up(why);
         }
-        if self.settings.backtracking == Backtracking::Chronological {
-            // Without conflict sets every earlier decision is suspect.
-            return Err((0..j).collect());
-        }
-        Err(conflict)
     }
 
-    /// Runs the search.
+    /// The auction's result for the node [`Step::NeedAuction`] named: the candidates to try,
+    /// best first. Candidates the search did not offer are ignored; offered ones left out
+    /// (a refused bid) are not tried, so the search is complete over the bidders.
+    pub fn supply_bids(&mut self, ordered: Vec<usize>) {
+        let Some(offered) = self.awaiting.take() else {
+            return;
+        };
+        let mut seen = BTreeSet::new();
+        let ordered: Vec<usize> = ordered
+            .into_iter()
+            .filter(|p| offered.contains(p) && seen.insert(*p))
+            .collect();
+        if let Some(f) = self.stack.last_mut() {
+            f.candidates = Some(ordered);
+        }
+    }
+
+    /// The search's own auction: `candidates` ordered by [`Settings::strategy`].
+    pub fn own_bids(&mut self, node: usize, candidates: &[usize]) -> Vec<usize> {
+        let mut bids: Vec<((i64, i64), usize)> =
+            candidates.iter().map(|&p| (self.bid(p, node), p)).collect();
+        bids.sort();
+        bids.into_iter().map(|(_, p)| p).collect()
+    }
+
+    fn fail_up(&mut self, why: BTreeSet<usize>) {
+        if self.stack.is_empty() {
+            self.finished = Some(if self.stopped {
+                Outcome::Stopped
+            } else {
+                Outcome::Infeasible
+            });
+        } else {
+            self.pending = Some(why);
+        }
+    }
+
+    fn succeed(&mut self) {
+        self.stack.clear();
+        let nodes = self
+            .order
+            .iter()
+            .enumerate()
+            .map(|(i, n)| Allocated {
+                node: n.name.clone(),
+                platform: self.decisions[i].platform,
+                start: self.stn.earliest(self.start[i]),
+                end: self.stn.earliest(self.end[i]),
+            })
+            .collect();
+        self.finished = Some(Outcome::Allocated {
+            nodes,
+            makespan: self.stn.earliest(self.root_end),
+        });
+    }
+
+    /// Runs the search to the end with its own auctions.
     pub fn run(&mut self) -> Outcome {
-        match self.allocate(0) {
-            Ok(()) => {
-                let nodes = self
-                    .order
-                    .iter()
-                    .enumerate()
-                    .map(|(i, n)| Allocated {
-                        node: n.name.clone(),
-                        platform: self.decisions[i].platform,
-                        start: self.stn.earliest(self.start[i]),
-                        end: self.stn.earliest(self.end[i]),
-                    })
-                    .collect();
-                Outcome::Allocated {
-                    nodes,
-                    makespan: self.stn.earliest(self.root_end),
+        loop {
+            match self.step() {
+                Step::NeedAuction { node, candidates } => {
+                    let ordered = self.own_bids(node, &candidates);
+                    self.supply_bids(ordered);
                 }
+                Step::Done(o) => return o,
             }
-            Err(_) if self.stopped => Outcome::Stopped,
-            Err(_) => Outcome::Infeasible,
         }
     }
 
