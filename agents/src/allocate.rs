@@ -214,6 +214,10 @@ pub struct Search<'a, M: PlatformModel> {
     stopped: bool,
     /// `remaining[j]`: the least work the exclusive leaves from `j` on need in all.
     remaining: Vec<i64>,
+    /// Per platform, the decisions (node indices) of its exclusive tasks, in order.
+    tasks: Vec<Vec<usize>>,
+    /// The same tasks' nodes: the platform's history for its resource model.
+    task_nodes: Vec<Vec<&'a Node>>,
     /// The depth-first search in progress, innermost frame last.
     stack: Vec<Frame>,
     /// A failed subtree's conflict set, for the top frame to take.
@@ -344,6 +348,8 @@ impl<'a, M: PlatformModel> Search<'a, M> {
             deadline,
             stopped: false,
             remaining,
+            tasks: vec![Vec::new(); model.platforms()],
+            task_nodes: vec![Vec::new(); model.platforms()],
             stack: vec![Frame::new(0)],
             pending: None,
             awaiting: None,
@@ -394,6 +400,9 @@ impl<'a, M: PlatformModel> Search<'a, M> {
 
     /// The exclusive predecessor of node `j` on platform `p` among decisions `< j`.
     fn previous(&self, p: usize, j: usize) -> Option<usize> {
+        if j == self.decisions.len() {
+            return self.tasks[p].last().copied();
+        }
         (0..j).rev().find(|&d| {
             self.decisions[d].platform == p
                 && self.order[d].is_leaf()
@@ -401,40 +410,73 @@ impl<'a, M: PlatformModel> Search<'a, M> {
         })
     }
 
+    /// Records a decision for the next node, and its platform's task list.
+    fn push_decision(&mut self, d: Decision) {
+        let j = self.decisions.len();
+        if self.order[j].is_leaf() && self.model.exclusive(self.order[j]) {
+            self.tasks[d.platform].push(j);
+            self.task_nodes[d.platform].push(self.order[j]);
+        }
+        self.decisions.push(d);
+    }
+
+    /// Takes back the latest decision.
+    fn pop_decision(&mut self) -> Option<Decision> {
+        let d = self.decisions.pop()?;
+        let j = self.decisions.len();
+        if self.tasks[d.platform].last() == Some(&j) {
+            self.tasks[d.platform].pop();
+            self.task_nodes[d.platform].pop();
+        }
+        Some(d)
+    }
+
+    /// The decisions the constraints of allocating `j` to `p` depend on: `j` itself, and,
+    /// since which task is `p`'s previous one depends on every decision since it, those too.
+    fn support_for(&self, p: usize, j: usize) -> BTreeSet<usize> {
+        // A leaf's duration depends on the platform's history, exclusive or not.
+        let from = if self.order[j].is_leaf() {
+            self.previous(p, j).unwrap_or(0)
+        } else {
+            j
+        };
+        (from..=j).collect()
+    }
+
     /// The constraints allocating leaf `j` to `p` adds, as (from, to, gap).
-    fn edges_for(&self, p: usize, j: usize) -> (Vec<(Point, Point, i64)>, BTreeSet<usize>) {
+    fn edges_for(&self, p: usize, j: usize) -> Vec<(Point, Point, i64)> {
         let node = self.order[j];
-        let mut support: BTreeSet<usize> = BTreeSet::new();
-        support.insert(j);
         if !node.is_leaf() {
-            return (Vec::new(), support);
+            return Vec::new();
         }
         let prev = if self.model.exclusive(node) {
             self.previous(p, j)
         } else {
             None
         };
-        // Which task is p's previous one depends on every decision since it.
-        let from = prev.unwrap_or(0);
-        support.extend(from..j);
-        let history: Vec<&Node> = (0..j)
-            .filter(|&d| {
-                self.decisions[d].platform == p
-                    && self.order[d].is_leaf()
-                    && self.model.exclusive(self.order[d])
-            })
-            .map(|d| self.order[d])
-            .collect();
-        let d = self.model.duration(p, &history, node);
+        let d = if j == self.decisions.len() {
+            self.model.duration(p, &self.task_nodes[p], node)
+        } else {
+            let history: Vec<&Node> = (0..j)
+                .filter(|&d| {
+                    self.decisions[d].platform == p
+                        && self.order[d].is_leaf()
+                        && self.model.exclusive(self.order[d])
+                })
+                .map(|d| self.order[d])
+                .collect();
+            self.model.duration(p, &history, node)
+        };
         let mut out = vec![(self.start[j], self.end[j], d)];
         if let Some(q) = prev {
             out.push((self.end[q], self.start[j], 0));
         }
-        (out, support)
+        out
     }
 
     fn try_add(&mut self, p: usize, j: usize) -> Result<Decision, BTreeSet<usize>> {
-        let (edges, support) = self.edges_for(p, j);
+        let edges = self.edges_for(p, j);
+        let support = self.support_for(p, j);
         let mut ids = Vec::new();
         for (a, b, g) in edges {
             self.counters.checks += 1;
@@ -478,7 +520,7 @@ impl<'a, M: PlatformModel> Search<'a, M> {
                 .collect();
             let best = if node.is_leaf() {
                 cands.iter().copied().min_by_key(|&p| {
-                    let (edges, _) = self.edges_for(p, k);
+                    let edges = self.edges_for(p, k);
                     let prev_end = self
                         .previous(p, k)
                         .map(|q| self.stn.earliest(self.end[q]))
@@ -492,7 +534,7 @@ impl<'a, M: PlatformModel> Search<'a, M> {
             let Some(best) = best else { break };
             match self.try_add(best, k) {
                 Ok(d) => {
-                    self.decisions.push(d);
+                    self.push_decision(d);
                     pushed += 1;
                 }
                 Err(_) => break,
@@ -511,7 +553,7 @@ impl<'a, M: PlatformModel> Search<'a, M> {
 
     /// Removes the latest decision without counting it as an undo of the search.
     fn drop_last(&mut self) {
-        if let Some(d) = self.decisions.pop() {
+        if let Some(d) = self.pop_decision() {
             for id in d.edges.into_iter().rev() {
                 self.stn.remove(id);
                 self.edge_support.remove(&id);
@@ -520,7 +562,7 @@ impl<'a, M: PlatformModel> Search<'a, M> {
     }
 
     fn undo(&mut self) {
-        if let Some(d) = self.decisions.pop() {
+        if let Some(d) = self.pop_decision() {
             self.counters.undos += 1;
             for id in d.edges.into_iter().rev() {
                 self.stn.remove(id);
@@ -531,7 +573,7 @@ impl<'a, M: PlatformModel> Search<'a, M> {
 
     fn bid(&mut self, p: usize, j: usize) -> (i64, i64) {
         let node = self.order[j];
-        let (edges, _) = self.edges_for(p, j);
+        let edges = self.edges_for(p, j);
         let est = |s: &Self| s.stn.earliest(s.start[j]);
         let task_end = || -> i64 {
             let prev_end = self
@@ -558,7 +600,7 @@ impl<'a, M: PlatformModel> Search<'a, M> {
                 match self.try_add(p, j) {
                     Err(_) => (i64::MAX / 2, own),
                     Ok(d) => {
-                        self.decisions.push(d);
+                        self.push_decision(d);
                         let mk = self.rollout(j, self.settings.lookahead);
                         self.drop_last();
                         (mk, own)
@@ -674,7 +716,7 @@ impl<'a, M: PlatformModel> Search<'a, M> {
                 match self.try_add(p, j) {
                     Err(why) => self.stack[top].conflict.extend(why),
                     Ok(d) => {
-                        self.decisions.push(d);
+                        self.push_decision(d);
                         self.stack.push(Frame::new(j + 1));
                         descended = true;
                         break;
