@@ -60,6 +60,8 @@ pub enum AuctionStrategy {
     /// node and then the next [`Settings::lookahead`] leaves greedily (earliest finish), so that a
     /// bid accounts for what taking the task does to the tasks right after it.
     Lookahead,
+    /// Like `Lookahead`, with the thesis's marginal cost as the rollout's choice.
+    LookaheadMarginal,
 }
 
 /// How many leaves the lookahead bid rolls out by default.
@@ -67,8 +69,9 @@ pub const LOOKAHEAD: usize = 9;
 
 impl AuctionStrategy {
     /// Every strategy, best first.
-    pub const ALL: [AuctionStrategy; 4] = [
+    pub const ALL: [AuctionStrategy; 5] = [
         AuctionStrategy::Lookahead,
+        AuctionStrategy::LookaheadMarginal,
         AuctionStrategy::Makespan,
         AuctionStrategy::EarliestFinish,
         AuctionStrategy::MarginalCost,
@@ -81,6 +84,7 @@ impl AuctionStrategy {
             AuctionStrategy::EarliestFinish => "earliest-finish",
             AuctionStrategy::Makespan => "makespan",
             AuctionStrategy::Lookahead => "lookahead",
+            AuctionStrategy::LookaheadMarginal => "lookahead-marginal",
         }
     }
 
@@ -510,6 +514,7 @@ impl<'a, M: PlatformModel> Search<'a, M> {
     /// Greedily allocates up to `horizon` leaves after `j` (earliest finish), reads the
     /// TST's earliest end, and undoes them.
     fn rollout(&mut self, j: usize, horizon: usize) -> i64 {
+        let marginal = self.settings.strategy == AuctionStrategy::LookaheadMarginal;
         let mut pushed = 0;
         let mut leaves = 0;
         let mut k = j + 1;
@@ -526,7 +531,12 @@ impl<'a, M: PlatformModel> Search<'a, M> {
                         .map(|q| self.stn.earliest(self.end[q]))
                         .unwrap_or(0);
                     let d = edges.first().map(|e| e.2).unwrap_or(0);
-                    (self.stn.earliest(self.start[k]).max(prev_end) + d, p)
+                    let end = self.stn.earliest(self.start[k]).max(prev_end) + d;
+                    if marginal {
+                        (end - prev_end, p)
+                    } else {
+                        (end, p)
+                    }
                 })
             } else {
                 cands.first().copied()
@@ -592,7 +602,7 @@ impl<'a, M: PlatformModel> Search<'a, M> {
                 (task_end() - prev_end, p as i64)
             }
             AuctionStrategy::EarliestFinish => (task_end(), p as i64),
-            AuctionStrategy::Lookahead => {
+            AuctionStrategy::Lookahead | AuctionStrategy::LookaheadMarginal => {
                 let own = task_end();
                 if !node.is_leaf() {
                     return (0, p as i64);
