@@ -146,7 +146,12 @@ fn describe_names(rels: &[Relation]) -> String {
 
 impl<'a> Parser<'a> {
     fn line_col(&self, offset: usize) -> (usize, usize) {
-        let before = &self.src[..offset.min(self.src.len())];
+        // An offset from the embedded ACL parser may fall inside a character: step back.
+        let mut end = offset.min(self.src.len());
+        while !self.src.is_char_boundary(end) {
+            end -= 1;
+        }
+        let before = &self.src[..end];
         let line = before.matches('\n').count() + 1;
         let column = before
             .rsplit('\n')

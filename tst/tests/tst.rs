@@ -317,3 +317,34 @@ fn huge_numbers_in_constraints_do_not_overflow() {
         "a number that does not fit is an error"
     );
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 500, .. ProptestConfig::default() })]
+
+    /// No text makes the parser panic, and errors point inside the text.
+    #[test]
+    fn the_parser_never_panics(text in any::<String>()) {
+        if let Err(e) = parse(&text) {
+            prop_assert!(e.line >= 1 && e.column >= 1);
+            prop_assert!(e.line <= text.lines().count().max(1) + 1);
+        }
+    }
+
+    #[test]
+    fn damaged_trees_never_panic(t in gen_node(2, "n".to_string()), cut in any::<prop::sample::Index>(), byte in 0u8..128, pos in any::<prop::sample::Index>()) {
+        let mut bytes = print(&t).into_bytes();
+        let i = pos.index(bytes.len());
+        bytes[i] = byte;
+        let c = cut.index(bytes.len() + 1);
+        if let Ok(text) = String::from_utf8(bytes[..c].to_vec()) {
+            let _ = parse(&text);
+        }
+    }
+}
+
+#[test]
+fn a_condition_cut_inside_a_character_is_an_error_not_a_panic() {
+    // The byte count ends inside the two-byte 'é'.
+    let src = "s = while (query-if :content #1\"é) a = go()";
+    assert!(parse(src).is_err());
+}
