@@ -17,6 +17,61 @@ pub struct Run {
     pub elapsed: Duration,
 }
 
+/// AllocateTST on any platform model: one search, the portfolio, or the tightest search
+/// (starting from the portfolio's allocation when `use_portfolio`). A TST refuted by its
+/// structure and constraints before any search is `Infeasible`. Returns the outcome,
+/// whether the tightest was proven (with `find_tightest`), and the work counters.
+pub fn search<M: rade_agents::allocate::PlatformModel>(
+    model: &M,
+    tst: &rade_tst::Node,
+    settings: Settings,
+    find_tightest: bool,
+    use_portfolio: bool,
+) -> anyhow::Result<(Outcome, Option<bool>, Counters)> {
+    use rade_agents::allocate::{portfolio, tightest_from, AuctionStrategy, SearchError};
+    let refuted = |e: SearchError| match e {
+        SearchError::Structure(_) => Ok((
+            Outcome::Infeasible,
+            if find_tightest { Some(true) } else { None },
+            Counters::default(),
+        )),
+        other => Err(anyhow::anyhow!("{other}")),
+    };
+    if find_tightest {
+        let t = if use_portfolio {
+            let initial = match portfolio(model, tst, settings) {
+                Ok(i) => i,
+                Err(e) => return refuted(e),
+            };
+            // Tighten with the cheap team-aware order.
+            let tighten = Settings {
+                strategy: AuctionStrategy::Makespan,
+                ..settings
+            };
+            tightest_from(model, tst, tighten, Some((initial.0, initial.1)))
+        } else {
+            tightest(model, tst, settings)
+        };
+        return match t {
+            Ok(t) => Ok((t.best, Some(t.proven), t.counters)),
+            Err(e) => refuted(e),
+        };
+    }
+    if use_portfolio {
+        return match portfolio(model, tst, settings) {
+            Ok((o, c, _)) => Ok((o, None, c)),
+            Err(e) => refuted(e),
+        };
+    }
+    match Search::new(model, tst, settings) {
+        Ok(mut s) => {
+            let o = s.run();
+            Ok((o, None, s.counters))
+        }
+        Err(e) => refuted(e),
+    }
+}
+
 /// Runs AllocateTST (or the tightest search) on an instance. The instance's own bound
 /// applies unless `settings` has one.
 pub fn run(
@@ -28,62 +83,17 @@ pub fn run(
     let started = Instant::now();
     settings.bound = settings.bound.or(instance.bound);
     let tst = instance.tst();
-    let model = Model::new(&instance);
-    let (outcome, counters, proven) = if find_tightest {
-        let t = if use_portfolio {
-            // The portfolio's best allocation to start from, then tightening searches with
-            // the cheap team-aware order.
-            let initial = rade_agents::allocate::portfolio(
-                &model,
-                &tst,
-                Settings {
-                    bound: settings.bound,
-                    ..settings
-                },
-            )
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
-            let tighten = Settings {
-                strategy: rade_agents::allocate::AuctionStrategy::Makespan,
-                ..settings
-            };
-            rade_agents::allocate::tightest_from(
-                &model,
-                &tst,
-                tighten,
-                Some((initial.0, initial.1)),
-            )
-            .map_err(|e| anyhow::anyhow!("{e}"))?
-        } else {
-            tightest(&model, &tst, settings).map_err(|e| anyhow::anyhow!("{e}"))?
-        };
-        (t.best, t.counters, Some(t.proven))
-    } else {
-        if use_portfolio {
-            match rade_agents::allocate::portfolio(&model, &tst, settings) {
-                Ok((o, c, _)) => (o, c, None),
-                Err(rade_agents::allocate::SearchError::Structure(_)) => {
-                    (Outcome::Infeasible, Counters::default(), None)
-                }
-                Err(e) => anyhow::bail!("{e}"),
-            }
-        } else {
-            match Search::new(&model, &tst, settings) {
-                Ok(mut s) => {
-                    let o = s.run();
-                    (o, s.counters, None)
-                }
-                // A bound below what the structure needs: proven infeasible without search.
-                Err(rade_agents::allocate::SearchError::Structure(_)) => {
-                    (Outcome::Infeasible, Counters::default(), None)
-                }
-                Err(e) => anyhow::bail!("{e}"),
-            }
-        }
-    };
+    let (outcome, tightest_proven, counters) = search(
+        &Model::new(&instance),
+        &tst,
+        settings,
+        find_tightest,
+        use_portfolio,
+    )?;
     Ok(Run {
         instance,
         outcome,
-        tightest_proven: proven,
+        tightest_proven,
         counters,
         elapsed: started.elapsed(),
     })
@@ -194,30 +204,16 @@ pub fn gantt(run: &Run) -> String {
 }
 
 /// Runs AllocateTST (or the tightest search) on a loaded scenario: the outcome, whether the
-/// tightest was proven (with `find_tightest`), and the counters.
+/// tightest was proven (with `find_tightest`), the counters and the time taken.
 pub fn run_scenario(
     loaded: &rade_platforms::scenario::Loaded,
     settings: Settings,
     find_tightest: bool,
-) -> (Outcome, Option<bool>, Counters, Duration) {
+    use_portfolio: bool,
+) -> anyhow::Result<(Outcome, Option<bool>, Counters, Duration)> {
     let started = Instant::now();
-    let tst = loaded.tst.clone();
-    let (o, proven, c) = if find_tightest {
-        match tightest(loaded, &tst, settings) {
-            Ok(t) => (t.best, Some(t.proven), t.counters),
-            Err(_) => (Outcome::Infeasible, Some(true), Counters::default()),
-        }
-    } else {
-        match Search::new(loaded, &tst, settings) {
-            Ok(mut s) => {
-                let o = s.run();
-                (o, None, s.counters)
-            }
-            // Refuted by the TST's structure and constraints before any search.
-            Err(_) => (Outcome::Infeasible, None, Counters::default()),
-        }
-    };
-    (o, proven, c, started.elapsed())
+    let (o, proven, c) = search(loaded, &loaded.tst, settings, find_tightest, use_portfolio)?;
+    Ok((o, proven, c, started.elapsed()))
 }
 
 /// The report of a scenario run.

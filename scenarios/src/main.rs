@@ -187,6 +187,60 @@ fn read_messages(file: &Path) -> Result<Vec<AclMessage>, ExitCode> {
     })
 }
 
+/// Reads a file, or prints `FILE: cannot read: ...` and gives exit status 2.
+fn read_file(file: &Path) -> Result<String, ExitCode> {
+    std::fs::read_to_string(file).map_err(|e| {
+        eprintln!("{}: cannot read: {e}", file.display());
+        ExitCode::from(2)
+    })
+}
+
+/// The search settings of `rade allocate`, and whether the strategy is the portfolio.
+fn allocation_settings(
+    strategy: &str,
+    backtracking: &str,
+    bound: Option<i64>,
+    time_limit: f64,
+    lookahead: usize,
+) -> Result<(rade_agents::allocate::Settings, bool), ExitCode> {
+    if !time_limit.is_finite() || time_limit < 0.0 {
+        eprintln!("--time-limit must be a non-negative number of seconds, not {time_limit}");
+        return Err(ExitCode::from(2));
+    }
+    let use_portfolio = strategy == "portfolio";
+    let Some(strategy) = rade_agents::allocate::AuctionStrategy::from_name(if use_portfolio {
+        "lookahead"
+    } else {
+        strategy
+    }) else {
+        let names: Vec<&str> = rade_agents::allocate::AuctionStrategy::ALL
+            .iter()
+            .map(|s| s.name())
+            .collect();
+        eprintln!(
+            "unknown strategy {strategy:?}: expected portfolio, {}",
+            names.join(", ")
+        );
+        return Err(ExitCode::from(2));
+    };
+    let backtracking = if backtracking == "chronological" {
+        rade_agents::allocate::Backtracking::Chronological
+    } else {
+        rade_agents::allocate::Backtracking::Backjumping
+    };
+    let time_limit = std::time::Duration::from_secs_f64(time_limit.min(86_400.0));
+    Ok((
+        rade_agents::allocate::Settings {
+            strategy,
+            backtracking,
+            bound,
+            time_limit,
+            lookahead,
+        },
+        use_portfolio,
+    ))
+}
+
 /// Reads FILE and parses its TST; on error prints `FILE:line:column: ...` and returns 2.
 fn read_tst(file: &Path) -> Result<rade_tst::Node, ExitCode> {
     let text = std::fs::read_to_string(file).map_err(|e| {
@@ -259,20 +313,21 @@ fn main() -> ExitCode {
             tightest,
             time_limit,
         } => {
-            if !time_limit.is_finite() || time_limit < 0.0 {
-                eprintln!(
-                    "--time-limit must be a non-negative number of seconds, not {time_limit}"
-                );
-                return ExitCode::from(2);
-            }
-            let instance = match (scenario, instance) {
+            let (settings, use_portfolio) =
+                match allocation_settings(&strategy, &backtracking, bound, time_limit, lookahead) {
+                    Ok(x) => x,
+                    Err(c) => return c,
+                };
+            let exit = |o: &rade_agents::allocate::Outcome| match o {
+                rade_agents::allocate::Outcome::Allocated { .. } => ExitCode::SUCCESS,
+                rade_agents::allocate::Outcome::Infeasible => ExitCode::from(1),
+                rade_agents::allocate::Outcome::Stopped => ExitCode::from(3),
+            };
+            match (scenario, instance) {
                 (Some(file), None) => {
-                    let text = match std::fs::read_to_string(&file) {
+                    let text = match read_file(&file) {
                         Ok(t) => t,
-                        Err(e) => {
-                            eprintln!("{}: cannot read: {e}", file.display());
-                            return ExitCode::from(2);
-                        }
+                        Err(c) => return c,
                     };
                     let loaded = match rade_platforms::scenario::Scenario::load(&text) {
                         Ok(l) => l,
@@ -281,103 +336,60 @@ fn main() -> ExitCode {
                             return ExitCode::from(2);
                         }
                     };
-                    let Some(strategy) = rade_agents::allocate::AuctionStrategy::from_name(
-                        if strategy == "portfolio" {
-                            "lookahead"
-                        } else {
-                            &strategy
-                        },
-                    ) else {
-                        eprintln!("unknown strategy {strategy:?}");
-                        return ExitCode::from(2);
-                    };
-                    let backtracking = if backtracking == "chronological" {
-                        rade_agents::allocate::Backtracking::Chronological
-                    } else {
-                        rade_agents::allocate::Backtracking::Backjumping
-                    };
-                    let time_limit =
-                        std::time::Duration::from_secs_f64(time_limit.clamp(0.0, 86_400.0));
                     let settings = rade_agents::allocate::Settings {
-                        strategy,
-                        backtracking,
-                        bound: bound.or(loaded.scenario.bound),
-                        time_limit,
-                        lookahead,
+                        bound: settings.bound.or(loaded.scenario.bound),
+                        ..settings
                     };
-                    let run = rade::allocate::run_scenario(&loaded, settings, tightest);
+                    let run = match rade::allocate::run_scenario(
+                        &loaded,
+                        settings,
+                        tightest,
+                        use_portfolio,
+                    ) {
+                        Ok(r) => r,
+                        Err(e) => {
+                            eprintln!("{}: {e:#}", file.display());
+                            return ExitCode::from(2);
+                        }
+                    };
                     if json {
                         println!("{}", rade::allocate::scenario_report(&loaded, &run));
                     } else {
                         print!("{}", rade::allocate::scenario_gantt(&loaded, &run));
                     }
-                    return match run.0 {
-                        rade_agents::allocate::Outcome::Allocated { .. } => ExitCode::SUCCESS,
-                        rade_agents::allocate::Outcome::Infeasible => ExitCode::from(1),
-                        rade_agents::allocate::Outcome::Stopped => ExitCode::from(3),
-                    };
+                    exit(&run.0)
                 }
-                (None, Some(i)) => i,
+                (None, Some(file)) => {
+                    let text = match read_file(&file) {
+                        Ok(t) => t,
+                        Err(c) => return c,
+                    };
+                    let inst = match rade_platforms::carrier::Instance::from_json(&text) {
+                        Ok(i) => i,
+                        Err(e) => {
+                            eprintln!("{}: {e}", file.display());
+                            return ExitCode::from(2);
+                        }
+                    };
+                    match rade::allocate::run(inst, settings, tightest, use_portfolio) {
+                        Ok(run) => {
+                            if json {
+                                println!("{}", rade::allocate::report(&run));
+                            } else {
+                                print!("{}", rade::allocate::gantt(&run));
+                            }
+                            exit(&run.outcome)
+                        }
+                        Err(e) => {
+                            eprintln!("{e:#}");
+                            ExitCode::from(2)
+                        }
+                    }
+                }
                 _ => {
                     eprintln!(
                         "give a scenario file, or --instance with a carrier benchmark instance"
                     );
-                    return ExitCode::from(2);
-                }
-            };
-            let text = match std::fs::read_to_string(&instance) {
-                Ok(t) => t,
-                Err(e) => {
-                    eprintln!("{}: cannot read: {e}", instance.display());
-                    return ExitCode::from(2);
-                }
-            };
-            let inst = match rade_platforms::carrier::Instance::from_json(&text) {
-                Ok(i) => i,
-                Err(e) => {
-                    eprintln!("{}: {e}", instance.display());
-                    return ExitCode::from(2);
-                }
-            };
-            let use_portfolio = strategy == "portfolio";
-            let strategy = if use_portfolio {
-                "lookahead".to_string()
-            } else {
-                strategy
-            };
-            let Some(strategy) = rade_agents::allocate::AuctionStrategy::from_name(&strategy)
-            else {
-                eprintln!("unknown strategy {strategy:?}: expected portfolio, lookahead, makespan, earliest-finish or marginal-cost");
-                return ExitCode::from(2);
-            };
-            let backtracking = if backtracking == "chronological" {
-                rade_agents::allocate::Backtracking::Chronological
-            } else {
-                rade_agents::allocate::Backtracking::Backjumping
-            };
-            let limit = std::time::Duration::from_secs_f64(time_limit.clamp(0.0, 86_400.0));
-            let settings = rade_agents::allocate::Settings {
-                strategy,
-                backtracking,
-                bound,
-                time_limit: limit,
-                lookahead,
-            };
-            match rade::allocate::run(inst, settings, tightest, use_portfolio) {
-                Ok(run) => {
-                    if json {
-                        println!("{}", rade::allocate::report(&run));
-                    } else {
-                        print!("{}", rade::allocate::gantt(&run));
-                    }
-                    match run.outcome {
-                        rade_agents::allocate::Outcome::Allocated { .. } => ExitCode::SUCCESS,
-                        rade_agents::allocate::Outcome::Infeasible => ExitCode::from(1),
-                        rade_agents::allocate::Outcome::Stopped => ExitCode::from(3),
-                    }
-                }
-                Err(e) => {
-                    eprintln!("{e:#}");
                     ExitCode::from(2)
                 }
             }

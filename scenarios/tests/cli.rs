@@ -424,3 +424,28 @@ fn a_nonsense_time_limit_is_an_error_not_a_panic() {
         );
     }
 }
+
+#[test]
+fn a_scenario_that_cannot_be_searched_is_an_error_not_a_refusal() {
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../platforms/data/scenarios/figure_3_1.json");
+    let text = std::fs::read_to_string(&file).expect("fixture").replace(
+        "tau4(TS4, TE4) = flyto(TS4, TE4, Speed4, Dest4)",
+        "tau4(TS4, TE4) = while (query-if :content \\\"((more))\\\") tau5 = flyto(TS5, TE5, Speed5, Dest4)",
+    );
+    let path = std::env::temp_dir().join(format!("rade-loop-{}.json", std::process::id()));
+    std::fs::write(&path, text).expect("write");
+    let out = rade().arg("allocate").arg(&path).output().expect("runs");
+    let _ = std::fs::remove_file(&path);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("must be expanded"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
