@@ -5,6 +5,9 @@
 
 use std::time::Duration;
 
+mod common;
+
+use common::brute_force;
 use rade_agents::allocate::{tightest, AuctionStrategy, Backtracking, Outcome, Search, Settings};
 use rade_platforms::carrier::{canonical, job_index, recompute, Instance, Model};
 
@@ -51,30 +54,6 @@ fn check(inst: &Instance, outcome: &Outcome) -> i64 {
     mk
 }
 
-fn brute_force(inst: &Instance) -> i64 {
-    let n = inst.jobs().len();
-    let p = inst.platforms.len();
-    let mut best = i64::MAX;
-    let mut a = vec![0usize; n];
-    loop {
-        if let Ok((mk, _)) = recompute(inst, &a) {
-            best = best.min(mk);
-        }
-        let mut i = 0;
-        loop {
-            if i == n {
-                return best;
-            }
-            a[i] += 1;
-            if a[i] < p {
-                break;
-            }
-            a[i] = 0;
-            i += 1;
-        }
-    }
-}
-
 #[test]
 fn unbounded_allocations_of_every_canonical_instance_are_valid() {
     for x in 1..=4 {
@@ -98,7 +77,7 @@ fn unbounded_allocations_of_every_canonical_instance_are_valid() {
 fn the_proven_tightest_equals_brute_force() {
     for (x, y) in [(1, 1), (1, 2), (1, 3)] {
         let inst = canonical(x, y);
-        let want = brute_force(&inst);
+        let want = brute_force(&inst).expect("capable");
         for backtracking in [Backtracking::Backjumping, Backtracking::Chronological] {
             let t = tightest(
                 &Model::new(&inst),
@@ -124,7 +103,7 @@ fn the_proven_tightest_equals_brute_force() {
 #[test]
 fn a_bound_is_met_exactly_at_the_tightest_and_refused_below_it() {
     let inst = canonical(1, 2);
-    let want = brute_force(&inst);
+    let want = brute_force(&inst).expect("capable");
     let at = run(
         &inst,
         Settings {

@@ -5,33 +5,12 @@
 
 use std::time::Duration;
 
+mod common;
+
+use common::brute_force;
 use proptest::prelude::*;
 use rade_agents::allocate::{tightest, Backtracking, Outcome, Settings};
-use rade_platforms::carrier::{canonical, recompute, Instance, Model};
-
-fn brute_force(inst: &Instance) -> Option<i64> {
-    let n = inst.jobs().len();
-    let p = inst.platforms.len();
-    let mut best: Option<i64> = None;
-    let mut a = vec![0usize; n];
-    loop {
-        if let Ok((mk, _)) = recompute(inst, &a) {
-            best = Some(best.map_or(mk, |b: i64| b.min(mk)));
-        }
-        let mut i = 0;
-        loop {
-            if i == n {
-                return best;
-            }
-            a[i] += 1;
-            if a[i] < p {
-                break;
-            }
-            a[i] = 0;
-            i += 1;
-        }
-    }
-}
+use rade_platforms::carrier::{canonical, Instance, Model};
 
 fn point() -> impl Strategy<Value = [f64; 2]> {
     (0i32..200, 0i32..200).prop_map(|(x, y)| [x as f64, y as f64])

@@ -263,28 +263,21 @@ fn read_tst(file: &Path) -> Result<rade_tst::Node, ExitCode> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Acl {
-            command: AclCommand::Parse { file },
-        } => match read_messages(&file) {
-            Ok(ms) => {
-                for m in ms {
-                    println!("{}", m.to_json());
+        Command::Acl { command } => {
+            let (file, show): (_, fn(&AclMessage) -> String) = match command {
+                AclCommand::Parse { file } => (file, AclMessage::to_json),
+                AclCommand::Fmt { file } => (file, AclMessage::to_fipa_string_pretty),
+            };
+            match read_messages(&file) {
+                Ok(ms) => {
+                    for m in &ms {
+                        println!("{}", show(m));
+                    }
+                    ExitCode::SUCCESS
                 }
-                ExitCode::SUCCESS
+                Err(c) => c,
             }
-            Err(c) => c,
-        },
-        Command::Acl {
-            command: AclCommand::Fmt { file },
-        } => match read_messages(&file) {
-            Ok(ms) => {
-                for m in ms {
-                    println!("{}", m.to_fipa_string_pretty());
-                }
-                ExitCode::SUCCESS
-            }
-            Err(c) => c,
-        },
+        }
         Command::Carrier {
             command:
                 CarrierCommand::Generate {
