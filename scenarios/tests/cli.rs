@@ -1,30 +1,65 @@
 //! The `rade` command as a user runs it: exit statuses, stdout and stderr formats.
 
-use std::path::PathBuf;
-use std::process::Command;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 
 fn rade() -> Command {
     Command::new(env!("CARGO_BIN_EXE_rade"))
 }
 
-fn data(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../tests/data/acl")
-        .join(name)
+/// `rade` with `args` then `file`, run to completion.
+fn run(args: &[&str], file: &Path) -> Output {
+    rade().args(args).arg(file).output().expect("runs")
 }
 
-#[test]
-fn acl_parse_prints_one_json_object_per_message() {
-    let out = rade()
-        .args(["acl", "parse"])
-        .arg(data("spec_example.acl"))
-        .output()
-        .expect("runs");
+/// Asserts the run succeeded, showing its stderr if not.
+fn succeeded(out: Output) -> Output {
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    out
+}
+
+/// A path relative to the workspace root.
+fn repo(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(rel)
+}
+
+fn data(name: &str) -> PathBuf {
+    repo("tests/data/acl").join(name)
+}
+
+fn tst_data(name: &str) -> PathBuf {
+    repo("tst/data").join(name)
+}
+
+fn carrier(name: &str) -> PathBuf {
+    repo("platforms/data/carrier").join(name)
+}
+
+/// A file in the temporary directory, named per process, removed when dropped (also when
+/// the test fails).
+struct TempFile(PathBuf);
+
+impl TempFile {
+    fn new(name: &str, contents: impl AsRef<[u8]>) -> TempFile {
+        let path = std::env::temp_dir().join(format!("rade-{}-{name}", std::process::id()));
+        std::fs::write(&path, contents).expect("write");
+        TempFile(path)
+    }
+}
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+#[test]
+fn acl_parse_prints_one_json_object_per_message() {
+    let out = succeeded(run(&["acl", "parse"], &data("spec_example.acl")));
     let stdout = String::from_utf8(out.stdout).expect("utf-8");
     let lines: Vec<serde_json::Value> = stdout
         .lines()
@@ -41,12 +76,7 @@ fn acl_parse_prints_one_json_object_per_message() {
 
 #[test]
 fn acl_fmt_output_reads_back_to_the_same_messages() {
-    let out = rade()
-        .args(["acl", "fmt"])
-        .arg(data("spec_example.acl"))
-        .output()
-        .expect("runs");
-    assert!(out.status.success());
+    let out = succeeded(run(&["acl", "fmt"], &data("spec_example.acl")));
     let printed = String::from_utf8(out.stdout).expect("utf-8");
     let again = rade_acl::codec::parse_messages(&printed).expect("canonical form parses");
     let orig = rade_acl::codec::parse_messages(
@@ -60,11 +90,7 @@ fn acl_fmt_output_reads_back_to_the_same_messages() {
 #[test]
 fn malformed_input_exits_2_with_file_and_offset() {
     let f = data("unterminated.acl");
-    let out = rade()
-        .args(["acl", "parse"])
-        .arg(&f)
-        .output()
-        .expect("runs");
+    let out = run(&["acl", "parse"], &f);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8(out.stderr).expect("utf-8");
     assert_eq!(
@@ -83,11 +109,7 @@ fn malformed_input_exits_2_with_file_and_offset() {
 
 #[test]
 fn trace_check_reports_each_conversation_and_fails_on_a_violation() {
-    let out = rade()
-        .args(["trace", "check"])
-        .arg(data("bad_request_trace.acl"))
-        .output()
-        .expect("runs");
+    let out = run(&["trace", "check"], &data("bad_request_trace.acl"));
     assert_eq!(out.status.code(), Some(1));
     let stdout = String::from_utf8(out.stdout).expect("utf-8");
     let lines: Vec<&str> = stdout.lines().collect();
@@ -107,19 +129,9 @@ fn trace_check_reports_each_conversation_and_fails_on_a_violation() {
 
 #[test]
 fn trace_check_reads_json_lines_too() {
-    let json = rade()
-        .args(["acl", "parse"])
-        .arg(data("bad_request_trace.acl"))
-        .output()
-        .expect("runs");
-    let path = std::env::temp_dir().join(format!("rade-trace-{}.jsonl", std::process::id()));
-    std::fs::write(&path, &json.stdout).expect("write");
-    let out = rade()
-        .args(["trace", "check"])
-        .arg(&path)
-        .output()
-        .expect("runs");
-    let _ = std::fs::remove_file(&path);
+    let json = run(&["acl", "parse"], &data("bad_request_trace.acl"));
+    let path = TempFile::new("trace.jsonl", &json.stdout);
+    let out = run(&["trace", "check"], &path.0);
     assert_eq!(out.status.code(), Some(1));
     let stdout = String::from_utf8(out.stdout).expect("utf-8");
     assert!(
@@ -136,53 +148,30 @@ fn trace_check_reads_json_lines_too() {
     );
 }
 
-fn tst_data(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../tst/data")
-        .join(name)
-}
-
 #[test]
 fn tst_parse_prints_json_and_locates_errors() {
-    let out = rade()
-        .args(["tst", "parse"])
-        .arg(tst_data("figure_3_1.tst"))
-        .output()
-        .expect("runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = succeeded(run(&["tst", "parse"], &tst_data("figure_3_1.tst")));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(v["name"], "tau0");
-    let bad = std::env::temp_dir().join(format!("rade-bad-{}.tst", std::process::id()));
-    std::fs::write(&bad, "t = sequence\n  a = go(;\n").expect("write");
-    let out = rade()
-        .args(["tst", "parse"])
-        .arg(&bad)
-        .output()
-        .expect("runs");
-    let _ = std::fs::remove_file(&bad);
+    let bad = TempFile::new("bad.tst", "t = sequence\n  a = go(;\n");
+    let out = run(&["tst", "parse"], &bad.0);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8(out.stderr).expect("utf-8");
     assert_eq!(
         err.trim(),
         format!(
             "{}:2:10: expected an argument (a variable, number or string), found `;`",
-            bad.display()
+            bad.0.display()
         )
     );
 }
 
 #[test]
 fn tst_constraints_prints_the_network_one_constraint_a_line() {
-    let out = rade()
-        .args(["tst", "constraints"])
-        .arg(tst_data("figure_3_1_plain.tst"))
-        .output()
-        .expect("runs");
-    assert!(out.status.success());
+    let out = succeeded(run(
+        &["tst", "constraints"],
+        &tst_data("figure_3_1_plain.tst"),
+    ));
     let text = String::from_utf8(out.stdout).expect("utf-8");
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 12, "{text}");
@@ -194,37 +183,23 @@ fn tst_constraints_prints_the_network_one_constraint_a_line() {
     );
 }
 
-fn carrier(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../platforms/data/carrier")
-        .join(name)
-}
-
 #[test]
 fn allocate_prints_a_report_the_independent_checker_accepts() {
-    let out = rade()
-        .args(["allocate", "--json", "--instance"])
-        .arg(carrier("C2-P3.json"))
-        .output()
-        .expect("runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = succeeded(run(
+        &["allocate", "--json", "--instance"],
+        &carrier("C2-P3.json"),
+    ));
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(r["allocated"], true);
     assert_eq!(r["elementary"].as_array().map(Vec::len), Some(18));
     // The benchmark's own checker, where the shared folder and Python are at hand.
-    let checker = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/benchmarks/carrier/check_report.py");
+    let checker = repo("../shared/benchmarks/carrier/check_report.py");
     if checker.exists() {
-        let rep = std::env::temp_dir().join(format!("rade-report-{}.json", std::process::id()));
-        std::fs::write(&rep, &out.stdout).expect("write");
+        let rep = TempFile::new("report.json", &out.stdout);
         if let Ok(o) = Command::new("python3")
             .arg(&checker)
             .arg(carrier("C2-P3.json"))
-            .arg(&rep)
+            .arg(&rep.0)
             .output()
         {
             assert!(
@@ -233,42 +208,34 @@ fn allocate_prints_a_report_the_independent_checker_accepts() {
                 String::from_utf8_lossy(&o.stdout)
             );
         }
-        let _ = std::fs::remove_file(&rep);
     }
 }
 
 #[test]
 fn allocate_with_an_impossible_bound_exits_1_and_tightest_is_proven() {
-    let out = rade()
-        .args(["allocate", "--json", "--bound", "145", "--instance"])
-        .arg(carrier("C1-P2.json"))
-        .output()
-        .expect("runs");
+    let out = run(
+        &["allocate", "--json", "--bound", "145", "--instance"],
+        &carrier("C1-P2.json"),
+    );
     assert_eq!(out.status.code(), Some(1));
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(r["allocated"], false);
     assert_eq!(r["complete_search"], true);
-    let out = rade()
-        .args([
+    let out = succeeded(run(
+        &[
             "allocate",
             "--json",
             "--tightest",
             "--backtracking",
             "chronological",
             "--instance",
-        ])
-        .arg(carrier("C1-P2.json"))
-        .output()
-        .expect("runs");
-    assert!(out.status.success());
+        ],
+        &carrier("C1-P2.json"),
+    ));
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(r["expected_execution_time"], 146);
     assert_eq!(r["tightest_proven"], true);
-    let gantt = rade()
-        .args(["allocate", "--instance"])
-        .arg(carrier("C1-P2.json"))
-        .output()
-        .expect("runs");
+    let gantt = run(&["allocate", "--instance"], &carrier("C1-P2.json"));
     let text = String::from_utf8(gantt.stdout).expect("utf-8");
     assert!(
         text.starts_with("C1-P2: expected execution time "),
@@ -284,33 +251,27 @@ fn allocate_with_an_impossible_bound_exits_1_and_tightest_is_proven() {
 
 #[test]
 fn allocate_rejects_bad_input_clearly() {
-    let bad = std::env::temp_dir().join(format!("rade-bad-instance-{}.json", std::process::id()));
-    std::fs::write(&bad, "{\"format\": \"carrier-benchmark/1\"}").expect("write");
-    let out = rade()
-        .args(["allocate", "--instance"])
-        .arg(&bad)
-        .output()
-        .expect("runs");
-    let _ = std::fs::remove_file(&bad);
+    let bad = TempFile::new("bad-instance.json", "{\"format\": \"carrier-benchmark/1\"}");
+    let out = run(&["allocate", "--instance"], &bad.0);
     assert_eq!(out.status.code(), Some(2));
     assert!(
         String::from_utf8_lossy(&out.stderr).contains("not JSON of the carrier-benchmark/1 format")
     );
-    let out = rade()
-        .args(["allocate", "--strategy", "vibes", "--instance"])
-        .arg(carrier("C1-P1.json"))
-        .output()
-        .expect("runs");
+    let out = run(
+        &["allocate", "--strategy", "vibes", "--instance"],
+        &carrier("C1-P1.json"),
+    );
     assert_eq!(out.status.code(), Some(2));
 }
 
 #[test]
 fn carrier_generate_reproduces_the_shipped_instances() {
-    let out = rade()
-        .args(["carrier", "generate", "3", "2"])
-        .output()
-        .expect("runs");
-    assert!(out.status.success());
+    let out = succeeded(
+        rade()
+            .args(["carrier", "generate", "3", "2"])
+            .output()
+            .expect("runs"),
+    );
     let generated: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     let shipped: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(carrier("C3-P2.json")).expect("read"))
@@ -327,8 +288,8 @@ fn carrier_generate_reproduces_the_shipped_instances() {
 #[test]
 fn allocate_says_when_its_time_limit_left_the_question_open() {
     // Just below the best known C4-P4 allocation: hard to decide in 0.3 s.
-    let out = rade()
-        .args([
+    let out = run(
+        &[
             "allocate",
             "--json",
             "--bound",
@@ -336,10 +297,9 @@ fn allocate_says_when_its_time_limit_left_the_question_open() {
             "--time-limit",
             "0.3",
             "--instance",
-        ])
-        .arg(carrier("C4-P4.json"))
-        .output()
-        .expect("runs");
+        ],
+        &carrier("C4-P4.json"),
+    );
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     match out.status.code() {
         Some(3) => assert_eq!(
@@ -353,18 +313,17 @@ fn allocate_says_when_its_time_limit_left_the_question_open() {
         Some(0) => assert_eq!(r["allocated"], true),
         other => panic!("unexpected exit {other:?}"),
     }
-    let t = rade()
-        .args([
+    let t = run(
+        &[
             "allocate",
             "--json",
             "--tightest",
             "--time-limit",
             "0.3",
             "--instance",
-        ])
-        .arg(carrier("C4-P4.json"))
-        .output()
-        .expect("runs");
+        ],
+        &carrier("C4-P4.json"),
+    );
     assert!(t.status.success(), "the best allocation so far is reported");
     let r: serde_json::Value = serde_json::from_slice(&t.stdout).expect("json");
     assert_eq!(r["tightest_proven"], false, "0.3 s cannot prove C4-P4");
@@ -372,35 +331,22 @@ fn allocate_says_when_its_time_limit_left_the_question_open() {
 
 #[test]
 fn allocate_takes_scenario_files() {
-    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../platforms/data/scenarios/figure_3_1.json");
-    let out = rade()
-        .arg("allocate")
-        .arg(&file)
-        .args(["--json"])
-        .output()
-        .expect("runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let file = repo("platforms/data/scenarios/figure_3_1.json");
+    let out = succeeded(run(&["allocate", "--json"], &file));
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(r["scenario"], "figure-3.1");
     let mk = r["expected_execution_time"].as_i64().expect("a makespan");
     assert_eq!(r["nodes"].as_array().map(Vec::len), Some(5));
-    let below = rade()
-        .arg("allocate")
-        .arg(&file)
-        .args(["--json", "--bound", &(mk - 1).to_string()])
-        .output()
-        .expect("runs");
+    let below = run(
+        &["allocate", "--json", "--bound", &(mk - 1).to_string()],
+        &file,
+    );
     assert_eq!(
         below.status.code(),
         Some(1),
         "one below the unbounded makespan of this tiny mission is infeasible"
     );
-    let gantt = rade().arg("allocate").arg(&file).output().expect("runs");
+    let gantt = run(&["allocate"], &file);
     assert!(
         String::from_utf8_lossy(&gantt.stdout).starts_with("figure-3.1: expected execution time ")
     );
@@ -411,11 +357,10 @@ fn allocate_takes_scenario_files() {
 #[test]
 fn a_nonsense_time_limit_is_an_error_not_a_panic() {
     for bad in ["nan", "-1", "inf"] {
-        let out = rade()
-            .args(["allocate", "--time-limit", bad, "--instance"])
-            .arg(carrier("C1-P1.json"))
-            .output()
-            .expect("runs");
+        let out = run(
+            &["allocate", "--time-limit", bad, "--instance"],
+            &carrier("C1-P1.json"),
+        );
         assert_eq!(
             out.status.code(),
             Some(2),
@@ -427,16 +372,13 @@ fn a_nonsense_time_limit_is_an_error_not_a_panic() {
 
 #[test]
 fn a_scenario_that_cannot_be_searched_is_an_error_not_a_refusal() {
-    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../platforms/data/scenarios/figure_3_1.json");
+    let file = repo("platforms/data/scenarios/figure_3_1.json");
     let text = std::fs::read_to_string(&file).expect("fixture").replace(
         "tau4(TS4, TE4) = flyto(TS4, TE4, Speed4, Dest4)",
         "tau4(TS4, TE4) = while (query-if :content \\\"((more))\\\") tau5 = flyto(TS5, TE5, Speed5, Dest4)",
     );
-    let path = std::env::temp_dir().join(format!("rade-loop-{}.json", std::process::id()));
-    std::fs::write(&path, text).expect("write");
-    let out = rade().arg("allocate").arg(&path).output().expect("runs");
-    let _ = std::fs::remove_file(&path);
+    let path = TempFile::new("loop.json", text);
+    let out = run(&["allocate"], &path.0);
     assert_eq!(
         out.status.code(),
         Some(2),
