@@ -27,6 +27,18 @@ fn of_type(t: &str) -> DfAgentDescription {
     }
 }
 
+/// The entries the DF holds for a service type, asked over ACL.
+async fn search(p: &Platform, service_type: &str) -> Vec<DfAgentDescription> {
+    let s = p
+        .request(
+            client::search(&df_aid(p), &of_type(service_type), None),
+            WAIT,
+        )
+        .await
+        .expect("reply");
+    client::read_descriptions(&s.content.expect("content")).expect("descriptions")
+}
+
 async fn setup() -> Platform {
     let p = Platform::start(PlatformConfig::named("p"));
     rade_df::start(&p).expect("df");
@@ -54,11 +66,7 @@ async fn register_search_and_ownership() {
     p.request(client::register(&df, &uav("uav2@p", "flyto")), WAIT)
         .await
         .expect("reply");
-    let s = p
-        .request(client::search(&df, &of_type("scan"), None), WAIT)
-        .await
-        .expect("reply");
-    let found = client::read_descriptions(&s.content.expect("content")).expect("descriptions");
+    let found = search(&p, "scan").await;
     assert_eq!(found, vec![uav("uav1@p", "scan")]);
     let all = p
         .request(
@@ -103,24 +111,9 @@ async fn leases_expire() {
     p.request(client::register(&df, &d), WAIT)
         .await
         .expect("reply");
-    let s = p
-        .request(client::search(&df, &of_type("scan"), None), WAIT)
-        .await
-        .expect("reply");
-    assert_eq!(
-        client::read_descriptions(&s.content.expect("c"))
-            .expect("d")
-            .len(),
-        1
-    );
+    assert_eq!(search(&p, "scan").await.len(), 1);
     actix::clock::sleep(Duration::from_millis(300)).await;
-    let s = p
-        .request(client::search(&df, &of_type("scan"), None), WAIT)
-        .await
-        .expect("reply");
-    assert!(client::read_descriptions(&s.content.expect("c"))
-        .expect("d")
-        .is_empty());
+    assert!(search(&p, "scan").await.is_empty());
 }
 
 /// Subscribes to scan services and forwards each notification's entries.
@@ -216,26 +209,10 @@ async fn many_agents_register_concurrently() {
         p.spawn(&format!("r{i}"), SelfRegistrar).expect("spawn");
     }
     actix::clock::sleep(Duration::from_millis(60)).await;
-    let df = df_aid(&p);
-    let s = p
-        .request(client::search(&df, &of_type("scan"), None), WAIT)
-        .await
-        .expect("reply");
-    assert_eq!(
-        client::read_descriptions(&s.content.expect("c"))
-            .expect("d")
-            .len(),
-        300
-    );
+    assert_eq!(search(&p, "scan").await.len(), 300);
     actix::clock::sleep(Duration::from_millis(200)).await;
-    let s = p
-        .request(client::search(&df, &of_type("scan"), None), WAIT)
-        .await
-        .expect("reply");
     assert!(
-        client::read_descriptions(&s.content.expect("c"))
-            .expect("d")
-            .is_empty(),
+        search(&p, "scan").await.is_empty(),
         "all deregistered themselves"
     );
 }
