@@ -141,13 +141,7 @@ enum BenchCommand {
 
 /// Reads FILE and parses its messages; on error prints `FILE:offset: ...` and returns 2.
 fn read_messages(file: &Path) -> Result<Vec<AclMessage>, ExitCode> {
-    let text = match std::fs::read_to_string(file) {
-        Ok(t) => t,
-        Err(e) => {
-            eprintln!("{}: cannot read: {e}", file.display());
-            return Err(ExitCode::from(2));
-        }
-    };
+    let text = read_file(file)?;
     // A JSON trace (one object per line, as `Platform::trace_json` writes: either a message
     // or {"at": ms, "message": {...}}) is read too.
     if text.trim_start().starts_with('{') {
@@ -191,6 +185,18 @@ fn read_messages(file: &Path) -> Result<Vec<AclMessage>, ExitCode> {
 fn read_file(file: &Path) -> Result<String, ExitCode> {
     std::fs::read_to_string(file).map_err(|e| {
         eprintln!("{}: cannot read: {e}", file.display());
+        ExitCode::from(2)
+    })
+}
+
+/// Reads FILE and parses it with `parse`; on error prints `FILE: error` and gives exit
+/// status 2.
+fn load<T, E: std::fmt::Display>(
+    file: &Path,
+    parse: impl FnOnce(&str) -> Result<T, E>,
+) -> Result<T, ExitCode> {
+    parse(&read_file(file)?).map_err(|e| {
+        eprintln!("{}: {e}", file.display());
         ExitCode::from(2)
     })
 }
@@ -243,10 +249,7 @@ fn allocation_settings(
 
 /// Reads FILE and parses its TST; on error prints `FILE:line:column: ...` and returns 2.
 fn read_tst(file: &Path) -> Result<rade_tst::Node, ExitCode> {
-    let text = std::fs::read_to_string(file).map_err(|e| {
-        eprintln!("{}: cannot read: {e}", file.display());
-        ExitCode::from(2)
-    })?;
+    let text = read_file(file)?;
     rade_tst::parse(&text).map_err(|e| {
         eprintln!(
             "{}:{}:{}: expected {}, found {}",
@@ -318,16 +321,9 @@ fn main() -> ExitCode {
             };
             match (scenario, instance) {
                 (Some(file), None) => {
-                    let text = match read_file(&file) {
-                        Ok(t) => t,
-                        Err(c) => return c,
-                    };
-                    let loaded = match rade_platforms::scenario::Scenario::load(&text) {
+                    let loaded = match load(&file, rade_platforms::scenario::Scenario::load) {
                         Ok(l) => l,
-                        Err(e) => {
-                            eprintln!("{}: {e}", file.display());
-                            return ExitCode::from(2);
-                        }
+                        Err(c) => return c,
                     };
                     let settings = rade_agents::allocate::Settings {
                         bound: settings.bound.or(loaded.scenario.bound),
@@ -353,16 +349,9 @@ fn main() -> ExitCode {
                     exit(&run.0)
                 }
                 (None, Some(file)) => {
-                    let text = match read_file(&file) {
-                        Ok(t) => t,
-                        Err(c) => return c,
-                    };
-                    let inst = match rade_platforms::carrier::Instance::from_json(&text) {
+                    let inst = match load(&file, rade_platforms::carrier::Instance::from_json) {
                         Ok(i) => i,
-                        Err(e) => {
-                            eprintln!("{}: {e}", file.display());
-                            return ExitCode::from(2);
-                        }
+                        Err(c) => return c,
                     };
                     match rade::allocate::run(inst, settings, tightest, use_portfolio) {
                         Ok(run) => {
