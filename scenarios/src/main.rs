@@ -264,22 +264,29 @@ fn read_tst(file: &Path) -> Result<rade_tst::Node, ExitCode> {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    match cli.command {
+    run(Cli::parse().command).unwrap_or_else(|code| code)
+}
+
+/// Prints a failure of the `rade` command itself (not of what it checks) and gives exit
+/// status 2.
+fn usage_error(message: impl std::fmt::Display) -> ExitCode {
+    eprintln!("{message}");
+    ExitCode::from(2)
+}
+
+/// Runs one command; `Err` carries the exit status of input the command could not take,
+/// whose reason is already printed.
+fn run(command: Command) -> Result<ExitCode, ExitCode> {
+    match command {
         Command::Acl { command } => {
             let (file, show): (_, fn(&AclMessage) -> String) = match command {
                 AclCommand::Parse { file } => (file, AclMessage::to_json),
                 AclCommand::Fmt { file } => (file, AclMessage::to_fipa_string_pretty),
             };
-            match read_messages(&file) {
-                Ok(ms) => {
-                    for m in &ms {
-                        println!("{}", show(m));
-                    }
-                    ExitCode::SUCCESS
-                }
-                Err(c) => c,
+            for m in &read_messages(&file)? {
+                println!("{}", show(m));
             }
+            Ok(ExitCode::SUCCESS)
         }
         Command::Carrier {
             command:
@@ -289,14 +296,13 @@ fn main() -> ExitCode {
                 },
         } => {
             if platforms == 0 {
-                eprintln!("a benchmark needs at least one platform");
-                return ExitCode::from(2);
+                return Err(usage_error("a benchmark needs at least one platform"));
             }
             println!(
                 "{}",
                 rade_platforms::carrier::canonical(patterns, platforms).to_json()
             );
-            ExitCode::SUCCESS
+            Ok(ExitCode::SUCCESS)
         }
         Command::Allocate {
             scenario,
@@ -310,122 +316,88 @@ fn main() -> ExitCode {
             time_limit,
         } => {
             let (settings, use_portfolio) =
-                match allocation_settings(&strategy, &backtracking, bound, time_limit, lookahead) {
-                    Ok(x) => x,
-                    Err(c) => return c,
-                };
-            let exit = |o: &rade_agents::allocate::Outcome| match o {
-                rade_agents::allocate::Outcome::Allocated { .. } => ExitCode::SUCCESS,
-                rade_agents::allocate::Outcome::Infeasible => ExitCode::from(1),
-                rade_agents::allocate::Outcome::Stopped => ExitCode::from(3),
-            };
-            match (scenario, instance) {
+                allocation_settings(&strategy, &backtracking, bound, time_limit, lookahead)?;
+            let outcome = match (scenario, instance) {
                 (Some(file), None) => {
-                    let loaded = match load(&file, rade_platforms::scenario::Scenario::load) {
-                        Ok(l) => l,
-                        Err(c) => return c,
-                    };
+                    let loaded = load(&file, rade_platforms::scenario::Scenario::load)?;
                     let settings = rade_agents::allocate::Settings {
                         bound: settings.bound.or(loaded.scenario.bound),
                         ..settings
                     };
-                    let run = match rade::allocate::run_scenario(
-                        &loaded,
-                        settings,
-                        tightest,
-                        use_portfolio,
-                    ) {
-                        Ok(r) => r,
-                        Err(e) => {
-                            eprintln!("{}: {e:#}", file.display());
-                            return ExitCode::from(2);
-                        }
-                    };
+                    let run =
+                        rade::allocate::run_scenario(&loaded, settings, tightest, use_portfolio)
+                            .map_err(|e| usage_error(format!("{}: {e:#}", file.display())))?;
                     if json {
                         println!("{}", rade::allocate::scenario_report(&loaded, &run));
                     } else {
                         print!("{}", rade::allocate::scenario_gantt(&loaded, &run));
                     }
-                    exit(&run.0)
+                    run.0
                 }
                 (None, Some(file)) => {
-                    let inst = match load(&file, rade_platforms::carrier::Instance::from_json) {
-                        Ok(i) => i,
-                        Err(c) => return c,
-                    };
-                    match rade::allocate::run(inst, settings, tightest, use_portfolio) {
-                        Ok(run) => {
-                            if json {
-                                println!("{}", rade::allocate::report(&run));
-                            } else {
-                                print!("{}", rade::allocate::gantt(&run));
-                            }
-                            exit(&run.outcome)
-                        }
-                        Err(e) => {
-                            eprintln!("{e:#}");
-                            ExitCode::from(2)
-                        }
+                    let inst = load(&file, rade_platforms::carrier::Instance::from_json)?;
+                    let run = rade::allocate::run(inst, settings, tightest, use_portfolio)
+                        .map_err(|e| usage_error(format!("{e:#}")))?;
+                    if json {
+                        println!("{}", rade::allocate::report(&run));
+                    } else {
+                        print!("{}", rade::allocate::gantt(&run));
                     }
+                    run.outcome
                 }
                 _ => {
-                    eprintln!(
-                        "give a scenario file, or --instance with a carrier benchmark instance"
-                    );
-                    ExitCode::from(2)
+                    return Err(usage_error(
+                        "give a scenario file, or --instance with a carrier benchmark instance",
+                    ))
                 }
-            }
+            };
+            Ok(match outcome {
+                rade_agents::allocate::Outcome::Allocated { .. } => ExitCode::SUCCESS,
+                rade_agents::allocate::Outcome::Infeasible => ExitCode::from(1),
+                rade_agents::allocate::Outcome::Stopped => ExitCode::from(3),
+            })
         }
         Command::Tst {
             command: TstCommand::Parse { file },
-        } => match read_tst(&file) {
-            Ok(t) => {
-                println!("{}", t.to_json());
-                ExitCode::SUCCESS
-            }
-            Err(c) => c,
-        },
+        } => {
+            println!("{}", read_tst(&file)?.to_json());
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Tst {
             command: TstCommand::Constraints { file },
-        } => match read_tst(&file) {
-            Ok(t) => {
-                let net = rade_tst::derive(&t);
-                print!("{net}");
-                match net.to_stn(&|_| None) {
-                    Ok((stn, points)) => {
-                        let end = points
-                            .get(&t.end())
-                            .map(|p| stn.earliest(*p).to_string())
-                            .unwrap_or_else(|| "?".into());
-                        println!(
-                            "# temporal part consistent; earliest end of {}: {end}",
-                            t.name
-                        );
-                    }
-                    Err(e) => println!("# {e}"),
+        } => {
+            let t = read_tst(&file)?;
+            let net = rade_tst::derive(&t);
+            print!("{net}");
+            match net.to_stn(&|_| None) {
+                Ok((stn, points)) => {
+                    let end = points
+                        .get(&t.end())
+                        .map(|p| stn.earliest(*p).to_string())
+                        .unwrap_or_else(|| "?".into());
+                    println!(
+                        "# temporal part consistent; earliest end of {}: {end}",
+                        t.name
+                    );
                 }
-                ExitCode::SUCCESS
+                Err(e) => println!("# {e}"),
             }
-            Err(c) => c,
-        },
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Trace {
             command: TraceCommand::Check { file },
-        } => match read_messages(&file) {
-            Ok(ms) => {
-                let reports = check_trace(&ms);
-                let mut ok = true;
-                for r in &reports {
-                    ok &= r.is_ok();
-                    println!("{r}");
-                }
-                if ok {
-                    ExitCode::SUCCESS
-                } else {
-                    ExitCode::FAILURE
-                }
+        } => {
+            let mut ok = true;
+            for r in &check_trace(&read_messages(&file)?) {
+                ok &= r.is_ok();
+                println!("{r}");
             }
-            Err(c) => c,
-        },
+            Ok(if ok {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::FAILURE
+            })
+        }
         Command::Bench {
             command: BenchCommand::Constraints { ops, rounds },
         } => {
@@ -433,17 +405,9 @@ fn main() -> ExitCode {
                 "{}",
                 rade::bench_constraints::temporal(&[100, 400, 1000, 10_000], ops.max(1))
             );
-            let sys = actix::System::new();
-            match sys.block_on(rade::bench_constraints::distributed(rounds.max(1))) {
-                Ok(report) => {
-                    println!("{report}");
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("bench failed: {e:#}");
-                    ExitCode::FAILURE
-                }
-            }
+            bench_report(
+                actix::System::new().block_on(rade::bench_constraints::distributed(rounds.max(1))),
+            )
         }
         Command::Bench {
             command:
@@ -454,24 +418,26 @@ fn main() -> ExitCode {
                     in_flight,
                     rounds,
                 },
-        } => {
-            let sys = actix::System::new();
-            match sys.block_on(rade::bench::messaging(
-                messages,
-                round_trips,
-                agents.max(1),
-                in_flight,
-                rounds.max(1),
-            )) {
-                Ok(report) => {
-                    println!("{report}");
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("bench failed: {e:#}");
-                    ExitCode::FAILURE
-                }
-            }
+        } => bench_report(actix::System::new().block_on(rade::bench::messaging(
+            messages,
+            round_trips,
+            agents.max(1),
+            in_flight,
+            rounds.max(1),
+        ))),
+    }
+}
+
+/// Prints a benchmark's report, or why it failed (exit status 1).
+fn bench_report(result: anyhow::Result<impl std::fmt::Display>) -> Result<ExitCode, ExitCode> {
+    match result {
+        Ok(report) => {
+            println!("{report}");
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(e) => {
+            eprintln!("bench failed: {e:#}");
+            Ok(ExitCode::FAILURE)
         }
     }
 }
