@@ -141,7 +141,8 @@ impl InitiatorHandler<Watcher> for WatcherEvents {
     }
 }
 
-/// Registers itself, then deregisters itself when told by a timer.
+/// Registers itself, then deregisters itself when told (by any message but the DF's
+/// replies).
 struct SelfRegistrar;
 impl Agent for SelfRegistrar {
     fn setup(&mut self, ctx: &mut AgentContext<Self>) {
@@ -154,14 +155,40 @@ impl Agent for SelfRegistrar {
             )
             .with_conversation_id("reg"),
         );
-        ctx.schedule(Duration::from_millis(100), 0);
     }
-    fn handle_timer(&mut self, _: u64, ctx: &mut AgentContext<Self>) {
-        let df = df_aid(ctx.platform());
-        let me = ctx.aid().clone();
-        ctx.send(client::deregister(&df, &me).with_conversation_id("dereg"));
+    fn handle_message(&mut self, m: AclMessage, ctx: &mut AgentContext<Self>) {
+        if m.content.as_deref() == Some("leave") {
+            let df = df_aid(ctx.platform());
+            let me = ctx.aid().clone();
+            ctx.send(client::deregister(&df, &me).with_conversation_id("dereg"));
+        }
     }
-    fn handle_message(&mut self, _: AclMessage, _: &mut AgentContext<Self>) {}
+}
+
+/// Tells a [`SelfRegistrar`] to deregister.
+fn leave(p: &Platform, name: &str) {
+    p.route(
+        AclMessage::new(P::Inform)
+            .with_receiver(AgentId::new(p.full_name(name)))
+            .with_content("leave"),
+    );
+}
+
+/// Asks the DF for `service_type` until `done` holds of the answer or [`WAIT`] passes;
+/// gives the last answer.
+async fn search_until(
+    p: &Platform,
+    service_type: &str,
+    done: impl Fn(&[DfAgentDescription]) -> bool,
+) -> Vec<DfAgentDescription> {
+    let deadline = std::time::Instant::now() + WAIT;
+    loop {
+        let found = search(p, service_type).await;
+        if done(&found) || std::time::Instant::now() > deadline {
+            return found;
+        }
+        actix::clock::sleep(Duration::from_millis(10)).await;
+    }
 }
 
 async fn recv(
@@ -194,6 +221,7 @@ async fn subscribers_hear_of_new_and_removed_entries() {
     let n = recv(&mut rx).await;
     assert_eq!(n[0].name.as_ref().map(|a| a.name.as_str()), Some("r1@p"));
     assert_eq!(n[0].services.len(), 1);
+    leave(&p, "r1");
     let n = recv(&mut rx).await;
     assert_eq!(n[0].name.as_ref().map(|a| a.name.as_str()), Some("r1@p"));
     assert!(
@@ -208,11 +236,15 @@ async fn many_agents_register_concurrently() {
     for i in 0..300 {
         p.spawn(&format!("r{i}"), SelfRegistrar).expect("spawn");
     }
-    actix::clock::sleep(Duration::from_millis(60)).await;
-    assert_eq!(search(&p, "scan").await.len(), 300);
-    actix::clock::sleep(Duration::from_millis(200)).await;
+    assert_eq!(
+        search_until(&p, "scan", |f| f.len() == 300).await.len(),
+        300
+    );
+    for i in 0..300 {
+        leave(&p, &format!("r{i}"));
+    }
     assert!(
-        search(&p, "scan").await.is_empty(),
+        search_until(&p, "scan", <[_]>::is_empty).await.is_empty(),
         "all deregistered themselves"
     );
 }
