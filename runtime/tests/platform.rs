@@ -21,6 +21,15 @@ async fn next(rx: &mut UnboundedReceiver<String>) -> String {
         .expect("channel open")
 }
 
+/// Waits until `done` holds, polling, for at most 5 s; the assertion that follows says what
+/// was expected.
+async fn until(done: impl Fn() -> bool) {
+    let deadline = std::time::Instant::now() + Duration::from_secs(5);
+    while !done() && std::time::Instant::now() < deadline {
+        actix::clock::sleep(Duration::from_millis(2)).await;
+    }
+}
+
 /// Answers fipa-request: "ok" → agree then inform; "no" → refuse; "later" → agree, inform
 /// after 20 ms; "boom" → panics.
 struct Worker;
@@ -217,7 +226,7 @@ async fn silent_responders_time_out() {
 async fn suspended_agents_keep_their_messages_until_resumed() {
     let p = Platform::start(PlatformConfig::named("t"));
     p.spawn("worker", Worker).expect("spawn");
-    actix::clock::sleep(Duration::from_millis(10)).await;
+    until(|| p.state_of("worker") == Some(AgentState::Active)).await;
     assert_eq!(p.state_of("worker"), Some(AgentState::Active));
     p.suspend("worker").expect("suspend");
     assert_eq!(p.state_of("worker"), Some(AgentState::Suspended));
@@ -247,7 +256,7 @@ async fn a_panicking_handler_is_contained_and_the_platform_keeps_running() {
         next(&mut rx).await.starts_with("failure"),
         "the crash answers the open request"
     );
-    actix::clock::sleep(Duration::from_millis(20)).await;
+    until(|| p.state_of("fragile").is_none()).await;
     assert_eq!(p.state_of("fragile"), None);
     // Supervised: rebuilt, set up again, and serving.
     p.spawn_supervised("sturdy", || Worker, 3).expect("spawn");
@@ -269,7 +278,7 @@ async fn a_panicking_handler_is_contained_and_the_platform_keeps_running() {
 async fn ams_answers_fipa_requests_over_acl() {
     let p = Platform::start(PlatformConfig::named("t"));
     p.spawn("worker", Worker).expect("spawn");
-    actix::clock::sleep(Duration::from_millis(10)).await;
+    until(|| p.state_of("worker") == Some(AgentState::Active)).await;
     let q = AclMessage::new(P::Request)
         .with_receiver(p.ams())
         .with_protocol("fipa-request")
@@ -323,7 +332,11 @@ async fn many_agents_register_concurrently() {
         total += t.await.expect("task");
     }
     assert_eq!(total, 1000, "each distinct name registered exactly once");
-    actix::clock::sleep(Duration::from_millis(50)).await;
+    until(|| {
+        let agents = p.agents();
+        agents.len() == 1001 && agents.iter().all(|a| a.state == AgentState::Active)
+    })
+    .await;
     let agents = p.agents();
     assert_eq!(agents.len(), 1001, "1000 workers and the AMS");
     assert!(agents.iter().all(|a| a.state == AgentState::Active));
@@ -347,7 +360,7 @@ async fn a_waiting_agent_is_woken_by_a_message() {
     let p = Platform::start(PlatformConfig::named("t"));
     let (tx, mut rx) = unbounded_channel();
     p.spawn("sleeper", Sleeper(tx)).expect("spawn");
-    actix::clock::sleep(Duration::from_millis(10)).await;
+    until(|| p.state_of("sleeper") == Some(AgentState::Waiting)).await;
     assert_eq!(p.state_of("sleeper"), Some(AgentState::Waiting));
     p.route(
         AclMessage::new(P::Inform)
