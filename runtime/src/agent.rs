@@ -182,6 +182,12 @@ pub trait InitiatorHandler<A: Agent>: 'static {
     }
     /// Every responder answered or timed out.
     fn handle_all_responses(&mut self, agent: &mut A, ctx: &mut AgentContext<A>) {}
+    /// Contract Net: `true` to decide the proposals later, with [`AgentContext::award`],
+    /// instead of in [`InitiatorHandler::decide`] (a delegator that must first hear from its
+    /// own delegator). The responders' decision deadline bounds the wait.
+    fn decides_later(&self) -> bool {
+        false
+    }
     /// Contract Net: decide the proposals (in the order given); missing decisions reject.
     fn decide(
         &mut self,
@@ -462,6 +468,33 @@ impl<'a, A: Agent> AgentContext<'a, A> {
         Ok(())
     }
 
+    /// Contract Net: decides the proposals of conversation `conversation_id` now (after
+    /// [`InitiatorHandler::decides_later`]); proposals `decide` does not accept are rejected.
+    pub fn award(
+        &mut self,
+        conversation_id: &str,
+        mut decide: impl FnMut(&AclMessage) -> rade_acl::protocol::Decision,
+    ) -> Result<(), ProtocolError> {
+        let slot = self
+            .core
+            .initiators
+            .get_mut(conversation_id)
+            .ok_or_else(|| ProtocolError::NotReady {
+                conversation: conversation_id.to_string(),
+                action: "award",
+                reason: "this agent runs no such conversation".into(),
+            })?;
+        let out = slot.machine.award(Timestamp::now(), &mut decide)?;
+        for mut m in out {
+            m.sender = Some(self.core.aid.clone());
+            self.core.platform.route(m);
+        }
+        self.core
+            .rearm
+            .push(Rearm::Initiator(conversation_id.to_string()));
+        Ok(())
+    }
+
     /// Installs the handler that answers every conversation of `protocol` opened with
     /// this agent.
     pub fn register_responder(&mut self, protocol: Protocol, handler: impl ResponderHandler<A>) {
@@ -711,6 +744,16 @@ impl<A: Agent> AgentActor<A> {
         let Some(slot) = self.core.initiators.get_mut(cid) else {
             return;
         };
+        // An award or cancel may have ended every session without a message to come.
+        if slot.handler.is_some() {
+            let events = slot.machine.settle();
+            if !events.is_empty() {
+                self.guarded(ctx, |act, ctx| act.initiator_events(cid, events, ctx));
+            }
+        }
+        let Some(slot) = self.core.initiators.get_mut(cid) else {
+            return;
+        };
         if let Some(t) = slot.timer.take() {
             ctx.cancel_future(t);
         }
@@ -878,7 +921,7 @@ impl<A: Agent> AgentActor<A> {
                     h.handle_all_responses(agent, cx);
                     let slot = cx.core.initiators.get_mut(cid);
                     if let Some(slot) = slot {
-                        if slot.machine.protocol() == Protocol::ContractNet {
+                        if slot.machine.protocol() == Protocol::ContractNet && !h.decides_later() {
                             let proposals: Vec<AclMessage> =
                                 slot.machine.proposals().into_iter().cloned().collect();
                             let decisions = h.decide(agent, &proposals, cx);

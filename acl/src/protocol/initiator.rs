@@ -296,6 +296,14 @@ impl Initiator {
         events
     }
 
+    /// The events the conversation's state implies but has not reported yet (say, every
+    /// session over after an [`Initiator::award`] that rejected every proposal).
+    pub fn settle(&mut self) -> Vec<InitiatorEvent> {
+        let mut events = Vec::new();
+        self.progress(&mut events);
+        events
+    }
+
     /// Expires the sessions whose deadline is at or before `now`.
     pub fn poll(&mut self, now: Timestamp) -> Vec<InitiatorEvent> {
         let mut events = Vec::new();
