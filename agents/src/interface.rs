@@ -67,6 +67,12 @@ pub fn only_from(allowed: Vec<String>) -> Approval {
 struct Relay {
     original: AclMessage,
     done: bool,
+    /// The local agent's latest message (a proposal the caller answers).
+    inner_last: Option<AclMessage>,
+    /// The last message relayed to the caller, which the caller's next one answers.
+    outer_last: Option<AclMessage>,
+    /// Messages forwarded in the internal conversation after its opening.
+    hops: u32,
 }
 
 /// A platform's interface agent.
@@ -75,6 +81,9 @@ pub struct InterfaceAgent {
     routes: Routes,
     /// Internal conversation id → the relay it carries.
     relays: HashMap<String, Relay>,
+    /// (caller's conversation id, caller) → internal conversation id, for the caller's
+    /// later messages in a conversation (accept-proposal, reject-proposal, cancel).
+    outer: HashMap<(String, String), String>,
     /// Timer tag → the relay it bounds.
     deadlines: HashMap<u64, String>,
     next_tag: u64,
@@ -98,6 +107,7 @@ impl InterfaceAgent {
             approval,
             routes,
             relays: HashMap::new(),
+            outer: HashMap::new(),
             deadlines: HashMap::new(),
             next_tag: 0,
             refused: 0,
@@ -128,6 +138,66 @@ impl InterfaceAgent {
     }
 }
 
+impl InterfaceAgent {
+    /// Forgets a relay.
+    fn close(&mut self, internal: &str) -> Option<Relay> {
+        let relay = self.relays.remove(internal)?;
+        if let Some(cid) = &relay.original.conversation_id {
+            self.outer
+                .remove(&(cid.clone(), relay.original.sender_name().to_string()));
+        }
+        Some(relay)
+    }
+
+    /// Relays the caller's `msg` (accept-proposal, reject-proposal, cancel, ...) to the local
+    /// agent in the internal conversation `internal`, answering the local agent's last
+    /// message.
+    fn continue_relay(&mut self, ctx: &mut AgentContext<Self>, internal: &str, msg: AclMessage) {
+        let Some(relay) = self.relays.get_mut(internal) else {
+            return;
+        };
+        let Some(last) = relay.inner_last.clone() else {
+            // Nothing to answer yet: the conversation's opening is still with the local agent.
+            if msg.performative == Performative::Cancel {
+                let mut fwd = relay.original.clone();
+                fwd.performative = Performative::Cancel;
+                fwd.sender = Some(ctx.aid().clone());
+                fwd.conversation_id = Some(internal.to_string());
+                fwd.receivers = self
+                    .routes
+                    .target(&relay.original)
+                    .cloned()
+                    .into_iter()
+                    .collect();
+                fwd.content = msg.content;
+                ctx.send(fwd);
+            } else {
+                tracing::warn!(agent = %ctx.aid(), "{} before the local agent answered; dropped", msg.performative);
+            }
+            return;
+        };
+        let mut fwd = last.reply(msg.performative);
+        fwd.sender = Some(ctx.aid().clone());
+        relay.hops += 1;
+        fwd.reply_with = Some(format!("{internal}.{}", relay.hops));
+        fwd.content = msg.content.clone();
+        fwd.language = msg.language.clone().or(fwd.language);
+        relay.original = msg;
+        relay.done = false;
+        let rejected = fwd.performative == Performative::RejectProposal;
+        ctx.send(fwd);
+        if rejected {
+            // Nothing follows a rejection.
+            self.close(internal);
+            return;
+        }
+        let t = ctx.platform().timeouts();
+        self.next_tag += 1;
+        self.deadlines.insert(self.next_tag, internal.to_string());
+        ctx.schedule(t.result, self.next_tag);
+    }
+}
+
 impl Agent for InterfaceAgent {
     fn handle_message(&mut self, msg: AclMessage, ctx: &mut AgentContext<Self>) {
         // An answer from a local agent in one of our internal conversations.
@@ -140,6 +210,7 @@ impl Agent for InterfaceAgent {
                 let mut back = relay.original.reply(msg.performative);
                 back.content = msg.content.clone();
                 back.language = msg.language.clone().or(back.language);
+                back.reply_with = msg.reply_with.clone();
                 // Agree and proposals are not the end of the conversation.
                 let terminal = !matches!(
                     msg.performative,
@@ -148,10 +219,21 @@ impl Agent for InterfaceAgent {
                 if terminal {
                     relay.done = true;
                 }
+                relay.inner_last = Some(msg);
+                relay.outer_last = Some(back.clone());
                 ctx.send(back);
                 if terminal {
-                    self.relays.remove(&cid);
+                    self.close(&cid);
                 }
+                return;
+            }
+        }
+        // The caller's next message in a relayed conversation (its decision on a proposal,
+        // or a cancel): pass it on in the internal conversation.
+        if let Some(cid) = msg.conversation_id.clone() {
+            let key = (cid, msg.sender_name().to_string());
+            if let Some(internal) = self.outer.get(&key).cloned() {
+                self.continue_relay(ctx, &internal, msg);
                 return;
             }
         }
@@ -189,11 +271,20 @@ impl Agent for InterfaceAgent {
         fwd.reply_to.clear();
         fwd.conversation_id = Some(internal.clone());
         fwd.reply_with = Some(format!("{internal}.0"));
+        if let Some(cid) = &msg.conversation_id {
+            self.outer.insert(
+                (cid.clone(), msg.sender_name().to_string()),
+                internal.clone(),
+            );
+        }
         self.relays.insert(
             internal.clone(),
             Relay {
                 original: msg,
                 done: false,
+                inner_last: None,
+                outer_last: None,
+                hops: 0,
             },
         );
         // Every wait has a deadline: the local agent must answer in time.
@@ -208,7 +299,18 @@ impl Agent for InterfaceAgent {
         let Some(cid) = self.deadlines.remove(&tag) else {
             return;
         };
-        if let Some(relay) = self.relays.remove(&cid) {
+        if let Some(relay) = self.relays.get(&cid) {
+            let proposed = relay
+                .inner_last
+                .as_ref()
+                .is_some_and(|m| m.performative == Performative::Propose);
+            if proposed {
+                // The caller owes a decision and its own deadline bounds it; the local
+                // agent's responder times out by itself. Keep the relay open.
+                return;
+            }
+        }
+        if let Some(relay) = self.close(&cid) {
             if !relay.done {
                 let why = content::reason(
                     None,
