@@ -44,7 +44,19 @@ pub trait PlatformModel {
     fn min_duration(&self, node: &Node) -> i64;
     /// Does `node` occupy its platform exclusively?
     fn exclusive(&self, node: &Node) -> bool;
+    /// The capability (the DF service type) a platform needs to take `node`: the action's
+    /// name for a leaf, [`COORDINATE`] for a composite node.
+    fn capability(&self, node: &Node) -> String {
+        if node.is_leaf() {
+            node.kind().to_string()
+        } else {
+            COORDINATE.to_string()
+        }
+    }
 }
+
+/// The capability of coordinating a composite node's children.
+pub const COORDINATE: &str = "coordinate";
 
 /// How candidates bid for a node.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -179,6 +191,8 @@ struct Frame {
     candidates: Option<Vec<usize>>,
     next: usize,
     conflict: BTreeSet<usize>,
+    /// Durations the bidders stated, by platform (a bid overrides the search's own model).
+    durations: HashMap<usize, i64>,
 }
 
 impl Frame {
@@ -188,6 +202,7 @@ impl Frame {
             candidates: None,
             next: 0,
             conflict: BTreeSet::new(),
+            durations: HashMap::new(),
         }
     }
 }
@@ -202,8 +217,16 @@ pub enum Step {
     Done(Outcome),
 }
 
+/// What a bidder is told about the allocation in progress (see [`Search::bid_context`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct BidContext {
+    pub earliest: i64,
+    pub free: i64,
+    pub history: Vec<String>,
+}
+
 /// One AllocateTST search over a TST.
-pub struct Search<'a, M: PlatformModel> {
+pub struct Search<'a, M: PlatformModel + ?Sized> {
     model: &'a M,
     order: Vec<&'a Node>,
     start: Vec<Point>,
@@ -248,7 +271,7 @@ pub enum SearchError {
     },
 }
 
-impl<M: PlatformModel> std::fmt::Debug for Search<'_, M> {
+impl<M: PlatformModel + ?Sized> std::fmt::Debug for Search<'_, M> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Search")
             .field("nodes", &self.order.len())
@@ -258,7 +281,7 @@ impl<M: PlatformModel> std::fmt::Debug for Search<'_, M> {
     }
 }
 
-impl<'a, M: PlatformModel> Search<'a, M> {
+impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
     /// Sets up the temporal network of `tst` (structure, lower bounds, bound).
     pub fn new(model: &'a M, tst: &'a Node, settings: Settings) -> Result<Self, SearchError> {
         let order: Vec<&Node> = tst.walk();
@@ -479,7 +502,17 @@ impl<'a, M: PlatformModel> Search<'a, M> {
     }
 
     fn try_add(&mut self, p: usize, j: usize) -> Result<Decision, BTreeSet<usize>> {
-        let edges = self.edges_for(p, j);
+        let mut edges = self.edges_for(p, j);
+        if let Some(d) = self
+            .stack
+            .last()
+            .filter(|f| f.j == j)
+            .and_then(|f| f.durations.get(&p))
+        {
+            if let Some(e) = edges.first_mut() {
+                e.2 = *d;
+            }
+        }
         let support = self.support_for(p, j);
         let mut ids = Vec::new();
         for (a, b, g) in edges {
@@ -764,6 +797,53 @@ impl<'a, M: PlatformModel> Search<'a, M> {
         }
     }
 
+    /// [`Search::supply_bids`] with the durations the bidders stated: `(platform, duration)`
+    /// best first. A stated duration replaces the search's own model of that platform for
+    /// this node (the bidder's resource model is the authority on its platform).
+    pub fn supply_auction(&mut self, ordered: Vec<(usize, Option<i64>)>) {
+        let durations: HashMap<usize, i64> = ordered
+            .iter()
+            .filter_map(|&(p, d)| d.map(|d| (p, d)))
+            .collect();
+        self.supply_bids(ordered.into_iter().map(|(p, _)| p).collect());
+        if let Some(f) = self.stack.last_mut() {
+            f.durations = durations;
+        }
+    }
+
+    /// After [`Step::Done`] with an allocation: search on for the next consistent allocation
+    /// (the one found is treated as rejected), which is how a delegator that does not
+    /// approve an allocation, or whose delegation of it failed, asks for another. Calling it
+    /// in any other state does nothing.
+    pub fn next(&mut self) {
+        if !matches!(self.finished, Some(Outcome::Allocated { .. })) {
+            return;
+        }
+        self.finished = None;
+        let n = self.order.len();
+        if self.stack.last().is_some_and(|f| f.j == n) {
+            self.stack.pop();
+        }
+        // Every decision is suspect: resume chronologically at the last node.
+        self.fail_up((0..n).collect());
+    }
+
+    /// What a bidder needs to know to bid for node `j` on platform `p` in the allocation so
+    /// far: when the node can start at the earliest, when `p` is free (the end of its last
+    /// exclusive task here), and those tasks' names in order (the platform's tentative
+    /// history, which sets its state).
+    pub fn bid_context(&self, p: usize, j: usize) -> BidContext {
+        let free = self
+            .previous(p, j)
+            .map(|q| self.stn.earliest(self.end[q]))
+            .unwrap_or(0);
+        BidContext {
+            earliest: self.stn.earliest(self.start[j]),
+            free,
+            history: self.task_nodes[p].iter().map(|n| n.name.clone()).collect(),
+        }
+    }
+
     /// The search's own auction: `candidates` ordered by [`Settings::strategy`].
     pub fn own_bids(&mut self, node: usize, candidates: &[usize]) -> Vec<usize> {
         let mut bids: Vec<((i64, i64), usize)> =
@@ -785,7 +865,7 @@ impl<'a, M: PlatformModel> Search<'a, M> {
     }
 
     fn succeed(&mut self) {
-        self.stack.clear();
+        // The stack stays: [`Search::next`] resumes from it.
         let nodes = self
             .order
             .iter()
@@ -819,6 +899,16 @@ impl<'a, M: PlatformModel> Search<'a, M> {
     /// The nodes in search (depth-first) order.
     pub fn order(&self) -> &[&'a Node] {
         &self.order
+    }
+
+    /// The settings the search runs with.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// The outcome, once the search is over (until [`Search::next`] resumes it).
+    pub fn outcome(&self) -> Option<&Outcome> {
+        self.finished.as_ref()
     }
 }
 

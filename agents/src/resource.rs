@@ -5,11 +5,13 @@
 //! platform's id), which is what the Capability Lookup finds. It answers `fipa-request`s in
 //! the ontology [`ONTOLOGY`]:
 //!
-//! * **Auction** (section 5.4.2): `(bid :node N :earliest T)` → `inform`
-//!   `((result <action> (bid :node N :cost C :start S :end E)))`, where the task would run
-//!   from `S = max(T, free)` to `E = S + duration` given the platform's bookings, and the
-//!   cost is the thesis's marginal cost `E - free`; or `refuse` with
-//!   `(unsupported-capability ...)` when the platform cannot do N.
+//! * **Auction** (section 5.4.2): `(bid :node N :earliest T [:free F] [:after (A ...)])` →
+//!   `inform` `((result <action> (bid :node N :cost C :start S :end E)))`, where the task
+//!   would run from `S = max(T, free)` to `E = S + duration` given the platform's bookings
+//!   (and, in an auction within an allocation in progress, the auctioneer's tentative tasks
+//!   `A ...` for this platform, free from `F`), and the cost is the thesis's marginal cost
+//!   `E - free`; or `refuse` with `(unsupported-capability ...)` when the platform cannot
+//!   do N.
 //! * **Resource database** (section 5.4.8): `(book :node N :start S :end E)` adds a
 //!   booking (`failure` with `(booking-conflict ...)` if it overlaps one, or
 //!   `(too-short ...)` if it is shorter than the task's minimum duration),
@@ -45,7 +47,9 @@ pub struct Booking {
 pub struct ResourceAgent<M: PlatformModel + 'static> {
     model: Arc<M>,
     platform: usize,
-    tst: Arc<Node>,
+    /// The TST's nodes by name (a walk of the tree per lookup would make a bid linear in
+    /// the TST's size times the platform's history).
+    nodes: Arc<std::collections::HashMap<String, Node>>,
     bookings: Vec<Booking>,
 }
 
@@ -61,10 +65,16 @@ impl<M: PlatformModel + 'static> std::fmt::Debug for ResourceAgent<M> {
 impl<M: PlatformModel + 'static> ResourceAgent<M> {
     /// The resource agent of platform `platform` of `model`, for the nodes of `tst`.
     pub fn new(model: Arc<M>, platform: usize, tst: Arc<Node>) -> Self {
+        let nodes = Arc::new(
+            tst.walk()
+                .into_iter()
+                .map(|n| (n.name.clone(), n.clone()))
+                .collect(),
+        );
         ResourceAgent {
             model,
             platform,
-            tst,
+            nodes,
             bookings: Vec::new(),
         }
     }
@@ -79,10 +89,18 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
     }
 
     fn duration(&self, node: &Node) -> i64 {
+        self.duration_after(node, &[])
+    }
+
+    /// The duration of `node` after the booked tasks and then the tentative ones named in
+    /// `after` (an auctioneer's allocation in progress).
+    fn duration_after(&self, node: &Node, after: &[String]) -> i64 {
         let history: Vec<&Node> = self
             .bookings
             .iter()
-            .filter_map(|b| self.tst.find(&b.node))
+            .map(|b| b.node.as_str())
+            .chain(after.iter().map(String::as_str))
+            .filter_map(|n| self.nodes.get(n))
             .filter(|n| self.model.exclusive(n))
             .collect();
         self.model.duration(self.platform, &history, node)
@@ -193,8 +211,21 @@ impl<M: PlatformModel + 'static> ResponderHandler<ResourceAgent<M>> for Resource
             return Reply::NotUnderstood(content::reason(Some(action), "unsupported-act", None));
         };
         let node_name = f.slot("node").and_then(Expr::as_text).map(str::to_string);
-        let tst = r.tst.clone();
-        let node = node_name.as_deref().and_then(|n| tst.find(n));
+        let nodes = r.nodes.clone();
+        r.answer(&nodes, action, &f, node_name)
+    }
+}
+
+impl<M: PlatformModel + 'static> ResourceAgent<M> {
+    fn answer(
+        &mut self,
+        nodes: &std::collections::HashMap<String, Node>,
+        action: &Expr,
+        f: &rade_acl::expr::Frame<'_>,
+        node_name: Option<String>,
+    ) -> Reply {
+        let r = self;
+        let node = node_name.as_deref().and_then(|n| nodes.get(n));
         match f.head {
             "bid" => {
                 let Some(node) = node else {
@@ -211,10 +242,28 @@ impl<M: PlatformModel + 'static> ResponderHandler<ResourceAgent<M>> for Resource
                         Some(node.kind()),
                     ));
                 }
-                let earliest = number(&f, "earliest").unwrap_or(0);
-                let free = r.free();
+                let earliest = number(f, "earliest").unwrap_or(0);
+                // What-if bids: the auctioneer's tentative tasks for this platform.
+                let after: Vec<String> = f
+                    .slot("after")
+                    .and_then(Expr::as_list)
+                    .map(|l| {
+                        l.iter()
+                            .filter_map(Expr::as_text)
+                            .map(str::to_string)
+                            .collect()
+                    })
+                    .unwrap_or_default();
+                if let Some(unknown) = after.iter().find(|n| !nodes.contains_key(*n)) {
+                    return Reply::Refuse(content::reason(
+                        Some(action),
+                        "unrecognised-value",
+                        Some(&format!("no node {unknown:?} in the TST")),
+                    ));
+                }
+                let free = r.free().max(number(f, "free").unwrap_or(0));
                 let start = earliest.max(free);
-                let end = start.saturating_add(r.duration(node));
+                let end = start.saturating_add(r.duration_after(node, &after));
                 let bid = Expr::list([
                     Expr::word("bid"),
                     Expr::word(":node"),
@@ -230,7 +279,7 @@ impl<M: PlatformModel + 'static> ResponderHandler<ResourceAgent<M>> for Resource
             }
             "book" => {
                 let (Some(node), Some(start), Some(end)) =
-                    (node, number(&f, "start"), number(&f, "end"))
+                    (node, number(f, "start"), number(f, "end"))
                 else {
                     return Reply::Refuse(content::reason(
                         Some(action),
@@ -253,7 +302,14 @@ impl<M: PlatformModel + 'static> ResponderHandler<ResourceAgent<M>> for Resource
                     ));
                 }
                 if r.model.exclusive(node) {
-                    if let Some(b) = r.bookings.iter().find(|b| start < b.end && b.start < end) {
+                    let exclusive =
+                        |b: &&Booking| nodes.get(&b.node).is_some_and(|n| r.model.exclusive(n));
+                    if let Some(b) = r
+                        .bookings
+                        .iter()
+                        .filter(exclusive)
+                        .find(|b| start < b.end && b.start < end)
+                    {
                         return Reply::Failure(content::reason(
                             Some(action),
                             "booking-conflict",
@@ -336,6 +392,22 @@ pub fn bid_act(node: &str, earliest: i64) -> Expr {
         Expr::word(node.to_string()),
         Expr::word(":earliest"),
         Expr::Num(earliest.to_string()),
+    ])
+}
+
+/// `(bid :node N :earliest T :free F :after (A B ...))`: a bid within an allocation in
+/// progress, where the platform is free from `F` after the tentative tasks `A B ...`.
+pub fn what_if_bid_act(node: &str, earliest: i64, free: i64, after: &[String]) -> Expr {
+    Expr::list([
+        Expr::word("bid"),
+        Expr::word(":node"),
+        Expr::word(node.to_string()),
+        Expr::word(":earliest"),
+        Expr::Num(earliest.to_string()),
+        Expr::word(":free"),
+        Expr::Num(free.to_string()),
+        Expr::word(":after"),
+        Expr::list(after.iter().map(|n| Expr::word(n.clone()))),
     ])
 }
 

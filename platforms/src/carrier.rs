@@ -450,7 +450,7 @@ pub fn job_index(node: &Node) -> Option<usize> {
 /// An instance as AllocateTST sees its platforms.
 #[derive(Debug)]
 pub struct Model<'a> {
-    pub instance: &'a Instance,
+    pub instance: std::borrow::Cow<'a, Instance>,
     jobs: Vec<Job>,
 }
 
@@ -458,11 +458,24 @@ impl<'a> Model<'a> {
     /// The platform model of an instance.
     pub fn new(instance: &'a Instance) -> Self {
         Model {
-            instance,
+            instance: std::borrow::Cow::Borrowed(instance),
             jobs: instance.jobs(),
         }
     }
+}
 
+impl Model<'static> {
+    /// The platform model owning its instance (for agents, which outlive any borrow).
+    pub fn owned(instance: Instance) -> Self {
+        let jobs = instance.jobs();
+        Model {
+            instance: std::borrow::Cow::Owned(instance),
+            jobs,
+        }
+    }
+}
+
+impl Model<'_> {
     fn job(&self, node: &Node) -> Option<&Job> {
         self.jobs.get(job_index(node)?)
     }
