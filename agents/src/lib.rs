@@ -8,6 +8,9 @@
 //! `platforms` or `scenarios`.
 
 pub mod allocate;
+pub mod delegation;
 pub mod discsp;
+pub mod execution;
 pub mod interface;
 pub mod resource;
+pub mod team;

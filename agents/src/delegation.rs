@@ -1,0 +1,1912 @@
+//! The delegation agent of a platform (thesis sections 4.2, 4.5 and 5.3.2): AllocateTST run
+//! by agents that talk ACL.
+//!
+//! Every platform (and the operator station) runs one. It has two roles.
+//!
+//! **Delegator.** Asked to allocate a TST (a `fipa-request` in ontology [`ONTOLOGY`] with
+//! `(allocate :tst "<TST text>" ...)`, see [`AllocateRequest`]), it answers `agree` and runs
+//! AllocateTST ([`crate::allocate::Search`]) with every step that involves another platform
+//! done as a real conversation:
+//!
+//! * **Capability lookup** (section 5.4.1): a DF `search` for services of the node's
+//!   capability type; the platforms are the services' `platform` property. One lookup per
+//!   capability and allocation (the registrations do not change while it runs; each lookup
+//!   is counted).
+//! * **Auction** (section 5.4.2): a `fipa-request` `(bid ...)` to each candidate's interface
+//!   agent, which passes it to the resource agent; the bid tells the bidder the allocation in
+//!   progress (when the node can start, when the platform is free, its tentative tasks), and
+//!   the answer gives the platform's own marginal cost, start and end. Candidates that refuse
+//!   or do not answer in time are not tried. The search tries the bidders in the strategy's
+//!   order: marginal cost and earliest finish rank by the bids; the team-aware strategies
+//!   rank the bidders with the delegator's team model. The bidder's duration replaces the
+//!   team model's for that node and platform.
+//! * **Delegation** (section 5.3.2, the Delegation Protocol, an extension of
+//!   `fipa-contract-net`): once the search has an allocation, the delegator sends a `cfp`
+//!   `(delegate :tst "<sub-TST>" :allocation (sequence (node ...) ...))` to the interface of
+//!   the platform allocated the root. That platform's delegation agent books its own nodes
+//!   with its resource agent and delegates each sub-TST rooted at a child allocated to
+//!   another platform by the same protocol, recursively, in depth-first order; when the whole
+//!   sub-TST is booked it answers `propose` with the allocated sub-TST, else `refuse` with
+//!   the reason. The delegator's approval policy accepts (`accept-proposal` travels down the
+//!   tree, every platform hands its tasks to its execution agent and answers `inform` when
+//!   its sub-TST is accepted) or rejects, and then, as when a delegation is refused, the
+//!   search goes on to the next consistent allocation ([`Search::next`]).
+//!
+//! It answers with `inform` `(allocation ...)` (see [`AllocationResult`]): the allocation, or
+//! that none meets the constraints (complete search) or that the time limit stopped it.
+//!
+//! **Delegatee.** It answers the Delegation Protocol as above.
+//!
+//! What is still centralized (said plainly): the delegator's search keeps the temporal
+//! network of the whole TST and decides consistency and backjumping itself (the thesis
+//! distributes these over the platforms' DisCSP nodes and sends activation messages to the
+//! failure point's allocator); the sub-delegations confirm the allocation it found rather
+//! than each running its own search over its sub-TST.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use rade_acl::protocol::Decision;
+use rade_acl::{content, AclMessage, AgentId, Expr, Performative, Protocol};
+use rade_df::{client, df_aid, DfAgentDescription, ServiceDescription};
+use rade_runtime::{Agent, AgentContext, InitiatorHandler, Reply, ResponderHandler};
+use rade_tst::Node;
+
+use crate::allocate::{
+    Allocated, AuctionStrategy, Backtracking, Counters, Outcome, PlatformModel, Search,
+    SearchError, Settings, Step, LOOKAHEAD,
+};
+use crate::execution::execute_act;
+use crate::resource::{book_act, read_bid, request, what_if_bid_act, ONTOLOGY};
+
+/// A delegator's knowledge of the team, for its search.
+pub type Team = dyn PlatformModel;
+
+/// How the agents of a platform are named: `{platform}-{role}`.
+pub mod names {
+    /// The roles of a platform's agents.
+    pub const ROLES: [&str; 4] = ["interface", "resource", "delegation", "execution"];
+
+    pub fn interface(platform: &str) -> String {
+        format!("{platform}-interface")
+    }
+    pub fn resource(platform: &str) -> String {
+        format!("{platform}-resource")
+    }
+    pub fn delegation(platform: &str) -> String {
+        format!("{platform}-delegation")
+    }
+    pub fn execution(platform: &str) -> String {
+        format!("{platform}-execution")
+    }
+
+    /// The platform an agent belongs to, from its name (`None` for the agent platform's own
+    /// agents, the DF, the AMS and gateways).
+    pub fn platform_of(agent: &str) -> Option<&str> {
+        let local = agent.split('@').next().unwrap_or(agent);
+        let (platform, role) = local.rsplit_once('-')?;
+        ROLES.contains(&role).then_some(platform)
+    }
+}
+
+/// What a delegator is asked to do.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AllocateRequest {
+    /// The TST, in the text syntax.
+    pub tst: String,
+    /// `None`: the portfolio of every strategy, keeping the best allocation.
+    pub strategy: Option<AuctionStrategy>,
+    pub backtracking: Backtracking,
+    pub bound: Option<i64>,
+    /// Tighten the bound below each allocation found until a search proves none is tighter.
+    pub tightest: bool,
+    pub time_limit: Duration,
+    pub lookahead: usize,
+    /// How many allocations to try delegating before giving up.
+    pub attempts: u32,
+}
+
+impl AllocateRequest {
+    /// A request with the defaults: portfolio, backjumping, no bound, 60 s.
+    pub fn new(tst: String) -> Self {
+        AllocateRequest {
+            tst,
+            strategy: None,
+            backtracking: Backtracking::Backjumping,
+            bound: None,
+            tightest: false,
+            time_limit: Duration::from_secs(60),
+            lookahead: LOOKAHEAD,
+            attempts: 8,
+        }
+    }
+
+    /// `(allocate :tst "..." :strategy S :backtracking B [:bound N] :tightest T
+    /// :time-limit MS :lookahead K :attempts A)`.
+    pub fn to_act(&self) -> Expr {
+        let mut v = vec![
+            Expr::word("allocate"),
+            Expr::word(":tst"),
+            Expr::string(self.tst.clone()),
+            Expr::word(":strategy"),
+            Expr::word(self.strategy.map(|s| s.name()).unwrap_or("portfolio")),
+            Expr::word(":backtracking"),
+            Expr::word(match self.backtracking {
+                Backtracking::Chronological => "chronological",
+                Backtracking::Backjumping => "backjumping",
+            }),
+        ];
+        if let Some(b) = self.bound {
+            v.push(Expr::word(":bound"));
+            v.push(Expr::Num(b.to_string()));
+        }
+        v.extend([
+            Expr::word(":tightest"),
+            Expr::word(if self.tightest { "true" } else { "false" }),
+            Expr::word(":time-limit"),
+            Expr::Num(self.time_limit.as_millis().to_string()),
+            Expr::word(":lookahead"),
+            Expr::Num(self.lookahead.to_string()),
+            Expr::word(":attempts"),
+            Expr::Num(self.attempts.to_string()),
+        ]);
+        Expr::List(v)
+    }
+
+    /// Reads the act; the error says which slot is wrong.
+    pub fn from_act(act: &Expr) -> Result<Self, String> {
+        let f = act
+            .frame()
+            .filter(|f| f.is("allocate"))
+            .ok_or("not an (allocate ...) act")?;
+        let tst = f
+            .slot("tst")
+            .and_then(Expr::as_text)
+            .ok_or(":tst (the TST text) is missing")?
+            .to_string();
+        let mut r = AllocateRequest::new(tst);
+        if let Some(s) = f.slot("strategy").and_then(Expr::as_text) {
+            r.strategy = match s {
+                "portfolio" => None,
+                other => Some(
+                    AuctionStrategy::from_name(other)
+                        .ok_or_else(|| format!(":strategy {other:?} is not a strategy"))?,
+                ),
+            };
+        }
+        if let Some(b) = f.slot("backtracking").and_then(Expr::as_text) {
+            r.backtracking = match b {
+                "chronological" => Backtracking::Chronological,
+                "backjumping" => Backtracking::Backjumping,
+                other => return Err(format!(":backtracking {other:?} is not a mode")),
+            };
+        }
+        let num = |slot: &str| -> Result<Option<i64>, String> {
+            match f.slot(slot).and_then(Expr::as_text) {
+                None => Ok(None),
+                Some(t) => t
+                    .parse()
+                    .map(Some)
+                    .map_err(|_| format!(":{slot} {t:?} is not an integer")),
+            }
+        };
+        r.bound = num("bound")?;
+        r.tightest = f
+            .slot("tightest")
+            .and_then(Expr::as_text)
+            .is_some_and(|t| t == "true");
+        if let Some(ms) = num("time-limit")? {
+            r.time_limit = Duration::from_millis(ms.max(0) as u64);
+        }
+        if let Some(k) = num("lookahead")? {
+            r.lookahead = k.max(0) as usize;
+        }
+        if let Some(a) = num("attempts")? {
+            r.attempts = a.clamp(1, 1_000) as u32;
+        }
+        Ok(r)
+    }
+}
+
+/// One node of an allocation, as the messages carry it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Entry {
+    pub node: String,
+    pub platform: String,
+    pub start: i64,
+    pub end: i64,
+}
+
+impl Entry {
+    fn to_expr(&self) -> Expr {
+        Expr::list([
+            Expr::word("node"),
+            Expr::word(":name"),
+            Expr::word(self.node.clone()),
+            Expr::word(":platform"),
+            Expr::word(self.platform.clone()),
+            Expr::word(":start"),
+            Expr::Num(self.start.to_string()),
+            Expr::word(":end"),
+            Expr::Num(self.end.to_string()),
+        ])
+    }
+
+    fn from_expr(e: &Expr) -> Result<Entry, String> {
+        let f = e
+            .frame()
+            .filter(|f| f.is("node"))
+            .ok_or("an allocation entry is not (node ...)")?;
+        let text = |s: &str| {
+            f.slot(s)
+                .and_then(Expr::as_text)
+                .map(str::to_string)
+                .ok_or_else(|| format!("an allocation entry lacks :{s}"))
+        };
+        let num = |s: &str| -> Result<i64, String> {
+            text(s)?
+                .parse()
+                .map_err(|_| format!("an allocation entry's :{s} is not an integer"))
+        };
+        Ok(Entry {
+            node: text("name")?,
+            platform: text("platform")?,
+            start: num("start")?,
+            end: num("end")?,
+        })
+    }
+}
+
+fn entries_expr(entries: &[Entry]) -> Expr {
+    let mut v = vec![Expr::word("sequence")];
+    v.extend(entries.iter().map(Entry::to_expr));
+    Expr::List(v)
+}
+
+fn read_entries(e: &Expr) -> Result<Vec<Entry>, String> {
+    let l = e
+        .as_list()
+        .filter(|l| l.first().is_some_and(|h| h.is_word("sequence")))
+        .ok_or("an allocation is not (sequence ...)")?;
+    l.iter().skip(1).map(Entry::from_expr).collect()
+}
+
+/// What a delegator reports.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct AllocationResult {
+    pub allocated: bool,
+    /// The search was exhaustive (false: the time limit stopped it).
+    pub complete: bool,
+    pub makespan: Option<i64>,
+    pub tightest_proven: Option<bool>,
+    /// Every node, in depth-first order.
+    pub nodes: Vec<Entry>,
+    pub counters: Counters,
+    /// Capability lookups (DF searches) made.
+    pub lookups: u64,
+    /// Allocations offered to the platforms (more than one when a delegation was refused
+    /// or not approved).
+    pub delegations: u64,
+}
+
+impl AllocationResult {
+    fn to_expr(&self) -> Expr {
+        let c = &self.counters;
+        let mut v = vec![
+            Expr::word("allocation"),
+            Expr::word(":allocated"),
+            Expr::word(self.allocated.to_string()),
+            Expr::word(":complete"),
+            Expr::word(self.complete.to_string()),
+        ];
+        if let Some(m) = self.makespan {
+            v.extend([Expr::word(":makespan"), Expr::Num(m.to_string())]);
+        }
+        if let Some(p) = self.tightest_proven {
+            v.extend([Expr::word(":tightest-proven"), Expr::word(p.to_string())]);
+        }
+        for (k, n) in [
+            ("auctions", c.auctions),
+            ("tries", c.tries),
+            ("checks", c.checks),
+            ("undos", c.undos),
+            ("backjumps", c.backjumps),
+            ("energy-cuts", c.energy_cuts),
+            ("lookups", self.lookups),
+            ("delegations", self.delegations),
+        ] {
+            v.extend([Expr::word(format!(":{k}")), Expr::Num(n.to_string())]);
+        }
+        v.extend([Expr::word(":nodes"), entries_expr(&self.nodes)]);
+        Expr::List(v)
+    }
+
+    /// Reads a delegator's `inform` content.
+    pub fn read(content_text: &str) -> Result<AllocationResult, String> {
+        let terms = content::terms(content_text).map_err(|e| e.to_string())?;
+        let items = terms
+            .first()
+            .and_then(Expr::as_list)
+            .ok_or("no (result ...) term")?;
+        let f = items
+            .last()
+            .and_then(Expr::frame)
+            .filter(|f| f.is("allocation"))
+            .ok_or("no (allocation ...) in the result")?;
+        let flag = |s: &str| f.slot(s).and_then(Expr::as_text).map(|t| t == "true");
+        let num = |s: &str| {
+            f.slot(s)
+                .and_then(Expr::as_text)
+                .and_then(|t| t.parse::<i64>().ok())
+        };
+        let count = |s: &str| num(s).unwrap_or(0).max(0) as u64;
+        Ok(AllocationResult {
+            allocated: flag("allocated").ok_or(":allocated is missing")?,
+            complete: flag("complete").unwrap_or(false),
+            makespan: num("makespan"),
+            tightest_proven: flag("tightest-proven"),
+            nodes: match f.slot("nodes") {
+                Some(e) => read_entries(e)?,
+                None => Vec::new(),
+            },
+            counters: Counters {
+                auctions: count("auctions"),
+                tries: count("tries"),
+                checks: count("checks"),
+                undos: count("undos"),
+                backjumps: count("backjumps"),
+                energy_cuts: count("energy-cuts"),
+            },
+            lookups: count("lookups"),
+            delegations: count("delegations"),
+        })
+    }
+}
+
+/// Decides whether the delegator accepts an allocation the platforms proposed: `Err(reason)`
+/// rejects it, and the search goes on to the next one.
+pub type Approval = Box<dyn Fn(&[Entry]) -> Result<(), String>>;
+
+/// Accepts every proposed allocation.
+pub fn accept_all() -> Approval {
+    Box::new(|_| Ok(()))
+}
+
+/// The search of one job, owning what it borrows.
+struct Owner {
+    model: Arc<Team>,
+    tst: Node,
+}
+
+type SearchOf<'a> = Search<'a, Team>;
+
+self_cell::self_cell!(
+    struct SearchCell {
+        owner: Owner,
+        #[covariant]
+        dependent: SearchOf,
+    }
+);
+
+/// An auction in progress.
+struct Auction {
+    node: usize,
+    asked: Vec<usize>,
+    /// Per platform asked: its bid `(cost, start, end)`, or `None` (refused, no answer).
+    answers: HashMap<usize, Option<(i64, i64, i64)>>,
+}
+
+/// What a job does now.
+enum Phase {
+    Searching,
+    /// Waiting for the DF's answer about a capability.
+    LookingUp(String),
+    Bidding(Auction),
+    /// The allocation is offered to the platforms.
+    Delegating,
+    Over,
+}
+
+/// An allocation request being served.
+struct Job {
+    /// The request's conversation and initiator, for the answer.
+    cid: String,
+    initiator: String,
+    request: AllocateRequest,
+    tst: Node,
+    /// The search running (or, once final, the one whose allocation is on offer).
+    search: Option<SearchCell>,
+    /// Strategies of the portfolio still to run after the current search.
+    strategies: Vec<AuctionStrategy>,
+    /// The search that found the best allocation so far, and its makespan.
+    best: Option<(i64, SearchCell)>,
+    /// The tightening phase runs (after the portfolio).
+    tightening: bool,
+    /// The search was resumed for the next allocation after a failed delegation: its next
+    /// answer is final.
+    resumed: bool,
+    proven: Option<bool>,
+    counters: Counters,
+    lookups: u64,
+    delegations: u64,
+    capabilities: HashMap<String, Vec<usize>>,
+    phase: Phase,
+    started: Instant,
+    /// The allocation on offer.
+    offered: Vec<Entry>,
+}
+
+/// A sub-TST this platform was asked to take (delegatee side).
+struct Delegated {
+    cid: String,
+    initiator: String,
+    /// Every entry of the sub-TST, in depth-first order.
+    entries: Vec<Entry>,
+    /// The work in depth-first order: book an own node, or delegate a child's sub-TST.
+    items: Vec<Item>,
+    next: usize,
+    /// The answers gathered: own entries and the children's proposed sub-allocations.
+    proposed: Vec<Entry>,
+    /// Booked own nodes (to undo on failure).
+    booked: Vec<String>,
+    /// Open child conversations (cid), accepted or not yet decided.
+    children: Vec<String>,
+    /// After acceptance: answers still expected (children and execution hand-overs).
+    outstanding: usize,
+    failed: Option<String>,
+    accepted: bool,
+}
+
+enum Item {
+    Book(Entry),
+    Delegate { root: String, tst: String },
+}
+
+/// A platform's delegation agent (or the operator's).
+pub struct DelegationAgent {
+    team: Arc<Team>,
+    /// This platform's name (`None`: the operator, who only delegates).
+    platform: Option<String>,
+    approval: Approval,
+    jobs: HashMap<u64, Job>,
+    delegated: HashMap<u64, Delegated>,
+    next_id: u64,
+}
+
+impl std::fmt::Debug for DelegationAgent {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DelegationAgent")
+            .field("platform", &self.platform)
+            .field("jobs", &self.jobs.len())
+            .field("delegated", &self.delegated.len())
+            .finish()
+    }
+}
+
+impl DelegationAgent {
+    /// The delegation agent of `platform` (`None` for an operator station), whose searches
+    /// use `team` as their model of the platforms.
+    pub fn new(team: Arc<Team>, platform: Option<String>) -> Self {
+        DelegationAgent {
+            team,
+            platform,
+            approval: accept_all(),
+            jobs: HashMap::new(),
+            delegated: HashMap::new(),
+            next_id: 0,
+        }
+    }
+
+    /// With this approval policy for allocations it delegates.
+    pub fn with_approval(mut self, approval: Approval) -> Self {
+        self.approval = approval;
+        self
+    }
+
+    fn id(&mut self) -> u64 {
+        self.next_id += 1;
+        self.next_id
+    }
+
+    fn aid(ctx: &AgentContext<Self>, name: &str) -> AgentId {
+        AgentId::new(ctx.platform().full_name(name))
+    }
+}
+
+fn settings_of(r: &AllocateRequest, strategy: AuctionStrategy, left: Duration) -> Settings {
+    Settings {
+        strategy,
+        backtracking: r.backtracking,
+        bound: r.bound,
+        time_limit: left,
+        lookahead: r.lookahead,
+    }
+}
+
+fn new_search(team: &Arc<Team>, tst: &Node, settings: Settings) -> Result<SearchCell, SearchError> {
+    SearchCell::try_new(
+        Owner {
+            model: team.clone(),
+            tst: tst.clone(),
+        },
+        |o| Search::new(&*o.model, &o.tst, settings),
+    )
+}
+
+fn add_counters(a: &mut Counters, b: &Counters) {
+    a.auctions += b.auctions;
+    a.tries += b.tries;
+    a.checks += b.checks;
+    a.undos += b.undos;
+    a.backjumps += b.backjumps;
+    a.energy_cuts += b.energy_cuts;
+}
+
+// ---------------------------------------------------------------------------------------
+// The delegator.
+
+impl DelegationAgent {
+    fn start_job(
+        &mut self,
+        ctx: &mut AgentContext<Self>,
+        opening: &AclMessage,
+        request: AllocateRequest,
+    ) -> Reply {
+        let tst = match rade_tst::parse(&request.tst) {
+            Ok(t) => t,
+            Err(e) => {
+                return Reply::Refuse(content::reason(
+                    None,
+                    "unrecognised-value",
+                    Some(&format!("the TST: {e}")),
+                ))
+            }
+        };
+        let mut strategies: Vec<AuctionStrategy> = match request.strategy {
+            Some(s) => vec![s],
+            None => AuctionStrategy::ALL.to_vec(),
+        };
+        let first = strategies.remove(0);
+        let settings = settings_of(&request, first, request.time_limit);
+        let search = match new_search(&self.team, &tst, settings) {
+            Ok(s) => s,
+            Err(SearchError::Structure(why)) => {
+                // Refuted before any search: nothing can be allocated.
+                let result = AllocationResult {
+                    allocated: false,
+                    complete: true,
+                    makespan: None,
+                    tightest_proven: request.tightest.then_some(true),
+                    nodes: Vec::new(),
+                    counters: Counters::default(),
+                    lookups: 0,
+                    delegations: 0,
+                };
+                tracing::info!(agent = %ctx.aid(), "the TST is refuted by its structure: {why}");
+                return Reply::Inform(content::result(
+                    &content::action(ctx.aid(), request.to_act()),
+                    result.to_expr(),
+                ));
+            }
+            Err(e) => {
+                return Reply::Refuse(content::reason(
+                    None,
+                    "unrecognised-value",
+                    Some(&e.to_string()),
+                ))
+            }
+        };
+        let id = self.id();
+        self.jobs.insert(
+            id,
+            Job {
+                cid: opening.conversation_id.clone().unwrap_or_default(),
+                initiator: opening.sender_name().to_string(),
+                request,
+                tst,
+                search: Some(search),
+                strategies,
+                best: None,
+                tightening: false,
+                resumed: false,
+                proven: None,
+                counters: Counters::default(),
+                lookups: 0,
+                delegations: 0,
+                capabilities: HashMap::new(),
+                phase: Phase::Searching,
+                started: Instant::now(),
+                offered: Vec::new(),
+            },
+        );
+        ctx.schedule(Duration::ZERO, id);
+        Reply::Agree
+    }
+
+    /// Runs job `id` until it waits for a message or is over.
+    fn advance(&mut self, id: u64, ctx: &mut AgentContext<Self>) {
+        loop {
+            let Some(job) = self.jobs.get_mut(&id) else {
+                return;
+            };
+            if !matches!(job.phase, Phase::Searching) {
+                return;
+            }
+            let Some(search) = job.search.as_mut() else {
+                return;
+            };
+            let step = search.with_dependent_mut(|_, s| s.step());
+            match step {
+                Step::NeedAuction { node, candidates } => {
+                    let (kind, name) = search.with_dependent(|o, s| {
+                        (
+                            o.model.capability(s.order()[node]),
+                            s.order()[node].name.clone(),
+                        )
+                    });
+                    let Some(capable) = job.capabilities.get(&kind).cloned() else {
+                        job.phase = Phase::LookingUp(kind.clone());
+                        job.lookups += 1;
+                        let df = df_aid(ctx.platform());
+                        let template = DfAgentDescription {
+                            services: vec![ServiceDescription {
+                                service_type: Some(kind.clone()),
+                                ..Default::default()
+                            }],
+                            ..Default::default()
+                        };
+                        if let Err(e) = ctx.initiate(
+                            Protocol::Request,
+                            client::search(&df, &template, None),
+                            Lookup { job: id, kind },
+                        ) {
+                            self.fail_job(id, ctx, &format!("capability lookup: {e}"));
+                        }
+                        return;
+                    };
+                    let asked: Vec<usize> = candidates
+                        .into_iter()
+                        .filter(|p| capable.contains(p))
+                        .collect();
+                    if asked.is_empty() {
+                        search.with_dependent_mut(|_, s| s.supply_auction(Vec::new()));
+                        continue;
+                    }
+                    let mut out = Vec::new();
+                    search.with_dependent(|o, s| {
+                        for &p in &asked {
+                            let b = s.bid_context(p, node);
+                            let to = Self::aid(ctx, &names::interface(o.model.name(p)));
+                            out.push((
+                                p,
+                                request(
+                                    &to,
+                                    what_if_bid_act(&name, b.earliest, b.free, &b.history),
+                                ),
+                            ));
+                        }
+                    });
+                    job.phase = Phase::Bidding(Auction {
+                        node,
+                        asked: asked.clone(),
+                        answers: HashMap::new(),
+                    });
+                    for (p, msg) in out {
+                        if let Err(e) = ctx.initiate(
+                            Protocol::Request,
+                            msg,
+                            Bid {
+                                job: id,
+                                platform: p,
+                            },
+                        ) {
+                            tracing::warn!(agent = %ctx.aid(), "bid request: {e}");
+                            self.bid_answered(id, p, None, ctx);
+                        }
+                    }
+                    return;
+                }
+                Step::Done(outcome) => {
+                    self.search_done(id, outcome, ctx);
+                    if !self
+                        .jobs
+                        .get(&id)
+                        .is_some_and(|j| matches!(j.phase, Phase::Searching))
+                    {
+                        return;
+                    }
+                }
+            }
+        }
+    }
+
+    fn capabilities_found(
+        &mut self,
+        id: u64,
+        kind: &str,
+        found: Result<Vec<String>, String>,
+        ctx: &mut AgentContext<Self>,
+    ) {
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        if !matches!(&job.phase, Phase::LookingUp(k) if k == kind) {
+            return;
+        }
+        match found {
+            Err(why) => self.fail_job(id, ctx, &format!("capability lookup of {kind}: {why}")),
+            Ok(platforms) => {
+                let team = &self.team;
+                let idx: Vec<usize> = (0..team.platforms())
+                    .filter(|&p| platforms.iter().any(|n| n == team.name(p)))
+                    .collect();
+                job.capabilities.insert(kind.to_string(), idx);
+                job.phase = Phase::Searching;
+                // The search still waits for this auction: step() names it again.
+                self.advance(id, ctx);
+            }
+        }
+    }
+
+    fn bid_answered(
+        &mut self,
+        id: u64,
+        platform: usize,
+        bid: Option<(i64, i64, i64)>,
+        ctx: &mut AgentContext<Self>,
+    ) {
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        let Phase::Bidding(a) = &mut job.phase else {
+            return;
+        };
+        if !a.asked.contains(&platform) || a.answers.contains_key(&platform) {
+            return;
+        }
+        a.answers.insert(platform, bid);
+        if a.answers.len() < a.asked.len() {
+            return;
+        }
+        let node = a.node;
+        let bids: Vec<(usize, (i64, i64, i64))> = a
+            .asked
+            .iter()
+            .filter_map(|p| a.answers.get(p).copied().flatten().map(|b| (*p, b)))
+            .collect();
+        let Some(search) = job.search.as_mut() else {
+            return;
+        };
+        let strategy = search.with_dependent(|_, s| s.settings().strategy);
+        let ordered: Vec<usize> = match strategy {
+            AuctionStrategy::MarginalCost => {
+                let mut v: Vec<_> = bids
+                    .iter()
+                    .map(|(p, (c, _, e))| ((*c, *e, *p), *p))
+                    .collect();
+                v.sort();
+                v.into_iter().map(|(_, p)| p).collect()
+            }
+            AuctionStrategy::EarliestFinish => {
+                let mut v: Vec<_> = bids.iter().map(|(p, (_, _, e))| ((*e, *p), *p)).collect();
+                v.sort();
+                v.into_iter().map(|(_, p)| p).collect()
+            }
+            _ => {
+                let bidders: Vec<usize> = bids.iter().map(|(p, _)| *p).collect();
+                search.with_dependent_mut(|_, s| s.own_bids(node, &bidders))
+            }
+        };
+        let with_durations: Vec<(usize, Option<i64>)> = ordered
+            .into_iter()
+            .map(|p| {
+                let d = bids
+                    .iter()
+                    .find(|(q, _)| *q == p)
+                    .map(|(_, (_, s, e))| e - s);
+                (p, d)
+            })
+            .collect();
+        search.with_dependent_mut(|_, s| s.supply_auction(with_durations));
+        job.phase = Phase::Searching;
+        self.advance(id, ctx);
+    }
+
+    /// A search of job `id` ended: go on with the portfolio, tighten, or delegate.
+    fn search_done(&mut self, id: u64, outcome: Outcome, ctx: &mut AgentContext<Self>) {
+        let team = self.team.clone();
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        let Some(mut current) = job.search.take() else {
+            return;
+        };
+        let c = current.with_dependent(|_, s| s.counters);
+        add_counters(&mut job.counters, &c);
+        // Counted once: a resumed search counts anew.
+        current.with_dependent_mut(|_, s| s.counters = Counters::default());
+        match &outcome {
+            Outcome::Allocated { makespan, .. }
+                if job.best.as_ref().is_none_or(|(m, _)| makespan < m) =>
+            {
+                job.best = Some((*makespan, current));
+            }
+            Outcome::Infeasible if job.tightening => job.proven = Some(true),
+            Outcome::Stopped if job.tightening => job.proven = Some(false),
+            _ => {}
+        }
+        let left = job.request.time_limit.saturating_sub(job.started.elapsed());
+        let fresh = |job: &Job, strategy: AuctionStrategy, bound: Option<i64>| {
+            let mut st = settings_of(&job.request, strategy, left);
+            st.bound = bound;
+            new_search(&team, &job.tst, st)
+        };
+        if !job.resumed {
+            // The portfolio: without a bound every strategy runs and the best allocation
+            // wins; with one, the first complete answer decides (every strategy's search is
+            // complete; they differ only in the order they try candidates).
+            let decided = job.request.bound.is_some() && !matches!(outcome, Outcome::Stopped);
+            if !job.tightening && !decided && !job.strategies.is_empty() {
+                let s = job.strategies.remove(0);
+                match fresh(job, s, job.request.bound) {
+                    Ok(next) => {
+                        job.search = Some(next);
+                        return;
+                    }
+                    Err(e) => tracing::error!(agent = %ctx.aid(), "search: {e}"),
+                }
+            }
+            let tightening_on = job.tightening && matches!(outcome, Outcome::Allocated { .. });
+            if job.request.tightest && (!job.tightening || tightening_on) {
+                match (&job.best, left.is_zero()) {
+                    (Some((m, _)), false) => {
+                        job.tightening = true;
+                        match fresh(job, AuctionStrategy::Makespan, Some(m - 1)) {
+                            Ok(next) => {
+                                job.search = Some(next);
+                                return;
+                            }
+                            // The structure alone refutes the tighter bound.
+                            Err(SearchError::Structure(_)) => job.proven = Some(true),
+                            Err(e) => {
+                                tracing::error!(agent = %ctx.aid(), "search: {e}");
+                                job.proven = Some(false);
+                            }
+                        }
+                    }
+                    (Some(_), true) => job.proven = Some(false),
+                    (None, _) => job.proven = Some(matches!(outcome, Outcome::Infeasible)),
+                }
+            }
+        }
+        match job.best.take() {
+            Some((_, best)) => {
+                job.search = Some(best);
+                self.delegate_current(id, ctx);
+            }
+            None => {
+                let result = AllocationResult {
+                    allocated: false,
+                    complete: !matches!(outcome, Outcome::Stopped),
+                    makespan: None,
+                    tightest_proven: job.request.tightest.then(|| job.proven.unwrap_or(false)),
+                    nodes: Vec::new(),
+                    counters: job.counters,
+                    lookups: job.lookups,
+                    delegations: job.delegations,
+                };
+                self.finish_job(id, ctx, result);
+            }
+        }
+    }
+
+    /// Offers the current search's allocation to the platform allocated the root.
+    fn delegate_current(&mut self, id: u64, ctx: &mut AgentContext<Self>) {
+        let team = self.team.clone();
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        let nodes = job.search.as_ref().and_then(|c| {
+            c.with_dependent(|_, s| match s.outcome() {
+                Some(Outcome::Allocated { nodes, .. }) => Some(nodes.clone()),
+                _ => None,
+            })
+        });
+        let Some(nodes) = nodes else {
+            self.fail_job(id, ctx, "no allocation to delegate");
+            return;
+        };
+        let entries: Vec<Entry> = nodes
+            .iter()
+            .map(|a| Entry {
+                node: a.node.clone(),
+                platform: team.name(a.platform).to_string(),
+                start: a.start,
+                end: a.end,
+            })
+            .collect();
+        let Some(root) = entries.first().cloned() else {
+            self.fail_job(id, ctx, "an empty allocation");
+            return;
+        };
+        job.offered = entries.clone();
+        job.delegations += 1;
+        job.phase = Phase::Delegating;
+        let to = Self::aid(ctx, &names::interface(&root.platform));
+        let act = delegate_act(&job.tst, &entries);
+        let cfp = AclMessage::new(Performative::Cfp)
+            .with_receiver(to.clone())
+            .with_protocol("fipa-contract-net")
+            .with_language(content::SL0)
+            .with_ontology(ONTOLOGY)
+            .with_content(content::content_of([content::action(&to, act)]));
+        if let Err(e) = ctx.initiate(Protocol::ContractNet, cfp, TopDelegation { job: id }) {
+            self.fail_job(id, ctx, &format!("delegation: {e}"));
+        }
+    }
+
+    /// The offered allocation was refused, not approved or failed: the next one.
+    fn delegation_failed(&mut self, id: u64, why: &str, ctx: &mut AgentContext<Self>) {
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        if !matches!(job.phase, Phase::Delegating) {
+            return;
+        }
+        tracing::info!(agent = %ctx.aid(), "delegation {} of job {id} failed: {why}", job.delegations);
+        if job.delegations >= job.request.attempts as u64 {
+            let why = format!(
+                "{} allocations were offered and none was taken; the last: {why}",
+                job.delegations
+            );
+            self.fail_job(id, ctx, &why);
+            return;
+        }
+        if let Some(s) = job.search.as_mut() {
+            s.with_dependent_mut(|_, s| s.next());
+        }
+        job.phase = Phase::Searching;
+        job.resumed = true;
+        if job.request.tightest {
+            // The next allocation is not known to be the tightest.
+            job.proven = Some(false);
+        }
+        self.advance(id, ctx);
+    }
+
+    fn delegation_done(&mut self, id: u64, ctx: &mut AgentContext<Self>) {
+        let Some(job) = self.jobs.get(&id) else {
+            return;
+        };
+        let makespan = job.search.as_ref().and_then(|c| {
+            c.with_dependent(|_, s| match s.outcome() {
+                Some(Outcome::Allocated { makespan, .. }) => Some(*makespan),
+                _ => None,
+            })
+        });
+        let result = AllocationResult {
+            allocated: true,
+            complete: true,
+            makespan,
+            tightest_proven: if job.request.tightest {
+                Some(job.proven.unwrap_or(false))
+            } else {
+                None
+            },
+            nodes: job.offered.clone(),
+            counters: job.counters,
+            lookups: job.lookups,
+            delegations: job.delegations,
+        };
+        self.finish_job(id, ctx, result);
+    }
+
+    fn finish_job(&mut self, id: u64, ctx: &mut AgentContext<Self>, result: AllocationResult) {
+        let Some(job) = self.jobs.remove(&id) else {
+            return;
+        };
+        let action = content::action(ctx.aid(), job.request.to_act());
+        let reply = Reply::Inform(content::result(&action, result.to_expr()));
+        if let Err(e) = ctx.respond(&job.cid, &job.initiator, reply) {
+            tracing::warn!(agent = %ctx.aid(), "cannot answer the allocation request: {e}");
+        }
+    }
+
+    fn fail_job(&mut self, id: u64, ctx: &mut AgentContext<Self>, why: &str) {
+        let Some(mut job) = self.jobs.remove(&id) else {
+            return;
+        };
+        job.phase = Phase::Over;
+        let reply = Reply::Failure(content::reason(None, "internal-error", Some(why)));
+        if let Err(e) = ctx.respond(&job.cid, &job.initiator, reply) {
+            tracing::warn!(agent = %ctx.aid(), "cannot answer the allocation request: {e}");
+        }
+    }
+}
+
+/// `(delegate :tst "<sub-TST>" :allocation (sequence ...))`.
+fn delegate_act(tst: &Node, entries: &[Entry]) -> Expr {
+    Expr::list([
+        Expr::word("delegate"),
+        Expr::word(":tst"),
+        Expr::string(rade_tst::print(tst)),
+        Expr::word(":allocation"),
+        entries_expr(entries),
+    ])
+}
+
+struct Lookup {
+    job: u64,
+    kind: String,
+}
+
+impl InitiatorHandler<DelegationAgent> for Lookup {
+    fn handle_inform(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let found = client::read_descriptions(m.content.as_deref().unwrap_or(""))
+            .map_err(|e| e.to_string())
+            .map(|ds| {
+                ds.iter()
+                    .flat_map(|d| d.services.iter())
+                    .filter(|s| s.service_type.as_deref() == Some(self.kind.as_str()))
+                    .flat_map(|s| s.properties.iter())
+                    .filter(|(k, _)| k == "platform")
+                    .map(|(_, v)| v.clone())
+                    .collect()
+            });
+        a.capabilities_found(self.job, &self.kind, found, ctx);
+    }
+    fn handle_refuse(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let why = format!("the DF refused: {}", m.content.as_deref().unwrap_or(""));
+        a.capabilities_found(self.job, &self.kind, Err(why), ctx);
+    }
+    fn handle_failure(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let why = format!("the DF failed: {}", m.content.as_deref().unwrap_or(""));
+        a.capabilities_found(self.job, &self.kind, Err(why), ctx);
+    }
+    fn handle_timeout(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &str,
+        _: &rade_acl::protocol::Performatives,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.capabilities_found(
+            self.job,
+            &self.kind,
+            Err("the DF did not answer".into()),
+            ctx,
+        );
+    }
+    fn handle_undeliverable(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &str,
+        reason: &str,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let why = format!("no DF: {reason}");
+        a.capabilities_found(self.job, &self.kind, Err(why), ctx);
+    }
+}
+
+struct Bid {
+    job: u64,
+    platform: usize,
+}
+
+impl InitiatorHandler<DelegationAgent> for Bid {
+    fn handle_inform(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let bid = read_bid(m.content.as_deref().unwrap_or(""));
+        if bid.is_none() {
+            tracing::warn!(agent = %ctx.aid(), "an unreadable bid from {}", m.sender_name());
+        }
+        a.bid_answered(self.job, self.platform, bid, ctx);
+    }
+    fn handle_refuse(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.bid_answered(self.job, self.platform, None, ctx);
+    }
+    fn handle_failure(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.bid_answered(self.job, self.platform, None, ctx);
+    }
+    fn handle_not_understood(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.bid_answered(self.job, self.platform, None, ctx);
+    }
+    fn handle_timeout(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &str,
+        _: &rade_acl::protocol::Performatives,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.bid_answered(self.job, self.platform, None, ctx);
+    }
+    fn handle_undeliverable(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &str,
+        _: &str,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.bid_answered(self.job, self.platform, None, ctx);
+    }
+}
+
+/// The delegator's Contract Net with the platform allocated the root.
+struct TopDelegation {
+    job: u64,
+}
+
+impl InitiatorHandler<DelegationAgent> for TopDelegation {
+    fn decide(
+        &mut self,
+        a: &mut DelegationAgent,
+        proposals: &[AclMessage],
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) -> Vec<Decision> {
+        let Some(p) = proposals.first() else {
+            return Vec::new();
+        };
+        let proposed = read_proposal(p.content.as_deref().unwrap_or(""));
+        let verdict = match (&proposed, a.jobs.get(&self.job)) {
+            (Err(e), _) => Err(format!("an unreadable proposal: {e}")),
+            (_, None) => Err("the job is over".to_string()),
+            (Ok(entries), Some(job)) => {
+                if !same_allocation(entries, &job.offered) {
+                    Err("the proposal is not the allocation offered".to_string())
+                } else {
+                    (a.approval)(entries)
+                }
+            }
+        };
+        match verdict {
+            Ok(()) => vec![Decision::Accept(None)],
+            Err(why) => {
+                a.delegation_failed(self.job, &format!("not approved: {why}"), ctx);
+                vec![Decision::Reject(Some(content::reason(
+                    None,
+                    "not-approved",
+                    Some(&why),
+                )))]
+            }
+        }
+    }
+    fn handle_refuse(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let why = format!("refused: {}", m.content.as_deref().unwrap_or(""));
+        a.delegation_failed(self.job, &why, ctx);
+    }
+    fn handle_failure(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let why = format!("failed: {}", m.content.as_deref().unwrap_or(""));
+        a.delegation_failed(self.job, &why, ctx);
+    }
+    fn handle_not_understood(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let why = format!("not understood: {}", m.content.as_deref().unwrap_or(""));
+        a.delegation_failed(self.job, &why, ctx);
+    }
+    fn handle_inform(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.delegation_done(self.job, ctx);
+    }
+    fn handle_timeout(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &str,
+        _: &rade_acl::protocol::Performatives,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.delegation_failed(self.job, "the platform did not answer in time", ctx);
+    }
+    fn handle_undeliverable(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &str,
+        reason: &str,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.delegation_failed(self.job, &format!("undeliverable: {reason}"), ctx);
+    }
+}
+
+fn same_allocation(a: &[Entry], b: &[Entry]) -> bool {
+    let mut a: Vec<&Entry> = a.iter().collect();
+    let mut b: Vec<&Entry> = b.iter().collect();
+    a.sort_by(|x, y| x.node.cmp(&y.node));
+    b.sort_by(|x, y| x.node.cmp(&y.node));
+    a == b
+}
+
+/// `((allocated (sequence (node ...) ...)))`.
+fn proposal_content(entries: &[Entry]) -> String {
+    content::content_of([Expr::list([Expr::word("allocated"), entries_expr(entries)])])
+}
+
+fn read_proposal(text: &str) -> Result<Vec<Entry>, String> {
+    let terms = content::terms(text).map_err(|e| e.to_string())?;
+    let l = terms
+        .first()
+        .and_then(Expr::as_list)
+        .filter(|l| l.first().is_some_and(|h| h.is_word("allocated")))
+        .ok_or("not (allocated ...)")?;
+    read_entries(l.get(1).ok_or("(allocated) without entries")?)
+}
+
+// ---------------------------------------------------------------------------------------
+// The delegatee.
+
+impl DelegationAgent {
+    /// A `cfp` `(delegate ...)`: plan the bookings and sub-delegations of the sub-TST.
+    fn take_cfp(&mut self, ctx: &mut AgentContext<Self>, cfp: &AclMessage) -> Reply {
+        let Some(me) = self.platform.clone() else {
+            return Reply::Refuse(content::reason(
+                None,
+                "unsupported-function",
+                Some("an operator station takes no tasks"),
+            ));
+        };
+        let (action, act) = match content::read_request(cfp.content.as_deref().unwrap_or("")) {
+            Ok(x) => x,
+            Err(why) => return Reply::NotUnderstood(why),
+        };
+        let parsed = (|| -> Result<(Node, Vec<Entry>), String> {
+            let f = act
+                .frame()
+                .filter(|f| f.is("delegate"))
+                .ok_or("not a (delegate ...) act")?;
+            let text = f
+                .slot("tst")
+                .and_then(Expr::as_text)
+                .ok_or(":tst is missing")?;
+            let tst = rade_tst::parse(text).map_err(|e| format!("the sub-TST: {e}"))?;
+            let entries = read_entries(f.slot("allocation").ok_or(":allocation is missing")?)?;
+            Ok((tst, entries))
+        })();
+        let (tst, entries) = match parsed {
+            Ok(x) => x,
+            Err(why) => {
+                return Reply::Refuse(content::reason(
+                    Some(&action),
+                    "unrecognised-value",
+                    Some(&why),
+                ))
+            }
+        };
+        let by_name: HashMap<&str, &Entry> = entries.iter().map(|e| (e.node.as_str(), e)).collect();
+        // Walk the sub-TST depth-first: own nodes are booked, a child on another platform is
+        // delegated with its whole sub-TST.
+        let mut items = Vec::new();
+        let mut stack: Vec<&Node> = vec![&tst];
+        while let Some(n) = stack.pop() {
+            let Some(e) = by_name.get(n.name.as_str()) else {
+                return Reply::Refuse(content::reason(
+                    Some(&action),
+                    "unrecognised-value",
+                    Some(&format!("the allocation has no entry for {}", n.name)),
+                ));
+            };
+            if e.platform != me {
+                if n.name == tst.name {
+                    return Reply::Refuse(content::reason(
+                        Some(&action),
+                        "unrecognised-value",
+                        Some(&format!(
+                            "{} is allocated to {}, not to {me}",
+                            n.name, e.platform
+                        )),
+                    ));
+                }
+                items.push(Item::Delegate {
+                    root: n.name.clone(),
+                    tst: rade_tst::print(n),
+                });
+                continue;
+            }
+            items.push(Item::Book((*e).clone()));
+            for c in n.children().into_iter().rev() {
+                stack.push(c);
+            }
+        }
+        let id = self.id();
+        self.delegated.insert(
+            id,
+            Delegated {
+                cid: cfp.conversation_id.clone().unwrap_or_default(),
+                initiator: cfp.sender_name().to_string(),
+                entries,
+                items,
+                next: 0,
+                proposed: Vec::new(),
+                booked: Vec::new(),
+                children: Vec::new(),
+                outstanding: 0,
+                failed: None,
+                accepted: false,
+            },
+        );
+        self.work(id, ctx);
+        Reply::Later
+    }
+
+    /// Does the next item of delegation `id`, or proposes when all are done.
+    fn work(&mut self, id: u64, ctx: &mut AgentContext<Self>) {
+        let me = self.platform.clone().unwrap_or_default();
+        let Some(d) = self.delegated.get_mut(&id) else {
+            return;
+        };
+        if let Some(why) = d.failed.clone() {
+            self.abandon(id, ctx, &why);
+            return;
+        }
+        let Some(item) = d.items.get(d.next) else {
+            let reply = Reply::Propose(proposal_content(&d.proposed));
+            let (cid, initiator) = (d.cid.clone(), d.initiator.clone());
+            if let Err(e) = ctx.respond(&cid, &initiator, reply) {
+                tracing::warn!(agent = %ctx.aid(), "cannot propose: {e}");
+                self.abandon(id, ctx, "the delegator's conversation is over");
+            }
+            return;
+        };
+        d.next += 1;
+        match item {
+            Item::Book(e) => {
+                let to = Self::aid(ctx, &names::resource(&me));
+                let msg = request(&to, book_act(&e.node, e.start, e.end));
+                let e = e.clone();
+                if let Err(err) = ctx.initiate(Protocol::Request, msg, Booked { id, entry: e }) {
+                    self.item_failed(id, ctx, &format!("booking: {err}"));
+                }
+            }
+            Item::Delegate { root, tst } => {
+                let Some(platform) = d
+                    .entries
+                    .iter()
+                    .find(|e| &e.node == root)
+                    .map(|e| e.platform.clone())
+                else {
+                    return;
+                };
+                // The child's sub-TST's entries.
+                let sub = match rade_tst::parse(tst) {
+                    Ok(t) => t,
+                    Err(e) => {
+                        let why = format!("cannot re-read the sub-TST of {root}: {e}");
+                        self.item_failed(id, ctx, &why);
+                        return;
+                    }
+                };
+                let names_in: std::collections::HashSet<&str> =
+                    sub.walk().into_iter().map(|n| n.name.as_str()).collect();
+                let entries: Vec<Entry> = d
+                    .entries
+                    .iter()
+                    .filter(|e| names_in.contains(e.node.as_str()))
+                    .cloned()
+                    .collect();
+                let to = Self::aid(ctx, &names::interface(&platform));
+                let cfp = AclMessage::new(Performative::Cfp)
+                    .with_receiver(to.clone())
+                    .with_protocol("fipa-contract-net")
+                    .with_language(content::SL0)
+                    .with_ontology(ONTOLOGY)
+                    .with_content(content::content_of([content::action(
+                        &to,
+                        delegate_act(&sub, &entries),
+                    )]));
+                match ctx.initiate(
+                    Protocol::ContractNet,
+                    cfp,
+                    Child {
+                        id,
+                        offered: entries,
+                    },
+                ) {
+                    Ok(cid) => d.children.push(cid),
+                    Err(err) => self.item_failed(id, ctx, &format!("sub-delegation: {err}")),
+                }
+            }
+        }
+    }
+
+    fn item_failed(&mut self, id: u64, ctx: &mut AgentContext<Self>, why: &str) {
+        if let Some(d) = self.delegated.get_mut(&id) {
+            if d.accepted {
+                // After acceptance a failure ends the conversation with failure.
+                let (cid, initiator) = (d.cid.clone(), d.initiator.clone());
+                self.delegated.remove(&id);
+                let reply = Reply::Failure(content::reason(None, "internal-error", Some(why)));
+                let _ = ctx.respond(&cid, &initiator, reply);
+                return;
+            }
+            d.failed.get_or_insert_with(|| why.to_string());
+        }
+        self.work(id, ctx);
+    }
+
+    /// Undoes delegation `id` (bookings, sub-delegations) and refuses, if it has not
+    /// proposed yet.
+    fn abandon(&mut self, id: u64, ctx: &mut AgentContext<Self>, why: &str) {
+        let Some(d) = self.delegated.remove(&id) else {
+            return;
+        };
+        self.undo(&d, ctx);
+        let reply = Reply::Refuse(content::reason(None, "delegation-failed", Some(why)));
+        let _ = ctx.respond(&d.cid, &d.initiator, reply);
+    }
+
+    fn undo(&mut self, d: &Delegated, ctx: &mut AgentContext<Self>) {
+        let me = self.platform.clone().unwrap_or_default();
+        for cid in &d.children {
+            let _ = ctx.award(cid, |_| Decision::Reject(None));
+        }
+        let to = Self::aid(ctx, &names::resource(&me));
+        for node in &d.booked {
+            let act = Expr::list([
+                Expr::word("unbook"),
+                Expr::word(":node"),
+                Expr::word(node.clone()),
+            ]);
+            let _ = ctx.initiate(Protocol::Request, request(&to, act), Quiet);
+        }
+    }
+
+    fn accepted(&mut self, id: u64, ctx: &mut AgentContext<Self>) -> Reply {
+        let me = self.platform.clone().unwrap_or_default();
+        let Some(d) = self.delegated.get_mut(&id) else {
+            return Reply::Failure(content::reason(
+                None,
+                "internal-error",
+                Some("unknown delegation"),
+            ));
+        };
+        d.accepted = true;
+        let own: Vec<Entry> = d
+            .items
+            .iter()
+            .filter_map(|i| match i {
+                Item::Book(e) => Some(e.clone()),
+                Item::Delegate { .. } => None,
+            })
+            .collect();
+        d.outstanding = d.children.len() + own.len();
+        let children = d.children.clone();
+        for cid in &children {
+            if let Err(e) = ctx.award(cid, |_| Decision::Accept(None)) {
+                tracing::warn!(agent = %ctx.aid(), "accept sub-delegation: {e}");
+            }
+        }
+        let to = Self::aid(ctx, &names::execution(&me));
+        for e in own {
+            let msg = request(&to, execute_act(&e.node, e.start, e.end));
+            if let Err(err) = ctx.initiate(Protocol::Request, msg, Handed { id }) {
+                tracing::warn!(agent = %ctx.aid(), "hand-over: {err}");
+            }
+        }
+        if d_outstanding(self, id) == 0 {
+            self.delegated.remove(&id);
+            return Reply::Inform(String::new());
+        }
+        Reply::Later
+    }
+
+    /// One accepted part (a child's inform, an execution hand-over) is done.
+    fn part_done(&mut self, id: u64, ctx: &mut AgentContext<Self>) {
+        let Some(d) = self.delegated.get_mut(&id) else {
+            return;
+        };
+        d.outstanding = d.outstanding.saturating_sub(1);
+        if d.outstanding == 0 {
+            let (cid, initiator) = (d.cid.clone(), d.initiator.clone());
+            self.delegated.remove(&id);
+            let done =
+                content::content_of([Expr::list([Expr::word("done"), Expr::word("delegate")])]);
+            if let Err(e) = ctx.respond(&cid, &initiator, Reply::Inform(done)) {
+                tracing::warn!(agent = %ctx.aid(), "cannot inform: {e}");
+            }
+        }
+    }
+
+    fn find_delegated(&self, cid: &str, initiator: &str) -> Option<u64> {
+        self.delegated
+            .iter()
+            .find(|(_, d)| d.cid == cid && d.initiator == initiator)
+            .map(|(id, _)| *id)
+    }
+}
+
+fn d_outstanding(a: &DelegationAgent, id: u64) -> usize {
+    a.delegated.get(&id).map(|d| d.outstanding).unwrap_or(0)
+}
+
+/// A booking of an own node.
+struct Booked {
+    id: u64,
+    entry: Entry,
+}
+
+impl InitiatorHandler<DelegationAgent> for Booked {
+    fn handle_inform(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        if let Some(d) = a.delegated.get_mut(&self.id) {
+            d.booked.push(self.entry.node.clone());
+            d.proposed.push(self.entry.clone());
+        }
+        a.work(self.id, ctx);
+    }
+    fn handle_refuse(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let why = format!(
+            "{} cannot be booked: {}",
+            self.entry.node,
+            m.content.as_deref().unwrap_or("")
+        );
+        a.item_failed(self.id, ctx, &why);
+    }
+    fn handle_failure(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let why = format!(
+            "{} cannot be booked: {}",
+            self.entry.node,
+            m.content.as_deref().unwrap_or("")
+        );
+        a.item_failed(self.id, ctx, &why);
+    }
+    fn handle_timeout(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &str,
+        _: &rade_acl::protocol::Performatives,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.item_failed(self.id, ctx, "the resource agent did not answer in time");
+    }
+    fn handle_undeliverable(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &str,
+        r: &str,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.item_failed(self.id, ctx, &format!("no resource agent: {r}"));
+    }
+}
+
+/// A sub-delegation to another platform (decided when our own delegator decides).
+struct Child {
+    id: u64,
+    offered: Vec<Entry>,
+}
+
+impl InitiatorHandler<DelegationAgent> for Child {
+    fn decides_later(&self) -> bool {
+        true
+    }
+    fn handle_propose(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        match read_proposal(m.content.as_deref().unwrap_or("")) {
+            Ok(entries) if same_allocation(&entries, &self.offered) => {
+                if let Some(d) = a.delegated.get_mut(&self.id) {
+                    d.proposed.extend(entries);
+                }
+                a.work(self.id, ctx);
+            }
+            Ok(_) => a.item_failed(self.id, ctx, "a sub-delegation proposed another allocation"),
+            Err(e) => a.item_failed(self.id, ctx, &format!("an unreadable sub-proposal: {e}")),
+        }
+    }
+    fn handle_refuse(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let why = format!(
+            "{} refused: {}",
+            m.sender_name(),
+            m.content.as_deref().unwrap_or("")
+        );
+        a.item_failed(self.id, ctx, &why);
+    }
+    fn handle_not_understood(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let why = format!(
+            "{} did not understand: {}",
+            m.sender_name(),
+            m.content.as_deref().unwrap_or("")
+        );
+        a.item_failed(self.id, ctx, &why);
+    }
+    fn handle_failure(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let why = format!(
+            "{} failed: {}",
+            m.sender_name(),
+            m.content.as_deref().unwrap_or("")
+        );
+        a.item_failed(self.id, ctx, &why);
+    }
+    fn handle_inform(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.part_done(self.id, ctx);
+    }
+    fn handle_timeout(
+        &mut self,
+        a: &mut DelegationAgent,
+        r: &str,
+        _: &rade_acl::protocol::Performatives,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.item_failed(self.id, ctx, &format!("{r} did not answer in time"));
+    }
+    fn handle_undeliverable(
+        &mut self,
+        a: &mut DelegationAgent,
+        r: &str,
+        why: &str,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.item_failed(self.id, ctx, &format!("{r} unreachable: {why}"));
+    }
+}
+
+/// A task handed to the execution agent.
+struct Handed {
+    id: u64,
+}
+
+impl InitiatorHandler<DelegationAgent> for Handed {
+    fn handle_inform(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.part_done(self.id, ctx);
+    }
+    fn handle_refuse(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.item_failed(
+            self.id,
+            ctx,
+            &format!("hand-over refused: {}", m.content.as_deref().unwrap_or("")),
+        );
+    }
+    fn handle_failure(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.item_failed(
+            self.id,
+            ctx,
+            &format!("hand-over failed: {}", m.content.as_deref().unwrap_or("")),
+        );
+    }
+    fn handle_timeout(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &str,
+        _: &rade_acl::protocol::Performatives,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.item_failed(self.id, ctx, "the execution agent did not answer in time");
+    }
+    fn handle_undeliverable(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &str,
+        r: &str,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.item_failed(self.id, ctx, &format!("no execution agent: {r}"));
+    }
+}
+
+/// A request whose answer only matters in the log (unbooking after a failure).
+struct Quiet;
+
+impl InitiatorHandler<DelegationAgent> for Quiet {
+    fn handle_failure(
+        &mut self,
+        _: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        tracing::warn!(agent = %ctx.aid(), "{}", m.content.as_deref().unwrap_or(""));
+    }
+}
+
+struct Allocations;
+
+impl ResponderHandler<DelegationAgent> for Allocations {
+    fn prepare_response(
+        &mut self,
+        a: &mut DelegationAgent,
+        opening: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) -> Reply {
+        let (_, act) = match content::read_request(opening.content.as_deref().unwrap_or("")) {
+            Ok(x) => x,
+            Err(why) => return Reply::NotUnderstood(why),
+        };
+        match AllocateRequest::from_act(&act) {
+            Ok(r) => a.start_job(ctx, opening, r),
+            Err(why) => Reply::Refuse(content::reason(None, "unrecognised-value", Some(&why))),
+        }
+    }
+}
+
+struct Delegations;
+
+impl ResponderHandler<DelegationAgent> for Delegations {
+    fn prepare_response(
+        &mut self,
+        a: &mut DelegationAgent,
+        opening: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) -> Reply {
+        a.take_cfp(ctx, opening)
+    }
+    fn handle_accept_proposal(
+        &mut self,
+        a: &mut DelegationAgent,
+        opening: &AclMessage,
+        _: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) -> Reply {
+        let cid = opening.conversation_id.clone().unwrap_or_default();
+        match a.find_delegated(&cid, opening.sender_name()) {
+            Some(id) => a.accepted(id, ctx),
+            None => Reply::Failure(content::reason(
+                None,
+                "internal-error",
+                Some("unknown delegation"),
+            )),
+        }
+    }
+    fn handle_reject_proposal(
+        &mut self,
+        a: &mut DelegationAgent,
+        opening: &AclMessage,
+        _: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let cid = opening.conversation_id.clone().unwrap_or_default();
+        if let Some(id) = a.find_delegated(&cid, opening.sender_name()) {
+            if let Some(d) = a.delegated.remove(&id) {
+                a.undo(&d, ctx);
+            }
+        }
+    }
+    fn handle_timeout(
+        &mut self,
+        a: &mut DelegationAgent,
+        opening: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        // No decision in time: as a rejection.
+        let cid = opening.conversation_id.clone().unwrap_or_default();
+        if let Some(id) = a.find_delegated(&cid, opening.sender_name()) {
+            if let Some(d) = a.delegated.remove(&id) {
+                tracing::warn!(agent = %ctx.aid(), "no decision on delegation {cid}; bookings undone");
+                a.undo(&d, ctx);
+            }
+        }
+    }
+}
+
+impl Agent for DelegationAgent {
+    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
+        ctx.register_responder(Protocol::Request, Allocations);
+        ctx.register_responder(Protocol::ContractNet, Delegations);
+    }
+
+    fn handle_message(&mut self, msg: AclMessage, ctx: &mut AgentContext<Self>) {
+        tracing::warn!(agent = %ctx.aid(), "unsolicited: {}", msg.to_fipa_string());
+    }
+
+    fn handle_timer(&mut self, tag: u64, ctx: &mut AgentContext<Self>) {
+        self.advance(tag, ctx);
+    }
+}
+
+/// The allocation a search found, with platform indices (for callers that hold the model).
+pub fn allocated_of<M: PlatformModel + ?Sized>(team: &M, entries: &[Entry]) -> Vec<Allocated> {
+    entries
+        .iter()
+        .filter_map(|e| {
+            let p = (0..team.platforms()).find(|&p| team.name(p) == e.platform)?;
+            Some(Allocated {
+                node: e.node.clone(),
+                platform: p,
+                start: e.start,
+                end: e.end,
+            })
+        })
+        .collect()
+}

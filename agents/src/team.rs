@@ -1,0 +1,179 @@
+//! Setting up a team on an agent platform, and counting its messages as the thesis does.
+//!
+//! [`spawn_platform`] starts one platform's four agents (section 5.3.1), named by
+//! [`names`]: the interface agent (routes Delegation Protocol `cfp`s to the delegation
+//! agent, every other request of the delegation ontology to the resource agent), the
+//! resource agent (its capabilities registered in the DF), the delegation agent and the
+//! execution agent. [`spawn_operator`] starts an operator station: a delegation agent that
+//! only delegates, behind an interface.
+//!
+//! [`MessageCounts::of`] counts a sniffed trace as section 7.1 does: only messages between
+//! agents of different platforms, by kind (auction, delegation, constraint), plus the
+//! capability lookups (with the DF, which belongs to no platform) and the resource-database
+//! and execution messages kept inside each platform, so that every message is accounted for.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use rade_acl::{content, AclMessage, AgentId, Expr, Performative};
+use rade_runtime::{AmsError, Platform};
+use rade_tst::Node;
+use serde::Serialize;
+
+use crate::allocate::PlatformModel;
+use crate::delegation::{names, DelegationAgent, Team};
+use crate::execution::ExecutionAgent;
+use crate::interface::{Approval, InterfaceAgent, Routes};
+use crate::resource::{ResourceAgent, ONTOLOGY};
+
+/// Starts the agents of platform `p` of `model` on `agent_platform`; `approval` is its
+/// owner's policy for requests from other platforms. Returns the interface's id.
+pub fn spawn_platform<M: PlatformModel + 'static>(
+    agent_platform: &Platform,
+    model: Arc<M>,
+    team: Arc<Team>,
+    p: usize,
+    tst: Arc<Node>,
+    approval: Approval,
+) -> Result<AgentId, AmsError> {
+    let id = model.name(p).to_string();
+    let resource = agent_platform.spawn(
+        &names::resource(&id),
+        ResourceAgent::new(model.clone(), p, tst),
+    )?;
+    agent_platform.spawn(&names::execution(&id), ExecutionAgent::new())?;
+    let delegation = agent_platform.spawn(
+        &names::delegation(&id),
+        DelegationAgent::new(team, Some(id.clone())),
+    )?;
+    agent_platform.spawn(
+        &names::interface(&id),
+        InterfaceAgent::new(
+            approval,
+            Routes::default()
+                .route(ONTOLOGY, Some(Performative::Cfp), delegation)
+                .route(ONTOLOGY, Some(Performative::Request), resource),
+        ),
+    )
+}
+
+/// Starts an operator station named `name`: its delegation agent (which the operator asks
+/// to allocate TSTs) and an interface that refuses every request (it takes no tasks).
+/// Returns the delegation agent's id.
+pub fn spawn_operator(
+    agent_platform: &Platform,
+    name: &str,
+    team: Arc<Team>,
+) -> Result<AgentId, AmsError> {
+    agent_platform.spawn(
+        &names::interface(name),
+        InterfaceAgent::new(
+            Box::new(|_| Err("an operator station takes no tasks".into())),
+            Routes::default(),
+        ),
+    )?;
+    agent_platform.spawn(&names::delegation(name), DelegationAgent::new(team, None))
+}
+
+/// Messages by kind, as section 7.1 counts them (between different platforms) and the rest.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct MessageCounts {
+    /// Auction messages between platforms (bid requests and answers).
+    pub auction: u64,
+    /// Delegation Protocol messages between platforms.
+    pub delegation: u64,
+    /// Constraint (DisCSP) messages between platforms.
+    pub constraint: u64,
+    /// Capability lookups: messages with the DF.
+    pub lookup: u64,
+    /// Messages inside a platform (interface relays, bookings, execution hand-overs).
+    pub local: u64,
+    /// Everything else (the operator's request to its own delegator, the AMS).
+    pub other: u64,
+}
+
+impl MessageCounts {
+    /// The section 7.1 total: auction + delegation + constraint between platforms.
+    pub fn between_platforms(&self) -> u64 {
+        self.auction + self.delegation + self.constraint
+    }
+
+    /// Counts a trace (messages in the order sent).
+    pub fn of(trace: &[AclMessage]) -> MessageCounts {
+        let mut c = MessageCounts::default();
+        // Conversation id → kind, from the message that opened it.
+        let mut kinds: HashMap<String, Kind> = HashMap::new();
+        for m in trace {
+            let cid = m.conversation_id.clone().unwrap_or_default();
+            let kind = match kinds.get(&cid) {
+                Some(k) => *k,
+                None => {
+                    let k = Kind::of(m);
+                    kinds.insert(cid, k);
+                    k
+                }
+            };
+            let from = names::platform_of(m.sender_name());
+            let tos: Vec<Option<&str>> = m
+                .receivers
+                .iter()
+                .map(|r| names::platform_of(&r.name))
+                .collect();
+            for to in tos {
+                match (from, to) {
+                    (Some(a), Some(b)) if a != b => match kind {
+                        Kind::Auction => c.auction += 1,
+                        Kind::Delegation => c.delegation += 1,
+                        Kind::Constraint => c.constraint += 1,
+                        Kind::Lookup | Kind::Other => c.other += 1,
+                    },
+                    (Some(_), Some(_)) => c.local += 1,
+                    _ if kind == Kind::Lookup => c.lookup += 1,
+                    _ => c.other += 1,
+                }
+            }
+        }
+        c
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Auction,
+    Delegation,
+    Constraint,
+    Lookup,
+    Other,
+}
+
+impl Kind {
+    fn of(m: &AclMessage) -> Kind {
+        match m.ontology.as_deref() {
+            Some(crate::discsp::ONTOLOGY) => return Kind::Constraint,
+            Some(o) if o.eq_ignore_ascii_case(content::AGENT_MANAGEMENT) => {
+                return if m.receivers.iter().any(|r| r.name.starts_with("df@")) {
+                    Kind::Lookup
+                } else {
+                    Kind::Other
+                }
+            }
+            Some(ONTOLOGY) => {}
+            _ => return Kind::Other,
+        }
+        if m.performative == Performative::Cfp {
+            return Kind::Delegation;
+        }
+        let head = content::read_request(m.content.as_deref().unwrap_or(""))
+            .ok()
+            .and_then(|(_, act)| act.frame().map(|f| f.head.to_string()));
+        match head.as_deref() {
+            Some("bid") => Kind::Auction,
+            _ => Kind::Other,
+        }
+    }
+}
+
+/// `(tasks)`: asks an execution agent for the tasks it received.
+pub fn tasks_act() -> Expr {
+    Expr::list([Expr::word("tasks")])
+}

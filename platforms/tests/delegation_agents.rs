@@ -1,0 +1,277 @@
+//! AllocateTST run by agents: an operator's delegation agent allocates a carrier instance by
+//! capability lookups in the DF, auctions among the platforms' resource agents and the
+//! recursive Delegation Protocol through every platform's interface. The allocation equals
+//! the one the same search finds alone, the platforms' resource databases and execution
+//! agents hold exactly their tasks, and every conversation passes the conformance monitor.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use rade_acl::protocol::monitor::check_trace;
+use rade_acl::{AclMessage, AgentId, Performative as P};
+use rade_agents::allocate::{AuctionStrategy, Backtracking, Outcome, Search, Settings};
+use rade_agents::delegation::{names, AllocateRequest, AllocationResult, Team};
+use rade_agents::interface::{approve_all, only_from};
+use rade_agents::resource::request;
+use rade_agents::team::{spawn_operator, spawn_platform, tasks_act, MessageCounts};
+use rade_platforms::carrier::{canonical, recompute, Instance, Model};
+use rade_runtime::{Platform, PlatformConfig};
+
+const WAIT: Duration = Duration::from_secs(20);
+
+struct Run {
+    platform: Platform,
+    result: AllocationResult,
+    answer: AclMessage,
+}
+
+async fn allocate(
+    instance: &Instance,
+    req: AllocateRequest,
+    approval: impl Fn(usize) -> rade_agents::interface::Approval,
+) -> Run {
+    let p = Platform::start(PlatformConfig::named("t").sniffing());
+    rade_df::start(&p).expect("df");
+    let model = Arc::new(Model::owned(instance.clone()));
+    let team: Arc<Team> = model.clone();
+    let tst = Arc::new(instance.tst());
+    for i in 0..instance.platforms.len() {
+        spawn_platform(&p, model.clone(), team.clone(), i, tst.clone(), approval(i))
+            .expect("spawn");
+    }
+    let op = spawn_operator(&p, "OP", team).expect("operator");
+    // The resource agents register their capabilities with the DF first.
+    actix::clock::sleep(Duration::from_millis(50)).await;
+    let msg = request(&op, req.to_act());
+    let answer = p.request(msg, WAIT).await.expect("an answer");
+    assert_eq!(
+        answer.performative,
+        P::Inform,
+        "{}",
+        answer.to_fipa_string()
+    );
+    let result = AllocationResult::read(answer.content.as_deref().unwrap_or("")).expect("result");
+    Run {
+        platform: p,
+        result,
+        answer,
+    }
+}
+
+fn central(instance: &Instance, strategy: AuctionStrategy, bound: Option<i64>) -> Outcome {
+    let model = Model::new(instance);
+    let tst = instance.tst();
+    let mut s = Search::new(
+        &model,
+        &tst,
+        Settings {
+            strategy,
+            bound,
+            ..Settings::default()
+        },
+    )
+    .expect("search");
+    s.run()
+}
+
+fn conforms(p: &Platform) {
+    let trace: Vec<AclMessage> = p.trace().into_iter().map(|e| e.msg).collect();
+    for r in check_trace(&trace) {
+        assert!(r.is_ok(), "{r}");
+    }
+}
+
+#[actix::test]
+async fn agents_find_the_allocation_the_search_finds_alone() {
+    for (x, y) in [(1, 2), (2, 3)] {
+        let instance = canonical(x, y);
+        for strategy in [
+            AuctionStrategy::MarginalCost,
+            AuctionStrategy::EarliestFinish,
+            AuctionStrategy::Lookahead,
+        ] {
+            let mut req = AllocateRequest::new(rade_tst::print(&instance.tst()));
+            req.strategy = Some(strategy);
+            let run = allocate(&instance, req, |_| approve_all()).await;
+            let Outcome::Allocated { nodes, makespan } = central(&instance, strategy, None) else {
+                panic!("the central search allocates");
+            };
+            let r = &run.result;
+            assert!(r.allocated && r.complete, "{}: {r:?}", instance.name);
+            assert_eq!(
+                r.makespan,
+                Some(makespan),
+                "{} {}",
+                instance.name,
+                strategy.name()
+            );
+            let got: Vec<(String, String, i64, i64)> = r
+                .nodes
+                .iter()
+                .map(|e| (e.node.clone(), e.platform.clone(), e.start, e.end))
+                .collect();
+            let want: Vec<(String, String, i64, i64)> = nodes
+                .iter()
+                .map(|a| {
+                    (
+                        a.node.clone(),
+                        instance.platforms[a.platform].id.clone(),
+                        a.start,
+                        a.end,
+                    )
+                })
+                .collect();
+            assert_eq!(got, want, "{} {}", instance.name, strategy.name());
+            assert_eq!(r.delegations, 1);
+            // The schedule is valid by the README's rules.
+            let tst = instance.tst();
+            let assignment: Vec<usize> = tst
+                .walk()
+                .into_iter()
+                .filter(|n| n.is_leaf())
+                .map(|leaf| {
+                    let e = r.nodes.iter().find(|e| e.node == leaf.name).expect("leaf");
+                    instance
+                        .platforms
+                        .iter()
+                        .position(|p| p.id == e.platform)
+                        .expect("platform")
+                })
+                .collect();
+            let (mk, _) = recompute(&instance, &assignment).expect("valid");
+            assert_eq!(Some(mk), r.makespan);
+
+            // Every platform's execution agent holds exactly its leaves and composite nodes.
+            for plat in &instance.platforms {
+                let exec = AgentId::new(run.platform.full_name(&names::execution(&plat.id)));
+                let a = run
+                    .platform
+                    .request(request(&exec, tasks_act()), WAIT)
+                    .await
+                    .expect("tasks");
+                let text = a.content.unwrap_or_default();
+                let mine = r.nodes.iter().filter(|e| e.platform == plat.id).count();
+                assert_eq!(text.matches("(task ").count(), mine, "{}: {text}", plat.id);
+            }
+            let trace: Vec<AclMessage> = run.platform.trace().into_iter().map(|e| e.msg).collect();
+            let counts = MessageCounts::of(&trace);
+            assert!(counts.auction > 0 && counts.delegation > 0, "{counts:?}");
+            assert!(counts.lookup > 0);
+            conforms(&run.platform);
+            run.platform.shutdown();
+        }
+    }
+}
+
+#[actix::test]
+async fn a_bound_no_allocation_meets_is_reported_after_a_complete_search() {
+    let instance = canonical(1, 2);
+    let Outcome::Allocated { makespan, .. } = central(&instance, AuctionStrategy::Lookahead, None)
+    else {
+        panic!("allocates");
+    };
+    let mut req = AllocateRequest::new(rade_tst::print(&instance.tst()));
+    req.tightest = true;
+    req.backtracking = Backtracking::Chronological;
+    let run = allocate(&instance, req, |_| approve_all()).await;
+    let tight = run.result.makespan.expect("allocated");
+    assert!(tight <= makespan);
+    assert_eq!(run.result.tightest_proven, Some(true));
+    run.platform.shutdown();
+
+    let mut below = AllocateRequest::new(rade_tst::print(&instance.tst()));
+    below.bound = Some(tight - 1);
+    let run = allocate(&instance, below, |_| approve_all()).await;
+    assert!(
+        !run.result.allocated && run.result.complete,
+        "{:?}",
+        run.result
+    );
+    assert!(run
+        .answer
+        .content
+        .unwrap_or_default()
+        .contains(":allocated false"));
+    conforms(&run.platform);
+    run.platform.shutdown();
+}
+
+#[actix::test]
+async fn a_platform_whose_owner_refuses_is_left_out_of_the_auction() {
+    // P1's owner admits only some other operator: it refuses every bid, so the allocation
+    // uses the other platforms only and still succeeds.
+    let instance = canonical(2, 3);
+    let mut req = AllocateRequest::new(rade_tst::print(&instance.tst()));
+    req.strategy = Some(AuctionStrategy::EarliestFinish);
+    let run = allocate(&instance, req, |i| {
+        if i == 1 {
+            only_from(vec!["OP2-delegation@t".into()])
+        } else {
+            approve_all()
+        }
+    })
+    .await;
+    assert!(run.result.allocated);
+    let p1 = &instance.platforms[1].id;
+    assert!(
+        run.result.nodes.iter().all(|e| &e.platform != p1),
+        "{:?}",
+        run.result.nodes
+    );
+    let trace: Vec<AclMessage> = run.platform.trace().into_iter().map(|e| e.msg).collect();
+    assert!(
+        trace
+            .iter()
+            .any(|m| m.performative == P::Refuse
+                && m.sender_name().starts_with(&names::interface(p1)))
+    );
+    conforms(&run.platform);
+    run.platform.shutdown();
+}
+
+#[actix::test]
+async fn a_refused_delegation_makes_the_delegator_take_the_next_allocation() {
+    // The owner of the platform the root goes to turns down the first delegation it sees
+    // (bids pass): the delegator must offer the next consistent allocation, which it takes.
+    let instance = canonical(1, 2);
+    let Outcome::Allocated { nodes, .. } = central(&instance, AuctionStrategy::MarginalCost, None)
+    else {
+        panic!("allocates");
+    };
+    let root_platform = nodes[0].platform;
+    let mut req = AllocateRequest::new(rade_tst::print(&instance.tst()));
+    req.strategy = Some(AuctionStrategy::MarginalCost);
+    let run = allocate(&instance, req, |i| {
+        if i != root_platform {
+            return approve_all();
+        }
+        let seen = std::cell::Cell::new(false);
+        Box::new(move |m: &AclMessage| {
+            if m.performative == P::Cfp && !seen.replace(true) {
+                Err("busy with another mission".into())
+            } else {
+                Ok(())
+            }
+        })
+    })
+    .await;
+    let r = &run.result;
+    assert!(r.allocated, "{r:?}");
+    assert_eq!(r.delegations, 2, "{r:?}");
+    let trace: Vec<AclMessage> = run.platform.trace().into_iter().map(|e| e.msg).collect();
+    assert!(trace.iter().any(|m| m.performative == P::Refuse
+        && m.content
+            .as_deref()
+            .unwrap_or("")
+            .contains("busy with another mission")));
+    // The accepted allocation is the search's next one: it differs from the first.
+    let first: Vec<(String, usize)> = nodes.iter().map(|a| (a.node.clone(), a.platform)).collect();
+    let taken: Vec<(String, usize)> =
+        rade_agents::delegation::allocated_of(&Model::new(&instance), &r.nodes)
+            .into_iter()
+            .map(|a| (a.node, a.platform))
+            .collect();
+    assert_ne!(first, taken);
+    conforms(&run.platform);
+    run.platform.shutdown();
+}
