@@ -932,6 +932,8 @@ pub struct BoundsNode {
     upper: HashMap<Var, i64>,
     /// Gaps whose head is one of this node's variables.
     incoming: Vec<Gap>,
+    /// `incoming` indexed by tail (`None`: the origin), for propagation by worklist.
+    by_tail: HashMap<Option<Var>, Vec<usize>>,
     /// For each of this node's variables, the nodes that need its lower bound.
     audience: HashMap<Var, BTreeSet<NodeId>>,
     horizon: i64,
@@ -1000,12 +1002,17 @@ impl Strategy for Bounds {
                 }
             }
         }
+        let mut by_tail: HashMap<Option<Var>, Vec<usize>> = HashMap::new();
+        for (i, g) in incoming.iter().enumerate() {
+            by_tail.entry(g.from).or_default().push(i);
+        }
         Ok(BoundsNode {
             id,
             mine,
             lower,
             upper,
             incoming,
+            by_tail,
             audience,
             horizon,
             no_solution: false,
@@ -1015,46 +1022,47 @@ impl Strategy for Bounds {
 }
 
 impl BoundsNode {
-    fn propagate(&mut self, out: &mut Vec<(NodeId, BoundsMsg)>) {
+    /// Raises lower bounds along the gaps leaving `seeds` (variables whose bound is new or
+    /// higher; `None` is the origin), transitively within this node, and tells the nodes
+    /// that need them about every bound that rose. A worklist: each gap is looked at only
+    /// when its tail's bound rose, not in sweeps over all of them.
+    fn propagate(
+        &mut self,
+        seeds: impl IntoIterator<Item = Option<Var>>,
+        out: &mut Vec<(NodeId, BoundsMsg)>,
+    ) {
         if self.no_solution {
             return;
         }
         let mut changed: BTreeSet<Var> = BTreeSet::new();
-        loop {
-            let mut any = false;
-            for g in &self.incoming {
+        let mut work: Vec<Option<Var>> = seeds.into_iter().collect();
+        while let Some(tail) = work.pop() {
+            let base = match tail {
+                None => 0,
+                Some(f) => match self.lower.get(&f) {
+                    Some(b) => *b,
+                    None => continue,
+                },
+            };
+            let Some(gaps) = self.by_tail.get(&tail) else {
+                continue;
+            };
+            for &gi in gaps {
+                let g = self.incoming[gi];
                 let Some(to) = g.to else { continue };
-                let base = match g.from {
-                    None => 0,
-                    Some(f) => match self.lower.get(&f) {
-                        Some(b) => *b,
-                        None => continue,
-                    },
-                };
                 let need = base.saturating_add(g.gap);
                 let cur = self.lower.get(&to).copied().unwrap_or(0);
                 if need > cur {
                     self.lower.insert(to, need);
                     changed.insert(to);
-                    any = true;
                     if need > self.horizon
                         || need > self.upper.get(&to).copied().unwrap_or(i64::MAX)
                     {
                         self.fail(out);
                         return;
                     }
+                    work.push(Some(to));
                 }
-            }
-            if !any {
-                break;
-            }
-        }
-        for &v in &self.mine {
-            if self.lower.get(&v).copied().unwrap_or(0)
-                > self.upper.get(&v).copied().unwrap_or(i64::MAX)
-            {
-                self.fail(out);
-                return;
             }
         }
         for v in changed {
@@ -1095,7 +1103,18 @@ impl DisCspNode for BoundsNode {
                 ));
             }
         }
-        self.propagate(&mut out);
+        for &v in &self.mine {
+            if self.lower.get(&v).copied().unwrap_or(0)
+                > self.upper.get(&v).copied().unwrap_or(i64::MAX)
+            {
+                self.fail(&mut out);
+                return out;
+            }
+        }
+        let seeds: Vec<Option<Var>> = std::iter::once(None)
+            .chain(self.mine.iter().map(|&v| Some(v)))
+            .collect();
+        self.propagate(seeds, &mut out);
         out
     }
 
@@ -1103,11 +1122,14 @@ impl DisCspNode for BoundsNode {
         let mut out = Vec::new();
         match msg {
             BoundsMsg::Lower { var, lower } => {
-                let cur = self.lower.entry(var).or_insert(lower);
-                if lower > *cur {
-                    *cur = lower;
+                let raised = match self.lower.get(&var) {
+                    None => true,
+                    Some(&cur) => lower > cur,
+                };
+                if raised {
+                    self.lower.insert(var, lower);
+                    self.propagate([Some(var)], &mut out);
                 }
-                self.propagate(&mut out);
             }
             BoundsMsg::NoSolution => self.no_solution = true,
         }
