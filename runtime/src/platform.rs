@@ -100,12 +100,16 @@ pub struct TraceEntry {
     pub msg: AclMessage,
 }
 
+/// A function that sees every routed message ([`Platform::observe`]).
+type Observer = Box<dyn Fn(&AclMessage) + Send + Sync>;
+
 struct Inner {
     name: String,
     timeouts: Timeouts,
     directory: RwLock<HashMap<String, Entry>>,
     sniffing: AtomicBool,
     trace: Mutex<Vec<TraceEntry>>,
+    observers: RwLock<Vec<Observer>>,
     stats: Stats,
     conversation_counter: AtomicU64,
     shut_down: AtomicBool,
@@ -136,6 +140,7 @@ impl Platform {
                 directory: RwLock::new(HashMap::new()),
                 sniffing: AtomicBool::new(config.sniff),
                 trace: Mutex::new(Vec::new()),
+                observers: RwLock::new(Vec::new()),
                 stats: Stats::default(),
                 conversation_counter: AtomicU64::new(0),
                 shut_down: AtomicBool::new(false),
@@ -340,6 +345,15 @@ impl Platform {
         &self.inner.stats
     }
 
+    /// Calls `f` with every message routed from now on, before it is delivered (a sniffer
+    /// that keeps nothing: counters, filters, live displays). `f` must be quick: it runs in
+    /// the sender's turn.
+    pub fn observe(&self, f: impl Fn(&AclMessage) + Send + Sync + 'static) {
+        if let Ok(mut o) = self.inner.observers.write() {
+            o.push(Box::new(f));
+        }
+    }
+
     /// Turns the sniffer on or off.
     pub fn set_sniffing(&self, on: bool) {
         self.inner.sniffing.store(on, Ordering::Relaxed);
@@ -387,6 +401,11 @@ impl Platform {
                     at: Timestamp::now(),
                     msg: msg.clone(),
                 });
+            }
+        }
+        if let Ok(observers) = inner.observers.read() {
+            for f in observers.iter() {
+                f(&msg);
             }
         }
         let n = msg.receivers.len();
