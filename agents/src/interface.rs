@@ -73,6 +73,9 @@ struct Relay {
     outer_last: Option<AclMessage>,
     /// Messages forwarded in the internal conversation after its opening.
     hops: u32,
+    /// The deadline timer running for it (cancelled when the relay closes, so that an
+    /// interface relaying thousands of conversations does not keep thousands of timers).
+    timer: Option<(u64, rade_runtime::TimerId)>,
 }
 
 /// A platform's interface agent.
@@ -139,14 +142,33 @@ impl InterfaceAgent {
 }
 
 impl InterfaceAgent {
-    /// Forgets a relay.
-    fn close(&mut self, internal: &str) -> Option<Relay> {
-        let relay = self.relays.remove(internal)?;
+    /// Forgets a relay and its deadline.
+    fn close(&mut self, ctx: &mut AgentContext<Self>, internal: &str) -> Option<Relay> {
+        let mut relay = self.relays.remove(internal)?;
+        if let Some((tag, t)) = relay.timer.take() {
+            self.deadlines.remove(&tag);
+            ctx.cancel_timer(t);
+        }
         if let Some(cid) = &relay.original.conversation_id {
             self.outer
                 .remove(&(cid.clone(), relay.original.sender_name().to_string()));
         }
         Some(relay)
+    }
+
+    /// (Re)sets the deadline of relay `internal`.
+    fn arm(&mut self, ctx: &mut AgentContext<Self>, internal: &str, after: std::time::Duration) {
+        let Some(relay) = self.relays.get_mut(internal) else {
+            return;
+        };
+        if let Some((tag, t)) = relay.timer.take() {
+            self.deadlines.remove(&tag);
+            ctx.cancel_timer(t);
+        }
+        self.next_tag += 1;
+        let t = ctx.schedule(after, self.next_tag);
+        relay.timer = Some((self.next_tag, t));
+        self.deadlines.insert(self.next_tag, internal.to_string());
     }
 
     /// Relays the caller's `msg` (accept-proposal, reject-proposal, cancel, ...) to the local
@@ -188,13 +210,11 @@ impl InterfaceAgent {
         ctx.send(fwd);
         if rejected {
             // Nothing follows a rejection.
-            self.close(internal);
+            self.close(ctx, internal);
             return;
         }
-        let t = ctx.platform().timeouts();
-        self.next_tag += 1;
-        self.deadlines.insert(self.next_tag, internal.to_string());
-        ctx.schedule(t.result, self.next_tag);
+        let t = ctx.platform().timeouts().result;
+        self.arm(ctx, internal, t);
     }
 }
 
@@ -223,7 +243,7 @@ impl Agent for InterfaceAgent {
                 relay.outer_last = Some(back.clone());
                 ctx.send(back);
                 if terminal {
-                    self.close(&cid);
+                    self.close(ctx, &cid);
                 }
                 return;
             }
@@ -285,13 +305,12 @@ impl Agent for InterfaceAgent {
                 inner_last: None,
                 outer_last: None,
                 hops: 0,
+                timer: None,
             },
         );
         // Every wait has a deadline: the local agent must answer in time.
         let t = ctx.platform().timeouts();
-        self.next_tag += 1;
-        self.deadlines.insert(self.next_tag, internal);
-        ctx.schedule(t.response + t.result, self.next_tag);
+        self.arm(ctx, &internal, t.response + t.result);
         ctx.send(fwd);
     }
 
@@ -310,7 +329,11 @@ impl Agent for InterfaceAgent {
                 return;
             }
         }
-        if let Some(relay) = self.close(&cid) {
+        if let Some(relay) = self.relays.get_mut(&cid) {
+            // It fired: nothing to cancel.
+            relay.timer = None;
+        }
+        if let Some(relay) = self.close(ctx, &cid) {
             if !relay.done {
                 let why = content::reason(
                     None,
