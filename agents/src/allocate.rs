@@ -217,6 +217,16 @@ pub enum Step {
     Done(Outcome),
 }
 
+/// A search's temporal network (see [`Search::network`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Network {
+    /// Per point, the node (index into [`Search::order`]) it is the start or end of.
+    pub node_of: Vec<Option<usize>>,
+    pub edges: Vec<rade_constraints::temporal::Edge>,
+    /// The earliest schedule of every point.
+    pub schedule: Vec<i64>,
+}
+
 /// What a bidder is told about the allocation in progress (see [`Search::bid_context`]).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct BidContext {
@@ -899,6 +909,23 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
     /// The nodes in search (depth-first) order.
     pub fn order(&self) -> &[&'a Node] {
         &self.order
+    }
+
+    /// The temporal network as it stands: every point (the origin is point 0) with the node
+    /// it belongs to, and every constraint as an edge `t[to] >= t[from] + gap`. After an
+    /// allocation it is the allocation's whole constraint network (structure, the TST's own
+    /// constraints, the bound, resource and booking constraints, and the lower bounds).
+    pub fn network(&self) -> Network {
+        let mut node_of = vec![None; self.stn.len()];
+        for j in 0..self.order.len() {
+            node_of[self.start[j].0 as usize] = Some(j);
+            node_of[self.end[j].0 as usize] = Some(j);
+        }
+        Network {
+            node_of,
+            edges: self.stn.edges().map(|(_, e)| e).collect(),
+            schedule: self.stn.schedule().to_vec(),
+        }
     }
 
     /// The settings the search runs with.

@@ -68,6 +68,11 @@ pub mod names {
     /// The roles of a platform's agents.
     pub const ROLES: [&str; 4] = ["interface", "resource", "delegation", "execution"];
 
+    /// The agent of `platform`'s DisCSP node in check number `k`.
+    pub fn discsp(platform: &str, k: u64) -> String {
+        format!("{platform}-discsp{k}")
+    }
+
     pub fn interface(platform: &str) -> String {
         format!("{platform}-interface")
     }
@@ -86,7 +91,10 @@ pub mod names {
     pub fn platform_of(agent: &str) -> Option<&str> {
         let local = agent.split('@').next().unwrap_or(agent);
         let (platform, role) = local.rsplit_once('-')?;
-        ROLES.contains(&role).then_some(platform)
+        let discsp = role
+            .strip_prefix("discsp")
+            .is_some_and(|k| k.bytes().all(|b| b.is_ascii_digit()));
+        (ROLES.contains(&role) || discsp).then_some(platform)
     }
 }
 
@@ -105,6 +113,9 @@ pub struct AllocateRequest {
     pub lookahead: usize,
     /// How many allocations to try delegating before giving up.
     pub attempts: u32,
+    /// Check each allocation's constraint network with the platforms' DisCSP nodes before
+    /// delegating it.
+    pub discsp: bool,
 }
 
 impl AllocateRequest {
@@ -119,6 +130,7 @@ impl AllocateRequest {
             time_limit: Duration::from_secs(60),
             lookahead: LOOKAHEAD,
             attempts: 8,
+            discsp: true,
         }
     }
 
@@ -150,6 +162,8 @@ impl AllocateRequest {
             Expr::Num(self.lookahead.to_string()),
             Expr::word(":attempts"),
             Expr::Num(self.attempts.to_string()),
+            Expr::word(":discsp"),
+            Expr::word(self.discsp.to_string()),
         ]);
         Expr::List(v)
     }
@@ -204,6 +218,9 @@ impl AllocateRequest {
         }
         if let Some(a) = num("attempts")? {
             r.attempts = a.clamp(1, 1_000) as u32;
+        }
+        if let Some(d) = f.slot("discsp").and_then(Expr::as_text) {
+            r.discsp = d != "false";
         }
         Ok(r)
     }
@@ -288,6 +305,8 @@ pub struct AllocationResult {
     /// Allocations offered to the platforms (more than one when a delegation was refused
     /// or not approved).
     pub delegations: u64,
+    /// Distributed consistency checks (DisCSP, bounds propagation) of allocations.
+    pub discsp_checks: u64,
 }
 
 impl AllocationResult {
@@ -315,6 +334,7 @@ impl AllocationResult {
             ("energy-cuts", c.energy_cuts),
             ("lookups", self.lookups),
             ("delegations", self.delegations),
+            ("discsp-checks", self.discsp_checks),
         ] {
             v.extend([Expr::word(format!(":{k}")), Expr::Num(n.to_string())]);
         }
@@ -360,6 +380,7 @@ impl AllocationResult {
             },
             lookups: count("lookups"),
             delegations: count("delegations"),
+            discsp_checks: count("discsp-checks"),
         })
     }
 }
@@ -403,6 +424,12 @@ enum Phase {
     /// Waiting for the DF's answer about a capability.
     LookingUp(String),
     Bidding(Auction),
+    /// The platforms' DisCSP nodes check the allocation (the check's conversation, and the
+    /// earliest schedule the search computed, which the check must reproduce).
+    Checking {
+        conversation: String,
+        schedule: Vec<i64>,
+    },
     /// The allocation is offered to the platforms.
     Delegating,
     Over,
@@ -430,6 +457,7 @@ struct Job {
     counters: Counters,
     lookups: u64,
     delegations: u64,
+    discsp_checks: u64,
     capabilities: HashMap<String, Vec<usize>>,
     phase: Phase,
     started: Instant,
@@ -582,6 +610,7 @@ impl DelegationAgent {
                     counters: Counters::default(),
                     lookups: 0,
                     delegations: 0,
+                    discsp_checks: 0,
                 };
                 tracing::info!(agent = %ctx.aid(), "the TST is refuted by its structure: {why}");
                 return Reply::Inform(content::result(
@@ -614,6 +643,7 @@ impl DelegationAgent {
                 counters: Counters::default(),
                 lookups: 0,
                 delegations: 0,
+                discsp_checks: 0,
                 capabilities: HashMap::new(),
                 phase: Phase::Searching,
                 started: Instant::now(),
@@ -895,6 +925,7 @@ impl DelegationAgent {
                     counters: job.counters,
                     lookups: job.lookups,
                     delegations: job.delegations,
+                    discsp_checks: job.discsp_checks,
                 };
                 self.finish_job(id, ctx, result);
             }
@@ -926,11 +957,88 @@ impl DelegationAgent {
                 end: a.end,
             })
             .collect();
-        let Some(root) = entries.first().cloned() else {
+        if entries.is_empty() {
+            self.fail_job(id, ctx, "an empty allocation");
+            return;
+        }
+        job.offered = entries;
+        if job.request.discsp {
+            let Some(search) = job.search.as_ref() else {
+                return;
+            };
+            let net = search.with_dependent(|_, s| s.network());
+            let platform_of: Vec<usize> = nodes.iter().map(|a| a.platform).collect();
+            let makespan = nodes.first().map(|a| a.end).unwrap_or(0);
+            let problem = discsp_problem(&net, &platform_of, makespan);
+            let k = CHECKS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let agent_names: Vec<String> = (0..team.platforms())
+                .map(|p| names::discsp(team.name(p), k))
+                .collect();
+            match crate::discsp::start_check::<rade_constraints::discsp::Bounds>(
+                ctx.platform(),
+                problem,
+                &agent_names,
+                ctx.platform().timeouts().result,
+                crate::discsp::Reporter::Message(ctx.aid().clone()),
+            ) {
+                Ok(conversation) => {
+                    job.discsp_checks += 1;
+                    job.phase = Phase::Checking {
+                        conversation,
+                        schedule: net.schedule[1..].to_vec(),
+                    };
+                }
+                Err(e) => self.fail_job(id, ctx, &format!("the DisCSP check: {e}")),
+            }
+            return;
+        }
+        self.send_cfp(id, ctx);
+    }
+
+    /// The DisCSP check's verdict arrived.
+    fn checked(&mut self, msg: &AclMessage, ctx: &mut AgentContext<Self>) {
+        let cid = msg.conversation_id.as_deref().unwrap_or("");
+        let Some((&id, job)) = self.jobs.iter_mut().find(
+            |(_, j)| matches!(&j.phase, Phase::Checking { conversation, .. } if conversation == cid),
+        ) else {
+            tracing::warn!(agent = %ctx.aid(), "a DisCSP report for no check of ours: {cid}");
+            return;
+        };
+        let Phase::Checking { schedule, .. } = std::mem::replace(&mut job.phase, Phase::Delegating)
+        else {
+            return;
+        };
+        let verdict = crate::discsp::read_report(msg.content.as_deref().unwrap_or(""));
+        let problem = match verdict {
+            Err(e) => Some(e),
+            Ok(r) => match (r.error, r.consistent) {
+                (Some(e), _) => Some(format!("no verdict: {e}")),
+                (None, None) => Some("the platforms' constraints are inconsistent".to_string()),
+                (None, Some(s)) if s != schedule => Some(
+                    "the platforms' earliest schedule differs from the delegator's".to_string(),
+                ),
+                (None, Some(_)) => None,
+            },
+        };
+        match problem {
+            None => self.send_cfp(id, ctx),
+            Some(why) => {
+                tracing::error!(agent = %ctx.aid(), "DisCSP check of job {id}: {why}");
+                self.delegation_failed(id, &format!("DisCSP check: {why}"), ctx);
+            }
+        }
+    }
+
+    /// Sends the offered allocation's `cfp` to the platform allocated the root.
+    fn send_cfp(&mut self, id: u64, ctx: &mut AgentContext<Self>) {
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        let Some(root) = job.offered.first().cloned() else {
             self.fail_job(id, ctx, "an empty allocation");
             return;
         };
-        job.offered = entries.clone();
+        let entries = job.offered.clone();
         job.delegations += 1;
         job.phase = Phase::Delegating;
         let to = Self::aid(ctx, &names::interface(&root.platform));
@@ -998,6 +1106,7 @@ impl DelegationAgent {
             counters: job.counters,
             lookups: job.lookups,
             delegations: job.delegations,
+            discsp_checks: job.discsp_checks,
         };
         self.finish_job(id, ctx, result);
     }
@@ -1023,6 +1132,50 @@ impl DelegationAgent {
             tracing::warn!(agent = %ctx.aid(), "cannot answer the allocation request: {e}");
         }
     }
+}
+
+/// Numbers the DisCSP checks of this process, for unique agent names.
+static CHECKS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// The allocation's constraint network as a distributed CSP: one variable per time point
+/// (the origin is fixed at 0, so its edges become domain bounds), owned by the DisCSP node
+/// of the platform allocated the point's node, within `[0, horizon]`.
+fn discsp_problem(
+    net: &crate::allocate::Network,
+    platform_of: &[usize],
+    horizon: i64,
+) -> rade_constraints::discsp::Problem {
+    use rade_constraints::{Constraint, Var};
+    let mut p = rade_constraints::discsp::Problem::default();
+    let mut lo = vec![0i64; net.node_of.len()];
+    let mut hi = vec![horizon; net.node_of.len()];
+    for e in &net.edges {
+        let (f, t) = (e.from.0 as usize, e.to.0 as usize);
+        if f == 0 && t != 0 {
+            lo[t] = lo[t].max(e.gap);
+        } else if t == 0 && f != 0 {
+            hi[f] = hi[f].min(-e.gap);
+        }
+    }
+    for k in 1..net.node_of.len() {
+        let owner = net.node_of[k]
+            .and_then(|j| platform_of.get(j))
+            .copied()
+            .unwrap_or(0);
+        p.var(format!("t{k}"), owner, lo[k], hi[k]);
+    }
+    for e in &net.edges {
+        let (f, t) = (e.from.0 as usize, e.to.0 as usize);
+        if f != 0 && t != 0 {
+            // t[to] >= t[from] + gap  <=>  t[from] - t[to] <= -gap
+            p.constrain(Constraint::difference(
+                Var(f as u32 - 1),
+                Var(t as u32 - 1),
+                -e.gap,
+            ));
+        }
+    }
+    p
 }
 
 /// `(delegate :tst "<sub-TST>" :allocation (sequence ...))`.
@@ -1887,6 +2040,12 @@ impl Agent for DelegationAgent {
     }
 
     fn handle_message(&mut self, msg: AclMessage, ctx: &mut AgentContext<Self>) {
+        if msg.ontology.as_deref() == Some(crate::discsp::ONTOLOGY)
+            && msg.performative == Performative::Inform
+        {
+            self.checked(&msg, ctx);
+            return;
+        }
         tracing::warn!(agent = %ctx.aid(), "unsolicited: {}", msg.to_fipa_string());
     }
 

@@ -71,9 +71,98 @@ type Gathered = (NodeResult, BTreeMap<String, u64>, u64);
 struct Root {
     problem: Arc<Problem>,
     results: Vec<Option<Gathered>>,
-    done: Option<oneshot::Sender<Result<Report, CheckError>>>,
+    done: Option<Reporter>,
     deadline: Duration,
     gathering: bool,
+}
+
+/// Where node 0 sends the verdict.
+pub enum Reporter {
+    /// To a waiting task ([`check`]).
+    Channel(oneshot::Sender<Result<Report, CheckError>>),
+    /// To an agent, as an `inform` in ontology [`ONTOLOGY`] and the check's conversation,
+    /// whose JSON content [`read_report`] reads. Node 0 then stops every node.
+    Message(AgentId),
+}
+
+impl std::fmt::Debug for Reporter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Reporter::Channel(_) => f.write_str("Channel"),
+            Reporter::Message(a) => write!(f, "Message({a})"),
+        }
+    }
+}
+
+/// The verdict as a report message carries it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ReportMessage {
+    pub strategy: String,
+    /// The solution, if consistent (the earliest schedule for bounds propagation).
+    pub consistent: Option<Vec<i64>>,
+    /// The strategy's messages, and termination detection's.
+    pub messages: u64,
+    pub detection: u64,
+    /// Why there is no verdict.
+    pub error: Option<String>,
+}
+
+/// Reads a report message's content.
+pub fn read_report(content: &str) -> Result<ReportMessage, String> {
+    serde_json::from_str(content).map_err(|e| format!("an unreadable DisCSP report: {e}"))
+}
+
+impl<S: Strategy + 'static> DisCspAgent<S>
+where
+    S::Node: Unpin + 'static,
+{
+    fn report(&mut self, ctx: &mut AgentContext<Self>, outcome: Result<Report, CheckError>) {
+        let Some(root) = self.root.as_mut() else {
+            return;
+        };
+        match root.done.take() {
+            Some(Reporter::Channel(tx)) => {
+                let _ = tx.send(outcome);
+            }
+            Some(Reporter::Message(to)) => {
+                let m = match outcome {
+                    Ok(r) => ReportMessage {
+                        strategy: r.strategy.to_string(),
+                        consistent: match r.verdict {
+                            rade_constraints::discsp::Verdict::Consistent(a) => Some(a),
+                            rade_constraints::discsp::Verdict::Inconsistent => None,
+                        },
+                        messages: r.messages.algorithm(),
+                        detection: r.messages.detection,
+                        error: None,
+                    },
+                    Err(e) => ReportMessage {
+                        strategy: S::NAME.to_string(),
+                        consistent: None,
+                        messages: 0,
+                        detection: 0,
+                        error: Some(e.to_string()),
+                    },
+                };
+                let content = serde_json::to_string(&m).unwrap_or_default();
+                ctx.send(
+                    AclMessage::new(Performative::Inform)
+                        .with_receiver(to)
+                        .with_ontology(ONTOLOGY)
+                        .with_language("json")
+                        .with_conversation_id(self.conversation.clone())
+                        .with_content(content),
+                );
+                // Nobody else stops the nodes.
+                for (i, peer) in self.peers.iter().enumerate() {
+                    if i != self.id {
+                        let _ = ctx.platform().kill(&peer.name);
+                    }
+                }
+            }
+            None => {}
+        }
+    }
 }
 
 impl<S: Strategy> std::fmt::Debug for DisCspAgent<S> {
@@ -176,9 +265,7 @@ where
                     messages: counts,
                 })
             });
-        if let Some(done) = root.done.take() {
-            let _ = done.send(outcome);
-        }
+        self.report(ctx, outcome);
         ctx.stop();
     }
 }
@@ -242,10 +329,8 @@ where
     }
 
     fn handle_timer(&mut self, _tag: u64, ctx: &mut AgentContext<Self>) {
-        if let Some(root) = self.root.as_mut() {
-            if let Some(done) = root.done.take() {
-                let _ = done.send(Err(CheckError::Timeout(root.deadline)));
-            }
+        if let Some(deadline) = self.root.as_ref().map(|r| r.deadline) {
+            self.report(ctx, Err(CheckError::Timeout(deadline)));
         }
         ctx.stop();
     }
@@ -262,20 +347,54 @@ pub async fn check<S: Strategy + 'static>(
 where
     S::Node: Unpin + 'static,
 {
+    let names: Vec<String> = (0..problem.nodes())
+        .map(|i| format!("{prefix}{i}"))
+        .collect();
+    let (tx, rx) = oneshot::channel();
+    start_check::<S>(platform, problem, &names, deadline, Reporter::Channel(tx))?;
+    let out = match tokio::time::timeout(deadline + Duration::from_millis(200), rx).await {
+        Ok(Ok(r)) => r,
+        _ => Err(CheckError::Timeout(deadline)),
+    };
+    for name in &names {
+        let _ = platform.kill(name);
+    }
+    out
+}
+
+/// Starts a distributed check of `problem` with one agent per node, node `i` named
+/// `names[i]`, on `platform`; node 0 gives the verdict to `report` (within `deadline`).
+/// Returns the check's conversation id.
+pub fn start_check<S: Strategy + 'static>(
+    platform: &Platform,
+    problem: Problem,
+    names: &[String],
+    deadline: Duration,
+    report: Reporter,
+) -> Result<String, CheckError>
+where
+    S::Node: Unpin + 'static,
+{
     let n = problem.nodes();
+    if names.len() < n {
+        return Err(CheckError::Problem(format!(
+            "{n} nodes but {} agent names",
+            names.len()
+        )));
+    }
     let peers: Arc<Vec<AgentId>> = Arc::new(
-        (0..n)
-            .map(|i| AgentId::new(platform.full_name(&format!("{prefix}{i}"))))
+        names[..n]
+            .iter()
+            .map(|name| AgentId::new(platform.full_name(name)))
             .collect(),
     );
-    let conversation = platform.new_conversation_id(prefix);
+    let conversation = platform.new_conversation_id(&names[0]);
     let problem = Arc::new(problem);
     let mut nodes = Vec::with_capacity(n);
     for id in 0..n {
         let inner = S::node(&problem, id).map_err(|e| CheckError::Problem(e.to_string()))?;
         nodes.push(Terminating::new(inner, id, n));
     }
-    let (tx, rx) = oneshot::channel();
     // Spawn node 0 last: its setup starts the check, and every peer must be registered.
     let mut root = None;
     for (id, node) in nodes.into_iter().enumerate().rev() {
@@ -292,7 +411,7 @@ where
             root = Some(agent);
         } else {
             platform
-                .spawn(&format!("{prefix}{id}"), agent)
+                .spawn(&names[id], agent)
                 .map_err(|e| CheckError::Spawn(e.to_string()))?;
         }
     }
@@ -302,19 +421,12 @@ where
     root.root = Some(Root {
         problem,
         results: vec![None; n],
-        done: Some(tx),
+        done: Some(report),
         deadline,
         gathering: false,
     });
     platform
-        .spawn(&format!("{prefix}0"), root)
+        .spawn(&names[0], root)
         .map_err(|e| CheckError::Spawn(e.to_string()))?;
-    let out = match tokio::time::timeout(deadline + Duration::from_millis(200), rx).await {
-        Ok(Ok(r)) => r,
-        _ => Err(CheckError::Timeout(deadline)),
-    };
-    for id in 0..n {
-        let _ = platform.kill(&format!("{prefix}{id}"));
-    }
-    out
+    Ok(conversation)
 }

@@ -100,40 +100,63 @@ impl MessageCounts {
 
     /// Counts a trace (messages in the order sent).
     pub fn of(trace: &[AclMessage]) -> MessageCounts {
-        let mut c = MessageCounts::default();
-        // Conversation id → kind, from the message that opened it.
-        let mut kinds: HashMap<String, Kind> = HashMap::new();
+        let mut c = MessageCounter::default();
         for m in trace {
-            let cid = m.conversation_id.clone().unwrap_or_default();
-            let kind = match kinds.get(&cid) {
+            c.add(m);
+        }
+        c.counts
+    }
+}
+
+/// Counts messages as they are routed (see [`MessageCounter::attach`]), without keeping them.
+#[derive(Debug, Default)]
+pub struct MessageCounter {
+    /// Conversation id → kind, from the message that opened it.
+    kinds: HashMap<String, Kind>,
+    pub counts: MessageCounts,
+}
+
+impl MessageCounter {
+    /// Counts every message `agent_platform` routes from now on.
+    pub fn attach(agent_platform: &Platform) -> Arc<std::sync::Mutex<MessageCounter>> {
+        let counter = Arc::new(std::sync::Mutex::new(MessageCounter::default()));
+        let c = counter.clone();
+        agent_platform.observe(move |m| {
+            if let Ok(mut c) = c.lock() {
+                c.add(m);
+            }
+        });
+        counter
+    }
+
+    /// Counts one message.
+    pub fn add(&mut self, m: &AclMessage) {
+        let c = &mut self.counts;
+        let kind = match m.conversation_id.as_deref() {
+            Some(cid) => match self.kinds.get(cid) {
                 Some(k) => *k,
                 None => {
                     let k = Kind::of(m);
-                    kinds.insert(cid, k);
+                    self.kinds.insert(cid.to_string(), k);
                     k
                 }
-            };
-            let from = names::platform_of(m.sender_name());
-            let tos: Vec<Option<&str>> = m
-                .receivers
-                .iter()
-                .map(|r| names::platform_of(&r.name))
-                .collect();
-            for to in tos {
-                match (from, to) {
-                    (Some(a), Some(b)) if a != b => match kind {
-                        Kind::Auction => c.auction += 1,
-                        Kind::Delegation => c.delegation += 1,
-                        Kind::Constraint => c.constraint += 1,
-                        Kind::Lookup | Kind::Other => c.other += 1,
-                    },
-                    (Some(_), Some(_)) => c.local += 1,
-                    _ if kind == Kind::Lookup => c.lookup += 1,
-                    _ => c.other += 1,
-                }
+            },
+            None => Kind::of(m),
+        };
+        let from = names::platform_of(m.sender_name());
+        for r in &m.receivers {
+            match (from, names::platform_of(&r.name)) {
+                (Some(a), Some(b)) if a != b => match kind {
+                    Kind::Auction => c.auction += 1,
+                    Kind::Delegation => c.delegation += 1,
+                    Kind::Constraint => c.constraint += 1,
+                    Kind::Lookup | Kind::Other => c.other += 1,
+                },
+                (Some(_), Some(_)) => c.local += 1,
+                _ if kind == Kind::Lookup => c.lookup += 1,
+                _ => c.other += 1,
             }
         }
-        c
     }
 }
 
@@ -151,11 +174,17 @@ impl Kind {
         match m.ontology.as_deref() {
             Some(crate::discsp::ONTOLOGY) => return Kind::Constraint,
             Some(o) if o.eq_ignore_ascii_case(content::AGENT_MANAGEMENT) => {
-                return if m.receivers.iter().any(|r| r.name.starts_with("df@")) {
+                let to_df = m.receivers.iter().any(|r| r.name.starts_with("df@"));
+                let search = content::read_request(m.content.as_deref().unwrap_or(""))
+                    .ok()
+                    .and_then(|(_, act)| act.frame().map(|f| f.head == "search"))
+                    .unwrap_or(false);
+                // A search of the DF is a capability lookup; registrations are not.
+                return if to_df && search {
                     Kind::Lookup
                 } else {
                     Kind::Other
-                }
+                };
             }
             Some(ONTOLOGY) => {}
             _ => return Kind::Other,

@@ -157,6 +157,13 @@ async fn agents_find_the_allocation_the_search_finds_alone() {
             let counts = MessageCounts::of(&trace);
             assert!(counts.auction > 0 && counts.delegation > 0, "{counts:?}");
             assert!(counts.lookup > 0);
+            // One distributed check of the allocation, by every platform's DisCSP node.
+            assert_eq!(r.discsp_checks, 1);
+            assert!(counts.constraint > 0, "{counts:?}");
+            // A leaf-by-leaf delegation: a cfp, propose, accept and inform per sub-TST
+            // handed to another platform, each relayed by the interface (counted once,
+            // between the two platforms' agents).
+            assert_eq!(counts.delegation % 4, 0, "{counts:?}");
             conforms(&run.platform);
             run.platform.shutdown();
         }

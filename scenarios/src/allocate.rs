@@ -3,7 +3,11 @@
 
 use std::time::{Duration, Instant};
 
-use rade_agents::allocate::{tightest, Counters, Outcome, Search, Settings};
+use std::sync::Arc;
+
+use rade_agents::allocate::{tightest, Counters, Outcome, PlatformModel, Search, Settings};
+use rade_agents::delegation::{allocated_of, AllocateRequest, AllocationResult, Team};
+use rade_agents::team::MessageCounts;
 use rade_platforms::carrier::{job_index, Elementary, Instance, Model};
 use serde_json::json;
 
@@ -15,6 +19,132 @@ pub struct Run {
     pub tightest_proven: Option<bool>,
     pub counters: Counters,
     pub elapsed: Duration,
+    /// With agents: what they exchanged.
+    pub agents: Option<AgentStats>,
+}
+
+/// What the agents of a run exchanged and did.
+#[derive(Debug, Clone, Copy)]
+pub struct AgentStats {
+    pub messages: MessageCounts,
+    pub lookups: u64,
+    pub delegations: u64,
+    pub discsp_checks: u64,
+}
+
+/// The outcome of a search, whether the tightest was proven, the counters, and (with
+/// agents) what they exchanged.
+pub type Found = (Outcome, Option<bool>, Counters, Option<AgentStats>);
+
+/// AllocateTST run by agents, every platform's four and an operator station, on one agent
+/// platform: the operator's delegation agent is asked by ACL and allocates with DF lookups,
+/// auctions and the Delegation Protocol (see `rade_agents::delegation`).
+pub fn search_with_agents<M: PlatformModel + 'static>(
+    model: Arc<M>,
+    tst: &rade_tst::Node,
+    settings: Settings,
+    find_tightest: bool,
+    use_portfolio: bool,
+) -> anyhow::Result<Found> {
+    use rade_acl::protocol::Timeouts;
+    use rade_runtime::{Platform, PlatformConfig};
+    let mut req = AllocateRequest::new(rade_tst::print(tst));
+    req.strategy = (!use_portfolio).then_some(settings.strategy);
+    req.backtracking = settings.backtracking;
+    req.bound = settings.bound;
+    req.tightest = find_tightest;
+    req.time_limit = settings.time_limit;
+    req.lookahead = settings.lookahead;
+    let tst = Arc::new(tst.clone());
+    let system = actix::System::new();
+    system.block_on(async move {
+        // The allocation request waits for the whole search.
+        let timeouts = Timeouts {
+            result: settings.time_limit + Duration::from_secs(60),
+            ..Timeouts::default()
+        };
+        let p = Platform::start(PlatformConfig::named("rade").with_timeouts(timeouts));
+        let counter = rade_agents::team::MessageCounter::attach(&p);
+        let outcome = async {
+            rade_df::start(&p).map_err(|e| anyhow::anyhow!("the DF: {e}"))?;
+            let team: Arc<Team> = model.clone();
+            for i in 0..model.platforms() {
+                rade_agents::team::spawn_platform(
+                    &p,
+                    model.clone(),
+                    team.clone(),
+                    i,
+                    tst.clone(),
+                    rade_agents::interface::approve_all(),
+                )
+                .map_err(|e| anyhow::anyhow!("platform {}: {e}", model.name(i)))?;
+            }
+            let op = rade_agents::team::spawn_operator(&p, "OP", team)
+                .map_err(|e| anyhow::anyhow!("the operator: {e}"))?;
+            wait_for_registrations(&p, model.platforms()).await?;
+            let msg = rade_agents::resource::request(&op, req.to_act());
+            let answer = p
+                .request(msg, timeouts.result + Duration::from_secs(5))
+                .await
+                .map_err(|e| anyhow::anyhow!("the operator's delegation agent: {e}"))?;
+            if answer.performative != rade_acl::Performative::Inform {
+                anyhow::bail!(
+                    "the operator's delegation agent answered {}: {}",
+                    answer.performative,
+                    answer.content.unwrap_or_default()
+                );
+            }
+            let r = AllocationResult::read(answer.content.as_deref().unwrap_or(""))
+                .map_err(|e| anyhow::anyhow!("the allocation result: {e}"))?;
+            let outcome = if r.allocated {
+                Outcome::Allocated {
+                    nodes: allocated_of(&*model, &r.nodes),
+                    makespan: r.makespan.unwrap_or(0),
+                }
+            } else if r.complete {
+                Outcome::Infeasible
+            } else {
+                Outcome::Stopped
+            };
+            let messages = counter.lock().map(|c| c.counts).unwrap_or_default();
+            let stats = AgentStats {
+                messages,
+                lookups: r.lookups,
+                delegations: r.delegations,
+                discsp_checks: r.discsp_checks,
+            };
+            Ok((outcome, r.tightest_proven, r.counters, Some(stats)))
+        }
+        .await;
+        p.shutdown();
+        outcome
+    })
+}
+
+/// Waits (at most 5 s) until the DF lists a registration of every platform's resource agent.
+async fn wait_for_registrations(
+    p: &rade_runtime::Platform,
+    platforms: usize,
+) -> anyhow::Result<()> {
+    let df = rade_df::df_aid(p);
+    let deadline = Instant::now() + Duration::from_secs(5);
+    loop {
+        let msg = rade_df::client::search(&df, &Default::default(), None);
+        let answer = p
+            .request(msg, Duration::from_secs(5))
+            .await
+            .map_err(|e| anyhow::anyhow!("the DF: {e}"))?;
+        let n = rade_df::client::read_descriptions(answer.content.as_deref().unwrap_or(""))
+            .map(|d| d.len())
+            .unwrap_or(0);
+        if n >= platforms {
+            return Ok(());
+        }
+        if Instant::now() > deadline {
+            anyhow::bail!("only {n} of {platforms} platforms registered with the DF within 5 s");
+        }
+        actix::clock::sleep(Duration::from_millis(2)).await;
+    }
 }
 
 /// AllocateTST on any platform model: one search, the portfolio, or the tightest search
@@ -27,13 +157,14 @@ pub fn search<M: rade_agents::allocate::PlatformModel>(
     settings: Settings,
     find_tightest: bool,
     use_portfolio: bool,
-) -> anyhow::Result<(Outcome, Option<bool>, Counters)> {
+) -> anyhow::Result<Found> {
     use rade_agents::allocate::{portfolio, tightest_from, AuctionStrategy, SearchError};
     let refuted = |e: SearchError| match e {
         SearchError::Structure(_) => Ok((
             Outcome::Infeasible,
             if find_tightest { Some(true) } else { None },
             Counters::default(),
+            None,
         )),
         other => Err(anyhow::anyhow!("{other}")),
     };
@@ -53,50 +184,83 @@ pub fn search<M: rade_agents::allocate::PlatformModel>(
             tightest(model, tst, settings)
         };
         return match t {
-            Ok(t) => Ok((t.best, Some(t.proven), t.counters)),
+            Ok(t) => Ok((t.best, Some(t.proven), t.counters, None)),
             Err(e) => refuted(e),
         };
     }
     if use_portfolio {
         return match portfolio(model, tst, settings) {
-            Ok((o, c, _)) => Ok((o, None, c)),
+            Ok((o, c, _)) => Ok((o, None, c, None)),
             Err(e) => refuted(e),
         };
     }
     match Search::new(model, tst, settings) {
         Ok(mut s) => {
             let o = s.run();
-            Ok((o, None, s.counters))
+            Ok((o, None, s.counters, None))
         }
         Err(e) => refuted(e),
     }
 }
 
-/// Runs AllocateTST (or the tightest search) on an instance. The instance's own bound
-/// applies unless `settings` has one.
+/// Runs AllocateTST (or the tightest search) on an instance, by agents or (`central`) in
+/// this thread alone. The instance's own bound applies unless `settings` has one.
 pub fn run(
     instance: Instance,
     mut settings: Settings,
     find_tightest: bool,
     use_portfolio: bool,
+    central: bool,
 ) -> anyhow::Result<Run> {
     let started = Instant::now();
     settings.bound = settings.bound.or(instance.bound);
     let tst = instance.tst();
-    let (outcome, tightest_proven, counters) = search(
-        &Model::new(&instance),
-        &tst,
-        settings,
-        find_tightest,
-        use_portfolio,
-    )?;
+    let (outcome, tightest_proven, counters, agents) = if central {
+        search(
+            &Model::new(&instance),
+            &tst,
+            settings,
+            find_tightest,
+            use_portfolio,
+        )?
+    } else {
+        search_with_agents(
+            Arc::new(Model::owned(instance.clone())),
+            &tst,
+            settings,
+            find_tightest,
+            use_portfolio,
+        )?
+    };
     Ok(Run {
         instance,
         outcome,
         tightest_proven,
         counters,
         elapsed: started.elapsed(),
+        agents,
     })
+}
+
+fn agents_json(a: &Option<AgentStats>) -> (serde_json::Value, serde_json::Value) {
+    match a {
+        None => (serde_json::Value::Null, serde_json::Value::Null),
+        Some(a) => (
+            json!({
+                "auction": a.messages.auction,
+                "delegation": a.messages.delegation,
+                "constraint": a.messages.constraint,
+                "lookup": a.messages.lookup,
+                "local": a.messages.local,
+            }),
+            json!({
+                "capability_lookups": a.lookups,
+                "delegations": a.delegations,
+                "discsp_checks": a.discsp_checks,
+                "discsp_strategy": "bounds",
+            }),
+        ),
+    }
 }
 
 /// The elementary actions of an allocation, in depth-first order.
@@ -126,14 +290,18 @@ pub fn elementary(run: &Run) -> Vec<Elementary> {
 
 /// The allocation report of the benchmark README.
 pub fn report(run: &Run) -> serde_json::Value {
+    let (messages, agents) = agents_json(&run.agents);
     let mut v = json!({
         "instance": run.instance.name,
         "allocated": matches!(run.outcome, Outcome::Allocated { .. }),
         "complete_search": !matches!(run.outcome, Outcome::Stopped),
-        // The agent layer that would exchange these messages is not built yet (issue 4).
-        "messages": null,
+        // Between different platforms (section 7.1), plus DF lookups and messages inside a
+        // platform; null when the search ran without agents (--central).
+        "messages": messages,
+        // The distributed checks use bounds propagation, not AWCS (see "agents").
         "awcs_invocations": 0,
         "local_csp_invocations": run.counters.checks,
+        "agents": agents,
         "search": { "auctions": run.counters.auctions, "tries": run.counters.tries, "undos": run.counters.undos, "backjumps": run.counters.backjumps, "seconds": run.elapsed.as_secs_f64() },
     });
     if let Outcome::Allocated { makespan, .. } = &run.outcome {
@@ -210,22 +378,45 @@ pub fn run_scenario(
     settings: Settings,
     find_tightest: bool,
     use_portfolio: bool,
-) -> anyhow::Result<(Outcome, Option<bool>, Counters, Duration)> {
+    central: bool,
+) -> anyhow::Result<ScenarioRun> {
     let started = Instant::now();
-    let (o, proven, c) = search(loaded, &loaded.tst, settings, find_tightest, use_portfolio)?;
-    Ok((o, proven, c, started.elapsed()))
+    let (o, proven, c, a) = if central {
+        search(loaded, &loaded.tst, settings, find_tightest, use_portfolio)?
+    } else {
+        search_with_agents(
+            Arc::new(loaded.clone()),
+            &loaded.tst,
+            settings,
+            find_tightest,
+            use_portfolio,
+        )?
+    };
+    Ok((o, proven, c, started.elapsed(), a))
 }
+
+/// A scenario run: outcome, tightest proven, counters, time, what the agents exchanged.
+pub type ScenarioRun = (
+    Outcome,
+    Option<bool>,
+    Counters,
+    Duration,
+    Option<AgentStats>,
+);
 
 /// The report of a scenario run.
 pub fn scenario_report(
     loaded: &rade_platforms::scenario::Loaded,
-    run: &(Outcome, Option<bool>, Counters, Duration),
+    run: &ScenarioRun,
 ) -> serde_json::Value {
-    let (o, proven, c, t) = run;
+    let (o, proven, c, t, a) = run;
+    let (messages, agents) = agents_json(a);
     let mut v = json!({
         "scenario": loaded.scenario.name,
         "allocated": matches!(o, Outcome::Allocated { .. }),
         "complete_search": !matches!(o, Outcome::Stopped),
+        "messages": messages,
+        "agents": agents,
         "local_csp_invocations": c.checks,
         "search": { "auctions": c.auctions, "tries": c.tries, "undos": c.undos, "backjumps": c.backjumps, "seconds": t.as_secs_f64() },
     });
@@ -244,10 +435,7 @@ pub fn scenario_report(
 
 /// A text Gantt chart of a scenario run: one row per platform, the elementary actions as
 /// bars labelled with the first letter of their node name.
-pub fn scenario_gantt(
-    loaded: &rade_platforms::scenario::Loaded,
-    run: &(Outcome, Option<bool>, Counters, Duration),
-) -> String {
+pub fn scenario_gantt(loaded: &rade_platforms::scenario::Loaded, run: &ScenarioRun) -> String {
     let Outcome::Allocated { nodes, makespan } = &run.0 else {
         return match run.0 {
             Outcome::Infeasible => format!(

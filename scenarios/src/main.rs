@@ -64,6 +64,10 @@ enum Command {
         /// Stop searching after this many seconds (the report then says so).
         #[arg(long, default_value_t = 60.0)]
         time_limit: f64,
+        /// Run the search alone in this thread instead of by agents (no DF, auctions,
+        /// delegation or DisCSP messages; the same allocations, faster).
+        #[arg(long)]
+        central: bool,
     },
     /// The carrier benchmark's instances.
     Carrier {
@@ -314,6 +318,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             json,
             tightest,
             time_limit,
+            central,
         } => {
             let (settings, use_portfolio) =
                 allocation_settings(&strategy, &backtracking, bound, time_limit, lookahead)?;
@@ -324,9 +329,14 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                         bound: settings.bound.or(loaded.scenario.bound),
                         ..settings
                     };
-                    let run =
-                        rade::allocate::run_scenario(&loaded, settings, tightest, use_portfolio)
-                            .map_err(|e| usage_error(format!("{}: {e:#}", file.display())))?;
+                    let run = rade::allocate::run_scenario(
+                        &loaded,
+                        settings,
+                        tightest,
+                        use_portfolio,
+                        central,
+                    )
+                    .map_err(|e| usage_error(format!("{}: {e:#}", file.display())))?;
                     if json {
                         println!("{}", rade::allocate::scenario_report(&loaded, &run));
                     } else {
@@ -336,7 +346,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 }
                 (None, Some(file)) => {
                     let inst = load(&file, rade_platforms::carrier::Instance::from_json)?;
-                    let run = rade::allocate::run(inst, settings, tightest, use_portfolio)
+                    let run = rade::allocate::run(inst, settings, tightest, use_portfolio, central)
                         .map_err(|e| usage_error(format!("{e:#}")))?;
                     if json {
                         println!("{}", rade::allocate::report(&run));
