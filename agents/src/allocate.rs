@@ -109,8 +109,61 @@ impl AuctionStrategy {
 /// How the search backtracks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Backtracking {
+    /// To the latest decision (sections 4.5 and 5.4.9: no protocol of its own).
     Chronological,
+    /// Conflict-directed: to the latest decision the failure's conflict cycles depend on.
     Backjumping,
+    /// The thesis's backjumping (section 4.5.1): Search Upwards disconnects the allocated
+    /// branches left of the failure point, level by level, until the failed node fits;
+    /// Search Downwards reconnects them and disconnects them again one at a time in reverse
+    /// allocation order, descending into the branch whose removal lets it fit, down to the
+    /// backjump point.
+    SearchUpDown,
+}
+
+impl Backtracking {
+    /// Every mode.
+    pub const ALL: [Backtracking; 3] = [
+        Backtracking::Chronological,
+        Backtracking::Backjumping,
+        Backtracking::SearchUpDown,
+    ];
+
+    /// Its command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Backtracking::Chronological => "chronological",
+            Backtracking::Backjumping => "backjumping",
+            Backtracking::SearchUpDown => "search-up-down",
+        }
+    }
+
+    /// Looks a name up.
+    pub fn from_name(s: &str) -> Option<Backtracking> {
+        Backtracking::ALL.into_iter().find(|b| b.name() == s)
+    }
+}
+
+/// What the search did, step by step (see [`Search::record`]), with node and platform names.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Event {
+    /// The auction's order of the bidders for a node.
+    Auction { node: String, order: Vec<String> },
+    /// The node's constraints on that platform were added and are consistent.
+    Allocated { node: String, platform: String },
+    /// They were inconsistent: not allocated.
+    Rejected { node: String, platform: String },
+    /// An allocation taken back when backtracking.
+    Undone { node: String, platform: String },
+    /// No candidate fits `failed`; the search goes back to `to` (None: no allocation).
+    Backtrack { failed: String, to: Option<String> },
+    /// Search Upwards/Downwards: with the allocations of `disconnected` removed, does the
+    /// failed node fit?
+    Test {
+        failed: String,
+        disconnected: Vec<String>,
+        fits: bool,
+    },
 }
 
 /// Search settings.
@@ -178,9 +231,40 @@ pub struct Counters {
     pub energy_cuts: u64,
 }
 
+impl std::fmt::Display for Event {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Event::Auction { node, order } => write!(f, "auction {node}: {}", order.join(" ")),
+            Event::Allocated { node, platform } => write!(f, "allocate {node} to {platform}"),
+            Event::Rejected { node, platform } => {
+                write!(f, "reject {node} on {platform}: inconsistent")
+            }
+            Event::Undone { node, platform } => write!(f, "undo {node} on {platform}"),
+            Event::Backtrack { failed, to } => match to {
+                Some(to) => write!(f, "no candidate fits {failed}: back to {to}"),
+                None => write!(f, "no candidate fits {failed}: no allocation"),
+            },
+            Event::Test {
+                failed,
+                disconnected,
+                fits,
+            } => write!(
+                f,
+                "test {failed} with [{}] disconnected: {}",
+                disconnected.join(" "),
+                if *fits { "fits" } else { "does not fit" }
+            ),
+        }
+    }
+}
+
 struct Decision {
     platform: usize,
     edges: Vec<EdgeId>,
+    /// The same constraints as (from, to, gap), to reconnect them after a disconnection.
+    triples: Vec<(Point, Point, i64)>,
+    /// The decisions they depend on.
+    support: BTreeSet<usize>,
 }
 
 /// A node of the depth-first search in progress.
@@ -262,6 +346,13 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     /// The candidates of the auction the search waits for.
     awaiting: Option<Vec<usize>>,
     finished: Option<Outcome>,
+    /// `parent[j]`: the index of node `j`'s parent (`None` for the root).
+    parent: Vec<Option<usize>>,
+    /// `end_of[j]`: one past the last node of `j`'s subtree (subtrees are contiguous in
+    /// depth-first order).
+    end_of: Vec<usize>,
+    /// What the search did, if asked to record it.
+    events: Option<Vec<Event>>,
     pub counters: Counters,
 }
 
@@ -372,6 +463,16 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             remaining[j] = remaining[j + 1] + w;
         }
         let deadline = Instant::now() + settings.time_limit;
+        let mut parent = vec![None; order.len()];
+        let mut end_of = vec![0; order.len()];
+        for (i, n) in order.iter().enumerate() {
+            end_of[i] = i + n.walk().len();
+            for c in n.children() {
+                if let Some(&k) = index.get(c.name.as_str()) {
+                    parent[k] = Some(i);
+                }
+            }
+        }
         Ok(Search {
             model,
             order,
@@ -391,8 +492,34 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             pending: None,
             awaiting: None,
             finished: None,
+            parent,
+            end_of,
+            events: None,
             counters: Counters::default(),
         })
+    }
+
+    /// Records every step from now on (see [`Search::events`]).
+    pub fn record(&mut self) {
+        self.events.get_or_insert_with(Vec::new);
+    }
+
+    /// The steps recorded.
+    pub fn events(&self) -> &[Event] {
+        self.events.as_deref().unwrap_or(&[])
+    }
+
+    fn log(&mut self, e: impl FnOnce(&Self) -> Event) {
+        if self.events.is_some() {
+            let e = e(self);
+            if let Some(v) = self.events.as_mut() {
+                v.push(e);
+            }
+        }
+    }
+
+    fn names(&self, j: usize, p: usize) -> (String, String) {
+        (self.order[j].name.clone(), self.model.name(p).to_string())
     }
 
     /// Can `p` take node `j` here: capable, the operator's pre-assigned platform if there is
@@ -513,6 +640,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
 
     fn try_add(&mut self, p: usize, j: usize) -> Result<Decision, BTreeSet<usize>> {
         let mut edges = self.edges_for(p, j);
+        let triples_of = |e: &[(Point, Point, i64)]| e.to_vec();
         if let Some(d) = self
             .stack
             .last()
@@ -524,6 +652,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             }
         }
         let support = self.support_for(p, j);
+        let triples = triples_of(&edges);
         let mut ids = Vec::new();
         for (a, b, g) in edges {
             self.counters.checks += 1;
@@ -551,7 +680,178 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         Ok(Decision {
             platform: p,
             edges: ids,
+            triples,
+            support,
         })
+    }
+
+    /// Section 4.5.1's backjump point for failed node `f` (every candidate was tried): the
+    /// decision to revise, or `None` if no allocation exists.
+    ///
+    /// A disconnected allocation keeps its node in the network with its least duration, and
+    /// the failed node is tested with the least duration any history could give it (its
+    /// platform's connected history, or that with any disconnected task last), so a test
+    /// that fails proves that no re-allocation of the disconnected nodes helps: jumping over
+    /// them keeps the search complete.
+    fn backjump_point(&mut self, f: usize) -> Option<usize> {
+        // If the node fits as things stand, its candidates failed because of the nodes
+        // after it, which backtracked to it: go back chronologically.
+        if self.fits(f, &[]) {
+            return f.checked_sub(1);
+        }
+        // Search Upwards: the units of allocation left of the failure point, level by level.
+        let mut units: Vec<usize> = Vec::new();
+        let mut c = f;
+        let fits_at = loop {
+            let a = self.parent[c]?;
+            let left: Vec<usize> = self.children_of(a).into_iter().filter(|&b| b < c).collect();
+            if left.is_empty() {
+                // Nothing more to disconnect at this level.
+                c = a;
+                if self.parent[c].is_none() {
+                    break false;
+                }
+                continue;
+            }
+            units.extend(left.iter().rev());
+            let disconnected: Vec<usize> = units.iter().flat_map(|&b| b..self.end_of[b]).collect();
+            if self.fits(f, &disconnected) {
+                break true;
+            }
+            c = a;
+            if self.parent[c].is_none() {
+                break false;
+            }
+        };
+        if !fits_at {
+            return None;
+        }
+        // Search Downwards: disconnect the units one at a time, latest allocated first; the
+        // one whose removal lets the failed node fit holds the backjump point.
+        let mut kept: Vec<usize> = Vec::new();
+        let mut queue = units;
+        loop {
+            let mut found = None;
+            for (i, &b) in queue.iter().enumerate() {
+                kept.extend(b..self.end_of[b]);
+                if self.fits(f, &kept) {
+                    found = Some(i);
+                    break;
+                }
+            }
+            let i = found?;
+            let b = queue[i];
+            if self.order[b].is_leaf() {
+                return Some(b);
+            }
+            // Reconnect the branch and look inside it, latest child first.
+            kept.retain(|&d| d < b || d >= self.end_of[b]);
+            let mut inner: Vec<usize> = self.children_of(b);
+            inner.reverse();
+            if inner.is_empty() {
+                return Some(b);
+            }
+            queue = inner;
+        }
+    }
+
+    fn children_of(&self, a: usize) -> Vec<usize> {
+        (a + 1..self.end_of[a])
+            .filter(|&k| self.parent[k] == Some(a))
+            .collect()
+    }
+
+    /// Does the failed node `f` fit on some candidate with the allocations of
+    /// `disconnected` (decision indices) taken out of the network?
+    fn fits(&mut self, f: usize, disconnected: &[usize]) -> bool {
+        let gone: BTreeSet<usize> = disconnected.iter().copied().filter(|&d| d < f).collect();
+        // Take the constraints of the disconnected decisions out.
+        for &d in &gone {
+            let edges = std::mem::take(&mut self.decisions[d].edges);
+            for id in edges.into_iter().rev() {
+                self.stn.remove(id);
+                self.edge_support.remove(&id);
+            }
+        }
+        let node = self.order[f];
+        let mut fits = false;
+        for p in 0..self.model.platforms() {
+            if !self.admissible(p, f) {
+                continue;
+            }
+            let connected: Vec<usize> = (0..f)
+                .filter(|&d| {
+                    !gone.contains(&d)
+                        && self.decisions[d].platform == p
+                        && self.order[d].is_leaf()
+                        && self.model.exclusive(self.order[d])
+                })
+                .collect();
+            let history: Vec<&Node> = connected.iter().map(|&d| self.order[d]).collect();
+            let mut edges = Vec::new();
+            if node.is_leaf() {
+                let mut d = self.model.duration(p, &history, node);
+                for &x in &gone {
+                    let xn = self.order[x];
+                    if xn.is_leaf() && self.model.exclusive(xn) && self.model.capable(p, xn) {
+                        let mut h = history.clone();
+                        h.push(xn);
+                        d = d.min(self.model.duration(p, &h, node));
+                    }
+                }
+                edges.push((self.start[f], self.end[f], d));
+                if self.model.exclusive(node) {
+                    if let Some(&q) = connected.last() {
+                        edges.push((self.end[q], self.start[f], 0));
+                    }
+                }
+            }
+            let mut ids = Vec::new();
+            let mut ok = true;
+            for (a, b, g) in edges {
+                self.counters.checks += 1;
+                match self.stn.add(a, b, g) {
+                    Ok(id) => ids.push(id),
+                    Err(_) => {
+                        ok = false;
+                        break;
+                    }
+                }
+            }
+            for id in ids.into_iter().rev() {
+                self.stn.remove(id);
+            }
+            if ok {
+                fits = true;
+                break;
+            }
+        }
+        // Reconnect, in allocation order.
+        for &d in &gone {
+            let triples = self.decisions[d].triples.clone();
+            let support = self.decisions[d].support.clone();
+            let mut ids = Vec::new();
+            for (a, b, g) in triples {
+                match self.stn.add(a, b, g) {
+                    Ok(id) => {
+                        self.edge_support.insert(id, support.clone());
+                        ids.push(id);
+                    }
+                    Err(c) => {
+                        // The same constraints were consistent before: this is a bug.
+                        tracing::error!("reconnecting a disconnected allocation failed: {c}");
+                    }
+                }
+            }
+            self.decisions[d].edges = ids;
+        }
+        let names: Vec<String> = gone.iter().map(|&d| self.order[d].name.clone()).collect();
+        self.log(|s| Event::Test {
+            failed: s.order[f].name.clone(),
+            disconnected: names,
+            fits,
+        });
+        fits
     }
 
     /// Greedily allocates up to `horizon` leaves after `j` (earliest finish), reads the
@@ -616,6 +916,11 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
 
     fn undo(&mut self) {
         if let Some(d) = self.pop_decision() {
+            let j = self.decisions.len();
+            self.log(|s| {
+                let (node, platform) = s.names(j, d.platform);
+                Event::Undone { node, platform }
+            });
             self.counters.undos += 1;
             for id in d.edges.into_iter().rev() {
                 self.stn.remove(id);
@@ -714,7 +1019,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                 // The subtree below the top frame's latest decision failed.
                 self.undo();
                 let jump =
-                    self.settings.backtracking == Backtracking::Backjumping && !why.contains(&j);
+                    self.settings.backtracking != Backtracking::Chronological && !why.contains(&j);
                 if self.stopped || jump {
                     if !self.stopped {
                         self.counters.backjumps += 1;
@@ -767,8 +1072,18 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                 self.stack[top].next += 1;
                 self.counters.tries += 1;
                 match self.try_add(p, j) {
-                    Err(why) => self.stack[top].conflict.extend(why),
+                    Err(why) => {
+                        self.log(|s| {
+                            let (node, platform) = s.names(j, p);
+                            Event::Rejected { node, platform }
+                        });
+                        self.stack[top].conflict.extend(why)
+                    }
                     Ok(d) => {
+                        self.log(|s| {
+                            let (node, platform) = s.names(j, p);
+                            Event::Allocated { node, platform }
+                        });
                         self.push_decision(d);
                         self.stack.push(Frame::new(j + 1));
                         descended = true;
@@ -780,12 +1095,16 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                 continue;
             }
             let frame = self.stack.pop();
-            let why = if self.settings.backtracking == Backtracking::Chronological {
+            let why: BTreeSet<usize> = match self.settings.backtracking {
                 // Without conflict sets every earlier decision is suspect.
-                (0..j).collect()
-            } else {
-                frame.map(|f| f.conflict).unwrap_or_default()
+                Backtracking::Chronological => (0..j).collect(),
+                Backtracking::Backjumping => frame.map(|f| f.conflict).unwrap_or_default(),
+                Backtracking::SearchUpDown => self.backjump_point(j).into_iter().collect(),
             };
+            self.log(|s| Event::Backtrack {
+                failed: s.order[j].name.clone(),
+                to: why.iter().max().map(|&k| s.order[k].name.clone()),
+            });
             self.fail_up(why);
         }
     }
@@ -802,6 +1121,16 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             .into_iter()
             .filter(|p| offered.contains(p) && seen.insert(*p))
             .collect();
+        if self.events.is_some() {
+            if let Some(j) = self.stack.last().map(|f| f.j) {
+                let order = ordered
+                    .iter()
+                    .map(|&p| self.model.name(p).to_string())
+                    .collect();
+                let node = self.order[j].name.clone();
+                self.log(|_| Event::Auction { node, order });
+            }
+        }
         if let Some(f) = self.stack.last_mut() {
             f.candidates = Some(ordered);
         }

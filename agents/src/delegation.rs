@@ -144,10 +144,7 @@ impl AllocateRequest {
             Expr::word(":strategy"),
             Expr::word(self.strategy.map(|s| s.name()).unwrap_or("portfolio")),
             Expr::word(":backtracking"),
-            Expr::word(match self.backtracking {
-                Backtracking::Chronological => "chronological",
-                Backtracking::Backjumping => "backjumping",
-            }),
+            Expr::word(self.backtracking.name()),
         ];
         if let Some(b) = self.bound {
             v.push(Expr::word(":bound"));
@@ -190,11 +187,8 @@ impl AllocateRequest {
             };
         }
         if let Some(b) = f.slot("backtracking").and_then(Expr::as_text) {
-            r.backtracking = match b {
-                "chronological" => Backtracking::Chronological,
-                "backjumping" => Backtracking::Backjumping,
-                other => return Err(format!(":backtracking {other:?} is not a mode")),
-            };
+            r.backtracking = Backtracking::from_name(b)
+                .ok_or_else(|| format!(":backtracking {b:?} is not a mode"))?;
         }
         let num = |slot: &str| -> Result<Option<i64>, String> {
             match f.slot(slot).and_then(Expr::as_text) {

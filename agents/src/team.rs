@@ -153,7 +153,8 @@ impl MessageCounter {
                     Kind::Lookup | Kind::Other => c.other += 1,
                 },
                 (Some(_), Some(_)) => c.local += 1,
-                _ if kind == Kind::Lookup => c.lookup += 1,
+                // A platform's agent and the DF.
+                (Some(_), None) | (None, Some(_)) if kind == Kind::Lookup => c.lookup += 1,
                 _ => c.other += 1,
             }
         }

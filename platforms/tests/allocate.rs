@@ -78,7 +78,7 @@ fn the_proven_tightest_equals_brute_force() {
     for (x, y) in [(1, 1), (1, 2), (1, 3)] {
         let inst = canonical(x, y);
         let want = brute_force(&inst).expect("capable");
-        for backtracking in [Backtracking::Backjumping, Backtracking::Chronological] {
+        for backtracking in Backtracking::ALL {
             let t = tightest(
                 &Model::new(&inst),
                 &inst.tst(),

@@ -73,7 +73,7 @@ proptest! {
     fn proven_tightest_equals_brute_force(inst in instance()) {
         inst.validate().expect("a valid instance");
         let want = brute_force(&inst).expect("some assignment is capable");
-        for backtracking in [Backtracking::Backjumping, Backtracking::Chronological] {
+        for backtracking in Backtracking::ALL {
             let model = Model::new(&inst);
             let t = tightest(&model, &inst.tst(), Settings { backtracking, time_limit: Duration::from_secs(120), ..Default::default() }).expect("searchable");
             prop_assert!(t.proven);

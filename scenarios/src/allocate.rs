@@ -203,6 +203,24 @@ pub fn search<M: rade_agents::allocate::PlatformModel>(
     }
 }
 
+/// One search with its steps recorded (`rade allocate --explain`).
+pub fn explain<M: PlatformModel>(
+    model: &M,
+    tst: &rade_tst::Node,
+    settings: Settings,
+) -> anyhow::Result<(Outcome, Vec<rade_agents::allocate::Event>)> {
+    use rade_agents::allocate::SearchError;
+    match Search::new(model, tst, settings) {
+        Ok(mut s) => {
+            s.record();
+            let o = s.run();
+            Ok((o, s.events().to_vec()))
+        }
+        Err(SearchError::Structure(_)) => Ok((Outcome::Infeasible, Vec::new())),
+        Err(e) => Err(anyhow::anyhow!("{e}")),
+    }
+}
+
 /// Runs AllocateTST (or the tightest search) on an instance, by agents or (`central`) in
 /// this thread alone. The instance's own bound applies unless `settings` has one.
 pub fn run(

@@ -45,7 +45,9 @@ enum Command {
         /// The user constraint root.TE <= N (overrides the instance's bound).
         #[arg(long)]
         bound: Option<i64>,
-        #[arg(long, default_value = "backjumping", value_parser = ["chronological", "backjumping"])]
+        /// chronological, backjumping (conflict-directed), or search-up-down (the thesis's
+        /// backjumping, section 4.5.1).
+        #[arg(long, default_value = "backjumping", value_parser = ["chronological", "backjumping", "search-up-down"])]
         backtracking: String,
         /// The auction strategy: portfolio (every strategy, the best allocation kept),
         /// lookahead (team-aware with rollout), makespan (team-aware), earliest-finish,
@@ -68,6 +70,10 @@ enum Command {
         /// delegation or DisCSP messages; the same allocations, faster).
         #[arg(long)]
         central: bool,
+        /// Print every step of one search (auctions, allocations, rejections, undos,
+        /// backtracking) before the result; runs one strategy in this thread.
+        #[arg(long, conflicts_with_all = ["tightest", "json"])]
+        explain: bool,
     },
     /// The carrier benchmark's instances.
     Carrier {
@@ -233,11 +239,8 @@ fn allocation_settings(
         );
         return Err(ExitCode::from(2));
     };
-    let backtracking = if backtracking == "chronological" {
-        rade_agents::allocate::Backtracking::Chronological
-    } else {
-        rade_agents::allocate::Backtracking::Backjumping
-    };
+    let backtracking = rade_agents::allocate::Backtracking::from_name(backtracking)
+        .unwrap_or(rade_agents::allocate::Backtracking::Backjumping);
     let time_limit = std::time::Duration::from_secs_f64(time_limit.min(86_400.0));
     Ok((
         rade_agents::allocate::Settings {
@@ -319,9 +322,56 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             tightest,
             time_limit,
             central,
+            explain,
         } => {
             let (settings, use_portfolio) =
                 allocation_settings(&strategy, &backtracking, bound, time_limit, lookahead)?;
+            if explain {
+                let steps =
+                    match (&scenario, &instance) {
+                        (Some(file), None) => {
+                            let loaded = load(file, rade_platforms::scenario::Scenario::load)?;
+                            let settings = rade_agents::allocate::Settings {
+                                bound: settings.bound.or(loaded.scenario.bound),
+                                ..settings
+                            };
+                            rade::allocate::explain(&loaded, &loaded.tst, settings)
+                        }
+                        (None, Some(file)) => {
+                            let inst = load(file, rade_platforms::carrier::Instance::from_json)?;
+                            let settings = rade_agents::allocate::Settings {
+                                bound: settings.bound.or(inst.bound),
+                                ..settings
+                            };
+                            rade::allocate::explain(
+                                &rade_platforms::carrier::Model::new(&inst),
+                                &inst.tst(),
+                                settings,
+                            )
+                        }
+                        _ => return Err(usage_error(
+                            "give a scenario file, or --instance with a carrier benchmark instance",
+                        )),
+                    };
+                let (outcome, events) = steps.map_err(|e| usage_error(format!("{e:#}")))?;
+                for e in &events {
+                    println!("{e}");
+                }
+                return Ok(match outcome {
+                    rade_agents::allocate::Outcome::Allocated { makespan, .. } => {
+                        println!("allocated: expected execution time {makespan}");
+                        ExitCode::SUCCESS
+                    }
+                    rade_agents::allocate::Outcome::Infeasible => {
+                        println!("no allocation meets the constraints (complete search)");
+                        ExitCode::from(1)
+                    }
+                    rade_agents::allocate::Outcome::Stopped => {
+                        println!("the time limit stopped the search");
+                        ExitCode::from(3)
+                    }
+                });
+            }
             let outcome = match (scenario, instance) {
                 (Some(file), None) => {
                     let loaded = load(&file, rade_platforms::scenario::Scenario::load)?;

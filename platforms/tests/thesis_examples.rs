@@ -1,0 +1,313 @@
+//! The thesis's worked examples, replayed.
+//!
+//! The thesis tells them as narratives over the TST of Figure 3.1 (`tau0` = sequence of
+//! `tau1` = concurrent scans `tau2` of AreaA and `tau3` of AreaB, then `tau4` = flyto
+//! Dest4), without numbers. The scenario files under `data/scenarios/` give numbers for
+//! which the narrative happens (positions, speeds, scan coverage, a bound; derived in the
+//! files' own terms, see the comments below), and these tests check that AllocateTST takes
+//! exactly the narrated steps, alone and run by agents whose every conversation conforms.
+//!
+//! * Figures 4.5-4.6 (section 4.5.1, chronological backtracking): the delegator's auction
+//!   puts `P1` first for `tau0`; `tau0`-`tau3` go to `P1` (Figure 4.5); `tau4` fits neither
+//!   `P1` nor `P0` within the bound; backtracking to `tau3` and its next candidate `P0`
+//!   makes `tau4` fit (Figure 4.6).
+//! * Section 5.4.9 (backjumping by Search Upwards / Search Downwards): `P0` has `tau0`,
+//!   `tau1`, `tau3` and `P1` has `tau2`; `tau4` fits no candidate. Disconnecting the left
+//!   branch (`tau1`) lets it fit; reconnecting and disconnecting the sub-branches in reverse
+//!   order, `tau3` has no effect and `tau2` does: the backjump point is `tau2`, whose next
+//!   candidate `P0` is consistent, then `tau3` goes to `P1` and `tau4` to `P0`.
+//! * Section 5.4's message sequence: capability lookup in the DF, the auction, then the
+//!   Delegation Protocol's cfp, propose, accept-proposal and inform.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use rade_acl::protocol::monitor::check_trace;
+use rade_acl::{content, AclMessage, Performative as P};
+use rade_agents::allocate::{AuctionStrategy, Backtracking, Outcome, Search, Settings};
+use rade_agents::delegation::{names, AllocateRequest, AllocationResult, Team};
+use rade_agents::interface::approve_all;
+use rade_agents::resource::request;
+use rade_agents::team::{spawn_operator, spawn_platform};
+use rade_platforms::scenario::{Loaded, Scenario};
+use rade_runtime::{Platform, PlatformConfig};
+
+fn load(file: &str) -> Loaded {
+    let text = std::fs::read_to_string(format!(
+        "{}/data/scenarios/{file}",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("fixture");
+    Scenario::load(&text).expect("loads")
+}
+
+/// The steps one search takes, as `rade allocate --explain` prints them.
+fn steps(loaded: &Loaded, backtracking: Backtracking) -> (Vec<String>, Outcome) {
+    let tst = loaded.tst.clone();
+    let mut s = Search::new(
+        loaded,
+        &tst,
+        Settings {
+            strategy: AuctionStrategy::MarginalCost,
+            backtracking,
+            bound: loaded.scenario.bound,
+            ..Default::default()
+        },
+    )
+    .expect("searchable");
+    s.record();
+    let o = s.run();
+    (s.events().iter().map(|e| e.to_string()).collect(), o)
+}
+
+fn platforms(o: &Outcome) -> Vec<(String, String)> {
+    let Outcome::Allocated { nodes, .. } = o else {
+        panic!("allocated: {o:?}");
+    };
+    nodes
+        .iter()
+        .map(|n| (n.node.clone(), ["P", &n.platform.to_string()].concat()))
+        .collect()
+}
+
+#[test]
+fn figures_4_5_and_4_6_chronological_backtracking() {
+    // P1 is listed first, so it wins the tie of the composite nodes' bids (as the thesis
+    // assumes for tau0). P1 starts at AreaA and scans it in 5. For AreaB its marginal cost
+    // (travel 6 + scan 5 = 11, ending at 16) beats P0's (travel 10 + scan 5 = 15), so it
+    // takes tau3 too; then tau1 ends at 16 and neither P1 (from AreaB, 16 more) nor P0
+    // (from its start, 19 more) reaches Dest4 by the bound 30. With tau3 on P0 (ending at
+    // 15), P0 from AreaB would need 16, but P1 flies from AreaA in 10: done by 25.
+    let loaded = load("figures_4_5_4_6.json");
+    let (steps, outcome) = steps(&loaded, Backtracking::Chronological);
+    let want = [
+        "auction tau0: P1 P0",
+        "allocate tau0 to P1",
+        "auction tau1: P1 P0",
+        "allocate tau1 to P1",
+        "auction tau2: P1 P0",
+        "allocate tau2 to P1",
+        "auction tau3: P1 P0",
+        "allocate tau3 to P1",
+        // Figure 4.5: tau0-tau3 on P1, tau4 remains.
+        "auction tau4: P1 P0",
+        "reject tau4 on P1: inconsistent",
+        "reject tau4 on P0: inconsistent",
+        "no candidate fits tau4: back to tau3",
+        "undo tau3 on P1",
+        "allocate tau3 to P0",
+        "auction tau4: P0 P1",
+        "reject tau4 on P0: inconsistent",
+        "allocate tau4 to P1",
+    ];
+    assert_eq!(steps, want);
+    let Outcome::Allocated { nodes, makespan } = &outcome else {
+        panic!("allocated");
+    };
+    assert!(*makespan <= 30);
+    // Figure 4.6: the complete allocation after backtracking (platform indices follow the
+    // file's order: 0 is P1, 1 is P0).
+    let on: Vec<(&str, &str)> = nodes
+        .iter()
+        .map(|n| {
+            (
+                n.node.as_str(),
+                loaded.scenario.platforms[n.platform].id.as_str(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        on,
+        [
+            ("tau0", "P1"),
+            ("tau1", "P1"),
+            ("tau2", "P1"),
+            ("tau3", "P0"),
+            ("tau4", "P1")
+        ]
+    );
+}
+
+#[test]
+fn section_5_4_9_backjumping_walk_through() {
+    // P0 flies ten times as fast as P1 and scans twice as fast; P0 starts far east, P1 at
+    // AreaB. P1 wins AreaA (102 against P0's 104), P0 wins AreaB (102 against P1's 118 from
+    // AreaA), and Dest4, just west of AreaA, is out of reach by the bound 108 for both.
+    // With tau3 alone disconnected nothing changes: tau2 on P1 still ends at 102, and from
+    // wherever P0 or P1 could be, Dest4 is at least 12 away. With tau2 disconnected too,
+    // P0 could have scanned AreaA and fly on to Dest4 in 2. So the backjump goes to tau2:
+    // P0 scans AreaA (ending at 104), P1 AreaB (at 18), and P0 reaches Dest4 at 106.
+    let loaded = load("section_5_4_9.json");
+    let (steps, outcome) = steps(&loaded, Backtracking::SearchUpDown);
+    let want = [
+        "auction tau0: P0 P1",
+        "allocate tau0 to P0",
+        "auction tau1: P0 P1",
+        "allocate tau1 to P0",
+        "auction tau2: P1 P0",
+        "allocate tau2 to P1",
+        "auction tau3: P0 P1",
+        "allocate tau3 to P0",
+        "auction tau4: P0 P1",
+        "reject tau4 on P0: inconsistent",
+        "reject tau4 on P1: inconsistent",
+        // Search Upwards: the failure point allocator tries tau4 as it stands, then with the
+        // left branch (tau1 and below) disconnected.
+        "test tau4 with [] disconnected: does not fit",
+        "test tau4 with [tau1 tau2 tau3] disconnected: fits",
+        // Search Downwards: the branch tau1, then its sub-branches in reverse order.
+        "test tau4 with [tau1 tau2 tau3] disconnected: fits",
+        "test tau4 with [tau3] disconnected: does not fit",
+        "test tau4 with [tau2 tau3] disconnected: fits",
+        "no candidate fits tau4: back to tau2",
+        "undo tau3 on P0",
+        "undo tau2 on P1",
+        // tau2's next candidate, P0, itself.
+        "allocate tau2 to P0",
+        "auction tau3: P1 P0",
+        "allocate tau3 to P1",
+        "auction tau4: P0 P1",
+        "allocate tau4 to P0",
+    ];
+    assert_eq!(steps, want);
+    assert_eq!(
+        platforms(&outcome),
+        [
+            ("tau0".to_string(), "P0".to_string()),
+            ("tau1".into(), "P0".into()),
+            ("tau2".into(), "P0".into()),
+            ("tau3".into(), "P1".into()),
+            ("tau4".into(), "P0".into()),
+        ]
+    );
+    // Chronological backtracking reaches the same allocation, but only after trying tau3 on
+    // P1 first: the backjump skipped that.
+    let (chrono, same) = steps(&loaded, Backtracking::Chronological);
+    assert!(chrono.contains(&"reject tau3 on P1: inconsistent".to_string()));
+    assert_eq!(platforms(&same), platforms(&outcome));
+}
+
+/// Runs a scenario by agents: every platform's four agents, an operator station `OP`.
+async fn by_agents(loaded: &Loaded, backtracking: Backtracking) -> (Platform, AllocationResult) {
+    let p = Platform::start(PlatformConfig::named("thesis").sniffing());
+    rade_df::start(&p).expect("df");
+    let model = Arc::new(loaded.clone());
+    let team: Arc<Team> = model.clone();
+    let tst = Arc::new(loaded.tst.clone());
+    for i in 0..loaded.scenario.platforms.len() {
+        spawn_platform(
+            &p,
+            model.clone(),
+            team.clone(),
+            i,
+            tst.clone(),
+            approve_all(),
+        )
+        .expect("spawn");
+    }
+    let op = spawn_operator(&p, "OP", team).expect("operator");
+    actix::clock::sleep(Duration::from_millis(50)).await;
+    let mut req = AllocateRequest::new(rade_tst::print(&loaded.tst));
+    req.strategy = Some(AuctionStrategy::MarginalCost);
+    req.backtracking = backtracking;
+    req.bound = loaded.scenario.bound;
+    let answer = p
+        .request(request(&op, req.to_act()), Duration::from_secs(10))
+        .await
+        .expect("an answer");
+    assert_eq!(
+        answer.performative,
+        P::Inform,
+        "{}",
+        answer.to_fipa_string()
+    );
+    let r = AllocationResult::read(answer.content.as_deref().unwrap_or("")).expect("result");
+    (p, r)
+}
+
+fn head(m: &AclMessage) -> Option<String> {
+    content::read_request(m.content.as_deref().unwrap_or(""))
+        .ok()
+        .and_then(|(_, act)| act.frame().map(|f| f.head.to_string()))
+}
+
+#[actix::test]
+async fn the_examples_replay_by_agents_with_section_5_4s_message_sequence() {
+    for (file, backtracking) in [
+        ("figures_4_5_4_6.json", Backtracking::Chronological),
+        ("section_5_4_9.json", Backtracking::SearchUpDown),
+    ] {
+        let loaded = load(file);
+        let (_, alone) = steps(&loaded, backtracking);
+        let (p, r) = by_agents(&loaded, backtracking).await;
+        assert!(r.allocated, "{file}: {r:?}");
+        let by_agents: Vec<(String, String)> = r
+            .nodes
+            .iter()
+            .map(|e| (e.node.clone(), e.platform.clone()))
+            .collect();
+        let Outcome::Allocated { nodes, .. } = &alone else {
+            panic!("allocated");
+        };
+        let want: Vec<(String, String)> = nodes
+            .iter()
+            .map(|n| {
+                (
+                    n.node.clone(),
+                    loaded.scenario.platforms[n.platform].id.clone(),
+                )
+            })
+            .collect();
+        assert_eq!(
+            by_agents, want,
+            "{file}: the agents allocate as the search alone"
+        );
+
+        let trace: Vec<AclMessage> = p.trace().into_iter().map(|e| e.msg).collect();
+        for c in check_trace(&trace) {
+            assert!(c.is_ok(), "{file}: {c}");
+        }
+        // Section 5.4: capability lookup, auction, cfp, propose, accept (and inform).
+        let op = names::delegation("OP");
+        let first = |what: &dyn Fn(&AclMessage) -> bool| trace.iter().position(what);
+        let lookup = first(&|m| {
+            m.sender_name().starts_with(&op)
+                && m.receivers.iter().any(|r| r.name.starts_with("df@"))
+                && head(m).as_deref() == Some("search")
+        })
+        .expect("a capability lookup");
+        let bid = first(&|m| m.sender_name().starts_with(&op) && head(m).as_deref() == Some("bid"))
+            .expect("an auction");
+        let cfp = first(&|m| m.performative == P::Cfp && m.sender_name().starts_with(&op))
+            .expect("a cfp");
+        let propose = first(&|m| {
+            m.performative == P::Propose && m.receivers.iter().any(|r| r.name.starts_with(&op))
+        })
+        .expect("a proposal");
+        let accept =
+            first(&|m| m.performative == P::AcceptProposal && m.sender_name().starts_with(&op))
+                .expect("an acceptance");
+        let inform = trace
+            .iter()
+            .enumerate()
+            .skip(accept)
+            .find(|(_, m)| {
+                m.performative == P::Inform
+                    && m.protocol.as_deref() == Some("fipa-contract-net")
+                    && m.receivers.iter().any(|r| r.name.starts_with(&op))
+            })
+            .map(|(i, _)| i)
+            .expect("the result");
+        assert!(
+            lookup < bid && bid < cfp && cfp < propose && propose < accept && accept < inform,
+            "{file}: {lookup} {bid} {cfp} {propose} {accept} {inform}"
+        );
+        // The root's platform got the cfp through its interface.
+        let root = &r.nodes[0].platform;
+        assert!(trace[cfp]
+            .receivers
+            .iter()
+            .any(|a| a.name.starts_with(&names::interface(root))));
+        p.shutdown();
+    }
+}
