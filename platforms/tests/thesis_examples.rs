@@ -138,7 +138,7 @@ fn section_5_4_9_backjumping_walk_through() {
     // P0 could have scanned AreaA and fly on to Dest4 in 2. So the backjump goes to tau2:
     // P0 scans AreaA (ending at 104), P1 AreaB (at 18), and P0 reaches Dest4 at 106.
     let loaded = load("section_5_4_9.json");
-    let (steps, outcome) = steps(&loaded, Backtracking::SearchUpDown);
+    let (taken, outcome) = steps(&loaded, Backtracking::SearchUpDown);
     let want = [
         "auction tau0: P0 P1",
         "allocate tau0 to P0",
@@ -169,7 +169,7 @@ fn section_5_4_9_backjumping_walk_through() {
         "auction tau4: P0 P1",
         "allocate tau4 to P0",
     ];
-    assert_eq!(steps, want);
+    assert_eq!(taken, want);
     assert_eq!(
         platforms(&outcome),
         [
