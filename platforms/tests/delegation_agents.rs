@@ -282,3 +282,77 @@ async fn a_refused_delegation_makes_the_delegator_take_the_next_allocation() {
     conforms(&run.platform);
     run.platform.shutdown();
 }
+
+#[actix::test]
+async fn every_canonical_instance_allocates_by_agents_with_a_valid_schedule() {
+    for x in 1..=4 {
+        for y in 1..=4 {
+            let instance = canonical(x, y);
+            let mut req = AllocateRequest::new(rade_tst::print(&instance.tst()));
+            req.strategy = Some(AuctionStrategy::EarliestFinish);
+            let run = allocate(&instance, req, |_| approve_all()).await;
+            let r = &run.result;
+            assert!(r.allocated, "{}: {r:?}", instance.name);
+            let tst = instance.tst();
+            let assignment: Vec<usize> = tst
+                .walk()
+                .into_iter()
+                .filter(|n| n.is_leaf())
+                .map(|leaf| {
+                    let e = r.nodes.iter().find(|e| e.node == leaf.name).expect("leaf");
+                    instance
+                        .platforms
+                        .iter()
+                        .position(|p| p.id == e.platform)
+                        .expect("platform")
+                })
+                .collect();
+            let (mk, schedule) = recompute(&instance, &assignment).expect("valid");
+            assert_eq!(Some(mk), r.makespan, "{}", instance.name);
+            let leaves: Vec<&rade_agents::delegation::Entry> = tst
+                .walk()
+                .into_iter()
+                .filter(|n| n.is_leaf())
+                .filter_map(|leaf| r.nodes.iter().find(|e| e.node == leaf.name))
+                .collect();
+            for (e, (s, t)) in leaves.iter().zip(&schedule) {
+                assert_eq!((e.start, e.end), (*s, *t), "{}: {}", instance.name, e.node);
+            }
+            conforms(&run.platform);
+            run.platform.shutdown();
+        }
+    }
+}
+
+#[actix::test]
+async fn with_a_bound_the_agents_allocate_at_the_tightest_and_prove_none_below() {
+    for (x, y) in [(1, 1), (1, 2), (1, 3), (1, 4), (2, 2)] {
+        let instance = canonical(x, y);
+        let t = rade_agents::allocate::tightest(
+            &Model::new(&instance),
+            &instance.tst(),
+            Settings::default(),
+        )
+        .expect("searchable");
+        assert!(t.proven);
+        let Outcome::Allocated { makespan, .. } = t.best else {
+            panic!("allocates");
+        };
+        for (bound, feasible) in [(makespan, true), (makespan - 1, false)] {
+            let mut req = AllocateRequest::new(rade_tst::print(&instance.tst()));
+            req.bound = Some(bound);
+            let run = allocate(&instance, req, |_| approve_all()).await;
+            let r = &run.result;
+            assert_eq!(
+                r.allocated, feasible,
+                "{} bound {bound}: {r:?}",
+                instance.name
+            );
+            assert!(r.complete);
+            if feasible {
+                assert!(r.makespan.is_some_and(|m| m <= bound));
+            }
+            run.platform.shutdown();
+        }
+    }
+}

@@ -391,3 +391,54 @@ fn a_scenario_that_cannot_be_searched_is_an_error_not_a_refusal() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+#[test]
+fn allocate_by_agents_reports_section_7_1_message_counts_and_central_does_not() {
+    let out = succeeded(run(
+        &["allocate", "--json", "--instance"],
+        &carrier("C2-P3.json"),
+    ));
+    let agents: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let m = &agents["messages"];
+    for kind in ["auction", "delegation", "constraint"] {
+        assert!(m[kind].as_u64().is_some_and(|n| n > 0), "{kind}: {m}");
+    }
+    assert_eq!(agents["agents"]["discsp_checks"], 1);
+    let out = succeeded(run(
+        &["allocate", "--json", "--central", "--instance"],
+        &carrier("C2-P3.json"),
+    ));
+    let central: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert!(central["messages"].is_null());
+    // The same search: the same allocation and work.
+    assert_eq!(central["elementary"], agents["elementary"]);
+    assert_eq!(central["search"]["auctions"], agents["search"]["auctions"]);
+}
+
+#[test]
+fn allocate_explain_prints_the_steps_of_the_thesis_example() {
+    let out = succeeded(run(
+        &[
+            "allocate",
+            "--explain",
+            "--strategy",
+            "marginal-cost",
+            "--backtracking",
+            "search-up-down",
+        ],
+        &repo("platforms/data/scenarios/section_5_4_9.json"),
+    ));
+    let text = String::from_utf8(out.stdout).expect("utf-8");
+    assert!(
+        text.contains("test tau4 with [tau3] disconnected: does not fit\n"),
+        "{text}"
+    );
+    assert!(
+        text.contains("no candidate fits tau4: back to tau2\n"),
+        "{text}"
+    );
+    assert!(
+        text.ends_with("allocated: expected execution time 106\n"),
+        "{text}"
+    );
+}
