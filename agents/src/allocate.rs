@@ -7,9 +7,10 @@
 //! duration from the platform's previous position) and its booking constraint (it starts
 //! after the platform's previous exclusive task) to the temporal network, which is checked
 //! at once; an inconsistent allocation is undone. When no candidate fits, the search
-//! backtracks, either chronologically or by conflict-directed backjumping: the temporal
-//! core explains every rejection by a cycle of constraints, each constraint is tagged with
-//! the decisions it depends on, and the search jumps back to the latest of them.
+//! backtracks, chronologically, by conflict-directed backjumping (the temporal core
+//! explains every rejection by a cycle of constraints, each constraint is tagged with the
+//! decisions it depends on, and the search jumps back to the latest of them), or by the
+//! thesis's Search Upwards / Search Downwards (section 4.5.1; [`Backtracking::SearchUpDown`]).
 //!
 //! Sound pruning keeps the search complete: every leaf not yet allocated is kept in the
 //! network with the shortest duration any capable platform could achieve, so a bound fails
@@ -17,9 +18,11 @@
 //! allocation whenever one exists, or proves there is none (unless its time limit stops it,
 //! which the outcome says).
 //!
-//! Not here yet (issue 4): the agent layer that distributes this search over delegation,
-//! resource and interface agents exchanging ACL (capability lookup in the DF, the auction
-//! and delegation protocols); this module is what one delegator computes.
+//! This module is what one delegator computes; [`crate::delegation`] runs it with the
+//! auctions as ACL conversations ([`Search::step`] asks for one, [`Search::supply_auction`]
+//! answers with the bidders' order and durations) and asks it for the next allocation
+//! ([`Search::next`]) when a delegation is refused. [`Search::record`] keeps a step log
+//! (`rade allocate --explain`).
 
 use std::collections::{BTreeSet, HashMap};
 use std::time::{Duration, Instant};
@@ -44,6 +47,12 @@ pub trait PlatformModel {
     fn min_duration(&self, node: &Node) -> i64;
     /// Does `node` occupy its platform exclusively?
     fn exclusive(&self, node: &Node) -> bool;
+    /// A key of platform `p`'s state after `history` such that equal keys give every later
+    /// task the same duration on `p` (its position, for a UAV). `None` (the default): the
+    /// model cannot say, and the search does not compare states (no dominance pruning).
+    fn state_key(&self, _p: usize, _history: &[&Node]) -> Option<[u64; 2]> {
+        None
+    }
     /// The capability (the DF service type) a platform needs to take `node`: the action's
     /// name for a leaf, [`COORDINATE`] for a composite node.
     fn capability(&self, node: &Node) -> String {
@@ -229,6 +238,8 @@ pub struct Counters {
     pub backjumps: u64,
     /// Nodes cut by the energy lower bound.
     pub energy_cuts: u64,
+    /// Nodes cut because an earlier search state that failed dominates theirs.
+    pub dominance_cuts: u64,
 }
 
 impl std::fmt::Display for Event {
@@ -277,6 +288,20 @@ struct Frame {
     conflict: BTreeSet<usize>,
     /// Durations the bidders stated, by platform (a bid overrides the search's own model).
     durations: HashMap<usize, i64>,
+    /// The search state when the frame was entered, if it can be compared (see
+    /// [`Search::dominated`]).
+    state: Option<State>,
+    /// Every admissible candidate was offered (none refused to bid): only then does the
+    /// frame's failure say something about its state.
+    every_candidate: bool,
+}
+
+/// What the rest of the search depends on at a node: per platform its state key and when it
+/// is free, and the earliest times of the points the remaining nodes are constrained by.
+#[derive(Debug, Clone)]
+struct State {
+    keys: Vec<[u64; 2]>,
+    times: Vec<i64>,
 }
 
 impl Frame {
@@ -287,6 +312,8 @@ impl Frame {
             next: 0,
             conflict: BTreeSet::new(),
             durations: HashMap::new(),
+            state: None,
+            every_candidate: true,
         }
     }
 }
@@ -353,8 +380,17 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     end_of: Vec<usize>,
     /// What the search did, if asked to record it.
     events: Option<Vec<Event>>,
+    /// `frontier[j]`: the points of nodes before `j` that a constraint links to a node from
+    /// `j` on (`None`: states cannot be compared in this TST).
+    frontier: Option<Vec<Vec<Point>>>,
+    /// Failed states by node and platform keys: a later state no better in every time fails.
+    failed: HashMap<(usize, Vec<[u64; 2]>), Vec<Vec<i64>>>,
+    failed_size: usize,
     pub counters: Counters,
 }
+
+/// How many times the failed-state store keeps at most (about 16 MB).
+const FAILED_CAPACITY: usize = 2_000_000;
 
 /// Why a TST cannot be searched.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -462,6 +498,42 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             };
             remaining[j] = remaining[j + 1] + w;
         }
+        // Dominance needs a network where being earlier never hurts: no upper bound between
+        // two nodes' points (only against the origin, as the bound is), and no compound
+        // tasks or pre-assigned platforms (admissibility would depend on earlier choices).
+        let comparable = order
+            .iter()
+            .all(|n| n.compound.is_none() && n.platform.is_none())
+            && stn
+                .edges()
+                .all(|(_, e)| e.gap >= 0 || e.from == ORIGIN || e.to == ORIGIN);
+        let frontier = comparable.then(|| {
+            let mut node_of = vec![usize::MAX; stn.len()];
+            for i in 0..order.len() {
+                node_of[start[i].0 as usize] = i;
+                node_of[end[i].0 as usize] = i;
+            }
+            let links: Vec<(usize, usize, Point)> = stn
+                .edges()
+                .filter(|(_, e)| e.from != ORIGIN && e.to != ORIGIN)
+                .flat_map(|(_, e)| {
+                    let (a, b) = (node_of[e.from.0 as usize], node_of[e.to.0 as usize]);
+                    [(a, b, e.from), (b, a, e.to)]
+                })
+                .collect();
+            (0..=order.len())
+                .map(|j| {
+                    let mut pts: Vec<Point> = links
+                        .iter()
+                        .filter(|(mine, other, _)| *mine < j && *other >= j)
+                        .map(|(_, _, p)| *p)
+                        .collect();
+                    pts.sort_by_key(|p| p.0);
+                    pts.dedup();
+                    pts
+                })
+                .collect()
+        });
         let deadline = Instant::now() + settings.time_limit;
         let mut parent = vec![None; order.len()];
         let mut end_of = vec![0; order.len()];
@@ -495,8 +567,66 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             parent,
             end_of,
             events: None,
+            frontier,
+            failed: HashMap::new(),
+            failed_size: 0,
             counters: Counters::default(),
         })
+    }
+
+    /// The state at node `j` (the decisions before it made), if it can be compared.
+    fn state_at(&self, j: usize) -> Option<State> {
+        let frontier = self.frontier.as_ref()?.get(j)?;
+        let n = self.model.platforms();
+        let mut keys = Vec::with_capacity(n);
+        let mut times = Vec::with_capacity(n + frontier.len());
+        for p in 0..n {
+            keys.push(self.model.state_key(p, &self.task_nodes[p])?);
+            times.push(
+                self.tasks[p]
+                    .last()
+                    .map(|&q| self.stn.earliest(self.end[q]))
+                    .unwrap_or(0),
+            );
+        }
+        times.extend(frontier.iter().map(|&pt| self.stn.earliest(pt)));
+        Some(State { keys, times })
+    }
+
+    /// Is `state` at node `j` no better than a state there that failed? Then it fails too:
+    /// the same platform states, and every time at least as late, in a network where
+    /// later never helps.
+    fn dominated(&self, j: usize, state: &State) -> bool {
+        self.failed
+            .get(&(j, state.keys.clone()))
+            .is_some_and(|fs| {
+                fs.iter()
+                    .any(|f| f.iter().zip(&state.times).all(|(a, b)| a <= b))
+            })
+    }
+
+    fn remember_failure(&mut self, j: usize, state: State) {
+        if self.failed_size + state.times.len() > FAILED_CAPACITY {
+            return;
+        }
+        let entry = self.failed.entry((j, state.keys)).or_default();
+        // Keep only states no other kept state dominates.
+        entry.retain(|f| !f.iter().zip(&state.times).all(|(a, b)| b <= a));
+        self.failed_size += state.times.len();
+        entry.push(state.times);
+    }
+
+    /// Takes the state of frame `top` (node `j`) on entering it; true if a failed state
+    /// dominates it.
+    fn frame_state(&mut self, top: usize, j: usize) -> bool {
+        let Some(state) = self.state_at(j) else {
+            return false;
+        };
+        if self.dominated(j, &state) {
+            return true;
+        }
+        self.stack[top].state = Some(state);
+        false
     }
 
     /// Records every step from now on (see [`Search::events`]).
@@ -1052,6 +1182,12 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                         continue;
                     }
                 }
+                if self.settings.bound.is_some() && self.frame_state(top, j) {
+                    self.counters.dominance_cuts += 1;
+                    self.stack.pop();
+                    self.fail_up((0..j).collect());
+                    continue;
+                }
                 let candidates: Vec<usize> = (0..self.model.platforms())
                     .filter(|&p| self.admissible(p, j))
                     .collect();
@@ -1094,7 +1230,14 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             if descended {
                 continue;
             }
-            let frame = self.stack.pop();
+            let mut frame = self.stack.pop();
+            if !self.stopped {
+                if let Some(f) = frame.as_mut().filter(|f| f.every_candidate) {
+                    if let Some(state) = f.state.take() {
+                        self.remember_failure(j, state);
+                    }
+                }
+            }
             let why: BTreeSet<usize> = match self.settings.backtracking {
                 // Without conflict sets every earlier decision is suspect.
                 Backtracking::Chronological => (0..j).collect(),
@@ -1121,6 +1264,10 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             .into_iter()
             .filter(|p| offered.contains(p) && seen.insert(*p))
             .collect();
+        let every = ordered.len() == offered.len();
+        if let Some(f) = self.stack.last_mut() {
+            f.every_candidate = every;
+        }
         if self.events.is_some() {
             if let Some(j) = self.stack.last().map(|f| f.j) {
                 let order = ordered
@@ -1397,6 +1544,7 @@ fn add(a: &mut Counters, b: &Counters) {
     a.undos += b.undos;
     a.backjumps += b.backjumps;
     a.energy_cuts += b.energy_cuts;
+    a.dominance_cuts += b.dominance_cuts;
 }
 
 /// Runs the search once per auction strategy and keeps the allocation with the least

@@ -326,6 +326,7 @@ impl AllocationResult {
             ("undos", c.undos),
             ("backjumps", c.backjumps),
             ("energy-cuts", c.energy_cuts),
+            ("dominance-cuts", c.dominance_cuts),
             ("lookups", self.lookups),
             ("delegations", self.delegations),
             ("discsp-checks", self.discsp_checks),
@@ -371,6 +372,7 @@ impl AllocationResult {
                 undos: count("undos"),
                 backjumps: count("backjumps"),
                 energy_cuts: count("energy-cuts"),
+                dominance_cuts: count("dominance-cuts"),
             },
             lookups: count("lookups"),
             delegations: count("delegations"),
@@ -563,6 +565,7 @@ fn add_counters(a: &mut Counters, b: &Counters) {
     a.undos += b.undos;
     a.backjumps += b.backjumps;
     a.energy_cuts += b.energy_cuts;
+    a.dominance_cuts += b.dominance_cuts;
 }
 
 // ---------------------------------------------------------------------------------------

@@ -1,11 +1,17 @@
 //! The agents of rade's delegation framework (thesis section 5.3).
 //!
-//! This crate owns agents that run on the agent platform and use the layers below. So far it
-//! holds the DisCSP node agent ([`discsp`]): each platform's participation in a
-//! distributed consistency check, exchanging real ACL messages. The interface, resource,
-//! delegation and execution agents and AllocateTST (issue 4) will live here too. It depends
-//! on `rade-acl`, `rade-runtime`, `rade-df`, `rade-constraints` and `rade-tst`, never on
-//! `platforms` or `scenarios`.
+//! This crate owns the agents of a platform's agent layer and what they compute: AllocateTST
+//! as a resumable search over a [`allocate::PlatformModel`] ([`allocate`]), the interface
+//! ([`interface`]), resource ([`resource`]), delegation ([`delegation`]) and execution
+//! ([`execution`]) agents, the DisCSP node agent ([`discsp`]), and setting up a team and
+//! counting its messages ([`team`]). It depends on `rade-acl`, `rade-runtime`, `rade-df`,
+//! `rade-constraints` and `rade-tst`, never on `platforms` or `scenarios`.
+//!
+//! Hand-written, as rade's own contribution: AllocateTST with its auction strategies, sound
+//! pruning and the three backtracking modes, and the Delegation Protocol; the temporal core
+//! it checks consistency with lives in `rade-constraints`. The self-referential job state of a
+//! delegator (a search borrowing the model and TST it owns) uses the `self_cell` crate rather
+//! than unsafe code.
 
 pub mod allocate;
 pub mod delegation;

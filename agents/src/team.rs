@@ -172,14 +172,12 @@ enum Kind {
 
 impl Kind {
     fn of(m: &AclMessage) -> Kind {
+        // (The content is scanned, not parsed: see `act_head`.)
         match m.ontology.as_deref() {
             Some(crate::discsp::ONTOLOGY) => return Kind::Constraint,
             Some(o) if o.eq_ignore_ascii_case(content::AGENT_MANAGEMENT) => {
                 let to_df = m.receivers.iter().any(|r| r.name.starts_with("df@"));
-                let search = content::read_request(m.content.as_deref().unwrap_or(""))
-                    .ok()
-                    .and_then(|(_, act)| act.frame().map(|f| f.head == "search"))
-                    .unwrap_or(false);
+                let search = act_head(m.content.as_deref().unwrap_or("")) == Some("search");
                 // A search of the DF is a capability lookup; registrations are not.
                 return if to_df && search {
                     Kind::Lookup
@@ -193,17 +191,75 @@ impl Kind {
         if m.performative == Performative::Cfp {
             return Kind::Delegation;
         }
-        let head = content::read_request(m.content.as_deref().unwrap_or(""))
-            .ok()
-            .and_then(|(_, act)| act.frame().map(|f| f.head.to_string()));
-        match head.as_deref() {
+        match act_head(m.content.as_deref().unwrap_or("")) {
             Some("bid") => Kind::Auction,
             _ => Kind::Other,
         }
     }
 }
 
+/// The head of the act in `((action <agent> (<head> ...)))`, found by scanning rather than
+/// parsing the whole content: counting must stay cheap next to the messages it counts
+/// (a bid request carries the bidder's tentative history). `None` if it is not of that form.
+fn act_head(content: &str) -> Option<&str> {
+    let rest = content.trim_start().strip_prefix('(')?.trim_start();
+    let rest = rest.strip_prefix('(')?.trim_start();
+    let rest = rest.strip_prefix("action")?.trim_start();
+    // Skip the actor: one balanced expression, minding strings.
+    let bytes = rest.as_bytes();
+    let mut depth = 0usize;
+    let mut i = 0;
+    let mut in_string = false;
+    while i < bytes.len() {
+        let b = bytes[i];
+        if in_string {
+            match b {
+                b'\\' => i += 1,
+                b'"' => in_string = false,
+                _ => {}
+            }
+        } else {
+            match b {
+                b'"' => in_string = true,
+                b'(' => depth += 1,
+                b')' => {
+                    depth = depth.checked_sub(1)?;
+                    if depth == 0 {
+                        i += 1;
+                        break;
+                    }
+                }
+                _ => {}
+            }
+        }
+        i += 1;
+    }
+    let act = rest.get(i..)?.trim_start().strip_prefix('(')?;
+    let end = act
+        .find(|c: char| c.is_whitespace() || c == '(' || c == ')')
+        .unwrap_or(act.len());
+    Some(&act[..end])
+}
+
 /// `(tasks)`: asks an execution agent for the tasks it received.
 pub fn tasks_act() -> Expr {
     Expr::list([Expr::word("tasks")])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_act_head_is_found_without_parsing() {
+        let aid = AgentId::new("P0-resource@x");
+        let act = crate::resource::what_if_bid_act("load0_0", 3, 4, &["a".into(), "b".into()]);
+        let text = content::content_of([content::action(&aid, act)]);
+        assert_eq!(act_head(&text), Some("bid"));
+        let tricky = r#"((action (agent-identifier :name "a)(b" :addresses (sequence)) (book :node x)))"#;
+        assert_eq!(act_head(tricky), Some("book"));
+        assert_eq!(act_head("((done x))"), None);
+        assert_eq!(act_head("((action (unbalanced"), None);
+        assert_eq!(act_head(""), None);
+    }
 }

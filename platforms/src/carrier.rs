@@ -533,6 +533,15 @@ impl rade_agents::allocate::PlatformModel for Model<'_> {
     fn exclusive(&self, node: &Node) -> bool {
         self.job(node).is_some()
     }
+    fn state_key(&self, p: usize, history: &[&Node]) -> Option<[u64; 2]> {
+        // A platform's durations depend only on where it is.
+        let pos = history
+            .last()
+            .and_then(|n| self.job(n))
+            .map(|j| j.to)
+            .unwrap_or(self.instance.platforms[p].start);
+        Some([pos[0].to_bits(), pos[1].to_bits()])
+    }
 }
 
 /// One elementary action of an allocation report.

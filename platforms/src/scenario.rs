@@ -362,6 +362,11 @@ impl rade_agents::allocate::PlatformModel for Loaded {
         // Sound for any duration model: nothing is assumed about its shape.
         0
     }
+    fn state_key(&self, p: usize, history: &[&Node]) -> Option<[u64; 2]> {
+        // Durations depend on the platform's attributes (fixed) and its position.
+        let pos = self.position_after(p, history);
+        Some([pos[0].to_bits(), pos[1].to_bits()])
+    }
     fn exclusive(&self, node: &Node) -> bool {
         node.is_leaf()
             && self

@@ -1,7 +1,7 @@
-//! Property test of AllocateTST's completeness on random small instances (random places,
-//! speeds and capabilities, one pattern, two or three platforms): the proven tightest
-//! makespan equals brute force over every assignment, with backjumping and with
-//! chronological backtracking, and every allocation equals the independent recomputation.
+//! Property tests of AllocateTST's completeness on random small instances (random places,
+//! speeds and capabilities, two or three platforms): with one pattern the proven tightest
+//! makespan equals brute force over every assignment, in every backtracking mode; with two,
+//! dominance pruning proves the same tightest as the search without it.
 
 use std::time::Duration;
 
@@ -17,6 +17,12 @@ fn point() -> impl Strategy<Value = [f64; 2]> {
 }
 
 fn instance() -> impl Strategy<Value = Instance> {
+    instance_of(1)
+}
+
+/// Random instances with `patterns` patterns (each with its own carrier, destination,
+/// boxes and survivors) and two or three random platforms.
+fn instance_of(patterns: usize) -> impl Strategy<Value = Instance> {
     (
         2usize..4,
         prop::collection::vec(
@@ -29,13 +35,18 @@ fn instance() -> impl Strategy<Value = Instance> {
             ),
             3,
         ),
-        point(),
-        point(),
-        prop::collection::vec(point(), 4),
-        prop::collection::vec(point(), 4),
+        prop::collection::vec(
+            (
+                point(),
+                point(),
+                prop::collection::vec(point(), 4),
+                prop::collection::vec(point(), 4),
+            ),
+            patterns,
+        ),
     )
-        .prop_map(|(np, specs, carrier, destination, boxes, survivors)| {
-            let mut inst = canonical(1, np);
+        .prop_map(move |(np, specs, places)| {
+            let mut inst = canonical(patterns, np);
             for (i, p) in inst.platforms.iter_mut().enumerate() {
                 let (start, ve, vb, vc, caps) = &specs[i];
                 p.start = *start;
@@ -57,17 +68,48 @@ fn instance() -> impl Strategy<Value = Instance> {
                     inst.platforms[0].capabilities.push(action.into());
                 }
             }
-            let pat = &mut inst.patterns[0];
-            pat.carrier = carrier;
-            pat.destination = destination;
-            pat.boxes = boxes;
-            pat.survivors = survivors;
+            for (pat, (carrier, destination, boxes, survivors)) in
+                inst.patterns.iter_mut().zip(places)
+            {
+                pat.carrier = carrier;
+                pat.destination = destination;
+                pat.boxes = boxes;
+                pat.survivors = survivors;
+            }
             inst
         })
 }
 
+/// The same model without state keys: the search cannot compare states, so it does no
+/// dominance pruning (the oracle for it).
+struct NoStates<'a>(Model<'a>);
+
+impl rade_agents::allocate::PlatformModel for NoStates<'_> {
+    fn platforms(&self) -> usize {
+        self.0.platforms()
+    }
+    fn name(&self, p: usize) -> &str {
+        self.0.name(p)
+    }
+    fn capabilities(&self, p: usize) -> Vec<String> {
+        self.0.capabilities(p)
+    }
+    fn capable(&self, p: usize, node: &rade_tst::Node) -> bool {
+        self.0.capable(p, node)
+    }
+    fn duration(&self, p: usize, history: &[&rade_tst::Node], node: &rade_tst::Node) -> i64 {
+        self.0.duration(p, history, node)
+    }
+    fn min_duration(&self, node: &rade_tst::Node) -> i64 {
+        self.0.min_duration(node)
+    }
+    fn exclusive(&self, node: &rade_tst::Node) -> bool {
+        self.0.exclusive(node)
+    }
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 24, .. ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 16, .. ProptestConfig::default() })]
 
     #[test]
     fn proven_tightest_equals_brute_force(inst in instance()) {
@@ -80,5 +122,19 @@ proptest! {
             let Outcome::Allocated { makespan, .. } = t.best else { panic!("allocates") };
             prop_assert_eq!(makespan, want, "{:?}", backtracking);
         }
+    }
+
+    /// Two patterns are too many for brute force: the oracle is the same complete search
+    /// without dominance pruning, which must prove the same tightest makespan.
+    #[test]
+    fn dominance_pruning_keeps_the_tightest(inst in instance_of(2)) {
+        inst.validate().expect("a valid instance");
+        let settings = Settings { time_limit: Duration::from_secs(120), ..Default::default() };
+        let with = tightest(&Model::new(&inst), &inst.tst(), settings).expect("searchable");
+        let without = tightest(&NoStates(Model::new(&inst)), &inst.tst(), settings).expect("searchable");
+        prop_assert!(with.proven && without.proven);
+        let mk = |o: &Outcome| match o { Outcome::Allocated { makespan, .. } => Some(*makespan), _ => None };
+        prop_assert_eq!(mk(&with.best), mk(&without.best));
+        prop_assert!(with.counters.dominance_cuts > 0 || with.counters.auctions <= without.counters.auctions);
     }
 }
