@@ -384,10 +384,13 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     /// `j` on (`None`: states cannot be compared in this TST).
     frontier: Option<Vec<Vec<Point>>>,
     /// Failed states by node and platform keys: a later state no better in every time fails.
-    failed: HashMap<(usize, Vec<[u64; 2]>), Vec<Vec<i64>>>,
+    failed: HashMap<StateClass, Vec<Vec<i64>>>,
     failed_size: usize,
     pub counters: Counters,
 }
+
+/// States compared for dominance: a node and every platform's state key.
+type StateClass = (usize, Vec<[u64; 2]>);
 
 /// How many times the failed-state store keeps at most (about 16 MB).
 const FAILED_CAPACITY: usize = 2_000_000;
@@ -597,12 +600,10 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
     /// the same platform states, and every time at least as late, in a network where
     /// later never helps.
     fn dominated(&self, j: usize, state: &State) -> bool {
-        self.failed
-            .get(&(j, state.keys.clone()))
-            .is_some_and(|fs| {
-                fs.iter()
-                    .any(|f| f.iter().zip(&state.times).all(|(a, b)| a <= b))
-            })
+        self.failed.get(&(j, state.keys.clone())).is_some_and(|fs| {
+            fs.iter()
+                .any(|f| f.iter().zip(&state.times).all(|(a, b)| a <= b))
+        })
     }
 
     fn remember_failure(&mut self, j: usize, state: State) {

@@ -116,6 +116,9 @@ pub struct AllocateRequest {
     /// Check each allocation's constraint network with the platforms' DisCSP nodes before
     /// delegating it.
     pub discsp: bool,
+    /// Without a bound or `tightest`: after the portfolio, tighten for at most this long and
+    /// keep the best allocation found (zero: none).
+    pub improve: Duration,
 }
 
 impl AllocateRequest {
@@ -131,6 +134,7 @@ impl AllocateRequest {
             lookahead: LOOKAHEAD,
             attempts: 8,
             discsp: true,
+            improve: Duration::ZERO,
         }
     }
 
@@ -161,6 +165,8 @@ impl AllocateRequest {
             Expr::Num(self.attempts.to_string()),
             Expr::word(":discsp"),
             Expr::word(self.discsp.to_string()),
+            Expr::word(":improve"),
+            Expr::Num(self.improve.as_millis().to_string()),
         ]);
         Expr::List(v)
     }
@@ -215,6 +221,9 @@ impl AllocateRequest {
         }
         if let Some(d) = f.slot("discsp").and_then(Expr::as_text) {
             r.discsp = d != "false";
+        }
+        if let Some(ms) = num("improve")? {
+            r.improve = Duration::from_millis(ms.max(0) as u64);
         }
         Ok(r)
     }
@@ -459,6 +468,8 @@ struct Job {
     started: Instant,
     /// The allocation on offer.
     offered: Vec<Entry>,
+    /// When the anytime improvement stops.
+    improve_until: Option<Instant>,
 }
 
 /// A sub-TST this platform was asked to take (delegatee side).
@@ -645,6 +656,7 @@ impl DelegationAgent {
                 phase: Phase::Searching,
                 started: Instant::now(),
                 offered: Vec::new(),
+                improve_until: None,
             },
         );
         ctx.schedule(Duration::ZERO, id);
@@ -885,7 +897,27 @@ impl DelegationAgent {
                 }
             }
             let tightening_on = job.tightening && matches!(outcome, Outcome::Allocated { .. });
-            if job.request.tightest && (!job.tightening || tightening_on) {
+            // The anytime improvement tightens too, within its own budget, and proves nothing.
+            let improving = !job.request.tightest
+                && job.request.bound.is_none()
+                && !job.request.improve.is_zero();
+            let left = if improving {
+                if !job.tightening {
+                    job.improve_until = Some(Instant::now() + job.request.improve);
+                }
+                job.improve_until
+                    .map(|t| t.saturating_duration_since(Instant::now()))
+                    .unwrap_or_default()
+                    .min(left)
+            } else {
+                left
+            };
+            let fresh = |job: &Job, strategy: AuctionStrategy, bound: Option<i64>| {
+                let mut st = settings_of(&job.request, strategy, left);
+                st.bound = bound;
+                new_search(&team, &job.tst, st)
+            };
+            if (job.request.tightest || improving) && (!job.tightening || tightening_on) {
                 match (&job.best, left.is_zero()) {
                     (Some((m, _)), false) => {
                         job.tightening = true;

@@ -256,7 +256,8 @@ mod tests {
         let act = crate::resource::what_if_bid_act("load0_0", 3, 4, &["a".into(), "b".into()]);
         let text = content::content_of([content::action(&aid, act)]);
         assert_eq!(act_head(&text), Some("bid"));
-        let tricky = r#"((action (agent-identifier :name "a)(b" :addresses (sequence)) (book :node x)))"#;
+        let tricky =
+            r#"((action (agent-identifier :name "a)(b" :addresses (sequence)) (book :node x)))"#;
         assert_eq!(act_head(tricky), Some("book"));
         assert_eq!(act_head("((done x))"), None);
         assert_eq!(act_head("((action (unbalanced"), None);

@@ -32,6 +32,18 @@ pub struct AgentStats {
     pub discsp_checks: u64,
 }
 
+/// What `rade allocate` asks for besides the search settings.
+#[derive(Debug, Clone, Copy)]
+pub struct Plan {
+    /// Tighten the bound until a search proves none is tighter.
+    pub tightest: bool,
+    /// Run every auction strategy and keep the best allocation.
+    pub portfolio: bool,
+    /// Without a bound or `tightest`: after the portfolio, tighten for at most this long and
+    /// keep what it finds (an anytime improvement; zero: none).
+    pub improve: Duration,
+}
+
 /// The outcome of a search, whether the tightest was proven, the counters, and (with
 /// agents) what they exchanged.
 pub type Found = (Outcome, Option<bool>, Counters, Option<AgentStats>);
@@ -43,9 +55,9 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
     model: Arc<M>,
     tst: &rade_tst::Node,
     settings: Settings,
-    find_tightest: bool,
-    use_portfolio: bool,
+    plan: Plan,
 ) -> anyhow::Result<Found> {
+    let (find_tightest, use_portfolio) = (plan.tightest, plan.portfolio);
     use rade_acl::protocol::Timeouts;
     use rade_runtime::{Platform, PlatformConfig};
     let mut req = AllocateRequest::new(rade_tst::print(tst));
@@ -55,6 +67,7 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
     req.tightest = find_tightest;
     req.time_limit = settings.time_limit;
     req.lookahead = settings.lookahead;
+    req.improve = plan.improve;
     let tst = Arc::new(tst.clone());
     let system = actix::System::new();
     system.block_on(async move {
@@ -155,9 +168,9 @@ pub fn search<M: rade_agents::allocate::PlatformModel>(
     model: &M,
     tst: &rade_tst::Node,
     settings: Settings,
-    find_tightest: bool,
-    use_portfolio: bool,
+    plan: Plan,
 ) -> anyhow::Result<Found> {
+    let (find_tightest, use_portfolio) = (plan.tightest, plan.portfolio);
     use rade_agents::allocate::{portfolio, tightest_from, AuctionStrategy, SearchError};
     let refuted = |e: SearchError| match e {
         SearchError::Structure(_) => Ok((
@@ -189,8 +202,21 @@ pub fn search<M: rade_agents::allocate::PlatformModel>(
         };
     }
     if use_portfolio {
-        return match portfolio(model, tst, settings) {
-            Ok((o, c, _)) => Ok((o, None, c, None)),
+        let (o, c, _) = match portfolio(model, tst, settings) {
+            Ok(x) => x,
+            Err(e) => return refuted(e),
+        };
+        if settings.bound.is_some() || plan.improve.is_zero() {
+            return Ok((o, None, c, None));
+        }
+        // Anytime improvement: tighten below the portfolio's allocation, briefly.
+        let tighten = Settings {
+            strategy: AuctionStrategy::Makespan,
+            time_limit: plan.improve,
+            ..settings
+        };
+        return match tightest_from(model, tst, tighten, Some((o, c))) {
+            Ok(t) => Ok((t.best, None, t.counters, None)),
             Err(e) => refuted(e),
         };
     }
@@ -226,28 +252,20 @@ pub fn explain<M: PlatformModel>(
 pub fn run(
     instance: Instance,
     mut settings: Settings,
-    find_tightest: bool,
-    use_portfolio: bool,
+    plan: Plan,
     central: bool,
 ) -> anyhow::Result<Run> {
     let started = Instant::now();
     settings.bound = settings.bound.or(instance.bound);
     let tst = instance.tst();
     let (outcome, tightest_proven, counters, agents) = if central {
-        search(
-            &Model::new(&instance),
-            &tst,
-            settings,
-            find_tightest,
-            use_portfolio,
-        )?
+        search(&Model::new(&instance), &tst, settings, plan)?
     } else {
         search_with_agents(
             Arc::new(Model::owned(instance.clone())),
             &tst,
             settings,
-            find_tightest,
-            use_portfolio,
+            plan,
         )?
     };
     Ok(Run {
@@ -394,21 +412,14 @@ pub fn gantt(run: &Run) -> String {
 pub fn run_scenario(
     loaded: &rade_platforms::scenario::Loaded,
     settings: Settings,
-    find_tightest: bool,
-    use_portfolio: bool,
+    plan: Plan,
     central: bool,
 ) -> anyhow::Result<ScenarioRun> {
     let started = Instant::now();
     let (o, proven, c, a) = if central {
-        search(loaded, &loaded.tst, settings, find_tightest, use_portfolio)?
+        search(loaded, &loaded.tst, settings, plan)?
     } else {
-        search_with_agents(
-            Arc::new(loaded.clone()),
-            &loaded.tst,
-            settings,
-            find_tightest,
-            use_portfolio,
-        )?
+        search_with_agents(Arc::new(loaded.clone()), &loaded.tst, settings, plan)?
     };
     Ok((o, proven, c, started.elapsed(), a))
 }

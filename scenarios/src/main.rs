@@ -70,6 +70,10 @@ enum Command {
         /// delegation or DisCSP messages; the same allocations, faster).
         #[arg(long)]
         central: bool,
+        /// Without --bound or --tightest: after the portfolio, tighten for at most this many
+        /// seconds and keep the best allocation found (0: the portfolio's allocation).
+        #[arg(long, default_value_t = 1.0)]
+        improve: f64,
         /// Print every step of one search (auctions, allocations, rejections, undos,
         /// backtracking) before the result; runs one strategy in this thread.
         #[arg(long, conflicts_with_all = ["tightest", "json"])]
@@ -322,8 +326,19 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             tightest,
             time_limit,
             central,
+            improve,
             explain,
         } => {
+            if !improve.is_finite() || improve < 0.0 {
+                return Err(usage_error(format!(
+                    "--improve must be a non-negative number of seconds, not {improve}"
+                )));
+            }
+            let plan = rade::allocate::Plan {
+                tightest,
+                portfolio: false,
+                improve: std::time::Duration::from_secs_f64(improve.min(86_400.0)),
+            };
             let (settings, use_portfolio) =
                 allocation_settings(&strategy, &backtracking, bound, time_limit, lookahead)?;
             if explain {
@@ -379,14 +394,12 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                         bound: settings.bound.or(loaded.scenario.bound),
                         ..settings
                     };
-                    let run = rade::allocate::run_scenario(
-                        &loaded,
-                        settings,
-                        tightest,
-                        use_portfolio,
-                        central,
-                    )
-                    .map_err(|e| usage_error(format!("{}: {e:#}", file.display())))?;
+                    let plan = rade::allocate::Plan {
+                        portfolio: use_portfolio,
+                        ..plan
+                    };
+                    let run = rade::allocate::run_scenario(&loaded, settings, plan, central)
+                        .map_err(|e| usage_error(format!("{}: {e:#}", file.display())))?;
                     if json {
                         println!("{}", rade::allocate::scenario_report(&loaded, &run));
                     } else {
@@ -396,7 +409,11 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 }
                 (None, Some(file)) => {
                     let inst = load(&file, rade_platforms::carrier::Instance::from_json)?;
-                    let run = rade::allocate::run(inst, settings, tightest, use_portfolio, central)
+                    let plan = rade::allocate::Plan {
+                        portfolio: use_portfolio,
+                        ..plan
+                    };
+                    let run = rade::allocate::run(inst, settings, plan, central)
                         .map_err(|e| usage_error(format!("{e:#}")))?;
                     if json {
                         println!("{}", rade::allocate::report(&run));

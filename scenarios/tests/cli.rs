@@ -394,8 +394,9 @@ fn a_scenario_that_cannot_be_searched_is_an_error_not_a_refusal() {
 
 #[test]
 fn allocate_by_agents_reports_section_7_1_message_counts_and_central_does_not() {
+    // Without the time-bounded improvement, both take exactly the same steps.
     let out = succeeded(run(
-        &["allocate", "--json", "--instance"],
+        &["allocate", "--json", "--improve", "0", "--instance"],
         &carrier("C2-P3.json"),
     ));
     let agents: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
@@ -405,7 +406,14 @@ fn allocate_by_agents_reports_section_7_1_message_counts_and_central_does_not() 
     }
     assert_eq!(agents["agents"]["discsp_checks"], 1);
     let out = succeeded(run(
-        &["allocate", "--json", "--central", "--instance"],
+        &[
+            "allocate",
+            "--json",
+            "--central",
+            "--improve",
+            "0",
+            "--instance",
+        ],
         &carrier("C2-P3.json"),
     ));
     let central: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
