@@ -1405,6 +1405,18 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         }
     }
 
+    /// Per node (in [`Search::order`]), the platform allocated so far.
+    pub fn allocated(&self) -> Vec<Option<usize>> {
+        (0..self.order.len())
+            .map(|j| self.decisions.get(j).map(|d| d.platform))
+            .collect()
+    }
+
+    /// Per node, its parent's index (`None` for the root).
+    pub fn parents(&self) -> Vec<Option<usize>> {
+        self.parent.clone()
+    }
+
     /// The settings the search runs with.
     pub fn settings(&self) -> &Settings {
         &self.settings

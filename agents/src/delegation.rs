@@ -113,9 +113,8 @@ pub struct AllocateRequest {
     pub lookahead: usize,
     /// How many allocations to try delegating before giving up.
     pub attempts: u32,
-    /// Check each allocation's constraint network with the platforms' DisCSP nodes before
-    /// delegating it.
-    pub discsp: bool,
+    /// When the platforms' DisCSP nodes check the constraint network.
+    pub discsp: DisCspMode,
     /// Without a bound or `tightest`: after the portfolio, tighten for at most this long and
     /// keep the best allocation found (zero: none).
     pub improve: Duration,
@@ -133,7 +132,7 @@ impl AllocateRequest {
             time_limit: Duration::from_secs(60),
             lookahead: LOOKAHEAD,
             attempts: 8,
-            discsp: true,
+            discsp: DisCspMode::Final,
             improve: Duration::ZERO,
         }
     }
@@ -164,7 +163,7 @@ impl AllocateRequest {
             Expr::word(":attempts"),
             Expr::Num(self.attempts.to_string()),
             Expr::word(":discsp"),
-            Expr::word(self.discsp.to_string()),
+            Expr::word(self.discsp.name()),
             Expr::word(":improve"),
             Expr::Num(self.improve.as_millis().to_string()),
         ]);
@@ -220,13 +219,51 @@ impl AllocateRequest {
             r.attempts = a.clamp(1, 1_000) as u32;
         }
         if let Some(d) = f.slot("discsp").and_then(Expr::as_text) {
-            r.discsp = d != "false";
+            r.discsp = DisCspMode::from_name(d)
+                .ok_or_else(|| format!(":discsp {d:?} is not off, final or each-step"))?;
         }
         if let Some(ms) = num("improve")? {
             r.improve = Duration::from_millis(ms.max(0) as u64);
         }
         Ok(r)
     }
+}
+
+/// When a delegator has the platforms' DisCSP nodes check the constraint network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DisCspMode {
+    /// Never: the delegator's own temporal network decides alone.
+    Off,
+    /// Once per allocation found, before it is delegated.
+    Final,
+    /// After every allocation step too (before each auction), as the thesis does: the
+    /// distributed check must agree with the delegator's temporal network every time.
+    EachStep,
+}
+
+impl DisCspMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            DisCspMode::Off => "off",
+            DisCspMode::Final => "final",
+            DisCspMode::EachStep => "each-step",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<DisCspMode> {
+        [DisCspMode::Off, DisCspMode::Final, DisCspMode::EachStep]
+            .into_iter()
+            .find(|m| m.name() == s)
+    }
+}
+
+/// What follows a DisCSP check.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum AfterCheck {
+    /// Delegate the allocation on offer.
+    Delegate,
+    /// Go on searching (the check came after an allocation step).
+    Search,
 }
 
 /// One node of an allocation, as the messages carry it.
@@ -434,6 +471,7 @@ enum Phase {
     Checking {
         conversation: String,
         schedule: Vec<i64>,
+        after: AfterCheck,
     },
     /// The allocation is offered to the platforms.
     Delegating,
@@ -470,6 +508,8 @@ struct Job {
     offered: Vec<Entry>,
     /// When the anytime improvement stops.
     improve_until: Option<Instant>,
+    /// The search step last checked by the DisCSP (tries, undos, node), with `each-step`.
+    checked: Option<(u64, u64, usize)>,
 }
 
 /// A sub-TST this platform was asked to take (delegatee side).
@@ -657,6 +697,7 @@ impl DelegationAgent {
                 started: Instant::now(),
                 offered: Vec::new(),
                 improve_until: None,
+                checked: None,
             },
         );
         ctx.schedule(Duration::ZERO, id);
@@ -678,6 +719,16 @@ impl DelegationAgent {
             let step = search.with_dependent_mut(|_, s| s.step());
             match step {
                 Step::NeedAuction { node, candidates } => {
+                    if job.request.discsp == DisCspMode::EachStep && node > 0 {
+                        let version = search
+                            .with_dependent(|_, s| (s.counters.tries, s.counters.undos, node));
+                        if job.checked != Some(version) {
+                            job.checked = Some(version);
+                            let platform_of = search.with_dependent(|_, s| s.allocated());
+                            self.start_discsp(id, &platform_of, AfterCheck::Search, ctx);
+                            return;
+                        }
+                    }
                     let (kind, name) = search.with_dependent(|o, s| {
                         (
                             o.model.capability(s.order()[node]),
@@ -991,37 +1042,66 @@ impl DelegationAgent {
             return;
         }
         job.offered = entries;
-        if job.request.discsp {
-            let Some(search) = job.search.as_ref() else {
-                return;
-            };
-            let net = search.with_dependent(|_, s| s.network());
-            let platform_of: Vec<usize> = nodes.iter().map(|a| a.platform).collect();
-            let makespan = nodes.first().map(|a| a.end).unwrap_or(0);
-            let problem = discsp_problem(&net, &platform_of, makespan);
-            let k = CHECKS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            let agent_names: Vec<String> = (0..team.platforms())
-                .map(|p| names::discsp(team.name(p), k))
-                .collect();
-            match crate::discsp::start_check::<rade_constraints::discsp::Bounds>(
-                ctx.platform(),
-                problem,
-                &agent_names,
-                ctx.platform().timeouts().result,
-                crate::discsp::Reporter::Message(ctx.aid().clone()),
-            ) {
-                Ok(conversation) => {
-                    job.discsp_checks += 1;
-                    job.phase = Phase::Checking {
-                        conversation,
-                        schedule: net.schedule[1..].to_vec(),
-                    };
-                }
-                Err(e) => self.fail_job(id, ctx, &format!("the DisCSP check: {e}")),
-            }
+        if job.request.discsp != DisCspMode::Off {
+            let platform_of: Vec<Option<usize>> = nodes.iter().map(|a| Some(a.platform)).collect();
+            self.start_discsp(id, &platform_of, AfterCheck::Delegate, ctx);
             return;
         }
         self.send_cfp(id, ctx);
+    }
+
+    /// Starts a DisCSP check of the current search's network: node `i`'s points belong to
+    /// `platform_of[i]`'s DisCSP node (a node not allocated yet to its nearest allocated
+    /// ancestor's, the delegator responsible for it). The verdict arrives as a message.
+    fn start_discsp(
+        &mut self,
+        id: u64,
+        platform_of: &[Option<usize>],
+        after: AfterCheck,
+        ctx: &mut AgentContext<Self>,
+    ) {
+        let team = self.team.clone();
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        let Some(search) = job.search.as_ref() else {
+            return;
+        };
+        let (net, parents) = search.with_dependent(|_, s| (s.network(), s.parents()));
+        let owner: Vec<usize> = (0..platform_of.len())
+            .map(|mut j| loop {
+                if let Some(p) = platform_of[j] {
+                    break p;
+                }
+                match parents[j] {
+                    Some(a) => j = a,
+                    None => break 0,
+                }
+            })
+            .collect();
+        let horizon = net.schedule.iter().copied().max().unwrap_or(0);
+        let problem = discsp_problem(&net, &owner, horizon);
+        let k = CHECKS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let agent_names: Vec<String> = (0..team.platforms())
+            .map(|p| names::discsp(team.name(p), k))
+            .collect();
+        match crate::discsp::start_check::<rade_constraints::discsp::Bounds>(
+            ctx.platform(),
+            problem,
+            &agent_names,
+            ctx.platform().timeouts().result,
+            crate::discsp::Reporter::Message(ctx.aid().clone()),
+        ) {
+            Ok(conversation) => {
+                job.discsp_checks += 1;
+                job.phase = Phase::Checking {
+                    conversation,
+                    schedule: net.schedule[1..].to_vec(),
+                    after,
+                };
+            }
+            Err(e) => self.fail_job(id, ctx, &format!("the DisCSP check: {e}")),
+        }
     }
 
     /// The DisCSP check's verdict arrived.
@@ -1033,7 +1113,9 @@ impl DelegationAgent {
             tracing::warn!(agent = %ctx.aid(), "a DisCSP report for no check of ours: {cid}");
             return;
         };
-        let Phase::Checking { schedule, .. } = std::mem::replace(&mut job.phase, Phase::Delegating)
+        let Phase::Checking {
+            schedule, after, ..
+        } = std::mem::replace(&mut job.phase, Phase::Delegating)
         else {
             return;
         };
@@ -1049,11 +1131,20 @@ impl DelegationAgent {
                 (None, Some(_)) => None,
             },
         };
-        match problem {
-            None => self.send_cfp(id, ctx),
-            Some(why) => {
+        match (problem, after) {
+            (None, AfterCheck::Delegate) => self.send_cfp(id, ctx),
+            (None, AfterCheck::Search) => {
+                job.phase = Phase::Searching;
+                self.advance(id, ctx);
+            }
+            (Some(why), AfterCheck::Delegate) => {
                 tracing::error!(agent = %ctx.aid(), "DisCSP check of job {id}: {why}");
                 self.delegation_failed(id, &format!("DisCSP check: {why}"), ctx);
+            }
+            (Some(why), AfterCheck::Search) => {
+                // The delegator's network and the platforms' disagree: a bug, not a choice.
+                let why = format!("the DisCSP check after an allocation step disagrees: {why}");
+                self.fail_job(id, ctx, &why);
             }
         }
     }

@@ -356,3 +356,27 @@ async fn with_a_bound_the_agents_allocate_at_the_tightest_and_prove_none_below()
         }
     }
 }
+
+#[actix::test]
+async fn the_platforms_discsp_nodes_can_check_every_allocation_step() {
+    // With each-step checks (as the thesis does), every step's network is checked by the
+    // platforms' DisCSP nodes and must agree with the delegator's (a disagreement fails the
+    // job); the allocation is the same.
+    let instance = canonical(2, 3);
+    let mut req = AllocateRequest::new(rade_tst::print(&instance.tst()));
+    req.strategy = Some(AuctionStrategy::MarginalCost);
+    req.discsp = rade_agents::delegation::DisCspMode::EachStep;
+    let run = allocate(&instance, req, |_| approve_all()).await;
+    let r = &run.result;
+    let Outcome::Allocated { makespan, .. } =
+        central(&instance, AuctionStrategy::MarginalCost, None)
+    else {
+        panic!("allocates");
+    };
+    assert_eq!(r.makespan, Some(makespan));
+    // One check per node after the root, and the final one.
+    let nodes = instance.tst().walk().len() as u64;
+    assert_eq!(r.discsp_checks, nodes, "{r:?}");
+    conforms(&run.platform);
+    run.platform.shutdown();
+}

@@ -42,6 +42,8 @@ pub struct Plan {
     /// Without a bound or `tightest`: after the portfolio, tighten for at most this long and
     /// keep what it finds (an anytime improvement; zero: none).
     pub improve: Duration,
+    /// By agents: when the platforms' DisCSP nodes check the network.
+    pub discsp: rade_agents::delegation::DisCspMode,
 }
 
 /// The outcome of a search, whether the tightest was proven, the counters, and (with
@@ -68,6 +70,7 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
     req.time_limit = settings.time_limit;
     req.lookahead = settings.lookahead;
     req.improve = plan.improve;
+    req.discsp = plan.discsp;
     let tst = Arc::new(tst.clone());
     let system = actix::System::new();
     system.block_on(async move {

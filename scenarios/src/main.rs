@@ -74,6 +74,11 @@ enum Command {
         /// seconds and keep the best allocation found (0: the portfolio's allocation).
         #[arg(long, default_value_t = 1.0)]
         improve: f64,
+        /// By agents: when the platforms' DisCSP nodes check the constraint network: off,
+        /// final (each allocation before it is delegated), or each-step (after every
+        /// allocation step, as the thesis does; slow on large TSTs).
+        #[arg(long, default_value = "final", value_parser = ["off", "final", "each-step"])]
+        discsp: String,
         /// Print every step of one search (auctions, allocations, rejections, undos,
         /// backtracking) before the result; runs one strategy in this thread.
         #[arg(long, conflicts_with_all = ["tightest", "json"])]
@@ -327,6 +332,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             time_limit,
             central,
             improve,
+            discsp,
             explain,
         } => {
             if !improve.is_finite() || improve < 0.0 {
@@ -338,6 +344,8 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 tightest,
                 portfolio: false,
                 improve: std::time::Duration::from_secs_f64(improve.min(86_400.0)),
+                discsp: rade_agents::delegation::DisCspMode::from_name(&discsp)
+                    .unwrap_or(rade_agents::delegation::DisCspMode::Final),
             };
             let (settings, use_portfolio) =
                 allocation_settings(&strategy, &backtracking, bound, time_limit, lookahead)?;
