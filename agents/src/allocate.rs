@@ -186,6 +186,10 @@ pub struct Settings {
     pub time_limit: Duration,
     /// Leaves the lookahead strategy rolls out per bid.
     pub lookahead: usize,
+    /// Limited discrepancy search: allow at most this many nodes to take other than their
+    /// auction's winner (`None`: no limit, a complete search). A search cut by the limit
+    /// that finds nothing is [`Outcome::Stopped`], never `Infeasible`.
+    pub discrepancies: Option<u32>,
 }
 
 impl Default for Settings {
@@ -196,6 +200,7 @@ impl Default for Settings {
             bound: None,
             time_limit: Duration::from_secs(60),
             lookahead: LOOKAHEAD,
+            discrepancies: None,
         }
     }
 }
@@ -386,6 +391,8 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     /// Failed states by node and platform keys: a later state no better in every time fails.
     failed: HashMap<StateClass, Vec<Vec<i64>>>,
     failed_size: usize,
+    /// A candidate was skipped by the discrepancy limit: the search is not complete.
+    limited: bool,
     pub counters: Counters,
 }
 
@@ -573,6 +580,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             frontier,
             failed: HashMap::new(),
             failed_size: 0,
+            limited: false,
             counters: Counters::default(),
         })
     }
@@ -1206,6 +1214,14 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                 .as_ref()
                 .and_then(|c| c.get(self.stack[top].next).copied())
             {
+                if let Some(limit) = self.settings.discrepancies {
+                    // Frames below that took other than their first candidate.
+                    let used = self.stack[..top].iter().filter(|f| f.next > 1).count() as u32;
+                    if self.stack[top].next > 0 && used + 1 > limit {
+                        self.limited = true;
+                        break;
+                    }
+                }
                 self.stack[top].next += 1;
                 self.counters.tries += 1;
                 match self.try_add(p, j) {
@@ -1232,7 +1248,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                 continue;
             }
             let mut frame = self.stack.pop();
-            if !self.stopped {
+            if !self.stopped && self.settings.discrepancies.is_none() {
                 if let Some(f) = frame.as_mut().filter(|f| f.every_candidate) {
                     if let Some(state) = f.state.take() {
                         self.remember_failure(j, state);
@@ -1341,7 +1357,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
 
     fn fail_up(&mut self, why: BTreeSet<usize>) {
         if self.stack.is_empty() {
-            self.finished = Some(if self.stopped {
+            self.finished = Some(if self.stopped || self.limited {
                 Outcome::Stopped
             } else {
                 Outcome::Infeasible
@@ -1403,6 +1419,13 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             edges: self.stn.edges().map(|(_, e)| e).collect(),
             schedule: self.stn.schedule().to_vec(),
         }
+    }
+
+    /// A lower bound of any allocation's makespan: the root's earliest end with every leaf
+    /// at its least duration (and the bound, if any, left out of account), or the energy
+    /// bound if higher.
+    pub fn lower_bound(&self) -> i64 {
+        self.stn.earliest(self.root_end).max(self.energy_bound(0))
     }
 
     /// Per node (in [`Search::order`]), the platform allocated so far.
@@ -1483,13 +1506,45 @@ pub struct Tightest {
 }
 
 /// Finds the tightest allocation by tightening the bound below each allocation found, until
-/// a search proves none is tighter (or the time limit runs out).
+/// a search proves none is tighter (or the time limit runs out). See [`TighteningPlan`].
 pub fn tightest<M: PlatformModel>(
     model: &M,
     tst: &Node,
     settings: Settings,
 ) -> Result<Tightest, SearchError> {
     tightest_from(model, tst, settings, None)
+}
+
+/// The schedule of bounds a tightest search tries.
+///
+/// A bounded search is heavy-tailed: just below a loose allocation the bound prunes little
+/// and a depth-first search can spend minutes in one bad subtree, while a much tighter
+/// bound prunes hard and finds an allocation in a fraction of a second (C4-P4: nothing at
+/// 287 in 10 s, 267 at bound 268 in 0.5 s). So the plan probes well below the best
+/// allocation, each probe in a short time slice with the lookahead auction (good at
+/// finding): an allocation lowers the best, a complete failure raises the floor of what is
+/// proven impossible, a timeout moves the next probe closer to the best. Only the last
+/// step, one below the best, gets all the time left, with the cheap earliest-finish
+/// auction (a proof costs the same whatever the order, and cheap bids make it faster).
+/// Every search is complete, so the result is proven exactly when that last search is.
+#[derive(Debug, Clone, Copy)]
+pub struct TighteningPlan {
+    /// Strategy of the probes.
+    pub probe: AuctionStrategy,
+    /// Strategy of the final, unsliced search one below the best.
+    pub proof: AuctionStrategy,
+    /// A probe's time slice.
+    pub slice: Duration,
+}
+
+impl Default for TighteningPlan {
+    fn default() -> Self {
+        TighteningPlan {
+            probe: AuctionStrategy::Lookahead,
+            proof: AuctionStrategy::EarliestFinish,
+            slice: Duration::from_millis(250),
+        }
+    }
 }
 
 /// [`tightest`], starting from a known allocation (say, the [`portfolio`]'s) instead of a
@@ -1499,6 +1554,17 @@ pub fn tightest_from<M: PlatformModel>(
     tst: &Node,
     settings: Settings,
     initial: Option<(Outcome, Counters)>,
+) -> Result<Tightest, SearchError> {
+    tightest_with(model, tst, settings, initial, TighteningPlan::default())
+}
+
+/// [`tightest_from`] with an explicit plan.
+pub fn tightest_with<M: PlatformModel>(
+    model: &M,
+    tst: &Node,
+    settings: Settings,
+    initial: Option<(Outcome, Counters)>,
+    plan: TighteningPlan,
 ) -> Result<Tightest, SearchError> {
     let started = Instant::now();
     let mut counters = Counters::default();
@@ -1515,32 +1581,70 @@ pub fn tightest_from<M: PlatformModel>(
         }
     };
     let mut proven = matches!(best, Outcome::Infeasible);
-    while let Outcome::Allocated { makespan, .. } = &best {
+    // Every bound up to `floor` is proven to admit no allocation.
+    let mut floor = match Search::new(
+        model,
+        tst,
+        Settings {
+            bound: None,
+            ..settings
+        },
+    ) {
+        Ok(s) => s.lower_bound() - 1,
+        Err(_) => i64::MIN,
+    };
+    // The highest bound a probe timed out at: later probes stay above it (hard ground).
+    let mut stuck = i64::MIN;
+    let mut step: i64 = 0;
+    while let Outcome::Allocated { makespan: hi, .. } = best {
         let left = settings.time_limit.saturating_sub(started.elapsed());
         if left.is_zero() {
             break;
         }
+        if floor >= hi - 1 {
+            proven = true;
+            break;
+        }
+        if step == 0 {
+            step = (hi / 16).max(1);
+        }
+        let bound = (hi - step)
+            .max(floor.saturating_add(1))
+            .max(stuck.saturating_add(1))
+            .min(hi - 1);
+        let last = bound == hi - 1;
         let tighter = Settings {
-            bound: Some(makespan - 1),
-            time_limit: left,
+            bound: Some(bound),
+            time_limit: if last { left } else { plan.slice.min(left) },
+            strategy: if last { plan.proof } else { plan.probe },
             ..settings
         };
-        let next = match Search::new(model, tst, tighter) {
-            Ok(mut s) => {
-                let o = s.run();
-                add(&mut counters, &s.counters);
-                o
+        let next = if last {
+            match Search::new(model, tst, tighter) {
+                Ok(mut s) => {
+                    let o = s.run();
+                    add(&mut counters, &s.counters);
+                    o
+                }
+                Err(SearchError::Structure(_)) => Outcome::Infeasible,
+                Err(e) => return Err(e),
             }
-            Err(SearchError::Structure(_)) => Outcome::Infeasible,
-            Err(e) => return Err(e),
+        } else {
+            probe(model, tst, tighter, &mut counters)?
         };
+        tracing::debug!(bound, last, ?next, "tightening");
         match next {
             Outcome::Allocated { .. } => best = next,
             Outcome::Infeasible => {
-                proven = true;
-                break;
+                floor = bound;
+                // The optimum is in (bound, hi]: halve the distance.
+                step = ((hi - 1 - floor) / 2).max(1);
             }
-            Outcome::Stopped => break,
+            Outcome::Stopped if last => break,
+            Outcome::Stopped => {
+                stuck = stuck.max(bound);
+                step = (step / 2).max(1);
+            }
         }
     }
     Ok(Tightest {
@@ -1548,6 +1652,43 @@ pub fn tightest_from<M: PlatformModel>(
         proven,
         counters,
     })
+}
+
+/// A probe below the best allocation: limited discrepancy search (the auction's order
+/// followed at every node but 0, then 1, 2, ... of them) within the settings' time limit,
+/// then, if time is left, the complete search. `Infeasible` only from a complete search.
+fn probe<M: PlatformModel + ?Sized>(
+    model: &M,
+    tst: &Node,
+    settings: Settings,
+    counters: &mut Counters,
+) -> Result<Outcome, SearchError> {
+    let started = Instant::now();
+    for k in (0..=3).map(Some).chain([None]) {
+        let left = settings.time_limit.saturating_sub(started.elapsed());
+        if left.is_zero() {
+            return Ok(Outcome::Stopped);
+        }
+        let run = Settings {
+            discrepancies: k,
+            time_limit: left,
+            ..settings
+        };
+        let o = match Search::new(model, tst, run) {
+            Ok(mut s) => {
+                let o = s.run();
+                add(counters, &s.counters);
+                o
+            }
+            Err(SearchError::Structure(_)) => return Ok(Outcome::Infeasible),
+            Err(e) => return Err(e),
+        };
+        match o {
+            Outcome::Allocated { .. } | Outcome::Infeasible => return Ok(o),
+            Outcome::Stopped => continue,
+        }
+    }
+    Ok(Outcome::Stopped)
 }
 
 fn add(a: &mut Counters, b: &Counters) {
@@ -1571,12 +1712,16 @@ pub fn portfolio<M: PlatformModel>(
 ) -> Result<(Outcome, Counters, AuctionStrategy), SearchError> {
     let mut best: Option<(Outcome, AuctionStrategy)> = None;
     let mut counters = Counters::default();
+    // The time limit is the portfolio's, not each strategy's.
+    let started = Instant::now();
     for strategy in AuctionStrategy::ALL {
+        let left = settings.time_limit.saturating_sub(started.elapsed());
         let mut s = Search::new(
             model,
             tst,
             Settings {
                 strategy,
+                time_limit: left,
                 ..settings
             },
         )?;

@@ -510,6 +510,28 @@ struct Job {
     improve_until: Option<Instant>,
     /// The search step last checked by the DisCSP (tries, undos, node), with `each-step`.
     checked: Option<(u64, u64, usize)>,
+    /// The tightening plan's state, once it runs.
+    tighten: Option<Tighten>,
+}
+
+/// What the tightening plan knows (see [`crate::allocate::TighteningPlan`]).
+struct Tighten {
+    /// Every bound up to it is proven to admit no allocation.
+    floor: i64,
+    /// The highest bound a probe timed out at.
+    stuck: i64,
+    step: i64,
+    current: Option<Probe>,
+}
+
+/// One probe of the tightening plan: a bound, tried with discrepancy limits 0..3 and then
+/// completely, until `until`; the last probe (one below the best) is the proof.
+#[derive(Clone, Copy)]
+struct Probe {
+    bound: i64,
+    last: bool,
+    k: usize,
+    until: Instant,
 }
 
 /// A sub-TST this platform was asked to take (delegatee side).
@@ -596,6 +618,7 @@ fn settings_of(r: &AllocateRequest, strategy: AuctionStrategy, left: Duration) -
         bound: r.bound,
         time_limit: left,
         lookahead: r.lookahead,
+        discrepancies: None,
     }
 }
 
@@ -698,6 +721,7 @@ impl DelegationAgent {
                 offered: Vec::new(),
                 improve_until: None,
                 checked: None,
+                tighten: None,
             },
         );
         ctx.schedule(Duration::ZERO, id);
@@ -922,8 +946,6 @@ impl DelegationAgent {
             {
                 job.best = Some((*makespan, current));
             }
-            Outcome::Infeasible if job.tightening => job.proven = Some(true),
-            Outcome::Stopped if job.tightening => job.proven = Some(false),
             _ => {}
         }
         let left = job.request.time_limit.saturating_sub(job.started.elapsed());
@@ -947,48 +969,27 @@ impl DelegationAgent {
                     Err(e) => tracing::error!(agent = %ctx.aid(), "search: {e}"),
                 }
             }
-            let tightening_on = job.tightening && matches!(outcome, Outcome::Allocated { .. });
             // The anytime improvement tightens too, within its own budget, and proves nothing.
             let improving = !job.request.tightest
                 && job.request.bound.is_none()
                 && !job.request.improve.is_zero();
-            let left = if improving {
-                if !job.tightening {
-                    job.improve_until = Some(Instant::now() + job.request.improve);
-                }
-                job.improve_until
-                    .map(|t| t.saturating_duration_since(Instant::now()))
-                    .unwrap_or_default()
-                    .min(left)
-            } else {
-                left
-            };
-            let fresh = |job: &Job, strategy: AuctionStrategy, bound: Option<i64>| {
-                let mut st = settings_of(&job.request, strategy, left);
-                st.bound = bound;
-                new_search(&team, &job.tst, st)
-            };
-            if (job.request.tightest || improving) && (!job.tightening || tightening_on) {
-                match (&job.best, left.is_zero()) {
-                    (Some((m, _)), false) => {
-                        job.tightening = true;
-                        match fresh(job, AuctionStrategy::Makespan, Some(m - 1)) {
-                            Ok(next) => {
-                                job.search = Some(next);
-                                return;
-                            }
-                            // The structure alone refutes the tighter bound.
-                            Err(SearchError::Structure(_)) => job.proven = Some(true),
-                            Err(e) => {
-                                tracing::error!(agent = %ctx.aid(), "search: {e}");
-                                job.proven = Some(false);
-                            }
-                        }
-                    }
-                    (Some(_), true) => job.proven = Some(false),
-                    (None, _) => job.proven = Some(matches!(outcome, Outcome::Infeasible)),
+            if (job.request.tightest || improving) && job.best.is_some() {
+                let deadline = if improving {
+                    *job.improve_until
+                        .get_or_insert_with(|| Instant::now() + job.request.improve)
+                } else {
+                    job.started + job.request.time_limit
+                };
+                if self.next_probe(id, &outcome, deadline, ctx) {
+                    return;
                 }
             }
+        }
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        if job.request.tightest && job.proven.is_none() {
+            job.proven = Some(matches!(outcome, Outcome::Infeasible) && job.best.is_none());
         }
         match job.best.take() {
             Some((_, best)) => {
@@ -1008,6 +1009,129 @@ impl DelegationAgent {
                     discsp_checks: job.discsp_checks,
                 };
                 self.finish_job(id, ctx, result);
+            }
+        }
+    }
+
+    /// The tightening plan of [`crate::allocate::TighteningPlan`], by agents: learns from the
+    /// search that just ended (if it was a probe) and starts the next probe. False when the
+    /// plan is over (proven, out of time, or the last search gave up).
+    fn next_probe(
+        &mut self,
+        id: u64,
+        outcome: &Outcome,
+        deadline: Instant,
+        ctx: &mut AgentContext<Self>,
+    ) -> bool {
+        const KS: [Option<u32>; 5] = [Some(0), Some(1), Some(2), Some(3), None];
+        let team = self.team.clone();
+        let mut plan = crate::allocate::TighteningPlan::default();
+        // Every auction here is a conversation, several times the cost of one computed
+        // alone: give each probe correspondingly longer.
+        plan.slice *= 4;
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return false;
+        };
+        let Some(hi) = job.best.as_ref().map(|(m, _)| *m) else {
+            return false;
+        };
+        if job.tighten.is_none() {
+            let floor = new_search(
+                &team,
+                &job.tst,
+                Settings {
+                    bound: None,
+                    ..settings_of(&job.request, AuctionStrategy::Makespan, Duration::ZERO)
+                },
+            )
+            .map(|s| s.with_dependent(|_, s| s.lower_bound()) - 1)
+            .unwrap_or(i64::MIN);
+            job.tightening = true;
+            job.tighten = Some(Tighten {
+                floor,
+                stuck: i64::MIN,
+                step: 0,
+                current: None,
+            });
+        }
+        let Some(t) = job.tighten.as_mut() else {
+            return false;
+        };
+        let mut retry = None;
+        if let Some(p) = t.current.take() {
+            match (outcome, p.last) {
+                (Outcome::Allocated { .. }, _) => {}
+                (Outcome::Infeasible, _) => {
+                    t.floor = t.floor.max(p.bound);
+                    t.step = ((hi - 1 - t.floor) / 2).max(1);
+                }
+                (Outcome::Stopped, true) => return false,
+                (Outcome::Stopped, false) => {
+                    if p.k + 1 < KS.len() && Instant::now() < p.until {
+                        retry = Some(Probe { k: p.k + 1, ..p });
+                    } else {
+                        t.stuck = t.stuck.max(p.bound);
+                        t.step = (t.step / 2).max(1);
+                    }
+                }
+            }
+        }
+        loop {
+            if t.floor >= hi - 1 {
+                job.proven = Some(true);
+                return false;
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return false;
+            }
+            let probe = match retry.take() {
+                Some(p) => p,
+                None => {
+                    if t.step == 0 {
+                        t.step = (hi / 16).max(1);
+                    }
+                    let bound = (hi - t.step)
+                        .max(t.floor.saturating_add(1))
+                        .max(t.stuck.saturating_add(1))
+                        .min(hi - 1);
+                    let last = bound == hi - 1;
+                    Probe {
+                        bound,
+                        last,
+                        k: if last { KS.len() - 1 } else { 0 },
+                        until: if last {
+                            deadline
+                        } else {
+                            (now + plan.slice).min(deadline)
+                        },
+                    }
+                }
+            };
+            let settings = Settings {
+                bound: Some(probe.bound),
+                discrepancies: KS[probe.k],
+                ..settings_of(
+                    &job.request,
+                    if probe.last { plan.proof } else { plan.probe },
+                    probe.until.saturating_duration_since(now),
+                )
+            };
+            match new_search(&team, &job.tst, settings) {
+                Ok(next) => {
+                    job.search = Some(next);
+                    t.current = Some(probe);
+                    return true;
+                }
+                // The structure alone refutes the bound.
+                Err(SearchError::Structure(_)) => {
+                    t.floor = t.floor.max(probe.bound);
+                    t.step = ((hi - 1 - t.floor) / 2).max(1);
+                }
+                Err(e) => {
+                    tracing::error!(agent = %ctx.aid(), "search: {e}");
+                    return false;
+                }
             }
         }
     }

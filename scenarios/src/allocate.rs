@@ -341,7 +341,7 @@ pub fn report(run: &Run) -> serde_json::Value {
         "awcs_invocations": 0,
         "local_csp_invocations": run.counters.checks,
         "agents": agents,
-        "search": { "auctions": run.counters.auctions, "tries": run.counters.tries, "undos": run.counters.undos, "backjumps": run.counters.backjumps, "seconds": run.elapsed.as_secs_f64() },
+        "search": { "auctions": run.counters.auctions, "tries": run.counters.tries, "undos": run.counters.undos, "backjumps": run.counters.backjumps, "energy_cuts": run.counters.energy_cuts, "dominance_cuts": run.counters.dominance_cuts, "seconds": run.elapsed.as_secs_f64() },
     });
     if let Outcome::Allocated { makespan, .. } = &run.outcome {
         v["expected_execution_time"] = json!(makespan);
@@ -450,7 +450,7 @@ pub fn scenario_report(
         "messages": messages,
         "agents": agents,
         "local_csp_invocations": c.checks,
-        "search": { "auctions": c.auctions, "tries": c.tries, "undos": c.undos, "backjumps": c.backjumps, "seconds": t.as_secs_f64() },
+        "search": { "auctions": c.auctions, "tries": c.tries, "undos": c.undos, "backjumps": c.backjumps, "energy_cuts": c.energy_cuts, "dominance_cuts": c.dominance_cuts, "seconds": t.as_secs_f64() },
     });
     if let Outcome::Allocated { nodes, makespan } = o {
         v["expected_execution_time"] = json!(makespan);

@@ -258,6 +258,7 @@ fn allocation_settings(
             bound,
             time_limit,
             lookahead,
+            discrepancies: None,
         },
         use_portfolio,
     ))
@@ -280,6 +281,15 @@ fn read_tst(file: &Path) -> Result<rade_tst::Node, ExitCode> {
 }
 
 fn main() -> ExitCode {
+    // Agents log what goes wrong with tracing: warnings to stderr by default, more with
+    // RUST_LOG (for example RUST_LOG=rade_agents=debug shows the tightening steps).
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
     run(Cli::parse().command).unwrap_or_else(|code| code)
 }
 
