@@ -32,16 +32,29 @@
 //!   its sub-TST is accepted) or rejects, and then, as when a delegation is refused, the
 //!   search goes on to the next consistent allocation ([`Search::next`]).
 //!
+//! * **Distributed consistency** (section 4.4): before delegating an allocation, and with
+//!   [`DisCspMode::EachStep`] after every allocation step as the thesis does, the delegator
+//!   starts one DisCSP node agent per platform (`{platform}-discsp{k}`, each owning the time
+//!   points of the nodes allocated to its platform) which check the constraint network by
+//!   distributed bounds propagation and report to the delegator; the verdict and the
+//!   earliest schedule must agree with the delegator's own temporal network.
+//! * **Portfolio, tightening and the anytime improvement**: the job runs the strategies of
+//!   the portfolio one search after the other, then (with `:tightest`, or for
+//!   `:improve` milliseconds without a bound) the probes of
+//!   [`crate::allocate::TighteningPlan`], every auction of every search an ACL conversation.
+//!
 //! It answers with `inform` `(allocation ...)` (see [`AllocationResult`]): the allocation, or
 //! that none meets the constraints (complete search) or that the time limit stopped it.
 //!
 //! **Delegatee.** It answers the Delegation Protocol as above.
 //!
 //! What is still centralized (said plainly): the delegator's search keeps the temporal
-//! network of the whole TST and decides consistency and backjumping itself (the thesis
-//! distributes these over the platforms' DisCSP nodes and sends activation messages to the
-//! failure point's allocator); the sub-delegations confirm the allocation it found rather
-//! than each running its own search over its sub-TST.
+//! network of the whole TST and decides consistency and backjumping itself; the DisCSP
+//! nodes confirm each step rather than decide it, and the thesis's backjumping protocol
+//! (activation messages to the failure point's allocator) is run inside the delegator as
+//! [`crate::allocate::Backtracking::SearchUpDown`]; the sub-delegations confirm the
+//! allocation found (booking, hand-over) rather than each running its own search over its
+//! sub-TST. Resource agents resolve node names in the mission TST they were given.
 
 use std::collections::HashMap;
 use std::sync::Arc;
