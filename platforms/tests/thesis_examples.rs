@@ -18,6 +18,8 @@
 //!   candidate `P0` is consistent, then `tau3` goes to `P1` and `tau4` to `P0`.
 //! * Section 5.4's message sequence: capability lookup in the DF, the auction, then the
 //!   Delegation Protocol's cfp, propose, accept-proposal and inform.
+//! * Every shipped scenario (these two, Figure 3.1, and chapter 6's victim search and
+//!   communication relay missions) allocates alike alone and by agents.
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -308,6 +310,54 @@ async fn the_examples_replay_by_agents_with_section_5_4s_message_sequence() {
             .receivers
             .iter()
             .any(|a| a.name.starts_with(&names::interface(root))));
+        p.shutdown();
+    }
+}
+
+#[actix::test]
+async fn every_shipped_scenario_allocates_alone_and_by_agents_alike() {
+    // Chapter 6's missions (victim search with scan and flyto, a communication relay with
+    // survey, send-data and relay) and the worked examples.
+    let dir = format!("{}/data/scenarios", env!("CARGO_MANIFEST_DIR"));
+    let mut files: Vec<String> = std::fs::read_dir(&dir)
+        .expect("scenario directory")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".json"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 5, "{files:?}");
+    for file in files {
+        let loaded = load(&file);
+        let (_, alone) = steps(&loaded, Backtracking::Backjumping);
+        let Outcome::Allocated { nodes, makespan } = &alone else {
+            panic!("{file}: allocates");
+        };
+        if let Some(b) = loaded.scenario.bound {
+            assert!(*makespan <= b, "{file}");
+        }
+        let (p, r) = by_agents(&loaded, Backtracking::Backjumping).await;
+        let want: Vec<(String, String, i64, i64)> = nodes
+            .iter()
+            .map(|n| {
+                (
+                    n.node.clone(),
+                    loaded.scenario.platforms[n.platform].id.clone(),
+                    n.start,
+                    n.end,
+                )
+            })
+            .collect();
+        let got: Vec<(String, String, i64, i64)> = r
+            .nodes
+            .iter()
+            .map(|e| (e.node.clone(), e.platform.clone(), e.start, e.end))
+            .collect();
+        assert_eq!(got, want, "{file}");
+        let trace: Vec<AclMessage> = p.trace().into_iter().map(|e| e.msg).collect();
+        for c in check_trace(&trace) {
+            assert!(c.is_ok(), "{file}: {c}");
+        }
         p.shutdown();
     }
 }
