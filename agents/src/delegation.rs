@@ -128,6 +128,10 @@ pub struct AllocateRequest {
     pub attempts: u32,
     /// When the platforms' DisCSP nodes check the constraint network.
     pub discsp: DisCspMode,
+    /// Their algorithm: distributed bounds propagation (`false`, complete for temporal
+    /// networks and fast) or AWCS (`true`, the thesis's; enumerates the time points' values,
+    /// so only for small networks).
+    pub awcs: bool,
     /// Without a bound or `tightest`: after the portfolio, tighten for at most this long and
     /// keep the best allocation found (zero: none).
     pub improve: Duration,
@@ -146,6 +150,7 @@ impl AllocateRequest {
             lookahead: LOOKAHEAD,
             attempts: 8,
             discsp: DisCspMode::Final,
+            awcs: false,
             improve: Duration::ZERO,
         }
     }
@@ -177,6 +182,8 @@ impl AllocateRequest {
             Expr::Num(self.attempts.to_string()),
             Expr::word(":discsp"),
             Expr::word(self.discsp.name()),
+            Expr::word(":discsp-strategy"),
+            Expr::word(if self.awcs { "awcs" } else { "bounds" }),
             Expr::word(":improve"),
             Expr::Num(self.improve.as_millis().to_string()),
         ]);
@@ -234,6 +241,13 @@ impl AllocateRequest {
         if let Some(d) = f.slot("discsp").and_then(Expr::as_text) {
             r.discsp = DisCspMode::from_name(d)
                 .ok_or_else(|| format!(":discsp {d:?} is not off, final or each-step"))?;
+        }
+        if let Some(d) = f.slot("discsp-strategy").and_then(Expr::as_text) {
+            r.awcs = match d {
+                "awcs" => true,
+                "bounds" => false,
+                other => return Err(format!(":discsp-strategy {other:?} is not awcs or bounds")),
+            };
         }
         if let Some(ms) = num("improve")? {
             r.improve = Duration::from_millis(ms.max(0) as u64);
@@ -358,8 +372,10 @@ pub struct AllocationResult {
     /// Allocations offered to the platforms (more than one when a delegation was refused
     /// or not approved).
     pub delegations: u64,
-    /// Distributed consistency checks (DisCSP, bounds propagation) of allocations.
+    /// Distributed consistency checks (DisCSP) of allocations and steps.
     pub discsp_checks: u64,
+    /// How many of them ran AWCS.
+    pub awcs_invocations: u64,
 }
 
 impl AllocationResult {
@@ -389,6 +405,7 @@ impl AllocationResult {
             ("lookups", self.lookups),
             ("delegations", self.delegations),
             ("discsp-checks", self.discsp_checks),
+            ("awcs-invocations", self.awcs_invocations),
         ] {
             v.extend([Expr::word(format!(":{k}")), Expr::Num(n.to_string())]);
         }
@@ -436,6 +453,7 @@ impl AllocationResult {
             lookups: count("lookups"),
             delegations: count("delegations"),
             discsp_checks: count("discsp-checks"),
+            awcs_invocations: count("awcs-invocations"),
         })
     }
 }
@@ -514,6 +532,7 @@ struct Job {
     lookups: u64,
     delegations: u64,
     discsp_checks: u64,
+    awcs_invocations: u64,
     capabilities: HashMap<String, Vec<usize>>,
     phase: Phase,
     started: Instant,
@@ -695,6 +714,7 @@ impl DelegationAgent {
                     lookups: 0,
                     delegations: 0,
                     discsp_checks: 0,
+                    awcs_invocations: 0,
                 };
                 tracing::info!(agent = %ctx.aid(), "the TST is refuted by its structure: {why}");
                 return Reply::Inform(content::result(
@@ -728,6 +748,7 @@ impl DelegationAgent {
                 lookups: 0,
                 delegations: 0,
                 discsp_checks: 0,
+                awcs_invocations: 0,
                 capabilities: HashMap::new(),
                 phase: Phase::Searching,
                 started: Instant::now(),
@@ -1020,6 +1041,7 @@ impl DelegationAgent {
                     lookups: job.lookups,
                     delegations: job.delegations,
                     discsp_checks: job.discsp_checks,
+                    awcs_invocations: job.awcs_invocations,
                 };
                 self.finish_job(id, ctx, result);
             }
@@ -1222,15 +1244,31 @@ impl DelegationAgent {
         let agent_names: Vec<String> = (0..team.platforms())
             .map(|p| names::discsp(team.name(p), k))
             .collect();
-        match crate::discsp::start_check::<rade_constraints::discsp::Bounds>(
-            ctx.platform(),
-            problem,
-            &agent_names,
-            ctx.platform().timeouts().result,
-            crate::discsp::Reporter::Message(ctx.aid().clone()),
-        ) {
+        let report = crate::discsp::Reporter::Message(ctx.aid().clone());
+        let deadline = ctx.platform().timeouts().result;
+        let started = if job.request.awcs {
+            crate::discsp::start_check::<rade_constraints::discsp::Awcs>(
+                ctx.platform(),
+                problem,
+                &agent_names,
+                deadline,
+                report,
+            )
+        } else {
+            crate::discsp::start_check::<rade_constraints::discsp::Bounds>(
+                ctx.platform(),
+                problem,
+                &agent_names,
+                deadline,
+                report,
+            )
+        };
+        match started {
             Ok(conversation) => {
                 job.discsp_checks += 1;
+                if job.request.awcs {
+                    job.awcs_invocations += 1;
+                }
                 job.phase = Phase::Checking {
                     conversation,
                     schedule: net.schedule[1..].to_vec(),
@@ -1262,7 +1300,9 @@ impl DelegationAgent {
             Ok(r) => match (r.error, r.consistent) {
                 (Some(e), _) => Some(format!("no verdict: {e}")),
                 (None, None) => Some("the platforms' constraints are inconsistent".to_string()),
-                (None, Some(s)) if s != schedule => Some(
+                // Bounds propagation gives the earliest schedule, which must be the
+                // delegator's; AWCS gives some solution (verified by node 0).
+                (None, Some(s)) if r.strategy == "bounds" && s != schedule => Some(
                     "the platforms' earliest schedule differs from the delegator's".to_string(),
                 ),
                 (None, Some(_)) => None,
@@ -1364,6 +1404,7 @@ impl DelegationAgent {
             lookups: job.lookups,
             delegations: job.delegations,
             discsp_checks: job.discsp_checks,
+            awcs_invocations: job.awcs_invocations,
         };
         self.finish_job(id, ctx, result);
     }

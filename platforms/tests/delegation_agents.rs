@@ -380,3 +380,26 @@ async fn the_platforms_discsp_nodes_can_check_every_allocation_step() {
     conforms(&run.platform);
     run.platform.shutdown();
 }
+
+#[actix::test]
+async fn the_discsp_check_can_run_awcs_on_a_small_network() {
+    // AWCS, the thesis's algorithm, finds some solution (not the earliest schedule), which
+    // node 0 verifies; the allocation is the search's.
+    let instance = canonical(1, 2);
+    let mut req = AllocateRequest::new(rade_tst::print(&instance.tst()));
+    req.strategy = Some(AuctionStrategy::EarliestFinish);
+    req.awcs = true;
+    let run = allocate(&instance, req, |_| approve_all()).await;
+    let r = &run.result;
+    assert_eq!(r.awcs_invocations, 1, "{r:?}");
+    let Outcome::Allocated { makespan, .. } =
+        central(&instance, AuctionStrategy::EarliestFinish, None)
+    else {
+        panic!("allocates");
+    };
+    assert_eq!(r.makespan, Some(makespan));
+    let trace: Vec<AclMessage> = run.platform.trace().into_iter().map(|e| e.msg).collect();
+    assert!(MessageCounts::of(&trace).constraint > 0);
+    conforms(&run.platform);
+    run.platform.shutdown();
+}

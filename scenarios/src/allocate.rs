@@ -30,6 +30,8 @@ pub struct AgentStats {
     pub lookups: u64,
     pub delegations: u64,
     pub discsp_checks: u64,
+    pub awcs_invocations: u64,
+    pub awcs: bool,
 }
 
 /// What `rade allocate` asks for besides the search settings.
@@ -44,6 +46,8 @@ pub struct Plan {
     pub improve: Duration,
     /// By agents: when the platforms' DisCSP nodes check the network.
     pub discsp: rade_agents::delegation::DisCspMode,
+    /// By agents: the DisCSP nodes run AWCS instead of bounds propagation.
+    pub awcs: bool,
 }
 
 /// The outcome of a search, whether the tightest was proven, the counters, and (with
@@ -71,6 +75,7 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
     req.lookahead = settings.lookahead;
     req.improve = plan.improve;
     req.discsp = plan.discsp;
+    req.awcs = plan.awcs;
     let tst = Arc::new(tst.clone());
     let system = actix::System::new();
     system.block_on(async move {
@@ -128,6 +133,8 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
                 lookups: r.lookups,
                 delegations: r.delegations,
                 discsp_checks: r.discsp_checks,
+                awcs_invocations: r.awcs_invocations,
+                awcs: plan.awcs,
             };
             Ok((outcome, r.tightest_proven, r.counters, Some(stats)))
         }
@@ -296,7 +303,7 @@ fn agents_json(a: &Option<AgentStats>) -> (serde_json::Value, serde_json::Value)
                 "capability_lookups": a.lookups,
                 "delegations": a.delegations,
                 "discsp_checks": a.discsp_checks,
-                "discsp_strategy": "bounds",
+                "discsp_strategy": if a.awcs { "awcs" } else { "bounds" },
             }),
         ),
     }
@@ -337,8 +344,9 @@ pub fn report(run: &Run) -> serde_json::Value {
         // Between different platforms (section 7.1), plus DF lookups and messages inside a
         // platform; null when the search ran without agents (--central).
         "messages": messages,
-        // The distributed checks use bounds propagation, not AWCS (see "agents").
-        "awcs_invocations": 0,
+        // Distributed checks that ran AWCS (by default they run bounds propagation: see
+        // "agents").
+        "awcs_invocations": run.agents.map(|a| a.awcs_invocations).unwrap_or(0),
         "local_csp_invocations": run.counters.checks,
         "agents": agents,
         "search": { "auctions": run.counters.auctions, "tries": run.counters.tries, "undos": run.counters.undos, "backjumps": run.counters.backjumps, "energy_cuts": run.counters.energy_cuts, "dominance_cuts": run.counters.dominance_cuts, "seconds": run.elapsed.as_secs_f64() },

@@ -79,6 +79,10 @@ enum Command {
         /// allocation step, as the thesis does; slow on large TSTs).
         #[arg(long, default_value = "final", value_parser = ["off", "final", "each-step"])]
         discsp: String,
+        /// By agents: the DisCSP algorithm, bounds (distributed bounds propagation) or awcs
+        /// (asynchronous weak-commitment search, the thesis's; small networks only).
+        #[arg(long, default_value = "bounds", value_parser = ["bounds", "awcs"])]
+        discsp_strategy: String,
         /// Print every step of one search (auctions, allocations, rejections, undos,
         /// backtracking) before the result; runs one strategy in this thread.
         #[arg(long, conflicts_with_all = ["tightest", "json"])]
@@ -343,6 +347,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             central,
             improve,
             discsp,
+            discsp_strategy,
             explain,
         } => {
             if !improve.is_finite() || improve < 0.0 {
@@ -356,6 +361,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 improve: std::time::Duration::from_secs_f64(improve.min(86_400.0)),
                 discsp: rade_agents::delegation::DisCspMode::from_name(&discsp)
                     .unwrap_or(rade_agents::delegation::DisCspMode::Final),
+                awcs: discsp_strategy == "awcs",
             };
             let (settings, use_portfolio) =
                 allocation_settings(&strategy, &backtracking, bound, time_limit, lookahead)?;
