@@ -2367,3 +2367,70 @@ pub fn allocated_of<M: PlatformModel + ?Sized>(team: &M, entries: &[Entry]) -> V
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn requests_and_results_read_back_what_was_written() {
+        let mut r = AllocateRequest::new("tau0(TS0, TE0) = scan(TS0, TE0, \"Area A\")".into());
+        r.strategy = Some(AuctionStrategy::MarginalCost);
+        r.backtracking = Backtracking::SearchUpDown;
+        r.bound = Some(300);
+        r.tightest = true;
+        r.time_limit = Duration::from_millis(1500);
+        r.discsp = DisCspMode::EachStep;
+        r.awcs = true;
+        r.improve = Duration::from_millis(250);
+        let text = r.to_act().to_string();
+        let back = AllocateRequest::from_act(&Expr::parse(&text).expect("parses")).expect("reads");
+        assert_eq!(back, r);
+
+        let result = AllocationResult {
+            allocated: true,
+            complete: true,
+            makespan: Some(42),
+            tightest_proven: Some(false),
+            nodes: vec![Entry {
+                node: "tau0".into(),
+                platform: "P0".into(),
+                start: 0,
+                end: 42,
+            }],
+            counters: Counters {
+                auctions: 3,
+                tries: 4,
+                checks: 5,
+                undos: 1,
+                backjumps: 0,
+                energy_cuts: 2,
+                dominance_cuts: 7,
+            },
+            lookups: 1,
+            delegations: 2,
+            discsp_checks: 3,
+            awcs_invocations: 1,
+        };
+        let aid = AgentId::new("OP-delegation@x");
+        let content = content::result(&content::action(&aid, r.to_act()), result.to_expr());
+        assert_eq!(AllocationResult::read(&content).expect("reads"), result);
+    }
+
+    #[test]
+    fn bad_requests_say_which_slot_is_wrong() {
+        let read = |t: &str| AllocateRequest::from_act(&Expr::parse(t).expect("parses"));
+        assert!(read("(allocate)").unwrap_err().contains(":tst"));
+        assert!(read("(allocate :tst \"x\" :bound soon)")
+            .unwrap_err()
+            .contains(":bound"));
+        assert!(read("(allocate :tst \"x\" :backtracking sideways)")
+            .unwrap_err()
+            .contains(":backtracking"));
+        assert!(read("(allocate :tst \"x\" :discsp sometimes)")
+            .unwrap_err()
+            .contains(":discsp"));
+        assert!(read("(dance)").is_err());
+        assert!(AllocationResult::read("((done x))").is_err());
+    }
+}

@@ -403,3 +403,77 @@ async fn the_discsp_check_can_run_awcs_on_a_small_network() {
     conforms(&run.platform);
     run.platform.shutdown();
 }
+
+#[actix::test]
+async fn bad_requests_get_clear_answers_and_the_agents_keep_working() {
+    let instance = canonical(1, 2);
+    let p = Platform::start(PlatformConfig::named("bad").sniffing());
+    rade_df::start(&p).expect("df");
+    let model = Arc::new(Model::owned(instance.clone()));
+    let team: Arc<Team> = model.clone();
+    let tst = Arc::new(instance.tst());
+    for i in 0..instance.platforms.len() {
+        spawn_platform(
+            &p,
+            model.clone(),
+            team.clone(),
+            i,
+            tst.clone(),
+            approve_all(),
+        )
+        .expect("spawn");
+    }
+    let op = spawn_operator(&p, "OP", team).expect("operator");
+    actix::clock::sleep(Duration::from_millis(50)).await;
+    let ask = |text: &str| {
+        let mut m = request(&op, rade_acl::Expr::word("x"));
+        m.content = Some(text.to_string());
+        m
+    };
+    // Not SL at all; an unknown act; a TST that does not parse; an unknown strategy.
+    for (content, want) in [
+        ("((action", P::NotUnderstood),
+        ("((action (agent-identifier :name OP-delegation@bad) (dance)))", P::Refuse),
+        (
+            "((action (agent-identifier :name OP-delegation@bad) (allocate :tst \"root(TS, TE) = sequence\")))",
+            P::Refuse,
+        ),
+        (
+            "((action (agent-identifier :name OP-delegation@bad) (allocate :tst \"x\" :strategy vibes)))",
+            P::Refuse,
+        ),
+    ] {
+        let a = p.request(ask(content), WAIT).await.expect("an answer");
+        assert_eq!(a.performative, want, "{content}: {}", a.to_fipa_string());
+        assert!(a.content.is_some_and(|c| !c.is_empty()), "{content}: a reason");
+    }
+    // A cfp for a node the platform is not allocated, straight to a delegation agent.
+    let p0 = AgentId::new(p.full_name(&names::delegation(&instance.platforms[0].id)));
+    let act = rade_acl::Expr::list([
+        rade_acl::Expr::word("delegate"),
+        rade_acl::Expr::word(":tst"),
+        rade_acl::Expr::string(rade_tst::print(&instance.tst())),
+        rade_acl::Expr::word(":allocation"),
+        rade_acl::Expr::list([rade_acl::Expr::word("sequence")]),
+    ]);
+    let cfp = AclMessage::new(P::Cfp)
+        .with_receiver(p0.clone())
+        .with_protocol("fipa-contract-net")
+        .with_ontology(rade_agents::resource::ONTOLOGY)
+        .with_content(rade_acl::content::content_of([rade_acl::content::action(
+            &p0, act,
+        )]));
+    let a = p.request(cfp, WAIT).await.expect("an answer");
+    assert_eq!(a.performative, P::Refuse, "{}", a.to_fipa_string());
+    assert!(a.content.unwrap_or_default().contains("no entry for root"));
+    // And a good request still works afterwards.
+    let mut req = AllocateRequest::new(rade_tst::print(&instance.tst()));
+    req.strategy = Some(AuctionStrategy::EarliestFinish);
+    let a = p
+        .request(request(&op, req.to_act()), WAIT)
+        .await
+        .expect("an answer");
+    assert_eq!(a.performative, P::Inform);
+    conforms(&p);
+    p.shutdown();
+}
