@@ -2420,16 +2420,16 @@ mod tests {
     #[test]
     fn bad_requests_say_which_slot_is_wrong() {
         let read = |t: &str| AllocateRequest::from_act(&Expr::parse(t).expect("parses"));
-        assert!(read("(allocate)").unwrap_err().contains(":tst"));
+        assert!(read("(allocate)").err().is_some_and(|e| e.contains(":tst")));
         assert!(read("(allocate :tst \"x\" :bound soon)")
-            .unwrap_err()
-            .contains(":bound"));
+            .err()
+            .is_some_and(|e| e.contains(":bound")));
         assert!(read("(allocate :tst \"x\" :backtracking sideways)")
-            .unwrap_err()
-            .contains(":backtracking"));
+            .err()
+            .is_some_and(|e| e.contains(":backtracking")));
         assert!(read("(allocate :tst \"x\" :discsp sometimes)")
-            .unwrap_err()
-            .contains(":discsp"));
+            .err()
+            .is_some_and(|e| e.contains(":discsp")));
         assert!(read("(dance)").is_err());
         assert!(AllocationResult::read("((done x))").is_err());
     }
