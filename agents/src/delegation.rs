@@ -376,6 +376,8 @@ pub struct AllocationResult {
     pub discsp_checks: u64,
     /// How many of them ran AWCS.
     pub awcs_invocations: u64,
+    /// Bids taken from the job's memory of earlier answers instead of asked again.
+    pub cached_bids: u64,
 }
 
 impl AllocationResult {
@@ -406,6 +408,7 @@ impl AllocationResult {
             ("delegations", self.delegations),
             ("discsp-checks", self.discsp_checks),
             ("awcs-invocations", self.awcs_invocations),
+            ("cached-bids", self.cached_bids),
         ] {
             v.extend([Expr::word(format!(":{k}")), Expr::Num(n.to_string())]);
         }
@@ -454,6 +457,7 @@ impl AllocationResult {
             delegations: count("delegations"),
             discsp_checks: count("discsp-checks"),
             awcs_invocations: count("awcs-invocations"),
+            cached_bids: count("cached-bids"),
         })
     }
 }
@@ -483,8 +487,17 @@ self_cell::self_cell!(
     }
 );
 
+/// What a bid answers: node, platform, earliest start, when the platform is free, and
+/// a hash of its tentative history.
+type BidKey = (usize, usize, i64, i64, u64);
+
+/// How many bids a job remembers at most.
+const BID_CACHE: usize = 1_000_000;
+
 /// An auction in progress.
 struct Auction {
+    /// What each asked platform was asked.
+    keys: HashMap<usize, BidKey>,
     node: usize,
     asked: Vec<usize>,
     /// Per platform asked: its bid `(cost, start, end)`, or `None` (refused, no answer).
@@ -534,6 +547,11 @@ struct Job {
     discsp_checks: u64,
     awcs_invocations: u64,
     capabilities: HashMap<String, Vec<usize>>,
+    /// Bids received in this job, by what was asked: a platform is not asked the same
+    /// question twice (its answer depends only on the question and its bookings, which
+    /// only this job's delegation changes, after the search).
+    bids: HashMap<BidKey, (i64, i64, i64)>,
+    cached_bids: u64,
     phase: Phase,
     started: Instant,
     /// The allocation on offer.
@@ -715,6 +733,7 @@ impl DelegationAgent {
                     delegations: 0,
                     discsp_checks: 0,
                     awcs_invocations: 0,
+                    cached_bids: 0,
                 };
                 tracing::info!(agent = %ctx.aid(), "the TST is refuted by its structure: {why}");
                 return Reply::Inform(content::result(
@@ -750,6 +769,8 @@ impl DelegationAgent {
                 discsp_checks: 0,
                 awcs_invocations: 0,
                 capabilities: HashMap::new(),
+                bids: HashMap::new(),
+                cached_bids: 0,
                 phase: Phase::Searching,
                 started: Instant::now(),
                 offered: Vec::new(),
@@ -822,9 +843,17 @@ impl DelegationAgent {
                         continue;
                     }
                     let mut out = Vec::new();
+                    let mut keys = HashMap::new();
+                    let mut known = HashMap::new();
                     search.with_dependent(|o, s| {
                         for &p in &asked {
                             let b = s.bid_context(p, node);
+                            let key = (node, p, b.earliest, b.free, history_hash(&b.history));
+                            keys.insert(p, key);
+                            if let Some(bid) = job.bids.get(&key) {
+                                known.insert(p, Some(*bid));
+                                continue;
+                            }
                             let to = Self::aid(ctx, &names::interface(o.model.name(p)));
                             out.push((
                                 p,
@@ -835,10 +864,17 @@ impl DelegationAgent {
                             ));
                         }
                     });
+                    job.cached_bids += known.len() as u64;
+                    if out.is_empty() {
+                        // Every bidder answered this before: no conversation needed.
+                        rank_and_supply(search, node, &asked, &known);
+                        continue;
+                    }
                     job.phase = Phase::Bidding(Auction {
+                        keys,
                         node,
                         asked: asked.clone(),
-                        answers: HashMap::new(),
+                        answers: known,
                     });
                     for (p, msg) in out {
                         if let Err(e) = ctx.initiate(
@@ -914,49 +950,19 @@ impl DelegationAgent {
             return;
         }
         a.answers.insert(platform, bid);
+        if let (Some(b), Some(key)) = (bid, a.keys.get(&platform)) {
+            if job.bids.len() < BID_CACHE {
+                job.bids.insert(*key, b);
+            }
+        }
         if a.answers.len() < a.asked.len() {
             return;
         }
-        let node = a.node;
-        let bids: Vec<(usize, (i64, i64, i64))> = a
-            .asked
-            .iter()
-            .filter_map(|p| a.answers.get(p).copied().flatten().map(|b| (*p, b)))
-            .collect();
+        let (node, asked, answers) = (a.node, a.asked.clone(), std::mem::take(&mut a.answers));
         let Some(search) = job.search.as_mut() else {
             return;
         };
-        let strategy = search.with_dependent(|_, s| s.settings().strategy);
-        let ordered: Vec<usize> = match strategy {
-            AuctionStrategy::MarginalCost => {
-                let mut v: Vec<_> = bids
-                    .iter()
-                    .map(|(p, (c, _, e))| ((*c, *e, *p), *p))
-                    .collect();
-                v.sort();
-                v.into_iter().map(|(_, p)| p).collect()
-            }
-            AuctionStrategy::EarliestFinish => {
-                let mut v: Vec<_> = bids.iter().map(|(p, (_, _, e))| ((*e, *p), *p)).collect();
-                v.sort();
-                v.into_iter().map(|(_, p)| p).collect()
-            }
-            _ => {
-                let bidders: Vec<usize> = bids.iter().map(|(p, _)| *p).collect();
-                search.with_dependent_mut(|_, s| s.own_bids(node, &bidders))
-            }
-        };
-        let with_durations: Vec<(usize, Option<i64>)> = ordered
-            .into_iter()
-            .map(|p| {
-                let d = bids
-                    .iter()
-                    .find(|(q, _)| *q == p)
-                    .map(|(_, (_, s, e))| e - s);
-                (p, d)
-            })
-            .collect();
-        search.with_dependent_mut(|_, s| s.supply_auction(with_durations));
+        rank_and_supply(search, node, &asked, &answers);
         job.phase = Phase::Searching;
         self.advance(id, ctx);
     }
@@ -1042,6 +1048,7 @@ impl DelegationAgent {
                     delegations: job.delegations,
                     discsp_checks: job.discsp_checks,
                     awcs_invocations: job.awcs_invocations,
+                    cached_bids: job.cached_bids,
                 };
                 self.finish_job(id, ctx, result);
             }
@@ -1405,6 +1412,7 @@ impl DelegationAgent {
             delegations: job.delegations,
             discsp_checks: job.discsp_checks,
             awcs_invocations: job.awcs_invocations,
+            cached_bids: job.cached_bids,
         };
         self.finish_job(id, ctx, result);
     }
@@ -1430,6 +1438,59 @@ impl DelegationAgent {
             tracing::warn!(agent = %ctx.aid(), "cannot answer the allocation request: {e}");
         }
     }
+}
+
+/// Orders the bidders of `node` by the search's strategy and hands the auction's result to
+/// the search: marginal cost and earliest finish rank by the bids, the team-aware
+/// strategies with the delegator's team model; each bidder's stated duration goes along.
+fn rank_and_supply(
+    search: &mut SearchCell,
+    node: usize,
+    asked: &[usize],
+    answers: &HashMap<usize, Option<(i64, i64, i64)>>,
+) {
+    let bids: Vec<(usize, (i64, i64, i64))> = asked
+        .iter()
+        .filter_map(|p| answers.get(p).copied().flatten().map(|b| (*p, b)))
+        .collect();
+    let strategy = search.with_dependent(|_, s| s.settings().strategy);
+    let ordered: Vec<usize> = match strategy {
+        AuctionStrategy::MarginalCost => {
+            let mut v: Vec<_> = bids
+                .iter()
+                .map(|(p, (c, _, e))| ((*c, *e, *p), *p))
+                .collect();
+            v.sort();
+            v.into_iter().map(|(_, p)| p).collect()
+        }
+        AuctionStrategy::EarliestFinish => {
+            let mut v: Vec<_> = bids.iter().map(|(p, (_, _, e))| ((*e, *p), *p)).collect();
+            v.sort();
+            v.into_iter().map(|(_, p)| p).collect()
+        }
+        _ => {
+            let bidders: Vec<usize> = bids.iter().map(|(p, _)| *p).collect();
+            search.with_dependent_mut(|_, s| s.own_bids(node, &bidders))
+        }
+    };
+    let with_durations: Vec<(usize, Option<i64>)> = ordered
+        .into_iter()
+        .map(|p| {
+            let d = bids
+                .iter()
+                .find(|(q, _)| *q == p)
+                .map(|(_, (_, s, e))| e - s);
+            (p, d)
+        })
+        .collect();
+    search.with_dependent_mut(|_, s| s.supply_auction(with_durations));
+}
+
+fn history_hash(history: &[String]) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    history.hash(&mut h);
+    h.finish()
 }
 
 /// Numbers the DisCSP checks of this process, for unique agent names.
@@ -2411,6 +2472,7 @@ mod tests {
             delegations: 2,
             discsp_checks: 3,
             awcs_invocations: 1,
+            cached_bids: 9,
         };
         let aid = AgentId::new("OP-delegation@x");
         let content = content::result(&content::action(&aid, r.to_act()), result.to_expr());

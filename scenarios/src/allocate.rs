@@ -32,6 +32,7 @@ pub struct AgentStats {
     pub discsp_checks: u64,
     pub awcs_invocations: u64,
     pub awcs: bool,
+    pub cached_bids: u64,
 }
 
 /// What `rade allocate` asks for besides the search settings.
@@ -135,6 +136,7 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
                 discsp_checks: r.discsp_checks,
                 awcs_invocations: r.awcs_invocations,
                 awcs: plan.awcs,
+                cached_bids: r.cached_bids,
             };
             Ok((outcome, r.tightest_proven, r.counters, Some(stats)))
         }
@@ -304,6 +306,7 @@ fn agents_json(a: &Option<AgentStats>) -> (serde_json::Value, serde_json::Value)
                 "delegations": a.delegations,
                 "discsp_checks": a.discsp_checks,
                 "discsp_strategy": if a.awcs { "awcs" } else { "bounds" },
+                "bids_from_memory": a.cached_bids,
             }),
         ),
     }
