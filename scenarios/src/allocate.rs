@@ -381,6 +381,18 @@ pub fn gantt(run: &Run) -> String {
         run.instance.name,
         el.len()
     );
+    if let Some(a) = &run.agents {
+        let m = &a.messages;
+        out.push_str(&format!(
+            "  by agents: {} messages between platforms (auction {}, delegation {}, constraint {}), {} with the DF, {} inside platforms\n",
+            m.between_platforms(),
+            m.auction,
+            m.delegation,
+            m.constraint,
+            m.lookup,
+            m.local
+        ));
+    }
     for p in &run.instance.platforms {
         let mut row = vec![' '; width + 1];
         for e in el.iter().filter(|e| e.platform == p.id) {

@@ -241,9 +241,16 @@ fn allocate_with_an_impossible_bound_exits_1_and_tightest_is_proven() {
         text.starts_with("C1-P2: expected execution time "),
         "{text}"
     );
+    // By agents, the message counts come first, then one row per platform.
     assert!(
         text.lines()
             .nth(1)
+            .is_some_and(|l| l.trim_start().starts_with("by agents: ")),
+        "{text}"
+    );
+    assert!(
+        text.lines()
+            .nth(2)
             .is_some_and(|l| l.trim_start().starts_with("P0 |")),
         "{text}"
     );
