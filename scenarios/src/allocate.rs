@@ -364,6 +364,19 @@ pub fn report(run: &Run) -> serde_json::Value {
     v
 }
 
+/// The line under a Gantt chart's title that says what the agents exchanged.
+fn agents_line(m: &MessageCounts) -> String {
+    format!(
+        "  by agents: {} messages between platforms (auction {}, delegation {}, constraint {}), {} with the DF, {} inside platforms\n",
+        m.between_platforms(),
+        m.auction,
+        m.delegation,
+        m.constraint,
+        m.lookup,
+        m.local
+    )
+}
+
 /// A text Gantt chart: one row per platform, one letter per job (L load, F fly, U unload,
 /// lower case for odd patterns), time scaled to at most 100 columns.
 pub fn gantt(run: &Run) -> String {
@@ -382,16 +395,7 @@ pub fn gantt(run: &Run) -> String {
         el.len()
     );
     if let Some(a) = &run.agents {
-        let m = &a.messages;
-        out.push_str(&format!(
-            "  by agents: {} messages between platforms (auction {}, delegation {}, constraint {}), {} with the DF, {} inside platforms\n",
-            m.between_platforms(),
-            m.auction,
-            m.delegation,
-            m.constraint,
-            m.lookup,
-            m.local
-        ));
+        out.push_str(&agents_line(&a.messages));
     }
     for p in &run.instance.platforms {
         let mut row = vec![' '; width + 1];
@@ -513,6 +517,9 @@ pub fn scenario_gantt(loaded: &rade_platforms::scenario::Loaded, run: &ScenarioR
         "{}: expected execution time {makespan}\n",
         loaded.scenario.name
     );
+    if let Some(a) = &run.4 {
+        out.push_str(&agents_line(&a.messages));
+    }
     for (p, spec) in loaded.scenario.platforms.iter().enumerate() {
         let mut row = vec![' '; width + 1];
         for n in leaves.iter().filter(|n| n.platform == p) {
