@@ -274,6 +274,19 @@ impl std::fmt::Display for Event {
     }
 }
 
+impl Counters {
+    /// Adds another search's work.
+    pub fn add(&mut self, b: &Counters) {
+        self.auctions += b.auctions;
+        self.tries += b.tries;
+        self.checks += b.checks;
+        self.undos += b.undos;
+        self.backjumps += b.backjumps;
+        self.energy_cuts += b.energy_cuts;
+        self.dominance_cuts += b.dominance_cuts;
+    }
+}
+
 struct Decision {
     platform: usize,
     edges: Vec<EdgeId>,
@@ -1570,13 +1583,13 @@ pub fn tightest_with<M: PlatformModel>(
     let mut counters = Counters::default();
     let mut best = match initial {
         Some((o, c)) => {
-            add(&mut counters, &c);
+            counters.add(&c);
             o
         }
         None => {
             let mut s = Search::new(model, tst, settings)?;
             let o = s.run();
-            add(&mut counters, &s.counters);
+            counters.add(&s.counters);
             o
         }
     };
@@ -1623,7 +1636,7 @@ pub fn tightest_with<M: PlatformModel>(
             match Search::new(model, tst, tighter) {
                 Ok(mut s) => {
                     let o = s.run();
-                    add(&mut counters, &s.counters);
+                    counters.add(&s.counters);
                     o
                 }
                 Err(SearchError::Structure(_)) => Outcome::Infeasible,
@@ -1677,7 +1690,7 @@ fn probe<M: PlatformModel + ?Sized>(
         let o = match Search::new(model, tst, run) {
             Ok(mut s) => {
                 let o = s.run();
-                add(counters, &s.counters);
+                counters.add(&s.counters);
                 o
             }
             Err(SearchError::Structure(_)) => return Ok(Outcome::Infeasible),
@@ -1689,16 +1702,6 @@ fn probe<M: PlatformModel + ?Sized>(
         }
     }
     Ok(Outcome::Stopped)
-}
-
-fn add(a: &mut Counters, b: &Counters) {
-    a.auctions += b.auctions;
-    a.tries += b.tries;
-    a.checks += b.checks;
-    a.undos += b.undos;
-    a.backjumps += b.backjumps;
-    a.energy_cuts += b.energy_cuts;
-    a.dominance_cuts += b.dominance_cuts;
 }
 
 /// Runs the search once per auction strategy and keeps the allocation with the least
@@ -1726,7 +1729,7 @@ pub fn portfolio<M: PlatformModel>(
             },
         )?;
         let o = s.run();
-        add(&mut counters, &s.counters);
+        counters.add(&s.counters);
         if settings.bound.is_some() && !matches!(o, Outcome::Stopped) {
             return Ok((o, counters, strategy));
         }

@@ -682,16 +682,6 @@ fn new_search(team: &Arc<Team>, tst: &Node, settings: Settings) -> Result<Search
     )
 }
 
-fn add_counters(a: &mut Counters, b: &Counters) {
-    a.auctions += b.auctions;
-    a.tries += b.tries;
-    a.checks += b.checks;
-    a.undos += b.undos;
-    a.backjumps += b.backjumps;
-    a.energy_cuts += b.energy_cuts;
-    a.dominance_cuts += b.dominance_cuts;
-}
-
 // ---------------------------------------------------------------------------------------
 // The delegator.
 
@@ -977,7 +967,7 @@ impl DelegationAgent {
             return;
         };
         let c = current.with_dependent(|_, s| s.counters);
-        add_counters(&mut job.counters, &c);
+        job.counters.add(&c);
         // Counted once: a resumed search counts anew.
         current.with_dependent_mut(|_, s| s.counters = Counters::default());
         match &outcome {
@@ -1573,47 +1563,13 @@ impl InitiatorHandler<DelegationAgent> for Lookup {
             });
         a.capabilities_found(self.job, &self.kind, found, ctx);
     }
-    fn handle_refuse(
+    fn handle_no_result(
         &mut self,
         a: &mut DelegationAgent,
-        m: &AclMessage,
+        why: &str,
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
-        let why = format!("the DF refused: {}", m.content.as_deref().unwrap_or(""));
-        a.capabilities_found(self.job, &self.kind, Err(why), ctx);
-    }
-    fn handle_failure(
-        &mut self,
-        a: &mut DelegationAgent,
-        m: &AclMessage,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        let why = format!("the DF failed: {}", m.content.as_deref().unwrap_or(""));
-        a.capabilities_found(self.job, &self.kind, Err(why), ctx);
-    }
-    fn handle_timeout(
-        &mut self,
-        a: &mut DelegationAgent,
-        _: &str,
-        _: &rade_acl::protocol::Performatives,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        a.capabilities_found(
-            self.job,
-            &self.kind,
-            Err("the DF did not answer".into()),
-            ctx,
-        );
-    }
-    fn handle_undeliverable(
-        &mut self,
-        a: &mut DelegationAgent,
-        _: &str,
-        reason: &str,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        let why = format!("no DF: {reason}");
-        a.capabilities_found(self.job, &self.kind, Err(why), ctx);
+        a.capabilities_found(self.job, &self.kind, Err(why.to_string()), ctx);
     }
 }
 
@@ -1635,43 +1591,9 @@ impl InitiatorHandler<DelegationAgent> for Bid {
         }
         a.bid_answered(self.job, self.platform, bid, ctx);
     }
-    fn handle_refuse(
+    fn handle_no_result(
         &mut self,
         a: &mut DelegationAgent,
-        _: &AclMessage,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        a.bid_answered(self.job, self.platform, None, ctx);
-    }
-    fn handle_failure(
-        &mut self,
-        a: &mut DelegationAgent,
-        _: &AclMessage,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        a.bid_answered(self.job, self.platform, None, ctx);
-    }
-    fn handle_not_understood(
-        &mut self,
-        a: &mut DelegationAgent,
-        _: &AclMessage,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        a.bid_answered(self.job, self.platform, None, ctx);
-    }
-    fn handle_timeout(
-        &mut self,
-        a: &mut DelegationAgent,
-        _: &str,
-        _: &rade_acl::protocol::Performatives,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        a.bid_answered(self.job, self.platform, None, ctx);
-    }
-    fn handle_undeliverable(
-        &mut self,
-        a: &mut DelegationAgent,
-        _: &str,
         _: &str,
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
@@ -1718,33 +1640,6 @@ impl InitiatorHandler<DelegationAgent> for TopDelegation {
             }
         }
     }
-    fn handle_refuse(
-        &mut self,
-        a: &mut DelegationAgent,
-        m: &AclMessage,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        let why = format!("refused: {}", m.content.as_deref().unwrap_or(""));
-        a.delegation_failed(self.job, &why, ctx);
-    }
-    fn handle_failure(
-        &mut self,
-        a: &mut DelegationAgent,
-        m: &AclMessage,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        let why = format!("failed: {}", m.content.as_deref().unwrap_or(""));
-        a.delegation_failed(self.job, &why, ctx);
-    }
-    fn handle_not_understood(
-        &mut self,
-        a: &mut DelegationAgent,
-        m: &AclMessage,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        let why = format!("not understood: {}", m.content.as_deref().unwrap_or(""));
-        a.delegation_failed(self.job, &why, ctx);
-    }
     fn handle_inform(
         &mut self,
         a: &mut DelegationAgent,
@@ -1753,23 +1648,13 @@ impl InitiatorHandler<DelegationAgent> for TopDelegation {
     ) {
         a.delegation_done(self.job, ctx);
     }
-    fn handle_timeout(
+    fn handle_no_result(
         &mut self,
         a: &mut DelegationAgent,
-        _: &str,
-        _: &rade_acl::protocol::Performatives,
+        why: &str,
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
-        a.delegation_failed(self.job, "the platform did not answer in time", ctx);
-    }
-    fn handle_undeliverable(
-        &mut self,
-        a: &mut DelegationAgent,
-        _: &str,
-        reason: &str,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        a.delegation_failed(self.job, &format!("undeliverable: {reason}"), ctx);
+        a.delegation_failed(self.job, why, ctx);
     }
 }
 
@@ -2101,49 +1986,14 @@ impl InitiatorHandler<DelegationAgent> for Booked {
         }
         a.work(self.id, ctx);
     }
-    fn handle_refuse(
+    fn handle_no_result(
         &mut self,
         a: &mut DelegationAgent,
-        m: &AclMessage,
+        why: &str,
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
-        let why = format!(
-            "{} cannot be booked: {}",
-            self.entry.node,
-            m.content.as_deref().unwrap_or("")
-        );
+        let why = format!("{} cannot be booked: {why}", self.entry.node);
         a.item_failed(self.id, ctx, &why);
-    }
-    fn handle_failure(
-        &mut self,
-        a: &mut DelegationAgent,
-        m: &AclMessage,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        let why = format!(
-            "{} cannot be booked: {}",
-            self.entry.node,
-            m.content.as_deref().unwrap_or("")
-        );
-        a.item_failed(self.id, ctx, &why);
-    }
-    fn handle_timeout(
-        &mut self,
-        a: &mut DelegationAgent,
-        _: &str,
-        _: &rade_acl::protocol::Performatives,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        a.item_failed(self.id, ctx, "the resource agent did not answer in time");
-    }
-    fn handle_undeliverable(
-        &mut self,
-        a: &mut DelegationAgent,
-        _: &str,
-        r: &str,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        a.item_failed(self.id, ctx, &format!("no resource agent: {r}"));
     }
 }
 
@@ -2174,45 +2024,6 @@ impl InitiatorHandler<DelegationAgent> for Child {
             Err(e) => a.item_failed(self.id, ctx, &format!("an unreadable sub-proposal: {e}")),
         }
     }
-    fn handle_refuse(
-        &mut self,
-        a: &mut DelegationAgent,
-        m: &AclMessage,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        let why = format!(
-            "{} refused: {}",
-            m.sender_name(),
-            m.content.as_deref().unwrap_or("")
-        );
-        a.item_failed(self.id, ctx, &why);
-    }
-    fn handle_not_understood(
-        &mut self,
-        a: &mut DelegationAgent,
-        m: &AclMessage,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        let why = format!(
-            "{} did not understand: {}",
-            m.sender_name(),
-            m.content.as_deref().unwrap_or("")
-        );
-        a.item_failed(self.id, ctx, &why);
-    }
-    fn handle_failure(
-        &mut self,
-        a: &mut DelegationAgent,
-        m: &AclMessage,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        let why = format!(
-            "{} failed: {}",
-            m.sender_name(),
-            m.content.as_deref().unwrap_or("")
-        );
-        a.item_failed(self.id, ctx, &why);
-    }
     fn handle_inform(
         &mut self,
         a: &mut DelegationAgent,
@@ -2221,23 +2032,13 @@ impl InitiatorHandler<DelegationAgent> for Child {
     ) {
         a.part_done(self.id, ctx);
     }
-    fn handle_timeout(
+    fn handle_no_result(
         &mut self,
         a: &mut DelegationAgent,
-        r: &str,
-        _: &rade_acl::protocol::Performatives,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        a.item_failed(self.id, ctx, &format!("{r} did not answer in time"));
-    }
-    fn handle_undeliverable(
-        &mut self,
-        a: &mut DelegationAgent,
-        r: &str,
         why: &str,
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
-        a.item_failed(self.id, ctx, &format!("{r} unreachable: {why}"));
+        a.item_failed(self.id, ctx, why);
     }
 }
 
@@ -2255,47 +2056,13 @@ impl InitiatorHandler<DelegationAgent> for Handed {
     ) {
         a.part_done(self.id, ctx);
     }
-    fn handle_refuse(
+    fn handle_no_result(
         &mut self,
         a: &mut DelegationAgent,
-        m: &AclMessage,
+        why: &str,
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
-        a.item_failed(
-            self.id,
-            ctx,
-            &format!("hand-over refused: {}", m.content.as_deref().unwrap_or("")),
-        );
-    }
-    fn handle_failure(
-        &mut self,
-        a: &mut DelegationAgent,
-        m: &AclMessage,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        a.item_failed(
-            self.id,
-            ctx,
-            &format!("hand-over failed: {}", m.content.as_deref().unwrap_or("")),
-        );
-    }
-    fn handle_timeout(
-        &mut self,
-        a: &mut DelegationAgent,
-        _: &str,
-        _: &rade_acl::protocol::Performatives,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        a.item_failed(self.id, ctx, "the execution agent did not answer in time");
-    }
-    fn handle_undeliverable(
-        &mut self,
-        a: &mut DelegationAgent,
-        _: &str,
-        r: &str,
-        ctx: &mut AgentContext<DelegationAgent>,
-    ) {
-        a.item_failed(self.id, ctx, &format!("no execution agent: {r}"));
+        a.item_failed(self.id, ctx, &format!("hand-over: {why}"));
     }
 }
 

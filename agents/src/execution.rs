@@ -12,6 +12,8 @@
 use rade_acl::{content, AclMessage, Expr, Protocol};
 use rade_runtime::{Agent, AgentContext, Reply, ResponderHandler};
 
+use crate::resource::number;
+
 /// A task handed over for execution.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Accepted {
@@ -48,12 +50,6 @@ impl Agent for ExecutionAgent {
 }
 
 struct Requests;
-
-fn number(f: &rade_acl::expr::Frame<'_>, slot: &str) -> Option<i64> {
-    f.slot(slot)
-        .and_then(Expr::as_text)
-        .and_then(|t| t.parse().ok())
-}
 
 impl ResponderHandler<ExecutionAgent> for Requests {
     fn prepare_response(

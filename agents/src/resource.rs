@@ -149,39 +149,14 @@ impl<M: PlatformModel + 'static> Agent for ResourceAgent<M> {
 struct Registration;
 
 impl<M: PlatformModel + 'static> rade_runtime::InitiatorHandler<ResourceAgent<M>> for Registration {
-    fn handle_refuse(
+    fn handle_no_result(
         &mut self,
         r: &mut ResourceAgent<M>,
-        m: &AclMessage,
+        why: &str,
         _: &mut AgentContext<ResourceAgent<M>>,
     ) {
         tracing::error!(
-            "the DF refused {}'s capabilities: {:?}",
-            r.model.name(r.platform),
-            m.content
-        );
-    }
-    fn handle_failure(
-        &mut self,
-        r: &mut ResourceAgent<M>,
-        m: &AclMessage,
-        _: &mut AgentContext<ResourceAgent<M>>,
-    ) {
-        tracing::error!(
-            "the DF failed to register {}: {:?}",
-            r.model.name(r.platform),
-            m.content
-        );
-    }
-    fn handle_timeout(
-        &mut self,
-        r: &mut ResourceAgent<M>,
-        _: &str,
-        _: &rade_acl::protocol::Performatives,
-        _: &mut AgentContext<ResourceAgent<M>>,
-    ) {
-        tracing::error!(
-            "the DF did not answer {}'s registration",
+            "the DF did not register {}'s capabilities: {why}",
             r.model.name(r.platform)
         );
     }
@@ -189,7 +164,8 @@ impl<M: PlatformModel + 'static> rade_runtime::InitiatorHandler<ResourceAgent<M>
 
 struct ResourceRequests;
 
-fn number(f: &rade_acl::expr::Frame<'_>, slot: &str) -> Option<i64> {
+/// A frame slot's integer value.
+pub(crate) fn number(f: &rade_acl::expr::Frame<'_>, slot: &str) -> Option<i64> {
     f.slot(slot)
         .and_then(Expr::as_text)
         .and_then(|t| t.parse().ok())

@@ -127,20 +127,44 @@ impl Reply {
     }
 }
 
+fn content_of(msg: &AclMessage) -> &str {
+    msg.content.as_deref().unwrap_or("")
+}
+
 /// Callbacks of an initiator role, in JADE's spirit (`AchieveREInitiator`,
 /// `ContractNetInitiator`, `SubscriptionInitiator`). All have defaults.
 #[allow(unused_variables)]
 pub trait InitiatorHandler<A: Agent>: 'static {
     fn handle_agree(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
-    fn handle_refuse(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
+    /// By default: [`InitiatorHandler::handle_no_result`].
+    fn handle_refuse(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {
+        let why = format!("{} refused: {}", msg.sender_name(), content_of(msg));
+        self.handle_no_result(agent, &why, ctx);
+    }
+    /// By default: [`InitiatorHandler::handle_no_result`].
     fn handle_not_understood(
         &mut self,
         agent: &mut A,
         msg: &AclMessage,
         ctx: &mut AgentContext<A>,
     ) {
+        let why = format!(
+            "{} did not understand: {}",
+            msg.sender_name(),
+            content_of(msg)
+        );
+        self.handle_no_result(agent, &why, ctx);
     }
-    fn handle_failure(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
+    /// By default: [`InitiatorHandler::handle_no_result`].
+    fn handle_failure(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {
+        let why = format!("{} failed: {}", msg.sender_name(), content_of(msg));
+        self.handle_no_result(agent, &why, ctx);
+    }
+    /// Where the default refuse, not-understood, failure, timeout and undeliverable
+    /// callbacks go: the conversation with one responder ended without a result, for the
+    /// reason given (who said what, or what did not happen). For handlers that treat all
+    /// of these alike.
+    fn handle_no_result(&mut self, agent: &mut A, why: &str, ctx: &mut AgentContext<A>) {}
     /// A result (request, query), a notification (subscribe) or a done (contract net).
     fn handle_inform(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
     /// Contract Net: a proposal arrived (decide them all in [`InitiatorHandler::decide`]).
@@ -153,7 +177,8 @@ pub trait InitiatorHandler<A: Agent>: 'static {
         ctx: &mut AgentContext<A>,
     ) {
     }
-    /// A deadline passed while waiting for `responder`.
+    /// A deadline passed while waiting for `responder`. By default:
+    /// [`InitiatorHandler::handle_no_result`].
     fn handle_timeout(
         &mut self,
         agent: &mut A,
@@ -161,8 +186,10 @@ pub trait InitiatorHandler<A: Agent>: 'static {
         expected: &Performatives,
         ctx: &mut AgentContext<A>,
     ) {
+        self.handle_no_result(agent, &format!("{responder} did not answer in time"), ctx);
     }
-    /// The AMS could not deliver to `responder`.
+    /// The AMS could not deliver to `responder`. By default:
+    /// [`InitiatorHandler::handle_no_result`].
     fn handle_undeliverable(
         &mut self,
         agent: &mut A,
@@ -170,6 +197,7 @@ pub trait InitiatorHandler<A: Agent>: 'static {
         reason: &str,
         ctx: &mut AgentContext<A>,
     ) {
+        self.handle_no_result(agent, &format!("{responder} is unreachable: {reason}"), ctx);
     }
     /// The answer to our cancel.
     fn handle_cancel_answered(
