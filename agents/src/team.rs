@@ -5,7 +5,7 @@
 //! agent, every other request of the delegation ontology to the resource agent), the
 //! resource agent (its capabilities registered in the DF), the delegation agent and the
 //! execution agent. [`spawn_operator`] starts an operator station: a delegation agent that
-//! only delegates, behind an interface.
+//! only delegates, behind an interface. [`spawn_team`] starts both for a whole model.
 //!
 //! [`MessageCounts::of`] counts a sniffed trace as section 7.1 does: only messages between
 //! agents of different platforms, by kind (auction, delegation, constraint), plus the
@@ -55,6 +55,30 @@ pub fn spawn_platform<M: PlatformModel + 'static>(
                 .route(ONTOLOGY, Some(Performative::Request), resource),
         ),
     )
+}
+
+/// Starts every platform of `model` (platform `p` with the owner's policy `approval(p)`)
+/// and an operator station named `operator`; returns the operator's delegation agent, which
+/// the user asks to allocate.
+pub fn spawn_team<M: PlatformModel + 'static>(
+    agent_platform: &Platform,
+    model: Arc<M>,
+    tst: Arc<Node>,
+    approval: impl Fn(usize) -> Approval,
+    operator: &str,
+) -> Result<AgentId, AmsError> {
+    let team: Arc<Team> = model.clone();
+    for p in 0..model.platforms() {
+        spawn_platform(
+            agent_platform,
+            model.clone(),
+            team.clone(),
+            p,
+            tst.clone(),
+            approval(p),
+        )?;
+    }
+    spawn_operator(agent_platform, operator, team)
 }
 
 /// Starts an operator station named `name`: its delegation agent (which the operator asks

@@ -10,10 +10,10 @@ use std::time::Duration;
 use rade_acl::protocol::monitor::check_trace;
 use rade_acl::{AclMessage, AgentId, Performative as P};
 use rade_agents::allocate::{AuctionStrategy, Backtracking, Outcome, Search, Settings};
-use rade_agents::delegation::{names, AllocateRequest, AllocationResult, Team};
+use rade_agents::delegation::{names, AllocateRequest, AllocationResult};
 use rade_agents::interface::{approve_all, only_from};
 use rade_agents::resource::request;
-use rade_agents::team::{spawn_operator, spawn_platform, tasks_act, MessageCounts};
+use rade_agents::team::{spawn_team, tasks_act, MessageCounts};
 use rade_platforms::carrier::{canonical, recompute, Instance, Model};
 use rade_runtime::{Platform, PlatformConfig};
 
@@ -32,14 +32,14 @@ async fn allocate(
 ) -> Run {
     let p = Platform::start(PlatformConfig::named("t").sniffing());
     rade_df::start(&p).expect("df");
-    let model = Arc::new(Model::owned(instance.clone()));
-    let team: Arc<Team> = model.clone();
-    let tst = Arc::new(instance.tst());
-    for i in 0..instance.platforms.len() {
-        spawn_platform(&p, model.clone(), team.clone(), i, tst.clone(), approval(i))
-            .expect("spawn");
-    }
-    let op = spawn_operator(&p, "OP", team).expect("operator");
+    let op = spawn_team(
+        &p,
+        Arc::new(Model::owned(instance.clone())),
+        Arc::new(instance.tst()),
+        approval,
+        "OP",
+    )
+    .expect("the agents start");
     // The resource agents register their capabilities with the DF first.
     actix::clock::sleep(Duration::from_millis(50)).await;
     let msg = request(&op, req.to_act());
@@ -56,6 +56,25 @@ async fn allocate(
         result,
         answer,
     }
+}
+
+/// The platform index of every leaf, in depth-first order, as the benchmark's
+/// recomputation takes it.
+fn assignment_of(instance: &Instance, nodes: &[rade_agents::delegation::Entry]) -> Vec<usize> {
+    instance
+        .tst()
+        .walk()
+        .into_iter()
+        .filter(|n| n.is_leaf())
+        .map(|leaf| {
+            let e = nodes.iter().find(|e| e.node == leaf.name).expect("leaf");
+            instance
+                .platforms
+                .iter()
+                .position(|p| p.id == e.platform)
+                .expect("platform")
+        })
+        .collect()
 }
 
 fn central(instance: &Instance, strategy: AuctionStrategy, bound: Option<i64>) -> Outcome {
@@ -124,20 +143,7 @@ async fn agents_find_the_allocation_the_search_finds_alone() {
             assert_eq!(got, want, "{} {}", instance.name, strategy.name());
             assert_eq!(r.delegations, 1);
             // The schedule is valid by the README's rules.
-            let tst = instance.tst();
-            let assignment: Vec<usize> = tst
-                .walk()
-                .into_iter()
-                .filter(|n| n.is_leaf())
-                .map(|leaf| {
-                    let e = r.nodes.iter().find(|e| e.node == leaf.name).expect("leaf");
-                    instance
-                        .platforms
-                        .iter()
-                        .position(|p| p.id == e.platform)
-                        .expect("platform")
-                })
-                .collect();
+            let assignment = assignment_of(&instance, &r.nodes);
             let (mk, _) = recompute(&instance, &assignment).expect("valid");
             assert_eq!(Some(mk), r.makespan);
 
@@ -294,19 +300,7 @@ async fn every_canonical_instance_allocates_by_agents_with_a_valid_schedule() {
             let r = &run.result;
             assert!(r.allocated, "{}: {r:?}", instance.name);
             let tst = instance.tst();
-            let assignment: Vec<usize> = tst
-                .walk()
-                .into_iter()
-                .filter(|n| n.is_leaf())
-                .map(|leaf| {
-                    let e = r.nodes.iter().find(|e| e.node == leaf.name).expect("leaf");
-                    instance
-                        .platforms
-                        .iter()
-                        .position(|p| p.id == e.platform)
-                        .expect("platform")
-                })
-                .collect();
+            let assignment = assignment_of(&instance, &r.nodes);
             let (mk, schedule) = recompute(&instance, &assignment).expect("valid");
             assert_eq!(Some(mk), r.makespan, "{}", instance.name);
             let leaves: Vec<&rade_agents::delegation::Entry> = tst
@@ -409,21 +403,14 @@ async fn bad_requests_get_clear_answers_and_the_agents_keep_working() {
     let instance = canonical(1, 2);
     let p = Platform::start(PlatformConfig::named("bad").sniffing());
     rade_df::start(&p).expect("df");
-    let model = Arc::new(Model::owned(instance.clone()));
-    let team: Arc<Team> = model.clone();
-    let tst = Arc::new(instance.tst());
-    for i in 0..instance.platforms.len() {
-        spawn_platform(
-            &p,
-            model.clone(),
-            team.clone(),
-            i,
-            tst.clone(),
-            approve_all(),
-        )
-        .expect("spawn");
-    }
-    let op = spawn_operator(&p, "OP", team).expect("operator");
+    let op = spawn_team(
+        &p,
+        Arc::new(Model::owned(instance.clone())),
+        Arc::new(instance.tst()),
+        |_| approve_all(),
+        "OP",
+    )
+    .expect("the agents start");
     actix::clock::sleep(Duration::from_millis(50)).await;
     let ask = |text: &str| {
         let mut m = request(&op, rade_acl::Expr::word("x"));

@@ -27,10 +27,10 @@ use std::time::Duration;
 use rade_acl::protocol::monitor::check_trace;
 use rade_acl::{content, AclMessage, Performative as P};
 use rade_agents::allocate::{AuctionStrategy, Backtracking, Outcome, Search, Settings};
-use rade_agents::delegation::{names, AllocateRequest, AllocationResult, Team};
+use rade_agents::delegation::{names, AllocateRequest, AllocationResult};
 use rade_agents::interface::approve_all;
 use rade_agents::resource::request;
-use rade_agents::team::{spawn_operator, spawn_platform};
+use rade_agents::team::spawn_team;
 use rade_platforms::scenario::{Loaded, Scenario};
 use rade_runtime::{Platform, PlatformConfig};
 
@@ -193,21 +193,14 @@ fn section_5_4_9_backjumping_walk_through() {
 async fn by_agents(loaded: &Loaded, backtracking: Backtracking) -> (Platform, AllocationResult) {
     let p = Platform::start(PlatformConfig::named("thesis").sniffing());
     rade_df::start(&p).expect("df");
-    let model = Arc::new(loaded.clone());
-    let team: Arc<Team> = model.clone();
-    let tst = Arc::new(loaded.tst.clone());
-    for i in 0..loaded.scenario.platforms.len() {
-        spawn_platform(
-            &p,
-            model.clone(),
-            team.clone(),
-            i,
-            tst.clone(),
-            approve_all(),
-        )
-        .expect("spawn");
-    }
-    let op = spawn_operator(&p, "OP", team).expect("operator");
+    let op = spawn_team(
+        &p,
+        Arc::new(loaded.clone()),
+        Arc::new(loaded.tst.clone()),
+        |_| approve_all(),
+        "OP",
+    )
+    .expect("the agents start");
     actix::clock::sleep(Duration::from_millis(50)).await;
     let mut req = AllocateRequest::new(rade_tst::print(&loaded.tst));
     req.strategy = Some(AuctionStrategy::MarginalCost);

@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 use std::sync::Arc;
 
 use rade_agents::allocate::{tightest, Counters, Outcome, PlatformModel, Search, Settings};
-use rade_agents::delegation::{allocated_of, AllocateRequest, AllocationResult, Team};
+use rade_agents::delegation::{allocated_of, AllocateRequest, AllocationResult};
 use rade_agents::team::MessageCounts;
 use rade_platforms::carrier::{job_index, Elementary, Instance, Model};
 use serde_json::json;
@@ -89,20 +89,14 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
         let counter = rade_agents::team::MessageCounter::attach(&p);
         let outcome = async {
             rade_df::start(&p).map_err(|e| anyhow::anyhow!("the DF: {e}"))?;
-            let team: Arc<Team> = model.clone();
-            for i in 0..model.platforms() {
-                rade_agents::team::spawn_platform(
-                    &p,
-                    model.clone(),
-                    team.clone(),
-                    i,
-                    tst.clone(),
-                    rade_agents::interface::approve_all(),
-                )
-                .map_err(|e| anyhow::anyhow!("platform {}: {e}", model.name(i)))?;
-            }
-            let op = rade_agents::team::spawn_operator(&p, "OP", team)
-                .map_err(|e| anyhow::anyhow!("the operator: {e}"))?;
+            let op = rade_agents::team::spawn_team(
+                &p,
+                model.clone(),
+                tst.clone(),
+                |_| rade_agents::interface::approve_all(),
+                "OP",
+            )
+            .map_err(|e| anyhow::anyhow!("starting the agents: {e}"))?;
             wait_for_registrations(&p, model.platforms()).await?;
             let msg = rade_agents::resource::request(&op, req.to_act());
             let answer = p
