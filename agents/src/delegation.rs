@@ -1931,7 +1931,7 @@ impl DelegationAgent {
                 tracing::warn!(agent = %ctx.aid(), "hand-over: {err}");
             }
         }
-        if d_outstanding(self, id) == 0 {
+        if self.delegated.get(&id).map_or(0, |d| d.outstanding) == 0 {
             self.delegated.remove(&id);
             return Reply::Inform(String::new());
         }
@@ -1961,10 +1961,6 @@ impl DelegationAgent {
             .find(|(_, d)| d.cid == cid && d.initiator == initiator)
             .map(|(id, _)| *id)
     }
-}
-
-fn d_outstanding(a: &DelegationAgent, id: u64) -> usize {
-    a.delegated.get(&id).map(|d| d.outstanding).unwrap_or(0)
 }
 
 /// A booking of an own node.

@@ -69,8 +69,6 @@ struct Relay {
     done: bool,
     /// The local agent's latest message (a proposal the caller answers).
     inner_last: Option<AclMessage>,
-    /// The last message relayed to the caller, which the caller's next one answers.
-    outer_last: Option<AclMessage>,
     /// Messages forwarded in the internal conversation after its opening.
     hops: u32,
     /// The deadline timer running for it (cancelled when the relay closes, so that an
@@ -240,7 +238,6 @@ impl Agent for InterfaceAgent {
                     relay.done = true;
                 }
                 relay.inner_last = Some(msg);
-                relay.outer_last = Some(back.clone());
                 ctx.send(back);
                 if terminal {
                     self.close(ctx, &cid);
@@ -303,7 +300,6 @@ impl Agent for InterfaceAgent {
                 original: msg,
                 done: false,
                 inner_last: None,
-                outer_last: None,
                 hops: 0,
                 timer: None,
             },
