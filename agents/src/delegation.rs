@@ -519,7 +519,6 @@ enum Phase {
     },
     /// The allocation is offered to the platforms.
     Delegating,
-    Over,
 }
 
 /// An allocation request being served.
@@ -1419,10 +1418,9 @@ impl DelegationAgent {
     }
 
     fn fail_job(&mut self, id: u64, ctx: &mut AgentContext<Self>, why: &str) {
-        let Some(mut job) = self.jobs.remove(&id) else {
+        let Some(job) = self.jobs.remove(&id) else {
             return;
         };
-        job.phase = Phase::Over;
         let reply = Reply::Failure(content::reason(None, "internal-error", Some(why)));
         if let Err(e) = ctx.respond(&job.cid, &job.initiator, reply) {
             tracing::warn!(agent = %ctx.aid(), "cannot answer the allocation request: {e}");
