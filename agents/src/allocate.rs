@@ -53,6 +53,15 @@ pub trait PlatformModel {
     fn state_key(&self, _p: usize, _history: &[&Node]) -> Option<[u64; 2]> {
         None
     }
+    /// Platforms with the same `Some` class are interchangeable: capable of the same leaves,
+    /// equally exclusive, and with equal [`PlatformModel::state_key`]s they give every leaf
+    /// the same duration (they may differ in composite nodes, which take no time and never
+    /// enter a history). The search then compares states up to swapping such platforms:
+    /// P1 at the carrier free at 40 and P2 at a box free at 30 is the same state as the other
+    /// way round. `None` (the default): the platform is like no other.
+    fn interchangeable(&self, _p: usize) -> Option<u64> {
+        None
+    }
     /// The capability (the DF service type) a platform needs to take `node`: the action's
     /// name for a leaf, [`COORDINATE`] for a composite node.
     fn capability(&self, node: &Node) -> String {
@@ -318,7 +327,8 @@ struct Frame {
 /// is free, and the earliest times of the points the remaining nodes are constrained by.
 #[derive(Debug, Clone)]
 struct State {
-    keys: Vec<[u64; 2]>,
+    /// Per platform (in canonical order, see [`Search::state_at`]) its class and state key.
+    keys: Vec<[u64; 3]>,
     times: Vec<i64>,
 }
 
@@ -404,13 +414,19 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     /// Failed states by node and platform keys: a later state no better in every time fails.
     failed: HashMap<StateClass, Vec<Vec<i64>>>,
     failed_size: usize,
+    /// Per platform its interchangeability class (unique unless the model says otherwise).
+    classes: Vec<u64>,
+    /// States are compared up to swapping interchangeable platforms (see
+    /// [`PlatformModel::interchangeable`]); turned off for good when a bidder refuses, since a
+    /// refusal tells platforms of one class apart.
+    symmetric: bool,
     /// A candidate was skipped by the discrepancy limit: the search is not complete.
     limited: bool,
     pub counters: Counters,
 }
 
-/// States compared for dominance: a node and every platform's state key.
-type StateClass = (usize, Vec<[u64; 2]>);
+/// States compared for dominance: a node and every platform's class and state key.
+type StateClass = (usize, Vec<[u64; 3]>);
 
 /// How many times the failed-state store keeps at most (about 16 MB).
 const FAILED_CAPACITY: usize = 2_000_000;
@@ -557,6 +573,14 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                 })
                 .collect()
         });
+        // Unique classes for the platforms the model sets apart, above every model class.
+        let classes: Vec<u64> = (0..model.platforms())
+            .map(|p| match model.interchangeable(p) {
+                Some(c) => c >> 1,
+                None => (1 << 63) | p as u64,
+            })
+            .collect();
+        let symmetric = (1..classes.len()).any(|q| classes[..q].contains(&classes[q]));
         let deadline = Instant::now() + settings.time_limit;
         let mut parent = vec![None; order.len()];
         let mut end_of = vec![0; order.len()];
@@ -593,26 +617,40 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             frontier,
             failed: HashMap::new(),
             failed_size: 0,
+            classes,
+            symmetric,
             limited: false,
             counters: Counters::default(),
         })
     }
 
-    /// The state at node `j` (the decisions before it made), if it can be compared.
+    /// The state at node `j` (the decisions before it made), if it can be compared: per
+    /// platform its class, state key and free time, and the frontier's earliest times.
+    /// Interchangeable platforms are listed sorted by key and time, so two states that differ
+    /// by swapping such platforms look alike, and componentwise comparison of the sorted times
+    /// of equal keys is exactly "some swap makes every time no earlier".
     fn state_at(&self, j: usize) -> Option<State> {
         let frontier = self.frontier.as_ref()?.get(j)?;
         let n = self.model.platforms();
-        let mut keys = Vec::with_capacity(n);
-        let mut times = Vec::with_capacity(n + frontier.len());
+        let mut per: Vec<([u64; 3], i64)> = Vec::with_capacity(n);
         for p in 0..n {
-            keys.push(self.model.state_key(p, &self.task_nodes[p])?);
-            times.push(
-                self.tasks[p]
-                    .last()
-                    .map(|&q| self.stn.earliest(self.end[q]))
-                    .unwrap_or(0),
-            );
+            let [a, b] = self.model.state_key(p, &self.task_nodes[p])?;
+            let class = if self.symmetric {
+                self.classes[p]
+            } else {
+                (1 << 63) | p as u64
+            };
+            let free = self.tasks[p]
+                .last()
+                .map(|&q| self.stn.earliest(self.end[q]))
+                .unwrap_or(0);
+            per.push(([class, a, b], free));
         }
+        if self.symmetric {
+            per.sort_unstable();
+        }
+        let keys = per.iter().map(|x| x.0).collect();
+        let mut times: Vec<i64> = per.iter().map(|x| x.1).collect();
         times.extend(frontier.iter().map(|&pt| self.stn.earliest(pt)));
         Some(State { keys, times })
     }
@@ -1297,6 +1335,16 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         let every = ordered.len() == offered.len();
         if let Some(f) = self.stack.last_mut() {
             f.every_candidate = every;
+        }
+        if !every && self.symmetric {
+            // A refusal tells interchangeable platforms apart: what failed up to a swap may
+            // not fail now. Compare states platform by platform from here on.
+            self.symmetric = false;
+            self.failed.clear();
+            self.failed_size = 0;
+            for f in &mut self.stack {
+                f.state = None;
+            }
         }
         if self.events.is_some() {
             if let Some(j) = self.stack.last().map(|f| f.j) {

@@ -542,6 +542,21 @@ impl rade_agents::allocate::PlatformModel for Model<'_> {
             .unwrap_or(self.instance.platforms[p].start);
         Some([pos[0].to_bits(), pos[1].to_bits()])
     }
+    fn interchangeable(&self, p: usize) -> Option<u64> {
+        // A leaf's duration depends on the three speeds and where the platform is, and
+        // whether it can take the leaf on its action's capability; `coordinate` only
+        // concerns composite nodes, which take no time.
+        use std::hash::{Hash, Hasher};
+        let pl = &self.instance.platforms[p];
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        [pl.speed_empty, pl.speed_box, pl.speed_carrier]
+            .map(f64::to_bits)
+            .hash(&mut h);
+        [Action::LoadBox, Action::FlyCarrier, Action::UnloadBox]
+            .map(|a| pl.capabilities.iter().any(|c| c == a.name()))
+            .hash(&mut h);
+        Some(h.finish())
+    }
 }
 
 /// One elementary action of an allocation report.

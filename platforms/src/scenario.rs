@@ -367,6 +367,26 @@ impl rade_agents::allocate::PlatformModel for Loaded {
         let pos = self.position_after(p, history);
         Some([pos[0].to_bits(), pos[1].to_bits()])
     }
+    fn interchangeable(&self, p: usize) -> Option<u64> {
+        // Durations and end places see a platform's attributes and position only, so alike
+        // attributes and leaf capabilities make platforms interchangeable (`coordinate`
+        // concerns composite nodes, which take no time).
+        use std::hash::{Hash, Hasher};
+        let spec = &self.scenario.platforms[p];
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        for (name, v) in &spec.attributes {
+            (name, v.to_bits()).hash(&mut h);
+        }
+        let mut caps: Vec<&String> = spec
+            .capabilities
+            .iter()
+            .filter(|c| *c != COORDINATE)
+            .collect();
+        caps.sort();
+        caps.dedup();
+        caps.hash(&mut h);
+        Some(h.finish())
+    }
     fn exclusive(&self, node: &Node) -> bool {
         node.is_leaf()
             && self

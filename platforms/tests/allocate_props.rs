@@ -1,7 +1,8 @@
 //! Property tests of AllocateTST's completeness on random small instances (random places,
 //! speeds and capabilities, two or three platforms): with one pattern the proven tightest
 //! makespan equals brute force over every assignment, in every backtracking mode; with two,
-//! dominance pruning proves the same tightest as the search without it.
+//! dominance pruning proves the same tightest as the search without it, also when it compares
+//! states up to swapping alike platforms.
 
 use std::time::Duration;
 
@@ -9,7 +10,7 @@ mod common;
 
 use common::brute_force;
 use proptest::prelude::*;
-use rade_agents::allocate::{tightest, Backtracking, Outcome, Settings};
+use rade_agents::allocate::{tightest, Backtracking, Outcome, PlatformModel, Settings};
 use rade_platforms::carrier::{canonical, Instance, Model};
 
 fn point() -> impl Strategy<Value = [f64; 2]> {
@@ -80,32 +81,93 @@ fn instance_of(patterns: usize) -> impl Strategy<Value = Instance> {
         })
 }
 
-/// The same model without state keys: the search cannot compare states, so it does no
-/// dominance pruning (the oracle for it).
-struct NoStates<'a>(Model<'a>);
+/// The same model with parts of what makes dominance pruning possible withheld: without
+/// state keys the search cannot compare states (the oracle for dominance pruning); without
+/// interchangeability it compares them platform by platform (the oracle for symmetry).
+struct Withhold<'a> {
+    model: Model<'a>,
+    states: bool,
+    symmetry: bool,
+}
 
-impl rade_agents::allocate::PlatformModel for NoStates<'_> {
+fn no_states(model: Model<'_>) -> Withhold<'_> {
+    Withhold {
+        model,
+        states: false,
+        symmetry: false,
+    }
+}
+
+fn no_symmetry(model: Model<'_>) -> Withhold<'_> {
+    Withhold {
+        model,
+        states: true,
+        symmetry: false,
+    }
+}
+
+impl rade_agents::allocate::PlatformModel for Withhold<'_> {
     fn platforms(&self) -> usize {
-        self.0.platforms()
+        self.model.platforms()
     }
     fn name(&self, p: usize) -> &str {
-        self.0.name(p)
+        self.model.name(p)
     }
     fn capabilities(&self, p: usize) -> Vec<String> {
-        self.0.capabilities(p)
+        self.model.capabilities(p)
     }
     fn capable(&self, p: usize, node: &rade_tst::Node) -> bool {
-        self.0.capable(p, node)
+        self.model.capable(p, node)
     }
     fn duration(&self, p: usize, history: &[&rade_tst::Node], node: &rade_tst::Node) -> i64 {
-        self.0.duration(p, history, node)
+        self.model.duration(p, history, node)
     }
     fn min_duration(&self, node: &rade_tst::Node) -> i64 {
-        self.0.min_duration(node)
+        self.model.min_duration(node)
     }
     fn exclusive(&self, node: &rade_tst::Node) -> bool {
-        self.0.exclusive(node)
+        self.model.exclusive(node)
     }
+    fn state_key(&self, p: usize, history: &[&rade_tst::Node]) -> Option<[u64; 2]> {
+        self.states
+            .then(|| self.model.state_key(p, history))
+            .flatten()
+    }
+    fn interchangeable(&self, p: usize) -> Option<u64> {
+        self.symmetry
+            .then(|| self.model.interchangeable(p))
+            .flatten()
+    }
+}
+
+/// Random instances whose three platforms are alike (the first's random speeds, every
+/// capability any had, their own start places), so that states repeat up to swapping platforms.
+fn alike_instance(patterns: usize) -> impl Strategy<Value = Instance> {
+    (instance_of(patterns), prop::collection::vec(point(), 3)).prop_map(|(mut inst, starts)| {
+        while inst.platforms.len() < 3 {
+            let mut q = inst.platforms[0].clone();
+            q.id = format!("P{}", inst.platforms.len());
+            inst.platforms.push(q);
+        }
+        let first = inst.platforms[0].clone();
+        let mut caps: Vec<String> = inst
+            .platforms
+            .iter()
+            .flat_map(|p| p.capabilities.clone())
+            .filter(|c| c != "coordinate")
+            .collect();
+        caps.sort();
+        caps.dedup();
+        for (p, start) in inst.platforms.iter_mut().zip(starts) {
+            p.speed_empty = first.speed_empty;
+            p.speed_box = first.speed_box;
+            p.speed_carrier = first.speed_carrier;
+            p.capabilities = caps.clone();
+            p.start = start;
+        }
+        inst.platforms[0].capabilities.push("coordinate".into());
+        inst
+    })
 }
 
 proptest! {
@@ -131,10 +193,70 @@ proptest! {
         inst.validate().expect("a valid instance");
         let settings = Settings { time_limit: Duration::from_secs(120), ..Default::default() };
         let with = tightest(&Model::new(&inst), &inst.tst(), settings).expect("searchable");
-        let without = tightest(&NoStates(Model::new(&inst)), &inst.tst(), settings).expect("searchable");
+        let without = tightest(&no_states(Model::new(&inst)), &inst.tst(), settings).expect("searchable");
         prop_assert!(with.proven && without.proven);
         let mk = |o: &Outcome| match o { Outcome::Allocated { makespan, .. } => Some(*makespan), _ => None };
         prop_assert_eq!(mk(&with.best), mk(&without.best));
         prop_assert!(with.counters.dominance_cuts > 0 || with.counters.auctions <= without.counters.auctions);
     }
+
+    /// With alike platforms the search compares states up to swapping them; on one pattern
+    /// it must still prove the brute-force tightest.
+    #[test]
+    fn symmetric_dominance_equals_brute_force(inst in alike_instance(1)) {
+        inst.validate().expect("a valid instance");
+        let want = brute_force(&inst).expect("some assignment is capable");
+        let model = Model::new(&inst);
+        prop_assert!(model.interchangeable(1).is_some() && model.interchangeable(1) == model.interchangeable(2));
+        let settings = Settings { time_limit: Duration::from_secs(120), ..Default::default() };
+        let t = tightest(&model, &inst.tst(), settings).expect("searchable");
+        prop_assert!(t.proven);
+        let Outcome::Allocated { makespan, .. } = t.best else { panic!("allocates") };
+        prop_assert_eq!(makespan, want);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 4, .. ProptestConfig::default() })]
+
+    /// On two patterns (states repeat up to swaps far more often) it must prove the same
+    /// tightest as the search that compares states platform by platform (which
+    /// `dominance_pruning_keeps_the_tightest` holds to the search without dominance pruning).
+    #[test]
+    fn symmetric_dominance_keeps_the_tightest(inst in alike_instance(2)) {
+        inst.validate().expect("a valid instance");
+        let settings = Settings { time_limit: Duration::from_secs(120), ..Default::default() };
+        let with = tightest(&Model::new(&inst), &inst.tst(), settings).expect("searchable");
+        let plain = tightest(&no_symmetry(Model::new(&inst)), &inst.tst(), settings).expect("searchable");
+        prop_assert!(with.proven && plain.proven);
+        let mk = |o: &Outcome| match o { Outcome::Allocated { makespan, .. } => Some(*makespan), _ => None };
+        prop_assert_eq!(mk(&with.best), mk(&plain.best));
+    }
+}
+
+/// On C2-P4 (four alike platforms but the coordinator's `coordinate`) comparing states up
+/// to swaps proves the same tightest with fewer auctions.
+#[test]
+fn symmetry_cuts_the_proof_of_c2_p4() {
+    let inst = canonical(2, 4);
+    let settings = Settings {
+        time_limit: Duration::from_secs(120),
+        ..Default::default()
+    };
+    let with = tightest(&Model::new(&inst), &inst.tst(), settings).expect("searchable");
+    let plain =
+        tightest(&no_symmetry(Model::new(&inst)), &inst.tst(), settings).expect("searchable");
+    assert!(with.proven && plain.proven);
+    let mk = |o: &Outcome| match o {
+        Outcome::Allocated { makespan, .. } => Some(*makespan),
+        _ => None,
+    };
+    assert_eq!(mk(&with.best), Some(155));
+    assert_eq!(mk(&plain.best), Some(155));
+    assert!(
+        with.counters.auctions < plain.counters.auctions,
+        "{} auctions with symmetry, {} without",
+        with.counters.auctions,
+        plain.counters.auctions
+    );
 }
