@@ -254,6 +254,10 @@ pub struct Counters {
     pub energy_cuts: u64,
     /// Nodes cut because an earlier search state that failed dominates theirs.
     pub dominance_cuts: u64,
+    /// Subtrees delegated to the platform in charge of them (see [`Search::in_charge`]).
+    pub subtree_delegations: u64,
+    /// Activation messages to the allocator of a delegated subtree.
+    pub activations: u64,
 }
 
 impl std::fmt::Display for Event {
@@ -293,6 +297,8 @@ impl Counters {
         self.backjumps += b.backjumps;
         self.energy_cuts += b.energy_cuts;
         self.dominance_cuts += b.dominance_cuts;
+        self.subtree_delegations += b.subtree_delegations;
+        self.activations += b.activations;
     }
 }
 
@@ -321,6 +327,9 @@ struct Frame {
     /// Every admissible candidate was offered (none refused to bid): only then does the
     /// frame's failure say something about its state.
     every_candidate: bool,
+    /// The platform in charge of this composite node's subtree, which it allocated (see
+    /// [`Search::in_charge`]); the decisions below the node are its proposal.
+    remote: Option<usize>,
 }
 
 /// What the rest of the search depends on at a node: per platform its state key and when it
@@ -342,9 +351,18 @@ impl Frame {
             durations: HashMap::new(),
             state: None,
             every_candidate: true,
+            remote: None,
         }
     }
 }
+
+/// A node's allocation as a subtree search is given it or proposes it: its platform and,
+/// for a leaf, the duration its bidder stated.
+pub type Given = (usize, Option<i64>);
+
+/// The answer of the platform in charge of a subtree (see [`Search::supply_subtree`]): its
+/// allocation, or why there is none (`None`: it cannot say, out of time).
+pub type SubtreeAnswer = Result<Vec<Given>, Option<BTreeSet<usize>>>;
 
 /// What the search needs next.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -352,6 +370,19 @@ pub enum Step {
     /// Auction node `node` (an index into [`Search::order`]) among `candidates` (platform
     /// indices) and hand the result to [`Search::supply_bids`].
     NeedAuction { node: usize, candidates: Vec<usize> },
+    /// Composite node `node` is allocated to `platform`, which is then in charge of its
+    /// subtree (thesis section 4.5): it must allocate the subtree and answer through
+    /// [`Search::supply_subtree`]. With `activation: None` this is a delegation (the
+    /// platform starts a [`Search::within`] the allocation so far, [`Search::given`]);
+    /// with `Some(conflict)` it is section 5.4.9's activation message to the failure point
+    /// allocator: a failure here depends on decisions inside that subtree, and the platform
+    /// must resume its search with the conflict ([`Search::resume`]) for its next
+    /// allocation of the subtree.
+    NeedSubtree {
+        node: usize,
+        platform: usize,
+        activation: Option<BTreeSet<usize>>,
+    },
     /// The search is over.
     Done(Outcome),
 }
@@ -422,6 +453,23 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     symmetric: bool,
     /// A candidate was skipped by the discrepancy limit: the search is not complete.
     limited: bool,
+    /// Composite nodes allocated to a platform other than `me` are delegated with their
+    /// subtree (see [`Search::in_charge`]).
+    delegating: bool,
+    me: Option<usize>,
+    /// The nodes this search allocates: `floor..ceiling` (all, unless [`Search::within`]).
+    floor: usize,
+    ceiling: usize,
+    /// Why the search failed, once it has: the decisions before `floor` it depends on.
+    conflict_out: Option<BTreeSet<usize>>,
+    /// The subtree the search waits for (node, platform, activation).
+    awaiting_subtree: Option<(usize, usize, Option<BTreeSet<usize>>)>,
+    /// Delegated subtrees no longer used, for the driver to release.
+    released: Vec<(usize, usize)>,
+    /// With [`Search::run`]: the searches of the subtrees delegated, by node, and the work
+    /// of those released.
+    children: HashMap<usize, Search<'a, M>>,
+    released_work: Counters,
     pub counters: Counters,
 }
 
@@ -592,6 +640,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                 }
             }
         }
+        let order_len = order.len();
         Ok(Search {
             model,
             order,
@@ -620,6 +669,15 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             classes,
             symmetric,
             limited: false,
+            delegating: false,
+            me: None,
+            floor: 0,
+            ceiling: order_len,
+            conflict_out: None,
+            awaiting_subtree: None,
+            released: Vec::new(),
+            children: HashMap::new(),
+            released_work: Counters::default(),
             counters: Counters::default(),
         })
     }
@@ -829,16 +887,28 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
     }
 
     fn try_add(&mut self, p: usize, j: usize) -> Result<Decision, BTreeSet<usize>> {
-        let mut edges = self.edges_for(p, j);
-        let triples_of = |e: &[(Point, Point, i64)]| e.to_vec();
-        if let Some(d) = self
+        let stated = self
             .stack
             .last()
             .filter(|f| f.j == j)
             .and_then(|f| f.durations.get(&p))
-        {
+            .copied();
+        self.try_add_with(p, j, stated)
+    }
+
+    /// [`Search::try_add`] with the duration someone stated (a bid, a proposal) instead of
+    /// the model's, if any.
+    fn try_add_with(
+        &mut self,
+        p: usize,
+        j: usize,
+        stated: Option<i64>,
+    ) -> Result<Decision, BTreeSet<usize>> {
+        let mut edges = self.edges_for(p, j);
+        let triples_of = |e: &[(Point, Point, i64)]| e.to_vec();
+        if let Some(d) = stated {
             if let Some(e) = edges.first_mut() {
-                e.2 = *d;
+                e.2 = d;
             }
         }
         let support = self.support_for(p, j);
@@ -1200,6 +1270,13 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                     candidates: c.clone(),
                 };
             }
+            if let Some((node, platform, activation)) = &self.awaiting_subtree {
+                return Step::NeedSubtree {
+                    node: *node,
+                    platform: *platform,
+                    activation: activation.clone(),
+                };
+            }
             let Some(top) = self.stack.len().checked_sub(1) else {
                 self.finished = Some(Outcome::Infeasible);
                 continue;
@@ -1207,7 +1284,23 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             let j = self.stack[top].j;
             if let Some(why) = self.pending.take() {
                 // The subtree below the top frame's latest decision failed.
-                self.undo();
+                while self.decisions.len() > j {
+                    self.undo();
+                }
+                if let Some(q) = self.stack[top].remote.take() {
+                    let inside = why.range(j + 1..self.end_of[j]).next().is_some();
+                    if inside && !self.stopped {
+                        // The failure depends on the delegated subtree: activate its
+                        // allocator for its next allocation.
+                        if let Ok(d) = self.try_add(q, j) {
+                            self.push_decision(d);
+                            self.counters.activations += 1;
+                            self.awaiting_subtree = Some((j, q, Some(why)));
+                            continue;
+                        }
+                    }
+                    self.released.push((j, q));
+                }
                 let jump =
                     self.settings.backtracking != Backtracking::Chronological && !why.contains(&j);
                 if self.stopped || jump {
@@ -1223,7 +1316,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                     .extend(why.into_iter().filter(|&d| d != j));
             }
             if self.stack[top].candidates.is_none() {
-                if j == self.order.len() {
+                if j == self.ceiling {
                     self.succeed();
                     continue;
                 }
@@ -1289,7 +1382,13 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                             Event::Allocated { node, platform }
                         });
                         self.push_decision(d);
-                        self.stack.push(Frame::new(j + 1));
+                        if self.delegating && !self.order[j].is_leaf() && self.me != Some(p) {
+                            // The platform is in charge of the subtree: delegate it.
+                            self.counters.subtree_delegations += 1;
+                            self.awaiting_subtree = Some((j, p, None));
+                        } else {
+                            self.stack.push(Frame::new(j + 1));
+                        }
                         descended = true;
                         break;
                     }
@@ -1380,16 +1479,174 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
     /// approve an allocation, or whose delegation of it failed, asks for another. Calling it
     /// in any other state does nothing.
     pub fn next(&mut self) {
+        // Every decision is suspect: resume chronologically at the last node.
+        self.resume((0..self.ceiling).collect());
+    }
+
+    /// After [`Step::Done`] with an allocation: search on for the next allocation as if
+    /// the decisions in `conflict` (node indices) together could not stand, which is what
+    /// an activation message says ([`Step::NeedSubtree`]): the search backtracks to the
+    /// latest of them inside its part of the TST (chronologically, if so set), or fails
+    /// at once, with [`Search::conflict`], if none is. Calling it in any other state does
+    /// nothing.
+    pub fn resume(&mut self, conflict: BTreeSet<usize>) {
         if !matches!(self.finished, Some(Outcome::Allocated { .. })) {
             return;
         }
         self.finished = None;
-        let n = self.order.len();
+        let n = self.ceiling;
         if self.stack.last().is_some_and(|f| f.j == n) {
             self.stack.pop();
         }
-        // Every decision is suspect: resume chronologically at the last node.
-        self.fail_up((0..n).collect());
+        self.fail_up(conflict);
+    }
+
+    /// Delegate composite nodes allocated to a platform other than `me` (the platform
+    /// running this search; `None`: an operator, which delegates every one) with their
+    /// subtrees: the search then asks for them with [`Step::NeedSubtree`] instead of
+    /// descending into them itself. This is how AllocateTST is distributed: "a platform is
+    /// in charge of all nodes below a node it has been allocated" (section 4.5.1).
+    pub fn in_charge(&mut self, me: Option<usize>) {
+        self.delegating = true;
+        self.me = me;
+    }
+
+    /// The search of the subtree of node `root` by the platform in charge of it: every node
+    /// up to and including `root` is allocated as `given` says (platform, and the duration
+    /// its bidder stated for a leaf), the nodes after the subtree stay at their least
+    /// durations, and the search allocates the subtree's nodes only; its allocation lists
+    /// the nodes up to the subtree's last. A failure names the given decisions it depends
+    /// on ([`Search::conflict`]).
+    pub fn within(
+        model: &'a M,
+        tst: &'a Node,
+        settings: Settings,
+        given: &[(usize, Option<i64>)],
+        root: usize,
+    ) -> Result<Self, SearchError> {
+        let mut s = Search::new(model, tst, settings)?;
+        if root >= s.order.len() || given.len() != root + 1 {
+            return Err(SearchError::Structure(format!(
+                "a subtree search needs the allocation of every node up to its root: {} given for root {root} of {}",
+                given.len(),
+                s.order.len()
+            )));
+        }
+        s.stack.clear();
+        for (k, &(p, d)) in given.iter().enumerate() {
+            if p >= model.platforms() {
+                return Err(SearchError::Structure(format!(
+                    "node {}: no platform {p}",
+                    s.order[k].name
+                )));
+            }
+            match s.try_add_with(p, k, d) {
+                Ok(dec) => s.push_decision(dec),
+                Err(_) => {
+                    return Err(SearchError::Structure(format!(
+                        "the allocation given up to {} is inconsistent",
+                        s.order[k].name
+                    )))
+                }
+            }
+        }
+        s.floor = root + 1;
+        s.ceiling = s.end_of[root];
+        s.stack.push(Frame::new(root + 1));
+        Ok(s)
+    }
+
+    /// The allocation of nodes `0..=j` as [`Search::within`] takes it: per node its platform
+    /// and, for a leaf, the duration its constraints hold.
+    pub fn given(&self, j: usize) -> Vec<(usize, Option<i64>)> {
+        self.decisions
+            .iter()
+            .take(j + 1)
+            .enumerate()
+            .map(|(k, d)| {
+                let dur = self.order[k]
+                    .is_leaf()
+                    .then(|| d.triples.first().map(|t| t.2))
+                    .flatten();
+                (d.platform, dur)
+            })
+            .collect()
+    }
+
+    /// The answer to [`Step::NeedSubtree`]: the subtree's allocation (per node after the
+    /// subtree's root, in depth-first order, its platform and a leaf's duration), or the
+    /// failure's conflict (the decisions it depends on, none inside the subtree; `None`: the
+    /// allocator stopped, out of time, and so does this search). A proposal that does not
+    /// fit this search's network counts as a failure that depends on every earlier
+    /// decision.
+    pub fn supply_subtree(&mut self, answer: SubtreeAnswer) {
+        let Some((j, q, _)) = self.awaiting_subtree.take() else {
+            return;
+        };
+        let Some(top) = self
+            .stack
+            .len()
+            .checked_sub(1)
+            .filter(|&t| self.stack[t].j == j)
+        else {
+            return;
+        };
+        let end = self.end_of[j];
+        let why = match answer {
+            Ok(entries) if entries.len() == end - j - 1 => {
+                let mut failed = None;
+                for (k, (p, d)) in (j + 1..end).zip(entries) {
+                    let fit = p < self.model.platforms() && self.admissible(p, k);
+                    match fit.then(|| self.try_add_with(p, k, d)) {
+                        Some(Ok(dec)) => self.push_decision(dec),
+                        _ => {
+                            failed = Some((0..j).collect());
+                            break;
+                        }
+                    }
+                }
+                match failed {
+                    None => {
+                        self.stack[top].remote = Some(q);
+                        self.stack.push(Frame::new(end));
+                        return;
+                    }
+                    Some(why) => why,
+                }
+            }
+            Ok(_) => (0..j).collect(),
+            Err(Some(why)) => why,
+            Err(None) => {
+                // The allocator ran out of time (or cannot say why): so does this search.
+                self.stopped = true;
+                (0..j).collect()
+            }
+        };
+        while self.decisions.len() > j {
+            self.undo();
+        }
+        self.released.push((j, q));
+        self.stack[top]
+            .conflict
+            .extend(why.into_iter().filter(|&d| d < j));
+    }
+
+    /// Delegated subtrees (node, platform) this search no longer uses since the last call:
+    /// their allocators can forget them.
+    pub fn take_released(&mut self) -> Vec<(usize, usize)> {
+        std::mem::take(&mut self.released)
+    }
+
+    /// Why the search failed: the decisions before its part of the TST that the failure
+    /// depends on (after [`Step::Done`] with no allocation).
+    pub fn conflict(&self) -> Option<&BTreeSet<usize>> {
+        self.conflict_out.as_ref()
+    }
+
+    /// One past the last node of node `j`'s subtree (subtrees are contiguous in depth-first
+    /// order).
+    pub fn end_of(&self, j: usize) -> usize {
+        self.end_of[j]
     }
 
     /// What a bidder needs to know to bid for node `j` on platform `p` in the allocation so
@@ -1418,6 +1675,8 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
 
     fn fail_up(&mut self, why: BTreeSet<usize>) {
         if self.stack.is_empty() {
+            let floor = self.floor;
+            self.conflict_out = Some(why.into_iter().filter(|&d| d < floor).collect());
             self.finished = Some(if self.stopped || self.limited {
                 Outcome::Stopped
             } else {
@@ -1433,6 +1692,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         let nodes = self
             .order
             .iter()
+            .take(self.decisions.len())
             .enumerate()
             .map(|(i, n)| Allocated {
                 node: n.name.clone(),
@@ -1447,17 +1707,82 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         });
     }
 
-    /// Runs the search to the end with its own auctions.
+    /// Runs the search to the end with its own auctions. With [`Search::in_charge`], each
+    /// subtree it delegates is allocated by a search of the platform in charge of it (its
+    /// own [`Search::within`], itself in charge for that platform), which activation
+    /// messages resume: the distributed algorithm in one thread, as the delegation agents
+    /// run it over ACL ([`Search::total_counters`] adds their work).
     pub fn run(&mut self) -> Outcome {
         loop {
+            for (j, _) in self.take_released() {
+                if let Some(c) = self.children.remove(&j) {
+                    self.released_work.add(&c.total_counters());
+                }
+            }
             match self.step() {
                 Step::NeedAuction { node, candidates } => {
                     let ordered = self.own_bids(node, &candidates);
                     self.supply_bids(ordered);
                 }
+                Step::NeedSubtree {
+                    node,
+                    platform,
+                    activation,
+                } => {
+                    let answer = self.run_subtree(node, platform, activation);
+                    self.supply_subtree(answer);
+                }
                 Step::Done(o) => return o,
             }
         }
+    }
+
+    /// This search's work and that of the subtree searches [`Search::run`] ran for it.
+    pub fn total_counters(&self) -> Counters {
+        let mut c = self.counters;
+        c.add(&self.released_work);
+        for child in self.children.values() {
+            c.add(&child.total_counters());
+        }
+        c
+    }
+
+    /// [`Search::run`]'s delegation: the search of platform `q`, in charge of node `j`'s
+    /// subtree, started or activated, run to its answer.
+    fn run_subtree(
+        &mut self,
+        j: usize,
+        q: usize,
+        activation: Option<BTreeSet<usize>>,
+    ) -> SubtreeAnswer {
+        let end = self.end_of[j];
+        let mut child = match (activation, self.children.remove(&j)) {
+            (Some(why), Some(mut c)) => {
+                c.resume(why);
+                c
+            }
+            // Nothing to resume: say nothing rather than something unsound.
+            (Some(_), None) => return Err(None),
+            (None, stale) => {
+                if let Some(c) = stale {
+                    self.released_work.add(&c.total_counters());
+                }
+                let mut settings = self.settings;
+                settings.time_limit = self.deadline.saturating_duration_since(Instant::now());
+                let given = self.given(j);
+                let mut c = Search::within(self.model, self.order[0], settings, &given, j)
+                    .map_err(|_| Some((0..j).collect::<BTreeSet<usize>>()))?;
+                c.in_charge(Some(q));
+                c
+            }
+        };
+        let answer = match child.run() {
+            Outcome::Allocated { .. } => Ok(child.given(end - 1).split_off(j + 1)),
+            Outcome::Infeasible => Err(Some(child.conflict().cloned().unwrap_or_default())),
+            Outcome::Stopped => Err(None),
+        };
+        self.children.insert(j, child);
+        answer
     }
 
     /// The nodes in search (depth-first) order.

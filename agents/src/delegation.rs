@@ -404,6 +404,8 @@ impl AllocationResult {
             ("backjumps", c.backjumps),
             ("energy-cuts", c.energy_cuts),
             ("dominance-cuts", c.dominance_cuts),
+            ("subtree-delegations", c.subtree_delegations),
+            ("activations", c.activations),
             ("lookups", self.lookups),
             ("delegations", self.delegations),
             ("discsp-checks", self.discsp_checks),
@@ -452,6 +454,8 @@ impl AllocationResult {
                 backjumps: count("backjumps"),
                 energy_cuts: count("energy-cuts"),
                 dominance_cuts: count("dominance-cuts"),
+                subtree_delegations: count("subtree-delegations"),
+                activations: count("activations"),
             },
             lookups: count("lookups"),
             delegations: count("delegations"),
@@ -878,6 +882,10 @@ impl DelegationAgent {
                             self.bid_answered(id, p, None, ctx);
                         }
                     }
+                    return;
+                }
+                Step::NeedSubtree { .. } => {
+                    self.fail_job(id, ctx, "subtree delegation is not driven here");
                     return;
                 }
                 Step::Done(outcome) => {
@@ -2228,6 +2236,8 @@ mod tests {
                 backjumps: 0,
                 energy_cuts: 2,
                 dominance_cuts: 7,
+                subtree_delegations: 2,
+                activations: 1,
             },
             lookups: 1,
             delegations: 2,
