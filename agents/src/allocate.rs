@@ -1826,6 +1826,11 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         self.parent.clone()
     }
 
+    /// How long the search may still run before its time limit stops it.
+    pub fn time_left(&self) -> Duration {
+        self.deadline.saturating_duration_since(Instant::now())
+    }
+
     /// The settings the search runs with.
     pub fn settings(&self) -> &Settings {
         &self.settings

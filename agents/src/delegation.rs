@@ -72,6 +72,10 @@ use crate::allocate::{
 };
 use crate::execution::execute_act;
 use crate::resource::{book_act, read_bid, request, what_if_bid_act, ONTOLOGY};
+use crate::subtree::{
+    activate_act, release_act, Control, Extra, NodeAllocation, SubtreeReply, SubtreeRequest,
+    ALLOCATION_ONTOLOGY,
+};
 
 /// A delegator's knowledge of the team, for its search.
 pub type Team = dyn PlatformModel;
@@ -135,6 +139,11 @@ pub struct AllocateRequest {
     /// Without a bound or `tightest`: after the portfolio, tighten for at most this long and
     /// keep the best allocation found (zero: none).
     pub improve: Duration,
+    /// Distribute the search by who is in charge (`true`, the default; thesis section
+    /// 4.5): a composite node allocated to another platform is delegated with its subtree,
+    /// which that platform's delegation agent allocates (see [`ALLOCATION_ONTOLOGY`]).
+    /// `false`: this delegator searches the whole TST itself, with auctions by ACL.
+    pub in_charge: bool,
 }
 
 impl AllocateRequest {
@@ -152,6 +161,7 @@ impl AllocateRequest {
             discsp: DisCspMode::Final,
             awcs: false,
             improve: Duration::ZERO,
+            in_charge: true,
         }
     }
 
@@ -186,6 +196,12 @@ impl AllocateRequest {
             Expr::word(if self.awcs { "awcs" } else { "bounds" }),
             Expr::word(":improve"),
             Expr::Num(self.improve.as_millis().to_string()),
+            Expr::word(":search"),
+            Expr::word(if self.in_charge {
+                "in-charge"
+            } else {
+                "delegator"
+            }),
         ]);
         Expr::List(v)
     }
@@ -251,6 +267,13 @@ impl AllocateRequest {
         }
         if let Some(ms) = num("improve")? {
             r.improve = Duration::from_millis(ms.max(0) as u64);
+        }
+        if let Some(d) = f.slot("search").and_then(Expr::as_text) {
+            r.in_charge = match d {
+                "in-charge" => true,
+                "delegator" => false,
+                other => return Err(format!(":search {other:?} is not in-charge or delegator")),
+            };
         }
         Ok(r)
     }
@@ -479,6 +502,9 @@ pub fn accept_all() -> Approval {
 struct Owner {
     model: Arc<Team>,
     tst: Node,
+    /// The subtrees the search delegated that their allocators still hold: node →
+    /// (platform, the allocator's handle).
+    remote: std::cell::RefCell<HashMap<usize, (usize, u64)>>,
 }
 
 type SearchOf<'a> = Search<'a, Team>;
@@ -523,6 +549,11 @@ enum Phase {
     },
     /// The allocation is offered to the platforms.
     Delegating,
+    /// Waiting for the platform in charge of a subtree to allocate it (or its next
+    /// allocation, after an activation).
+    Subtree(usize),
+    /// A subtree job that answered: its search waits for an activation or a release.
+    Idle,
 }
 
 /// An allocation request being served.
@@ -565,6 +596,66 @@ struct Job {
     checked: Option<(u64, u64, usize)>,
     /// The tightening plan's state, once it runs.
     tighten: Option<Tighten>,
+    /// Set when the job allocates a subtree for another delegator.
+    sub: Option<SubJob>,
+}
+
+type Bids = HashMap<BidKey, (i64, i64, i64)>;
+type Capabilities = HashMap<String, Vec<usize>>;
+
+/// Bids and capability lookups a platform's subtree searches learnt, by delegation job (see
+/// [`SubtreeRequest::job`]), kept between them until `expires`.
+struct Memory {
+    bids: Bids,
+    /// The DF's answers: the platforms with each capability.
+    capabilities: Capabilities,
+    expires: Instant,
+}
+
+/// A job that allocates the subtree of `root` for the delegator that allocated `root` to
+/// this platform (see [`crate::subtree`]).
+struct SubJob {
+    root: usize,
+    /// The delegation job it is part of.
+    job: String,
+    /// How long the search is kept after an answer, and until when it is now.
+    keep: Duration,
+    expires: Instant,
+}
+
+/// Timer tags with this bit set are subtree jobs' leases (the rest advance a job).
+const LEASE: u64 = 1 << 62;
+
+impl Job {
+    fn new(opening: &AclMessage, request: AllocateRequest, tst: Node, search: SearchCell) -> Job {
+        Job {
+            cid: opening.conversation_id.clone().unwrap_or_default(),
+            initiator: opening.sender_name().to_string(),
+            request,
+            tst,
+            search: Some(search),
+            strategies: Vec::new(),
+            best: None,
+            tightening: false,
+            resumed: false,
+            proven: None,
+            counters: Counters::default(),
+            lookups: 0,
+            delegations: 0,
+            discsp_checks: 0,
+            awcs_invocations: 0,
+            capabilities: HashMap::new(),
+            bids: HashMap::new(),
+            cached_bids: 0,
+            phase: Phase::Searching,
+            started: Instant::now(),
+            offered: Vec::new(),
+            improve_until: None,
+            checked: None,
+            tighten: None,
+            sub: None,
+        }
+    }
 }
 
 /// What the tightening plan knows (see [`crate::allocate::TighteningPlan`]).
@@ -621,6 +712,7 @@ pub struct DelegationAgent {
     approval: Approval,
     jobs: HashMap<u64, Job>,
     delegated: HashMap<u64, Delegated>,
+    memories: HashMap<String, Memory>,
     next_id: u64,
 }
 
@@ -644,6 +736,7 @@ impl DelegationAgent {
             approval: accept_all(),
             jobs: HashMap::new(),
             delegated: HashMap::new(),
+            memories: HashMap::new(),
             next_id: 0,
         }
     }
@@ -662,6 +755,23 @@ impl DelegationAgent {
     fn aid(ctx: &AgentContext<Self>, name: &str) -> AgentId {
         AgentId::new(ctx.platform().full_name(name))
     }
+
+    fn distribution(&self, request: &AllocateRequest) -> Option<Option<usize>> {
+        me_of(&self.team, &self.platform, request)
+    }
+}
+
+/// How a job's searches are distributed (see [`new_search`]): `None` if not at all.
+fn me_of(
+    team: &Arc<Team>,
+    platform: &Option<String>,
+    r: &AllocateRequest,
+) -> Option<Option<usize>> {
+    r.in_charge.then(|| {
+        platform
+            .as_ref()
+            .and_then(|me| (0..team.platforms()).find(|&p| team.name(p) == me))
+    })
 }
 
 fn settings_of(r: &AllocateRequest, strategy: AuctionStrategy, left: Duration) -> Settings {
@@ -675,13 +785,27 @@ fn settings_of(r: &AllocateRequest, strategy: AuctionStrategy, left: Duration) -
     }
 }
 
-fn new_search(team: &Arc<Team>, tst: &Node, settings: Settings) -> Result<SearchCell, SearchError> {
+/// A search of `tst`; with `in_charge: Some(me)` distributed (see
+/// [`Search::in_charge`]), `me` being the platform running it (`None`: an operator).
+fn new_search(
+    team: &Arc<Team>,
+    tst: &Node,
+    settings: Settings,
+    in_charge: Option<Option<usize>>,
+) -> Result<SearchCell, SearchError> {
     SearchCell::try_new(
         Owner {
             model: team.clone(),
             tst: tst.clone(),
+            remote: Default::default(),
         },
-        |o| Search::new(&*o.model, &o.tst, settings),
+        |o| {
+            let mut s = Search::new(&*o.model, &o.tst, settings)?;
+            if let Some(me) = in_charge {
+                s.in_charge(me);
+            }
+            Ok(s)
+        },
     )
 }
 
@@ -711,7 +835,8 @@ impl DelegationAgent {
         };
         let first = strategies.remove(0);
         let settings = settings_of(&request, first, request.time_limit);
-        let search = match new_search(&self.team, &tst, settings) {
+        let dist = self.distribution(&request);
+        let search = match new_search(&self.team, &tst, settings, dist) {
             Ok(s) => s,
             Err(SearchError::Structure(why)) => {
                 // Refuted before any search: nothing can be allocated.
@@ -743,35 +868,9 @@ impl DelegationAgent {
             }
         };
         let id = self.id();
-        self.jobs.insert(
-            id,
-            Job {
-                cid: opening.conversation_id.clone().unwrap_or_default(),
-                initiator: opening.sender_name().to_string(),
-                request,
-                tst,
-                search: Some(search),
-                strategies,
-                best: None,
-                tightening: false,
-                resumed: false,
-                proven: None,
-                counters: Counters::default(),
-                lookups: 0,
-                delegations: 0,
-                discsp_checks: 0,
-                awcs_invocations: 0,
-                capabilities: HashMap::new(),
-                bids: HashMap::new(),
-                cached_bids: 0,
-                phase: Phase::Searching,
-                started: Instant::now(),
-                offered: Vec::new(),
-                improve_until: None,
-                checked: None,
-                tighten: None,
-            },
-        );
+        let mut job = Job::new(opening, request, tst, search);
+        job.strategies = strategies;
+        self.jobs.insert(id, job);
         ctx.schedule(Duration::ZERO, id);
         Reply::Agree
     }
@@ -789,6 +888,19 @@ impl DelegationAgent {
                 return;
             };
             let step = search.with_dependent_mut(|_, s| s.step());
+            let released = search.with_dependent_mut(|_, s| s.take_released());
+            if !released.is_empty() {
+                let handles: Vec<(usize, u64)> = search.with_dependent(|o, _| {
+                    let mut remote = o.remote.borrow_mut();
+                    released
+                        .iter()
+                        .filter_map(|(j, _)| remote.remove(j))
+                        .collect()
+                });
+                for (p, h) in handles {
+                    send_release(ctx, &self.team, p, h);
+                }
+            }
             match step {
                 Step::NeedAuction { node, candidates } => {
                     if job.request.discsp == DisCspMode::EachStep && node > 0 {
@@ -884,8 +996,12 @@ impl DelegationAgent {
                     }
                     return;
                 }
-                Step::NeedSubtree { .. } => {
-                    self.fail_job(id, ctx, "subtree delegation is not driven here");
+                Step::NeedSubtree {
+                    node,
+                    platform,
+                    activation,
+                } => {
+                    self.ask_subtree(id, node, platform, activation, ctx);
                     return;
                 }
                 Step::Done(outcome) => {
@@ -970,6 +1086,10 @@ impl DelegationAgent {
         let Some(job) = self.jobs.get_mut(&id) else {
             return;
         };
+        if job.sub.is_some() {
+            self.subjob_done(id, outcome, ctx);
+            return;
+        }
         let Some(mut current) = job.search.take() else {
             return;
         };
@@ -977,19 +1097,23 @@ impl DelegationAgent {
         job.counters.add(&c);
         // Counted once: a resumed search counts anew.
         current.with_dependent_mut(|_, s| s.counters = Counters::default());
-        match &outcome {
+        let retired = match &outcome {
             Outcome::Allocated { makespan, .. }
                 if job.best.as_ref().is_none_or(|(m, _)| makespan < m) =>
             {
-                job.best = Some((*makespan, current));
+                job.best.replace((*makespan, current)).map(|(_, old)| old)
             }
-            _ => {}
+            _ => Some(current),
+        };
+        if let Some(old) = retired {
+            retire(ctx, &team, &old);
         }
         let left = job.request.time_limit.saturating_sub(job.started.elapsed());
+        let dist = me_of(&team, &self.platform, &job.request);
         let fresh = |job: &Job, strategy: AuctionStrategy, bound: Option<i64>| {
             let mut st = settings_of(&job.request, strategy, left);
             st.bound = bound;
-            new_search(&team, &job.tst, st)
+            new_search(&team, &job.tst, st, dist)
         };
         if !job.resumed {
             // The portfolio: without a bound every strategy runs and the best allocation
@@ -1082,6 +1206,7 @@ impl DelegationAgent {
                     bound: None,
                     ..settings_of(&job.request, AuctionStrategy::Makespan, Duration::ZERO)
                 },
+                None,
             )
             .map(|s| s.with_dependent(|_, s| s.lower_bound()) - 1)
             .unwrap_or(i64::MIN);
@@ -1156,7 +1281,8 @@ impl DelegationAgent {
                     probe.until.saturating_duration_since(now),
                 )
             };
-            match new_search(&team, &job.tst, settings) {
+            let dist = me_of(&team, &self.platform, &job.request);
+            match new_search(&team, &job.tst, settings, dist) {
                 Ok(next) => {
                     job.search = Some(next);
                     t.current = Some(probe);
@@ -1418,6 +1544,7 @@ impl DelegationAgent {
         let Some(job) = self.jobs.remove(&id) else {
             return;
         };
+        retire_job(ctx, &self.team, &job);
         let action = content::action(ctx.aid(), job.request.to_act());
         let reply = Reply::Inform(content::result(&action, result.to_expr()));
         if let Err(e) = ctx.respond(&job.cid, &job.initiator, reply) {
@@ -1429,6 +1556,7 @@ impl DelegationAgent {
         let Some(job) = self.jobs.remove(&id) else {
             return;
         };
+        retire_job(ctx, &self.team, &job);
         let reply = Reply::Failure(content::reason(None, "internal-error", Some(why)));
         if let Err(e) = ctx.respond(&job.cid, &job.initiator, reply) {
             tracing::warn!(agent = %ctx.aid(), "cannot answer the allocation request: {e}");
@@ -2095,9 +2223,22 @@ impl ResponderHandler<DelegationAgent> for Allocations {
             Ok(x) => x,
             Err(why) => return Reply::NotUnderstood(why),
         };
-        match AllocateRequest::from_act(&act) {
-            Ok(r) => a.start_job(ctx, opening, r),
-            Err(why) => Reply::Refuse(content::reason(None, "unrecognised-value", Some(&why))),
+        let head = act.frame().map(|f| f.head.to_ascii_lowercase());
+        let bad =
+            |why: String| Reply::Refuse(content::reason(None, "unrecognised-value", Some(&why)));
+        match head.as_deref() {
+            Some("allocate-subtree") => match SubtreeRequest::from_act(&act) {
+                Ok(r) => a.start_subjob(ctx, opening, r),
+                Err(why) => bad(why),
+            },
+            Some("activate") | Some("release") => match Control::from_act(&act) {
+                Ok(c) => a.control(ctx, opening, c),
+                Err(why) => bad(why),
+            },
+            _ => match AllocateRequest::from_act(&act) {
+                Ok(r) => a.start_job(ctx, opening, r),
+                Err(why) => bad(why),
+            },
         }
     }
 }
@@ -2178,7 +2319,569 @@ impl Agent for DelegationAgent {
     }
 
     fn handle_timer(&mut self, tag: u64, ctx: &mut AgentContext<Self>) {
-        self.advance(tag, ctx);
+        if tag & LEASE != 0 {
+            self.lease_over(tag & !LEASE, ctx);
+        } else {
+            self.advance(tag, ctx);
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// The search distributed by who is in charge ([`crate::subtree`]): the delegator's side
+// asks for subtrees, activates and releases them; the allocator's side serves them.
+
+/// A `fipa-request` of the subtree allocation protocol to `to`, answered within `within`.
+fn allocation_request(to: &AgentId, act: Expr, within: Option<Duration>) -> AclMessage {
+    let mut m = AclMessage::new(Performative::Request)
+        .with_receiver(to.clone())
+        .with_protocol("fipa-request")
+        .with_language(content::SL0)
+        .with_ontology(ALLOCATION_ONTOLOGY)
+        .with_content(content::content_of([content::action(to, act)]));
+    if let Some(d) = within {
+        m.reply_by = Some(rade_acl::AclDateTime::from_timestamp(
+            rade_acl::Timestamp::now().after(d),
+        ));
+    }
+    m
+}
+
+/// Tells the allocator holding `handle` on `platform` that its subtree search is not needed.
+fn send_release(
+    ctx: &mut AgentContext<DelegationAgent>,
+    team: &Arc<Team>,
+    platform: usize,
+    handle: u64,
+) {
+    let to = DelegationAgent::aid(ctx, &names::interface(team.name(platform)));
+    let msg = allocation_request(&to, release_act(handle), None);
+    if let Err(e) = ctx.initiate(Protocol::Request, msg, Quiet) {
+        tracing::warn!(agent = %ctx.aid(), "release of subtree search {handle}: {e}");
+    }
+}
+
+/// Releases every subtree a search holds (it is being dropped).
+fn retire(ctx: &mut AgentContext<DelegationAgent>, team: &Arc<Team>, cell: &SearchCell) {
+    let held: Vec<(usize, u64)> =
+        cell.with_dependent(|o, _| o.remote.borrow_mut().drain().map(|(_, v)| v).collect());
+    for (p, h) in held {
+        send_release(ctx, team, p, h);
+    }
+}
+
+fn retire_job(ctx: &mut AgentContext<DelegationAgent>, team: &Arc<Team>, job: &Job) {
+    if let Some(c) = &job.search {
+        retire(ctx, team, c);
+    }
+    if let Some((_, c)) = &job.best {
+        retire(ctx, team, c);
+    }
+}
+
+impl DelegationAgent {
+    /// Asks the platform in charge of node `node`'s subtree to allocate it (or, with an
+    /// activation's conflict, for its next allocation).
+    fn ask_subtree(
+        &mut self,
+        id: u64,
+        node: usize,
+        platform: usize,
+        activation: Option<std::collections::BTreeSet<usize>>,
+        ctx: &mut AgentContext<Self>,
+    ) {
+        let team = self.team.clone();
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        let Some(search) = job.search.as_mut() else {
+            return;
+        };
+        let left = search.with_dependent(|_, s| s.time_left());
+        // Time to pass the answer on, beyond the search's own limit (the interface keeps
+        // its response timeout of it for itself).
+        let margin = ctx.platform().timeouts().response + Duration::from_secs(5);
+        let act = match activation {
+            None => {
+                let (given, settings, root) = search.with_dependent(|_, s| {
+                    let order = s.order();
+                    let given: Vec<NodeAllocation> = s
+                        .given(node)
+                        .into_iter()
+                        .enumerate()
+                        .map(|(k, (p, d))| NodeAllocation {
+                            node: order[k].name.clone(),
+                            platform: team.name(p).to_string(),
+                            duration: d,
+                        })
+                        .collect();
+                    (given, *s.settings(), order[node].name.clone())
+                });
+                let mut request = job.request.clone();
+                request.strategy = Some(settings.strategy);
+                request.backtracking = settings.backtracking;
+                request.bound = settings.bound;
+                request.lookahead = settings.lookahead;
+                request.time_limit = left;
+                request.tightest = false;
+                request.improve = Duration::ZERO;
+                if request.discsp != DisCspMode::EachStep {
+                    request.discsp = DisCspMode::Off;
+                }
+                SubtreeRequest {
+                    request,
+                    root,
+                    given,
+                    discrepancies: settings.discrepancies,
+                    // Kept while this job may still need it.
+                    keep: job.request.time_limit + job.request.improve + margin,
+                    job: match &job.sub {
+                        Some(sub) => sub.job.clone(),
+                        None => format!("{}#{id}", ctx.aid().name),
+                    },
+                }
+                .to_act()
+            }
+            Some(why) => {
+                let held = search.with_dependent(|o, _| o.remote.borrow().get(&node).copied());
+                match held {
+                    Some((p, h)) if p == platform => {
+                        let names: Vec<String> = search.with_dependent(|_, s| {
+                            why.iter().map(|&k| s.order()[k].name.clone()).collect()
+                        });
+                        activate_act(h, &names)
+                    }
+                    _ => {
+                        // Nothing to activate: the search cannot go on soundly.
+                        search.with_dependent_mut(|_, s| s.supply_subtree(Err(None)));
+                        ctx.schedule(Duration::ZERO, id);
+                        return;
+                    }
+                }
+            }
+        };
+        job.phase = Phase::Subtree(node);
+        let to = Self::aid(ctx, &names::interface(team.name(platform)));
+        let msg = allocation_request(&to, act, Some(left + margin));
+        let handler = SubtreeAsk {
+            job: id,
+            node,
+            platform,
+        };
+        if let Err(e) = ctx.initiate(Protocol::Request, msg, handler) {
+            tracing::warn!(agent = %ctx.aid(), "subtree request: {e}");
+            self.subtree_answered(id, node, platform, None, ctx);
+        }
+    }
+
+    /// The answer of the platform in charge of `node`'s subtree (`None`: no usable answer).
+    fn subtree_answered(
+        &mut self,
+        id: u64,
+        node: usize,
+        platform: usize,
+        reply: Option<(SubtreeReply, Counters, Extra)>,
+        ctx: &mut AgentContext<Self>,
+    ) {
+        let team = self.team.clone();
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        if !matches!(job.phase, Phase::Subtree(n) if n == node) {
+            return;
+        }
+        let Some(search) = job.search.as_mut() else {
+            return;
+        };
+        let index = |s: &SearchOf<'_>| -> HashMap<String, usize> {
+            s.order()
+                .iter()
+                .enumerate()
+                .map(|(k, n)| (n.name.clone(), k))
+                .collect()
+        };
+        let platform_index = |name: &str| (0..team.platforms()).find(|&p| team.name(p) == name);
+        let answer = match reply {
+            None => Err(None),
+            Some((reply, work, extra)) => {
+                job.counters.add(&work);
+                job.lookups += extra.lookups;
+                job.cached_bids += extra.cached_bids;
+                job.discsp_checks += extra.discsp_checks;
+                match reply {
+                    SubtreeReply::Succeeded { handle, nodes } => {
+                        search.with_dependent(|o, _| {
+                            o.remote.borrow_mut().insert(node, (platform, handle))
+                        });
+                        search.with_dependent(|_, s| {
+                            let end = s.end_of(node);
+                            let order = s.order();
+                            if nodes.len() + node + 1 != end {
+                                return Err(None);
+                            }
+                            nodes
+                                .iter()
+                                .zip(node + 1..end)
+                                .map(|(n, k)| {
+                                    (n.node == order[k].name)
+                                        .then(|| platform_index(&n.platform))
+                                        .flatten()
+                                        .map(|p| (p, n.duration))
+                                })
+                                .collect::<Option<Vec<_>>>()
+                                .ok_or(None)
+                        })
+                    }
+                    SubtreeReply::Failed { conflict } => {
+                        search.with_dependent(|o, _| o.remote.borrow_mut().remove(&node));
+                        search.with_dependent(|_, s| {
+                            let at = index(s);
+                            conflict
+                                .iter()
+                                .map(|n| at.get(n).copied())
+                                .collect::<Option<std::collections::BTreeSet<usize>>>()
+                                .map_or(Err(None), |c| Err(Some(c)))
+                        })
+                    }
+                    SubtreeReply::Stopped => {
+                        search.with_dependent(|o, _| o.remote.borrow_mut().remove(&node));
+                        Err(None)
+                    }
+                }
+            }
+        };
+        if matches!(answer, Err(None)) {
+            tracing::info!(agent = %ctx.aid(), "no usable answer for the subtree of node {node} from {}", team.name(platform));
+        }
+        search.with_dependent_mut(|_, s| s.supply_subtree(answer));
+        job.phase = Phase::Searching;
+        self.advance(id, ctx);
+    }
+
+    /// `(allocate-subtree ...)`: this platform was allocated a composite node and is in
+    /// charge of its subtree; the search starts, and the answer follows when it is over.
+    fn start_subjob(
+        &mut self,
+        ctx: &mut AgentContext<Self>,
+        opening: &AclMessage,
+        r: SubtreeRequest,
+    ) -> Reply {
+        let refuse =
+            |why: String| Reply::Refuse(content::reason(None, "unrecognised-value", Some(&why)));
+        let Some(me_name) = self.platform.clone() else {
+            return Reply::Refuse(content::reason(
+                None,
+                "unsupported-function",
+                Some("an operator station takes no tasks"),
+            ));
+        };
+        let team = self.team.clone();
+        let Some(me) = (0..team.platforms()).find(|&p| team.name(p) == me_name) else {
+            return refuse(format!("{me_name} is not in this delegator's team"));
+        };
+        let tst = match rade_tst::parse(&r.request.tst) {
+            Ok(t) => t,
+            Err(e) => return refuse(format!("the TST: {e}")),
+        };
+        let mut given = Vec::with_capacity(r.given.len());
+        let root = {
+            let order = tst.walk();
+            let Some(root) = order.iter().position(|n| n.name == r.root) else {
+                return refuse(format!("the TST has no node {}", r.root));
+            };
+            if r.given.len() != root + 1 {
+                return refuse(format!(
+                    ":given has {} nodes; the nodes up to {} are {}",
+                    r.given.len(),
+                    r.root,
+                    root + 1
+                ));
+            }
+            for (k, g) in r.given.iter().enumerate() {
+                if g.node != order[k].name {
+                    return refuse(format!(
+                        ":given names {} where the TST has {}",
+                        g.node, order[k].name
+                    ));
+                }
+                let Some(p) = (0..team.platforms()).find(|&p| team.name(p) == g.platform) else {
+                    return refuse(format!("no platform {} in the team", g.platform));
+                };
+                given.push((p, g.duration));
+            }
+            if given[root].0 != me {
+                return refuse(format!(
+                    "{} is allocated to {}, not to {me_name}",
+                    r.root, r.given[root].platform
+                ));
+            }
+            root
+        };
+        let settings = Settings {
+            strategy: r.request.strategy.unwrap_or(AuctionStrategy::Lookahead),
+            backtracking: r.request.backtracking,
+            bound: r.request.bound,
+            time_limit: r.request.time_limit,
+            lookahead: r.request.lookahead,
+            discrepancies: r.discrepancies,
+        };
+        let cell = SearchCell::try_new(
+            Owner {
+                model: team.clone(),
+                tst: tst.clone(),
+                remote: Default::default(),
+            },
+            |o| {
+                let mut s = Search::within(&*o.model, &o.tst, settings, &given, root)?;
+                s.in_charge(Some(me));
+                Ok::<_, SearchError>(s)
+            },
+        );
+        let cell = match cell {
+            Ok(c) => c,
+            Err(e) => return refuse(e.to_string()),
+        };
+        let id = self.id();
+        let mut job = Job::new(opening, r.request, tst, cell);
+        (job.bids, job.capabilities) = self.recall(&r.job);
+        job.sub = Some(SubJob {
+            root,
+            job: r.job,
+            keep: r.keep,
+            expires: Instant::now() + r.keep,
+        });
+        self.jobs.insert(id, job);
+        ctx.schedule(Duration::ZERO, id);
+        Reply::Later
+    }
+
+    /// A subtree job's search answered: tell the delegator; keep the search for
+    /// activations if it allocated.
+    fn subjob_done(&mut self, id: u64, outcome: Outcome, ctx: &mut AgentContext<Self>) {
+        let team = self.team.clone();
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        let Some(root) = job.sub.as_ref().map(|s| s.root) else {
+            return;
+        };
+        let Some(search) = job.search.as_mut() else {
+            return;
+        };
+        // The work since the last answer: this search's, and what its own delegations
+        // reported.
+        let mut work = search.with_dependent(|_, s| s.counters);
+        search.with_dependent_mut(|_, s| s.counters = Counters::default());
+        work.add(&std::mem::take(&mut job.counters));
+        let extra = Extra {
+            lookups: std::mem::take(&mut job.lookups),
+            cached_bids: std::mem::take(&mut job.cached_bids),
+            discsp_checks: std::mem::take(&mut job.discsp_checks),
+        };
+        let reply = match &outcome {
+            Outcome::Allocated { .. } => search.with_dependent(|_, s| {
+                let end = s.end_of(root);
+                let order = s.order();
+                SubtreeReply::Succeeded {
+                    handle: id,
+                    nodes: s
+                        .given(end - 1)
+                        .into_iter()
+                        .enumerate()
+                        .skip(root + 1)
+                        .map(|(k, (p, d))| NodeAllocation {
+                            node: order[k].name.clone(),
+                            platform: team.name(p).to_string(),
+                            duration: d,
+                        })
+                        .collect(),
+                }
+            }),
+            Outcome::Infeasible => search.with_dependent(|_, s| SubtreeReply::Failed {
+                conflict: s
+                    .conflict()
+                    .map(|c| c.iter().map(|&k| s.order()[k].name.clone()).collect())
+                    .unwrap_or_default(),
+            }),
+            Outcome::Stopped => SubtreeReply::Stopped,
+        };
+        let (cid, initiator) = (job.cid.clone(), job.initiator.clone());
+        if let Some(sub) = &job.sub {
+            let bids = std::mem::take(&mut job.bids);
+            let caps = std::mem::take(&mut job.capabilities);
+            let key = sub.job.clone();
+            let until = Instant::now() + sub.keep;
+            Self::remember(&mut self.memories, key, bids, caps, until);
+        }
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        let action = content::action(ctx.aid(), Expr::list([Expr::word("allocate-subtree")]));
+        let text = content::result(&action, reply.to_expr(&work, &extra));
+        if matches!(reply, SubtreeReply::Succeeded { .. }) {
+            job.phase = Phase::Idle;
+            if let Some(sub) = job.sub.as_mut() {
+                sub.expires = Instant::now() + sub.keep;
+                ctx.schedule(sub.keep, LEASE | id);
+            }
+        } else if let Some(job) = self.jobs.remove(&id) {
+            retire_job(ctx, &team, &job);
+        }
+        if let Err(e) = ctx.respond(&cid, &initiator, Reply::Inform(text)) {
+            tracing::warn!(agent = %ctx.aid(), "cannot answer the subtree request: {e}");
+        }
+    }
+
+    /// `(activate ...)` or `(release ...)` of a subtree search kept here.
+    fn control(&mut self, ctx: &mut AgentContext<Self>, opening: &AclMessage, c: Control) -> Reply {
+        let handle = match &c {
+            Control::Activate { handle, .. } | Control::Release { handle } => *handle,
+        };
+        let known = self
+            .jobs
+            .get(&handle)
+            .is_some_and(|j| j.sub.is_some() && j.initiator == opening.sender_name());
+        if !known {
+            return Reply::Refuse(content::reason(
+                None,
+                "unrecognised-value",
+                Some(&format!(
+                    "no subtree search {handle} of yours is kept here (released, expired or never started)"
+                )),
+            ));
+        }
+        match c {
+            Control::Release { handle } => {
+                if let Some(job) = self.jobs.remove(&handle) {
+                    retire_job(ctx, &self.team, &job);
+                }
+                Reply::Inform(content::done(&content::action(
+                    ctx.aid(),
+                    release_act(handle),
+                )))
+            }
+            Control::Activate { handle, conflict } => {
+                let Some(job) = self.jobs.get_mut(&handle) else {
+                    return Reply::Failure(content::reason(None, "internal-error", None));
+                };
+                if !matches!(job.phase, Phase::Idle) {
+                    return Reply::Refuse(content::reason(
+                        None,
+                        "unrecognised-value",
+                        Some(&format!("subtree search {handle} has not answered yet")),
+                    ));
+                }
+                let Some(search) = job.search.as_mut() else {
+                    return Reply::Failure(content::reason(None, "internal-error", None));
+                };
+                let why = search.with_dependent(|_, s| {
+                    conflict
+                        .iter()
+                        .map(|n| s.order().iter().position(|m| &m.name == n))
+                        .collect::<Option<std::collections::BTreeSet<usize>>>()
+                });
+                let Some(why) = why else {
+                    return Reply::Refuse(content::reason(
+                        None,
+                        "unrecognised-value",
+                        Some("the conflict names a node the TST does not have"),
+                    ));
+                };
+                search.with_dependent_mut(|_, s| s.resume(why));
+                if let Some(key) = job.sub.as_ref().map(|s| s.job.clone()) {
+                    if let Some(m) = self.memories.remove(&key) {
+                        job.bids = m.bids;
+                        job.capabilities = m.capabilities;
+                    }
+                }
+                job.cid = opening.conversation_id.clone().unwrap_or_default();
+                job.initiator = opening.sender_name().to_string();
+                job.phase = Phase::Searching;
+                ctx.schedule(Duration::ZERO, handle);
+                Reply::Later
+            }
+        }
+    }
+
+    /// The bids and lookups learnt in delegation job `key` so far (taken: the search that
+    /// uses them gives them back with what it learnt when it answers).
+    fn recall(&mut self, key: &str) -> (Bids, Capabilities) {
+        self.memories
+            .remove(key)
+            .map(|m| (m.bids, m.capabilities))
+            .unwrap_or_default()
+    }
+
+    fn remember(
+        memories: &mut HashMap<String, Memory>,
+        key: String,
+        bids: Bids,
+        capabilities: Capabilities,
+        until: Instant,
+    ) {
+        let m = memories.entry(key).or_insert_with(|| Memory {
+            bids: HashMap::new(),
+            capabilities: HashMap::new(),
+            expires: until,
+        });
+        m.expires = m.expires.max(until);
+        m.capabilities.extend(capabilities);
+        if m.bids.len() < bids.len() {
+            let small = std::mem::replace(&mut m.bids, bids);
+            m.bids.extend(small);
+        } else {
+            m.bids.extend(bids);
+        }
+    }
+
+    /// A kept subtree search's lease ran out without an activation or release.
+    fn lease_over(&mut self, id: u64, ctx: &mut AgentContext<Self>) {
+        let now = Instant::now();
+        self.memories.retain(|_, m| m.expires > now);
+        let over = self.jobs.get(&id).is_some_and(|j| {
+            matches!(j.phase, Phase::Idle)
+                && j.sub.as_ref().is_some_and(|s| Instant::now() >= s.expires)
+        });
+        if over {
+            if let Some(job) = self.jobs.remove(&id) {
+                tracing::info!(agent = %ctx.aid(), "subtree search {id} expired unreleased");
+                retire_job(ctx, &self.team, &job);
+            }
+        }
+    }
+}
+
+/// The delegator's request for a subtree (or an activation).
+struct SubtreeAsk {
+    job: u64,
+    node: usize,
+    platform: usize,
+}
+
+impl InitiatorHandler<DelegationAgent> for SubtreeAsk {
+    fn handle_inform(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let reply = match SubtreeReply::read(m.content.as_deref().unwrap_or("")) {
+            Ok(r) => Some(r),
+            Err(e) => {
+                tracing::warn!(agent = %ctx.aid(), "an unreadable subtree answer from {}: {e}", m.sender_name());
+                None
+            }
+        };
+        a.subtree_answered(self.job, self.node, self.platform, reply, ctx);
+    }
+    fn handle_no_result(
+        &mut self,
+        a: &mut DelegationAgent,
+        why: &str,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        tracing::info!(agent = %ctx.aid(), "subtree request: {why}");
+        a.subtree_answered(self.job, self.node, self.platform, None, ctx);
     }
 }
 

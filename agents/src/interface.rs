@@ -304,9 +304,17 @@ impl Agent for InterfaceAgent {
                 timer: None,
             },
         );
-        // Every wait has a deadline: the local agent must answer in time.
+        // Every wait has a deadline: the local agent must answer in time. If the caller
+        // waits longer (a subtree search takes as long as its time limit), so does the
+        // interface, less the time it allows itself to pass an answer on, so that the
+        // caller hears a failure before its own deadline.
         let t = ctx.platform().timeouts();
-        self.arm(ctx, &internal, t.response + t.result);
+        let asked = fwd.reply_by.as_ref().map(|d| {
+            let now = rade_acl::Timestamp::now();
+            now.until(d.resolve(now)).saturating_sub(t.response)
+        });
+        let wait = (t.response + t.result).max(asked.unwrap_or_default());
+        self.arm(ctx, &internal, wait);
         ctx.send(fwd);
     }
 

@@ -3,8 +3,9 @@
 //! This crate owns the agents of a platform's agent layer and what they compute: AllocateTST
 //! as a resumable search over a [`allocate::PlatformModel`] ([`allocate`]), the interface
 //! ([`interface`]), resource ([`resource`]), delegation ([`delegation`]) and execution
-//! ([`execution`]) agents, the DisCSP node agent ([`discsp`]), and setting up a team and
-//! counting its messages ([`team`]). It depends on `rade-acl`, `rade-runtime`, `rade-df`,
+//! ([`execution`]) agents, the DisCSP node agent ([`discsp`]), the contents of the subtree
+//! allocation protocol by which the search is distributed ([`subtree`]), and setting up a
+//! team and counting its messages ([`team`]). It depends on `rade-acl`, `rade-runtime`, `rade-df`,
 //! `rade-constraints` and `rade-tst`, never on `platforms` or `scenarios`.
 //!
 //! Hand-written, as rade's own contribution: AllocateTST with its auction strategies, sound
@@ -19,4 +20,5 @@ pub mod discsp;
 pub mod execution;
 pub mod interface;
 pub mod resource;
+pub mod subtree;
 pub mod team;

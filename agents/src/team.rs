@@ -51,7 +51,12 @@ pub fn spawn_platform<M: PlatformModel + 'static>(
         InterfaceAgent::new(
             approval,
             Routes::default()
-                .route(ONTOLOGY, Some(Performative::Cfp), delegation)
+                .route(ONTOLOGY, Some(Performative::Cfp), delegation.clone())
+                .route(
+                    crate::subtree::ALLOCATION_ONTOLOGY,
+                    Some(Performative::Request),
+                    delegation,
+                )
                 .route(ONTOLOGY, Some(Performative::Request), resource),
         ),
     )
@@ -209,6 +214,8 @@ impl Kind {
                     Kind::Other
                 };
             }
+            // Allocating a delegated subtree is part of delegating it.
+            Some(crate::subtree::ALLOCATION_ONTOLOGY) => return Kind::Delegation,
             Some(ONTOLOGY) => {}
             _ => return Kind::Other,
         }

@@ -168,7 +168,8 @@ async fn agents_find_the_allocation_the_search_finds_alone() {
             assert!(counts.constraint > 0, "{counts:?}");
             // A leaf-by-leaf delegation: a cfp, propose, accept and inform per sub-TST
             // handed to another platform, each relayed by the interface (counted once,
-            // between the two platforms' agents).
+            // between the two platforms' agents); and the root's subtree asked of P0 and
+            // released at the end (a request and its inform each).
             assert_eq!(counts.delegation % 4, 0, "{counts:?}");
             conforms(&run.platform);
             run.platform.shutdown();

@@ -33,6 +33,8 @@ pub struct AgentStats {
     pub awcs_invocations: u64,
     pub awcs: bool,
     pub cached_bids: u64,
+    /// The search was distributed by who is in charge.
+    pub in_charge: bool,
 }
 
 /// What `rade allocate` asks for besides the search settings.
@@ -49,6 +51,9 @@ pub struct Plan {
     pub discsp: rade_agents::delegation::DisCspMode,
     /// By agents: the DisCSP nodes run AWCS instead of bounds propagation.
     pub awcs: bool,
+    /// By agents: distribute the search by who is in charge of each subtree (the default),
+    /// or let the operator's delegator search the whole TST.
+    pub in_charge: bool,
 }
 
 /// The outcome of a search, whether the tightest was proven, the counters, and (with
@@ -77,6 +82,7 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
     req.improve = plan.improve;
     req.discsp = plan.discsp;
     req.awcs = plan.awcs;
+    req.in_charge = plan.in_charge;
     let tst = Arc::new(tst.clone());
     let system = actix::System::new();
     system.block_on(async move {
@@ -131,6 +137,7 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
                 awcs_invocations: r.awcs_invocations,
                 awcs: plan.awcs,
                 cached_bids: r.cached_bids,
+                in_charge: plan.in_charge,
             };
             Ok((outcome, r.tightest_proven, r.counters, Some(stats)))
         }
@@ -300,6 +307,7 @@ fn agents_json(a: &Option<AgentStats>) -> (serde_json::Value, serde_json::Value)
                 "delegations": a.delegations,
                 "discsp_checks": a.discsp_checks,
                 "discsp_strategy": if a.awcs { "awcs" } else { "bounds" },
+                "search": if a.in_charge { "in-charge" } else { "delegator" },
                 "bids_from_memory": a.cached_bids,
             }),
         ),
@@ -346,7 +354,7 @@ pub fn report(run: &Run) -> serde_json::Value {
         "awcs_invocations": run.agents.map(|a| a.awcs_invocations).unwrap_or(0),
         "local_csp_invocations": run.counters.checks,
         "agents": agents,
-        "search": { "auctions": run.counters.auctions, "tries": run.counters.tries, "undos": run.counters.undos, "backjumps": run.counters.backjumps, "energy_cuts": run.counters.energy_cuts, "dominance_cuts": run.counters.dominance_cuts, "seconds": run.elapsed.as_secs_f64() },
+        "search": { "auctions": run.counters.auctions, "tries": run.counters.tries, "undos": run.counters.undos, "backjumps": run.counters.backjumps, "energy_cuts": run.counters.energy_cuts, "dominance_cuts": run.counters.dominance_cuts, "subtree_delegations": run.counters.subtree_delegations, "activations": run.counters.activations, "seconds": run.elapsed.as_secs_f64() },
     });
     if let Outcome::Allocated { makespan, .. } = &run.outcome {
         v["expected_execution_time"] = json!(makespan);
@@ -471,7 +479,7 @@ pub fn scenario_report(
         "messages": messages,
         "agents": agents,
         "local_csp_invocations": c.checks,
-        "search": { "auctions": c.auctions, "tries": c.tries, "undos": c.undos, "backjumps": c.backjumps, "energy_cuts": c.energy_cuts, "dominance_cuts": c.dominance_cuts, "seconds": t.as_secs_f64() },
+        "search": { "auctions": c.auctions, "tries": c.tries, "undos": c.undos, "backjumps": c.backjumps, "energy_cuts": c.energy_cuts, "dominance_cuts": c.dominance_cuts, "subtree_delegations": c.subtree_delegations, "activations": c.activations, "seconds": t.as_secs_f64() },
     });
     if let Outcome::Allocated { nodes, makespan } = o {
         v["expected_execution_time"] = json!(makespan);

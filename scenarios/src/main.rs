@@ -83,6 +83,12 @@ enum Command {
         /// (asynchronous weak-commitment search, the thesis's; small networks only).
         #[arg(long, default_value = "bounds", value_parser = ["bounds", "awcs"])]
         discsp_strategy: String,
+        /// By agents: in-charge (the search distributed as the thesis's section 4.5 has it:
+        /// the platform allocated a composite node allocates its subtree, activated again
+        /// when a later failure depends on it) or delegator (the operator's delegation agent
+        /// searches the whole TST, with auctions by ACL).
+        #[arg(long, default_value = "in-charge", value_parser = ["in-charge", "delegator"])]
+        search: String,
         /// Print every step of one search (auctions, allocations, rejections, undos,
         /// backtracking) before the result; runs one strategy in this thread.
         #[arg(long, conflicts_with_all = ["tightest", "json"])]
@@ -348,6 +354,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             improve,
             discsp,
             discsp_strategy,
+            search,
             explain,
         } => {
             if !improve.is_finite() || improve < 0.0 {
@@ -362,6 +369,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 discsp: rade_agents::delegation::DisCspMode::from_name(&discsp)
                     .unwrap_or(rade_agents::delegation::DisCspMode::Final),
                 awcs: discsp_strategy == "awcs",
+                in_charge: search == "in-charge",
             };
             let (settings, use_portfolio) =
                 allocation_settings(&strategy, &backtracking, bound, time_limit, lookahead)?;
