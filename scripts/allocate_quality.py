@@ -7,7 +7,7 @@ import os
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 import json, subprocess
 R=os.path.join(ROOT, "target/release/rade")
-tight={"C1-P2":146,"C1-P3":136,"C1-P4":122,"C2-P2":220,"C2-P3":181,"C2-P4":155,"C3-P2":335,"C3-P3":231,"C3-P4":189,"C4-P2":449,"C4-P3":306,"C4-P4":228}
+tight={"C1-P2":146,"C1-P3":136,"C1-P4":122,"C2-P2":220,"C2-P3":181,"C2-P4":155,"C3-P2":335,"C3-P3":231,"C3-P4":189,"C4-P2":449,"C4-P3":306,"C4-P4":226}
 def mk(args):
     p=subprocess.run([R,"allocate","--json"]+args,capture_output=True,text=True)
     d=json.loads(p.stdout); return d.get("expected_execution_time"), d["search"]["seconds"]

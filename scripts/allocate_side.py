@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""rade allocate by agents vs --central (--improve 0: the same steps), side by side per instance, with the section 7.1 message counts. Generates C10/C50/C100-P4 into target/.
+"""rade allocate by agents (in charge, and --search delegator) vs --central (--improve 0: the same steps), side by side per instance, with the section 7.1 message counts. Generates C10/C50/C100-P4 into target/.
 
 Run from anywhere after `cargo build --release -p rade`; prints a Markdown table
 (docs/performance.md). Python 3, no dependencies."""
@@ -21,11 +21,12 @@ for x in (10, 50, 100):
         subprocess.run([R, "carrier", "generate", str(x), "4"], stdout=out, check=True)
     files.append(path)
 extra=sys.argv[1:]
-print("| instance | makespan (both) | central s | agents s | agents / central | agents MB | auction | delegation | constraint | lookup | local |")
-print("|---|---|---|---|---|---|---|---|---|---|---|")
+print("| instance | makespan (all) | central s | agents s | agents / central | agents MB | one delegator s | auction | delegation | constraint | lookup | local | auction (one delegator) |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for f in files:
     c,tc,mc=run(["allocate","--json","--central","--improve","0","--instance",f]+extra)
     a,ta,ma=run(["allocate","--json","--improve","0","--instance",f]+extra)
-    assert c.get("expected_execution_time")==a.get("expected_execution_time"), f
+    d,td,md=run(["allocate","--json","--improve","0","--search","delegator","--instance",f]+extra)
+    assert c.get("expected_execution_time")==a.get("expected_execution_time")==d.get("expected_execution_time"), f
     m=a["messages"]
-    print(f"| {a['instance']} | {a.get('expected_execution_time')} | {tc:.2f} | {ta:.2f} | {ta/tc:.1f}x | {ma/1024:.0f} | {m['auction']} | {m['delegation']} | {m['constraint']} | {m['lookup']} | {m['local']} |")
+    print(f"| {a['instance']} | {a.get('expected_execution_time')} | {tc:.2f} | {ta:.2f} | {ta/tc:.1f}x | {ma/1024:.0f} | {td:.2f} | {m['auction']} | {m['delegation']} | {m['constraint']} | {m['lookup']} | {m['local']} | {d['messages']['auction']} |", flush=True)

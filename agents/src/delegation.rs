@@ -10,8 +10,8 @@
 //!
 //! * **Capability lookup** (section 5.4.1): a DF `search` for services of the node's
 //!   capability type; the platforms are the services' `platform` property. One lookup per
-//!   capability and allocation (the registrations do not change while it runs; each lookup
-//!   is counted).
+//!   capability and job (the registrations do not change while it runs; each lookup is
+//!   counted).
 //! * **Auction** (section 5.4.2): a `fipa-request` `(bid ...)` to each candidate's interface
 //!   agent, which passes it to the resource agent; the bid tells the bidder the allocation in
 //!   progress (when the node can start, when the platform is free, its tentative tasks), and
@@ -20,6 +20,25 @@
 //!   order: marginal cost and earliest finish rank by the bids; the team-aware strategies
 //!   rank the bidders with the delegator's team model. The bidder's duration replaces the
 //!   team model's for that node and platform.
+//! * **Subtrees in charge** (section 4.5: "a platform is in charge of all nodes below a
+//!   node it has been allocated"): with [`AllocateRequest::in_charge`] (the default), a
+//!   composite node allocated to another platform is not searched here: the delegator asks
+//!   that platform's interface, by a `fipa-request` in ontology
+//!   [`crate::subtree::ALLOCATION_ONTOLOGY`] `(allocate-subtree ...)` with the allocation so
+//!   far, to allocate the subtree. That platform's delegation agent runs
+//!   [`Search::within`] the given allocation, itself in charge (its composite children on
+//!   others are asked of them the same way), with its own lookups and auctions, and answers
+//!   `allocation-succeeded` (the subtree's nodes, their platforms and stated durations, and
+//!   a handle), `allocation-failed` (the given decisions the failure depends on) or
+//!   `allocation-stopped`; answers carry the work done, which the delegator adds to its
+//!   report. When a later failure depends on decisions inside the subtree, the delegator
+//!   sends `(activate :handle H :conflict (...))` (section 5.4.9's backjumping protocol,
+//!   based on fipa-request): the allocator resumes its kept search with the conflict
+//!   ([`Search::resume`]) and answers with its next allocation of the subtree or a failure.
+//!   `(release :handle H)` ends a kept search the delegator no longer needs; a lease
+//!   (`:keep`) ends one it forgot. Bids and DF answers are shared between the subtree
+//!   searches of one job on a platform. An answer the delegator cannot use (timeout,
+//!   refusal, unreadable) stops its search as incomplete rather than count as a failure.
 //! * **Delegation** (section 5.3.2, the Delegation Protocol, an extension of
 //!   `fipa-contract-net`): once the search has an allocation, the delegator sends a `cfp`
 //!   `(delegate :tst "<sub-TST>" :allocation (sequence (node ...) ...))` to the interface of
@@ -46,15 +65,21 @@
 //! It answers with `inform` `(allocation ...)` (see [`AllocationResult`]): the allocation, or
 //! that none meets the constraints (complete search) or that the time limit stopped it.
 //!
-//! **Delegatee.** It answers the Delegation Protocol as above.
+//! **Delegatee.** It answers the Delegation Protocol and the subtree allocation protocol as
+//! above.
 //!
-//! What is still centralized (said plainly): the delegator's search keeps the temporal
-//! network of the whole TST and decides consistency and backjumping itself; the DisCSP
-//! nodes confirm each step rather than decide it, and the thesis's backjumping protocol
-//! (activation messages to the failure point's allocator) is run inside the delegator as
-//! [`crate::allocate::Backtracking::SearchUpDown`]; the sub-delegations confirm the
-//! allocation found (booking, hand-over) rather than each running its own search over its
-//! sub-TST. Resource agents resolve node names in the mission TST they were given.
+//! Deviations and what is still centralized (said plainly): the thesis's `cfp` carries the
+//! unallocated sub-TST and its `propose` the allocated one; here the allocation of a subtree
+//! is its own request (`allocate-subtree`, answered with the allocation) and the Delegation
+//! Protocol's `cfp` then commits the allocation the whole search chose, because a proposal
+//! held open for the rest of a search would need a decision deadline as long as the search,
+//! and the tightening plan runs many searches whose allocations are never committed. Every
+//! allocator's search keeps the temporal network of the whole TST (the nodes outside its
+//! part at their least durations) and decides consistency itself; the DisCSP nodes confirm
+//! allocations rather than decide them. Within one allocator, the thesis's Search
+//! Upwards/Downwards is [`crate::allocate::Backtracking::SearchUpDown`]; across allocators
+//! a failure's conflict set picks the subtree to activate. Resource agents resolve node
+//! names in the mission TST they were given.
 
 use std::collections::HashMap;
 use std::sync::Arc;
