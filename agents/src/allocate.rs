@@ -466,6 +466,8 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     awaiting_subtree: Option<(usize, usize, Option<BTreeSet<usize>>)>,
     /// Delegated subtrees no longer used, for the driver to release.
     released: Vec<(usize, usize)>,
+    /// Per node, the platform it must take (see [`Search::fix`]).
+    fixed: Vec<Option<usize>>,
     /// With [`Search::run`]: the searches of the subtrees delegated, by node, and the work
     /// of those released.
     children: HashMap<usize, Search<'a, M>>,
@@ -678,6 +680,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             released: Vec::new(),
             children: HashMap::new(),
             released_work: Counters::default(),
+            fixed: Vec::new(),
             counters: Counters::default(),
         })
     }
@@ -775,6 +778,9 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
     fn admissible(&self, p: usize, j: usize) -> bool {
         let node = self.order[j];
         if !self.model.capable(p, node) {
+            return false;
+        }
+        if self.fixed.get(j).copied().flatten().is_some_and(|f| f != p) {
             return false;
         }
         if let Some(want) = &node.platform {
@@ -1826,6 +1832,25 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         self.parent.clone()
     }
 
+    /// The platforms nodes are fixed to (see [`Search::fix`]; empty: none).
+    pub fn fixed(&self) -> &[Option<usize>] {
+        &self.fixed
+    }
+
+    /// Restricts node `j` to platform `fixed[j]` where that is `Some` (before the search
+    /// starts): a neighbourhood of an allocation, as [`Windows`] searches it.
+    /// Fixed platforms tell alike platforms apart, so states are then compared platform by
+    /// platform.
+    pub fn fix(&mut self, fixed: Vec<Option<usize>>) {
+        self.fixed = fixed;
+        self.symmetric = false;
+        self.failed.clear();
+        self.failed_size = 0;
+        for f in &mut self.stack {
+            f.state = None;
+        }
+    }
+
     /// How long the search may still run before its time limit stops it.
     pub fn time_left(&self) -> Duration {
         self.deadline.saturating_duration_since(Instant::now())
@@ -2043,6 +2068,141 @@ pub fn tightest_with<M: PlatformModel>(
         proven,
         counters,
     })
+}
+
+/// The anytime improvement of an unbounded allocation: large neighbourhoods. Every leaf but
+/// a window of `width` consecutive leaves (in depth-first order) keeps its platform in the
+/// best allocation, and a complete search of the window, bounded one below the best, looks
+/// for a tighter allocation within `slice`; windows slide by half their width and widen by
+/// half after a whole pass finds nothing. On the carrier instances this finds far tighter
+/// allocations in a second than tightening the bound over the whole TST does (C4-P4: 233
+/// against 278; see docs/performance.md), because a bound prunes a small neighbourhood
+/// hard. Any allocation found is a real one (the search checks every constraint); nothing
+/// is proven.
+#[derive(Debug, Clone, Copy)]
+pub struct Windows {
+    pub width: usize,
+    pub slice: Duration,
+    pub strategy: AuctionStrategy,
+}
+
+impl Default for Windows {
+    fn default() -> Self {
+        Windows {
+            width: 8,
+            slice: Duration::from_millis(50),
+            strategy: AuctionStrategy::Lookahead,
+        }
+    }
+}
+
+/// Where [`Windows`] is in its walk over a TST's leaves (a plain state machine: the
+/// delegation agent drives it with searches by agents, [`improve_by_windows`] alone).
+#[derive(Debug, Clone)]
+pub struct WindowWalk {
+    /// The leaves' indices, in depth-first order.
+    leaves: Vec<usize>,
+    nodes: usize,
+    width: usize,
+    at: usize,
+    idle: usize,
+}
+
+impl WindowWalk {
+    pub fn new(tst: &Node, width: usize) -> WindowWalk {
+        let order = tst.walk();
+        let leaves: Vec<usize> = (0..order.len()).filter(|&j| order[j].is_leaf()).collect();
+        WindowWalk {
+            width: width.clamp(1, leaves.len().max(1)),
+            leaves,
+            nodes: order.len(),
+            at: 0,
+            idle: 0,
+        }
+    }
+
+    /// The next neighbourhood of `best` (an allocation of every node, in depth-first
+    /// order): per node the platform it keeps (`None`: free), for [`Search::fix`]. `None`
+    /// if the TST has no leaves.
+    pub fn next(&mut self, best: &[Allocated]) -> Option<Vec<Option<usize>>> {
+        if self.leaves.is_empty() || best.len() != self.nodes {
+            return None;
+        }
+        let n = self.leaves.len();
+        let free: BTreeSet<usize> = (self.at..self.at + self.width)
+            .map(|k| self.leaves[k % n])
+            .collect();
+        self.at = (self.at + self.width.div_ceil(2)) % n;
+        Some(
+            (0..self.nodes)
+                .map(|j| {
+                    (self.leaves.binary_search(&j).is_ok() && !free.contains(&j))
+                        .then(|| best[j].platform)
+                })
+                .collect(),
+        )
+    }
+
+    /// The last neighbourhood's search found a tighter allocation, or not.
+    pub fn found(&mut self, better: bool) {
+        if better {
+            self.idle = 0;
+            return;
+        }
+        self.idle += self.width.div_ceil(2);
+        if self.idle >= self.leaves.len() {
+            // A whole pass found nothing: look at wider neighbourhoods.
+            self.idle = 0;
+            self.width = (self.width + self.width.div_ceil(2)).min(self.leaves.len());
+        }
+    }
+}
+
+/// Improves `best` by [`Windows`] for `budget`.
+pub fn improve_by_windows<M: PlatformModel + ?Sized>(
+    model: &M,
+    tst: &Node,
+    settings: Settings,
+    mut best: Outcome,
+    budget: Duration,
+    plan: Windows,
+    counters: &mut Counters,
+) -> Result<Outcome, SearchError> {
+    let started = Instant::now();
+    let mut walk = WindowWalk::new(tst, plan.width);
+    while let Outcome::Allocated { nodes, makespan } = &best {
+        let left = budget.saturating_sub(started.elapsed());
+        if left.is_zero() {
+            break;
+        }
+        let Some(fixed) = walk.next(nodes) else {
+            break;
+        };
+        let mut s = match Search::new(
+            model,
+            tst,
+            Settings {
+                strategy: plan.strategy,
+                bound: Some(makespan - 1),
+                time_limit: plan.slice.min(left),
+                discrepancies: None,
+                ..settings
+            },
+        ) {
+            Ok(s) => s,
+            Err(SearchError::Structure(_)) => break,
+            Err(e) => return Err(e),
+        };
+        s.fix(fixed);
+        let o = s.run();
+        counters.add(&s.total_counters());
+        let better = matches!(o, Outcome::Allocated { .. });
+        walk.found(better);
+        if better {
+            best = o;
+        }
+    }
+    Ok(best)
 }
 
 /// A probe below the best allocation: limited discrepancy search (the auction's order

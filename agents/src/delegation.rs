@@ -93,7 +93,7 @@ use rade_tst::Node;
 
 use crate::allocate::{
     Allocated, AuctionStrategy, Backtracking, Counters, Outcome, PlatformModel, Search,
-    SearchError, Settings, Step, LOOKAHEAD,
+    SearchError, Settings, Step, WindowWalk, Windows, LOOKAHEAD,
 };
 use crate::execution::execute_act;
 use crate::resource::{book_act, read_bid, request, what_if_bid_act, ONTOLOGY};
@@ -623,6 +623,10 @@ struct Job {
     tighten: Option<Tighten>,
     /// Set when the job allocates a subtree for another delegator.
     sub: Option<SubJob>,
+    /// The anytime improvement's walk over neighbourhoods, once it runs, and whether the
+    /// current search is one of them.
+    walk: Option<WindowWalk>,
+    window_search: bool,
 }
 
 type Bids = HashMap<BidKey, (i64, i64, i64)>;
@@ -679,6 +683,8 @@ impl Job {
             checked: None,
             tighten: None,
             sub: None,
+            walk: None,
+            window_search: false,
         }
     }
 }
@@ -1166,7 +1172,12 @@ impl DelegationAgent {
                 } else {
                     job.started + job.request.time_limit
                 };
-                if self.next_probe(id, &outcome, deadline, ctx) {
+                let next = if improving {
+                    self.next_window(id, &outcome, deadline, ctx)
+                } else {
+                    self.next_probe(id, &outcome, deadline, ctx)
+                };
+                if next {
                     return;
                 }
             }
@@ -1322,6 +1333,68 @@ impl DelegationAgent {
                     tracing::error!(agent = %ctx.aid(), "search: {e}");
                     return false;
                 }
+            }
+        }
+    }
+
+    /// The anytime improvement by agents ([`Windows`]): learns from the neighbourhood search
+    /// that just ended, if it was one, and starts the next. False when the budget is spent.
+    fn next_window(
+        &mut self,
+        id: u64,
+        outcome: &Outcome,
+        deadline: Instant,
+        ctx: &mut AgentContext<Self>,
+    ) -> bool {
+        let team = self.team.clone();
+        let plan = Windows::default();
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return false;
+        };
+        let dist = me_of(&team, &self.platform, &job.request);
+        if job.window_search {
+            if let Some(w) = job.walk.as_mut() {
+                w.found(matches!(outcome, Outcome::Allocated { .. }));
+            }
+        }
+        job.window_search = false;
+        let now = Instant::now();
+        if now >= deadline {
+            return false;
+        }
+        let Some((hi, nodes)) = job.best.as_ref().and_then(|(m, c)| {
+            c.with_dependent(|_, s| match s.outcome() {
+                Some(Outcome::Allocated { nodes, .. }) => Some((*m, nodes.clone())),
+                _ => None,
+            })
+        }) else {
+            return false;
+        };
+        let walk = job
+            .walk
+            .get_or_insert_with(|| WindowWalk::new(&job.tst, plan.width));
+        let Some(fixed) = walk.next(&nodes) else {
+            return false;
+        };
+        // The same slice as alone: measured, longer slices by agents did worse (C4-P4: 235
+        // with 50 ms, 244 with 100 ms, 265 with 200 ms in a 1 s budget), since most
+        // neighbourhoods that yield anything yield fast.
+        let settings = Settings {
+            bound: Some(hi - 1),
+            discrepancies: None,
+            ..settings_of(&job.request, plan.strategy, plan.slice.min(deadline - now))
+        };
+        match new_search(&team, &job.tst, settings, dist) {
+            Ok(mut cell) => {
+                cell.with_dependent_mut(|_, s| s.fix(fixed));
+                job.search = Some(cell);
+                job.window_search = true;
+                true
+            }
+            Err(SearchError::Structure(_)) => false,
+            Err(e) => {
+                tracing::error!(agent = %ctx.aid(), "search: {e}");
+                false
             }
         }
     }
@@ -2442,6 +2515,15 @@ impl DelegationAgent {
                         .collect();
                     (given, *s.settings(), order[node].name.clone())
                 });
+                let fixed: Vec<(String, String)> = search.with_dependent(|_, s| {
+                    let order = s.order();
+                    (node + 1..s.end_of(node))
+                        .filter_map(|k| {
+                            let p = s.fixed().get(k).copied().flatten()?;
+                            Some((order[k].name.clone(), team.name(p).to_string()))
+                        })
+                        .collect()
+                });
                 let mut request = job.request.clone();
                 request.strategy = Some(settings.strategy);
                 request.backtracking = settings.backtracking;
@@ -2464,6 +2546,7 @@ impl DelegationAgent {
                         Some(sub) => sub.job.clone(),
                         None => format!("{}#{id}", ctx.aid().name),
                     },
+                    fixed,
                 }
                 .to_act()
             }
@@ -2642,6 +2725,19 @@ impl DelegationAgent {
             }
             root
         };
+        let mut fixed = Vec::new();
+        if !r.fixed.is_empty() {
+            let order = tst.walk();
+            fixed = vec![None; order.len()];
+            for (n, pl) in &r.fixed {
+                let k = order.iter().position(|m| &m.name == n);
+                let p = (0..team.platforms()).find(|&p| team.name(p) == pl);
+                match (k, p) {
+                    (Some(k), Some(p)) if k > root => fixed[k] = Some(p),
+                    _ => return refuse(format!(":fixed names {n} on {pl}, not in the subtree")),
+                }
+            }
+        }
         let settings = Settings {
             strategy: r.request.strategy.unwrap_or(AuctionStrategy::Lookahead),
             backtracking: r.request.backtracking,
@@ -2659,6 +2755,9 @@ impl DelegationAgent {
             |o| {
                 let mut s = Search::within(&*o.model, &o.tst, settings, &given, root)?;
                 s.in_charge(Some(me));
+                if !fixed.is_empty() {
+                    s.fix(fixed);
+                }
                 Ok::<_, SearchError>(s)
             },
         );

@@ -9,7 +9,8 @@
 //!
 //! ```text
 //! (allocate-subtree :request (allocate ...) :root N :given ((tau0 P0 none) (tau1 P1 12) ...)
-//!                   [:discrepancies K] :keep MS :job "OP-delegation@rade#1")
+//!                   [:discrepancies K] :keep MS :job "OP-delegation@rade#1"
+//!                   [:fixed ((tau4 P2) ...)])
 //! (activate :handle H :conflict (tau3 tau5))
 //! (release :handle H)
 //! ```
@@ -131,6 +132,9 @@ pub struct SubtreeRequest {
     /// The delegation job this is part of (its delegator's name and number): the asked
     /// platform shares what it learns about bids among the subtree searches of one job.
     pub job: String,
+    /// Nodes of the subtree that must keep a platform (node, platform): the delegator
+    /// searches a neighbourhood of an allocation (see [`crate::allocate::Windows`]).
+    pub fixed: Vec<(String, String)>,
 }
 
 impl SubtreeRequest {
@@ -152,6 +156,12 @@ impl SubtreeRequest {
         v.push(Expr::Num(self.keep.as_millis().to_string()));
         v.push(Expr::word(":job"));
         v.push(Expr::string(self.job.clone()));
+        if !self.fixed.is_empty() {
+            v.push(Expr::word(":fixed"));
+            v.push(Expr::list(self.fixed.iter().map(|(n, p)| {
+                Expr::list([Expr::word(n.clone()), Expr::word(p.clone())])
+            })));
+        }
         Expr::List(v)
     }
 
@@ -175,6 +185,21 @@ impl SubtreeRequest {
             .and_then(Expr::as_text)
             .ok_or(":job is missing")?
             .to_string();
+        let fixed = match f.slot("fixed") {
+            None => Vec::new(),
+            Some(e) => e
+                .as_list()
+                .ok_or(":fixed is not a list")?
+                .iter()
+                .map(|pair| match pair.as_list() {
+                    Some([n, p]) => match (n.as_text(), p.as_text()) {
+                        (Some(n), Some(p)) => Ok((n.to_string(), p.to_string())),
+                        _ => Err(":fixed holds a non-word".to_string()),
+                    },
+                    _ => Err(":fixed is ((node platform) ...)".to_string()),
+                })
+                .collect::<Result<_, _>>()?,
+        };
         Ok(SubtreeRequest {
             request,
             root,
@@ -182,6 +207,7 @@ impl SubtreeRequest {
             discrepancies,
             keep,
             job,
+            fixed,
         })
     }
 }
@@ -402,6 +428,7 @@ mod tests {
             discrepancies: Some(2),
             keep: Duration::from_millis(1500),
             job: "OP-delegation@x#3".into(),
+            fixed: vec![("tau2".into(), "P1".into())],
         };
         assert_eq!(SubtreeRequest::from_act(&r.to_act()), Ok(r));
         for c in [

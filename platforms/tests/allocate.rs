@@ -8,7 +8,10 @@ use std::time::Duration;
 mod common;
 
 use common::brute_force;
-use rade_agents::allocate::{tightest, AuctionStrategy, Backtracking, Outcome, Search, Settings};
+use rade_agents::allocate::{
+    improve_by_windows, portfolio, tightest, AuctionStrategy, Backtracking, Counters, Outcome,
+    Search, Settings, WindowWalk, Windows,
+};
 use rade_platforms::carrier::{canonical, job_index, recompute, Instance, Model};
 
 fn run(inst: &Instance, settings: Settings) -> Outcome {
@@ -227,4 +230,82 @@ fn where_constraints_of_the_tst_bind_the_search() {
         Search::new(&model, &bad, Settings::default()),
         Err(rade_agents::allocate::SearchError::Constraint { .. })
     ));
+}
+
+/// The anytime improvement searches neighbourhoods of the best allocation: what it returns
+/// is a valid allocation (by the recomputation) never worse than where it started, and on
+/// C4-P4 a second of it beats the portfolio by far.
+#[test]
+fn neighbourhood_improvement_keeps_allocations_valid_and_never_worse() {
+    for (x, y) in [(2, 3), (3, 4), (4, 4)] {
+        let inst = canonical(x, y);
+        let model = Model::new(&inst);
+        let tst = inst.tst();
+        let settings = Settings::default();
+        let (start, _, _) = portfolio(&model, &tst, settings).expect("searchable");
+        let from = check(&inst, &start);
+        let mut counters = Counters::default();
+        let better = improve_by_windows(
+            &model,
+            &tst,
+            settings,
+            start,
+            Duration::from_millis(500),
+            Windows::default(),
+            &mut counters,
+        )
+        .expect("searchable");
+        let to = check(&inst, &better);
+        assert!(to <= from, "{}: {to} after {from}", inst.name);
+        assert!(counters.auctions > 0);
+        if (x, y) == (4, 4) {
+            assert!(to < from, "C4-P4: nothing better than {from}");
+        }
+    }
+}
+
+/// The walk frees `width` consecutive leaves at a time, fixes the rest to the allocation,
+/// slides by half a window and widens after a whole pass without success.
+#[test]
+fn the_window_walk_frees_consecutive_leaves_and_widens() {
+    let inst = canonical(1, 2);
+    let tst = inst.tst();
+    let Outcome::Allocated { nodes, .. } = run(&inst, Settings::default()) else {
+        panic!("allocates")
+    };
+    let order = tst.walk();
+    let leaves: Vec<usize> = (0..order.len()).filter(|&j| order[j].is_leaf()).collect();
+    let mut walk = WindowWalk::new(&tst, 4);
+    let free = |fixed: &[Option<usize>]| -> Vec<usize> {
+        leaves
+            .iter()
+            .copied()
+            .filter(|&j| fixed[j].is_none())
+            .collect()
+    };
+    let first = walk.next(&nodes).expect("leaves");
+    assert_eq!(free(&first), leaves[0..4].to_vec());
+    for (j, f) in first.iter().enumerate() {
+        if let Some(p) = f {
+            assert_eq!(*p, nodes[j].platform, "a fixed leaf keeps its platform");
+        }
+        if !order[j].is_leaf() {
+            assert_eq!(*f, None, "composite nodes stay free");
+        }
+    }
+    walk.found(false);
+    let second = walk.next(&nodes).expect("leaves");
+    assert_eq!(free(&second), leaves[2..6].to_vec());
+    // A pass over the 9 leaves without success widens the window to 6.
+    for _ in 0..4 {
+        walk.found(false);
+        walk.next(&nodes);
+    }
+    walk.found(false);
+    let wide = walk.next(&nodes).expect("leaves");
+    assert_eq!(free(&wide).len(), 6);
+    assert!(
+        walk.next(&nodes[..3]).is_none(),
+        "an allocation of another TST"
+    );
 }

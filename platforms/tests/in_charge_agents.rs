@@ -235,6 +235,7 @@ async fn bad_subtree_protocol_messages_are_refused_and_the_agents_keep_working()
         discrepancies: None,
         keep: Duration::from_secs(1),
         job: "test#1".into(),
+        fixed: Vec::new(),
     };
     let a = p
         .request(send(wrong.to_act()), WAIT)
@@ -250,4 +251,31 @@ async fn bad_subtree_protocol_messages_are_refused_and_the_agents_keep_working()
     assert!(r.allocated);
     conforms(&p);
     p.shutdown();
+}
+
+/// The anytime improvement by agents searches neighbourhoods of the best allocation (in
+/// charge: P0 searches each with the other leaves fixed, `:fixed` in its subtree request):
+/// valid, and never worse than the portfolio alone.
+#[actix::test]
+async fn the_improvement_by_agents_is_valid_and_never_worse() {
+    let instance = canonical(3, 4);
+    let mut req = AllocateRequest::new(rade_tst::print(&instance.tst()));
+    let mut results = Vec::new();
+    // A fresh team each time: the first allocation's bookings stay on the platforms.
+    for improve in [Duration::ZERO, Duration::from_millis(500)] {
+        let (p, op) = team(&instance).await;
+        req.improve = improve;
+        let r = ask(&p, &op, &req).await;
+        let (mk, _) = recompute(&instance, &assignment_of(&instance, &r)).expect("valid");
+        assert_eq!(Some(mk), r.makespan);
+        conforms(&p);
+        p.shutdown();
+        results.push(r);
+    }
+    let (portfolio, improved) = (&results[0], &results[1]);
+    assert!(improved.makespan <= portfolio.makespan);
+    assert!(
+        improved.counters.subtree_delegations > portfolio.counters.subtree_delegations,
+        "each neighbourhood is a subtree search of P0"
+    );
 }

@@ -5,7 +5,9 @@ use std::time::{Duration, Instant};
 
 use std::sync::Arc;
 
-use rade_agents::allocate::{tightest, Counters, Outcome, PlatformModel, Search, Settings};
+use rade_agents::allocate::{
+    improve_by_windows, tightest, Counters, Outcome, PlatformModel, Search, Settings, Windows,
+};
 use rade_agents::delegation::{allocated_of, AllocateRequest, AllocationResult};
 use rade_agents::team::MessageCounts;
 use rade_platforms::carrier::{job_index, Elementary, Instance, Model};
@@ -222,14 +224,18 @@ pub fn search<M: rade_agents::allocate::PlatformModel>(
         if settings.bound.is_some() || plan.improve.is_zero() {
             return Ok((o, None, c, None));
         }
-        // Anytime improvement: tighten below the portfolio's allocation, briefly.
-        let tighten = Settings {
-            strategy: AuctionStrategy::Makespan,
-            time_limit: plan.improve,
-            ..settings
-        };
-        return match tightest_from(model, tst, tighten, Some((o, c))) {
-            Ok(t) => Ok((t.best, None, t.counters, None)),
+        // Anytime improvement: search neighbourhoods of the portfolio's allocation, briefly.
+        let mut c = c;
+        return match improve_by_windows(
+            model,
+            tst,
+            settings,
+            o,
+            plan.improve,
+            Windows::default(),
+            &mut c,
+        ) {
+            Ok(o) => Ok((o, None, c, None)),
             Err(e) => refuted(e),
         };
     }
