@@ -2106,6 +2106,8 @@ pub struct WindowWalk {
     width: usize,
     at: usize,
     idle: usize,
+    /// A window of every leaf failed completely: the best is the tightest.
+    proven: bool,
 }
 
 impl WindowWalk {
@@ -2118,14 +2120,21 @@ impl WindowWalk {
             nodes: order.len(),
             at: 0,
             idle: 0,
+            proven: false,
         }
+    }
+
+    /// The last window held every leaf and its search failed completely: no allocation is
+    /// tighter than the best, and the walk is over.
+    pub fn proven(&self) -> bool {
+        self.proven
     }
 
     /// The next neighbourhood of `best` (an allocation of every node, in depth-first
     /// order): per node the platform it keeps (`None`: free), for [`Search::fix`]. `None`
     /// if the TST has no leaves.
     pub fn next(&mut self, best: &[Allocated]) -> Option<Vec<Option<usize>>> {
-        if self.leaves.is_empty() || best.len() != self.nodes {
+        if self.leaves.is_empty() || best.len() != self.nodes || self.proven {
             return None;
         }
         let n = self.leaves.len();
@@ -2143,10 +2152,15 @@ impl WindowWalk {
         )
     }
 
-    /// The last neighbourhood's search found a tighter allocation, or not.
-    pub fn found(&mut self, better: bool) {
-        if better {
+    /// What the last neighbourhood's search found: a tighter allocation, none (a complete
+    /// search), or nothing in its time.
+    pub fn found(&mut self, outcome: &Outcome) {
+        if matches!(outcome, Outcome::Allocated { .. }) {
             self.idle = 0;
+            return;
+        }
+        if self.width == self.leaves.len() && matches!(outcome, Outcome::Infeasible) {
+            self.proven = true;
             return;
         }
         self.idle += self.width.div_ceil(2);
@@ -2158,7 +2172,8 @@ impl WindowWalk {
     }
 }
 
-/// Improves `best` by [`Windows`] for `budget`.
+/// Improves `best` by [`Windows`] for `budget`, or until a window of every leaf proves
+/// nothing is tighter.
 pub fn improve_by_windows<M: PlatformModel + ?Sized>(
     model: &M,
     tst: &Node,
@@ -2196,9 +2211,8 @@ pub fn improve_by_windows<M: PlatformModel + ?Sized>(
         s.fix(fixed);
         let o = s.run();
         counters.add(&s.total_counters());
-        let better = matches!(o, Outcome::Allocated { .. });
-        walk.found(better);
-        if better {
+        walk.found(&o);
+        if matches!(o, Outcome::Allocated { .. }) {
             best = o;
         }
     }

@@ -1354,7 +1354,7 @@ impl DelegationAgent {
         let dist = me_of(&team, &self.platform, &job.request);
         if job.window_search {
             if let Some(w) = job.walk.as_mut() {
-                w.found(matches!(outcome, Outcome::Allocated { .. }));
+                w.found(outcome);
             }
         }
         job.window_search = false;

@@ -293,15 +293,15 @@ fn the_window_walk_frees_consecutive_leaves_and_widens() {
             assert_eq!(*f, None, "composite nodes stay free");
         }
     }
-    walk.found(false);
+    walk.found(&Outcome::Stopped);
     let second = walk.next(&nodes).expect("leaves");
     assert_eq!(free(&second), leaves[2..6].to_vec());
     // A pass over the 9 leaves without success widens the window to 6.
     for _ in 0..4 {
-        walk.found(false);
+        walk.found(&Outcome::Stopped);
         walk.next(&nodes);
     }
-    walk.found(false);
+    walk.found(&Outcome::Stopped);
     let wide = walk.next(&nodes).expect("leaves");
     assert_eq!(free(&wide).len(), 6);
     assert!(
