@@ -58,9 +58,10 @@
 //!   distributed bounds propagation and report to the delegator; the verdict and the
 //!   earliest schedule must agree with the delegator's own temporal network.
 //! * **Portfolio, tightening and the anytime improvement**: the job runs the strategies of
-//!   the portfolio one search after the other, then (with `:tightest`, or for
-//!   `:improve` milliseconds without a bound) the probes of
-//!   [`crate::allocate::TighteningPlan`], every auction of every search an ACL conversation.
+//!   the portfolio one search after the other, then with `:tightest` the probes of
+//!   [`crate::allocate::TighteningPlan`], or, for `:improve` milliseconds without a bound,
+//!   the neighbourhood searches of [`crate::allocate::Windows`]; every auction of every
+//!   search is an ACL conversation.
 //!
 //! It answers with `inform` `(allocation ...)` (see [`AllocationResult`]): the allocation, or
 //! that none meets the constraints (complete search) or that the time limit stopped it.
@@ -161,8 +162,9 @@ pub struct AllocateRequest {
     /// networks and fast) or AWCS (`true`, the thesis's; enumerates the time points' values,
     /// so only for small networks).
     pub awcs: bool,
-    /// Without a bound or `tightest`: after the portfolio, tighten for at most this long and
-    /// keep the best allocation found (zero: none).
+    /// Without a bound or `tightest`: after the portfolio, search neighbourhoods of the best
+    /// allocation for at most this long ([`crate::allocate::Windows`]) and keep the best
+    /// allocation found (zero: none).
     pub improve: Duration,
     /// Distribute the search by who is in charge (`true`, the default; thesis section
     /// 4.5): a composite node allocated to another platform is delegated with its subtree,
@@ -1161,7 +1163,7 @@ impl DelegationAgent {
                     Err(e) => tracing::error!(agent = %ctx.aid(), "search: {e}"),
                 }
             }
-            // The anytime improvement tightens too, within its own budget, and proves nothing.
+            // The anytime improvement searches neighbourhoods within its own budget.
             let improving = !job.request.tightest
                 && job.request.bound.is_none()
                 && !job.request.improve.is_zero();

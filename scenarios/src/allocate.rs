@@ -46,8 +46,9 @@ pub struct Plan {
     pub tightest: bool,
     /// Run every auction strategy and keep the best allocation.
     pub portfolio: bool,
-    /// Without a bound or `tightest`: after the portfolio, tighten for at most this long and
-    /// keep what it finds (an anytime improvement; zero: none).
+    /// Without a bound or `tightest`: after the portfolio, search neighbourhoods of the best
+    /// allocation for at most this long and keep what it finds (an anytime improvement;
+    /// zero: none).
     pub improve: Duration,
     /// By agents: when the platforms' DisCSP nodes check the network.
     pub discsp: rade_agents::delegation::DisCspMode,

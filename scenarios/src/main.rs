@@ -70,8 +70,9 @@ enum Command {
         /// delegation or DisCSP messages; the same allocations, faster).
         #[arg(long)]
         central: bool,
-        /// Without --bound or --tightest: after the portfolio, tighten for at most this many
-        /// seconds and keep the best allocation found (0: the portfolio's allocation).
+        /// Without --bound or --tightest: after the portfolio, search neighbourhoods of the
+        /// best allocation (every leaf but a sliding window keeps its platform) for at most
+        /// this many seconds and keep the best allocation found (0: the portfolio's).
         #[arg(long, default_value_t = 1.0)]
         improve: f64,
         /// By agents: when the platforms' DisCSP nodes check the constraint network: off,
