@@ -1951,6 +1951,10 @@ pub struct TighteningPlan {
     pub proof: AuctionStrategy,
     /// A probe's time slice.
     pub slice: Duration,
+    /// Before the first probe, search neighbourhoods of the best allocation ([`Windows`])
+    /// for at most this long: a far tighter start for the probes on large TSTs (C4-P4:
+    /// from 325 to 233 in a second).
+    pub windows: Duration,
 }
 
 impl Default for TighteningPlan {
@@ -1959,6 +1963,7 @@ impl Default for TighteningPlan {
             probe: AuctionStrategy::Lookahead,
             proof: AuctionStrategy::EarliestFinish,
             slice: Duration::from_millis(250),
+            windows: Duration::from_secs(1),
         }
     }
 }
@@ -1996,6 +2001,17 @@ pub fn tightest_with<M: PlatformModel>(
             o
         }
     };
+    if !plan.windows.is_zero() && matches!(best, Outcome::Allocated { .. }) {
+        best = improve_by_windows(
+            model,
+            tst,
+            settings,
+            best,
+            plan.windows.min(settings.time_limit / 4),
+            Windows::default(),
+            &mut counters,
+        )?;
+    }
     let mut proven = matches!(best, Outcome::Infeasible);
     // Every bound up to `floor` is proven to admit no allocation.
     let mut floor = match Search::new(
@@ -2108,6 +2124,8 @@ pub struct WindowWalk {
     idle: usize,
     /// A window of every leaf failed completely: the best is the tightest.
     proven: bool,
+    /// A window of every leaf found nothing in its time: every further window is the same.
+    over: bool,
 }
 
 impl WindowWalk {
@@ -2121,6 +2139,7 @@ impl WindowWalk {
             at: 0,
             idle: 0,
             proven: false,
+            over: false,
         }
     }
 
@@ -2134,7 +2153,7 @@ impl WindowWalk {
     /// order): per node the platform it keeps (`None`: free), for [`Search::fix`]. `None`
     /// if the TST has no leaves.
     pub fn next(&mut self, best: &[Allocated]) -> Option<Vec<Option<usize>>> {
-        if self.leaves.is_empty() || best.len() != self.nodes || self.proven {
+        if self.leaves.is_empty() || best.len() != self.nodes || self.proven || self.over {
             return None;
         }
         let n = self.leaves.len();
@@ -2159,8 +2178,10 @@ impl WindowWalk {
             self.idle = 0;
             return;
         }
-        if self.width == self.leaves.len() && matches!(outcome, Outcome::Infeasible) {
-            self.proven = true;
+        if self.width == self.leaves.len() {
+            // Every window from here on would be this one.
+            self.proven = matches!(outcome, Outcome::Infeasible);
+            self.over = true;
             return;
         }
         self.idle += self.width.div_ceil(2);
@@ -2172,8 +2193,8 @@ impl WindowWalk {
     }
 }
 
-/// Improves `best` by [`Windows`] for `budget`, or until a window of every leaf proves
-/// nothing is tighter.
+/// Improves `best` by [`Windows`] for `budget`, or until a window of every leaf has been
+/// searched without success (which proves nothing is tighter if that search was complete).
 pub fn improve_by_windows<M: PlatformModel + ?Sized>(
     model: &M,
     tst: &Node,

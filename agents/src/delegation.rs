@@ -629,6 +629,10 @@ struct Job {
     /// current search is one of them.
     walk: Option<WindowWalk>,
     window_search: bool,
+    /// With `:tightest`: when the neighbourhoods give way to the probes, and whether they
+    /// have.
+    windows_until: Option<Instant>,
+    windows_done: bool,
 }
 
 type Bids = HashMap<BidKey, (i64, i64, i64)>;
@@ -687,6 +691,8 @@ impl Job {
             sub: None,
             walk: None,
             window_search: false,
+            windows_until: None,
+            windows_done: false,
         }
     }
 }
@@ -1174,10 +1180,32 @@ impl DelegationAgent {
                 } else {
                     job.started + job.request.time_limit
                 };
-                let next = if improving {
-                    self.next_window(id, &outcome, deadline, ctx)
+                // With `:tightest`, neighbourhoods first (a tighter start for the probes),
+                // as `TighteningPlan::windows` alone.
+                let windows = if improving {
+                    Some(deadline)
+                } else if job.windows_done {
+                    None
                 } else {
-                    self.next_probe(id, &outcome, deadline, ctx)
+                    let budget = crate::allocate::TighteningPlan::default()
+                        .windows
+                        .min(job.request.time_limit / 4);
+                    Some(
+                        (*job
+                            .windows_until
+                            .get_or_insert_with(|| Instant::now() + budget))
+                        .min(deadline),
+                    )
+                };
+                let next = match windows {
+                    Some(until) if self.next_window(id, &outcome, until, ctx) => true,
+                    _ if improving => false,
+                    _ => {
+                        if let Some(job) = self.jobs.get_mut(&id) {
+                            job.windows_done = true;
+                        }
+                        self.next_probe(id, &outcome, deadline, ctx)
+                    }
                 };
                 if next {
                     return;
