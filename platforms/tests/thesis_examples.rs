@@ -16,6 +16,12 @@
 //!   branch (`tau1`) lets it fit; reconnecting and disconnecting the sub-branches in reverse
 //!   order, `tau3` has no effect and `tau2` does: the backjump point is `tau2`, whose next
 //!   candidate `P0` is consistent, then `tau3` goes to `P1` and `tau4` to `P0`.
+//! * Section 4.5's example as the thesis distributes it (`figures_4_5_4_6_in_charge.json`,
+//!   the same numbers with `tau1` pre-assigned to `P0`): the operator allocates `tau0` to
+//!   `P1`, which is then in charge of it and allocates the rest; `tau1` goes to `P0`, in
+//!   charge of the scans; `tau4` fits nowhere within the bound, the failure depends on
+//!   `tau3`, so `P1` sends `P0` an activation message, and `P0`'s next candidate for `tau3`
+//!   makes `tau4` fit: the allocation of Figure 4.6, found by three allocators over ACL.
 //! * Section 5.4's message sequence: capability lookup in the DF, the auction, then the
 //!   Delegation Protocol's cfp, propose, accept-proposal and inform.
 //! * Every shipped scenario (these two, Figure 3.1, and chapter 6's victim search and
@@ -305,6 +311,64 @@ async fn the_examples_replay_by_agents_with_section_5_4s_message_sequence() {
             .any(|a| a.name.starts_with(&names::interface(root))));
         p.shutdown();
     }
+}
+
+#[actix::test]
+async fn section_4_5s_example_distributed_with_an_activation_message() {
+    let loaded = load("figures_4_5_4_6_in_charge.json");
+    let (_, alone) = steps(&loaded, Backtracking::Backjumping);
+    let Outcome::Allocated { nodes, .. } = &alone else {
+        panic!("allocates")
+    };
+    let want: Vec<(String, String)> = nodes
+        .iter()
+        .map(|n| {
+            (
+                n.node.clone(),
+                loaded.scenario.platforms[n.platform].id.clone(),
+            )
+        })
+        .collect();
+    // Figure 4.6's allocation: the scan of AreaB moved to P0, the flight on P1.
+    assert_eq!(
+        want,
+        [
+            ("tau0", "P1"),
+            ("tau1", "P0"),
+            ("tau2", "P1"),
+            ("tau3", "P0"),
+            ("tau4", "P1")
+        ]
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+    );
+    let (p, r) = by_agents(&loaded, Backtracking::Backjumping).await;
+    let got: Vec<(String, String)> = r
+        .nodes
+        .iter()
+        .map(|e| (e.node.clone(), e.platform.clone()))
+        .collect();
+    assert_eq!(got, want);
+    // tau0's subtree to P1, tau1's to P0, and one activation of P0 by P1.
+    assert_eq!(r.counters.subtree_delegations, 2, "{r:?}");
+    assert_eq!(r.counters.activations, 1, "{r:?}");
+    let trace: Vec<AclMessage> = p.trace().into_iter().map(|e| e.msg).collect();
+    let asks = |head_is: &str, from: &str, to: &str| {
+        trace.iter().any(|m| {
+            m.performative == P::Request
+                && head(m).as_deref() == Some(head_is)
+                && m.sender_name().starts_with(&names::delegation(from))
+                && m.receivers
+                    .iter()
+                    .any(|a| a.name.starts_with(&names::interface(to)))
+        })
+    };
+    assert!(asks("allocate-subtree", "OP", "P1"), "the operator asks P1");
+    assert!(asks("allocate-subtree", "P1", "P0"), "P1 asks P0 for tau1");
+    assert!(asks("activate", "P1", "P0"), "P1 activates P0");
+    for c in check_trace(&trace) {
+        assert!(c.is_ok(), "{c}");
+    }
+    p.shutdown();
 }
 
 #[actix::test]
