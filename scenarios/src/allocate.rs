@@ -373,9 +373,10 @@ pub fn report(run: &Run) -> serde_json::Value {
     v
 }
 
-/// The line under a Gantt chart's title that says what the agents exchanged.
-fn agents_line(m: &MessageCounts) -> String {
-    format!(
+/// The lines under a Gantt chart's title that say what the agents exchanged, and how the
+/// search was distributed.
+fn agents_line(m: &MessageCounts, a: &AgentStats, c: &Counters) -> String {
+    let mut out = format!(
         "  by agents: {} messages between platforms (auction {}, delegation {}, constraint {}), {} with the DF, {} inside platforms\n",
         m.between_platforms(),
         m.auction,
@@ -383,7 +384,14 @@ fn agents_line(m: &MessageCounts) -> String {
         m.constraint,
         m.lookup,
         m.local
-    )
+    );
+    if a.in_charge {
+        out.push_str(&format!(
+            "  in charge: {} subtree searches asked of the platforms allocated their roots, {} activations\n",
+            c.subtree_delegations, c.activations
+        ));
+    }
+    out
 }
 
 /// A text Gantt chart: one row per platform, one letter per job (L load, F fly, U unload,
@@ -404,7 +412,7 @@ pub fn gantt(run: &Run) -> String {
         el.len()
     );
     if let Some(a) = &run.agents {
-        out.push_str(&agents_line(&a.messages));
+        out.push_str(&agents_line(&a.messages, a, &run.counters));
     }
     for p in &run.instance.platforms {
         let mut row = vec![' '; width + 1];
@@ -527,7 +535,7 @@ pub fn scenario_gantt(loaded: &rade_platforms::scenario::Loaded, run: &ScenarioR
         loaded.scenario.name
     );
     if let Some(a) = &run.4 {
-        out.push_str(&agents_line(&a.messages));
+        out.push_str(&agents_line(&a.messages, a, &run.2));
     }
     for (p, spec) in loaded.scenario.platforms.iter().enumerate() {
         let mut row = vec![' '; width + 1];
