@@ -241,7 +241,8 @@ fn allocate_with_an_impossible_bound_exits_1_and_tightest_is_proven() {
         text.starts_with("C1-P2: expected execution time "),
         "{text}"
     );
-    // By agents, the message counts come first, then one row per platform.
+    // By agents, the message counts come first, then how the search was distributed, then
+    // one row per platform.
     assert!(
         text.lines()
             .nth(1)
@@ -251,6 +252,12 @@ fn allocate_with_an_impossible_bound_exits_1_and_tightest_is_proven() {
     assert!(
         text.lines()
             .nth(2)
+            .is_some_and(|l| l.trim_start().starts_with("in charge: ")),
+        "{text}"
+    );
+    assert!(
+        text.lines()
+            .nth(3)
             .is_some_and(|l| l.trim_start().starts_with("P0 |")),
         "{text}"
     );
