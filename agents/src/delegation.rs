@@ -998,7 +998,14 @@ impl DelegationAgent {
                                 known.insert(p, Some(*bid));
                                 continue;
                             }
-                            let to = Self::aid(ctx, &names::interface(o.model.name(p)));
+                            // Messages between platforms pass the other's interface; a
+                            // platform asks its own resource agent directly.
+                            let bidder = o.model.name(p);
+                            let to = if self.platform.as_deref() == Some(bidder) {
+                                Self::aid(ctx, &names::resource(bidder))
+                            } else {
+                                Self::aid(ctx, &names::interface(bidder))
+                            };
                             out.push((
                                 p,
                                 request(
