@@ -1141,6 +1141,9 @@ impl DelegationAgent {
         };
         let c = current.with_dependent(|_, s| s.counters);
         job.counters.add(&c);
+        // A neighbourhood's search, resumed after a refused delegation, runs out of its
+        // neighbourhood, not of allocations: its failure proves nothing.
+        let narrowed = job.resumed && current.with_dependent(|_, s| !s.fixed().is_empty());
         // Counted once: a resumed search counts anew.
         current.with_dependent_mut(|_, s| s.counters = Counters::default());
         let retired = match &outcome {
@@ -1233,7 +1236,7 @@ impl DelegationAgent {
             None => {
                 let result = AllocationResult {
                     allocated: false,
-                    complete: !matches!(outcome, Outcome::Stopped),
+                    complete: !matches!(outcome, Outcome::Stopped) && !narrowed,
                     makespan: None,
                     tightest_proven: job.request.tightest.then(|| job.proven.unwrap_or(false)),
                     nodes: Vec::new(),
