@@ -18,9 +18,24 @@
 //! allocation whenever one exists, or proves there is none (unless its time limit stops it,
 //! which the outcome says).
 //!
-//! This module is what one delegator computes; [`crate::delegation`] runs it with the
+//! The search is distributed by who is in charge (section 4.5: "a platform is in charge of
+//! all nodes below a node it has been allocated"): with [`Search::in_charge`], a composite
+//! node allocated to another platform is a delegation of its subtree ([`Step::NeedSubtree`]),
+//! which that platform allocates with its own [`Search::within`] the allocation so far; a
+//! failure that depends on decisions inside a delegated subtree is an activation of its
+//! allocator ([`Search::resume`] with the conflict), section 5.4.9's backjumping protocol.
+//! [`Search::run`] drives such nested searches in one thread.
+//!
+//! Two more prunings keep bounded searches complete: dominance of failed states, up to
+//! swapping platforms the model calls interchangeable ([`PlatformModel::interchangeable`]),
+//! and the energy bound. The anytime improvement of unbounded allocations searches
+//! neighbourhoods of the best one ([`Windows`]); the tightest search tightens the bound
+//! ([`TighteningPlan`]).
+//!
+//! This module is what one allocator computes; [`crate::delegation`] runs it with the
 //! auctions as ACL conversations ([`Search::step`] asks for one, [`Search::supply_auction`]
-//! answers with the bidders' order and durations) and asks it for the next allocation
+//! answers with the bidders' order and durations), the subtree requests and activations as
+//! ACL requests to the platforms in charge, and asks it for the next allocation
 //! ([`Search::next`]) when a delegation is refused. [`Search::record`] keeps a step log
 //! (`rade allocate --explain`).
 
@@ -1527,7 +1542,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         model: &'a M,
         tst: &'a Node,
         settings: Settings,
-        given: &[(usize, Option<i64>)],
+        given: &[Given],
         root: usize,
     ) -> Result<Self, SearchError> {
         let mut s = Search::new(model, tst, settings)?;
@@ -1564,7 +1579,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
 
     /// The allocation of nodes `0..=j` as [`Search::within`] takes it: per node its platform
     /// and, for a leaf, the duration its constraints hold.
-    pub fn given(&self, j: usize) -> Vec<(usize, Option<i64>)> {
+    pub fn given(&self, j: usize) -> Vec<Given> {
         self.decisions
             .iter()
             .take(j + 1)
