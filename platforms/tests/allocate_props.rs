@@ -10,8 +10,11 @@ mod common;
 
 use common::brute_force;
 use proptest::prelude::*;
-use rade_agents::allocate::{tightest, Backtracking, Outcome, PlatformModel, Settings};
-use rade_platforms::carrier::{canonical, Instance, Model};
+use rade_agents::allocate::{
+    improve_by_windows, portfolio, tightest, Backtracking, Counters, Outcome, PlatformModel,
+    Settings, Windows,
+};
+use rade_platforms::carrier::{canonical, recompute, Instance, Model};
 
 fn point() -> impl Strategy<Value = [f64; 2]> {
     (0i32..200, 0i32..200).prop_map(|(x, y)| [x as f64, y as f64])
@@ -259,4 +262,28 @@ fn symmetry_cuts_the_proof_of_c2_p4() {
         with.counters.auctions,
         plain.counters.auctions
     );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 8, .. ProptestConfig::default() })]
+
+    /// The neighbourhood improvement returns a valid allocation (its makespan is the
+    /// independent recomputation's) that is never worse than where it started.
+    #[test]
+    fn neighbourhoods_improve_validly(inst in instance_of(2)) {
+        inst.validate().expect("a valid instance");
+        let model = Model::new(&inst);
+        let tst = inst.tst();
+        let settings = Settings { time_limit: Duration::from_secs(60), ..Default::default() };
+        let (start, _, _) = portfolio(&model, &tst, settings).expect("searchable");
+        let Outcome::Allocated { makespan: from, .. } = start else { panic!("allocates") };
+        let mut counters = Counters::default();
+        let plan = Windows { width: 4, ..Windows::default() };
+        let got = improve_by_windows(&model, &tst, settings, start, Duration::from_millis(100), plan, &mut counters).expect("searchable");
+        let Outcome::Allocated { nodes, makespan } = got else { panic!("still allocated") };
+        prop_assert!(makespan <= from);
+        let leaves: Vec<usize> = tst.walk().iter().enumerate().filter(|(_, n)| n.is_leaf()).map(|(j, _)| nodes[j].platform).collect();
+        let (mk, _) = recompute(&inst, &leaves).expect("capable platforms");
+        prop_assert_eq!(mk, makespan);
+    }
 }
