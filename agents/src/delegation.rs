@@ -800,17 +800,35 @@ impl DelegationAgent {
     }
 }
 
+/// The index of the platform named `name` in the team.
+fn platform_named<M: PlatformModel + ?Sized>(team: &M, name: &str) -> Option<usize> {
+    (0..team.platforms()).find(|&p| team.name(p) == name)
+}
+
+/// The nodes of `order` named in `names` (a conflict as the subtree protocol carries it);
+/// `None` if one is not in the TST.
+fn nodes_named(order: &[&Node], names: &[String]) -> Option<std::collections::BTreeSet<usize>> {
+    let at: HashMap<&str, usize> = order
+        .iter()
+        .enumerate()
+        .map(|(k, n)| (n.name.as_str(), k))
+        .collect();
+    names.iter().map(|n| at.get(n.as_str()).copied()).collect()
+}
+
+/// The names of nodes `set` of `order`, as the subtree protocol carries a conflict.
+fn names_of(order: &[&Node], set: &std::collections::BTreeSet<usize>) -> Vec<String> {
+    set.iter().map(|&k| order[k].name.clone()).collect()
+}
+
 /// How a job's searches are distributed (see [`new_search`]): `None` if not at all.
 fn me_of(
     team: &Arc<Team>,
     platform: &Option<String>,
     r: &AllocateRequest,
 ) -> Option<Option<usize>> {
-    r.in_charge.then(|| {
-        platform
-            .as_ref()
-            .and_then(|me| (0..team.platforms()).find(|&p| team.name(p) == me))
-    })
+    r.in_charge
+        .then(|| platform.as_ref().and_then(|me| platform_named(&**team, me)))
 }
 
 fn settings_of(r: &AllocateRequest, strategy: AuctionStrategy, left: Duration) -> Settings {
@@ -2594,9 +2612,7 @@ impl DelegationAgent {
                 let held = search.with_dependent(|o, _| o.remote.borrow().get(&node).copied());
                 match held {
                     Some((p, h)) if p == platform => {
-                        let names: Vec<String> = search.with_dependent(|_, s| {
-                            why.iter().map(|&k| s.order()[k].name.clone()).collect()
-                        });
+                        let names = search.with_dependent(|_, s| names_of(s.order(), &why));
                         activate_act(h, &names)
                     }
                     _ => {
@@ -2641,14 +2657,6 @@ impl DelegationAgent {
         let Some(search) = job.search.as_mut() else {
             return;
         };
-        let index = |s: &SearchOf<'_>| -> HashMap<String, usize> {
-            s.order()
-                .iter()
-                .enumerate()
-                .map(|(k, n)| (n.name.clone(), k))
-                .collect()
-        };
-        let platform_index = |name: &str| (0..team.platforms()).find(|&p| team.name(p) == name);
         let answer = match reply {
             None => Err(None),
             Some((reply, work, extra)) => {
@@ -2672,7 +2680,7 @@ impl DelegationAgent {
                                 .zip(node + 1..end)
                                 .map(|(n, k)| {
                                     (n.node == order[k].name)
-                                        .then(|| platform_index(&n.platform))
+                                        .then(|| platform_named(&*team, &n.platform))
                                         .flatten()
                                         .map(|p| (p, n.duration))
                                 })
@@ -2682,14 +2690,7 @@ impl DelegationAgent {
                     }
                     SubtreeReply::Failed { conflict } => {
                         search.with_dependent(|o, _| o.remote.borrow_mut().remove(&node));
-                        search.with_dependent(|_, s| {
-                            let at = index(s);
-                            conflict
-                                .iter()
-                                .map(|n| at.get(n).copied())
-                                .collect::<Option<std::collections::BTreeSet<usize>>>()
-                                .map_or(Err(None), |c| Err(Some(c)))
-                        })
+                        search.with_dependent(|_, s| Err(nodes_named(s.order(), &conflict)))
                     }
                     SubtreeReply::Stopped => {
                         search.with_dependent(|o, _| o.remote.borrow_mut().remove(&node));
@@ -2724,7 +2725,7 @@ impl DelegationAgent {
             ));
         };
         let team = self.team.clone();
-        let Some(me) = (0..team.platforms()).find(|&p| team.name(p) == me_name) else {
+        let Some(me) = platform_named(&*team, &me_name) else {
             return refuse(format!("{me_name} is not in this delegator's team"));
         };
         let tst = match rade_tst::parse(&r.request.tst) {
@@ -2732,6 +2733,7 @@ impl DelegationAgent {
             Err(e) => return refuse(format!("the TST: {e}")),
         };
         let mut given = Vec::with_capacity(r.given.len());
+        let mut fixed = Vec::new();
         let root = {
             let order = tst.walk();
             let Some(root) = order.iter().position(|n| n.name == r.root) else {
@@ -2752,7 +2754,7 @@ impl DelegationAgent {
                         g.node, order[k].name
                     ));
                 }
-                let Some(p) = (0..team.platforms()).find(|&p| team.name(p) == g.platform) else {
+                let Some(p) = platform_named(&*team, &g.platform) else {
                     return refuse(format!("no platform {} in the team", g.platform));
                 };
                 given.push((p, g.duration));
@@ -2763,21 +2765,24 @@ impl DelegationAgent {
                     r.root, r.given[root].platform
                 ));
             }
-            root
-        };
-        let mut fixed = Vec::new();
-        if !r.fixed.is_empty() {
-            let order = tst.walk();
-            fixed = vec![None; order.len()];
-            for (n, pl) in &r.fixed {
-                let k = order.iter().position(|m| &m.name == n);
-                let p = (0..team.platforms()).find(|&p| team.name(p) == pl);
-                match (k, p) {
-                    (Some(k), Some(p)) if k > root => fixed[k] = Some(p),
-                    _ => return refuse(format!(":fixed names {n} on {pl}, not in the subtree")),
+            if !r.fixed.is_empty() {
+                let at: HashMap<&str, usize> = order
+                    .iter()
+                    .enumerate()
+                    .map(|(k, n)| (n.name.as_str(), k))
+                    .collect();
+                fixed = vec![None; order.len()];
+                for (n, pl) in &r.fixed {
+                    match (at.get(n.as_str()), platform_named(&*team, pl)) {
+                        (Some(&k), Some(p)) if k > root => fixed[k] = Some(p),
+                        _ => {
+                            return refuse(format!(":fixed names {n} on {pl}, not in the subtree"))
+                        }
+                    }
                 }
             }
-        }
+            root
+        };
         let settings = Settings {
             strategy: r.request.strategy.unwrap_or(AuctionStrategy::Lookahead),
             backtracking: r.request.backtracking,
@@ -2864,7 +2869,7 @@ impl DelegationAgent {
             Outcome::Infeasible => search.with_dependent(|_, s| SubtreeReply::Failed {
                 conflict: s
                     .conflict()
-                    .map(|c| c.iter().map(|&k| s.order()[k].name.clone()).collect())
+                    .map(|c| names_of(s.order(), c))
                     .unwrap_or_default(),
             }),
             Outcome::Stopped => SubtreeReply::Stopped,
@@ -2938,12 +2943,7 @@ impl DelegationAgent {
                 let Some(search) = job.search.as_mut() else {
                     return Reply::Failure(content::reason(None, "internal-error", None));
                 };
-                let why = search.with_dependent(|_, s| {
-                    conflict
-                        .iter()
-                        .map(|n| s.order().iter().position(|m| &m.name == n))
-                        .collect::<Option<std::collections::BTreeSet<usize>>>()
-                });
+                let why = search.with_dependent(|_, s| nodes_named(s.order(), &conflict));
                 let Some(why) = why else {
                     return Reply::Refuse(content::reason(
                         None,
@@ -3054,7 +3054,7 @@ pub fn allocated_of<M: PlatformModel + ?Sized>(team: &M, entries: &[Entry]) -> V
     entries
         .iter()
         .filter_map(|e| {
-            let p = (0..team.platforms()).find(|&p| team.name(p) == e.platform)?;
+            let p = platform_named(team, &e.platform)?;
             Some(Allocated {
                 node: e.node.clone(),
                 platform: p,
