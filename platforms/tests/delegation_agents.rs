@@ -4,18 +4,20 @@
 //! the one the same search finds alone, the platforms' resource databases and execution
 //! agents hold exactly their tasks, and every conversation passes the conformance monitor.
 
-use std::sync::Arc;
 use std::time::Duration;
 
-use rade_acl::protocol::monitor::check_trace;
 use rade_acl::{AclMessage, AgentId, Performative as P};
 use rade_agents::allocate::{AuctionStrategy, Backtracking, Outcome, Search, Settings};
 use rade_agents::delegation::{names, AllocateRequest, AllocationResult};
 use rade_agents::interface::{approve_all, only_from};
 use rade_agents::resource::request;
-use rade_agents::team::{spawn_team, tasks_act, MessageCounts};
+use rade_agents::team::{tasks_act, MessageCounts};
 use rade_platforms::carrier::{canonical, recompute, Instance, Model};
-use rade_runtime::{Platform, PlatformConfig};
+use rade_runtime::Platform;
+
+mod common;
+
+use common::{assignment_of, conforms};
 
 const WAIT: Duration = Duration::from_secs(20);
 
@@ -30,18 +32,7 @@ async fn allocate(
     req: AllocateRequest,
     approval: impl Fn(usize) -> rade_agents::interface::Approval,
 ) -> Run {
-    let p = Platform::start(PlatformConfig::named("t").sniffing());
-    rade_df::start(&p).expect("df");
-    let op = spawn_team(
-        &p,
-        Arc::new(Model::owned(instance.clone())),
-        Arc::new(instance.tst()),
-        approval,
-        "OP",
-    )
-    .expect("the agents start");
-    // The resource agents register their capabilities with the DF first.
-    actix::clock::sleep(Duration::from_millis(50)).await;
+    let (p, op) = common::team("t", instance, approval).await;
     let msg = request(&op, req.to_act());
     let answer = p.request(msg, WAIT).await.expect("an answer");
     assert_eq!(
@@ -58,25 +49,6 @@ async fn allocate(
     }
 }
 
-/// The platform index of every leaf, in depth-first order, as the benchmark's
-/// recomputation takes it.
-fn assignment_of(instance: &Instance, nodes: &[rade_agents::delegation::Entry]) -> Vec<usize> {
-    instance
-        .tst()
-        .walk()
-        .into_iter()
-        .filter(|n| n.is_leaf())
-        .map(|leaf| {
-            let e = nodes.iter().find(|e| e.node == leaf.name).expect("leaf");
-            instance
-                .platforms
-                .iter()
-                .position(|p| p.id == e.platform)
-                .expect("platform")
-        })
-        .collect()
-}
-
 fn central(instance: &Instance, strategy: AuctionStrategy, bound: Option<i64>) -> Outcome {
     let model = Model::new(instance);
     let tst = instance.tst();
@@ -91,13 +63,6 @@ fn central(instance: &Instance, strategy: AuctionStrategy, bound: Option<i64>) -
     )
     .expect("search");
     s.run()
-}
-
-fn conforms(p: &Platform) {
-    let trace: Vec<AclMessage> = p.trace().into_iter().map(|e| e.msg).collect();
-    for r in check_trace(&trace) {
-        assert!(r.is_ok(), "{r}");
-    }
 }
 
 #[actix::test]
@@ -402,17 +367,7 @@ async fn the_discsp_check_can_run_awcs_on_a_small_network() {
 #[actix::test]
 async fn bad_requests_get_clear_answers_and_the_agents_keep_working() {
     let instance = canonical(1, 2);
-    let p = Platform::start(PlatformConfig::named("bad").sniffing());
-    rade_df::start(&p).expect("df");
-    let op = spawn_team(
-        &p,
-        Arc::new(Model::owned(instance.clone())),
-        Arc::new(instance.tst()),
-        |_| approve_all(),
-        "OP",
-    )
-    .expect("the agents start");
-    actix::clock::sleep(Duration::from_millis(50)).await;
+    let (p, op) = common::team("bad", &instance, |_| approve_all()).await;
     let ask = |text: &str| {
         let mut m = request(&op, rade_acl::Expr::word("x"));
         m.content = Some(text.to_string());

@@ -12,6 +12,10 @@ use proptest::prelude::*;
 use rade_agents::allocate::{Backtracking, Outcome, Search, Settings, Step};
 use rade_platforms::carrier::{canonical, Instance, Model};
 
+mod common;
+
+use common::all_coordinate;
+
 fn settings(backtracking: Backtracking, bound: Option<i64>) -> Settings {
     Settings {
         backtracking,
@@ -19,16 +23,6 @@ fn settings(backtracking: Backtracking, bound: Option<i64>) -> Settings {
         time_limit: Duration::from_secs(120),
         ..Default::default()
     }
-}
-
-/// Every platform can coordinate, so composite nodes go wherever the auction sends them.
-fn all_coordinate(mut inst: Instance) -> Instance {
-    for p in &mut inst.platforms {
-        if !p.capabilities.iter().any(|c| c == "coordinate") {
-            p.capabilities.push("coordinate".into());
-        }
-    }
-    inst
 }
 
 fn central(inst: &Instance, s: Settings) -> (Outcome, u64) {

@@ -6,45 +6,26 @@
 //! conversation passes the conformance monitor, and bad protocol messages get clear
 //! refusals while the agents go on working.
 
-use std::sync::Arc;
 use std::time::Duration;
 
-use rade_acl::protocol::monitor::check_trace;
 use rade_acl::{content, AclMessage, AgentId, Performative as P};
 use rade_agents::allocate::{tightest, AuctionStrategy, Backtracking, Outcome, Search, Settings};
 use rade_agents::delegation::{names, AllocateRequest, AllocationResult};
 use rade_agents::interface::approve_all;
 use rade_agents::resource::request;
 use rade_agents::subtree::{activate_act, ALLOCATION_ONTOLOGY};
-use rade_agents::team::{spawn_team, MessageCounts};
+use rade_agents::team::MessageCounts;
 use rade_platforms::carrier::{canonical, recompute, Instance, Model};
-use rade_runtime::{Platform, PlatformConfig};
+use rade_runtime::Platform;
+
+mod common;
+
+use common::{all_coordinate, assignment_of, conforms};
 
 const WAIT: Duration = Duration::from_secs(30);
 
-/// Every platform can coordinate, so composite nodes go wherever the search sends them.
-fn all_coordinate(mut inst: Instance) -> Instance {
-    for p in &mut inst.platforms {
-        if !p.capabilities.iter().any(|c| c == "coordinate") {
-            p.capabilities.push("coordinate".into());
-        }
-    }
-    inst
-}
-
 async fn team(instance: &Instance) -> (Platform, AgentId) {
-    let p = Platform::start(PlatformConfig::named("t").sniffing());
-    rade_df::start(&p).expect("df");
-    let op = spawn_team(
-        &p,
-        Arc::new(Model::owned(instance.clone())),
-        Arc::new(instance.tst()),
-        |_| approve_all(),
-        "OP",
-    )
-    .expect("the agents start");
-    actix::clock::sleep(Duration::from_millis(50)).await;
-    (p, op)
+    common::team("t", instance, |_| approve_all()).await
 }
 
 async fn ask(p: &Platform, op: &AgentId, req: &AllocateRequest) -> AllocationResult {
@@ -59,31 +40,6 @@ async fn ask(p: &Platform, op: &AgentId, req: &AllocateRequest) -> AllocationRes
         answer.to_fipa_string()
     );
     AllocationResult::read(answer.content.as_deref().unwrap_or("")).expect("a result")
-}
-
-fn conforms(p: &Platform) -> Vec<AclMessage> {
-    let trace: Vec<AclMessage> = p.trace().into_iter().map(|e| e.msg).collect();
-    for r in check_trace(&trace) {
-        assert!(r.is_ok(), "{r}");
-    }
-    trace
-}
-
-fn assignment_of(instance: &Instance, r: &AllocationResult) -> Vec<usize> {
-    instance
-        .tst()
-        .walk()
-        .into_iter()
-        .filter(|n| n.is_leaf())
-        .map(|leaf| {
-            let e = r.nodes.iter().find(|e| e.node == leaf.name).expect("leaf");
-            instance
-                .platforms
-                .iter()
-                .position(|p| p.id == e.platform)
-                .expect("platform")
-        })
-        .collect()
 }
 
 #[actix::test]
@@ -132,7 +88,7 @@ async fn platforms_in_charge_of_subtrees_reach_the_verdicts_of_the_search_alone(
                     assert!(r.allocated, "{backtracking:?} {bound}");
                     assert_eq!(r.makespan, Some(makespan), "{backtracking:?} {bound}");
                     let (mk, _) =
-                        recompute(&instance, &assignment_of(&instance, &r)).expect("valid");
+                        recompute(&instance, &assignment_of(&instance, &r.nodes)).expect("valid");
                     assert_eq!(Some(mk), r.makespan);
                 }
                 Outcome::Infeasible => assert!(!r.allocated, "{backtracking:?} {bound}"),
@@ -266,7 +222,7 @@ async fn the_improvement_by_agents_is_valid_and_never_worse() {
         let (p, op) = team(&instance).await;
         req.improve = improve;
         let r = ask(&p, &op, &req).await;
-        let (mk, _) = recompute(&instance, &assignment_of(&instance, &r)).expect("valid");
+        let (mk, _) = recompute(&instance, &assignment_of(&instance, &r.nodes)).expect("valid");
         assert_eq!(Some(mk), r.makespan);
         conforms(&p);
         p.shutdown();

@@ -4,6 +4,7 @@ use rade_platforms::carrier::{recompute, Instance};
 
 /// The least makespan over every assignment of platforms to jobs (`None` if no assignment
 /// is capable), by enumeration and the independent recomputation.
+#[allow(dead_code)]
 pub fn brute_force(inst: &Instance) -> Option<i64> {
     let n = inst.jobs().len();
     let p = inst.platforms.len();
@@ -26,4 +27,72 @@ pub fn brute_force(inst: &Instance) -> Option<i64> {
             i += 1;
         }
     }
+}
+
+// The helpers below are for the tests that run the agents; each test crate compiles this
+// module and uses part of it.
+
+/// Every platform can coordinate, so composite nodes go wherever the search sends them.
+#[allow(dead_code)]
+pub fn all_coordinate(mut inst: Instance) -> Instance {
+    for p in &mut inst.platforms {
+        if !p.capabilities.iter().any(|c| c == "coordinate") {
+            p.capabilities.push("coordinate".into());
+        }
+    }
+    inst
+}
+
+/// A sniffing agent platform named `name` with the DF and `instance`'s team (each platform
+/// with the owner's policy `approval(p)`), once the resource agents have registered; the
+/// operator's delegation agent.
+#[allow(dead_code)]
+pub async fn team(
+    name: &str,
+    instance: &Instance,
+    approval: impl Fn(usize) -> rade_agents::interface::Approval,
+) -> (rade_runtime::Platform, rade_acl::AgentId) {
+    let p = rade_runtime::Platform::start(rade_runtime::PlatformConfig::named(name).sniffing());
+    rade_df::start(&p).expect("df");
+    let op = rade_agents::team::spawn_team(
+        &p,
+        std::sync::Arc::new(rade_platforms::carrier::Model::owned(instance.clone())),
+        std::sync::Arc::new(instance.tst()),
+        approval,
+        "OP",
+    )
+    .expect("the agents start");
+    // The resource agents register their capabilities with the DF first.
+    actix::clock::sleep(std::time::Duration::from_millis(50)).await;
+    (p, op)
+}
+
+/// The platform index of every leaf, in depth-first order, as the benchmark's
+/// recomputation takes it.
+#[allow(dead_code)]
+pub fn assignment_of(instance: &Instance, nodes: &[rade_agents::delegation::Entry]) -> Vec<usize> {
+    instance
+        .tst()
+        .walk()
+        .into_iter()
+        .filter(|n| n.is_leaf())
+        .map(|leaf| {
+            let e = nodes.iter().find(|e| e.node == leaf.name).expect("leaf");
+            instance
+                .platforms
+                .iter()
+                .position(|p| p.id == e.platform)
+                .expect("platform")
+        })
+        .collect()
+}
+
+/// Every conversation of the platform's trace passes the conformance monitor; the trace.
+#[allow(dead_code)]
+pub fn conforms(p: &rade_runtime::Platform) -> Vec<rade_acl::AclMessage> {
+    let trace: Vec<rade_acl::AclMessage> = p.trace().into_iter().map(|e| e.msg).collect();
+    for r in rade_acl::protocol::monitor::check_trace(&trace) {
+        assert!(r.is_ok(), "{r}");
+    }
+    trace
 }
