@@ -68,6 +68,28 @@ fn steps(loaded: &Loaded, backtracking: Backtracking) -> (Vec<String>, Outcome) 
     (s.events().iter().map(|e| e.to_string()).collect(), o)
 }
 
+/// Each node with the id of its platform in the scenario file.
+fn on_platforms(
+    loaded: &Loaded,
+    nodes: &[rade_agents::allocate::Allocated],
+) -> Vec<(String, String)> {
+    nodes
+        .iter()
+        .map(|n| {
+            (
+                n.node.clone(),
+                loaded.scenario.platforms[n.platform].id.clone(),
+            )
+        })
+        .collect()
+}
+
+fn pairs(v: &[(&str, &str)]) -> Vec<(String, String)> {
+    v.iter()
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+        .collect()
+}
+
 fn platforms(o: &Outcome) -> Vec<(String, String)> {
     let Outcome::Allocated { nodes, .. } = o else {
         panic!("allocated: {o:?}");
@@ -115,24 +137,15 @@ fn figures_4_5_and_4_6_chronological_backtracking() {
     assert!(*makespan <= 30);
     // Figure 4.6: the complete allocation after backtracking (platform indices follow the
     // file's order: 0 is P1, 1 is P0).
-    let on: Vec<(&str, &str)> = nodes
-        .iter()
-        .map(|n| {
-            (
-                n.node.as_str(),
-                loaded.scenario.platforms[n.platform].id.as_str(),
-            )
-        })
-        .collect();
     assert_eq!(
-        on,
-        [
+        on_platforms(&loaded, nodes),
+        pairs(&[
             ("tau0", "P1"),
             ("tau1", "P1"),
             ("tau2", "P1"),
             ("tau3", "P0"),
             ("tau4", "P1")
-        ]
+        ])
     );
 }
 
@@ -320,26 +333,17 @@ async fn section_4_5s_example_distributed_with_an_activation_message() {
     let Outcome::Allocated { nodes, .. } = &alone else {
         panic!("allocates")
     };
-    let want: Vec<(String, String)> = nodes
-        .iter()
-        .map(|n| {
-            (
-                n.node.clone(),
-                loaded.scenario.platforms[n.platform].id.clone(),
-            )
-        })
-        .collect();
+    let want = on_platforms(&loaded, nodes);
     // Figure 4.6's allocation: the scan of AreaB moved to P0, the flight on P1.
     assert_eq!(
         want,
-        [
+        pairs(&[
             ("tau0", "P1"),
             ("tau1", "P0"),
             ("tau2", "P1"),
             ("tau3", "P0"),
             ("tau4", "P1")
-        ]
-        .map(|(a, b)| (a.to_string(), b.to_string()))
+        ])
     );
     let (p, r) = by_agents(&loaded, Backtracking::Backjumping).await;
     let got: Vec<(String, String)> = r
