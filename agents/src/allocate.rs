@@ -45,6 +45,8 @@ use std::time::{Duration, Instant};
 use rade_constraints::temporal::{Conflict, EdgeId, Point, Stn, ORIGIN};
 use rade_tst::{Node, Task};
 
+use crate::chains::Chains;
+
 /// What AllocateTST needs to know about the platforms.
 pub trait PlatformModel {
     /// How many platforms.
@@ -62,6 +64,13 @@ pub trait PlatformModel {
     fn min_duration(&self, node: &Node) -> i64;
     /// Does `node` occupy its platform exclusively?
     fn exclusive(&self, node: &Node) -> bool;
+    /// A lower bound on leaf `node`'s duration on `p` when `prev` is the exclusive task `p`
+    /// does just before it, whatever `p` did before that. `None` (the default): the model
+    /// cannot say, and the search assumes [`PlatformModel::min_duration`]. The search's
+    /// chain bound (see [`crate::chains`]) is as strong as these are tight.
+    fn duration_after(&self, _p: usize, _prev: &Node, _node: &Node) -> Option<i64> {
+        None
+    }
     /// A key of platform `p`'s state after `history` such that equal keys give every later
     /// task the same duration on `p` (its position, for a UAV). `None` (the default): the
     /// model cannot say, and the search does not compare states (no dominance pruning).
@@ -214,6 +223,10 @@ pub struct Settings {
     /// auction's winner (`None`: no limit, a complete search). A search cut by the limit
     /// that finds nothing is [`Outcome::Stopped`], never `Infeasible`.
     pub discrepancies: Option<u32>,
+    /// With a bound, try first the candidate that heads the node's chain in the chain
+    /// bound's least-work assignment (see [`crate::chains`]), then the others in bid order.
+    /// `false`: strictly in bid order, as the thesis does.
+    pub steer: bool,
 }
 
 impl Default for Settings {
@@ -225,6 +238,7 @@ impl Default for Settings {
             time_limit: Duration::from_secs(60),
             lookahead: LOOKAHEAD,
             discrepancies: None,
+            steer: true,
         }
     }
 }
@@ -436,6 +450,9 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     stopped: bool,
     /// `remaining[j]`: the least work the exclusive leaves from `j` on need in all.
     remaining: Vec<i64>,
+    /// The chain bound's data, with a bound (see [`crate::chains`]).
+    chains: Option<Chains>,
+    suggested: Option<(usize, usize)>,
     /// Per platform, the decisions (node indices) of its exclusive tasks, in order.
     tasks: Vec<Vec<usize>>,
     /// The same tasks' nodes: the platform's history for its resource model.
@@ -671,6 +688,8 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             deadline,
             stopped: false,
             remaining,
+            chains: None,
+            suggested: None,
             tasks: vec![Vec::new(); model.platforms()],
             task_nodes: vec![Vec::new(); model.platforms()],
             stack: vec![Frame::new(0)],
@@ -697,6 +716,10 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             released_work: Counters::default(),
             fixed: Vec::new(),
             counters: Counters::default(),
+        })
+        .map(|mut s| {
+            s.build_chains();
+            s
         })
     }
 
@@ -829,6 +852,75 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             .sum();
         let total = free + self.remaining[j];
         (total + n - 1) / n
+    }
+
+    /// Can `p` take node `j` whatever the earlier decisions: capable, and the platform fixed
+    /// or pre-assigned, if any.
+    fn allowed(&self, p: usize, j: usize) -> bool {
+        let node = self.order[j];
+        self.model.capable(p, node)
+            && self.fixed.get(j).copied().flatten().is_none_or(|f| f == p)
+            && node
+                .platform
+                .as_ref()
+                .is_none_or(|w| self.model.name(p) == w)
+    }
+
+    /// Sets up the chain bound for the bound in the settings, if any.
+    fn build_chains(&mut self) {
+        if self.settings.bound.is_none() {
+            self.chains = None;
+            return;
+        }
+        let leaves: Vec<usize> = (0..self.order.len())
+            .filter(|&j| self.order[j].is_leaf() && self.model.exclusive(self.order[j]))
+            .collect();
+        let (model, order) = (self.model, &self.order);
+        let chains = Chains::new(
+            leaves.clone(),
+            model.platforms(),
+            |a, p| self.allowed(p, leaves[a]),
+            |a, b, both| {
+                let (prev, node) = (order[leaves[a]], order[leaves[b]]);
+                both.iter()
+                    .map(|&p| {
+                        model
+                            .duration_after(p, prev, node)
+                            .unwrap_or_else(|| model.min_duration(node))
+                    })
+                    .min()
+                    .unwrap_or(0)
+            },
+        );
+        self.chains = Some(chains);
+    }
+
+    /// Does the chain bound (see [`crate::chains`]) rule out every completion of the
+    /// decisions before `j` (all made) within the bound?
+    fn chains_exceed(&mut self, j: usize) -> bool {
+        let (Some(bound), Some(mut chains)) = (self.settings.bound, self.chains.take()) else {
+            return false;
+        };
+        let from = chains.leaves.partition_point(|&l| l < j);
+        let free: Vec<i64> = (0..self.model.platforms())
+            .map(|p| {
+                self.tasks[p]
+                    .last()
+                    .map(|&q| self.stn.earliest(self.end[q]))
+                    .unwrap_or(0)
+            })
+            .collect();
+        let (model, order, history) = (self.model, &self.order, &self.task_nodes);
+        let out = chains.exceeds(from, &free, bound, |p, leaf| {
+            model.duration(p, &history[p], order[leaf])
+        });
+        self.suggested = if out {
+            None
+        } else {
+            chains.first_platform().map(|p| (j, p))
+        };
+        self.chains = Some(chains);
+        out
     }
 
     /// The exclusive predecessor of node `j` on platform `p` among decisions `< j`.
@@ -1348,7 +1440,9 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                     continue;
                 }
                 if let Some(b) = self.settings.bound {
-                    if self.energy_bound(j) > b {
+                    if self.energy_bound(j) > b
+                        || (j == self.decisions.len() && self.chains_exceed(j))
+                    {
                         self.counters.energy_cuts += 1;
                         self.stack.pop();
                         // It depends on every earlier decision.
@@ -1448,10 +1542,21 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             return;
         };
         let mut seen = BTreeSet::new();
-        let ordered: Vec<usize> = ordered
+        let mut ordered: Vec<usize> = ordered
             .into_iter()
             .filter(|p| offered.contains(p) && seen.insert(*p))
             .collect();
+        // With a bound, the platform whose chain the node heads in the chain bound's
+        // least-work assignment goes first (a team-wide view no single bid has); the rest
+        // keep their bid order.
+        let top = self.stack.last().map(|f| f.j);
+        if let Some((j, p)) = self.suggested.take() {
+            if Some(j) == top && self.settings.steer {
+                if let Some(i) = ordered.iter().position(|&q| q == p) {
+                    ordered[..=i].rotate_right(1);
+                }
+            }
+        }
         let every = ordered.len() == offered.len();
         if let Some(f) = self.stack.last_mut() {
             f.every_candidate = every;
@@ -1858,6 +1963,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
     /// platform.
     pub fn fix(&mut self, fixed: Vec<Option<usize>>) {
         self.fixed = fixed;
+        self.build_chains();
         self.symmetric = false;
         self.failed.clear();
         self.failed_size = 0;
@@ -1962,7 +2068,7 @@ pub fn tightest<M: PlatformModel>(
 pub struct TighteningPlan {
     /// Strategy of the probes.
     pub probe: AuctionStrategy,
-    /// Strategy of the final, unsliced search one below the best.
+    /// Strategy of the final, unsliced searches that bisect between the floor and the best.
     pub proof: AuctionStrategy,
     /// A probe's time slice.
     pub slice: Duration,
@@ -2055,11 +2161,19 @@ pub fn tightest_with<M: PlatformModel>(
         if step == 0 {
             step = (hi / 16).max(1);
         }
-        let bound = (hi - step)
+        let mut bound = (hi - step)
             .max(floor.saturating_add(1))
             .max(stuck.saturating_add(1))
             .min(hi - 1);
+        // Once the probes are down to one below the best, complete searches bisect what is
+        // left between the floor and the best: with a bound near the tightest the chain
+        // bound cuts hard, so a complete search there both finds and refutes fast, while
+        // one just below a loose best wanders (C4-P4: 226 is found in 12 s, 227 not in 60).
         let last = bound == hi - 1;
+        if last {
+            let f = floor.max(0);
+            bound = (f + (hi - f) / 2).max(floor.saturating_add(1)).min(hi - 1);
+        }
         let tighter = Settings {
             bound: Some(bound),
             time_limit: if last { left } else { plan.slice.min(left) },

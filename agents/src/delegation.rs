@@ -171,6 +171,10 @@ pub struct AllocateRequest {
     /// which that platform's delegation agent allocates (see [`ALLOCATION_ONTOLOGY`]).
     /// `false`: this delegator searches the whole TST itself, with auctions by ACL.
     pub in_charge: bool,
+    /// With a bound, try first the candidate the chain bound's assignment suggests
+    /// ([`Settings::steer`]; `:order chains`, the default) or strictly in bid order
+    /// (`:order bids`, the thesis's).
+    pub steer: bool,
 }
 
 impl AllocateRequest {
@@ -189,6 +193,7 @@ impl AllocateRequest {
             awcs: false,
             improve: Duration::ZERO,
             in_charge: true,
+            steer: true,
         }
     }
 
@@ -229,6 +234,8 @@ impl AllocateRequest {
             } else {
                 "delegator"
             }),
+            Expr::word(":order"),
+            Expr::word(if self.steer { "chains" } else { "bids" }),
         ]);
         Expr::List(v)
     }
@@ -300,6 +307,13 @@ impl AllocateRequest {
                 "in-charge" => true,
                 "delegator" => false,
                 other => return Err(format!(":search {other:?} is not in-charge or delegator")),
+            };
+        }
+        if let Some(d) = f.slot("order").and_then(Expr::as_text) {
+            r.steer = match d {
+                "chains" => true,
+                "bids" => false,
+                other => return Err(format!(":order {other:?} is not chains or bids")),
             };
         }
         Ok(r)
@@ -839,6 +853,7 @@ fn settings_of(r: &AllocateRequest, strategy: AuctionStrategy, left: Duration) -
         time_limit: left,
         lookahead: r.lookahead,
         discrepancies: None,
+        steer: r.steer,
     }
 }
 
@@ -2587,6 +2602,7 @@ impl DelegationAgent {
                 request.backtracking = settings.backtracking;
                 request.bound = settings.bound;
                 request.lookahead = settings.lookahead;
+                request.steer = settings.steer;
                 request.time_limit = left;
                 request.tightest = false;
                 request.improve = Duration::ZERO;
@@ -2790,6 +2806,7 @@ impl DelegationAgent {
             time_limit: r.request.time_limit,
             lookahead: r.request.lookahead,
             discrepancies: r.discrepancies,
+            steer: r.request.steer,
         };
         let cell = SearchCell::try_new(
             Owner {

@@ -15,6 +15,7 @@
 //! than unsafe code.
 
 pub mod allocate;
+pub mod chains;
 pub mod delegation;
 pub mod discsp;
 pub mod execution;

@@ -533,6 +533,10 @@ impl rade_agents::allocate::PlatformModel for Model<'_> {
     fn exclusive(&self, node: &Node) -> bool {
         self.job(node).is_some()
     }
+    fn duration_after(&self, p: usize, prev: &Node, node: &Node) -> Option<i64> {
+        // Where the platform is depends only on its last job.
+        Some(self.duration(p, &[prev], node))
+    }
     fn state_key(&self, p: usize, history: &[&Node]) -> Option<[u64; 2]> {
         // A platform's durations depend only on where it is.
         let pos = history

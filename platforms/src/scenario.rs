@@ -362,6 +362,19 @@ impl rade_agents::allocate::PlatformModel for Loaded {
         // Sound for any duration model: nothing is assumed about its shape.
         0
     }
+    fn duration_after(&self, p: usize, prev: &Node, node: &Node) -> Option<i64> {
+        // Exact when `prev` ends at a named place; otherwise where it ends depends on where
+        // the platform was before.
+        let (names, _) = self.bindings(prev);
+        let place = self
+            .scenario
+            .capabilities
+            .get(prev.kind())
+            .and_then(|c| c.ends_at.as_ref())
+            .and_then(|param| names.get(param))
+            .and_then(|place| self.scenario.places.get(place))?;
+        self.duration_from(p, place.at, node).ok()
+    }
     fn state_key(&self, p: usize, history: &[&Node]) -> Option<[u64; 2]> {
         // Durations depend on the platform's attributes (fixed) and its position.
         let pos = self.position_after(p, history);

@@ -59,6 +59,8 @@ fn steps(loaded: &Loaded, backtracking: Backtracking) -> (Vec<String>, Outcome) 
             strategy: AuctionStrategy::MarginalCost,
             backtracking,
             bound: loaded.scenario.bound,
+            // The thesis tries candidates in bid order.
+            steer: false,
             ..Default::default()
         },
     )
@@ -223,6 +225,7 @@ async fn by_agents(loaded: &Loaded, backtracking: Backtracking) -> (Platform, Al
     actix::clock::sleep(Duration::from_millis(50)).await;
     let mut req = AllocateRequest::new(rade_tst::print(&loaded.tst));
     req.strategy = Some(AuctionStrategy::MarginalCost);
+    req.steer = false;
     req.backtracking = backtracking;
     req.bound = loaded.scenario.bound;
     let answer = p

@@ -82,6 +82,7 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
     req.tightest = find_tightest;
     req.time_limit = settings.time_limit;
     req.lookahead = settings.lookahead;
+    req.steer = settings.steer;
     req.improve = plan.improve;
     req.discsp = plan.discsp;
     req.awcs = plan.awcs;

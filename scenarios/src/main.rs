@@ -57,6 +57,11 @@ enum Command {
         /// Leaves the lookahead strategy rolls out per bid.
         #[arg(long, default_value_t = rade_agents::allocate::LOOKAHEAD)]
         lookahead: usize,
+        /// With a bound, the order candidates are tried in: chains (the candidate heading
+        /// the node's chain in the chain bound's least-work assignment first, then bid
+        /// order) or bids (strictly bid order, as the thesis does).
+        #[arg(long, default_value = "chains", value_parser = ["chains", "bids"])]
+        order: String,
         /// Print the allocation report as JSON instead of a Gantt chart.
         #[arg(long)]
         json: bool,
@@ -238,6 +243,7 @@ fn allocation_settings(
     bound: Option<i64>,
     time_limit: f64,
     lookahead: usize,
+    order: &str,
 ) -> Result<(rade_agents::allocate::Settings, bool), ExitCode> {
     if !time_limit.is_finite() || time_limit < 0.0 {
         eprintln!("--time-limit must be a non-negative number of seconds, not {time_limit}");
@@ -270,6 +276,7 @@ fn allocation_settings(
             time_limit,
             lookahead,
             discrepancies: None,
+            steer: order == "chains",
         },
         use_portfolio,
     ))
@@ -348,6 +355,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             backtracking,
             strategy,
             lookahead,
+            order,
             json,
             tightest,
             time_limit,
@@ -372,8 +380,14 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 awcs: discsp_strategy == "awcs",
                 in_charge: search == "in-charge",
             };
-            let (settings, use_portfolio) =
-                allocation_settings(&strategy, &backtracking, bound, time_limit, lookahead)?;
+            let (settings, use_portfolio) = allocation_settings(
+                &strategy,
+                &backtracking,
+                bound,
+                time_limit,
+                lookahead,
+                &order,
+            )?;
             if explain {
                 let steps =
                     match (&scenario, &instance) {

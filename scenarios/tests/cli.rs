@@ -447,6 +447,8 @@ fn allocate_explain_prints_the_steps_of_the_thesis_example() {
             "marginal-cost",
             "--backtracking",
             "search-up-down",
+            "--order",
+            "bids",
         ],
         &repo("platforms/data/scenarios/section_5_4_9.json"),
     ));

@@ -1,0 +1,317 @@
+//! The chain bound: the least work the exclusive leaves not yet allocated need, when each
+//! platform does its tasks one after another.
+//!
+//! Every platform does its exclusive tasks in depth-first order, and a task's duration
+//! depends on the task before it on the same platform (where the UAV is when it starts).
+//! So in any completion of a partial allocation, every remaining exclusive leaf has exactly
+//! one predecessor: either its platform's last task so far (the leaf is the first of the
+//! platform's remaining tasks) or an earlier remaining leaf on the same platform, and each
+//! of those is the predecessor of at most one leaf. Choosing predecessors that way is an
+//! assignment problem (rows: the remaining leaves; columns: the platforms' current states
+//! and the remaining leaves), and its optimum is a lower bound on the remaining work that
+//! counts the empty legs the platforms must fly, not only the shortest one any history
+//! could give (which is what [`crate::allocate::PlatformModel::min_duration`] says).
+//! Platforms that can still take a remaining leaf have `bound - free` time left each; if the
+//! least work exceeds their sum, no completion meets the bound.
+//!
+//! The assignment problem is solved by the shortest augmenting path form of the Hungarian
+//! method (Jonker–Volgenant's potentials, O(rows² · columns)), hand-written rather than taken
+//! from a crate because it runs at every search node on buffers kept between calls; the
+//! tests check it against brute force.
+
+/// A cost that no assignment may use.
+pub const FORBIDDEN: i64 = 1 << 40;
+
+/// A reusable solver of rectangular assignment problems (rows ≤ columns): the least total
+/// cost of giving every row its own column.
+#[derive(Debug, Default, Clone)]
+pub struct Assignment {
+    u: Vec<i64>,
+    v: Vec<i64>,
+    matched: Vec<usize>,
+    way: Vec<usize>,
+    minv: Vec<i64>,
+    used: Vec<bool>,
+}
+
+impl Assignment {
+    /// The least cost of matching every one of `rows` rows to a distinct one of `cols`
+    /// columns, `cost(r, c)` each (use [`FORBIDDEN`] for pairs that may not be matched), or
+    /// `None` if no matching avoids every forbidden pair. Stops early with `Some(x)`, `x >
+    /// limit`, as soon as the rows matched so far already cost more than `limit`.
+    pub fn solve(
+        &mut self,
+        rows: usize,
+        cols: usize,
+        limit: i64,
+        cost: impl Fn(usize, usize) -> i64,
+    ) -> Option<i64> {
+        if rows == 0 {
+            return Some(0);
+        }
+        if rows > cols {
+            return None;
+        }
+        // 1-based, column 0 is the virtual start of each augmenting path.
+        self.u.clear();
+        self.u.resize(rows + 1, 0);
+        self.v.clear();
+        self.v.resize(cols + 1, 0);
+        self.matched.clear();
+        self.matched.resize(cols + 1, 0);
+        self.way.clear();
+        self.way.resize(cols + 1, 0);
+        for i in 1..=rows {
+            self.matched[0] = i;
+            let mut j0 = 0;
+            self.minv.clear();
+            self.minv.resize(cols + 1, i64::MAX);
+            self.used.clear();
+            self.used.resize(cols + 1, false);
+            loop {
+                self.used[j0] = true;
+                let i0 = self.matched[j0];
+                let mut delta = i64::MAX;
+                let mut j1 = 0;
+                for j in 1..=cols {
+                    if self.used[j] {
+                        continue;
+                    }
+                    let cur = cost(i0 - 1, j - 1) - self.u[i0] - self.v[j];
+                    if cur < self.minv[j] {
+                        self.minv[j] = cur;
+                        self.way[j] = j0;
+                    }
+                    if self.minv[j] < delta {
+                        delta = self.minv[j];
+                        j1 = j;
+                    }
+                }
+                for j in 0..=cols {
+                    if self.used[j] {
+                        let r = self.matched[j];
+                        self.u[r] += delta;
+                        self.v[j] -= delta;
+                    } else {
+                        self.minv[j] -= delta;
+                    }
+                }
+                j0 = j1;
+                if self.matched[j0] == 0 {
+                    break;
+                }
+            }
+            loop {
+                let j1 = self.way[j0];
+                self.matched[j0] = self.matched[j1];
+                j0 = j1;
+                if j0 == 0 {
+                    break;
+                }
+            }
+            // -v[0] is the optimum over the rows matched so far, which only grows.
+            let so_far = -self.v[0];
+            if so_far >= FORBIDDEN {
+                return None;
+            }
+            if so_far > limit {
+                return Some(so_far);
+            }
+        }
+        Some(-self.v[0])
+    }
+
+    /// The column row `r` got in the last complete [`Assignment::solve`].
+    pub fn column_of(&self, r: usize) -> Option<usize> {
+        (1..self.matched.len())
+            .find(|&j| self.matched[j] == r + 1)
+            .map(|j| j - 1)
+    }
+}
+
+/// The chain bound's data for one search: the exclusive leaves in depth-first order, which
+/// platforms may take each, and the least duration of each after each earlier one on a
+/// platform that may take both.
+#[derive(Debug, Clone)]
+pub struct Chains {
+    /// The node indices of the exclusive leaves, in depth-first order.
+    pub leaves: Vec<usize>,
+    platforms: usize,
+    /// `allowed[a * platforms + p]`: platform `p` may take leaf `a`.
+    allowed: Vec<bool>,
+    /// `after[a * leaves + b]` (`a < b`): a lower bound on leaf `b`'s duration right after
+    /// leaf `a` on one platform, or [`FORBIDDEN`].
+    after: Vec<i64>,
+    heads: Vec<i64>,
+    solver: Assignment,
+}
+
+impl Chains {
+    /// Builds the data: `allowed(a, p)` and `after(a, b)` for leaves `a < b` (indices into
+    /// `leaves`; `after` is only asked where some platform is allowed both).
+    pub fn new(
+        leaves: Vec<usize>,
+        platforms: usize,
+        allowed: impl Fn(usize, usize) -> bool,
+        after: impl Fn(usize, usize, &[usize]) -> i64,
+    ) -> Chains {
+        let k = leaves.len();
+        let mut ok = vec![false; k * platforms];
+        for a in 0..k {
+            for p in 0..platforms {
+                ok[a * platforms + p] = allowed(a, p);
+            }
+        }
+        let mut table = vec![FORBIDDEN; k * k];
+        let mut both = Vec::with_capacity(platforms);
+        for a in 0..k {
+            for b in a + 1..k {
+                both.clear();
+                both.extend(
+                    (0..platforms).filter(|&p| ok[a * platforms + p] && ok[b * platforms + p]),
+                );
+                if !both.is_empty() {
+                    table[a * k + b] = after(a, b, &both);
+                }
+            }
+        }
+        Chains {
+            leaves,
+            platforms,
+            allowed: ok,
+            after: table,
+            heads: Vec::new(),
+            solver: Assignment::default(),
+        }
+    }
+
+    /// Does the work left from leaf `from` (an index into `leaves`) on exceed what the
+    /// platforms have time for? `free[p]` is when platform `p` is free, `bound` the bound,
+    /// `head(p, j)` the duration of leaf `j` (a node index) as platform `p`'s next task
+    /// (asked only where `p` may take it).
+    pub fn exceeds(
+        &mut self,
+        from: usize,
+        free: &[i64],
+        bound: i64,
+        head: impl Fn(usize, usize) -> i64,
+    ) -> bool {
+        let k = self.leaves.len();
+        let rows = k - from.min(k);
+        if rows == 0 {
+            return false;
+        }
+        let n = self.platforms;
+        self.heads.clear();
+        self.heads.resize(rows * n, FORBIDDEN);
+        let mut useful = vec![false; n];
+        for r in 0..rows {
+            for (p, u) in useful.iter_mut().enumerate() {
+                if self.allowed[(from + r) * n + p] {
+                    self.heads[r * n + p] = head(p, self.leaves[from + r]);
+                    *u = true;
+                }
+            }
+        }
+        let capacity: i64 = (0..n).filter(|&p| useful[p]).map(|p| bound - free[p]).sum();
+        let (heads, after) = (&self.heads, &self.after);
+        let cost = |r: usize, c: usize| {
+            if c < n {
+                heads[r * n + c]
+            } else if c - n < r {
+                after[(from + c - n) * k + from + r]
+            } else {
+                FORBIDDEN
+            }
+        };
+        match self.solver.solve(rows, n + rows, capacity, cost) {
+            None => true,
+            Some(work) => work > capacity,
+        }
+    }
+
+    /// After [`Chains::exceeds`] said no: the platform whose chain the first remaining leaf
+    /// heads in the least-work assignment.
+    pub fn first_platform(&self) -> Option<usize> {
+        self.solver.column_of(0).filter(|&c| c < self.platforms)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn brute(rows: usize, cols: usize, c: &[Vec<i64>]) -> Option<i64> {
+        fn go(r: usize, rows: usize, used: &mut Vec<bool>, c: &[Vec<i64>]) -> Option<i64> {
+            if r == rows {
+                return Some(0);
+            }
+            let mut best: Option<i64> = None;
+            for j in 0..used.len() {
+                if used[j] || c[r][j] >= FORBIDDEN {
+                    continue;
+                }
+                used[j] = true;
+                if let Some(rest) = go(r + 1, rows, used, c) {
+                    let t = rest + c[r][j];
+                    best = Some(best.map_or(t, |b| b.min(t)));
+                }
+                used[j] = false;
+            }
+            best
+        }
+        go(0, rows, &mut vec![false; cols], c)
+    }
+
+    #[test]
+    fn agrees_with_brute_force() {
+        // A small deterministic generator, so failures reproduce.
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = |m: u64| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed % m
+        };
+        let mut solver = Assignment::default();
+        for _ in 0..2_000 {
+            let rows = 1 + next(5) as usize;
+            let cols = rows + next(3) as usize;
+            let c: Vec<Vec<i64>> = (0..rows)
+                .map(|_| {
+                    (0..cols)
+                        .map(|_| {
+                            if next(4) == 0 {
+                                FORBIDDEN
+                            } else {
+                                next(50) as i64
+                            }
+                        })
+                        .collect()
+                })
+                .collect();
+            let got = solver.solve(rows, cols, i64::MAX, |r, k| c[r][k]);
+            assert_eq!(got, brute(rows, cols, &c), "{c:?}");
+            // With a limit the answer is exact up to the limit and above it when beyond.
+            if let Some(exact) = got.filter(|&x| x > 0) {
+                let limit = exact / 2;
+                let early = solver
+                    .solve(rows, cols, limit, |r, k| c[r][k])
+                    .expect("feasible with any limit");
+                assert!(
+                    early > limit && early <= exact,
+                    "{early} for {exact} at {limit}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn more_rows_than_columns_cannot_be_matched() {
+        assert_eq!(Assignment::default().solve(3, 2, i64::MAX, |_, _| 1), None);
+        assert_eq!(
+            Assignment::default().solve(0, 0, i64::MAX, |_, _| 1),
+            Some(0)
+        );
+    }
+}
