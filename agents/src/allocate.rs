@@ -336,8 +336,8 @@ struct Decision {
     edges: Vec<EdgeId>,
     /// The same constraints as (from, to, gap), to reconnect them after a disconnection.
     triples: Vec<(Point, Point, i64)>,
-    /// The decisions they depend on.
-    support: BTreeSet<usize>,
+    /// The decisions they depend on: `support.0..=support.1`.
+    support: (usize, usize),
 }
 
 /// A node of the depth-first search in progress.
@@ -444,7 +444,7 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     root_end: Point,
     decisions: Vec<Decision>,
     /// Which decisions each edge depends on (edges of the structure depend on none).
-    edge_support: HashMap<EdgeId, BTreeSet<usize>>,
+    edge_support: HashMap<EdgeId, (usize, usize)>,
     settings: Settings,
     deadline: Instant,
     stopped: bool,
@@ -475,7 +475,7 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     /// `j` on (`None`: states cannot be compared in this TST).
     frontier: Option<Vec<Vec<Point>>>,
     /// Failed states by node and platform keys: a later state no better in every time fails.
-    failed: HashMap<StateClass, Vec<Vec<i64>>>,
+    failed: Vec<HashMap<Vec<[u64; 3]>, Failed>>,
     failed_size: usize,
     /// Per platform its interchangeability class (unique unless the model says otherwise).
     classes: Vec<u64>,
@@ -507,8 +507,49 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     pub counters: Counters,
 }
 
-/// States compared for dominance: a node and every platform's class and state key.
-type StateClass = (usize, Vec<[u64; 3]>);
+/// The failed states of one node and platform keys: their times, flat, and each one's sum
+/// (a state can only dominate one whose times sum to no less, a cheap first test).
+#[derive(Debug, Default)]
+struct Failed {
+    sums: Vec<i64>,
+    times: Vec<i64>,
+}
+
+impl Failed {
+    /// Is some kept state no later than `t` in every time?
+    fn dominates(&self, t: &[i64]) -> bool {
+        let (w, sum) = (t.len(), t.iter().sum::<i64>());
+        self.sums.iter().enumerate().any(|(i, &s)| {
+            s <= sum
+                && self.times[i * w..(i + 1) * w]
+                    .iter()
+                    .zip(t)
+                    .all(|(a, b)| a <= b)
+        })
+    }
+
+    /// Keeps `t`, dropping the kept states it dominates.
+    fn insert(&mut self, t: &[i64]) {
+        let (w, sum) = (t.len(), t.iter().sum::<i64>());
+        let mut kept = 0;
+        for i in 0..self.sums.len() {
+            let row = i * w..(i + 1) * w;
+            let dominated =
+                self.sums[i] >= sum && self.times[row.clone()].iter().zip(t).all(|(a, b)| b <= a);
+            if !dominated {
+                if kept != i {
+                    self.sums[kept] = self.sums[i];
+                    self.times.copy_within(row, kept * w);
+                }
+                kept += 1;
+            }
+        }
+        self.sums.truncate(kept);
+        self.times.truncate(kept * w);
+        self.sums.push(sum);
+        self.times.extend_from_slice(t);
+    }
+}
 
 /// How many times the failed-state store keeps at most (about 16 MB).
 const FAILED_CAPACITY: usize = 2_000_000;
@@ -700,7 +741,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             end_of,
             events: None,
             frontier,
-            failed: HashMap::new(),
+            failed: Vec::new(),
             failed_size: 0,
             classes,
             symmetric,
@@ -758,21 +799,24 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
     /// the same platform states, and every time at least as late, in a network where
     /// later never helps.
     fn dominated(&self, j: usize, state: &State) -> bool {
-        self.failed.get(&(j, state.keys.clone())).is_some_and(|fs| {
-            fs.iter()
-                .any(|f| f.iter().zip(&state.times).all(|(a, b)| a <= b))
-        })
+        self.failed
+            .get(j)
+            .and_then(|m| m.get(&state.keys))
+            .is_some_and(|f| f.dominates(&state.times))
     }
 
     fn remember_failure(&mut self, j: usize, state: State) {
         if self.failed_size + state.times.len() > FAILED_CAPACITY {
             return;
         }
-        let entry = self.failed.entry((j, state.keys)).or_default();
-        // Keep only states no other kept state dominates.
-        entry.retain(|f| !f.iter().zip(&state.times).all(|(a, b)| b <= a));
+        if self.failed.len() <= j {
+            self.failed.resize_with(j + 1, HashMap::new);
+        }
         self.failed_size += state.times.len();
-        entry.push(state.times);
+        self.failed[j]
+            .entry(state.keys)
+            .or_default()
+            .insert(&state.times);
     }
 
     /// Takes the state of frame `top` (node `j`) on entering it; true if a failed state
@@ -958,14 +1002,15 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
 
     /// The decisions the constraints of allocating `j` to `p` depend on: `j` itself, and,
     /// since which task is `p`'s previous one depends on every decision since it, those too.
-    fn support_for(&self, p: usize, j: usize) -> BTreeSet<usize> {
+    /// A range, `.0..=.1`.
+    fn support_for(&self, p: usize, j: usize) -> (usize, usize) {
         // A leaf's duration depends on the platform's history, exclusive or not.
         let from = if self.order[j].is_leaf() {
             self.previous(p, j).unwrap_or(0)
         } else {
             j
         };
-        (from..=j).collect()
+        (from, j)
     }
 
     /// The constraints allocating leaf `j` to `p` adds, as (from, to, gap).
@@ -1031,14 +1076,14 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             self.counters.checks += 1;
             match self.stn.add(a, b, g) {
                 Ok(id) => {
-                    self.edge_support.insert(id, support.clone());
+                    self.edge_support.insert(id, support);
                     ids.push(id);
                 }
                 Err(Conflict { cycle, .. }) => {
-                    let mut why = support.clone();
+                    let mut why: BTreeSet<usize> = (support.0..=support.1).collect();
                     for e in cycle {
-                        if let Some(s) = self.edge_support.get(&e) {
-                            why.extend(s.iter().copied());
+                        if let Some(&(a, b)) = self.edge_support.get(&e) {
+                            why.extend(a..=b);
                         }
                     }
                     for id in ids.into_iter().rev() {
@@ -1202,12 +1247,12 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         // Reconnect, in allocation order.
         for &d in &gone {
             let triples = self.decisions[d].triples.clone();
-            let support = self.decisions[d].support.clone();
+            let support = self.decisions[d].support;
             let mut ids = Vec::new();
             for (a, b, g) in triples {
                 match self.stn.add(a, b, g) {
                     Ok(id) => {
-                        self.edge_support.insert(id, support.clone());
+                        self.edge_support.insert(id, support);
                         ids.push(id);
                     }
                     Err(c) => {
@@ -1424,9 +1469,10 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                     self.fail_up(why);
                     continue;
                 }
-                self.stack[top]
-                    .conflict
-                    .extend(why.into_iter().filter(|&d| d != j));
+                let mut why = why;
+                why.remove(&j);
+                // A linear merge, not one insertion per element.
+                self.stack[top].conflict.append(&mut why);
             }
             if self.stack[top].candidates.is_none() {
                 if j == self.ceiling {
@@ -1489,7 +1535,8 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                             let (node, platform) = s.names(j, p);
                             Event::Rejected { node, platform }
                         });
-                        self.stack[top].conflict.extend(why)
+                        let mut why = why;
+                        self.stack[top].conflict.append(&mut why)
                     }
                     Ok(d) => {
                         self.log(|s| {
@@ -2060,10 +2107,12 @@ pub fn tightest<M: PlatformModel>(
 /// 287 in 10 s, 267 at bound 268 in 0.5 s). So the plan probes well below the best
 /// allocation, each probe in a short time slice with the lookahead auction (good at
 /// finding): an allocation lowers the best, a complete failure raises the floor of what is
-/// proven impossible, a timeout moves the next probe closer to the best. Only the last
-/// step, one below the best, gets all the time left, with the cheap earliest-finish
-/// auction (a proof costs the same whatever the order, and cheap bids make it faster).
-/// Every search is complete, so the result is proven exactly when that last search is.
+/// proven impossible, a timeout moves the next probe closer to the best. Once the probes
+/// reach one below the best, complete searches with all the time left and the cheap
+/// earliest-finish auction bisect between the floor and the best ([`next_bound`]): with
+/// the chain bound, a search near the tightest finds or refutes fast (C4-P4: 225 refuted in
+/// 14 s, 226 met in 12 s), faster than one just below a loose best. The result is proven
+/// when the floor reaches one below the best.
 #[derive(Debug, Clone, Copy)]
 pub struct TighteningPlan {
     /// Strategy of the probes.
@@ -2087,6 +2136,26 @@ impl Default for TighteningPlan {
             windows: Duration::from_secs(1),
         }
     }
+}
+
+/// The tightening plan's next bound below the best makespan `hi`, and whether it is searched
+/// completely (`true`) rather than probed: `step` below the best, above the `floor` (every
+/// bound up to it is refuted) and the highest bound a probe got `stuck` at. Once that is one
+/// below the best, complete searches bisect what is left between the floor and the best:
+/// near the tightest the chain bound cuts hard, so a complete search there finds and refutes
+/// fast, while one just below a loose best wanders (C4-P4: bound 226 is met in 12 s, 227 not
+/// in 60).
+pub fn next_bound(hi: i64, floor: i64, stuck: i64, step: i64) -> (i64, bool) {
+    let bound = (hi - step)
+        .max(floor.saturating_add(1))
+        .max(stuck.saturating_add(1))
+        .min(hi - 1);
+    if bound != hi - 1 {
+        return (bound, false);
+    }
+    let f = floor.max(0);
+    let mid = (f + (hi - f) / 2).max(floor.saturating_add(1)).min(hi - 1);
+    (mid, true)
 }
 
 /// [`tightest`], starting from a known allocation (say, the [`portfolio`]'s) instead of a
@@ -2161,19 +2230,7 @@ pub fn tightest_with<M: PlatformModel>(
         if step == 0 {
             step = (hi / 16).max(1);
         }
-        let mut bound = (hi - step)
-            .max(floor.saturating_add(1))
-            .max(stuck.saturating_add(1))
-            .min(hi - 1);
-        // Once the probes are down to one below the best, complete searches bisect what is
-        // left between the floor and the best: with a bound near the tightest the chain
-        // bound cuts hard, so a complete search there both finds and refutes fast, while
-        // one just below a loose best wanders (C4-P4: 226 is found in 12 s, 227 not in 60).
-        let last = bound == hi - 1;
-        if last {
-            let f = floor.max(0);
-            bound = (f + (hi - f) / 2).max(floor.saturating_add(1)).min(hi - 1);
-        }
+        let (bound, last) = next_bound(hi, floor, stuck, step);
         let tighter = Settings {
             bound: Some(bound),
             time_limit: if last { left } else { plan.slice.min(left) },

@@ -722,7 +722,8 @@ struct Tighten {
 }
 
 /// One probe of the tightening plan: a bound, tried with discrepancy limits 0..3 and then
-/// completely, until `until`; the last probe (one below the best) is the proof.
+/// completely, until `until`; `last`: a complete search with the time left (see
+/// [`crate::allocate::next_bound`]).
 #[derive(Clone, Copy)]
 struct Probe {
     bound: i64,
@@ -1364,11 +1365,7 @@ impl DelegationAgent {
                     if t.step == 0 {
                         t.step = (hi / 16).max(1);
                     }
-                    let bound = (hi - t.step)
-                        .max(t.floor.saturating_add(1))
-                        .max(t.stuck.saturating_add(1))
-                        .min(hi - 1);
-                    let last = bound == hi - 1;
+                    let (bound, last) = crate::allocate::next_bound(hi, t.floor, t.stuck, t.step);
                     Probe {
                         bound,
                         last,
