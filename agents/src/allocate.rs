@@ -453,6 +453,9 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     /// The chain bound's data, with a bound (see [`crate::chains`]).
     chains: Option<Chains>,
     suggested: Option<(usize, usize)>,
+    /// The chain bound's calls and cuts so far; it is given up when it does not pay.
+    chain_calls: u64,
+    chain_cuts: u64,
     /// Per platform, the decisions (node indices) of its exclusive tasks, in order.
     tasks: Vec<Vec<usize>>,
     /// The same tasks' nodes: the platform's history for its resource model.
@@ -550,6 +553,12 @@ impl Failed {
         self.times.extend_from_slice(t);
     }
 }
+
+/// The chain bound is given up after `CHAIN_TRIAL` calls if fewer than one in
+/// `CHAIN_PAYS` cut: large TSTs whose bound is loose (C100's neighbourhoods) pay its cubic
+/// assignment at every node for nothing.
+const CHAIN_TRIAL: u64 = 64;
+const CHAIN_PAYS: u64 = 100;
 
 /// How many times the failed-state store keeps at most (about 16 MB).
 const FAILED_CAPACITY: usize = 2_000_000;
@@ -731,6 +740,8 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             remaining,
             chains: None,
             suggested: None,
+            chain_calls: 0,
+            chain_cuts: 0,
             tasks: vec![Vec::new(); model.platforms()],
             task_nodes: vec![Vec::new(); model.platforms()],
             stack: vec![Frame::new(0)],
@@ -757,10 +768,6 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             released_work: Counters::default(),
             fixed: Vec::new(),
             counters: Counters::default(),
-        })
-        .map(|mut s| {
-            s.build_chains();
-            s
         })
     }
 
@@ -910,40 +917,28 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                 .is_none_or(|w| self.model.name(p) == w)
     }
 
-    /// Sets up the chain bound for the bound in the settings, if any.
-    fn build_chains(&mut self) {
-        if self.settings.bound.is_none() {
-            self.chains = None;
-            return;
-        }
+    /// The chain bound's data for this search (see [`crate::chains`]).
+    fn new_chains(&self) -> Chains {
         let leaves: Vec<usize> = (0..self.order.len())
             .filter(|&j| self.order[j].is_leaf() && self.model.exclusive(self.order[j]))
             .collect();
-        let (model, order) = (self.model, &self.order);
-        let chains = Chains::new(
-            leaves.clone(),
-            model.platforms(),
-            |a, p| self.allowed(p, leaves[a]),
-            |a, b, both| {
-                let (prev, node) = (order[leaves[a]], order[leaves[b]]);
-                both.iter()
-                    .map(|&p| {
-                        model
-                            .duration_after(p, prev, node)
-                            .unwrap_or_else(|| model.min_duration(node))
-                    })
-                    .min()
-                    .unwrap_or(0)
-            },
-        );
-        self.chains = Some(chains);
+        Chains::new(leaves.clone(), self.model.platforms(), |a, p| {
+            self.allowed(p, leaves[a])
+        })
     }
 
     /// Does the chain bound (see [`crate::chains`]) rule out every completion of the
     /// decisions before `j` (all made) within the bound?
     fn chains_exceed(&mut self, j: usize) -> bool {
-        let (Some(bound), Some(mut chains)) = (self.settings.bound, self.chains.take()) else {
+        let Some(bound) = self.settings.bound else {
             return false;
+        };
+        if self.chain_calls >= CHAIN_TRIAL && self.chain_cuts * CHAIN_PAYS < self.chain_calls {
+            return false;
+        }
+        let mut chains = match self.chains.take() {
+            Some(c) => c,
+            None => self.new_chains(),
         };
         let from = chains.leaves.partition_point(|&l| l < j);
         let free: Vec<i64> = (0..self.model.platforms())
@@ -955,15 +950,31 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             })
             .collect();
         let (model, order, history) = (self.model, &self.order, &self.task_nodes);
-        let out = chains.exceeds(from, &free, bound, |p, leaf| {
-            model.duration(p, &history[p], order[leaf])
-        });
+        let out = chains.exceeds(
+            from,
+            &free,
+            bound,
+            |p, leaf| model.duration(p, &history[p], order[leaf]),
+            |i, j, both| {
+                let (prev, node) = (order[i], order[j]);
+                both.iter()
+                    .map(|&p| {
+                        model
+                            .duration_after(p, prev, node)
+                            .unwrap_or_else(|| model.min_duration(node))
+                    })
+                    .min()
+                    .unwrap_or(0)
+            },
+        );
         self.suggested = if out {
             None
         } else {
             chains.first_platform().map(|p| (j, p))
         };
         self.chains = Some(chains);
+        self.chain_calls += 1;
+        self.chain_cuts += u64::from(out);
         out
     }
 
@@ -2010,7 +2021,8 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
     /// platform.
     pub fn fix(&mut self, fixed: Vec<Option<usize>>) {
         self.fixed = fixed;
-        self.build_chains();
+        // Built anew on first use, with these platforms allowed.
+        self.chains = None;
         self.symmetric = false;
         self.failed.clear();
         self.failed_size = 0;
@@ -2506,4 +2518,43 @@ pub fn portfolio<M: PlatformModel>(
     }
     let (o, s) = best.unwrap_or((Outcome::Stopped, AuctionStrategy::Lookahead));
     Ok((o, counters, s))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_plan_probes_then_bisects_between_floor_and_best() {
+        // A probe `step` below the best, kept above the floor and a stuck bound.
+        assert_eq!(next_bound(240, 200, i64::MIN, 15), (225, false));
+        assert_eq!(next_bound(240, 230, i64::MIN, 15), (231, false));
+        assert_eq!(next_bound(240, 200, 236, 15), (237, false));
+        // Down to one below the best: a complete search halfway from the floor.
+        assert_eq!(next_bound(228, 218, i64::MIN, 1), (223, true));
+        assert_eq!(next_bound(228, 225, i64::MIN, 1), (226, true));
+        assert_eq!(next_bound(228, 226, i64::MIN, 1), (227, true));
+        // Nothing known below: never under zero, never at or above the best.
+        assert_eq!(next_bound(10, i64::MIN, i64::MIN, 1), (5, true));
+        assert_eq!(next_bound(1, i64::MIN, i64::MIN, 1), (0, true));
+    }
+
+    #[test]
+    fn failed_states_keep_only_the_undominated() {
+        let mut f = Failed::default();
+        f.insert(&[5, 5]);
+        assert!(f.dominates(&[5, 5]) && f.dominates(&[6, 9]));
+        assert!(!f.dominates(&[4, 9]) && !f.dominates(&[9, 4]));
+        // Incomparable states are both kept; one dominating both replaces them.
+        f.insert(&[3, 8]);
+        assert!(f.dominates(&[3, 9]) && f.dominates(&[5, 6]));
+        assert_eq!(f.sums.len(), 2);
+        f.insert(&[3, 4]);
+        assert_eq!(
+            (f.sums.as_slice(), f.times.as_slice()),
+            (&[7][..], &[3, 4][..])
+        );
+        // The sum test never hides a dominating state: equal sums compare in full.
+        assert!(!f.dominates(&[4, 3]) && f.dominates(&[3, 4]));
+    }
 }

@@ -22,6 +22,11 @@
 /// A cost that no assignment may use.
 pub const FORBIDDEN: i64 = 1 << 40;
 
+/// At most this many of the remaining leaves (the next ones in depth-first order) enter the
+/// assignment: any subset's least work is a lower bound too, and the solver's cubic cost
+/// stays small on large TSTs (C100 has 900 leaves).
+pub const WINDOW: usize = 48;
+
 /// A reusable solver of rectangular assignment problems (rows ≤ columns): the least total
 /// cost of giving every row its own column.
 #[derive(Debug, Default, Clone)]
@@ -139,21 +144,23 @@ pub struct Chains {
     platforms: usize,
     /// `allowed[a * platforms + p]`: platform `p` may take leaf `a`.
     allowed: Vec<bool>,
-    /// `after[a * leaves + b]` (`a < b`): a lower bound on leaf `b`'s duration right after
-    /// leaf `a` on one platform, or [`FORBIDDEN`].
+    /// `after[a * WINDOW + (b - a - 1)]` (`a < b < a + WINDOW`): a lower bound on leaf
+    /// `b`'s duration right after leaf `a` on one platform, or [`FORBIDDEN`]; filled row by
+    /// row when first needed (`ready[a]`), since a search may never reach most rows.
     after: Vec<i64>,
+    ready: Vec<bool>,
     heads: Vec<i64>,
+    useful: Vec<bool>,
     solver: Assignment,
 }
 
 impl Chains {
-    /// Builds the data: `allowed(a, p)` and `after(a, b)` for leaves `a < b` (indices into
-    /// `leaves`; `after` is only asked where some platform is allowed both).
+    /// Sets up the data: `allowed(a, p)` for every leaf `a` (an index into `leaves`) and
+    /// platform `p`.
     pub fn new(
         leaves: Vec<usize>,
         platforms: usize,
         allowed: impl Fn(usize, usize) -> bool,
-        after: impl Fn(usize, usize, &[usize]) -> i64,
     ) -> Chains {
         let k = leaves.len();
         let mut ok = vec![false; k * platforms];
@@ -162,64 +169,80 @@ impl Chains {
                 ok[a * platforms + p] = allowed(a, p);
             }
         }
-        let mut table = vec![FORBIDDEN; k * k];
-        let mut both = Vec::with_capacity(platforms);
-        for a in 0..k {
-            for b in a + 1..k {
-                both.clear();
-                both.extend(
-                    (0..platforms).filter(|&p| ok[a * platforms + p] && ok[b * platforms + p]),
-                );
-                if !both.is_empty() {
-                    table[a * k + b] = after(a, b, &both);
-                }
-            }
-        }
         Chains {
             leaves,
             platforms,
             allowed: ok,
-            after: table,
+            after: vec![FORBIDDEN; k * WINDOW],
+            ready: vec![false; k],
             heads: Vec::new(),
+            useful: Vec::new(),
             solver: Assignment::default(),
         }
+    }
+
+    /// Fills row `a` of the table with `after(i, j, both)`: a lower bound on the duration of
+    /// leaf `j` right after leaf `i` (node indices of leaves `b` and `a`) where the
+    /// platforms `both` may take both.
+    fn fill(&mut self, a: usize, after: &impl Fn(usize, usize, &[usize]) -> i64) {
+        let (k, n) = (self.leaves.len(), self.platforms);
+        let mut both = Vec::with_capacity(n);
+        for b in a + 1..k.min(a + WINDOW) {
+            both.clear();
+            both.extend((0..n).filter(|&p| self.allowed[a * n + p] && self.allowed[b * n + p]));
+            if !both.is_empty() {
+                self.after[a * WINDOW + (b - a - 1)] = after(self.leaves[a], self.leaves[b], &both);
+            }
+        }
+        self.ready[a] = true;
     }
 
     /// Does the work left from leaf `from` (an index into `leaves`) on exceed what the
     /// platforms have time for? `free[p]` is when platform `p` is free, `bound` the bound,
     /// `head(p, j)` the duration of leaf `j` (a node index) as platform `p`'s next task
-    /// (asked only where `p` may take it).
+    /// (asked only where `p` may take it), `after` as in [`Chains::fill`].
     pub fn exceeds(
         &mut self,
         from: usize,
         free: &[i64],
         bound: i64,
         head: impl Fn(usize, usize) -> i64,
+        after: impl Fn(usize, usize, &[usize]) -> i64,
     ) -> bool {
         let k = self.leaves.len();
-        let rows = k - from.min(k);
+        let rows = (k - from.min(k)).min(WINDOW);
         if rows == 0 {
             return false;
+        }
+        for a in from..from + rows {
+            if !self.ready[a] {
+                self.fill(a, &after);
+            }
         }
         let n = self.platforms;
         self.heads.clear();
         self.heads.resize(rows * n, FORBIDDEN);
-        let mut useful = vec![false; n];
+        self.useful.clear();
+        self.useful.resize(n, false);
         for r in 0..rows {
-            for (p, u) in useful.iter_mut().enumerate() {
+            for p in 0..n {
                 if self.allowed[(from + r) * n + p] {
                     self.heads[r * n + p] = head(p, self.leaves[from + r]);
-                    *u = true;
+                    self.useful[p] = true;
                 }
             }
         }
-        let capacity: i64 = (0..n).filter(|&p| useful[p]).map(|p| bound - free[p]).sum();
-        let (heads, after) = (&self.heads, &self.after);
+        let capacity: i64 = (0..n)
+            .filter(|&p| self.useful[p])
+            .map(|p| bound - free[p])
+            .sum();
+        let (heads, table) = (&self.heads, &self.after);
         let cost = |r: usize, c: usize| {
             if c < n {
                 heads[r * n + c]
             } else if c - n < r {
-                after[(from + c - n) * k + from + r]
+                // Leaf `from + c - n` before leaf `from + r`.
+                table[(from + c - n) * WINDOW + (r - (c - n) - 1)]
             } else {
                 FORBIDDEN
             }

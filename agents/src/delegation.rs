@@ -3094,6 +3094,7 @@ mod tests {
         r.discsp = DisCspMode::EachStep;
         r.awcs = true;
         r.improve = Duration::from_millis(250);
+        r.steer = false;
         let text = r.to_act().to_string();
         let back = AllocateRequest::from_act(&Expr::parse(&text).expect("parses")).expect("reads");
         assert_eq!(back, r);
@@ -3144,6 +3145,9 @@ mod tests {
         assert!(read("(allocate :tst \"x\" :discsp sometimes)")
             .err()
             .is_some_and(|e| e.contains(":discsp")));
+        assert!(read("(allocate :tst \"x\" :order random)")
+            .err()
+            .is_some_and(|e| e.contains(":order")));
         assert!(read("(dance)").is_err());
         assert!(AllocationResult::read("((done x))").is_err());
     }

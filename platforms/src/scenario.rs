@@ -301,6 +301,12 @@ impl Loaded {
 
     /// Where the platform is after doing `n`.
     fn ends_at(&self, before: [f64; 2], n: &Node) -> [f64; 2] {
+        self.end_place(n).unwrap_or(before)
+    }
+
+    /// The named place `n` ends at, if its capability says (otherwise the platform stays
+    /// where it was).
+    fn end_place(&self, n: &Node) -> Option<[f64; 2]> {
         let (names, _) = self.bindings(n);
         self.scenario
             .capabilities
@@ -309,7 +315,6 @@ impl Loaded {
             .and_then(|param| names.get(param))
             .and_then(|place| self.scenario.places.get(place))
             .map(|p| p.at)
-            .unwrap_or(before)
     }
 
     fn duration_from(&self, p: usize, pos: [f64; 2], n: &Node) -> Result<i64, String> {
@@ -365,15 +370,7 @@ impl rade_agents::allocate::PlatformModel for Loaded {
     fn duration_after(&self, p: usize, prev: &Node, node: &Node) -> Option<i64> {
         // Exact when `prev` ends at a named place; otherwise where it ends depends on where
         // the platform was before.
-        let (names, _) = self.bindings(prev);
-        let place = self
-            .scenario
-            .capabilities
-            .get(prev.kind())
-            .and_then(|c| c.ends_at.as_ref())
-            .and_then(|param| names.get(param))
-            .and_then(|place| self.scenario.places.get(place))?;
-        self.duration_from(p, place.at, node).ok()
+        self.duration_from(p, self.end_place(prev)?, node).ok()
     }
     fn state_key(&self, p: usize, history: &[&Node]) -> Option<[u64; 2]> {
         // Durations depend on the platform's attributes (fixed) and its position.

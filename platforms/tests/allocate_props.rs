@@ -91,6 +91,9 @@ struct Withhold<'a> {
     model: Model<'a>,
     states: bool,
     symmetry: bool,
+    /// Durations after a given task (the chain bound's costs); without them the chain
+    /// bound counts each leaf at its least duration after anything.
+    after: bool,
 }
 
 fn no_states(model: Model<'_>) -> Withhold<'_> {
@@ -98,6 +101,7 @@ fn no_states(model: Model<'_>) -> Withhold<'_> {
         model,
         states: false,
         symmetry: false,
+        after: true,
     }
 }
 
@@ -106,6 +110,16 @@ fn no_symmetry(model: Model<'_>) -> Withhold<'_> {
         model,
         states: true,
         symmetry: false,
+        after: true,
+    }
+}
+
+fn no_chain_costs(model: Model<'_>) -> Withhold<'_> {
+    Withhold {
+        model,
+        states: true,
+        symmetry: true,
+        after: false,
     }
 }
 
@@ -139,6 +153,16 @@ impl rade_agents::allocate::PlatformModel for Withhold<'_> {
     fn interchangeable(&self, p: usize) -> Option<u64> {
         self.symmetry
             .then(|| self.model.interchangeable(p))
+            .flatten()
+    }
+    fn duration_after(
+        &self,
+        p: usize,
+        prev: &rade_tst::Node,
+        node: &rade_tst::Node,
+    ) -> Option<i64> {
+        self.after
+            .then(|| self.model.duration_after(p, prev, node))
             .flatten()
     }
 }
@@ -267,6 +291,48 @@ fn symmetry_cuts_the_proof_of_c2_p4() {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 8, .. ProptestConfig::default() })]
 
+    /// The chain bound with the durations after each task (a cost per predecessor) proves
+    /// the same tightest as with each leaf's least duration after anything, on random
+    /// platforms with random capabilities (chains only join leaves a platform can take both).
+    #[test]
+    fn chain_costs_keep_the_tightest(inst in instance_of(2)) {
+        inst.validate().expect("a valid instance");
+        let settings = Settings { time_limit: Duration::from_secs(120), ..Default::default() };
+        let with = tightest(&Model::new(&inst), &inst.tst(), settings).expect("searchable");
+        let weak = tightest(&no_chain_costs(Model::new(&inst)), &inst.tst(), settings).expect("searchable");
+        prop_assert!(with.proven && weak.proven);
+        let mk = |o: &Outcome| match o { Outcome::Allocated { makespan, .. } => Some(*makespan), _ => None };
+        prop_assert_eq!(mk(&with.best), mk(&weak.best));
+    }
+
+    /// Steering (the chain bound's candidate first) and strict bid order both meet a bound
+    /// exactly when one is met: at the tightest both find an allocation within it, one
+    /// below both prove none exists.
+    #[test]
+    fn steering_keeps_the_search_complete(inst in instance_of(2)) {
+        inst.validate().expect("a valid instance");
+        let model = Model::new(&inst);
+        let tst = inst.tst();
+        let base = Settings { time_limit: Duration::from_secs(120), ..Default::default() };
+        let t = tightest(&model, &tst, base).expect("searchable");
+        prop_assert!(t.proven);
+        let Outcome::Allocated { makespan: best, .. } = t.best else { panic!("allocates") };
+        for steer in [true, false] {
+            for (bound, meets) in [(best, true), (best - 1, false)] {
+                let settings = Settings { bound: Some(bound), steer, ..base };
+                let o = match rade_agents::allocate::Search::new(&model, &tst, settings) {
+                    Ok(mut s) => s.run(),
+                    Err(_) => Outcome::Infeasible,
+                };
+                match o {
+                    Outcome::Allocated { makespan, .. } => prop_assert!(meets && makespan <= bound, "{} at {}", makespan, bound),
+                    Outcome::Infeasible => prop_assert!(!meets, "none at {}", bound),
+                    Outcome::Stopped => prop_assert!(false, "stopped"),
+                }
+            }
+        }
+    }
+
     /// The neighbourhood improvement returns a valid allocation (its makespan is the
     /// independent recomputation's) that is never worse than where it started.
     #[test]
@@ -286,4 +352,31 @@ proptest! {
         let (mk, _) = recompute(&inst, &leaves).expect("capable platforms");
         prop_assert_eq!(mk, makespan);
     }
+}
+
+/// The chain bound with real empty legs refutes C2-P4's bound 154 (one below its tightest)
+/// with fewer auctions than with each leaf's least duration.
+#[test]
+fn chain_costs_cut_the_proof_of_c2_p4() {
+    let inst = canonical(2, 4);
+    let tst = inst.tst();
+    let settings = Settings {
+        bound: Some(154),
+        time_limit: Duration::from_secs(120),
+        ..Default::default()
+    };
+    let run = |model: &dyn PlatformModel| {
+        let mut s = rade_agents::allocate::Search::new(model, &tst, settings).expect("searchable");
+        let o = s.run();
+        (o, s.counters)
+    };
+    let (with, wc) = run(&Model::new(&inst));
+    let (weak, kc) = run(&no_chain_costs(Model::new(&inst)));
+    assert!(matches!(with, Outcome::Infeasible) && matches!(weak, Outcome::Infeasible));
+    assert!(
+        wc.auctions < kc.auctions,
+        "{} auctions with chain costs, {} without",
+        wc.auctions,
+        kc.auctions
+    );
 }
