@@ -20,5 +20,5 @@ for x in (1,2,3,4):
     pf,_=mk(["--central","--improve","0","--instance",f])
     ag,ta=mk(["--instance",f])
     ce,tc=mk(["--central","--instance",f])
-    t=tight[n]; star="" if n!="C4-P4" else " (≤; best known)"
+    t=tight[n]; star=""
     print(f"| {n} | {mc} | {pf} | {ag} ({ta:.2f} s) | {ce} ({tc:.2f} s) | {t}{star} | {pf/t:.2f} | {ag/t:.2f} | {ce/t:.2f} |", flush=True)

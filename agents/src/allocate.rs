@@ -26,9 +26,14 @@
 //! allocator ([`Search::resume`] with the conflict), section 5.4.9's backjumping protocol.
 //! [`Search::run`] drives such nested searches in one thread.
 //!
-//! Two more prunings keep bounded searches complete: dominance of failed states, up to
+//! More prunings keep bounded searches complete: dominance of failed states, up to
 //! swapping platforms the model calls interchangeable ([`PlatformModel::interchangeable`]),
-//! and the energy bound. The anytime improvement of unbounded allocations searches
+//! the energy bound, and the chain bound ([`crate::chains`]): the least work the remaining
+//! leaves need, empty legs included, as an assignment of each to its predecessor on a
+//! platform ([`PlatformModel::duration_after`]), against the time the platforms have left.
+//! Its assignment also steers the search ([`Settings::steer`]): the candidate it makes head
+//! the node's chain is tried first, then the others in bid order; the thesis's strict bid
+//! order is `steer: false` (`--order bids`), which the thesis replays use. The anytime improvement of unbounded allocations searches
 //! neighbourhoods of the best one ([`Windows`]); the tightest search tightens the bound
 //! ([`TighteningPlan`]).
 //!
@@ -279,7 +284,7 @@ pub struct Counters {
     pub undos: u64,
     /// Backjumps over at least one decision.
     pub backjumps: u64,
-    /// Nodes cut by the energy lower bound.
+    /// Nodes cut by the energy lower bound or the chain bound.
     pub energy_cuts: u64,
     /// Nodes cut because an earlier search state that failed dominates theirs.
     pub dominance_cuts: u64,
