@@ -458,9 +458,6 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     /// The chain bound's data, with a bound (see [`crate::chains`]).
     chains: Option<Chains>,
     suggested: Option<(usize, usize)>,
-    /// The chain bound's calls and cuts so far; it is given up when it does not pay.
-    chain_calls: u64,
-    chain_cuts: u64,
     /// Per platform, the decisions (node indices) of its exclusive tasks, in order.
     tasks: Vec<Vec<usize>>,
     /// The same tasks' nodes: the platform's history for its resource model.
@@ -558,12 +555,6 @@ impl Failed {
         self.times.extend_from_slice(t);
     }
 }
-
-/// The chain bound is given up after `CHAIN_TRIAL` calls if fewer than one in
-/// `CHAIN_PAYS` cut: large TSTs whose bound is loose (C100's neighbourhoods) pay its cubic
-/// assignment at every node for nothing.
-const CHAIN_TRIAL: u64 = 64;
-const CHAIN_PAYS: u64 = 100;
 
 /// How many times the failed-state store keeps at most (about 16 MB).
 const FAILED_CAPACITY: usize = 2_000_000;
@@ -745,8 +736,6 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             remaining,
             chains: None,
             suggested: None,
-            chain_calls: 0,
-            chain_cuts: 0,
             tasks: vec![Vec::new(); model.platforms()],
             task_nodes: vec![Vec::new(); model.platforms()],
             stack: vec![Frame::new(0)],
@@ -938,9 +927,6 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         let Some(bound) = self.settings.bound else {
             return false;
         };
-        if self.chain_calls >= CHAIN_TRIAL && self.chain_cuts * CHAIN_PAYS < self.chain_calls {
-            return false;
-        }
         let mut chains = match self.chains.take() {
             Some(c) => c,
             None => self.new_chains(),
@@ -978,8 +964,6 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             chains.first_platform().map(|p| (j, p))
         };
         self.chains = Some(chains);
-        self.chain_calls += 1;
-        self.chain_cuts += u64::from(out);
         out
     }
 

@@ -22,9 +22,10 @@
 /// A cost that no assignment may use.
 pub const FORBIDDEN: i64 = 1 << 40;
 
-/// At most this many of the remaining leaves (the next ones in depth-first order) enter the
-/// assignment: any subset's least work is a lower bound too, and the solver's cubic cost
-/// stays small on large TSTs (C100 has 900 leaves).
+/// The bound is only computed once at most this many leaves remain. The next `WINDOW`
+/// leaves alone would be a lower bound too, but against the time the platforms have until
+/// the bound it would hardly ever cut, while the solver's cubic cost would be paid at every
+/// node (C100 has 900 leaves).
 pub const WINDOW: usize = 48;
 
 /// A reusable solver of rectangular assignment problems (rows ≤ columns): the least total
@@ -146,7 +147,7 @@ pub struct Chains {
     allowed: Vec<bool>,
     /// `after[a * WINDOW + (b - a - 1)]` (`a < b < a + WINDOW`): a lower bound on leaf
     /// `b`'s duration right after leaf `a` on one platform, or [`FORBIDDEN`]; filled row by
-    /// row when first needed (`ready[a]`), since a search may never reach most rows.
+    /// row when first needed (`ready[a]`): on a large TST only the last rows ever are.
     after: Vec<i64>,
     ready: Vec<bool>,
     heads: Vec<i64>,
@@ -182,8 +183,8 @@ impl Chains {
     }
 
     /// Fills row `a` of the table with `after(i, j, both)`: a lower bound on the duration of
-    /// leaf `j` right after leaf `i` (node indices of leaves `b` and `a`) where the
-    /// platforms `both` may take both.
+    /// leaf `j` right after leaf `i` (node indices) where the platforms `both` may take
+    /// both.
     fn fill(&mut self, a: usize, after: &impl Fn(usize, usize, &[usize]) -> i64) {
         let (k, n) = (self.leaves.len(), self.platforms);
         let mut both = Vec::with_capacity(n);
@@ -210,8 +211,8 @@ impl Chains {
         after: impl Fn(usize, usize, &[usize]) -> i64,
     ) -> bool {
         let k = self.leaves.len();
-        let rows = (k - from.min(k)).min(WINDOW);
-        if rows == 0 {
+        let rows = k - from.min(k);
+        if rows == 0 || rows > WINDOW {
             return false;
         }
         for a in from..from + rows {
@@ -234,7 +235,7 @@ impl Chains {
         }
         let capacity: i64 = (0..n)
             .filter(|&p| self.useful[p])
-            .map(|p| bound - free[p])
+            .map(|p| (bound - free[p]).max(0))
             .sum();
         let (heads, table) = (&self.heads, &self.after);
         let cost = |r: usize, c: usize| {
