@@ -860,16 +860,8 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
     /// one, and the platform of any earlier node of the same compound task.
     fn admissible(&self, p: usize, j: usize) -> bool {
         let node = self.order[j];
-        if !self.model.capable(p, node) {
+        if !self.allowed(p, j) {
             return false;
-        }
-        if self.fixed.get(j).copied().flatten().is_some_and(|f| f != p) {
-            return false;
-        }
-        if let Some(want) = &node.platform {
-            if self.model.name(p) != want {
-                return false;
-            }
         }
         if let Some(g) = &node.compound {
             if let Some(d) = (0..j).find(|&d| self.order[d].compound.as_ref() == Some(g)) {
@@ -958,11 +950,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                     .unwrap_or(0)
             },
         );
-        self.suggested = if out {
-            None
-        } else {
-            chains.first_platform().map(|p| (j, p))
-        };
+        self.suggested = chains.first_platform().map(|p| (j, p));
         self.chains = Some(chains);
         out
     }
@@ -1485,6 +1473,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                     self.fail_up(BTreeSet::new());
                     continue;
                 }
+                self.suggested = None;
                 if let Some(b) = self.settings.bound {
                     if self.energy_bound(j) > b
                         || (j == self.decisions.len() && self.chains_exceed(j))

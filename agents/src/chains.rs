@@ -153,6 +153,9 @@ pub struct Chains {
     heads: Vec<i64>,
     useful: Vec<bool>,
     solver: Assignment,
+    /// The last [`Chains::exceeds`] solved the whole assignment (it may stop early, or not
+    /// solve at all with too many leaves left).
+    solved: bool,
 }
 
 impl Chains {
@@ -179,6 +182,7 @@ impl Chains {
             heads: Vec::new(),
             useful: Vec::new(),
             solver: Assignment::default(),
+            solved: false,
         }
     }
 
@@ -210,6 +214,7 @@ impl Chains {
         head: impl Fn(usize, usize) -> i64,
         after: impl Fn(usize, usize, &[usize]) -> i64,
     ) -> bool {
+        self.solved = false;
         let k = self.leaves.len();
         let rows = k - from.min(k);
         if rows == 0 || rows > WINDOW {
@@ -250,13 +255,20 @@ impl Chains {
         };
         match self.solver.solve(rows, n + rows, capacity, cost) {
             None => true,
-            Some(work) => work > capacity,
+            Some(work) if work > capacity => true,
+            Some(_) => {
+                self.solved = true;
+                false
+            }
         }
     }
 
-    /// After [`Chains::exceeds`] said no: the platform whose chain the first remaining leaf
-    /// heads in the least-work assignment.
+    /// After [`Chains::exceeds`] solved and said no: the platform whose chain the first
+    /// remaining leaf heads in the least-work assignment.
     pub fn first_platform(&self) -> Option<usize> {
+        if !self.solved {
+            return None;
+        }
         self.solver.column_of(0).filter(|&c| c < self.platforms)
     }
 }
