@@ -167,6 +167,23 @@ impl rade_agents::allocate::PlatformModel for Withhold<'_> {
     }
 }
 
+/// The tightest makespan `model` proves on `inst` (`None`: no allocation), and the work;
+/// panics unless the instance is valid and the search proves its answer.
+fn proven_tightest<M: PlatformModel>(model: &M, inst: &Instance) -> (Option<i64>, Counters) {
+    inst.validate().expect("a valid instance");
+    let settings = Settings {
+        time_limit: Duration::from_secs(120),
+        ..Default::default()
+    };
+    let t = tightest(model, &inst.tst(), settings).expect("searchable");
+    assert!(t.proven, "not proven");
+    let makespan = match t.best {
+        Outcome::Allocated { makespan, .. } => Some(makespan),
+        _ => None,
+    };
+    (makespan, t.counters)
+}
+
 /// Random instances whose three platforms are alike (the first's random speeds, every
 /// capability any had, their own start places), so that states repeat up to swapping platforms.
 fn alike_instance(patterns: usize) -> impl Strategy<Value = Instance> {
@@ -217,14 +234,10 @@ proptest! {
     /// without dominance pruning, which must prove the same tightest makespan.
     #[test]
     fn dominance_pruning_keeps_the_tightest(inst in instance_of(2)) {
-        inst.validate().expect("a valid instance");
-        let settings = Settings { time_limit: Duration::from_secs(120), ..Default::default() };
-        let with = tightest(&Model::new(&inst), &inst.tst(), settings).expect("searchable");
-        let without = tightest(&no_states(Model::new(&inst)), &inst.tst(), settings).expect("searchable");
-        prop_assert!(with.proven && without.proven);
-        let mk = |o: &Outcome| match o { Outcome::Allocated { makespan, .. } => Some(*makespan), _ => None };
-        prop_assert_eq!(mk(&with.best), mk(&without.best));
-        prop_assert!(with.counters.dominance_cuts > 0 || with.counters.auctions <= without.counters.auctions);
+        let (with, wc) = proven_tightest(&Model::new(&inst), &inst);
+        let (without, oc) = proven_tightest(&no_states(Model::new(&inst)), &inst);
+        prop_assert_eq!(with, without);
+        prop_assert!(wc.dominance_cuts > 0 || wc.auctions <= oc.auctions);
     }
 
     /// With alike platforms the search compares states up to swapping them; on one pattern
@@ -251,13 +264,9 @@ proptest! {
     /// `dominance_pruning_keeps_the_tightest` holds to the search without dominance pruning).
     #[test]
     fn symmetric_dominance_keeps_the_tightest(inst in alike_instance(2)) {
-        inst.validate().expect("a valid instance");
-        let settings = Settings { time_limit: Duration::from_secs(120), ..Default::default() };
-        let with = tightest(&Model::new(&inst), &inst.tst(), settings).expect("searchable");
-        let plain = tightest(&no_symmetry(Model::new(&inst)), &inst.tst(), settings).expect("searchable");
-        prop_assert!(with.proven && plain.proven);
-        let mk = |o: &Outcome| match o { Outcome::Allocated { makespan, .. } => Some(*makespan), _ => None };
-        prop_assert_eq!(mk(&with.best), mk(&plain.best));
+        let (with, _) = proven_tightest(&Model::new(&inst), &inst);
+        let (plain, _) = proven_tightest(&no_symmetry(Model::new(&inst)), &inst);
+        prop_assert_eq!(with, plain);
     }
 }
 
@@ -296,13 +305,9 @@ proptest! {
     /// platforms with random capabilities (chains only join leaves a platform can take both).
     #[test]
     fn chain_costs_keep_the_tightest(inst in instance_of(2)) {
-        inst.validate().expect("a valid instance");
-        let settings = Settings { time_limit: Duration::from_secs(120), ..Default::default() };
-        let with = tightest(&Model::new(&inst), &inst.tst(), settings).expect("searchable");
-        let weak = tightest(&no_chain_costs(Model::new(&inst)), &inst.tst(), settings).expect("searchable");
-        prop_assert!(with.proven && weak.proven);
-        let mk = |o: &Outcome| match o { Outcome::Allocated { makespan, .. } => Some(*makespan), _ => None };
-        prop_assert_eq!(mk(&with.best), mk(&weak.best));
+        let (with, _) = proven_tightest(&Model::new(&inst), &inst);
+        let (weak, _) = proven_tightest(&no_chain_costs(Model::new(&inst)), &inst);
+        prop_assert_eq!(with, weak);
     }
 
     /// Steering (the chain bound's candidate first) and strict bid order both meet a bound
