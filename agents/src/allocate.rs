@@ -2099,15 +2099,16 @@ pub fn tightest<M: PlatformModel>(
 /// finding): an allocation lowers the best, a complete failure raises the floor of what is
 /// proven impossible, a timeout moves the next probe closer to the best. Once the probes
 /// reach one below the best, complete searches with all the time left and the cheap
-/// earliest-finish auction bisect between the floor and the best ([`next_bound`]): with
-/// the chain bound, a search near the tightest finds or refutes fast (C4-P4: 225 refuted in
-/// 14 s, 226 met in 12 s), faster than one just below a loose best. The result is proven
-/// when the floor reaches one below the best.
+/// earliest-finish auction split what is left between the floor and the best a quarter of
+/// the way up from the floor ([`next_bound`]): with the chain bound, a search at or below
+/// the tightest finds or refutes fast (C4-P4: 225 refuted in 10-14 s, 226 met in 10-12 s),
+/// while one above it and below a loose best wanders (227: not in 60 s). The result is
+/// proven when the floor reaches one below the best.
 #[derive(Debug, Clone, Copy)]
 pub struct TighteningPlan {
     /// Strategy of the probes.
     pub probe: AuctionStrategy,
-    /// Strategy of the final, unsliced searches that bisect between the floor and the best.
+    /// Strategy of the final, unsliced searches between the floor and the best.
     pub proof: AuctionStrategy,
     /// A probe's time slice.
     pub slice: Duration,
@@ -2131,10 +2132,11 @@ impl Default for TighteningPlan {
 /// The tightening plan's next bound below the best makespan `hi`, and whether it is searched
 /// completely (`true`) rather than probed: `step` below the best, above the `floor` (every
 /// bound up to it is refuted) and the highest bound a probe got `stuck` at. Once that is one
-/// below the best, complete searches bisect what is left between the floor and the best:
-/// near the tightest the chain bound cuts hard, so a complete search there finds and refutes
-/// fast, while one just below a loose best wanders (C4-P4: bound 226 is met in 12 s, 227 not
-/// in 60).
+/// below the best, complete searches split what is left between the floor and the best, a
+/// quarter of the way up: at and below the tightest the chain bound cuts hard, so a complete
+/// search there finds or refutes fast, while one above the tightest and below a loose best
+/// wanders (C4-P4: bound 226 is met in 12 s, 227 not in 60). Halfway, as first written,
+/// landed on such a bound in one run of three.
 pub fn next_bound(hi: i64, floor: i64, stuck: i64, step: i64) -> (i64, bool) {
     let bound = (hi - step)
         .max(floor.saturating_add(1))
@@ -2143,8 +2145,11 @@ pub fn next_bound(hi: i64, floor: i64, stuck: i64, step: i64) -> (i64, bool) {
     if bound != hi - 1 {
         return (bound, false);
     }
+    // A quarter of the way up from the floor, not half: a search above the tightest (and
+    // below a looser best) is the one that wanders, so lean towards refutations, which are
+    // fast well below the tightest.
     let f = floor.max(0);
-    let mid = (f + (hi - f) / 2).max(floor.saturating_add(1)).min(hi - 1);
+    let mid = (f + (hi - f) / 4).max(floor.saturating_add(1)).min(hi - 1);
     (mid, true)
 }
 
@@ -2503,17 +2508,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_plan_probes_then_bisects_between_floor_and_best() {
+    fn the_plan_probes_then_splits_between_floor_and_best() {
         // A probe `step` below the best, kept above the floor and a stuck bound.
         assert_eq!(next_bound(240, 200, i64::MIN, 15), (225, false));
         assert_eq!(next_bound(240, 230, i64::MIN, 15), (231, false));
         assert_eq!(next_bound(240, 200, 236, 15), (237, false));
-        // Down to one below the best: a complete search halfway from the floor.
-        assert_eq!(next_bound(228, 218, i64::MIN, 1), (223, true));
-        assert_eq!(next_bound(228, 225, i64::MIN, 1), (226, true));
+        // Down to one below the best: a complete search a quarter of the way up from the
+        // floor.
+        assert_eq!(next_bound(228, 218, i64::MIN, 1), (220, true));
+        assert_eq!(next_bound(228, 224, i64::MIN, 1), (225, true));
         assert_eq!(next_bound(228, 226, i64::MIN, 1), (227, true));
         // Nothing known below: never under zero, never at or above the best.
-        assert_eq!(next_bound(10, i64::MIN, i64::MIN, 1), (5, true));
+        assert_eq!(next_bound(10, i64::MIN, i64::MIN, 1), (2, true));
         assert_eq!(next_bound(1, i64::MIN, i64::MIN, 1), (0, true));
     }
 
