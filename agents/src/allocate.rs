@@ -781,10 +781,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             } else {
                 (1 << 63) | p as u64
             };
-            let free = self.tasks[p]
-                .last()
-                .map(|&q| self.stn.earliest(self.end[q]))
-                .unwrap_or(0);
+            let free = self.free_before(p, self.decisions.len());
             per.push(([class, a, b], free));
         }
         if self.symmetric {
@@ -881,11 +878,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             return 0;
         }
         let free: i64 = (0..self.model.platforms())
-            .map(|p| {
-                self.previous(p, j)
-                    .map(|q| self.stn.earliest(self.end[q]))
-                    .unwrap_or(0)
-            })
+            .map(|p| self.free_before(p, j))
             .sum();
         let total = free + self.remaining[j];
         (total + n - 1) / n
@@ -908,9 +901,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         let leaves: Vec<usize> = (0..self.order.len())
             .filter(|&j| self.order[j].is_leaf() && self.model.exclusive(self.order[j]))
             .collect();
-        Chains::new(leaves.clone(), self.model.platforms(), |a, p| {
-            self.allowed(p, leaves[a])
-        })
+        Chains::new(leaves, self.model.platforms(), |j, p| self.allowed(p, j))
     }
 
     /// Does the chain bound (see [`crate::chains`]) rule out every completion of the
@@ -925,12 +916,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         };
         let from = chains.leaves.partition_point(|&l| l < j);
         let free: Vec<i64> = (0..self.model.platforms())
-            .map(|p| {
-                self.tasks[p]
-                    .last()
-                    .map(|&q| self.stn.earliest(self.end[q]))
-                    .unwrap_or(0)
-            })
+            .map(|p| self.free_before(p, self.decisions.len()))
             .collect();
         let (model, order, history) = (self.model, &self.order, &self.task_nodes);
         let out = chains.exceeds(
@@ -953,6 +939,14 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         self.suggested = chains.first_platform().map(|p| (j, p));
         self.chains = Some(chains);
         out
+    }
+
+    /// When platform `p` is free before node `j`: the earliest end of its exclusive task
+    /// before `j` (0 if none).
+    fn free_before(&self, p: usize, j: usize) -> i64 {
+        self.previous(p, j)
+            .map(|q| self.stn.earliest(self.end[q]))
+            .unwrap_or(0)
     }
 
     /// The exclusive predecessor of node `j` on platform `p` among decisions `< j`.
@@ -1275,10 +1269,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             let best = if node.is_leaf() {
                 cands.iter().copied().min_by_key(|&p| {
                     let edges = self.edges_for(p, k);
-                    let prev_end = self
-                        .previous(p, k)
-                        .map(|q| self.stn.earliest(self.end[q]))
-                        .unwrap_or(0);
+                    let prev_end = self.free_before(p, k);
                     let d = edges.first().map(|e| e.2).unwrap_or(0);
                     let end = self.stn.earliest(self.start[k]).max(prev_end) + d;
                     if marginal {
@@ -1340,19 +1331,13 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         let edges = self.edges_for(p, j);
         let est = |s: &Self| s.stn.earliest(s.start[j]);
         let task_end = || -> i64 {
-            let prev_end = self
-                .previous(p, j)
-                .map(|q| self.stn.earliest(self.end[q]))
-                .unwrap_or(0);
+            let prev_end = self.free_before(p, j);
             let d = edges.first().map(|e| e.2).unwrap_or(0);
             est(self).max(prev_end) + d
         };
         match self.settings.strategy {
             AuctionStrategy::MarginalCost => {
-                let prev_end = self
-                    .previous(p, j)
-                    .map(|q| self.stn.earliest(self.end[q]))
-                    .unwrap_or(0);
+                let prev_end = self.free_before(p, j);
                 (task_end() - prev_end, p as i64)
             }
             AuctionStrategy::EarliestFinish => (task_end(), p as i64),
@@ -1816,10 +1801,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
     /// exclusive task here), and those tasks' names in order (the platform's tentative
     /// history, which sets its state).
     pub fn bid_context(&self, p: usize, j: usize) -> BidContext {
-        let free = self
-            .previous(p, j)
-            .map(|q| self.stn.earliest(self.end[q]))
-            .unwrap_or(0);
+        let free = self.free_before(p, j);
         BidContext {
             earliest: self.stn.earliest(self.start[j]),
             free,

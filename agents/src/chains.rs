@@ -159,8 +159,8 @@ pub struct Chains {
 }
 
 impl Chains {
-    /// Sets up the data: `allowed(a, p)` for every leaf `a` (an index into `leaves`) and
-    /// platform `p`.
+    /// Sets up the data: `allowed(j, p)` for every leaf `j` (a node index, as in `leaves`)
+    /// and platform `p`.
     pub fn new(
         leaves: Vec<usize>,
         platforms: usize,
@@ -170,7 +170,7 @@ impl Chains {
         let mut ok = vec![false; k * platforms];
         for a in 0..k {
             for p in 0..platforms {
-                ok[a * platforms + p] = allowed(a, p);
+                ok[a * platforms + p] = allowed(leaves[a], p);
             }
         }
         Chains {
