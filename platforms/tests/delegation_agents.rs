@@ -33,15 +33,7 @@ async fn allocate(
     approval: impl Fn(usize) -> rade_agents::interface::Approval,
 ) -> Run {
     let (p, op) = common::team("t", instance, approval).await;
-    let msg = request(&op, req.to_act());
-    let answer = p.request(msg, WAIT).await.expect("an answer");
-    assert_eq!(
-        answer.performative,
-        P::Inform,
-        "{}",
-        answer.to_fipa_string()
-    );
-    let result = AllocationResult::read(answer.content.as_deref().unwrap_or("")).expect("result");
+    let (result, answer) = common::ask(&p, &op, &req, WAIT).await;
     Run {
         platform: p,
         result,

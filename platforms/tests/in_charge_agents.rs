@@ -12,7 +12,6 @@ use rade_acl::{content, AclMessage, AgentId, Performative as P};
 use rade_agents::allocate::{tightest, AuctionStrategy, Backtracking, Outcome, Search, Settings};
 use rade_agents::delegation::{names, AllocateRequest, AllocationResult};
 use rade_agents::interface::approve_all;
-use rade_agents::resource::request;
 use rade_agents::subtree::{activate_act, ALLOCATION_ONTOLOGY};
 use rade_agents::team::MessageCounts;
 use rade_platforms::carrier::{canonical, recompute, Instance, Model};
@@ -29,17 +28,7 @@ async fn team(instance: &Instance) -> (Platform, AgentId) {
 }
 
 async fn ask(p: &Platform, op: &AgentId, req: &AllocateRequest) -> AllocationResult {
-    let answer = p
-        .request(request(op, req.to_act()), WAIT)
-        .await
-        .expect("an answer");
-    assert_eq!(
-        answer.performative,
-        P::Inform,
-        "{}",
-        answer.to_fipa_string()
-    );
-    AllocationResult::read(answer.content.as_deref().unwrap_or("")).expect("a result")
+    common::ask(p, op, req, WAIT).await.0
 }
 
 #[actix::test]

@@ -35,10 +35,11 @@ use rade_acl::{content, AclMessage, Performative as P};
 use rade_agents::allocate::{AuctionStrategy, Backtracking, Outcome, Search, Settings};
 use rade_agents::delegation::{names, AllocateRequest, AllocationResult};
 use rade_agents::interface::approve_all;
-use rade_agents::resource::request;
 use rade_agents::team::spawn_team;
 use rade_platforms::scenario::{Loaded, Scenario};
 use rade_runtime::{Platform, PlatformConfig};
+
+mod common;
 
 fn load(file: &str) -> Loaded {
     let text = std::fs::read_to_string(format!(
@@ -228,17 +229,7 @@ async fn by_agents(loaded: &Loaded, backtracking: Backtracking) -> (Platform, Al
     req.steer = false;
     req.backtracking = backtracking;
     req.bound = loaded.scenario.bound;
-    let answer = p
-        .request(request(&op, req.to_act()), Duration::from_secs(10))
-        .await
-        .expect("an answer");
-    assert_eq!(
-        answer.performative,
-        P::Inform,
-        "{}",
-        answer.to_fipa_string()
-    );
-    let r = AllocationResult::read(answer.content.as_deref().unwrap_or("")).expect("result");
+    let (r, _) = common::ask(&p, &op, &req, Duration::from_secs(10)).await;
     (p, r)
 }
 

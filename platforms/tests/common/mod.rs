@@ -67,6 +67,34 @@ pub async fn team(
     (p, op)
 }
 
+/// Asks the delegation agent `op` on `p` for `req` and reads the result it informs of;
+/// panics, showing the answer, if the answer is not an `inform`.
+#[allow(dead_code)]
+pub async fn ask(
+    p: &rade_runtime::Platform,
+    op: &rade_acl::AgentId,
+    req: &rade_agents::delegation::AllocateRequest,
+    wait: std::time::Duration,
+) -> (
+    rade_agents::delegation::AllocationResult,
+    rade_acl::AclMessage,
+) {
+    let answer = p
+        .request(rade_agents::resource::request(op, req.to_act()), wait)
+        .await
+        .expect("an answer");
+    assert_eq!(
+        answer.performative,
+        rade_acl::Performative::Inform,
+        "{}",
+        answer.to_fipa_string()
+    );
+    let result =
+        rade_agents::delegation::AllocationResult::read(answer.content.as_deref().unwrap_or(""))
+            .expect("a result");
+    (result, answer)
+}
+
 /// The platform index of every leaf, in depth-first order, as the benchmark's
 /// recomputation takes it.
 #[allow(dead_code)]
