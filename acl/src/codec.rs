@@ -12,6 +12,13 @@ use crate::message::AclMessage;
 use crate::performative::Performative;
 use crate::time::AclDateTime;
 
+/// How deeply expressions and agent identifiers may nest (parentheses inside parentheses,
+/// resolvers inside resolvers). The parser recurses once per level, so without a limit a
+/// peer's `((((...` would overflow the stack and abort the whole process, which no panic
+/// containment can catch. FIPA-SL content rarely nests more than a dozen levels; 128 leaves
+/// room and keeps the deepest parse far inside the smallest thread stack rade runs on.
+pub const MAX_DEPTH: usize = 128;
+
 /// A located parse error: the byte offset in the input, what was expected there and what
 /// was found instead.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -86,6 +93,8 @@ struct Parser<'a> {
     src: &'a [u8],
     text: &'a str,
     pos: usize,
+    /// Open expressions and agent identifiers around the current position.
+    depth: usize,
 }
 
 fn is_delim(b: u8) -> bool {
@@ -98,7 +107,26 @@ impl<'a> Parser<'a> {
             src: text.as_bytes(),
             text,
             pos: 0,
+            depth: 0,
         }
+    }
+
+    /// Opens one more level of nesting, or fails at the current position once
+    /// [`MAX_DEPTH`] levels are open. Every `enter` is paired with a `leave`.
+    fn enter(&mut self) -> Result<(), ParseError> {
+        if self.depth >= MAX_DEPTH {
+            return Err(self.error_at(
+                self.pos,
+                &format!("at most {MAX_DEPTH} levels of nesting"),
+                "one level more".into(),
+            ));
+        }
+        self.depth += 1;
+        Ok(())
+    }
+
+    fn leave(&mut self) {
+        self.depth -= 1;
     }
 
     fn at_end(&self) -> bool {
@@ -294,6 +322,13 @@ impl<'a> Parser<'a> {
     }
 
     fn agent_id(&mut self) -> Result<AgentId, ParseError> {
+        self.enter()?;
+        let aid = self.agent_id_inner();
+        self.leave();
+        aid
+    }
+
+    fn agent_id_inner(&mut self) -> Result<AgentId, ParseError> {
         self.expect_byte(b'(', "`(agent-identifier`")?;
         self.skip_ws();
         self.keyword("agent-identifier", "`agent-identifier`")?;
@@ -480,19 +515,10 @@ impl<'a> Parser<'a> {
     fn expr(&mut self) -> Result<Expr, ParseError> {
         match self.peek() {
             Some(b'(') => {
-                self.pos += 1;
-                let mut items = Vec::new();
-                loop {
-                    self.skip_ws();
-                    match self.peek() {
-                        Some(b')') => {
-                            self.pos += 1;
-                            return Ok(Expr::List(items));
-                        }
-                        None => return Err(self.error("an expression or `)`")),
-                        _ => items.push(self.expr()?),
-                    }
-                }
+                self.enter()?;
+                let list = self.list();
+                self.leave();
+                list
             }
             Some(b'"') | Some(b'#') => Ok(Expr::Str(self.string()?)),
             Some(b) if b.is_ascii_digit() || b == b'-' || b == b'+' || b == b'.' => {
@@ -511,6 +537,25 @@ impl<'a> Parser<'a> {
             }
             Some(b) if !is_delim(b) && b != b'@' => Ok(Expr::Word(self.token().to_string())),
             _ => Err(self.error("an expression (word, string, number or `(`)")),
+        }
+    }
+}
+
+impl Parser<'_> {
+    /// The rest of a list whose `(` is the current byte.
+    fn list(&mut self) -> Result<Expr, ParseError> {
+        self.pos += 1;
+        let mut items = Vec::new();
+        loop {
+            self.skip_ws();
+            match self.peek() {
+                Some(b')') => {
+                    self.pos += 1;
+                    return Ok(Expr::List(items));
+                }
+                None => return Err(self.error("an expression or `)`")),
+                _ => items.push(self.expr()?),
+            }
         }
     }
 }
@@ -684,6 +729,27 @@ impl std::str::FromStr for AclMessage {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn nesting_is_limited_with_a_located_error() {
+        // The issue's repro: 50,000 parentheses in an `:X-` parameter used to abort.
+        let head = "(inform :sender (agent-identifier :name a) :X-deep ";
+        let deep = format!("{head}{}{})", "(".repeat(50_000), ")".repeat(50_000));
+        let e = parse_message(&deep).expect_err("too deep");
+        assert_eq!(e.offset, head.len() + MAX_DEPTH, "{e}");
+        assert!(e.expected.contains("levels of nesting"), "{e}");
+        // Exactly the limit parses.
+        let ok = format!("{head}{}{})", "(".repeat(MAX_DEPTH), ")".repeat(MAX_DEPTH));
+        assert!(parse_message(&ok).is_ok());
+        assert!(parse_expr(&"(".repeat(1_000_000)).is_err());
+        // Resolvers inside resolvers recurse through agent identifiers.
+        let mut aid = "(agent-identifier :name x)".to_string();
+        for _ in 0..MAX_DEPTH + 1 {
+            aid = format!("(agent-identifier :name x :resolvers (sequence {aid}))");
+        }
+        let e = parse_message(&format!("(inform :sender {aid})")).expect_err("too deep");
+        assert!(e.expected.contains("levels of nesting"), "{e}");
+    }
 
     const SPEC_EXAMPLE: &str = r#"(request
   :sender (agent-identifier :name alice@platA :addresses (sequence http://hostA:7778/acc))

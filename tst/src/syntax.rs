@@ -90,6 +90,20 @@ const KEYWORDS: [&str; 10] = [
     "goal",
 ];
 
+/// How deep an expression's tree may be: parentheses, negations, calls, and each operator
+/// of a chain such as `1 + 1 + ... + 1` (which builds one level per operator without the
+/// parser recursing). The parser and everything that later walks an expression recurse
+/// once per level, so without a limit a peer's text could overflow the stack and abort the
+/// process, which no panic containment catches.
+pub const MAX_DEPTH: usize = 128;
+
+/// How deeply nodes may nest (a node inside a sequence inside a concurrent ...). Lower than
+/// [`MAX_DEPTH`] because a node level costs far more stack (about 5 KiB in a release build
+/// and 40 KiB in a debug build, where every temporary `Node` keeps its own slot): 32
+/// levels fit a 2 MiB thread stack (actix's and the test harness's) in either build. The
+/// thesis's TSTs nest four or five levels.
+pub const MAX_NODE_DEPTH: usize = 32;
+
 /// A `where` clause that fits none of the nodes it closes, with its offset, handed up to an
 /// enclosing node.
 type Pending = Option<(Vec<Relation>, usize)>;
@@ -99,15 +113,53 @@ struct Parser<'a> {
     pos: usize,
     /// The next token, its start and end offsets.
     peeked: Option<(Tok, usize, usize)>,
+    /// Nodes open around the current position.
+    nodes: usize,
+    /// Expression levels open around the current position (parentheses, negations, calls).
+    nesting: usize,
+}
+
+impl<'a> Parser<'a> {
+    fn new(src: &'a str) -> Self {
+        Parser {
+            src,
+            pos: 0,
+            peeked: None,
+            nodes: 0,
+            nesting: 0,
+        }
+    }
+
+    fn too_deep(&mut self, what: &str) -> SyntaxError {
+        self.too_deep_by(MAX_DEPTH, what)
+    }
+
+    fn too_deep_nodes(&mut self) -> SyntaxError {
+        self.too_deep_by(MAX_NODE_DEPTH, "nested nodes")
+    }
+
+    fn too_deep_by(&mut self, limit: usize, what: &str) -> SyntaxError {
+        let start = self.peek().map(|t| t.1).unwrap_or(self.pos);
+        self.error_at(
+            start,
+            &format!("at most {limit} levels of {what}"),
+            "one level more".into(),
+        )
+    }
+
+    /// `e` with one more level, or an error once its tree would be deeper than
+    /// [`MAX_DEPTH`].
+    fn deeper(&mut self, e: Expr, depth: usize) -> Result<(Expr, usize), SyntaxError> {
+        if depth > MAX_DEPTH {
+            return Err(self.too_deep("expression nesting"));
+        }
+        Ok((e, depth))
+    }
 }
 
 /// Parses one TST.
 pub fn parse(src: &str) -> Result<Node, SyntaxError> {
-    let mut p = Parser {
-        src,
-        pos: 0,
-        peeked: None,
-    };
+    let mut p = Parser::new(src);
     let (mut node, pending) = p.tst()?;
     if let Some((rels, at)) = pending {
         return Err(p.error_at(
@@ -322,6 +374,16 @@ impl<'a> Parser<'a> {
     /// A TST and, if a `where` clause after it fits none of the nodes it closes, that
     /// clause (with its offset) for an enclosing node to take.
     fn tst(&mut self) -> Result<(Node, Pending), SyntaxError> {
+        if self.nodes >= MAX_NODE_DEPTH {
+            return Err(self.too_deep_nodes());
+        }
+        self.nodes += 1;
+        let node = self.tst_inner();
+        self.nodes -= 1;
+        node
+    }
+
+    fn tst_inner(&mut self) -> Result<(Node, Pending), SyntaxError> {
         let name = self.name("a node name")?;
         let mut params = Vec::new();
         if self.is_sym("(")? {
@@ -558,7 +620,7 @@ impl<'a> Parser<'a> {
     }
 
     fn relation(&mut self) -> Result<Relation, SyntaxError> {
-        let lhs = self.expr()?;
+        let lhs = self.expr()?.0;
         let (t, start, _) = self.next()?;
         let cmp = match t {
             Tok::Sym("<=") => Cmp::Le,
@@ -571,45 +633,62 @@ impl<'a> Parser<'a> {
                 return Err(self.error_at(start, "a comparison (<= < = != >= >)", other.describe()))
             }
         };
-        let rhs = self.expr()?;
+        let rhs = self.expr()?.0;
         Ok(Relation { lhs, cmp, rhs })
     }
 
-    fn expr(&mut self) -> Result<Expr, SyntaxError> {
-        let mut e = self.term()?;
+    /// An expression and the depth of its tree.
+    fn expr(&mut self) -> Result<(Expr, usize), SyntaxError> {
+        let (mut e, mut d) = self.term()?;
         loop {
             let op = if self.is_sym("+")? {
                 Op::Add
             } else if self.is_sym("-")? {
                 Op::Sub
             } else {
-                return Ok(e);
+                return Ok((e, d));
             };
             self.next()?;
-            e = Expr::bin(op, e, self.term()?);
+            let (b, db) = self.term()?;
+            (e, d) = self.deeper(Expr::bin(op, e, b), d.max(db) + 1)?;
         }
     }
 
-    fn term(&mut self) -> Result<Expr, SyntaxError> {
-        let mut e = self.factor()?;
+    fn term(&mut self) -> Result<(Expr, usize), SyntaxError> {
+        let (mut e, mut d) = self.factor()?;
         loop {
             let op = if self.is_sym("*")? {
                 Op::Mul
             } else if self.is_sym("/")? {
                 Op::Div
             } else {
-                return Ok(e);
+                return Ok((e, d));
             };
             self.next()?;
-            e = Expr::bin(op, e, self.factor()?);
+            let (b, db) = self.factor()?;
+            (e, d) = self.deeper(Expr::bin(op, e, b), d.max(db) + 1)?;
         }
     }
 
-    fn factor(&mut self) -> Result<Expr, SyntaxError> {
+    fn factor(&mut self) -> Result<(Expr, usize), SyntaxError> {
+        // Parentheses nest the parser without deepening the tree: count both.
+        if self.nesting >= MAX_DEPTH {
+            return Err(self.too_deep("expression nesting"));
+        }
+        self.nesting += 1;
+        let f = self.factor_inner();
+        self.nesting -= 1;
+        f
+    }
+
+    fn factor_inner(&mut self) -> Result<(Expr, usize), SyntaxError> {
         let (t, start, _) = self.next()?;
         match t {
-            Tok::Num(n) => Ok(Expr::Num(n)),
-            Tok::Sym("-") => Ok(Expr::Neg(Box::new(self.factor()?))),
+            Tok::Num(n) => Ok((Expr::Num(n), 1)),
+            Tok::Sym("-") => {
+                let (e, d) = self.factor()?;
+                self.deeper(Expr::Neg(Box::new(e)), d + 1)
+            }
             Tok::Sym("(") => {
                 let e = self.expr()?;
                 self.expect_sym(")", "`)` closing the parenthesis")?;
@@ -619,17 +698,22 @@ impl<'a> Parser<'a> {
                 if self.is_sym("(")? {
                     self.next()?;
                     let mut args = Vec::new();
+                    let mut d = 0;
                     if !self.is_sym(")")? {
-                        args.push(self.expr()?);
-                        while self.is_sym(",")? {
+                        loop {
+                            let (a, da) = self.expr()?;
+                            args.push(a);
+                            d = d.max(da);
+                            if !self.is_sym(",")? {
+                                break;
+                            }
                             self.next()?;
-                            args.push(self.expr()?);
                         }
                     }
                     self.expect_sym(")", "`,` or `)` closing the function arguments")?;
-                    Ok(Expr::Call(n, args))
+                    self.deeper(Expr::Call(n, args), d + 1)
                 } else {
-                    Ok(Expr::Name(n))
+                    Ok((Expr::Name(n), 1))
                 }
             }
             other => Err(self.error_at(
@@ -787,12 +871,8 @@ fn needs_braces(parent: &Node, last: &Node) -> bool {
 /// Parses one arithmetic expression in the syntax of `where` clauses (a resource model's
 /// duration, say).
 pub fn parse_expr(text: &str) -> Result<Expr, SyntaxError> {
-    let mut p = Parser {
-        src: text,
-        pos: 0,
-        peeked: None,
-    };
-    let e = p.expr()?;
+    let mut p = Parser::new(text);
+    let e = p.expr()?.0;
     let (t, start, _) = p.peek()?;
     if t != Tok::Eof {
         return Err(p.error_at(
@@ -806,11 +886,7 @@ pub fn parse_expr(text: &str) -> Result<Expr, SyntaxError> {
 
 /// Parses `rel and rel ...` (used by the printer to test its own output).
 fn parse_clauses(text: &str) -> Result<Vec<Relation>, SyntaxError> {
-    let mut p = Parser {
-        src: text,
-        pos: 0,
-        peeked: None,
-    };
+    let mut p = Parser::new(text);
     p.constraints()
 }
 

@@ -348,3 +348,48 @@ fn a_condition_cut_inside_a_character_is_an_error_not_a_panic() {
     let src = "s = while (query-if :content #1\"é) a = go()";
     assert!(parse(src).is_err());
 }
+
+/// A TST whose root is `depth` nested sequences around one action.
+fn nested_nodes(depth: usize) -> String {
+    let mut s = String::new();
+    for i in 0..depth {
+        s.push_str(&format!("n{i} = sequence "));
+    }
+    s.push_str("leaf = scan(A)");
+    s
+}
+
+#[test]
+fn deep_nesting_is_a_located_error_not_a_stack_overflow() {
+    use rade_tst::syntax::{MAX_DEPTH, MAX_NODE_DEPTH};
+    // Nodes: the limit parses, one more is refused where the extra node starts.
+    assert!(parse(&nested_nodes(MAX_NODE_DEPTH - 1)).is_ok());
+    let text = nested_nodes(20_000);
+    let e = parse(&text).expect_err("too deep");
+    assert!(e.expected.contains("nested nodes"), "{e}");
+    let at = text.find(&format!("n{MAX_NODE_DEPTH} ")).expect("node") + 1;
+    assert_eq!((e.line, e.column), (1, at), "{e}");
+
+    // Expressions: parentheses, negations, and long operator chains (which build a deep
+    // tree without the parser recursing) are all bounded.
+    let clause = |e: &str| format!("t(TS, TE) = scan(TS, TE) where TE <= {e}");
+    let parens = format!("{}1{}", "(".repeat(50_000), ")".repeat(50_000));
+    let chain = vec!["1"; 200_000].join(" + ");
+    let negs = format!("{}1", "- ".repeat(50_000));
+    let product = vec!["2"; 50_000].join(" * ");
+    for e in [&parens, &chain, &negs, &product] {
+        let err = parse(&clause(e)).expect_err("too deep");
+        assert!(err.expected.contains("expression nesting"), "{err}");
+        assert!(rade_tst::parse_expr(e).is_err());
+    }
+    let fine = vec!["1"; MAX_DEPTH].join(" + ");
+    assert!(parse(&clause(&fine)).is_ok());
+    // A deep ACL condition is refused by the ACL parser's own limit, located in the TST.
+    let cond = format!(
+        "w = while (query-if :receiver (set (agent-identifier :name a)) :X-d {}{}) scan(A)",
+        "(".repeat(10_000),
+        ")".repeat(10_000)
+    );
+    let err = parse(&cond).expect_err("too deep");
+    assert!(err.expected.contains("levels of nesting"), "{err}");
+}
