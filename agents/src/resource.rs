@@ -171,6 +171,27 @@ pub(crate) fn number(f: &rade_acl::expr::Frame<'_>, slot: &str) -> Option<i64> {
         .and_then(|t| t.parse().ok())
 }
 
+/// The time slots of a request that are present but not a time in `0..=MAX_TIME`
+/// ([`rade_constraints::limits`]): a peer's number that rade could not add to exactly.
+fn bad_time<'a>(f: &rade_acl::expr::Frame<'_>, slots: &[&'a str]) -> Option<&'a str> {
+    let limit = rade_constraints::limits::MAX_TIME;
+    slots.iter().copied().find(|s| {
+        f.slot(s).is_some() && !number(f, s).is_some_and(|v| (0..=limit).contains(&v))
+    })
+}
+
+/// The refusal of a request whose slot `slot` is not a usable time.
+fn refuse_time(action: &Expr, slot: &str) -> Reply {
+    Reply::Refuse(content::reason(
+        Some(action),
+        "unrecognised-value",
+        Some(&format!(
+            ":{slot} must be a whole number of time steps from 0 to {}",
+            rade_constraints::limits::MAX_TIME
+        )),
+    ))
+}
+
 impl<M: PlatformModel + 'static> ResponderHandler<ResourceAgent<M>> for ResourceRequests {
     fn prepare_response(
         &mut self,
@@ -218,6 +239,9 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
                         Some(node.kind()),
                     ));
                 }
+                if let Some(slot) = bad_time(f, &["earliest", "free"]) {
+                    return refuse_time(action, slot);
+                }
                 let earliest = number(f, "earliest").unwrap_or(0);
                 // What-if bids: the auctioneer's tentative tasks for this platform.
                 let after: Vec<String> = f
@@ -239,7 +263,15 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
                 }
                 let free = r.free().max(number(f, "free").unwrap_or(0));
                 let start = earliest.max(free);
-                let end = start.saturating_add(r.duration_after(node, &after));
+                // Both within MAX_TIME, and so is any duration a validated model gives; a
+                // model that gives more is refused rather than wrapped.
+                let Some(end) = start.checked_add(r.duration_after(node, &after)) else {
+                    return Reply::Failure(content::reason(
+                        Some(action),
+                        "internal-error",
+                        Some("the duration does not fit in 64 bits"),
+                    ));
+                };
                 let bid = Expr::list([
                     Expr::word("bid"),
                     Expr::word(":node"),
@@ -254,6 +286,9 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
                 Reply::Inform(content::result(action, bid))
             }
             "book" => {
+                if let Some(slot) = bad_time(f, &["start", "end"]) {
+                    return refuse_time(action, slot);
+                }
                 let (Some(node), Some(start), Some(end)) =
                     (node, number(f, "start"), number(f, "end"))
                 else {

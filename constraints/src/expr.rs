@@ -11,6 +11,7 @@ use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
+use crate::limits::{MAX_COEFFICIENT, MAX_TIME};
 use crate::model::{Cmp, Constraint, Linear, Var};
 
 /// An arithmetic operator.
@@ -181,6 +182,15 @@ pub enum InstantiateError {
     NonLinear(String),
     #[error("division by zero in `{0}`")]
     DivisionByZero(String),
+    #[error("`{0}` overflows 64-bit arithmetic")]
+    Overflow(String),
+    #[error("{what} {value} in `{expr}` is outside rade's limit of ±{limit}")]
+    OutOfLimits {
+        what: &'static str,
+        value: i64,
+        limit: i64,
+        expr: String,
+    },
 }
 
 #[derive(Debug, Clone)]
@@ -204,6 +214,8 @@ fn constant_of(t: &Term) -> Option<i64> {
 
 fn term(e: &Expr, env: &dyn Env) -> Result<Term, InstantiateError> {
     let nl = || InstantiateError::NonLinear(e.to_string());
+    let over = || InstantiateError::Overflow(e.to_string());
+    let plus = |x: Linear, k: i64, y: &Linear| x.checked_plus(k, y).ok_or_else(over);
     Ok(match e {
         Expr::Num(n) => Term::Lin(Linear::constant(*n)),
         Expr::Name(n) => match (env.var(n), env.constant(n)) {
@@ -212,14 +224,14 @@ fn term(e: &Expr, env: &dyn Env) -> Result<Term, InstantiateError> {
             _ => return Err(InstantiateError::UnknownName(n.clone())),
         },
         Expr::Neg(a) => match term(a, env)? {
-            Term::Lin(l) => Term::Lin(Linear::default().plus(-1, &l)),
+            Term::Lin(l) => Term::Lin(plus(Linear::default(), -1, &l)?),
             Term::WithQuotient {
                 lin,
                 sign,
                 amount,
                 speed,
             } => Term::WithQuotient {
-                lin: Linear::default().plus(-1, &lin),
+                lin: plus(Linear::default(), -1, &lin)?,
                 sign: -sign,
                 amount,
                 speed,
@@ -252,7 +264,7 @@ fn term(e: &Expr, env: &dyn Env) -> Result<Term, InstantiateError> {
                 Op::Add | Op::Sub => {
                     let k = if *op == Op::Add { 1 } else { -1 };
                     match (ta, tb) {
-                        (Term::Lin(x), Term::Lin(y)) => Term::Lin(x.plus(k, &y)),
+                        (Term::Lin(x), Term::Lin(y)) => Term::Lin(plus(x, k, &y)?),
                         (
                             Term::WithQuotient {
                                 lin,
@@ -262,7 +274,7 @@ fn term(e: &Expr, env: &dyn Env) -> Result<Term, InstantiateError> {
                             },
                             Term::Lin(y),
                         ) => Term::WithQuotient {
-                            lin: lin.plus(k, &y),
+                            lin: plus(lin, k, &y)?,
                             sign,
                             amount,
                             speed,
@@ -276,7 +288,7 @@ fn term(e: &Expr, env: &dyn Env) -> Result<Term, InstantiateError> {
                                 speed,
                             },
                         ) => Term::WithQuotient {
-                            lin: x.plus(k, &lin),
+                            lin: plus(x, k, &lin)?,
                             sign: k * sign,
                             amount,
                             speed,
@@ -286,7 +298,7 @@ fn term(e: &Expr, env: &dyn Env) -> Result<Term, InstantiateError> {
                 }
                 Op::Mul => match (constant_of(&ta), constant_of(&tb), ta, tb) {
                     (Some(c), _, _, Term::Lin(y)) | (_, Some(c), Term::Lin(y), _) => {
-                        Term::Lin(Linear::default().plus(c, &y))
+                        Term::Lin(plus(Linear::default(), c, &y)?)
                     }
                     _ => return Err(nl()),
                 },
@@ -294,17 +306,22 @@ fn term(e: &Expr, env: &dyn Env) -> Result<Term, InstantiateError> {
                     (_, Some(0), _) => return Err(InstantiateError::DivisionByZero(e.to_string())),
                     (Term::Lin(x), Some(c), _) => {
                         if x.terms.is_empty() {
+                            // Rounds down; `i64::MIN / -1` is the one quotient that
+                            // does not fit.
+                            if x.constant == i64::MIN && c == -1 {
+                                return Err(over());
+                            }
                             Term::Lin(Linear::constant(crate::model::floor_div(x.constant, c)))
                         } else if x.terms.iter().all(|(a, _)| a.checked_rem(c) == Some(0))
                             && x.constant.checked_rem(c) == Some(0)
                         {
+                            let mut terms = Vec::with_capacity(x.terms.len());
+                            for &(a, v) in &x.terms {
+                                terms.push((a.checked_div(c).ok_or_else(over)?, v));
+                            }
                             Term::Lin(Linear {
-                                terms: x
-                                    .terms
-                                    .iter()
-                                    .map(|&(a, v)| (a.checked_div(c).unwrap_or(i64::MAX), v))
-                                    .collect(),
-                                constant: x.constant.checked_div(c).unwrap_or(i64::MAX),
+                                terms,
+                                constant: x.constant.checked_div(c).ok_or_else(over)?,
                             })
                         } else {
                             return Err(nl());
@@ -334,18 +351,53 @@ fn term(e: &Expr, env: &dyn Env) -> Result<Term, InstantiateError> {
 /// functions are looked up (a duration model, say). Integer division rounds down.
 pub fn evaluate(e: &Expr, env: &dyn Env) -> Result<i64, InstantiateError> {
     match term(e, env)? {
-        Term::Lin(l) if l.terms.is_empty() => Ok(l.constant),
+        Term::Lin(l) if l.terms.is_empty() => within(e, "the value", l.constant, MAX_TIME),
         _ => Err(InstantiateError::NonLinear(format!(
             "{e} (it must be a number here, not depend on variables)"
         ))),
     }
 }
 
-/// Instantiates a relation into a concrete constraint.
+/// `value` if its magnitude is at most `limit`.
+fn within(
+    e: &dyn fmt::Display,
+    what: &'static str,
+    value: i64,
+    limit: i64,
+) -> Result<i64, InstantiateError> {
+    if (-limit..=limit).contains(&value) {
+        Ok(value)
+    } else {
+        Err(InstantiateError::OutOfLimits {
+            what,
+            value,
+            limit,
+            expr: e.to_string(),
+        })
+    }
+}
+
+/// Checks a linear form against [`crate::limits`]: its constant within `±MAX_TIME`, its
+/// coefficients within `±MAX_COEFFICIENT`.
+fn linear_within(rel: &Relation, l: &Linear) -> Result<(), InstantiateError> {
+    within(rel, "the constant", l.constant, MAX_TIME)?;
+    for &(a, _) in &l.terms {
+        within(rel, "a coefficient", a, MAX_COEFFICIENT)?;
+    }
+    Ok(())
+}
+
+/// Instantiates a relation into a concrete constraint. Arithmetic is exact: a step that
+/// would overflow is [`InstantiateError::Overflow`], and a result outside
+/// [`crate::limits`] is [`InstantiateError::OutOfLimits`], so every constraint it returns
+/// can be summed and compared without overflow downstream.
 pub fn instantiate(rel: &Relation, env: &dyn Env) -> Result<Constraint, InstantiateError> {
     let diff = Expr::bin(Op::Sub, rel.lhs.clone(), rel.rhs.clone());
     match term(&diff, env)? {
-        Term::Lin(expr) => Ok(Constraint::Linear { expr, cmp: rel.cmp }),
+        Term::Lin(expr) => {
+            linear_within(rel, &expr)?;
+            Ok(Constraint::Linear { expr, cmp: rel.cmp })
+        }
         Term::WithQuotient {
             lin,
             sign,
@@ -356,8 +408,12 @@ pub fn instantiate(rel: &Relation, env: &dyn Env) -> Result<Constraint, Instanti
             let lin = if sign < 0 {
                 lin
             } else {
-                Linear::default().plus(-1, &lin)
+                Linear::default()
+                    .checked_plus(-1, &lin)
+                    .ok_or_else(|| InstantiateError::Overflow(rel.to_string()))?
             };
+            linear_within(rel, &lin)?;
+            within(rel, "the amount", amount, MAX_TIME)?;
             let end = lin.terms.iter().find(|(a, _)| *a == 1).map(|t| t.1);
             let start = lin.terms.iter().find(|(a, _)| *a == -1).map(|t| t.1);
             match (rel.cmp, end, start, lin.terms.len(), lin.constant) {
@@ -457,6 +513,41 @@ mod tests {
             instantiate(&call, &env),
             Err(InstantiateError::Call { .. })
         ));
+    }
+
+    #[test]
+    fn overflow_and_out_of_limit_numbers_are_errors() {
+        struct NoEnv;
+        impl Env for NoEnv {
+            fn var(&self, n: &str) -> Option<Var> {
+                (n == "x").then_some(Var(0))
+            }
+        }
+        let n = |v: i64| Expr::Num(v);
+        let sub = |a, b| Expr::bin(Op::Sub, a, b);
+        let rel = |rhs| Relation {
+            lhs: Expr::name("x"),
+            cmp: Cmp::Le,
+            rhs,
+        };
+        // The repro: (0 - MAX - MAX) / (0 - 1) used to panic in `%`.
+        let m = i64::MAX;
+        let e = Expr::bin(Op::Div, sub(sub(n(0), n(m)), n(m)), sub(n(0), n(1)));
+        assert!(matches!(instantiate(&rel(e), &NoEnv), Err(InstantiateError::Overflow(_))));
+        let e = Expr::bin(Op::Div, sub(n(-m), n(1)), n(-1));
+        assert!(matches!(instantiate(&rel(e), &NoEnv), Err(InstantiateError::Overflow(_))));
+        let e = Expr::bin(Op::Mul, n(m), Expr::name("x"));
+        assert!(matches!(
+            instantiate(&rel(e), &NoEnv),
+            Err(InstantiateError::OutOfLimits { what: "a coefficient", .. })
+        ));
+        let big = crate::limits::MAX_TIME + 1;
+        assert!(matches!(
+            instantiate(&rel(n(big)), &NoEnv),
+            Err(InstantiateError::OutOfLimits { what: "the constant", .. })
+        ));
+        assert!(matches!(evaluate(&n(big), &NoEnv), Err(InstantiateError::OutOfLimits { .. })));
+        assert!(instantiate(&rel(n(crate::limits::MAX_TIME)), &NoEnv).is_ok());
     }
 
     #[test]

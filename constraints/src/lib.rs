@@ -12,6 +12,7 @@
 //! * [`temporal`]: the hand-written incremental simple temporal network that holds the
 //!   earliest schedule (why hand-written: see its docs).
 //! * [`solver`]: bounds propagation and search over the model, with add/remove by id.
+//! * [`limits`]: the magnitudes rade computes exactly, checked where numbers enter.
 //!
 //! We hand-write the solver rather than wrap pumpkin-solver because what AllocateTST needs
 //! is mostly the temporal core (difference constraints, earliest schedules, conflict cycles
@@ -20,6 +21,7 @@
 
 pub mod discsp;
 pub mod expr;
+pub mod limits;
 pub mod model;
 pub mod solver;
 pub mod temporal;

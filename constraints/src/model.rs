@@ -80,7 +80,23 @@ impl Linear {
         }
     }
 
-    /// `self + k·other`, merging terms of the same variable.
+    /// `self + k·other`, merging terms of the same variable, or `None` if a coefficient or
+    /// the constant would overflow.
+    pub fn checked_plus(mut self, k: i64, other: &Linear) -> Option<Linear> {
+        for &(a, x) in &other.terms {
+            let ka = k.checked_mul(a)?;
+            match self.terms.iter_mut().find(|(_, y)| *y == x) {
+                Some(t) => t.0 = t.0.checked_add(ka)?,
+                None => self.terms.push((ka, x)),
+            }
+        }
+        self.terms.retain(|(a, _)| *a != 0);
+        self.constant = self.constant.checked_add(k.checked_mul(other.constant)?)?;
+        Some(self)
+    }
+
+    /// `self + k·other`, merging terms of the same variable, saturating. For constraints
+    /// already within [`crate::limits`] (instantiation checks them), where it is exact.
     pub fn plus(mut self, k: i64, other: &Linear) -> Linear {
         // Saturating: coefficients come from user text, and must not overflow.
         for &(a, x) in &other.terms {
@@ -97,11 +113,13 @@ impl Linear {
         self
     }
 
-    /// The value under an assignment.
+    /// The value under an assignment, clamped to `i64` (computed exactly in `i128`, so
+    /// its sign, which is what a comparison with zero asks, is always right).
     pub fn eval(&self, value: impl Fn(Var) -> i64) -> i64 {
-        self.terms.iter().fold(self.constant, |acc, &(a, x)| {
-            acc.saturating_add(a.saturating_mul(value(x)))
-        })
+        let v = self.terms.iter().fold(i128::from(self.constant), |acc, &(a, x)| {
+            acc.saturating_add(i128::from(a) * i128::from(value(x)))
+        });
+        v.clamp(i128::from(i64::MIN), i128::from(i64::MAX)) as i64
     }
 
     /// The variables.
@@ -159,7 +177,8 @@ impl Constraint {
                 speed,
             } => {
                 let s = value(*speed);
-                s >= 1 && value(*end) - value(*start) == ceil_div(*amount, s)
+                s >= 1
+                    && value(*end).checked_sub(value(*start)) == Some(ceil_div(*amount, s))
             }
             Constraint::Or(cs) => cs.iter().any(|c| c.holds(value)),
             Constraint::Implies(a, b) => !a.holds(value) || b.holds(value),
@@ -213,18 +232,63 @@ impl Constraint {
     }
 }
 
-/// `ceil(a / b)` for `b > 0`.
+/// `ceil(a / b)` for `b != 0`, clamped to `i64` (only `i64::MIN / -1` leaves it); `b = 0`
+/// gives `i64::MAX` for `a ≥ 0` and `i64::MIN` otherwise. Never panics.
 pub fn ceil_div(a: i64, b: i64) -> i64 {
-    a.div_euclid(b)
-        .saturating_add(i64::from(a.rem_euclid(b) != 0))
+    let q = -floor_div_wide(-i128::from(a), i128::from(b));
+    q.clamp(i128::from(i64::MIN), i128::from(i64::MAX)) as i64
 }
 
-/// `floor(a / b)` for `b != 0`.
+/// `floor(a / b)` for `b != 0`, clamped to `i64` (only `i64::MIN / -1` leaves it); `b = 0`
+/// gives `i64::MAX` for `a ≥ 0` and `i64::MIN` otherwise. Never panics.
 pub fn floor_div(a: i64, b: i64) -> i64 {
-    let q = a.checked_div(b).unwrap_or(i64::MAX);
-    if (a % b != 0) && ((a < 0) != (b < 0)) {
+    floor_div_wide(i128::from(a), i128::from(b)).clamp(i128::from(i64::MIN), i128::from(i64::MAX))
+        as i64
+}
+
+/// `floor(a / b)` on values from `i64`, where nothing overflows.
+fn floor_div_wide(a: i128, b: i128) -> i128 {
+    if b == 0 {
+        return if a >= 0 { i128::MAX } else { i128::MIN };
+    }
+    let q = a / b;
+    if a % b != 0 && ((a < 0) != (b < 0)) {
         q - 1
     } else {
         q
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn divisions_are_exact_and_never_panic() {
+        for (a, b) in [(7, 2), (-7, 2), (7, -2), (-7, -2), (6, 3), (-6, 3), (0, 5)] {
+            let exact = (a as f64 / b as f64).floor() as i64;
+            assert_eq!(floor_div(a, b), exact, "{a}/{b}");
+            assert_eq!(ceil_div(a, b), (a as f64 / b as f64).ceil() as i64, "{a}/{b}");
+        }
+        // The repros of issue 10: these used to panic.
+        assert_eq!(floor_div(i64::MIN, -1), i64::MAX);
+        assert_eq!(ceil_div(i64::MIN, -1), i64::MAX);
+        assert_eq!(floor_div(i64::MIN, 1), i64::MIN);
+        assert_eq!(ceil_div(i64::MAX, 2), i64::MAX / 2 + 1);
+        assert_eq!(floor_div(5, 0), i64::MAX);
+        assert_eq!(ceil_div(-5, 0), i64::MIN);
+    }
+
+    #[test]
+    fn checked_plus_refuses_overflow_and_eval_keeps_the_sign() {
+        let x = Var(0);
+        let big = Linear { terms: vec![(i64::MAX, x)], constant: i64::MAX };
+        assert!(big.clone().checked_plus(1, &big).is_none());
+        let min = Linear { terms: vec![(i64::MIN, x)], constant: 0 };
+        assert!(Linear::default().checked_plus(-1, &min).is_none());
+        let sum = Linear { terms: vec![(i64::MAX, x), (i64::MAX, Var(1))], constant: 0 };
+        assert_eq!(sum.eval(|_| i64::MAX), i64::MAX);
+        let diff = Linear { terms: vec![(i64::MAX, x), (-i64::MAX, Var(1))], constant: -1 };
+        assert!(Cmp::Lt.holds(diff.eval(|_| i64::MAX)));
     }
 }

@@ -113,6 +113,16 @@ async fn capability_lookup_auction_and_bookings() {
     assert!(clash.content.expect("c").contains("booking-conflict"));
     let short = ask(&p, &agents[0], book_act("load0_1", d0, d0 + d1 - 1)).await;
     assert!(short.content.expect("c").contains("too-short"));
+    // Times a peer sends are checked before any arithmetic: the repro
+    // (`:start -9223372036854775808 :end 1`) used to overflow `end - start`.
+    for (start, end) in [(i64::MIN, 1), (0, i64::MAX), (-1, 5)] {
+        let r = ask(&p, &agents[0], book_act("load0_1", start, end)).await;
+        assert_eq!(r.performative, P::Refuse, "{start}..{end}");
+        assert!(r.content.expect("c").contains("must be a whole number of time steps"));
+    }
+    let far = ask(&p, &agents[0], bid_act("load0_1", i64::MAX)).await;
+    assert_eq!(far.performative, P::Refuse);
+    assert!(far.content.expect("c").contains(":earliest must be"));
     assert_eq!(
         ask(&p, &agents[0], book_act("load0_1", d0, d0 + d1))
             .await

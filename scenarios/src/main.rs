@@ -504,6 +504,11 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                         t.name
                     );
                 }
+                // Numbers that cannot be computed exactly are bad input, not a verdict.
+                Err(e @ rade_tst::semantics::NetworkError::Instantiate { .. }) => {
+                    eprintln!("{}: {e}", file.display());
+                    return Ok(ExitCode::from(2));
+                }
                 Err(e) => println!("# {e}"),
             }
             Ok(ExitCode::SUCCESS)
