@@ -19,14 +19,28 @@
 //! from a crate because it runs at every search node on buffers kept between calls; the
 //! tests check it against brute force.
 
-/// A cost that no assignment may use.
-pub const FORBIDDEN: i64 = 1 << 40;
+/// A cost that no assignment may use: any cost at or above it is forbidden.
+pub const FORBIDDEN: i64 = 1 << 50;
+
+/// The largest real cost [`Assignment::solve`] works with: a larger one is lowered to it
+/// (which only weakens the bound, so the bound stays sound). Durations are below
+/// [`rade_constraints::limits::MAX_TIME`] (2^40), well under this.
+pub const MAX_COST: i64 = 1 << 43;
+
+/// The most rows [`Assignment::solve`] takes: so many real costs still sum below
+/// [`FORBIDDEN`], so a forbidden pair is never mistaken for a real one (or the other way
+/// round) at any magnitude the limits admit, and the potentials stay far inside `i64`.
+pub const MAX_ROWS: usize = 64;
+
+const _: () = assert!((MAX_ROWS as i64) * MAX_COST < FORBIDDEN);
 
 /// The bound is only computed once at most this many leaves remain. The next `WINDOW`
 /// leaves alone would be a lower bound too, but against the time the platforms have until
 /// the bound it would hardly ever cut, while the solver's cubic cost would be paid at every
 /// node (C100 has 900 leaves).
 pub const WINDOW: usize = 48;
+
+const _: () = assert!(WINDOW <= MAX_ROWS);
 
 /// A reusable solver of rectangular assignment problems (rows ≤ columns): the least total
 /// cost of giving every row its own column.
@@ -41,10 +55,11 @@ pub struct Assignment {
 }
 
 impl Assignment {
-    /// The least cost of matching every one of `rows` rows to a distinct one of `cols`
-    /// columns, `cost(r, c)` each (use [`FORBIDDEN`] for pairs that may not be matched), or
-    /// `None` if no matching avoids every forbidden pair. Stops early with `Some(x)`, `x >
-    /// limit`, as soon as the rows matched so far already cost more than `limit`.
+    /// The least cost of matching every one of `rows` rows (at most [`MAX_ROWS`]) to a
+    /// distinct one of `cols` columns, `cost(r, c)` each (use [`FORBIDDEN`] for pairs that
+    /// may not be matched; real costs are taken within `±MAX_COST`), or `None` if no
+    /// matching avoids every forbidden pair. Stops early with `Some(x)`, `x > limit`, as
+    /// soon as the rows matched so far already cost more than `limit`.
     pub fn solve(
         &mut self,
         rows: usize,
@@ -58,6 +73,15 @@ impl Assignment {
         if rows > cols {
             return None;
         }
+        debug_assert!(rows <= MAX_ROWS, "{rows} rows, more than MAX_ROWS");
+        let cost = |r: usize, c: usize| {
+            let x = cost(r, c);
+            if x >= FORBIDDEN {
+                FORBIDDEN
+            } else {
+                x.clamp(-MAX_COST, MAX_COST)
+            }
+        };
         // 1-based, column 0 is the virtual start of each augmenting path.
         self.u.clear();
         self.u.resize(rows + 1, 0);
@@ -276,6 +300,44 @@ impl Chains {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn large_real_costs_are_never_mistaken_for_forbidden() {
+        // Issue 10's false proof: with FORBIDDEN = 2^40, a real cost of that size (C1-P2
+        // scaled by 1e10) read as "no assignment". Now every cost the limits admit works,
+        // even in the widest window.
+        let big = rade_constraints::limits::MAX_TIME;
+        for rows in [1, 2, WINDOW] {
+            let got = Assignment::default().solve(rows, rows, i64::MAX, |r, c| {
+                if r == c {
+                    big
+                } else {
+                    FORBIDDEN
+                }
+            });
+            assert_eq!(got, Some(rows as i64 * big), "{rows} rows");
+        }
+        // A cost above MAX_COST is lowered, never forbidden: the bound only weakens.
+        let got = Assignment::default().solve(2, 2, i64::MAX, |r, c| {
+            if r == c {
+                FORBIDDEN - 1
+            } else {
+                FORBIDDEN
+            }
+        });
+        assert_eq!(got, Some(2 * MAX_COST));
+        // And forbidden pairs stay forbidden next to the largest real costs.
+        let got = Assignment::default().solve(2, 2, i64::MAX, |r, c| {
+            if r == 0 && c == 0 {
+                MAX_COST
+            } else if r == 1 {
+                FORBIDDEN
+            } else {
+                big
+            }
+        });
+        assert_eq!(got, None);
+    }
 
     fn brute(rows: usize, cols: usize, c: &[Vec<i64>]) -> Option<i64> {
         fn go(r: usize, rows: usize, used: &mut Vec<bool>, c: &[Vec<i64>]) -> Option<i64> {

@@ -118,6 +118,8 @@ pub enum InstanceError {
     #[error("pattern {pattern}: {what}")]
     Pattern { pattern: usize, what: String },
     #[error("{0}")]
+    Limits(String),
+    #[error("{0}")]
     Other(String),
 }
 
@@ -169,7 +171,9 @@ pub struct Job {
     pub to: Pos,
 }
 
-/// `ceil(|a - b| / v)`, rounded as the benchmark README says.
+/// `ceil(|a - b| / v)`, rounded as the benchmark README says. Exact for a validated
+/// instance, whose every travel time is below [`rade_constraints::limits::MAX_TIME`]
+/// ([`Instance::validate`] checks the worst case).
 pub fn travel(a: Pos, b: Pos, v: f64) -> i64 {
     ((a[0] - b[0]).hypot(a[1] - b[1]) / v - 1e-9).ceil() as i64
 }
@@ -235,11 +239,34 @@ impl Instance {
                     ),
                 });
             }
+            let points = [("carrier", &pat.carrier), ("destination", &pat.destination)]
+                .into_iter()
+                .chain(pat.boxes.iter().map(|b| ("a box", b)))
+                .chain(pat.survivors.iter().map(|s| ("a survivor", s)));
+            for (what, at) in points {
+                if !at.iter().all(|c| c.is_finite()) {
+                    return Err(InstanceError::Pattern {
+                        pattern: k,
+                        what: format!("{what} is not a finite point"),
+                    });
+                }
+            }
         }
-        if self.constants.load_time < 0 || self.constants.attach_time < 0 {
-            return Err(InstanceError::Other(
-                "load_time and attach_time must not be negative".into(),
-            ));
+        let limit = rade_constraints::limits::MAX_TIME;
+        for (name, v) in [
+            ("load_time", self.constants.load_time),
+            ("attach_time", self.constants.attach_time),
+        ] {
+            if !(0..=limit).contains(&v) {
+                return Err(InstanceError::Limits(format!(
+                    "constants.{name} is {v}; it must be from 0 to {limit} (2^40) time steps"
+                )));
+            }
+        }
+        if let Some(b) = self.bound.filter(|b| !(0..=limit).contains(b)) {
+            return Err(InstanceError::Limits(format!(
+                "bound is {b}; it must be from 0 to {limit} (2^40) time steps"
+            )));
         }
         for (action, who) in [
             (Action::LoadBox, "load-box"),
@@ -266,6 +293,68 @@ impl Instance {
             return Err(InstanceError::Other(
                 "no platform can coordinate (capability `coordinate`)".into(),
             ));
+        }
+        self.check_worst_case()
+    }
+
+    /// Refuses an instance some allocation of which could have a time beyond
+    /// [`rade_constraints::limits::MAX_TIME`]. In every allocation each job ends no later
+    /// than the sum of the durations of the jobs up to it (it waits only for its platform
+    /// and its pattern's previous phase, both ends of earlier jobs), so the makespan is at
+    /// most the sum over jobs of the longest duration any capable platform could give it,
+    /// coming from the farthest place a platform can be (its start or where a job ends).
+    /// Computed in f64, where huge coordinates or tiny speeds become huge or infinite
+    /// values rather than wrapping.
+    fn check_worst_case(&self) -> Result<(), InstanceError> {
+        let limit = rade_constraints::limits::MAX_TIME as f64;
+        let jobs = self.jobs();
+        // Where a platform can be before a job: the box of the starts and of every place
+        // a job ends at; the farthest point of a box from any point is one of its corners.
+        let places = self
+            .platforms
+            .iter()
+            .map(|p| p.start)
+            .chain(jobs.iter().map(|j| j.to));
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for at in places {
+            for d in 0..2 {
+                lo[d] = lo[d].min(at[d]);
+                hi[d] = hi[d].max(at[d]);
+            }
+        }
+        let farthest = |to: Pos| {
+            let dx = (to[0] - lo[0]).abs().max((hi[0] - to[0]).abs());
+            let dy = (to[1] - lo[1]).abs().max((hi[1] - to[1]).abs());
+            dx.hypot(dy)
+        };
+        let mut total = 0.0f64;
+        for (j, job) in jobs.iter().enumerate() {
+            let worst = (0..self.platforms.len())
+                .filter(|&p| self.capable(p, job))
+                .map(|p| {
+                    let pl = &self.platforms[p];
+                    let (v, fixed) = match job.action {
+                        Action::FlyCarrier => (pl.speed_carrier, self.constants.attach_time),
+                        _ => (pl.speed_box, self.constants.load_time),
+                    };
+                    let loaded = (job.from[0] - job.to[0]).hypot(job.from[1] - job.to[1]) / v;
+                    (farthest(job.go) / pl.speed_empty + fixed as f64 + loaded + 2.0, p)
+                })
+                .fold((0.0f64, 0), |a, b| if b.0 > a.0 || b.0.is_nan() { b } else { a });
+            total += worst.0;
+            if total.is_nan() || total > limit {
+                return Err(InstanceError::Limits(format!(
+                    "the schedules of this instance could reach {total:.3e} time steps \
+                     (the sum of each job's longest duration; job {j}, {} of pattern {}, \
+                     takes up to {:.3e} on {}), beyond rade's limit of {} (2^40): \
+                     coordinates spread too far for the platforms' speeds",
+                    job.action.name(),
+                    job.pattern,
+                    worst.0,
+                    self.platforms[worst.1].id,
+                    rade_constraints::limits::MAX_TIME
+                )));
+            }
         }
         Ok(())
     }
@@ -574,11 +663,33 @@ pub struct Elementary {
     pub end: i64,
 }
 
+/// The README's duration table, written out again from it for [`recompute`], apart from
+/// [`Instance::duration`] so that a bug in the model's duration code cannot hide from the
+/// tests that compare against the recomputation: the empty leg to where the job starts,
+/// the fixed time, the loaded leg, each `ceil(hypot(dx, dy) / v - 1e-9)`.
+fn readme_duration(instance: &Instance, platform: usize, at: Pos, job: &Job) -> i64 {
+    let p = &instance.platforms[platform];
+    let c = &instance.constants;
+    let (fixed, loaded_speed) = match job.action {
+        Action::LoadBox | Action::UnloadBox => (c.load_time, p.speed_box),
+        Action::FlyCarrier => (c.attach_time, p.speed_carrier),
+    };
+    let legs = [(at, job.go, p.speed_empty), (job.from, job.to, loaded_speed)];
+    legs.iter()
+        .map(|&(a, b, v)| {
+            let d = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+            (d / v - 1e-9).ceil() as i64
+        })
+        .sum::<i64>()
+        + fixed
+}
+
 /// Recomputes the earliest schedule of an assignment (one platform index per job, in
 /// depth-first order) by the README's rules: each platform does its jobs in order from its
 /// start position; a job starts when its platform is free and the previous phase of its
-/// pattern is done. Returns the makespan and (start, end) per job, or the first job a
-/// platform cannot do.
+/// pattern is done. Durations come from the README's table as [`readme_duration`] writes it
+/// out, not from the model's code. Returns the makespan and (start, end) per job, or the
+/// first job a platform cannot do.
 pub fn recompute(
     instance: &Instance,
     assignment: &[usize],
@@ -612,7 +723,7 @@ pub fn recompute(
             0
         };
         let s = free[p].max(ready);
-        let e = s + instance.duration(p, pos[p], job);
+        let e = s + readme_duration(instance, p, pos[p], job);
         free[p] = e;
         pos[p] = job.to;
         let k = phase_end

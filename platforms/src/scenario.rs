@@ -37,6 +37,7 @@
 use std::collections::BTreeMap;
 
 use rade_constraints::expr::{evaluate, Arg as XArg, Env, Expr};
+use rade_constraints::limits::{time_from_f64, MAX_TIME};
 use rade_constraints::Var;
 use rade_tst::{Arg, Node, Task};
 use serde::{Deserialize, Serialize};
@@ -115,6 +116,8 @@ pub enum ScenarioError {
     },
     #[error("{context}: {reason}")]
     Model { context: String, reason: String },
+    #[error("{0}")]
+    Limits(String),
 }
 
 /// A loaded scenario: its TST and compiled duration models.
@@ -187,30 +190,52 @@ impl Scenario {
                 }
             }
         }
+        check_numbers(&scenario)?;
         let loaded = Loaded {
             scenario,
             tst,
             durations,
         };
-        // Evaluate every duration once for every capable platform, so that a bad model
-        // is an error now rather than in the middle of a search.
-        for n in loaded.tst.walk().into_iter().filter(|n| n.is_leaf()) {
-            for p in 0..loaded.scenario.platforms.len() {
-                if loaded.can(p, n) {
-                    loaded
-                        .duration_from(p, loaded.scenario.platforms[p].start, n)
-                        .map_err(|reason| ScenarioError::Model {
-                            context: format!(
-                                "node {} on {}",
-                                n.name, loaded.scenario.platforms[p].id
-                            ),
-                            reason,
-                        })?;
-                }
-            }
-        }
+        loaded.check_durations()?;
         Ok(loaded)
     }
+}
+
+/// Every number of the file finite, and within [`rade_constraints::limits::MAX_TIME`] where
+/// it becomes an integer (attributes, sizes, the bound).
+fn check_numbers(s: &Scenario) -> Result<(), ScenarioError> {
+    let limit = rade_constraints::limits::MAX_TIME;
+    let err = |what: String| Err(ScenarioError::Limits(what));
+    for (name, place) in &s.places {
+        if !place.at.iter().all(|c| c.is_finite()) {
+            return err(format!("place {name}: `at` is not a finite point"));
+        }
+        if !(place.size.is_finite() && place.size.abs() <= limit as f64) {
+            return err(format!(
+                "place {name}: size {} is outside rade's limit of ±{limit} (2^40)",
+                place.size
+            ));
+        }
+    }
+    for p in &s.platforms {
+        if !p.start.iter().all(|c| c.is_finite()) {
+            return err(format!("platform {}: start is not a finite point", p.id));
+        }
+        for (name, v) in &p.attributes {
+            if !(v.is_finite() && v.abs() <= limit as f64) {
+                return err(format!(
+                    "platform {}: attribute {name} = {v} is outside rade's limit of ±{limit} (2^40)",
+                    p.id
+                ));
+            }
+        }
+    }
+    if let Some(b) = s.bound.filter(|b| !(0..=limit).contains(b)) {
+        return err(format!(
+            "bound is {b}; it must be from 0 to {limit} (2^40) time steps"
+        ));
+    }
+    Ok(())
 }
 
 struct StateEnv<'a> {
@@ -258,10 +283,12 @@ impl Env for StateEnv<'_> {
                     .ok_or_else(|| {
                         format!("platform {} has no positive max_speed", self.platform.id)
                     })?;
-                Ok((dist(self.place(a)?) / v - 1e-9).ceil().max(0.0) as i64)
+                time_from_f64("travel", (dist(self.place(a)?) / v - 1e-9).ceil().max(0.0))
             }
-            ("distance", [a]) => Ok((dist(self.place(a)?) - 1e-9).ceil().max(0.0) as i64),
-            ("size", [a]) => Ok(self.place(a)?.size.round() as i64),
+            ("distance", [a]) => {
+                time_from_f64("distance", (dist(self.place(a)?) - 1e-9).ceil().max(0.0))
+            }
+            ("size", [a]) => time_from_f64("size", self.place(a)?.size.round()),
             _ => Err(format!(
                 "no state function {name}/{} (travel, distance and size take one place)",
                 args.len()
@@ -271,6 +298,49 @@ impl Env for StateEnv<'_> {
 }
 
 impl Loaded {
+    /// Evaluates every leaf's duration on every capable platform from every place the
+    /// platform can be when the leaf starts (its start, or where any action ends), so that
+    /// a bad model is an error now rather than in the middle of a search, and refuses the
+    /// scenario if some allocation could have a time beyond [`MAX_TIME`]: in any
+    /// allocation a task ends no later than the sum of the durations of the tasks before
+    /// it and its own, so the sum over leaves of the longest duration bounds every time.
+    fn check_durations(&self) -> Result<(), ScenarioError> {
+        let leaves: Vec<&Node> = self.tst.walk().into_iter().filter(|n| n.is_leaf()).collect();
+        let mut places: Vec<[f64; 2]> = self.scenario.platforms.iter().map(|p| p.start).collect();
+        places.extend(leaves.iter().filter_map(|n| self.end_place(n)));
+        places.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+        places.dedup();
+        let mut total: i64 = 0;
+        for n in &leaves {
+            let mut worst = 0;
+            for p in 0..self.scenario.platforms.len() {
+                if !self.can(p, n) {
+                    continue;
+                }
+                let id = &self.scenario.platforms[p].id;
+                for &at in &places {
+                    let d = self.duration_from(p, at, n).map_err(|reason| {
+                        ScenarioError::Model {
+                            context: format!("node {} on {id}", n.name),
+                            reason,
+                        }
+                    })?;
+                    worst = worst.max(d);
+                }
+            }
+            total = total.saturating_add(worst);
+            if total > MAX_TIME {
+                return Err(ScenarioError::Limits(format!(
+                    "the schedules of this scenario could reach {total} time steps (the sum \
+                     of each action's longest duration, up to node {}), beyond rade's limit \
+                     of {MAX_TIME} (2^40)",
+                    n.name
+                )));
+            }
+        }
+        Ok(())
+    }
+
     fn can(&self, p: usize, n: &Node) -> bool {
         let kind = if n.is_leaf() { n.kind() } else { COORDINATE };
         self.scenario.platforms[p]
@@ -359,9 +429,9 @@ impl rade_agents::allocate::PlatformModel for Loaded {
     }
     fn duration(&self, p: usize, history: &[&Node], node: &Node) -> i64 {
         let pos = self.position_after(p, history);
-        // Validated at load time for the start position; a place the model cannot
-        // evaluate from here is treated as unreachable.
-        self.duration_from(p, pos, node).unwrap_or(i64::MAX / 8)
+        // Every place a platform can be was evaluated at load time, so this cannot fail;
+        // were it to, the largest duration the limits admit keeps every sum exact.
+        self.duration_from(p, pos, node).unwrap_or(MAX_TIME)
     }
     fn min_duration(&self, _node: &Node) -> i64 {
         // Sound for any duration model: nothing is assumed about its shape.
