@@ -52,7 +52,9 @@ pub fn approve_all() -> Approval {
     Box::new(|_| Ok(()))
 }
 
-/// An approval policy that admits only these senders (agent names).
+/// An approval policy that admits only these senders, by qualified name (`operator@base`).
+/// The transport stamps every sender as the agent that really sent the message, so a
+/// stranger cannot pass by claiming an admitted name.
 pub fn only_from(allowed: Vec<String>) -> Approval {
     Box::new(move |m| {
         if allowed.iter().any(|a| a == m.sender_name()) {
@@ -237,10 +239,20 @@ impl Agent for InterfaceAgent {
                 if terminal {
                     relay.done = true;
                 }
+                // A proposal waits for the caller's decision until its `reply-by` (the
+                // local responder sets one), plus the time to pass the decision on.
+                let decide_by = (msg.performative == Performative::Propose).then(|| {
+                    let t = ctx.platform().timeouts();
+                    let now = rade_acl::Timestamp::now();
+                    let due = msg.reply_by.as_ref().map(|d| now.until(d.resolve(now)));
+                    due.unwrap_or(t.decision) + t.response
+                });
                 relay.inner_last = Some(msg);
                 ctx.send(back);
                 if terminal {
                     self.close(ctx, &cid);
+                } else if let Some(wait) = decide_by {
+                    self.arm(ctx, &cid, wait);
                 }
                 return;
             }
@@ -255,6 +267,20 @@ impl Agent for InterfaceAgent {
             }
         }
         if !Self::opening(&msg) {
+            // A caller's decision or cancel in a conversation the interface no longer
+            // relays (its deadline passed) is answered, so that the caller learns why.
+            if matches!(
+                msg.performative,
+                Performative::AcceptProposal | Performative::RejectProposal | Performative::Cancel
+            ) {
+                let why = content::reason(
+                    None,
+                    "unexpected-act",
+                    Some("no open conversation: it ended or its deadline passed"),
+                );
+                self.answer(ctx, &msg, Performative::Failure, why);
+                return;
+            }
             tracing::warn!(agent = %ctx.aid(), "stray message for the interface: {}", msg.performative);
             return;
         }
@@ -322,20 +348,21 @@ impl Agent for InterfaceAgent {
         let Some(cid) = self.deadlines.remove(&tag) else {
             return;
         };
-        if let Some(relay) = self.relays.get(&cid) {
-            let proposed = relay
-                .inner_last
-                .as_ref()
-                .is_some_and(|m| m.performative == Performative::Propose);
-            if proposed {
-                // The caller owes a decision and its own deadline bounds it; the local
-                // agent's responder times out by itself. Keep the relay open.
-                return;
-            }
-        }
+        let mut proposed = false;
         if let Some(relay) = self.relays.get_mut(&cid) {
             // It fired: nothing to cancel.
             relay.timer = None;
+            proposed = relay
+                .inner_last
+                .as_ref()
+                .is_some_and(|m| m.performative == Performative::Propose);
+        }
+        if proposed {
+            // The caller owed a decision and did not make it in time; the local agent's
+            // responder has timed out by itself. Nobody waits for an answer: close.
+            tracing::debug!(agent = %ctx.aid(), "relay {cid}: no decision on the proposal in time");
+            self.close(ctx, &cid);
+            return;
         }
         if let Some(relay) = self.close(ctx, &cid) {
             if !relay.done {

@@ -140,10 +140,18 @@ impl MessageCounts {
 /// Counts messages as they are routed (see [`MessageCounter::attach`]), without keeping them.
 #[derive(Debug, Default)]
 pub struct MessageCounter {
-    /// Conversation id → kind, from the message that opened it.
+    /// Conversation id → kind, from the message that opened it: the newest conversations.
     kinds: HashMap<String, Kind>,
+    /// The generation before `kinds`, still looked up. When `kinds` fills up it becomes
+    /// this one and the one before is dropped, so a long run's memory stays bounded; only a
+    /// conversation that outlives [`KIND_GENERATION`] newer ones is classified again from
+    /// its next message.
+    older: HashMap<String, Kind>,
     pub counts: MessageCounts,
 }
+
+/// How many conversations one generation of [`MessageCounter`]'s kinds holds.
+pub const KIND_GENERATION: usize = 1 << 16;
 
 impl MessageCounter {
     /// Counts every message `agent_platform` routes from now on.
@@ -162,10 +170,13 @@ impl MessageCounter {
     pub fn add(&mut self, m: &AclMessage) {
         let c = &mut self.counts;
         let kind = match m.conversation_id.as_deref() {
-            Some(cid) => match self.kinds.get(cid) {
+            Some(cid) => match self.kinds.get(cid).or_else(|| self.older.get(cid)) {
                 Some(k) => *k,
                 None => {
                     let k = Kind::of(m);
+                    if self.kinds.len() >= KIND_GENERATION {
+                        self.older = std::mem::take(&mut self.kinds);
+                    }
                     self.kinds.insert(cid.to_string(), k);
                     k
                 }
@@ -236,8 +247,21 @@ fn act_head(content: &str) -> Option<&str> {
     let rest = content.trim_start().strip_prefix('(')?.trim_start();
     let rest = rest.strip_prefix('(')?.trim_start();
     let rest = rest.strip_prefix("action")?.trim_start();
-    // Skip the actor: one balanced expression, minding strings.
     let bytes = rest.as_bytes();
+    // The actor is a bare word (`P0-resource@x`) or a string up to the next delimiter...
+    if !rest.starts_with('(') {
+        let i = if rest.starts_with('"') {
+            let mut i = 1;
+            while i < bytes.len() && bytes[i] != b'"' {
+                i += if bytes[i] == b'\\' { 2 } else { 1 };
+            }
+            i + 1
+        } else {
+            rest.find(|c: char| c.is_whitespace() || c == '(' || c == ')')?
+        };
+        return head_of(rest.get(i..)?);
+    }
+    // ...or one balanced expression (an agent-identifier), minding strings.
     let mut depth = 0usize;
     let mut i = 0;
     let mut in_string = false;
@@ -265,7 +289,12 @@ fn act_head(content: &str) -> Option<&str> {
         }
         i += 1;
     }
-    let act = rest.get(i..)?.trim_start().strip_prefix('(')?;
+    head_of(rest.get(i..)?)
+}
+
+/// The head word of the expression `(<head> ...)` that `rest` starts with.
+fn head_of(rest: &str) -> Option<&str> {
+    let act = rest.trim_start().strip_prefix('(')?;
     let end = act
         .find(|c: char| c.is_whitespace() || c == '(' || c == ')')
         .unwrap_or(act.len());
@@ -282,6 +311,25 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_counter_keeps_two_generations_of_conversations_at_most() {
+        let mut c = MessageCounter::default();
+        let bid = |cid: String| {
+            AclMessage::new(Performative::Request)
+                .with_sender("P0-delegation@x")
+                .with_receiver("P1-interface@x")
+                .with_ontology(ONTOLOGY)
+                .with_conversation_id(cid)
+                .with_content("((action P1-resource@x (bid :node a)))")
+        };
+        for i in 0..3 * KIND_GENERATION + 5 {
+            c.add(&bid(format!("c{i}")));
+        }
+        assert!(c.kinds.len() + c.older.len() <= 2 * KIND_GENERATION);
+        // Every one was counted as an auction message, the bare-word actor included.
+        assert_eq!(c.counts.auction, 3 * KIND_GENERATION as u64 + 5);
+    }
+
+    #[test]
     fn the_act_head_is_found_without_parsing() {
         let aid = AgentId::new("P0-resource@x");
         let act = crate::resource::what_if_bid_act("load0_0", 3, 4, &["a".into(), "b".into()]);
@@ -292,6 +340,10 @@ mod tests {
         assert_eq!(act_head(tricky), Some("book"));
         assert_eq!(act_head("((done x))"), None);
         assert_eq!(act_head("((action (unbalanced"), None);
+        // A bare-word or string actor (FIPA-SL allows both) used to be misread.
+        assert_eq!(act_head("((action P0-resource@x (bid :node a)))"), Some("bid"));
+        assert_eq!(act_head(r#"((action "P0 (x)" (book :node a)))"#), Some("book"));
+        assert_eq!(act_head("((action P0-resource@x))"), None);
         assert_eq!(act_head(""), None);
     }
 }

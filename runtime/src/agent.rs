@@ -373,16 +373,15 @@ impl<'a, A: Agent> AgentContext<'a, A> {
         Timestamp::now()
     }
 
-    /// Sends a message (the sender is filled in if unset, and a message of an interaction
-    /// protocol without a conversation-id gets a fresh one, as FIPA asks of initiators).
+    /// Sends a message. The transport stamps the sender: unset, it is this agent; naming
+    /// another agent, the message is refused and this agent gets a `failure` from the AMS
+    /// (counted in [`crate::Stats::forged`]). A message of an interaction protocol without
+    /// a conversation-id gets a fresh one, as FIPA asks of initiators.
     pub fn send(&mut self, mut msg: AclMessage) {
-        if msg.sender.is_none() {
-            msg.sender = Some(self.core.aid.clone());
-        }
         if msg.protocol.is_some() && msg.conversation_id.is_none() {
             msg.conversation_id = Some(self.new_conversation_id());
         }
-        self.core.platform.route(msg);
+        self.core.platform.route_from(&self.core.aid, msg);
     }
 
     /// Calls [`Agent::handle_timer`] with `tag` after `after`.
@@ -463,7 +462,7 @@ impl<'a, A: Agent> AgentContext<'a, A> {
             },
         );
         for m in out {
-            self.core.platform.route(m);
+            self.core.platform.route_from(&self.core.aid, m);
         }
         self.core.rearm.push(Rearm::Initiator(cid.clone()));
         Ok(cid)
@@ -488,7 +487,7 @@ impl<'a, A: Agent> AgentContext<'a, A> {
         let out = slot.machine.cancel(responder, content, Timestamp::now())?;
         for mut m in out {
             m.sender = Some(self.core.aid.clone());
-            self.core.platform.route(m);
+            self.core.platform.route_from(&self.core.aid, m);
         }
         self.core
             .rearm
@@ -515,7 +514,7 @@ impl<'a, A: Agent> AgentContext<'a, A> {
         let out = slot.machine.award(Timestamp::now(), &mut decide)?;
         for mut m in out {
             m.sender = Some(self.core.aid.clone());
-            self.core.platform.route(m);
+            self.core.platform.route_from(&self.core.aid, m);
         }
         self.core
             .rearm
@@ -561,7 +560,7 @@ impl<'a, A: Agent> AgentContext<'a, A> {
         let mut m = slot.machine.reply(p, c, Timestamp::now())?;
         m.sender = Some(self.core.aid.clone());
         let done = slot.machine.is_done();
-        self.core.platform.route(m);
+        self.core.platform.route_from(&self.core.aid, m);
         if done {
             self.core.end_responder(&key, self.actx);
         } else {
@@ -700,7 +699,7 @@ impl<A: Agent> AgentActor<A> {
                     Timestamp::now(),
                 ) {
                     m.sender = Some(self.core.aid.clone());
-                    self.core.platform.route(m);
+                    self.core.platform.route_from(&self.core.aid, m);
                 }
                 if let Some(t) = slot.timer {
                     ctx.cancel_future(t);
@@ -967,7 +966,7 @@ impl<A: Agent> AgentActor<A> {
                                     Ok(out) => {
                                         for mut m in out {
                                             m.sender = Some(cx.core.aid.clone());
-                                            cx.core.platform.route(m);
+                                            cx.core.platform.route_from(&cx.core.aid, m);
                                         }
                                         // Accepting nobody may already end every session.
                                         if slot.machine.is_done() {
@@ -1009,7 +1008,7 @@ impl<A: Agent> AgentActor<A> {
                     Some(&err.to_string()),
                 ));
                 r.sender = Some(self.core.aid.clone());
-                self.core.platform.route(r);
+                self.core.platform.route_from(&self.core.aid, r);
                 let AgentActor { agent, core, .. } = self;
                 agent.handle_protocol_error(msg, err, &mut Self::cx(core, ctx));
                 return;
@@ -1056,7 +1055,7 @@ impl<A: Agent> AgentActor<A> {
             Ok(mut m) => {
                 m.sender = Some(self.core.aid.clone());
                 let done = slot.machine.is_done();
-                self.core.platform.route(m);
+                self.core.platform.route_from(&self.core.aid, m);
                 if done {
                     self.core.end_responder(key, ctx);
                 } else {

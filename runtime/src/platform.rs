@@ -85,8 +85,12 @@ pub struct Stats {
     pub delivered: AtomicU64,
     /// Copies that could not be delivered (a failure went back to the sender).
     pub undeliverable: AtomicU64,
-    /// Failures that could not be returned to their sender either (logged).
+    /// Failures that could not be returned to their sender either (logged), and messages
+    /// routed while the directory lock was poisoned (a panic while it was held).
     pub lost: AtomicU64,
+    /// Messages an agent sent with a `:sender` naming another agent: refused, never
+    /// delivered; the agent got a `failure` from the AMS.
+    pub forged: AtomicU64,
     /// Agent handlers that panicked.
     pub panics: AtomicU64,
     /// Agents restarted after a panic.
@@ -389,8 +393,39 @@ impl Platform {
         s
     }
 
-    /// Sends a message on behalf of its sender. Every receiver gets its own copy; each copy
-    /// that cannot be delivered produces a failure back to the sender.
+    /// Sends a message that agent `from` sent: the transport stamps `:sender` as `from`
+    /// when it is unset, and refuses a message whose `:sender` names another agent (it is
+    /// counted in [`Stats::forged`], logged, and `from` gets a `failure` from the AMS), so
+    /// that no agent can speak as another and receivers may trust `:sender`. Every
+    /// [`crate::AgentContext`] send goes through here.
+    pub(crate) fn route_from(&self, from: &AgentId, mut msg: AclMessage) {
+        match msg.sender.as_ref() {
+            None => msg.sender = Some(from.clone()),
+            Some(s) if self.same_agent(&s.name, &from.name) => {}
+            Some(s) => {
+                self.inner.stats.forged.fetch_add(1, Ordering::Relaxed);
+                tracing::warn!(agent = %from, claimed = %s.name, "message with a forged sender refused");
+                let why = format!("the sender is {}, not {}", from.name, self.full_name(&s.name));
+                let mut f = msg.reply(Performative::Failure);
+                f.receivers = vec![from.clone()];
+                f.sender = Some(self.ams());
+                f.content = Some(content::content_of([Expr::list([
+                    Expr::word("MTS-error"),
+                    content::aid_expr(s),
+                    Expr::string(why),
+                ])]));
+                self.route(f);
+                return;
+            }
+        }
+        self.route(msg);
+    }
+
+    /// Sends a message on behalf of its sender, taken as it is: for trusted code that holds
+    /// the platform (tests, benchmarks, an embedding program). Agents send through their
+    /// [`crate::AgentContext`], where the transport stamps the sender
+    /// (`Platform::route_from`). Every receiver gets its own copy; each copy that cannot be
+    /// delivered produces a failure back to the sender.
     pub fn route(&self, mut msg: AclMessage) {
         let inner = &*self.inner;
         self.qualify(&mut msg);
@@ -416,6 +451,10 @@ impl Platform {
         let mut failed: Vec<(String, &'static str)> = Vec::new();
         {
             let Ok(dir) = inner.directory.read() else {
+                // A handler panicked while holding the lock: nothing can be delivered
+                // any more, but nothing goes uncounted either.
+                inner.stats.lost.fetch_add(n as u64, Ordering::Relaxed);
+                tracing::error!(receivers = n, "message lost: the directory lock is poisoned");
                 return;
             };
             for i in 0..n {
@@ -525,4 +564,30 @@ pub enum GatewayError {
     Timeout(Duration),
     #[error("could not start the gateway agent: {0}")]
     Spawn(AmsError),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_message_routed_while_the_directory_is_poisoned_is_counted_as_lost() {
+        actix::System::new().block_on(async {
+            let p = Platform::start(PlatformConfig::named("poison"));
+            let inner = Arc::clone(&p.inner);
+            // A panic while the directory's write lock is held poisons it.
+            let _ = std::thread::spawn(move || {
+                let _guard = inner.directory.write();
+                panic!("poison the directory");
+            })
+            .join();
+            assert!(p.inner.directory.read().is_err(), "poisoned");
+            let m = AclMessage::new(Performative::Inform)
+                .with_sender("a")
+                .with_receiver("b")
+                .with_receiver("c");
+            p.route(m);
+            assert_eq!(p.stats().lost.load(Ordering::Relaxed), 2);
+        });
+    }
 }
