@@ -321,7 +321,10 @@ impl Loaded {
                 for &at in &places {
                     let d = self.duration_from(p, at, n).map_err(|reason| {
                         ScenarioError::Model {
-                            context: format!("node {} on {id}", n.name),
+                            context: format!(
+                                "node {} on {id}, starting at [{}, {}]",
+                                n.name, at[0], at[1]
+                            ),
                             reason,
                         }
                     })?;

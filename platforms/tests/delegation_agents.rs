@@ -412,3 +412,50 @@ async fn bad_requests_get_clear_answers_and_the_agents_keep_working() {
     conforms(&p);
     p.shutdown();
 }
+
+#[actix::test]
+async fn hostile_allocate_requests_are_refused_and_the_delegation_agent_lives_on() {
+    let instance = canonical(1, 2);
+    let (p, op) = common::team("h", &instance, |_| approve_all()).await;
+    let tst = rade_tst::print(&instance.tst());
+    // Issue 10's repro: a where-clause whose arithmetic overflows used to panic the
+    // delegation agent; a bound beyond the limits; a TST nested past the parser's limit.
+    let overflow =
+        tst.clone() + " where root.TE <= (0 - 9223372036854775807 - 9223372036854775807) / (0 - 1)";
+    let mut nested = String::new();
+    for i in 0..200 {
+        nested.push_str(&format!("n{i} = sequence "));
+    }
+    nested.push_str("leaf = load-box(0, 0)");
+    let mut huge_bound = AllocateRequest::new(tst.clone()).to_act().to_string();
+    huge_bound.insert_str(huge_bound.len() - 1, " :bound 9223372036854775807");
+    let acts = [
+        (AllocateRequest::new(overflow).to_act().to_string(), "overflows"),
+        (AllocateRequest::new(nested).to_act().to_string(), "levels of nested nodes"),
+        (huge_bound, ":bound 9223372036854775807 is not from 0"),
+    ];
+    for (act, why) in acts {
+        let content = rade_acl::content::content_of([rade_acl::content::action(
+            &op,
+            rade_acl::Expr::parse(&act).expect("act"),
+        )]);
+        let mut m = request(&op, rade_acl::Expr::list([rade_acl::Expr::word("x")]));
+        m.content = Some(content);
+        let r = p.request(m, WAIT).await.expect("an answer");
+        assert!(
+            matches!(r.performative, P::Refuse | P::Failure | P::NotUnderstood)
+                && r.content.as_deref().is_some_and(|c| c.contains(why)),
+            "{why}: {}",
+            r.to_fipa_string()
+        );
+    }
+    // Content nested past the ACL parser's limit is not understood.
+    let mut deep = request(&op, rade_acl::Expr::list([rade_acl::Expr::word("x")]));
+    deep.content = Some(format!("{}{}", "(".repeat(50_000), ")".repeat(50_000)));
+    let r = p.request(deep, WAIT).await.expect("an answer");
+    assert_ne!(r.performative, P::Inform, "{}", r.to_fipa_string());
+    // The agent is still there and allocates.
+    let (result, _) = common::ask(&p, &op, &AllocateRequest::new(tst), WAIT).await;
+    assert!(result.allocated);
+    assert_eq!(p.stats().panics.load(std::sync::atomic::Ordering::Relaxed), 0);
+}

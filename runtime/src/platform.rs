@@ -195,9 +195,17 @@ impl Platform {
         msg.reply_to.iter_mut().for_each(fix);
     }
 
-    /// True if the two names denote the same agent of this platform.
+    /// True if the two names denote the same agent of this platform (a local name and its
+    /// qualified `local@platform` form are the same agent). Allocates nothing: the
+    /// transport asks it of every message an agent sends.
     pub fn same_agent(&self, a: &str, b: &str) -> bool {
-        self.full_name(a) == self.full_name(b)
+        let platform = self.inner.name.as_str();
+        let own = |n| own_name(n, platform);
+        match (own(a), own(b)) {
+            ((true, x), (true, y)) => x == y,
+            ((false, x), (false, y)) => x == y,
+            _ => false,
+        }
     }
 
     /// A conversation id unique on this platform.
@@ -556,6 +564,16 @@ impl Platform {
     }
 }
 
+/// `(true, local)` for a name of an agent of `platform` (local, or qualified with it);
+/// `(false, name)` for any other qualified name.
+fn own_name<'a>(name: &'a str, platform: &str) -> (bool, &'a str) {
+    match name.split_once('@') {
+        Some((local, p)) if p == platform => (true, local),
+        Some(_) => (false, name),
+        None => (true, name),
+    }
+}
+
 /// Why [`Platform::request`] got no reply.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
@@ -569,6 +587,25 @@ pub enum GatewayError {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn same_agent_matches_local_and_qualified_names_without_allocating() {
+        actix::System::new().block_on(async {
+            let p = Platform::start(PlatformConfig::named("base"));
+            for (a, b, same) in [
+                ("uav1", "uav1@base", true),
+                ("uav1@base", "uav1", true),
+                ("uav1", "uav1", true),
+                ("uav1@other", "uav1@other", true),
+                ("uav1@other", "uav1", false),
+                ("uav1", "uav2@base", false),
+                ("uav1@base@x", "uav1", false),
+            ] {
+                assert_eq!(p.same_agent(a, b), same, "{a} {b}");
+                assert_eq!(p.same_agent(a, b), p.full_name(a) == p.full_name(b), "{a} {b}");
+            }
+        });
+    }
 
     #[test]
     fn a_message_routed_while_the_directory_is_poisoned_is_counted_as_lost() {

@@ -249,6 +249,11 @@ fn allocation_settings(
         eprintln!("--time-limit must be a non-negative number of seconds, not {time_limit}");
         return Err(ExitCode::from(2));
     }
+    let limit = rade_constraints::limits::MAX_TIME;
+    if let Some(b) = bound.filter(|b| !(0..=limit).contains(b)) {
+        eprintln!("--bound {b}: a bound must be from 0 to {limit} (2^40) time steps");
+        return Err(ExitCode::from(2));
+    }
     let use_portfolio = strategy == "portfolio";
     let Some(strategy) = rade_agents::allocate::AuctionStrategy::from_name(if use_portfolio {
         "lookahead"

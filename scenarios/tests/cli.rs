@@ -45,7 +45,11 @@ struct TempFile(PathBuf);
 
 impl TempFile {
     fn new(name: &str, contents: impl AsRef<[u8]>) -> TempFile {
-        let path = std::env::temp_dir().join(format!("rade-{}-{name}", std::process::id()));
+        // Tests run in parallel threads of one process: a counter keeps their files apart.
+        static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let path =
+            std::env::temp_dir().join(format!("rade-{}-{n}-{name}", std::process::id()));
         std::fs::write(&path, contents).expect("write");
         TempFile(path)
     }
@@ -192,23 +196,27 @@ fn allocate_prints_a_report_the_independent_checker_accepts() {
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(r["allocated"], true);
     assert_eq!(r["elementary"].as_array().map(Vec::len), Some(18));
-    // The benchmark's own checker, where the shared folder and Python are at hand.
+    check_report(&carrier("C2-P3.json"), &out.stdout);
+}
+
+/// Runs the benchmark's own checker, `../shared/benchmarks/carrier/check_report.py`, on a
+/// report. CI has both the shared folder and python3, so a missing one fails the test
+/// rather than skipping the check.
+fn check_report(instance: &std::path::Path, report: &[u8]) {
     let checker = repo("../shared/benchmarks/carrier/check_report.py");
-    if checker.exists() {
-        let rep = TempFile::new("report.json", &out.stdout);
-        if let Ok(o) = Command::new("python3")
-            .arg(&checker)
-            .arg(carrier("C2-P3.json"))
-            .arg(&rep.0)
-            .output()
-        {
-            assert!(
-                o.status.success(),
-                "check_report.py: {}",
-                String::from_utf8_lossy(&o.stdout)
-            );
-        }
-    }
+    assert!(checker.exists(), "{} is missing", checker.display());
+    let rep = TempFile::new("report.json", report);
+    let o = Command::new("python3")
+        .arg(&checker)
+        .arg(instance)
+        .arg(&rep.0)
+        .output()
+        .expect("python3 runs the benchmark's checker");
+    assert!(
+        o.status.success(),
+        "check_report.py: {}",
+        String::from_utf8_lossy(&o.stdout)
+    );
 }
 
 #[test]

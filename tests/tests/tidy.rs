@@ -27,18 +27,18 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
 
 #[test]
 fn every_rust_file_opens_with_a_module_doc() {
+    // Every crate: each folder at the root with a Cargo.toml (the workspace members and
+    // fuzz/), so that a new crate is checked without anyone remembering to list it.
     let mut files = Vec::new();
-    for c in [
-        "acl",
-        "constraints",
-        "tst",
-        "runtime",
-        "df",
-        "scenarios",
-        "tests",
-        "fuzz",
-    ] {
-        rust_files(&root().join(c), &mut files);
+    let mut crates = Vec::new();
+    for e in std::fs::read_dir(root()).expect("root").flatten() {
+        if e.path().join("Cargo.toml").is_file() {
+            crates.push(e.file_name().to_string_lossy().into_owned());
+            rust_files(&e.path(), &mut files);
+        }
+    }
+    for c in ["acl", "agents", "platforms", "scenarios", "tests", "fuzz"] {
+        assert!(crates.iter().any(|k| k == c), "crate {c} not found");
     }
     assert!(files.len() > 20);
     let missing: Vec<_> = files

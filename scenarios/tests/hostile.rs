@@ -1,0 +1,195 @@
+//! Every `rade` command given hostile or careless input (issue 10's repros): nesting deep
+//! enough to overflow a stack, arithmetic that overflows 64 bits, numbers so large or small
+//! that schedules would leave the exact range. Each command exits 2 with a message that
+//! names the file (and the offset, line and column, or field), or gives a correct answer;
+//! none panics (101), aborts (134) or reports a schedule the benchmark's checker rejects.
+//! Fixtures are in `tests/data/hostile/`; the deep texts are generated here.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn rade() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_rade"))
+}
+
+fn hostile(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/data/hostile")
+        .join(name)
+}
+
+/// A generated file in the temporary directory, removed when dropped.
+struct TempFile(PathBuf);
+
+impl TempFile {
+    fn new(name: &str, contents: impl AsRef<[u8]>) -> TempFile {
+        let path = std::env::temp_dir().join(format!("rade-hostile-{}-{name}", std::process::id()));
+        std::fs::write(&path, contents).expect("write");
+        TempFile(path)
+    }
+}
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+/// Runs `rade ARGS FILE` and asserts it exits 2 with a first line of stderr that starts
+/// with the file's path and contains `says`.
+fn refused(args: &[&str], file: &Path, says: &str) -> Output {
+    let out = rade().args(args).arg(file).output().expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "rade {args:?} {}: {err}",
+        file.display()
+    );
+    let first = err.lines().next().unwrap_or("");
+    assert!(
+        first.starts_with(&file.display().to_string()) && first.contains(says),
+        "rade {args:?}: {err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    out
+}
+
+#[test]
+fn deep_acl_is_refused_at_its_offset_by_every_acl_command() {
+    let head = "(inform :sender (agent-identifier :name a) :X-deep ";
+    let text = format!("{head}{}{})", "(".repeat(50_000), ")".repeat(50_000));
+    let f = TempFile::new("deep.acl", text);
+    let at = format!(":{}: expected at most 128 levels of nesting", head.len() + 128);
+    for cmd in [&["acl", "parse"][..], &["acl", "fmt"], &["trace", "check"]] {
+        refused(cmd, &f.0, &at);
+    }
+}
+
+#[test]
+fn deep_and_overflowing_tsts_are_refused_with_line_and_column() {
+    let mut nodes = String::new();
+    for i in 0..20_000 {
+        nodes.push_str(&format!("n{i} = sequence "));
+    }
+    nodes.push_str("leaf = scan(A)");
+    let clause = |e: String| format!("t0(TS0, TE0) = scan(TS0, TE0) where TE0 <= {e}");
+    let cases = [
+        (nodes, "levels of nested nodes"),
+        (
+            clause(format!("{}1{}", "(".repeat(50_000), ")".repeat(50_000))),
+            "levels of expression nesting",
+        ),
+        (clause(vec!["1"; 200_000].join(" + ")), "levels of expression nesting"),
+    ];
+    for (i, (text, says)) in cases.into_iter().enumerate() {
+        let f = TempFile::new(&format!("deep{i}.tst"), text);
+        refused(&["tst", "parse"], &f.0, ":1:");
+        refused(&["tst", "constraints"], &f.0, says);
+    }
+    // The where-clause of the issue: (0 - MAX - MAX) / (0 - 1) used to panic in `%`.
+    refused(
+        &["tst", "constraints"],
+        &hostile("overflow.tst"),
+        "overflows 64-bit arithmetic",
+    );
+}
+
+#[test]
+fn instances_beyond_the_limits_are_refused_by_every_allocate_mode() {
+    let cases = [
+        ("C1-P2-start-1e300.json", "could reach"),
+        ("C1-P2-carrier-1e300.json", "could reach"),
+        ("C1-P2-attach-max.json", "constants.attach_time is 9223372036854775807"),
+        ("C1-P2-speed-1e-300.json", "could reach"),
+        ("C1-P2-x1e10.json", "beyond rade's limit of 1099511627776"),
+    ];
+    for (file, says) in cases {
+        for mode in [
+            &["allocate", "--json", "--instance"][..],
+            &["allocate", "--central", "--json", "--instance"],
+            &["allocate", "--central", "--tightest", "--time-limit", "5", "--instance"],
+            &["allocate", "--bound", "100", "--instance"],
+        ] {
+            refused(mode, &hostile(file), says);
+        }
+    }
+    // A bound outside the limits, on a good instance.
+    let good = Path::new(env!("CARGO_MANIFEST_DIR")).join("../platforms/data/carrier/C1-P2.json");
+    let out = rade()
+        .args(["allocate", "--bound", "9223372036854775807", "--instance"])
+        .arg(&good)
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--bound 9223372036854775807"));
+}
+
+#[test]
+fn scenarios_beyond_the_limits_are_refused() {
+    for (file, says) in [
+        ("victim-bound-max.json", "bound is 9223372036854775807"),
+        ("victim-overflow.json", "overflows 64-bit arithmetic"),
+        ("victim-place-1e300.json", "outside rade's limit"),
+        ("victim-size-1e20.json", "place Section1: size"),
+        ("victim-speed-1e-300.json", "outside rade's limit"),
+    ] {
+        refused(&["allocate", "--json"], &hostile(file), says);
+        refused(&["allocate", "--central", "--json"], &hostile(file), says);
+    }
+}
+
+/// Runs `rade allocate --central --json ARGS --instance FILE`, returning the report.
+fn report(args: &[&str], file: &Path) -> (serde_json::Value, Vec<u8>) {
+    let out = rade()
+        .args(["allocate", "--central", "--json"])
+        .args(args)
+        .arg("--instance")
+        .arg(file)
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(matches!(out.status.code(), Some(0 | 1)), "{err}");
+    (serde_json::from_slice(&out.stdout).expect("json"), out.stdout)
+}
+
+#[test]
+fn a_large_instance_within_the_limits_is_met_at_its_own_makespan_and_refuted_below() {
+    // C1-P2 with every coordinate times 1e9: makespans near 1.2e11, inside the limits, where
+    // the chain bound's sentinel used to be close enough to cut feasible branches.
+    let file = hostile("C1-P2-x1e9.json");
+    let (free, text) = report(&[], &file);
+    let m = free["expected_execution_time"].as_i64().expect("a makespan");
+    assert!(m > 100_000_000_000, "{m}");
+    check_report(&file, &text);
+    let (at, text) = report(&["--bound", &m.to_string()], &file);
+    assert_eq!(at["allocated"], true, "{at}");
+    assert_eq!(at["expected_execution_time"].as_i64(), Some(m), "{at}");
+    check_report(&file, &text);
+    // Here the default allocation is the tightest: one below is refuted by a complete
+    // search, and `--tightest` proves it (through the chain bound, which used to cut).
+    let (below, _) = report(&["--bound", &(m - 1).to_string()], &file);
+    assert_eq!(below["allocated"], false, "{below}");
+    assert_eq!(below["complete_search"], true, "{below}");
+    let (proof, text) = report(&["--tightest", "--time-limit", "30"], &file);
+    assert_eq!(proof["tightest_proven"], true, "{proof}");
+    assert_eq!(proof["expected_execution_time"].as_i64(), Some(m), "{proof}");
+    check_report(&file, &text);
+}
+
+/// The benchmark's own checker accepts the report (CI has python3 and `../shared`).
+fn check_report(instance: &Path, report: &[u8]) {
+    let checker =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/benchmarks/carrier/check_report.py");
+    assert!(checker.exists(), "{} is missing", checker.display());
+    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let rep = TempFile::new(&format!("report-{n}.json"), report);
+    let o = Command::new("python3")
+        .arg(&checker)
+        .arg(instance)
+        .arg(&rep.0)
+        .output()
+        .expect("python3 runs the checker");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+}
