@@ -277,7 +277,9 @@ impl AllocateRequest {
         r.bound = num("bound")?;
         let limit = rade_constraints::limits::MAX_TIME;
         if let Some(b) = r.bound.filter(|b| !(0..=limit).contains(b)) {
-            return Err(format!(":bound {b} is not from 0 to {limit} (2^40) time steps"));
+            return Err(format!(
+                ":bound {b} is not from 0 to {limit} (2^40) time steps"
+            ));
         }
         r.tightest = f
             .slot("tightest")

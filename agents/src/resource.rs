@@ -175,9 +175,10 @@ pub(crate) fn number(f: &rade_acl::expr::Frame<'_>, slot: &str) -> Option<i64> {
 /// ([`rade_constraints::limits`]): a peer's number that rade could not add to exactly.
 fn bad_time<'a>(f: &rade_acl::expr::Frame<'_>, slots: &[&'a str]) -> Option<&'a str> {
     let limit = rade_constraints::limits::MAX_TIME;
-    slots.iter().copied().find(|s| {
-        f.slot(s).is_some() && !number(f, s).is_some_and(|v| (0..=limit).contains(&v))
-    })
+    slots
+        .iter()
+        .copied()
+        .find(|s| f.slot(s).is_some() && !number(f, s).is_some_and(|v| (0..=limit).contains(&v)))
 }
 
 /// The refusal of a request whose slot `slot` is not a usable time.

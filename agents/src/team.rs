@@ -341,8 +341,14 @@ mod tests {
         assert_eq!(act_head("((done x))"), None);
         assert_eq!(act_head("((action (unbalanced"), None);
         // A bare-word or string actor (FIPA-SL allows both) used to be misread.
-        assert_eq!(act_head("((action P0-resource@x (bid :node a)))"), Some("bid"));
-        assert_eq!(act_head(r#"((action "P0 (x)" (book :node a)))"#), Some("book"));
+        assert_eq!(
+            act_head("((action P0-resource@x (bid :node a)))"),
+            Some("bid")
+        );
+        assert_eq!(
+            act_head(r#"((action "P0 (x)" (book :node a)))"#),
+            Some("book")
+        );
         assert_eq!(act_head("((action P0-resource@x))"), None);
         assert_eq!(act_head(""), None);
     }

@@ -533,20 +533,35 @@ mod tests {
         // The repro: (0 - MAX - MAX) / (0 - 1) used to panic in `%`.
         let m = i64::MAX;
         let e = Expr::bin(Op::Div, sub(sub(n(0), n(m)), n(m)), sub(n(0), n(1)));
-        assert!(matches!(instantiate(&rel(e), &NoEnv), Err(InstantiateError::Overflow(_))));
+        assert!(matches!(
+            instantiate(&rel(e), &NoEnv),
+            Err(InstantiateError::Overflow(_))
+        ));
         let e = Expr::bin(Op::Div, sub(n(-m), n(1)), n(-1));
-        assert!(matches!(instantiate(&rel(e), &NoEnv), Err(InstantiateError::Overflow(_))));
+        assert!(matches!(
+            instantiate(&rel(e), &NoEnv),
+            Err(InstantiateError::Overflow(_))
+        ));
         let e = Expr::bin(Op::Mul, n(m), Expr::name("x"));
         assert!(matches!(
             instantiate(&rel(e), &NoEnv),
-            Err(InstantiateError::OutOfLimits { what: "a coefficient", .. })
+            Err(InstantiateError::OutOfLimits {
+                what: "a coefficient",
+                ..
+            })
         ));
         let big = crate::limits::MAX_TIME + 1;
         assert!(matches!(
             instantiate(&rel(n(big)), &NoEnv),
-            Err(InstantiateError::OutOfLimits { what: "the constant", .. })
+            Err(InstantiateError::OutOfLimits {
+                what: "the constant",
+                ..
+            })
         ));
-        assert!(matches!(evaluate(&n(big), &NoEnv), Err(InstantiateError::OutOfLimits { .. })));
+        assert!(matches!(
+            evaluate(&n(big), &NoEnv),
+            Err(InstantiateError::OutOfLimits { .. })
+        ));
         assert!(instantiate(&rel(n(crate::limits::MAX_TIME)), &NoEnv).is_ok());
     }
 

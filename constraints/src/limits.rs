@@ -52,8 +52,12 @@ mod tests {
 
     #[test]
     fn path_sums_fit_with_room() {
-        assert!((MAX_POINTS as i64).checked_mul(MAX_TIME).is_some_and(|s| s <= 1 << 61));
-        assert!(MAX_TIME.checked_mul(MAX_COEFFICIENT).is_some_and(|s| s <= 1 << 60));
+        assert!((MAX_POINTS as i64)
+            .checked_mul(MAX_TIME)
+            .is_some_and(|s| s <= 1 << 61));
+        assert!(MAX_TIME
+            .checked_mul(MAX_COEFFICIENT)
+            .is_some_and(|s| s <= 1 << 60));
     }
 
     #[test]

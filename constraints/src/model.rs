@@ -116,9 +116,12 @@ impl Linear {
     /// The value under an assignment, clamped to `i64` (computed exactly in `i128`, so
     /// its sign, which is what a comparison with zero asks, is always right).
     pub fn eval(&self, value: impl Fn(Var) -> i64) -> i64 {
-        let v = self.terms.iter().fold(i128::from(self.constant), |acc, &(a, x)| {
-            acc.saturating_add(i128::from(a) * i128::from(value(x)))
-        });
+        let v = self
+            .terms
+            .iter()
+            .fold(i128::from(self.constant), |acc, &(a, x)| {
+                acc.saturating_add(i128::from(a) * i128::from(value(x)))
+            });
         v.clamp(i128::from(i64::MIN), i128::from(i64::MAX)) as i64
     }
 
@@ -177,8 +180,7 @@ impl Constraint {
                 speed,
             } => {
                 let s = value(*speed);
-                s >= 1
-                    && value(*end).checked_sub(value(*start)) == Some(ceil_div(*amount, s))
+                s >= 1 && value(*end).checked_sub(value(*start)) == Some(ceil_div(*amount, s))
             }
             Constraint::Or(cs) => cs.iter().any(|c| c.holds(value)),
             Constraint::Implies(a, b) => !a.holds(value) || b.holds(value),
@@ -268,7 +270,11 @@ mod tests {
         for (a, b) in [(7, 2), (-7, 2), (7, -2), (-7, -2), (6, 3), (-6, 3), (0, 5)] {
             let exact = (a as f64 / b as f64).floor() as i64;
             assert_eq!(floor_div(a, b), exact, "{a}/{b}");
-            assert_eq!(ceil_div(a, b), (a as f64 / b as f64).ceil() as i64, "{a}/{b}");
+            assert_eq!(
+                ceil_div(a, b),
+                (a as f64 / b as f64).ceil() as i64,
+                "{a}/{b}"
+            );
         }
         // The repros of issue 10: these used to panic.
         assert_eq!(floor_div(i64::MIN, -1), i64::MAX);
@@ -282,13 +288,25 @@ mod tests {
     #[test]
     fn checked_plus_refuses_overflow_and_eval_keeps_the_sign() {
         let x = Var(0);
-        let big = Linear { terms: vec![(i64::MAX, x)], constant: i64::MAX };
+        let big = Linear {
+            terms: vec![(i64::MAX, x)],
+            constant: i64::MAX,
+        };
         assert!(big.clone().checked_plus(1, &big).is_none());
-        let min = Linear { terms: vec![(i64::MIN, x)], constant: 0 };
+        let min = Linear {
+            terms: vec![(i64::MIN, x)],
+            constant: 0,
+        };
         assert!(Linear::default().checked_plus(-1, &min).is_none());
-        let sum = Linear { terms: vec![(i64::MAX, x), (i64::MAX, Var(1))], constant: 0 };
+        let sum = Linear {
+            terms: vec![(i64::MAX, x), (i64::MAX, Var(1))],
+            constant: 0,
+        };
         assert_eq!(sum.eval(|_| i64::MAX), i64::MAX);
-        let diff = Linear { terms: vec![(i64::MAX, x), (-i64::MAX, Var(1))], constant: -1 };
+        let diff = Linear {
+            terms: vec![(i64::MAX, x), (-i64::MAX, Var(1))],
+            constant: -1,
+        };
         assert!(Cmp::Lt.holds(diff.eval(|_| i64::MAX)));
     }
 }

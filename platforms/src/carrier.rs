@@ -338,9 +338,15 @@ impl Instance {
                         _ => (pl.speed_box, self.constants.load_time),
                     };
                     let loaded = (job.from[0] - job.to[0]).hypot(job.from[1] - job.to[1]) / v;
-                    (farthest(job.go) / pl.speed_empty + fixed as f64 + loaded + 2.0, p)
+                    (
+                        farthest(job.go) / pl.speed_empty + fixed as f64 + loaded + 2.0,
+                        p,
+                    )
                 })
-                .fold((0.0f64, 0), |a, b| if b.0 > a.0 || b.0.is_nan() { b } else { a });
+                .fold(
+                    (0.0f64, 0),
+                    |a, b| if b.0 > a.0 || b.0.is_nan() { b } else { a },
+                );
             total += worst.0;
             if total.is_nan() || total > limit {
                 return Err(InstanceError::Limits(format!(
@@ -674,7 +680,10 @@ fn readme_duration(instance: &Instance, platform: usize, at: Pos, job: &Job) -> 
         Action::LoadBox | Action::UnloadBox => (c.load_time, p.speed_box),
         Action::FlyCarrier => (c.attach_time, p.speed_carrier),
     };
-    let legs = [(at, job.go, p.speed_empty), (job.from, job.to, loaded_speed)];
+    let legs = [
+        (at, job.go, p.speed_empty),
+        (job.from, job.to, loaded_speed),
+    ];
     legs.iter()
         .map(|&(a, b, v)| {
             let d = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();

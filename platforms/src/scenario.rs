@@ -305,7 +305,12 @@ impl Loaded {
     /// allocation a task ends no later than the sum of the durations of the tasks before
     /// it and its own, so the sum over leaves of the longest duration bounds every time.
     fn check_durations(&self) -> Result<(), ScenarioError> {
-        let leaves: Vec<&Node> = self.tst.walk().into_iter().filter(|n| n.is_leaf()).collect();
+        let leaves: Vec<&Node> = self
+            .tst
+            .walk()
+            .into_iter()
+            .filter(|n| n.is_leaf())
+            .collect();
         let mut places: Vec<[f64; 2]> = self.scenario.platforms.iter().map(|p| p.start).collect();
         places.extend(leaves.iter().filter_map(|n| self.end_place(n)));
         places.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
@@ -319,15 +324,15 @@ impl Loaded {
                 }
                 let id = &self.scenario.platforms[p].id;
                 for &at in &places {
-                    let d = self.duration_from(p, at, n).map_err(|reason| {
-                        ScenarioError::Model {
-                            context: format!(
-                                "node {} on {id}, starting at [{}, {}]",
-                                n.name, at[0], at[1]
-                            ),
-                            reason,
-                        }
-                    })?;
+                    let d =
+                        self.duration_from(p, at, n)
+                            .map_err(|reason| ScenarioError::Model {
+                                context: format!(
+                                    "node {} on {id}, starting at [{}, {}]",
+                                    n.name, at[0], at[1]
+                                ),
+                                reason,
+                            })?;
                     worst = worst.max(d);
                 }
             }

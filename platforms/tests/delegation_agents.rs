@@ -430,8 +430,14 @@ async fn hostile_allocate_requests_are_refused_and_the_delegation_agent_lives_on
     let mut huge_bound = AllocateRequest::new(tst.clone()).to_act().to_string();
     huge_bound.insert_str(huge_bound.len() - 1, " :bound 9223372036854775807");
     let acts = [
-        (AllocateRequest::new(overflow).to_act().to_string(), "overflows"),
-        (AllocateRequest::new(nested).to_act().to_string(), "levels of nested nodes"),
+        (
+            AllocateRequest::new(overflow).to_act().to_string(),
+            "overflows",
+        ),
+        (
+            AllocateRequest::new(nested).to_act().to_string(),
+            "levels of nested nodes",
+        ),
         (huge_bound, ":bound 9223372036854775807 is not from 0"),
     ];
     for (act, why) in acts {
@@ -457,5 +463,8 @@ async fn hostile_allocate_requests_are_refused_and_the_delegation_agent_lives_on
     // The agent is still there and allocates.
     let (result, _) = common::ask(&p, &op, &AllocateRequest::new(tst), WAIT).await;
     assert!(result.allocated);
-    assert_eq!(p.stats().panics.load(std::sync::atomic::Ordering::Relaxed), 0);
+    assert_eq!(
+        p.stats().panics.load(std::sync::atomic::Ordering::Relaxed),
+        0
+    );
 }

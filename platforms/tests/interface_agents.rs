@@ -178,7 +178,10 @@ async fn a_proposal_nobody_decides_on_closes_its_relay_at_the_deadline() {
     let iface = p
         .spawn(
             "iface",
-            InterfaceAgent::new(approve_all(), Routes::default().route(ONTOLOGY, None, bidder)),
+            InterfaceAgent::new(
+                approve_all(),
+                Routes::default().route(ONTOLOGY, None, bidder),
+            ),
         )
         .expect("spawn");
     let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
@@ -202,7 +205,10 @@ async fn a_proposal_nobody_decides_on_closes_its_relay_at_the_deadline() {
     let answer = next(&mut rx).await;
     assert_eq!(answer.performative, P::Failure, "{answer:?}");
     assert_eq!(answer.sender_name(), "iface@d");
-    assert!(answer.content.expect("reason").contains("no open conversation"));
+    assert!(answer
+        .content
+        .expect("reason")
+        .contains("no open conversation"));
     // A timely decision still goes through a relay of its own.
     p.route(cfp.with_conversation_id("c2").with_reply_with("r2"));
     let proposal = next(&mut rx).await;

@@ -118,7 +118,10 @@ async fn capability_lookup_auction_and_bookings() {
     for (start, end) in [(i64::MIN, 1), (0, i64::MAX), (-1, 5)] {
         let r = ask(&p, &agents[0], book_act("load0_1", start, end)).await;
         assert_eq!(r.performative, P::Refuse, "{start}..{end}");
-        assert!(r.content.expect("c").contains("must be a whole number of time steps"));
+        assert!(r
+            .content
+            .expect("c")
+            .contains("must be a whole number of time steps"));
     }
     let far = ask(&p, &agents[0], bid_act("load0_1", i64::MAX)).await;
     assert_eq!(far.performative, P::Refuse);

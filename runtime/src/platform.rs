@@ -413,7 +413,11 @@ impl Platform {
             Some(s) => {
                 self.inner.stats.forged.fetch_add(1, Ordering::Relaxed);
                 tracing::warn!(agent = %from, claimed = %s.name, "message with a forged sender refused");
-                let why = format!("the sender is {}, not {}", from.name, self.full_name(&s.name));
+                let why = format!(
+                    "the sender is {}, not {}",
+                    from.name,
+                    self.full_name(&s.name)
+                );
                 let mut f = msg.reply(Performative::Failure);
                 f.receivers = vec![from.clone()];
                 f.sender = Some(self.ams());
@@ -462,7 +466,10 @@ impl Platform {
                 // A handler panicked while holding the lock: nothing can be delivered
                 // any more, but nothing goes uncounted either.
                 inner.stats.lost.fetch_add(n as u64, Ordering::Relaxed);
-                tracing::error!(receivers = n, "message lost: the directory lock is poisoned");
+                tracing::error!(
+                    receivers = n,
+                    "message lost: the directory lock is poisoned"
+                );
                 return;
             };
             for i in 0..n {
@@ -602,7 +609,11 @@ mod tests {
                 ("uav1@base@x", "uav1", false),
             ] {
                 assert_eq!(p.same_agent(a, b), same, "{a} {b}");
-                assert_eq!(p.same_agent(a, b), p.full_name(a) == p.full_name(b), "{a} {b}");
+                assert_eq!(
+                    p.same_agent(a, b),
+                    p.full_name(a) == p.full_name(b),
+                    "{a} {b}"
+                );
             }
         });
     }

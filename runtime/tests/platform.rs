@@ -294,18 +294,27 @@ async fn ams_answers_fipa_requests_over_acl() {
         .with_receiver(p.ams())
         .with_protocol("fipa-request")
         .with_content("((action (agent-identifier :name ams@t) (deregister (ams-agent-description :name (agent-identifier :name worker@t)))))");
-    let r = p.request(d.clone(), Duration::from_secs(2)).await.expect("reply");
+    let r = p
+        .request(d.clone(), Duration::from_secs(2))
+        .await
+        .expect("reply");
     assert_eq!(r.performative, P::Refuse);
     assert!(r.content.expect("content").contains("unauthorised"));
     // Nor can another agent speak as it: the transport stamps the sender, and a message
     // claiming to come from worker@t (the spoof of the deregistration check) is
     // refused with a failure from the AMS, counted, and never reaches the AMS.
     let forged = d.clone().with_sender("worker");
-    let r = p.request(forged, Duration::from_secs(2)).await.expect("reply");
+    let r = p
+        .request(forged, Duration::from_secs(2))
+        .await
+        .expect("reply");
     assert_eq!(r.performative, P::Failure);
     assert_eq!(r.sender_name(), "ams@t");
     assert!(r.content.expect("content").contains("not worker@t"));
-    assert_eq!(p.stats().forged.load(std::sync::atomic::Ordering::Relaxed), 1);
+    assert_eq!(
+        p.stats().forged.load(std::sync::atomic::Ordering::Relaxed),
+        1
+    );
     assert_eq!(p.state_of("worker"), Some(AgentState::Active));
     let bad = AclMessage::new(P::Request)
         .with_receiver(p.ams())
@@ -493,7 +502,11 @@ async fn cancel_meta_protocol_through_the_runtime_and_late_messages_are_typed_er
 struct Talker(Tx);
 impl Agent for Talker {
     fn setup(&mut self, ctx: &mut AgentContext<Self>) {
-        for (sender, text) in [("talker", "local"), ("talker@t", "qualified"), ("worker", "forged")] {
+        for (sender, text) in [
+            ("talker", "local"),
+            ("talker@t", "qualified"),
+            ("worker", "forged"),
+        ] {
             ctx.send(
                 AclMessage::new(P::Inform)
                     .with_sender(sender)
@@ -503,7 +516,9 @@ impl Agent for Talker {
         }
     }
     fn handle_message(&mut self, msg: AclMessage, _ctx: &mut AgentContext<Self>) {
-        let _ = self.0.send(format!("{} from {}", msg.performative, msg.sender_name()));
+        let _ = self
+            .0
+            .send(format!("{} from {}", msg.performative, msg.sender_name()));
     }
 }
 
@@ -532,5 +547,8 @@ async fn the_transport_stamps_senders_and_refuses_forged_ones() {
     // The forged one never arrived.
     actix::clock::sleep(Duration::from_millis(50)).await;
     assert!(sink_rx.try_recv().is_err());
-    assert_eq!(p.stats().forged.load(std::sync::atomic::Ordering::Relaxed), 1);
+    assert_eq!(
+        p.stats().forged.load(std::sync::atomic::Ordering::Relaxed),
+        1
+    );
 }

@@ -48,8 +48,7 @@ impl TempFile {
         // Tests run in parallel threads of one process: a counter keeps their files apart.
         static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
         let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let path =
-            std::env::temp_dir().join(format!("rade-{}-{n}-{name}", std::process::id()));
+        let path = std::env::temp_dir().join(format!("rade-{}-{n}-{name}", std::process::id()));
         std::fs::write(&path, contents).expect("write");
         TempFile(path)
     }

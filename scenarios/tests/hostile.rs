@@ -60,7 +60,10 @@ fn deep_acl_is_refused_at_its_offset_by_every_acl_command() {
     let head = "(inform :sender (agent-identifier :name a) :X-deep ";
     let text = format!("{head}{}{})", "(".repeat(50_000), ")".repeat(50_000));
     let f = TempFile::new("deep.acl", text);
-    let at = format!(":{}: expected at most 128 levels of nesting", head.len() + 128);
+    let at = format!(
+        ":{}: expected at most 128 levels of nesting",
+        head.len() + 128
+    );
     for cmd in [&["acl", "parse"][..], &["acl", "fmt"], &["trace", "check"]] {
         refused(cmd, &f.0, &at);
     }
@@ -80,7 +83,10 @@ fn deep_and_overflowing_tsts_are_refused_with_line_and_column() {
             clause(format!("{}1{}", "(".repeat(50_000), ")".repeat(50_000))),
             "levels of expression nesting",
         ),
-        (clause(vec!["1"; 200_000].join(" + ")), "levels of expression nesting"),
+        (
+            clause(vec!["1"; 200_000].join(" + ")),
+            "levels of expression nesting",
+        ),
     ];
     for (i, (text, says)) in cases.into_iter().enumerate() {
         let f = TempFile::new(&format!("deep{i}.tst"), text);
@@ -100,7 +106,10 @@ fn instances_beyond_the_limits_are_refused_by_every_allocate_mode() {
     let cases = [
         ("C1-P2-start-1e300.json", "could reach"),
         ("C1-P2-carrier-1e300.json", "could reach"),
-        ("C1-P2-attach-max.json", "constants.attach_time is 9223372036854775807"),
+        (
+            "C1-P2-attach-max.json",
+            "constants.attach_time is 9223372036854775807",
+        ),
         ("C1-P2-speed-1e-300.json", "could reach"),
         ("C1-P2-x1e10.json", "beyond rade's limit of 1099511627776"),
     ];
@@ -108,7 +117,14 @@ fn instances_beyond_the_limits_are_refused_by_every_allocate_mode() {
         for mode in [
             &["allocate", "--json", "--instance"][..],
             &["allocate", "--central", "--json", "--instance"],
-            &["allocate", "--central", "--tightest", "--time-limit", "5", "--instance"],
+            &[
+                "allocate",
+                "--central",
+                "--tightest",
+                "--time-limit",
+                "5",
+                "--instance",
+            ],
             &["allocate", "--bound", "100", "--instance"],
         ] {
             refused(mode, &hostile(file), says);
@@ -150,7 +166,10 @@ fn report(args: &[&str], file: &Path) -> (serde_json::Value, Vec<u8>) {
         .expect("runs");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(matches!(out.status.code(), Some(0 | 1)), "{err}");
-    (serde_json::from_slice(&out.stdout).expect("json"), out.stdout)
+    (
+        serde_json::from_slice(&out.stdout).expect("json"),
+        out.stdout,
+    )
 }
 
 #[test]
@@ -159,7 +178,9 @@ fn a_large_instance_within_the_limits_is_met_at_its_own_makespan_and_refuted_bel
     // the chain bound's sentinel used to be close enough to cut feasible branches.
     let file = hostile("C1-P2-x1e9.json");
     let (free, text) = report(&[], &file);
-    let m = free["expected_execution_time"].as_i64().expect("a makespan");
+    let m = free["expected_execution_time"]
+        .as_i64()
+        .expect("a makespan");
     assert!(m > 100_000_000_000, "{m}");
     check_report(&file, &text);
     let (at, text) = report(&["--bound", &m.to_string()], &file);
@@ -173,14 +194,18 @@ fn a_large_instance_within_the_limits_is_met_at_its_own_makespan_and_refuted_bel
     assert_eq!(below["complete_search"], true, "{below}");
     let (proof, text) = report(&["--tightest", "--time-limit", "30"], &file);
     assert_eq!(proof["tightest_proven"], true, "{proof}");
-    assert_eq!(proof["expected_execution_time"].as_i64(), Some(m), "{proof}");
+    assert_eq!(
+        proof["expected_execution_time"].as_i64(),
+        Some(m),
+        "{proof}"
+    );
     check_report(&file, &text);
 }
 
 /// The benchmark's own checker accepts the report (CI has python3 and `../shared`).
 fn check_report(instance: &Path, report: &[u8]) {
-    let checker =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/benchmarks/carrier/check_report.py");
+    let checker = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../shared/benchmarks/carrier/check_report.py");
     assert!(checker.exists(), "{} is missing", checker.display());
     static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
