@@ -199,6 +199,9 @@ impl Platform {
     /// qualified `local@platform` form are the same agent). Allocates nothing: the
     /// transport asks it of every message an agent sends.
     pub fn same_agent(&self, a: &str, b: &str) -> bool {
+        if a == b {
+            return true;
+        }
         let platform = self.inner.name.as_str();
         let own = |n| own_name(n, platform);
         match (own(a), own(b)) {
@@ -406,6 +409,7 @@ impl Platform {
     /// counted in [`Stats::forged`], logged, and `from` gets a `failure` from the AMS), so
     /// that no agent can speak as another and receivers may trust `:sender`. Every
     /// [`crate::AgentContext`] send goes through here.
+    #[inline]
     pub(crate) fn route_from(&self, from: &AgentId, mut msg: AclMessage) {
         match msg.sender.as_ref() {
             None => msg.sender = Some(from.clone()),

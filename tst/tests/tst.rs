@@ -302,12 +302,36 @@ proptest! {
 }
 
 #[test]
-fn huge_numbers_in_constraints_do_not_overflow() {
+fn huge_numbers_in_constraints_are_refused_not_wrapped() {
+    // These used to be saturated into a silently different constraint; now the network
+    // says which clause leaves the exact range, and why.
+    use rade_constraints::expr::InstantiateError;
+    use rade_tst::semantics::NetworkError;
     let src = "m(S, E) = with A, B sequence a(A, B) = go(1) where B - A >= 9223372036854775807 where E <= 2 * 9223372036854775807 and S >= -9223372036854775807 - 5";
     let t = parse(src).expect("parses");
-    // Consistent or not, the answer must come without a panic.
-    let _ = derive(&t).to_stn(&|_| None);
-    let (mut solver, _) = derive(&t)
+    let err = derive(&t).to_stn(&|_| None).expect_err("out of range");
+    assert!(
+        matches!(
+            &err,
+            NetworkError::Instantiate {
+                source: InstantiateError::OutOfLimits { .. } | InstantiateError::Overflow(_),
+                ..
+            }
+        ),
+        "{err}"
+    );
+    match derive(&t).to_solver(0, i64::MAX / 2, &|_| None) {
+        Err(NetworkError::Instantiate { source, .. }) => {
+            assert!(matches!(
+                source,
+                InstantiateError::OutOfLimits { .. } | InstantiateError::Overflow(_)
+            ))
+        }
+        other => panic!("expected an instantiation error, got {other:?}"),
+    }
+    // Within the limits the same shape instantiates and solves.
+    let fine = "m(S, E) = with A, B sequence a(A, B) = go(1) where B - A >= 1099511627776 where E <= 2 * 549755813888";
+    let (mut solver, _) = derive(&parse(fine).expect("parses"))
         .to_solver(0, i64::MAX / 2, &|_| None)
         .expect("instantiates");
     solver.node_limit = 10_000;
