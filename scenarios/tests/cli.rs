@@ -1,11 +1,11 @@
 //! The `rade` command as a user runs it: exit statuses, stdout and stderr formats.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn rade() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_rade"))
-}
+mod common;
+
+use common::{check_report, rade, repo, TempFile};
 
 /// `rade` with `args` then `file`, run to completion.
 fn run(args: &[&str], file: &Path) -> Output {
@@ -22,11 +22,6 @@ fn succeeded(out: Output) -> Output {
     out
 }
 
-/// A path relative to the workspace root.
-fn repo(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(rel)
-}
-
 fn data(name: &str) -> PathBuf {
     repo("tests/data/acl").join(name)
 }
@@ -37,27 +32,6 @@ fn tst_data(name: &str) -> PathBuf {
 
 fn carrier(name: &str) -> PathBuf {
     repo("platforms/data/carrier").join(name)
-}
-
-/// A file in the temporary directory, named per process, removed when dropped (also when
-/// the test fails).
-struct TempFile(PathBuf);
-
-impl TempFile {
-    fn new(name: &str, contents: impl AsRef<[u8]>) -> TempFile {
-        // Tests run in parallel threads of one process: a counter keeps their files apart.
-        static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-        let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let path = std::env::temp_dir().join(format!("rade-{}-{n}-{name}", std::process::id()));
-        std::fs::write(&path, contents).expect("write");
-        TempFile(path)
-    }
-}
-
-impl Drop for TempFile {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.0);
-    }
 }
 
 #[test]
@@ -196,26 +170,6 @@ fn allocate_prints_a_report_the_independent_checker_accepts() {
     assert_eq!(r["allocated"], true);
     assert_eq!(r["elementary"].as_array().map(Vec::len), Some(18));
     check_report(&carrier("C2-P3.json"), &out.stdout);
-}
-
-/// Runs the benchmark's own checker, `../shared/benchmarks/carrier/check_report.py`, on a
-/// report. CI has both the shared folder and python3, so a missing one fails the test
-/// rather than skipping the check.
-fn check_report(instance: &std::path::Path, report: &[u8]) {
-    let checker = repo("../shared/benchmarks/carrier/check_report.py");
-    assert!(checker.exists(), "{} is missing", checker.display());
-    let rep = TempFile::new("report.json", report);
-    let o = Command::new("python3")
-        .arg(&checker)
-        .arg(instance)
-        .arg(&rep.0)
-        .output()
-        .expect("python3 runs the benchmark's checker");
-    assert!(
-        o.status.success(),
-        "check_report.py: {}",
-        String::from_utf8_lossy(&o.stdout)
-    );
 }
 
 #[test]

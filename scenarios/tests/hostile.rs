@@ -6,33 +6,14 @@
 //! Fixtures are in `tests/data/hostile/`; the deep texts are generated here.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn rade() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_rade"))
-}
+mod common;
+
+use common::{check_report, rade, repo, TempFile};
 
 fn hostile(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../tests/data/hostile")
-        .join(name)
-}
-
-/// A generated file in the temporary directory, removed when dropped.
-struct TempFile(PathBuf);
-
-impl TempFile {
-    fn new(name: &str, contents: impl AsRef<[u8]>) -> TempFile {
-        let path = std::env::temp_dir().join(format!("rade-hostile-{}-{name}", std::process::id()));
-        std::fs::write(&path, contents).expect("write");
-        TempFile(path)
-    }
-}
-
-impl Drop for TempFile {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.0);
-    }
+    repo("tests/data/hostile").join(name)
 }
 
 /// Runs `rade ARGS FILE` and asserts it exits 2 with a first line of stderr that starts
@@ -131,7 +112,7 @@ fn instances_beyond_the_limits_are_refused_by_every_allocate_mode() {
         }
     }
     // A bound outside the limits, on a good instance.
-    let good = Path::new(env!("CARGO_MANIFEST_DIR")).join("../platforms/data/carrier/C1-P2.json");
+    let good = repo("platforms/data/carrier/C1-P2.json");
     let out = rade()
         .args(["allocate", "--bound", "9223372036854775807", "--instance"])
         .arg(&good)
@@ -200,21 +181,4 @@ fn a_large_instance_within_the_limits_is_met_at_its_own_makespan_and_refuted_bel
         "{proof}"
     );
     check_report(&file, &text);
-}
-
-/// The benchmark's own checker accepts the report (CI has python3 and `../shared`).
-fn check_report(instance: &Path, report: &[u8]) {
-    let checker = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/benchmarks/carrier/check_report.py");
-    assert!(checker.exists(), "{} is missing", checker.display());
-    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let rep = TempFile::new(&format!("report-{n}.json"), report);
-    let o = Command::new("python3")
-        .arg(&checker)
-        .arg(instance)
-        .arg(&rep.0)
-        .output()
-        .expect("python3 runs the checker");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
 }

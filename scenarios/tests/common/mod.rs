@@ -1,0 +1,58 @@
+//! Helpers shared by the command-line tests: running `rade`, paths in the workspace,
+//! temporary files, and the benchmark's own report checker.
+
+#![allow(dead_code)] // each test crate uses part of this module
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The `rade` binary under test.
+pub fn rade() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_rade"))
+}
+
+/// A path relative to the workspace root.
+pub fn repo(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(rel)
+}
+
+/// A file in the temporary directory, named per process, removed when dropped (also when
+/// the test fails).
+pub struct TempFile(pub PathBuf);
+
+impl TempFile {
+    pub fn new(name: &str, contents: impl AsRef<[u8]>) -> TempFile {
+        // Tests run in parallel threads of one process: a counter keeps their files apart.
+        static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let path = std::env::temp_dir().join(format!("rade-{}-{n}-{name}", std::process::id()));
+        std::fs::write(&path, contents).expect("write");
+        TempFile(path)
+    }
+}
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+/// Runs the benchmark's own checker, `../shared/benchmarks/carrier/check_report.py`, on a
+/// report. CI has both the shared folder and python3, so a missing one fails the test
+/// rather than skipping the check.
+pub fn check_report(instance: &Path, report: &[u8]) {
+    let checker = repo("../shared/benchmarks/carrier/check_report.py");
+    assert!(checker.exists(), "{} is missing", checker.display());
+    let rep = TempFile::new("report.json", report);
+    let o = Command::new("python3")
+        .arg(&checker)
+        .arg(instance)
+        .arg(&rep.0)
+        .output()
+        .expect("python3 runs the benchmark's checker");
+    assert!(
+        o.status.success(),
+        "check_report.py: {}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+}
