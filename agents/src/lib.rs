@@ -18,6 +18,7 @@
 
 pub mod allocate;
 pub mod chains;
+pub mod contents;
 pub mod delegation;
 pub mod discsp;
 pub mod execution;

@@ -28,7 +28,7 @@ use std::time::Duration;
 use rade_acl::{content, Expr};
 
 use crate::allocate::Counters;
-use crate::delegation::AllocateRequest;
+use crate::contents::AllocateRequest;
 
 /// The ontology of the subtree allocation protocol.
 pub const ALLOCATION_ONTOLOGY: &str = "rade-allocation";

@@ -301,8 +301,8 @@ impl Instance {
     /// [`rade_constraints::limits::MAX_TIME`]. In every allocation each job ends no later
     /// than the sum of the durations of the jobs up to it (it waits only for its platform
     /// and its pattern's previous phase, both ends of earlier jobs), so the makespan is at
-    /// most the sum over jobs of the longest duration any capable platform could give it,
-    /// coming from the farthest place a platform can be (its start or where a job ends).
+    /// most the sum over jobs of the longest duration any platform could give it, coming
+    /// from the farthest place a platform can be (its start or where a job ends).
     /// Computed in f64, where huge coordinates or tiny speeds become huge or infinite
     /// values rather than wrapping.
     fn check_worst_case(&self) -> Result<(), InstanceError> {
@@ -329,8 +329,9 @@ impl Instance {
         };
         let mut total = 0.0f64;
         for (j, job) in jobs.iter().enumerate() {
+            // Every platform, capable or not: no duration the model can be asked for may
+            // leave the range (a platform that cannot take the job still has one).
             let worst = (0..self.platforms.len())
-                .filter(|&p| self.capable(p, job))
                 .map(|p| {
                     let pl = &self.platforms[p];
                     let (v, fixed) = match job.action {
@@ -576,7 +577,7 @@ impl Model<'_> {
     }
 }
 
-impl rade_agents::allocate::PlatformModel for Model<'_> {
+impl rade_tst::PlatformModel for Model<'_> {
     fn platforms(&self) -> usize {
         self.instance.platforms.len()
     }

@@ -422,7 +422,7 @@ impl Loaded {
     }
 }
 
-impl rade_agents::allocate::PlatformModel for Loaded {
+impl rade_tst::PlatformModel for Loaded {
     fn platforms(&self) -> usize {
         self.scenario.platforms.len()
     }

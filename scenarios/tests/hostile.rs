@@ -93,6 +93,9 @@ fn instances_beyond_the_limits_are_refused_by_every_allocate_mode() {
         ),
         ("C1-P2-speed-1e-300.json", "could reach"),
         ("C1-P2-x1e10.json", "beyond rade's limit of 1099511627776"),
+        // Found by the load_instance fuzzer: a platform that cannot take any leaf, with a
+        // speed so low that the durations it would be asked for overflowed.
+        ("C1-P2-incapable-slow.json", "could reach"),
     ];
     for (file, says) in cases {
         for mode in [

@@ -91,10 +91,12 @@ fn layers_point_down() {
         !deps("agents").contains("rade-platforms"),
         "agents must not depend on platforms"
     );
-    assert!(
-        !deps("platforms").contains("actix"),
-        "platforms knows nothing of actix"
-    );
+    for forbidden in ["actix", "rade-runtime", "rade-agents"] {
+        assert!(
+            !deps("platforms").contains(forbidden),
+            "platforms knows nothing of {forbidden} (it implements rade_tst::PlatformModel)"
+        );
+    }
     for lib in [
         "acl",
         "constraints",

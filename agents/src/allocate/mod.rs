@@ -1,0 +1,448 @@
+//! AllocateTST (thesis section 4.5) as plain types: the search that the delegation agents
+//! run, over a TST and a set of platforms.
+//!
+//! The search is depth-first over the TST's nodes. For each node it looks up the candidates
+//! (platforms with the capability), runs an auction among them with an [`AuctionStrategy`],
+//! and tries them in bid order: allocating a leaf adds its resource constraints (minimum
+//! duration from the platform's previous position) and its booking constraint (it starts
+//! after the platform's previous exclusive task) to the temporal network, which is checked
+//! at once; an inconsistent allocation is undone. When no candidate fits, the search
+//! backtracks, chronologically, by conflict-directed backjumping (the temporal core
+//! explains every rejection by a cycle of constraints, each constraint is tagged with the
+//! decisions it depends on, and the search jumps back to the latest of them), or by the
+//! thesis's Search Upwards / Search Downwards (section 4.5.1; [`Backtracking::SearchUpDown`]).
+//!
+//! Sound pruning keeps the search complete: every leaf not yet allocated is kept in the
+//! network with the shortest duration any capable platform could achieve, so a bound fails
+//! as early as the structure allows. With a bound, the search is exhaustive: it finds an
+//! allocation whenever one exists, or proves there is none (unless its time limit stops it,
+//! which the outcome says).
+//!
+//! The search is distributed by who is in charge (section 4.5: "a platform is in charge of
+//! all nodes below a node it has been allocated"): with [`Search::in_charge`], a composite
+//! node allocated to another platform is a delegation of its subtree ([`Step::NeedSubtree`]),
+//! which that platform allocates with its own [`Search::within`] the allocation so far; a
+//! failure that depends on decisions inside a delegated subtree is an activation of its
+//! allocator ([`Search::resume`] with the conflict), section 5.4.9's backjumping protocol.
+//! [`Search::run`] drives such nested searches in one thread.
+//!
+//! More prunings keep bounded searches complete: dominance of failed states, up to
+//! swapping platforms the model calls interchangeable ([`PlatformModel::interchangeable`]),
+//! the energy bound, and the chain bound ([`crate::chains`]): the least work the remaining
+//! leaves need, empty legs included, as an assignment of each to its predecessor on a
+//! platform ([`PlatformModel::duration_after`]), against the time the platforms have left.
+//! Its assignment also steers the search ([`Settings::steer`]): the candidate it makes head
+//! the node's chain is tried first, then the others in bid order; the thesis's strict bid
+//! order is `steer: false` (`--order bids`), which the thesis replays use. The anytime improvement of unbounded allocations searches
+//! neighbourhoods of the best one ([`Windows`]); the tightest search tightens the bound
+//! ([`TighteningPlan`]).
+//!
+//! This module is what one allocator computes; [`crate::delegation`] runs it with the
+//! auctions as ACL conversations ([`Search::step`] asks for one, [`Search::supply_auction`]
+//! answers with the bidders' order and durations), the subtree requests and activations as
+//! ACL requests to the platforms in charge, and asks it for the next allocation
+//! ([`Search::next`]) when a delegation is refused. [`Search::record`] keeps a step log
+//! (`rade allocate --explain`).
+//!
+//! The code is split by concern: [`PlatformModel`] (`model.rs`), settings and reports
+//! (`settings.rs`), the temporal network (`network.rs`), auctions (`auction.rs`), pruning
+//! (`prune.rs`), backtracking (`backtrack.rs`), the search loop (`step.rs`), distribution by
+//! who is in charge (`in_charge.rs`), tightening and the portfolio (`tighten.rs`), and
+//! neighbourhood improvement (`windows.rs`); this file holds the [`Search`] type itself and
+//! its accessors.
+
+mod auction;
+mod backtrack;
+mod in_charge;
+mod model;
+mod network;
+mod prune;
+mod settings;
+mod step;
+mod tighten;
+mod windows;
+
+use std::collections::{BTreeSet, HashMap};
+use std::time::{Duration, Instant};
+
+use rade_constraints::temporal::{Conflict, EdgeId, Point, Stn, ORIGIN};
+use rade_tst::{Node, Task};
+
+use crate::chains::Chains;
+
+pub use model::{PlatformModel, COORDINATE};
+pub use settings::{
+    Allocated, AuctionStrategy, Backtracking, Counters, Event, Outcome, Settings, LOOKAHEAD,
+};
+pub use tighten::{
+    next_bound, portfolio, tightest, tightest_from, tightest_with, TighteningPlan, Tightest,
+};
+pub use windows::{improve_by_windows, WindowWalk, Windows};
+
+use prune::Failed;
+
+struct Decision {
+    platform: usize,
+    edges: Vec<EdgeId>,
+    /// The same constraints as (from, to, gap), to reconnect them after a disconnection.
+    triples: Vec<(Point, Point, i64)>,
+    /// The decisions they depend on: `support.0..=support.1`.
+    support: (usize, usize),
+}
+
+/// A node of the depth-first search in progress.
+#[derive(Debug)]
+struct Frame {
+    j: usize,
+    /// The candidates in bid order, once the auction is done.
+    candidates: Option<Vec<usize>>,
+    next: usize,
+    conflict: BTreeSet<usize>,
+    /// Durations the bidders stated, by platform (a bid overrides the search's own model).
+    durations: HashMap<usize, i64>,
+    /// The search state when the frame was entered, if it can be compared (see
+    /// [`Search::dominated`]).
+    state: Option<State>,
+    /// Every admissible candidate was offered (none refused to bid): only then does the
+    /// frame's failure say something about its state.
+    every_candidate: bool,
+    /// The platform in charge of this composite node's subtree, which it allocated (see
+    /// [`Search::in_charge`]); the decisions below the node are its proposal.
+    remote: Option<usize>,
+}
+
+/// What the rest of the search depends on at a node: per platform its state key and when it
+/// is free, and the earliest times of the points the remaining nodes are constrained by.
+#[derive(Debug, Clone)]
+struct State {
+    /// Per platform (in canonical order, see [`Search::state_at`]) its class and state key.
+    keys: Vec<[u64; 3]>,
+    times: Vec<i64>,
+}
+
+impl Frame {
+    fn new(j: usize) -> Frame {
+        Frame {
+            j,
+            candidates: None,
+            next: 0,
+            conflict: BTreeSet::new(),
+            durations: HashMap::new(),
+            state: None,
+            every_candidate: true,
+            remote: None,
+        }
+    }
+}
+
+/// A node's allocation as a subtree search is given it or proposes it: its platform and,
+/// for a leaf, the duration its bidder stated.
+pub type Given = (usize, Option<i64>);
+
+/// The answer of the platform in charge of a subtree (see [`Search::supply_subtree`]): its
+/// allocation, or why there is none (`None`: it cannot say, out of time).
+pub type SubtreeAnswer = Result<Vec<Given>, Option<BTreeSet<usize>>>;
+
+/// What the search needs next.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Step {
+    /// Auction node `node` (an index into [`Search::order`]) among `candidates` (platform
+    /// indices) and hand the result to [`Search::supply_bids`].
+    NeedAuction { node: usize, candidates: Vec<usize> },
+    /// Composite node `node` is allocated to `platform`, which is then in charge of its
+    /// subtree (thesis section 4.5): it must allocate the subtree and answer through
+    /// [`Search::supply_subtree`]. With `activation: None` this is a delegation (the
+    /// platform starts a [`Search::within`] the allocation so far, [`Search::given`]);
+    /// with `Some(conflict)` it is section 5.4.9's activation message to the failure point
+    /// allocator: a failure here depends on decisions inside that subtree, and the platform
+    /// must resume its search with the conflict ([`Search::resume`]) for its next
+    /// allocation of the subtree.
+    NeedSubtree {
+        node: usize,
+        platform: usize,
+        activation: Option<BTreeSet<usize>>,
+    },
+    /// The search is over.
+    Done(Outcome),
+}
+
+/// A search's temporal network (see [`Search::network`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Network {
+    /// Per point, the node (index into [`Search::order`]) it is the start or end of.
+    pub node_of: Vec<Option<usize>>,
+    pub edges: Vec<rade_constraints::temporal::Edge>,
+    /// The earliest schedule of every point.
+    pub schedule: Vec<i64>,
+}
+
+/// What a bidder is told about the allocation in progress (see [`Search::bid_context`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct BidContext {
+    pub earliest: i64,
+    pub free: i64,
+    pub history: Vec<String>,
+}
+
+/// One AllocateTST search over a TST.
+pub struct Search<'a, M: PlatformModel + ?Sized> {
+    model: &'a M,
+    order: Vec<&'a Node>,
+    start: Vec<Point>,
+    end: Vec<Point>,
+    stn: Stn,
+    root_end: Point,
+    decisions: Vec<Decision>,
+    /// Which decisions each edge depends on (edges of the structure depend on none).
+    edge_support: HashMap<EdgeId, (usize, usize)>,
+    settings: Settings,
+    deadline: Instant,
+    stopped: bool,
+    /// `remaining[j]`: the least work the exclusive leaves from `j` on need in all.
+    remaining: Vec<i64>,
+    /// The chain bound's data, with a bound (see [`crate::chains`]).
+    chains: Option<Chains>,
+    suggested: Option<(usize, usize)>,
+    /// Per platform, the decisions (node indices) of its exclusive tasks, in order.
+    tasks: Vec<Vec<usize>>,
+    /// The same tasks' nodes: the platform's history for its resource model.
+    task_nodes: Vec<Vec<&'a Node>>,
+    /// The depth-first search in progress, innermost frame last.
+    stack: Vec<Frame>,
+    /// A failed subtree's conflict set, for the top frame to take.
+    pending: Option<BTreeSet<usize>>,
+    /// The candidates of the auction the search waits for.
+    awaiting: Option<Vec<usize>>,
+    finished: Option<Outcome>,
+    /// `parent[j]`: the index of node `j`'s parent (`None` for the root).
+    parent: Vec<Option<usize>>,
+    /// `end_of[j]`: one past the last node of `j`'s subtree (subtrees are contiguous in
+    /// depth-first order).
+    end_of: Vec<usize>,
+    /// What the search did, if asked to record it.
+    events: Option<Vec<Event>>,
+    /// `frontier[j]`: the points of nodes before `j` that a constraint links to a node from
+    /// `j` on (`None`: states cannot be compared in this TST).
+    frontier: Option<Vec<Vec<Point>>>,
+    /// Failed states by node and platform keys: a later state no better in every time fails.
+    failed: Vec<HashMap<Vec<[u64; 3]>, Failed>>,
+    failed_size: usize,
+    /// Per platform its interchangeability class (unique unless the model says otherwise).
+    classes: Vec<u64>,
+    /// States are compared up to swapping interchangeable platforms (see
+    /// [`PlatformModel::interchangeable`]); turned off for good when a bidder refuses, since a
+    /// refusal tells platforms of one class apart.
+    symmetric: bool,
+    /// A candidate was skipped by the discrepancy limit: the search is not complete.
+    limited: bool,
+    /// Composite nodes allocated to a platform other than `me` are delegated with their
+    /// subtree (see [`Search::in_charge`]).
+    delegating: bool,
+    me: Option<usize>,
+    /// The nodes this search allocates: `floor..ceiling` (all, unless [`Search::within`]).
+    floor: usize,
+    ceiling: usize,
+    /// Why the search failed, once it has: the decisions before `floor` it depends on.
+    conflict_out: Option<BTreeSet<usize>>,
+    /// The subtree the search waits for (node, platform, activation).
+    awaiting_subtree: Option<(usize, usize, Option<BTreeSet<usize>>)>,
+    /// Delegated subtrees no longer used, for the driver to release.
+    released: Vec<(usize, usize)>,
+    /// Per node, the platform it must take (see [`Search::fix`]).
+    fixed: Vec<Option<usize>>,
+    /// With [`Search::run`]: the searches of the subtrees delegated, by node, and the work
+    /// of those released.
+    children: HashMap<usize, Search<'a, M>>,
+    released_work: Counters,
+    pub counters: Counters,
+}
+
+/// Why a TST cannot be searched.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SearchError {
+    #[error("the TST's structure alone is inconsistent (check its where-constraints): {0}")]
+    Structure(String),
+    #[error("node {0} is a loop, select or goal, which must be expanded before allocation")]
+    Unexpanded(String),
+    #[error("node {node}: `{constraint}` cannot be searched: {reason}")]
+    Constraint {
+        node: String,
+        constraint: String,
+        reason: String,
+    },
+}
+
+impl<M: PlatformModel + ?Sized> std::fmt::Debug for Search<'_, M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Search")
+            .field("nodes", &self.order.len())
+            .field("allocated", &self.decisions.len())
+            .field("counters", &self.counters)
+            .finish()
+    }
+}
+
+impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
+    /// Records every step from now on (see [`Search::events`]).
+    pub fn record(&mut self) {
+        self.events.get_or_insert_with(Vec::new);
+    }
+
+    /// The steps recorded.
+    pub fn events(&self) -> &[Event] {
+        self.events.as_deref().unwrap_or(&[])
+    }
+
+    fn log(&mut self, e: impl FnOnce(&Self) -> Event) {
+        if self.events.is_some() {
+            let e = e(self);
+            if let Some(v) = self.events.as_mut() {
+                v.push(e);
+            }
+        }
+    }
+
+    fn names(&self, j: usize, p: usize) -> (String, String) {
+        (self.order[j].name.clone(), self.model.name(p).to_string())
+    }
+
+    /// Why the search failed: the decisions before its part of the TST that the failure
+    /// depends on (after [`Step::Done`] with no allocation).
+    pub fn conflict(&self) -> Option<&BTreeSet<usize>> {
+        self.conflict_out.as_ref()
+    }
+
+    /// One past the last node of node `j`'s subtree (subtrees are contiguous in depth-first
+    /// order).
+    pub fn end_of(&self, j: usize) -> usize {
+        self.end_of[j]
+    }
+
+    /// This search's work and that of the subtree searches [`Search::run`] ran for it.
+    pub fn total_counters(&self) -> Counters {
+        let mut c = self.counters;
+        c.add(&self.released_work);
+        for child in self.children.values() {
+            c.add(&child.total_counters());
+        }
+        c
+    }
+
+    /// The nodes in search (depth-first) order.
+    pub fn order(&self) -> &[&'a Node] {
+        &self.order
+    }
+
+    /// The temporal network as it stands: every point (the origin is point 0) with the node
+    /// it belongs to, and every constraint as an edge `t[to] >= t[from] + gap`. After an
+    /// allocation it is the allocation's whole constraint network (structure, the TST's own
+    /// constraints, the bound, resource and booking constraints, and the lower bounds).
+    pub fn network(&self) -> Network {
+        let mut node_of = vec![None; self.stn.len()];
+        for j in 0..self.order.len() {
+            node_of[self.start[j].0 as usize] = Some(j);
+            node_of[self.end[j].0 as usize] = Some(j);
+        }
+        Network {
+            node_of,
+            edges: self.stn.edges().map(|(_, e)| e).collect(),
+            schedule: self.stn.schedule().to_vec(),
+        }
+    }
+
+    /// A lower bound of any allocation's makespan: the root's earliest end with every leaf
+    /// at its least duration (and the bound, if any, left out of account), or the energy
+    /// bound if higher.
+    pub fn lower_bound(&self) -> i64 {
+        self.stn.earliest(self.root_end).max(self.energy_bound(0))
+    }
+
+    /// Per node (in [`Search::order`]), the platform allocated so far.
+    pub fn allocated(&self) -> Vec<Option<usize>> {
+        (0..self.order.len())
+            .map(|j| self.decisions.get(j).map(|d| d.platform))
+            .collect()
+    }
+
+    /// Per node, its parent's index (`None` for the root).
+    pub fn parents(&self) -> Vec<Option<usize>> {
+        self.parent.clone()
+    }
+
+    /// The platforms nodes are fixed to (see [`Search::fix`]; empty: none).
+    pub fn fixed(&self) -> &[Option<usize>] {
+        &self.fixed
+    }
+
+    /// Restricts node `j` to platform `fixed[j]` where that is `Some` (before the search
+    /// starts): a neighbourhood of an allocation, as [`Windows`] searches it.
+    /// Fixed platforms tell alike platforms apart, so states are then compared platform by
+    /// platform.
+    pub fn fix(&mut self, fixed: Vec<Option<usize>>) {
+        self.fixed = fixed;
+        // Built anew on first use, with these platforms allowed.
+        self.chains = None;
+        self.symmetric = false;
+        self.failed.clear();
+        self.failed_size = 0;
+        for f in &mut self.stack {
+            f.state = None;
+        }
+    }
+
+    /// How long the search may still run before its time limit stops it.
+    pub fn time_left(&self) -> Duration {
+        self.deadline.saturating_duration_since(Instant::now())
+    }
+
+    /// The settings the search runs with.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// The outcome, once the search is over (until [`Search::next`] resumes it).
+    pub fn outcome(&self) -> Option<&Outcome> {
+        self.finished.as_ref()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_plan_probes_then_splits_between_floor_and_best() {
+        // A probe `step` below the best, kept above the floor and a stuck bound.
+        assert_eq!(next_bound(240, 200, i64::MIN, 15), (225, false));
+        assert_eq!(next_bound(240, 230, i64::MIN, 15), (231, false));
+        assert_eq!(next_bound(240, 200, 236, 15), (237, false));
+        // Down to one below the best: a complete search a quarter of the way up from the
+        // floor.
+        assert_eq!(next_bound(228, 218, i64::MIN, 1), (220, true));
+        assert_eq!(next_bound(228, 224, i64::MIN, 1), (225, true));
+        assert_eq!(next_bound(228, 226, i64::MIN, 1), (227, true));
+        // Nothing known below: never under zero, never at or above the best.
+        assert_eq!(next_bound(10, i64::MIN, i64::MIN, 1), (2, true));
+        assert_eq!(next_bound(1, i64::MIN, i64::MIN, 1), (0, true));
+    }
+
+    #[test]
+    fn failed_states_keep_only_the_undominated() {
+        let mut f = Failed::default();
+        f.insert(&[5, 5]);
+        assert!(f.dominates(&[5, 5]) && f.dominates(&[6, 9]));
+        assert!(!f.dominates(&[4, 9]) && !f.dominates(&[9, 4]));
+        // Incomparable states are both kept; one dominating both replaces them.
+        f.insert(&[3, 8]);
+        assert!(f.dominates(&[3, 9]) && f.dominates(&[5, 6]));
+        assert_eq!(f.sums.len(), 2);
+        f.insert(&[3, 4]);
+        assert_eq!(
+            (f.sums.as_slice(), f.times.as_slice()),
+            (&[7][..], &[3, 4][..])
+        );
+        // The sum test never hides a dominating state: equal sums compare in full.
+        assert!(!f.dominates(&[4, 3]) && f.dominates(&[3, 4]));
+    }
+}

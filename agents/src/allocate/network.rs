@@ -1,0 +1,380 @@
+//! The temporal network of a search: set up from the TST (structure, where-clauses, least
+//! durations, the bound), and a decision's resource and booking constraints added and taken
+//! back, each tagged with the decisions it depends on (for backjumping).
+
+use super::*;
+
+impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
+    /// Sets up the temporal network of `tst` (structure, lower bounds, bound).
+    pub fn new(model: &'a M, tst: &'a Node, settings: Settings) -> Result<Self, SearchError> {
+        let order: Vec<&Node> = tst.walk();
+        let mut stn = Stn::new();
+        let mut index: HashMap<&str, usize> = HashMap::new();
+        let mut start = Vec::new();
+        let mut end = Vec::new();
+        for (i, n) in order.iter().enumerate() {
+            if matches!(
+                n.task,
+                Task::Loop { .. } | Task::Select { .. } | Task::Goal { .. }
+            ) {
+                return Err(SearchError::Unexpanded(n.name.clone()));
+            }
+            index.insert(n.name.as_str(), i);
+            start.push(stn.add_point());
+            end.push(stn.add_point());
+        }
+        let structure = |stn: &mut Stn, a: Point, b: Point, gap: i64| {
+            stn.add(a, b, gap)
+                .map(|_| ())
+                .map_err(|c| SearchError::Structure(c.to_string()))
+        };
+        for (i, n) in order.iter().enumerate() {
+            structure(&mut stn, start[i], end[i], 0)?;
+            let kids: Vec<usize> = n
+                .children()
+                .iter()
+                .filter_map(|c| index.get(c.name.as_str()).copied())
+                .collect();
+            match &n.task {
+                Task::Sequence(_) => {
+                    if let (Some(&f), Some(&l)) = (kids.first(), kids.last()) {
+                        structure(&mut stn, start[i], start[f], 0)?;
+                        structure(&mut stn, end[l], end[i], 0)?;
+                    }
+                    for w in kids.windows(2) {
+                        structure(&mut stn, end[w[0]], start[w[1]], 0)?;
+                    }
+                }
+                _ => {
+                    for &k in &kids {
+                        structure(&mut stn, start[i], start[k], 0)?;
+                        structure(&mut stn, end[k], end[i], 0)?;
+                    }
+                }
+            }
+            if n.is_leaf() {
+                structure(&mut stn, start[i], end[i], model.min_duration(n))?;
+            }
+        }
+        let root_end = end[0];
+        // The nodes' own `where` constraints over start and end times (and constants).
+        let mut points: HashMap<String, Point> = HashMap::new();
+        for (i, n) in order.iter().enumerate() {
+            points.insert(n.start(), start[i]);
+            points.insert(n.end(), end[i]);
+        }
+        for n in &order {
+            for rel in &n.constraints {
+                add_where(&mut stn, &points, n, rel)?;
+            }
+        }
+        if let Some(b) = settings.bound {
+            stn.add_upper(ORIGIN, root_end, b).map_err(|_| {
+                SearchError::Structure(format!(
+                    "the bound {b} is below what the structure alone needs"
+                ))
+            })?;
+        }
+        let mut remaining = vec![0i64; order.len() + 1];
+        for j in (0..order.len()).rev() {
+            let w = if order[j].is_leaf() && model.exclusive(order[j]) {
+                model.min_duration(order[j])
+            } else {
+                0
+            };
+            remaining[j] = remaining[j + 1] + w;
+        }
+        // Dominance needs a network where being earlier never hurts: no upper bound between
+        // two nodes' points (only against the origin, as the bound is), and no compound
+        // tasks or pre-assigned platforms (admissibility would depend on earlier choices).
+        let comparable = order
+            .iter()
+            .all(|n| n.compound.is_none() && n.platform.is_none())
+            && stn
+                .edges()
+                .all(|(_, e)| e.gap >= 0 || e.from == ORIGIN || e.to == ORIGIN);
+        let frontier = comparable.then(|| {
+            let mut node_of = vec![usize::MAX; stn.len()];
+            for i in 0..order.len() {
+                node_of[start[i].0 as usize] = i;
+                node_of[end[i].0 as usize] = i;
+            }
+            let links: Vec<(usize, usize, Point)> = stn
+                .edges()
+                .filter(|(_, e)| e.from != ORIGIN && e.to != ORIGIN)
+                .flat_map(|(_, e)| {
+                    let (a, b) = (node_of[e.from.0 as usize], node_of[e.to.0 as usize]);
+                    [(a, b, e.from), (b, a, e.to)]
+                })
+                .collect();
+            (0..=order.len())
+                .map(|j| {
+                    let mut pts: Vec<Point> = links
+                        .iter()
+                        .filter(|(mine, other, _)| *mine < j && *other >= j)
+                        .map(|(_, _, p)| *p)
+                        .collect();
+                    pts.sort_by_key(|p| p.0);
+                    pts.dedup();
+                    pts
+                })
+                .collect()
+        });
+        // Unique classes for the platforms the model sets apart, above every model class.
+        let classes: Vec<u64> = (0..model.platforms())
+            .map(|p| match model.interchangeable(p) {
+                Some(c) => c >> 1,
+                None => (1 << 63) | p as u64,
+            })
+            .collect();
+        let symmetric = (1..classes.len()).any(|q| classes[..q].contains(&classes[q]));
+        let deadline = Instant::now() + settings.time_limit;
+        let mut parent = vec![None; order.len()];
+        let mut end_of = vec![0; order.len()];
+        for (i, n) in order.iter().enumerate() {
+            end_of[i] = i + n.walk().len();
+            for c in n.children() {
+                if let Some(&k) = index.get(c.name.as_str()) {
+                    parent[k] = Some(i);
+                }
+            }
+        }
+        let order_len = order.len();
+        Ok(Search {
+            model,
+            order,
+            start,
+            end,
+            stn,
+            root_end,
+            decisions: Vec::new(),
+            edge_support: HashMap::new(),
+            settings,
+            deadline,
+            stopped: false,
+            remaining,
+            chains: None,
+            suggested: None,
+            tasks: vec![Vec::new(); model.platforms()],
+            task_nodes: vec![Vec::new(); model.platforms()],
+            stack: vec![Frame::new(0)],
+            pending: None,
+            awaiting: None,
+            finished: None,
+            parent,
+            end_of,
+            events: None,
+            frontier,
+            failed: Vec::new(),
+            failed_size: 0,
+            classes,
+            symmetric,
+            limited: false,
+            delegating: false,
+            me: None,
+            floor: 0,
+            ceiling: order_len,
+            conflict_out: None,
+            awaiting_subtree: None,
+            released: Vec::new(),
+            children: HashMap::new(),
+            released_work: Counters::default(),
+            fixed: Vec::new(),
+            counters: Counters::default(),
+        })
+    }
+
+    /// Records a decision for the next node, and its platform's task list.
+    pub(super) fn push_decision(&mut self, d: Decision) {
+        let j = self.decisions.len();
+        if self.order[j].is_leaf() && self.model.exclusive(self.order[j]) {
+            self.tasks[d.platform].push(j);
+            self.task_nodes[d.platform].push(self.order[j]);
+        }
+        self.decisions.push(d);
+    }
+
+    /// Takes back the latest decision.
+    pub(super) fn pop_decision(&mut self) -> Option<Decision> {
+        let d = self.decisions.pop()?;
+        let j = self.decisions.len();
+        if self.tasks[d.platform].last() == Some(&j) {
+            self.tasks[d.platform].pop();
+            self.task_nodes[d.platform].pop();
+        }
+        Some(d)
+    }
+
+    /// The decisions the constraints of allocating `j` to `p` depend on: `j` itself, and,
+    /// since which task is `p`'s previous one depends on every decision since it, those too.
+    /// A range, `.0..=.1`.
+    pub(super) fn support_for(&self, p: usize, j: usize) -> (usize, usize) {
+        // A leaf's duration depends on the platform's history, exclusive or not.
+        let from = if self.order[j].is_leaf() {
+            self.previous(p, j).unwrap_or(0)
+        } else {
+            j
+        };
+        (from, j)
+    }
+
+    /// The constraints allocating leaf `j` to `p` adds, as (from, to, gap).
+    pub(super) fn edges_for(&self, p: usize, j: usize) -> Vec<(Point, Point, i64)> {
+        let node = self.order[j];
+        if !node.is_leaf() {
+            return Vec::new();
+        }
+        let prev = if self.model.exclusive(node) {
+            self.previous(p, j)
+        } else {
+            None
+        };
+        let d = if j == self.decisions.len() {
+            self.model.duration(p, &self.task_nodes[p], node)
+        } else {
+            let history: Vec<&Node> = (0..j)
+                .filter(|&d| {
+                    self.decisions[d].platform == p
+                        && self.order[d].is_leaf()
+                        && self.model.exclusive(self.order[d])
+                })
+                .map(|d| self.order[d])
+                .collect();
+            self.model.duration(p, &history, node)
+        };
+        let mut out = vec![(self.start[j], self.end[j], d)];
+        if let Some(q) = prev {
+            out.push((self.end[q], self.start[j], 0));
+        }
+        out
+    }
+
+    pub(super) fn try_add(&mut self, p: usize, j: usize) -> Result<Decision, BTreeSet<usize>> {
+        let stated = self
+            .stack
+            .last()
+            .filter(|f| f.j == j)
+            .and_then(|f| f.durations.get(&p))
+            .copied();
+        self.try_add_with(p, j, stated)
+    }
+
+    /// [`Search::try_add`] with the duration someone stated (a bid, a proposal) instead of
+    /// the model's, if any.
+    pub(super) fn try_add_with(
+        &mut self,
+        p: usize,
+        j: usize,
+        stated: Option<i64>,
+    ) -> Result<Decision, BTreeSet<usize>> {
+        let mut edges = self.edges_for(p, j);
+        let triples_of = |e: &[(Point, Point, i64)]| e.to_vec();
+        if let Some(d) = stated {
+            if let Some(e) = edges.first_mut() {
+                e.2 = d;
+            }
+        }
+        let support = self.support_for(p, j);
+        let triples = triples_of(&edges);
+        let mut ids = Vec::new();
+        for (a, b, g) in edges {
+            self.counters.checks += 1;
+            match self.stn.add(a, b, g) {
+                Ok(id) => {
+                    self.edge_support.insert(id, support);
+                    ids.push(id);
+                }
+                Err(Conflict { cycle, .. }) => {
+                    let mut why: BTreeSet<usize> = (support.0..=support.1).collect();
+                    for e in cycle {
+                        if let Some(&(a, b)) = self.edge_support.get(&e) {
+                            why.extend(a..=b);
+                        }
+                    }
+                    for id in ids.into_iter().rev() {
+                        self.stn.remove(id);
+                        self.edge_support.remove(&id);
+                    }
+                    why.remove(&j);
+                    return Err(why);
+                }
+            }
+        }
+        Ok(Decision {
+            platform: p,
+            edges: ids,
+            triples,
+            support,
+        })
+    }
+
+    /// Removes the latest decision without counting it as an undo of the search.
+    pub(super) fn drop_last(&mut self) {
+        if let Some(d) = self.pop_decision() {
+            for id in d.edges.into_iter().rev() {
+                self.stn.remove(id);
+                self.edge_support.remove(&id);
+            }
+        }
+    }
+
+    pub(super) fn undo(&mut self) {
+        if let Some(d) = self.pop_decision() {
+            let j = self.decisions.len();
+            self.log(|s| {
+                let (node, platform) = s.names(j, d.platform);
+                Event::Undone { node, platform }
+            });
+            self.counters.undos += 1;
+            for id in d.edges.into_iter().rev() {
+                self.stn.remove(id);
+                self.edge_support.remove(&id);
+            }
+        }
+    }
+}
+
+/// Adds a node's `where` constraint to the temporal network: it must be a difference
+/// constraint over start and end times (`a - b <= c`, `a <= c`, `a >= b + c`, ...).
+fn add_where(
+    stn: &mut Stn,
+    points: &HashMap<String, Point>,
+    node: &Node,
+    rel: &rade_constraints::expr::Relation,
+) -> Result<(), SearchError> {
+    use rade_constraints::expr::{instantiate, Env};
+    use rade_constraints::Var;
+    let err = |reason: String| SearchError::Constraint {
+        node: node.name.clone(),
+        constraint: rel.to_string(),
+        reason,
+    };
+    let mut names = Vec::new();
+    rel.lhs.names(&mut names);
+    rel.rhs.names(&mut names);
+    let index: Vec<String> = names
+        .into_iter()
+        .filter(|n| points.contains_key(n))
+        .collect();
+    struct E<'a>(&'a [String]);
+    impl Env for E<'_> {
+        fn var(&self, n: &str) -> Option<Var> {
+            self.0.iter().position(|x| x == n).map(|i| Var(i as u32))
+        }
+    }
+    let c = instantiate(rel, &E(&index)).map_err(|e| {
+        err(format!(
+            "{e} (AllocateTST takes constraints over the nodes' start and end times)"
+        ))
+    })?;
+    match stn.add_constraint(&c, |v| points[&index[v.0 as usize]]) {
+        Ok(Some(_)) => {}
+        Ok(None) => {
+            return Err(err(
+                "not a difference constraint, which the temporal network needs".into(),
+            ))
+        }
+        Err(conflict) => return Err(SearchError::Structure(format!("{rel}: {conflict}"))),
+    }
+    Ok(())
+}

@@ -1,0 +1,227 @@
+//! Sound pruning: dominance of failed states (the failed-state store, up to swapping
+//! interchangeable platforms), the energy bound, the chain bound ([`crate::chains`]), and
+//! which candidates are admissible at all.
+
+use super::*;
+
+/// The failed states of one node and platform keys: their times, flat, and each one's sum
+/// (a state can only dominate one whose times sum to no less, a cheap first test).
+#[derive(Debug, Default)]
+pub(super) struct Failed {
+    pub(super) sums: Vec<i64>,
+    pub(super) times: Vec<i64>,
+}
+
+impl Failed {
+    /// Is some kept state no later than `t` in every time?
+    pub(super) fn dominates(&self, t: &[i64]) -> bool {
+        let (w, sum) = (t.len(), t.iter().sum::<i64>());
+        self.sums.iter().enumerate().any(|(i, &s)| {
+            s <= sum
+                && self.times[i * w..(i + 1) * w]
+                    .iter()
+                    .zip(t)
+                    .all(|(a, b)| a <= b)
+        })
+    }
+
+    /// Keeps `t`, dropping the kept states it dominates.
+    pub(super) fn insert(&mut self, t: &[i64]) {
+        let (w, sum) = (t.len(), t.iter().sum::<i64>());
+        let mut kept = 0;
+        for i in 0..self.sums.len() {
+            let row = i * w..(i + 1) * w;
+            let dominated =
+                self.sums[i] >= sum && self.times[row.clone()].iter().zip(t).all(|(a, b)| b <= a);
+            if !dominated {
+                if kept != i {
+                    self.sums[kept] = self.sums[i];
+                    self.times.copy_within(row, kept * w);
+                }
+                kept += 1;
+            }
+        }
+        self.sums.truncate(kept);
+        self.times.truncate(kept * w);
+        self.sums.push(sum);
+        self.times.extend_from_slice(t);
+    }
+}
+
+/// How many times the failed-state store keeps at most (about 16 MB).
+pub(super) const FAILED_CAPACITY: usize = 2_000_000;
+
+impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
+    /// The state at node `j` (the decisions before it made), if it can be compared: per
+    /// platform its class, state key and free time, and the frontier's earliest times.
+    /// Interchangeable platforms are listed sorted by key and time, so two states that differ
+    /// by swapping such platforms look alike, and componentwise comparison of the sorted times
+    /// of equal keys is exactly "some swap makes every time no earlier".
+    pub(super) fn state_at(&self, j: usize) -> Option<State> {
+        let frontier = self.frontier.as_ref()?.get(j)?;
+        let n = self.model.platforms();
+        let mut per: Vec<([u64; 3], i64)> = Vec::with_capacity(n);
+        for p in 0..n {
+            let [a, b] = self.model.state_key(p, &self.task_nodes[p])?;
+            let class = if self.symmetric {
+                self.classes[p]
+            } else {
+                (1 << 63) | p as u64
+            };
+            let free = self.free_before(p, self.decisions.len());
+            per.push(([class, a, b], free));
+        }
+        if self.symmetric {
+            per.sort_unstable();
+        }
+        let keys = per.iter().map(|x| x.0).collect();
+        let mut times: Vec<i64> = per.iter().map(|x| x.1).collect();
+        times.extend(frontier.iter().map(|&pt| self.stn.earliest(pt)));
+        Some(State { keys, times })
+    }
+
+    /// Is `state` at node `j` no better than a state there that failed? Then it fails too:
+    /// the same platform states, and every time at least as late, in a network where
+    /// later never helps.
+    pub(super) fn dominated(&self, j: usize, state: &State) -> bool {
+        self.failed
+            .get(j)
+            .and_then(|m| m.get(&state.keys))
+            .is_some_and(|f| f.dominates(&state.times))
+    }
+
+    pub(super) fn remember_failure(&mut self, j: usize, state: State) {
+        if self.failed_size + state.times.len() > FAILED_CAPACITY {
+            return;
+        }
+        if self.failed.len() <= j {
+            self.failed.resize_with(j + 1, HashMap::new);
+        }
+        self.failed_size += state.times.len();
+        self.failed[j]
+            .entry(state.keys)
+            .or_default()
+            .insert(&state.times);
+    }
+
+    /// Takes the state of frame `top` (node `j`) on entering it; true if a failed state
+    /// dominates it.
+    pub(super) fn frame_state(&mut self, top: usize, j: usize) -> bool {
+        let Some(state) = self.state_at(j) else {
+            return false;
+        };
+        if self.dominated(j, &state) {
+            return true;
+        }
+        self.stack[top].state = Some(state);
+        false
+    }
+
+    /// Can `p` take node `j` here: capable, the operator's pre-assigned platform if there is
+    /// one, and the platform of any earlier node of the same compound task.
+    pub(super) fn admissible(&self, p: usize, j: usize) -> bool {
+        let node = self.order[j];
+        if !self.allowed(p, j) {
+            return false;
+        }
+        if let Some(g) = &node.compound {
+            if let Some(d) = (0..j).find(|&d| self.order[d].compound.as_ref() == Some(g)) {
+                return self.decisions[d].platform == p;
+            }
+        }
+        true
+    }
+
+    /// A lower bound on the makespan of any completion of the first `j` decisions: every
+    /// platform does its remaining tasks after its current last one (tasks are booked in
+    /// depth-first order), so the platforms' free times plus the least remaining work, over
+    /// the number of platforms, cannot be beaten.
+    pub(super) fn energy_bound(&self, j: usize) -> i64 {
+        let n = self.model.platforms() as i64;
+        if n == 0 || self.remaining[j] == 0 {
+            return 0;
+        }
+        let free: i64 = (0..self.model.platforms())
+            .map(|p| self.free_before(p, j))
+            .sum();
+        let total = free + self.remaining[j];
+        (total + n - 1) / n
+    }
+
+    /// Can `p` take node `j` whatever the earlier decisions: capable, and the platform fixed
+    /// or pre-assigned, if any.
+    pub(super) fn allowed(&self, p: usize, j: usize) -> bool {
+        let node = self.order[j];
+        self.model.capable(p, node)
+            && self.fixed.get(j).copied().flatten().is_none_or(|f| f == p)
+            && node
+                .platform
+                .as_ref()
+                .is_none_or(|w| self.model.name(p) == w)
+    }
+
+    /// The chain bound's data for this search (see [`crate::chains`]).
+    pub(super) fn new_chains(&self) -> Chains {
+        let leaves: Vec<usize> = (0..self.order.len())
+            .filter(|&j| self.order[j].is_leaf() && self.model.exclusive(self.order[j]))
+            .collect();
+        Chains::new(leaves, self.model.platforms(), |j, p| self.allowed(p, j))
+    }
+
+    /// Does the chain bound (see [`crate::chains`]) rule out every completion of the
+    /// decisions before `j` (all made) within the bound?
+    pub(super) fn chains_exceed(&mut self, j: usize) -> bool {
+        let Some(bound) = self.settings.bound else {
+            return false;
+        };
+        let mut chains = match self.chains.take() {
+            Some(c) => c,
+            None => self.new_chains(),
+        };
+        let from = chains.leaves.partition_point(|&l| l < j);
+        let free: Vec<i64> = (0..self.model.platforms())
+            .map(|p| self.free_before(p, self.decisions.len()))
+            .collect();
+        let (model, order, history) = (self.model, &self.order, &self.task_nodes);
+        let out = chains.exceeds(
+            from,
+            &free,
+            bound,
+            |p, leaf| model.duration(p, &history[p], order[leaf]),
+            |i, j, both| {
+                let (prev, node) = (order[i], order[j]);
+                both.iter()
+                    .map(|&p| {
+                        model
+                            .duration_after(p, prev, node)
+                            .unwrap_or_else(|| model.min_duration(node))
+                    })
+                    .min()
+                    .unwrap_or(0)
+            },
+        );
+        self.suggested = chains.first_platform().map(|p| (j, p));
+        self.chains = Some(chains);
+        out
+    }
+
+    /// When platform `p` is free before node `j`: the earliest end of its exclusive task
+    /// before `j` (0 if none).
+    pub(super) fn free_before(&self, p: usize, j: usize) -> i64 {
+        self.previous(p, j)
+            .map(|q| self.stn.earliest(self.end[q]))
+            .unwrap_or(0)
+    }
+
+    /// The exclusive predecessor of node `j` on platform `p` among decisions `< j`.
+    pub(super) fn previous(&self, p: usize, j: usize) -> Option<usize> {
+        if j == self.decisions.len() {
+            return self.tasks[p].last().copied();
+        }
+        (0..j).rev().find(|&d| {
+            self.decisions[d].platform == p
+                && self.order[d].is_leaf()
+                && self.model.exclusive(self.order[d])
+        })
+    }
+}

@@ -1,0 +1,487 @@
+//! The contents of the `allocate` request and the Delegation Protocol (ontology
+//! [`crate::resource::ONTOLOGY`]): what a delegation agent is asked ([`AllocateRequest`]),
+//! what it answers ([`AllocationResult`]), and the allocated nodes they carry ([`Entry`]).
+//! Plain types that read and write SL expressions, beside [`crate::subtree`]'s, so that the
+//! two protocols' contents import neither agent's code.
+
+use std::time::Duration;
+
+use rade_acl::{content, Expr};
+
+use crate::allocate::{AuctionStrategy, Backtracking, Counters, LOOKAHEAD};
+
+/// What a delegator is asked to do.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AllocateRequest {
+    /// The TST, in the text syntax.
+    pub tst: String,
+    /// `None`: the portfolio of every strategy, keeping the best allocation.
+    pub strategy: Option<AuctionStrategy>,
+    pub backtracking: Backtracking,
+    pub bound: Option<i64>,
+    /// Tighten the bound below each allocation found until a search proves none is tighter.
+    pub tightest: bool,
+    pub time_limit: Duration,
+    pub lookahead: usize,
+    /// How many allocations to try delegating before giving up.
+    pub attempts: u32,
+    /// When the platforms' DisCSP nodes check the constraint network.
+    pub discsp: DisCspMode,
+    /// Their algorithm: distributed bounds propagation (`false`, complete for temporal
+    /// networks and fast) or AWCS (`true`, the thesis's; enumerates the time points' values,
+    /// so only for small networks).
+    pub awcs: bool,
+    /// Without a bound or `tightest`: after the portfolio, search neighbourhoods of the best
+    /// allocation for at most this long ([`crate::allocate::Windows`]) and keep the best
+    /// allocation found (zero: none).
+    pub improve: Duration,
+    /// Distribute the search by who is in charge (`true`, the default; thesis section
+    /// 4.5): a composite node allocated to another platform is delegated with its subtree,
+    /// which that platform's delegation agent allocates (see [`ALLOCATION_ONTOLOGY`]).
+    /// `false`: this delegator searches the whole TST itself, with auctions by ACL.
+    pub in_charge: bool,
+    /// With a bound, try first the candidate the chain bound's assignment suggests
+    /// ([`Settings::steer`]; `:order chains`, the default) or strictly in bid order
+    /// (`:order bids`, the thesis's).
+    pub steer: bool,
+}
+
+impl AllocateRequest {
+    /// A request with the defaults: portfolio, backjumping, no bound, 60 s.
+    pub fn new(tst: String) -> Self {
+        AllocateRequest {
+            tst,
+            strategy: None,
+            backtracking: Backtracking::Backjumping,
+            bound: None,
+            tightest: false,
+            time_limit: Duration::from_secs(60),
+            lookahead: LOOKAHEAD,
+            attempts: 8,
+            discsp: DisCspMode::Final,
+            awcs: false,
+            improve: Duration::ZERO,
+            in_charge: true,
+            steer: true,
+        }
+    }
+
+    /// `(allocate :tst "..." :strategy S :backtracking B [:bound N] :tightest T
+    /// :time-limit MS :lookahead K :attempts A)`.
+    pub fn to_act(&self) -> Expr {
+        let mut v = vec![
+            Expr::word("allocate"),
+            Expr::word(":tst"),
+            Expr::string(self.tst.clone()),
+            Expr::word(":strategy"),
+            Expr::word(self.strategy.map(|s| s.name()).unwrap_or("portfolio")),
+            Expr::word(":backtracking"),
+            Expr::word(self.backtracking.name()),
+        ];
+        if let Some(b) = self.bound {
+            v.push(Expr::word(":bound"));
+            v.push(Expr::Num(b.to_string()));
+        }
+        v.extend([
+            Expr::word(":tightest"),
+            Expr::word(if self.tightest { "true" } else { "false" }),
+            Expr::word(":time-limit"),
+            Expr::Num(self.time_limit.as_millis().to_string()),
+            Expr::word(":lookahead"),
+            Expr::Num(self.lookahead.to_string()),
+            Expr::word(":attempts"),
+            Expr::Num(self.attempts.to_string()),
+            Expr::word(":discsp"),
+            Expr::word(self.discsp.name()),
+            Expr::word(":discsp-strategy"),
+            Expr::word(if self.awcs { "awcs" } else { "bounds" }),
+            Expr::word(":improve"),
+            Expr::Num(self.improve.as_millis().to_string()),
+            Expr::word(":search"),
+            Expr::word(if self.in_charge {
+                "in-charge"
+            } else {
+                "delegator"
+            }),
+            Expr::word(":order"),
+            Expr::word(if self.steer { "chains" } else { "bids" }),
+        ]);
+        Expr::List(v)
+    }
+
+    /// Reads the act; the error says which slot is wrong.
+    pub fn from_act(act: &Expr) -> Result<Self, String> {
+        let f = act
+            .frame()
+            .filter(|f| f.is("allocate"))
+            .ok_or("not an (allocate ...) act")?;
+        let tst = f
+            .slot("tst")
+            .and_then(Expr::as_text)
+            .ok_or(":tst (the TST text) is missing")?
+            .to_string();
+        let mut r = AllocateRequest::new(tst);
+        if let Some(s) = f.slot("strategy").and_then(Expr::as_text) {
+            r.strategy = match s {
+                "portfolio" => None,
+                other => Some(
+                    AuctionStrategy::from_name(other)
+                        .ok_or_else(|| format!(":strategy {other:?} is not a strategy"))?,
+                ),
+            };
+        }
+        if let Some(b) = f.slot("backtracking").and_then(Expr::as_text) {
+            r.backtracking = Backtracking::from_name(b)
+                .ok_or_else(|| format!(":backtracking {b:?} is not a mode"))?;
+        }
+        let num = |slot: &str| -> Result<Option<i64>, String> {
+            match f.slot(slot).and_then(Expr::as_text) {
+                None => Ok(None),
+                Some(t) => t
+                    .parse()
+                    .map(Some)
+                    .map_err(|_| format!(":{slot} {t:?} is not an integer")),
+            }
+        };
+        r.bound = num("bound")?;
+        let limit = rade_constraints::limits::MAX_TIME;
+        if let Some(b) = r.bound.filter(|b| !(0..=limit).contains(b)) {
+            return Err(format!(
+                ":bound {b} is not from 0 to {limit} (2^40) time steps"
+            ));
+        }
+        r.tightest = f
+            .slot("tightest")
+            .and_then(Expr::as_text)
+            .is_some_and(|t| t == "true");
+        if let Some(ms) = num("time-limit")? {
+            r.time_limit = Duration::from_millis(ms.max(0) as u64);
+        }
+        if let Some(k) = num("lookahead")? {
+            r.lookahead = k.max(0) as usize;
+        }
+        if let Some(a) = num("attempts")? {
+            r.attempts = a.clamp(1, 1_000) as u32;
+        }
+        if let Some(d) = f.slot("discsp").and_then(Expr::as_text) {
+            r.discsp = DisCspMode::from_name(d)
+                .ok_or_else(|| format!(":discsp {d:?} is not off, final or each-step"))?;
+        }
+        if let Some(d) = f.slot("discsp-strategy").and_then(Expr::as_text) {
+            r.awcs = match d {
+                "awcs" => true,
+                "bounds" => false,
+                other => return Err(format!(":discsp-strategy {other:?} is not awcs or bounds")),
+            };
+        }
+        if let Some(ms) = num("improve")? {
+            r.improve = Duration::from_millis(ms.max(0) as u64);
+        }
+        if let Some(d) = f.slot("search").and_then(Expr::as_text) {
+            r.in_charge = match d {
+                "in-charge" => true,
+                "delegator" => false,
+                other => return Err(format!(":search {other:?} is not in-charge or delegator")),
+            };
+        }
+        if let Some(d) = f.slot("order").and_then(Expr::as_text) {
+            r.steer = match d {
+                "chains" => true,
+                "bids" => false,
+                other => return Err(format!(":order {other:?} is not chains or bids")),
+            };
+        }
+        Ok(r)
+    }
+}
+
+/// When a delegator has the platforms' DisCSP nodes check the constraint network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DisCspMode {
+    /// Never: the delegator's own temporal network decides alone.
+    Off,
+    /// Once per allocation found, before it is delegated.
+    Final,
+    /// After every allocation step too (before each auction), as the thesis does: the
+    /// distributed check must agree with the delegator's temporal network every time.
+    EachStep,
+}
+
+impl DisCspMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            DisCspMode::Off => "off",
+            DisCspMode::Final => "final",
+            DisCspMode::EachStep => "each-step",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<DisCspMode> {
+        [DisCspMode::Off, DisCspMode::Final, DisCspMode::EachStep]
+            .into_iter()
+            .find(|m| m.name() == s)
+    }
+}
+
+/// One node of an allocation, as the messages carry it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Entry {
+    pub node: String,
+    pub platform: String,
+    pub start: i64,
+    pub end: i64,
+}
+
+impl Entry {
+    pub(crate) fn to_expr(&self) -> Expr {
+        Expr::list([
+            Expr::word("node"),
+            Expr::word(":name"),
+            Expr::word(self.node.clone()),
+            Expr::word(":platform"),
+            Expr::word(self.platform.clone()),
+            Expr::word(":start"),
+            Expr::Num(self.start.to_string()),
+            Expr::word(":end"),
+            Expr::Num(self.end.to_string()),
+        ])
+    }
+
+    fn from_expr(e: &Expr) -> Result<Entry, String> {
+        let f = e
+            .frame()
+            .filter(|f| f.is("node"))
+            .ok_or("an allocation entry is not (node ...)")?;
+        let text = |s: &str| {
+            f.slot(s)
+                .and_then(Expr::as_text)
+                .map(str::to_string)
+                .ok_or_else(|| format!("an allocation entry lacks :{s}"))
+        };
+        let num = |s: &str| -> Result<i64, String> {
+            text(s)?
+                .parse()
+                .map_err(|_| format!("an allocation entry's :{s} is not an integer"))
+        };
+        Ok(Entry {
+            node: text("name")?,
+            platform: text("platform")?,
+            start: num("start")?,
+            end: num("end")?,
+        })
+    }
+}
+
+pub(crate) fn entries_expr(entries: &[Entry]) -> Expr {
+    let mut v = vec![Expr::word("sequence")];
+    v.extend(entries.iter().map(Entry::to_expr));
+    Expr::List(v)
+}
+
+pub(crate) fn read_entries(e: &Expr) -> Result<Vec<Entry>, String> {
+    let l = e
+        .as_list()
+        .filter(|l| l.first().is_some_and(|h| h.is_word("sequence")))
+        .ok_or("an allocation is not (sequence ...)")?;
+    l.iter().skip(1).map(Entry::from_expr).collect()
+}
+
+/// What a delegator reports.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct AllocationResult {
+    pub allocated: bool,
+    /// The search was exhaustive (false: the time limit stopped it).
+    pub complete: bool,
+    pub makespan: Option<i64>,
+    pub tightest_proven: Option<bool>,
+    /// Every node, in depth-first order.
+    pub nodes: Vec<Entry>,
+    pub counters: Counters,
+    /// Capability lookups (DF searches) made.
+    pub lookups: u64,
+    /// Allocations offered to the platforms (more than one when a delegation was refused
+    /// or not approved).
+    pub delegations: u64,
+    /// Distributed consistency checks (DisCSP) of allocations and steps.
+    pub discsp_checks: u64,
+    /// How many of them ran AWCS.
+    pub awcs_invocations: u64,
+    /// Bids taken from the job's memory of earlier answers instead of asked again.
+    pub cached_bids: u64,
+}
+
+impl AllocationResult {
+    pub(crate) fn to_expr(&self) -> Expr {
+        let c = &self.counters;
+        let mut v = vec![
+            Expr::word("allocation"),
+            Expr::word(":allocated"),
+            Expr::word(self.allocated.to_string()),
+            Expr::word(":complete"),
+            Expr::word(self.complete.to_string()),
+        ];
+        if let Some(m) = self.makespan {
+            v.extend([Expr::word(":makespan"), Expr::Num(m.to_string())]);
+        }
+        if let Some(p) = self.tightest_proven {
+            v.extend([Expr::word(":tightest-proven"), Expr::word(p.to_string())]);
+        }
+        for (k, n) in [
+            ("auctions", c.auctions),
+            ("tries", c.tries),
+            ("checks", c.checks),
+            ("undos", c.undos),
+            ("backjumps", c.backjumps),
+            ("energy-cuts", c.energy_cuts),
+            ("dominance-cuts", c.dominance_cuts),
+            ("subtree-delegations", c.subtree_delegations),
+            ("activations", c.activations),
+            ("lookups", self.lookups),
+            ("delegations", self.delegations),
+            ("discsp-checks", self.discsp_checks),
+            ("awcs-invocations", self.awcs_invocations),
+            ("cached-bids", self.cached_bids),
+        ] {
+            v.extend([Expr::word(format!(":{k}")), Expr::Num(n.to_string())]);
+        }
+        v.extend([Expr::word(":nodes"), entries_expr(&self.nodes)]);
+        Expr::List(v)
+    }
+
+    /// Reads a delegator's `inform` content.
+    pub fn read(content_text: &str) -> Result<AllocationResult, String> {
+        let terms = content::terms(content_text).map_err(|e| e.to_string())?;
+        let items = terms
+            .first()
+            .and_then(Expr::as_list)
+            .ok_or("no (result ...) term")?;
+        let f = items
+            .last()
+            .and_then(Expr::frame)
+            .filter(|f| f.is("allocation"))
+            .ok_or("no (allocation ...) in the result")?;
+        let flag = |s: &str| f.slot(s).and_then(Expr::as_text).map(|t| t == "true");
+        let num = |s: &str| {
+            f.slot(s)
+                .and_then(Expr::as_text)
+                .and_then(|t| t.parse::<i64>().ok())
+        };
+        let count = |s: &str| num(s).unwrap_or(0).max(0) as u64;
+        Ok(AllocationResult {
+            allocated: flag("allocated").ok_or(":allocated is missing")?,
+            complete: flag("complete").unwrap_or(false),
+            makespan: num("makespan"),
+            tightest_proven: flag("tightest-proven"),
+            nodes: match f.slot("nodes") {
+                Some(e) => read_entries(e)?,
+                None => Vec::new(),
+            },
+            counters: Counters {
+                auctions: count("auctions"),
+                tries: count("tries"),
+                checks: count("checks"),
+                undos: count("undos"),
+                backjumps: count("backjumps"),
+                energy_cuts: count("energy-cuts"),
+                dominance_cuts: count("dominance-cuts"),
+                subtree_delegations: count("subtree-delegations"),
+                activations: count("activations"),
+            },
+            lookups: count("lookups"),
+            delegations: count("delegations"),
+            discsp_checks: count("discsp-checks"),
+            awcs_invocations: count("awcs-invocations"),
+            cached_bids: count("cached-bids"),
+        })
+    }
+}
+
+/// `((allocated (sequence (node ...) ...)))`.
+pub(crate) fn proposal_content(entries: &[Entry]) -> String {
+    content::content_of([Expr::list([Expr::word("allocated"), entries_expr(entries)])])
+}
+
+pub(crate) fn read_proposal(text: &str) -> Result<Vec<Entry>, String> {
+    let terms = content::terms(text).map_err(|e| e.to_string())?;
+    let l = terms
+        .first()
+        .and_then(Expr::as_list)
+        .filter(|l| l.first().is_some_and(|h| h.is_word("allocated")))
+        .ok_or("not (allocated ...)")?;
+    read_entries(l.get(1).ok_or("(allocated) without entries")?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rade_acl::AgentId;
+
+    #[test]
+    fn requests_and_results_read_back_what_was_written() {
+        let mut r = AllocateRequest::new("tau0(TS0, TE0) = scan(TS0, TE0, \"Area A\")".into());
+        r.strategy = Some(AuctionStrategy::MarginalCost);
+        r.backtracking = Backtracking::SearchUpDown;
+        r.bound = Some(300);
+        r.tightest = true;
+        r.time_limit = Duration::from_millis(1500);
+        r.discsp = DisCspMode::EachStep;
+        r.awcs = true;
+        r.improve = Duration::from_millis(250);
+        r.steer = false;
+        let text = r.to_act().to_string();
+        let back = AllocateRequest::from_act(&Expr::parse(&text).expect("parses")).expect("reads");
+        assert_eq!(back, r);
+
+        let result = AllocationResult {
+            allocated: true,
+            complete: true,
+            makespan: Some(42),
+            tightest_proven: Some(false),
+            nodes: vec![Entry {
+                node: "tau0".into(),
+                platform: "P0".into(),
+                start: 0,
+                end: 42,
+            }],
+            counters: Counters {
+                auctions: 3,
+                tries: 4,
+                checks: 5,
+                undos: 1,
+                backjumps: 0,
+                energy_cuts: 2,
+                dominance_cuts: 7,
+                subtree_delegations: 2,
+                activations: 1,
+            },
+            lookups: 1,
+            delegations: 2,
+            discsp_checks: 3,
+            awcs_invocations: 1,
+            cached_bids: 9,
+        };
+        let aid = AgentId::new("OP-delegation@x");
+        let content = content::result(&content::action(&aid, r.to_act()), result.to_expr());
+        assert_eq!(AllocationResult::read(&content).expect("reads"), result);
+    }
+
+    #[test]
+    fn bad_requests_say_which_slot_is_wrong() {
+        let read = |t: &str| AllocateRequest::from_act(&Expr::parse(t).expect("parses"));
+        assert!(read("(allocate)").err().is_some_and(|e| e.contains(":tst")));
+        assert!(read("(allocate :tst \"x\" :bound soon)")
+            .err()
+            .is_some_and(|e| e.contains(":bound")));
+        assert!(read("(allocate :tst \"x\" :backtracking sideways)")
+            .err()
+            .is_some_and(|e| e.contains(":backtracking")));
+        assert!(read("(allocate :tst \"x\" :discsp sometimes)")
+            .err()
+            .is_some_and(|e| e.contains(":discsp")));
+        assert!(read("(allocate :tst \"x\" :order random)")
+            .err()
+            .is_some_and(|e| e.contains(":order")));
+        assert!(read("(dance)").is_err());
+        assert!(AllocationResult::read("((done x))").is_err());
+    }
+}

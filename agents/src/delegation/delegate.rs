@@ -1,0 +1,205 @@
+//! The delegator's side of the Delegation Protocol (section 5.3.2, an extension of
+//! `fipa-contract-net`): the allocation offered to the root's platform, its proposal
+//! approved or rejected, and the next allocation taken after a refusal.
+
+use super::*;
+
+impl DelegationAgent {
+    /// Offers the current search's allocation to the platform allocated the root.
+    pub(super) fn delegate_current(&mut self, id: u64, ctx: &mut AgentContext<Self>) {
+        let team = self.team.clone();
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        let nodes = job.search.as_ref().and_then(|c| {
+            c.with_dependent(|_, s| match s.outcome() {
+                Some(Outcome::Allocated { nodes, .. }) => Some(nodes.clone()),
+                _ => None,
+            })
+        });
+        let Some(nodes) = nodes else {
+            self.fail_job(id, ctx, "no allocation to delegate");
+            return;
+        };
+        let entries: Vec<Entry> = nodes
+            .iter()
+            .map(|a| Entry {
+                node: a.node.clone(),
+                platform: team.name(a.platform).to_string(),
+                start: a.start,
+                end: a.end,
+            })
+            .collect();
+        if entries.is_empty() {
+            self.fail_job(id, ctx, "an empty allocation");
+            return;
+        }
+        job.offered = entries;
+        if job.request.discsp != DisCspMode::Off {
+            let platform_of: Vec<Option<usize>> = nodes.iter().map(|a| Some(a.platform)).collect();
+            self.start_discsp(id, &platform_of, AfterCheck::Delegate, ctx);
+            return;
+        }
+        self.send_cfp(id, ctx);
+    }
+
+    /// Sends the offered allocation's `cfp` to the platform allocated the root.
+    pub(super) fn send_cfp(&mut self, id: u64, ctx: &mut AgentContext<Self>) {
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        let Some(root) = job.offered.first().cloned() else {
+            self.fail_job(id, ctx, "an empty allocation");
+            return;
+        };
+        let entries = job.offered.clone();
+        job.delegations += 1;
+        job.phase = Phase::Delegating;
+        let to = Self::aid(ctx, &names::interface(&root.platform));
+        let act = delegate_act(&job.tst, &entries);
+        let cfp = AclMessage::new(Performative::Cfp)
+            .with_receiver(to.clone())
+            .with_protocol("fipa-contract-net")
+            .with_language(content::SL0)
+            .with_ontology(ONTOLOGY)
+            .with_content(content::content_of([content::action(&to, act)]));
+        if let Err(e) = ctx.initiate(Protocol::ContractNet, cfp, TopDelegation { job: id }) {
+            self.fail_job(id, ctx, &format!("delegation: {e}"));
+        }
+    }
+
+    /// The offered allocation was refused, not approved or failed: the next one.
+    pub(super) fn delegation_failed(&mut self, id: u64, why: &str, ctx: &mut AgentContext<Self>) {
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        if !matches!(job.phase, Phase::Delegating) {
+            return;
+        }
+        tracing::info!(agent = %ctx.aid(), "delegation {} of job {id} failed: {why}", job.delegations);
+        if job.delegations >= job.request.attempts as u64 {
+            let why = format!(
+                "{} allocations were offered and none was taken; the last: {why}",
+                job.delegations
+            );
+            self.fail_job(id, ctx, &why);
+            return;
+        }
+        if let Some(s) = job.search.as_mut() {
+            s.with_dependent_mut(|_, s| s.next());
+        }
+        job.phase = Phase::Searching;
+        job.resumed = true;
+        if job.request.tightest {
+            // The next allocation is not known to be the tightest.
+            job.proven = Some(false);
+        }
+        self.advance(id, ctx);
+    }
+
+    pub(super) fn delegation_done(&mut self, id: u64, ctx: &mut AgentContext<Self>) {
+        let Some(job) = self.jobs.get(&id) else {
+            return;
+        };
+        let makespan = job.search.as_ref().and_then(|c| {
+            c.with_dependent(|_, s| match s.outcome() {
+                Some(Outcome::Allocated { makespan, .. }) => Some(*makespan),
+                _ => None,
+            })
+        });
+        let result = AllocationResult {
+            allocated: true,
+            complete: true,
+            makespan,
+            tightest_proven: if job.request.tightest {
+                Some(job.proven.unwrap_or(false))
+            } else {
+                None
+            },
+            nodes: job.offered.clone(),
+            counters: job.counters,
+            lookups: job.lookups,
+            delegations: job.delegations,
+            discsp_checks: job.discsp_checks,
+            awcs_invocations: job.awcs_invocations,
+            cached_bids: job.cached_bids,
+        };
+        self.finish_job(id, ctx, result);
+    }
+}
+
+/// `(delegate :tst "<sub-TST>" :allocation (sequence ...))`.
+pub(super) fn delegate_act(tst: &Node, entries: &[Entry]) -> Expr {
+    Expr::list([
+        Expr::word("delegate"),
+        Expr::word(":tst"),
+        Expr::string(rade_tst::print(tst)),
+        Expr::word(":allocation"),
+        entries_expr(entries),
+    ])
+}
+
+/// The delegator's Contract Net with the platform allocated the root.
+pub(super) struct TopDelegation {
+    job: u64,
+}
+
+impl InitiatorHandler<DelegationAgent> for TopDelegation {
+    fn decide(
+        &mut self,
+        a: &mut DelegationAgent,
+        proposals: &[AclMessage],
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) -> Vec<Decision> {
+        let Some(p) = proposals.first() else {
+            return Vec::new();
+        };
+        let proposed = read_proposal(p.content.as_deref().unwrap_or(""));
+        let verdict = match (&proposed, a.jobs.get(&self.job)) {
+            (Err(e), _) => Err(format!("an unreadable proposal: {e}")),
+            (_, None) => Err("the job is over".to_string()),
+            (Ok(entries), Some(job)) => {
+                if !same_allocation(entries, &job.offered) {
+                    Err("the proposal is not the allocation offered".to_string())
+                } else {
+                    (a.approval)(entries)
+                }
+            }
+        };
+        match verdict {
+            Ok(()) => vec![Decision::Accept(None)],
+            Err(why) => {
+                a.delegation_failed(self.job, &format!("not approved: {why}"), ctx);
+                vec![Decision::Reject(Some(content::reason(
+                    None,
+                    "not-approved",
+                    Some(&why),
+                )))]
+            }
+        }
+    }
+    fn handle_inform(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.delegation_done(self.job, ctx);
+    }
+    fn handle_no_result(
+        &mut self,
+        a: &mut DelegationAgent,
+        why: &str,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.delegation_failed(self.job, why, ctx);
+    }
+}
+
+pub(super) fn same_allocation(a: &[Entry], b: &[Entry]) -> bool {
+    let mut a: Vec<&Entry> = a.iter().collect();
+    let mut b: Vec<&Entry> = b.iter().collect();
+    a.sort_by(|x, y| x.node.cmp(&y.node));
+    b.sort_by(|x, y| x.node.cmp(&y.node));
+    a == b
+}

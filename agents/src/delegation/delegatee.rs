@@ -1,0 +1,456 @@
+//! The delegatee's side of the Delegation Protocol: a `cfp` taken, the platform's own nodes
+//! booked with its resource agent, the sub-TSTs of children on other platforms delegated
+//! recursively, the proposal, and on acceptance the tasks handed to the execution agent.
+
+use super::*;
+
+impl DelegationAgent {
+    /// A `cfp` `(delegate ...)`: plan the bookings and sub-delegations of the sub-TST.
+    pub(super) fn take_cfp(&mut self, ctx: &mut AgentContext<Self>, cfp: &AclMessage) -> Reply {
+        let Some(me) = self.platform.clone() else {
+            return Reply::Refuse(content::reason(
+                None,
+                "unsupported-function",
+                Some("an operator station takes no tasks"),
+            ));
+        };
+        let (action, act) = match content::read_request(cfp.content.as_deref().unwrap_or("")) {
+            Ok(x) => x,
+            Err(why) => return Reply::NotUnderstood(why),
+        };
+        let parsed = (|| -> Result<(Node, Vec<Entry>), String> {
+            let f = act
+                .frame()
+                .filter(|f| f.is("delegate"))
+                .ok_or("not a (delegate ...) act")?;
+            let text = f
+                .slot("tst")
+                .and_then(Expr::as_text)
+                .ok_or(":tst is missing")?;
+            let tst = rade_tst::parse(text).map_err(|e| format!("the sub-TST: {e}"))?;
+            let entries = read_entries(f.slot("allocation").ok_or(":allocation is missing")?)?;
+            Ok((tst, entries))
+        })();
+        let (tst, entries) = match parsed {
+            Ok(x) => x,
+            Err(why) => {
+                return Reply::Refuse(content::reason(
+                    Some(&action),
+                    "unrecognised-value",
+                    Some(&why),
+                ))
+            }
+        };
+        let by_name: HashMap<&str, &Entry> = entries.iter().map(|e| (e.node.as_str(), e)).collect();
+        // Walk the sub-TST depth-first: own nodes are booked, a child on another platform is
+        // delegated with its whole sub-TST.
+        let mut items = Vec::new();
+        let mut stack: Vec<&Node> = vec![&tst];
+        while let Some(n) = stack.pop() {
+            let Some(e) = by_name.get(n.name.as_str()) else {
+                return Reply::Refuse(content::reason(
+                    Some(&action),
+                    "unrecognised-value",
+                    Some(&format!("the allocation has no entry for {}", n.name)),
+                ));
+            };
+            if e.platform != me {
+                if n.name == tst.name {
+                    return Reply::Refuse(content::reason(
+                        Some(&action),
+                        "unrecognised-value",
+                        Some(&format!(
+                            "{} is allocated to {}, not to {me}",
+                            n.name, e.platform
+                        )),
+                    ));
+                }
+                items.push(Item::Delegate {
+                    root: n.name.clone(),
+                    tst: rade_tst::print(n),
+                });
+                continue;
+            }
+            items.push(Item::Book((*e).clone()));
+            for c in n.children().into_iter().rev() {
+                stack.push(c);
+            }
+        }
+        let id = self.id();
+        self.delegated.insert(
+            id,
+            Delegated {
+                cid: cfp.conversation_id.clone().unwrap_or_default(),
+                initiator: cfp.sender_name().to_string(),
+                entries,
+                items,
+                next: 0,
+                proposed: Vec::new(),
+                booked: Vec::new(),
+                children: Vec::new(),
+                outstanding: 0,
+                failed: None,
+                accepted: false,
+            },
+        );
+        self.work(id, ctx);
+        Reply::Later
+    }
+
+    /// Does the next item of delegation `id`, or proposes when all are done.
+    pub(super) fn work(&mut self, id: u64, ctx: &mut AgentContext<Self>) {
+        let me = self.platform.clone().unwrap_or_default();
+        let Some(d) = self.delegated.get_mut(&id) else {
+            return;
+        };
+        if let Some(why) = d.failed.clone() {
+            self.abandon(id, ctx, &why);
+            return;
+        }
+        let Some(item) = d.items.get(d.next) else {
+            let reply = Reply::Propose(proposal_content(&d.proposed));
+            let (cid, initiator) = (d.cid.clone(), d.initiator.clone());
+            if let Err(e) = ctx.respond(&cid, &initiator, reply) {
+                tracing::warn!(agent = %ctx.aid(), "cannot propose: {e}");
+                self.abandon(id, ctx, "the delegator's conversation is over");
+            }
+            return;
+        };
+        d.next += 1;
+        match item {
+            Item::Book(e) => {
+                let to = Self::aid(ctx, &names::resource(&me));
+                let msg = request(&to, book_act(&e.node, e.start, e.end));
+                let e = e.clone();
+                if let Err(err) = ctx.initiate(Protocol::Request, msg, Booked { id, entry: e }) {
+                    self.item_failed(id, ctx, &format!("booking: {err}"));
+                }
+            }
+            Item::Delegate { root, tst } => {
+                let Some(platform) = d
+                    .entries
+                    .iter()
+                    .find(|e| &e.node == root)
+                    .map(|e| e.platform.clone())
+                else {
+                    return;
+                };
+                // The child's sub-TST's entries.
+                let sub = match rade_tst::parse(tst) {
+                    Ok(t) => t,
+                    Err(e) => {
+                        let why = format!("cannot re-read the sub-TST of {root}: {e}");
+                        self.item_failed(id, ctx, &why);
+                        return;
+                    }
+                };
+                let names_in: std::collections::HashSet<&str> =
+                    sub.walk().into_iter().map(|n| n.name.as_str()).collect();
+                let entries: Vec<Entry> = d
+                    .entries
+                    .iter()
+                    .filter(|e| names_in.contains(e.node.as_str()))
+                    .cloned()
+                    .collect();
+                let to = Self::aid(ctx, &names::interface(&platform));
+                let cfp = AclMessage::new(Performative::Cfp)
+                    .with_receiver(to.clone())
+                    .with_protocol("fipa-contract-net")
+                    .with_language(content::SL0)
+                    .with_ontology(ONTOLOGY)
+                    .with_content(content::content_of([content::action(
+                        &to,
+                        delegate_act(&sub, &entries),
+                    )]));
+                match ctx.initiate(
+                    Protocol::ContractNet,
+                    cfp,
+                    Child {
+                        id,
+                        offered: entries,
+                    },
+                ) {
+                    Ok(cid) => d.children.push(cid),
+                    Err(err) => self.item_failed(id, ctx, &format!("sub-delegation: {err}")),
+                }
+            }
+        }
+    }
+
+    pub(super) fn item_failed(&mut self, id: u64, ctx: &mut AgentContext<Self>, why: &str) {
+        if let Some(d) = self.delegated.get_mut(&id) {
+            if d.accepted {
+                // After acceptance a failure ends the conversation with failure.
+                let (cid, initiator) = (d.cid.clone(), d.initiator.clone());
+                self.delegated.remove(&id);
+                let reply = Reply::Failure(content::reason(None, "internal-error", Some(why)));
+                let _ = ctx.respond(&cid, &initiator, reply);
+                return;
+            }
+            d.failed.get_or_insert_with(|| why.to_string());
+        }
+        self.work(id, ctx);
+    }
+
+    /// Undoes delegation `id` (bookings, sub-delegations) and refuses, if it has not
+    /// proposed yet.
+    pub(super) fn abandon(&mut self, id: u64, ctx: &mut AgentContext<Self>, why: &str) {
+        let Some(d) = self.delegated.remove(&id) else {
+            return;
+        };
+        self.undo(&d, ctx);
+        let reply = Reply::Refuse(content::reason(None, "delegation-failed", Some(why)));
+        let _ = ctx.respond(&d.cid, &d.initiator, reply);
+    }
+
+    pub(super) fn undo(&mut self, d: &Delegated, ctx: &mut AgentContext<Self>) {
+        let me = self.platform.clone().unwrap_or_default();
+        for cid in &d.children {
+            let _ = ctx.award(cid, |_| Decision::Reject(None));
+        }
+        let to = Self::aid(ctx, &names::resource(&me));
+        for node in &d.booked {
+            let act = Expr::list([
+                Expr::word("unbook"),
+                Expr::word(":node"),
+                Expr::word(node.clone()),
+            ]);
+            let _ = ctx.initiate(Protocol::Request, request(&to, act), Quiet);
+        }
+    }
+
+    pub(super) fn accepted(&mut self, id: u64, ctx: &mut AgentContext<Self>) -> Reply {
+        let me = self.platform.clone().unwrap_or_default();
+        let Some(d) = self.delegated.get_mut(&id) else {
+            return Reply::Failure(content::reason(
+                None,
+                "internal-error",
+                Some("unknown delegation"),
+            ));
+        };
+        d.accepted = true;
+        let own: Vec<Entry> = d
+            .items
+            .iter()
+            .filter_map(|i| match i {
+                Item::Book(e) => Some(e.clone()),
+                Item::Delegate { .. } => None,
+            })
+            .collect();
+        d.outstanding = d.children.len() + own.len();
+        let children = d.children.clone();
+        for cid in &children {
+            if let Err(e) = ctx.award(cid, |_| Decision::Accept(None)) {
+                tracing::warn!(agent = %ctx.aid(), "accept sub-delegation: {e}");
+            }
+        }
+        let to = Self::aid(ctx, &names::execution(&me));
+        for e in own {
+            let msg = request(&to, execute_act(&e.node, e.start, e.end));
+            if let Err(err) = ctx.initiate(Protocol::Request, msg, Handed { id }) {
+                tracing::warn!(agent = %ctx.aid(), "hand-over: {err}");
+            }
+        }
+        if self.delegated.get(&id).map_or(0, |d| d.outstanding) == 0 {
+            self.delegated.remove(&id);
+            return Reply::Inform(String::new());
+        }
+        Reply::Later
+    }
+
+    /// One accepted part (a child's inform, an execution hand-over) is done.
+    pub(super) fn part_done(&mut self, id: u64, ctx: &mut AgentContext<Self>) {
+        let Some(d) = self.delegated.get_mut(&id) else {
+            return;
+        };
+        d.outstanding = d.outstanding.saturating_sub(1);
+        if d.outstanding == 0 {
+            let (cid, initiator) = (d.cid.clone(), d.initiator.clone());
+            self.delegated.remove(&id);
+            let done =
+                content::content_of([Expr::list([Expr::word("done"), Expr::word("delegate")])]);
+            if let Err(e) = ctx.respond(&cid, &initiator, Reply::Inform(done)) {
+                tracing::warn!(agent = %ctx.aid(), "cannot inform: {e}");
+            }
+        }
+    }
+
+    pub(super) fn find_delegated(&self, cid: &str, initiator: &str) -> Option<u64> {
+        self.delegated
+            .iter()
+            .find(|(_, d)| d.cid == cid && d.initiator == initiator)
+            .map(|(id, _)| *id)
+    }
+}
+
+/// A booking of an own node.
+pub(super) struct Booked {
+    id: u64,
+    entry: Entry,
+}
+
+impl InitiatorHandler<DelegationAgent> for Booked {
+    fn handle_inform(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        if let Some(d) = a.delegated.get_mut(&self.id) {
+            d.booked.push(self.entry.node.clone());
+            d.proposed.push(self.entry.clone());
+        }
+        a.work(self.id, ctx);
+    }
+    fn handle_no_result(
+        &mut self,
+        a: &mut DelegationAgent,
+        why: &str,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let why = format!("{} cannot be booked: {why}", self.entry.node);
+        a.item_failed(self.id, ctx, &why);
+    }
+}
+
+/// A sub-delegation to another platform (decided when our own delegator decides).
+pub(super) struct Child {
+    id: u64,
+    offered: Vec<Entry>,
+}
+
+impl InitiatorHandler<DelegationAgent> for Child {
+    fn decides_later(&self) -> bool {
+        true
+    }
+    fn handle_propose(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        match read_proposal(m.content.as_deref().unwrap_or("")) {
+            Ok(entries) if same_allocation(&entries, &self.offered) => {
+                if let Some(d) = a.delegated.get_mut(&self.id) {
+                    d.proposed.extend(entries);
+                }
+                a.work(self.id, ctx);
+            }
+            Ok(_) => a.item_failed(self.id, ctx, "a sub-delegation proposed another allocation"),
+            Err(e) => a.item_failed(self.id, ctx, &format!("an unreadable sub-proposal: {e}")),
+        }
+    }
+    fn handle_inform(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.part_done(self.id, ctx);
+    }
+    fn handle_no_result(
+        &mut self,
+        a: &mut DelegationAgent,
+        why: &str,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.item_failed(self.id, ctx, why);
+    }
+}
+
+/// A task handed to the execution agent.
+pub(super) struct Handed {
+    id: u64,
+}
+
+impl InitiatorHandler<DelegationAgent> for Handed {
+    fn handle_inform(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.part_done(self.id, ctx);
+    }
+    fn handle_no_result(
+        &mut self,
+        a: &mut DelegationAgent,
+        why: &str,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.item_failed(self.id, ctx, &format!("hand-over: {why}"));
+    }
+}
+
+/// A request whose answer only matters in the log (unbooking after a failure).
+pub(super) struct Quiet;
+
+impl InitiatorHandler<DelegationAgent> for Quiet {
+    fn handle_failure(
+        &mut self,
+        _: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        tracing::warn!(agent = %ctx.aid(), "{}", m.content.as_deref().unwrap_or(""));
+    }
+}
+
+pub(super) struct Delegations;
+
+impl ResponderHandler<DelegationAgent> for Delegations {
+    fn prepare_response(
+        &mut self,
+        a: &mut DelegationAgent,
+        opening: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) -> Reply {
+        a.take_cfp(ctx, opening)
+    }
+    fn handle_accept_proposal(
+        &mut self,
+        a: &mut DelegationAgent,
+        opening: &AclMessage,
+        _: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) -> Reply {
+        let cid = opening.conversation_id.clone().unwrap_or_default();
+        match a.find_delegated(&cid, opening.sender_name()) {
+            Some(id) => a.accepted(id, ctx),
+            None => Reply::Failure(content::reason(
+                None,
+                "internal-error",
+                Some("unknown delegation"),
+            )),
+        }
+    }
+    fn handle_reject_proposal(
+        &mut self,
+        a: &mut DelegationAgent,
+        opening: &AclMessage,
+        _: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let cid = opening.conversation_id.clone().unwrap_or_default();
+        if let Some(id) = a.find_delegated(&cid, opening.sender_name()) {
+            if let Some(d) = a.delegated.remove(&id) {
+                a.undo(&d, ctx);
+            }
+        }
+    }
+    fn handle_timeout(
+        &mut self,
+        a: &mut DelegationAgent,
+        opening: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        // No decision in time: as a rejection.
+        let cid = opening.conversation_id.clone().unwrap_or_default();
+        if let Some(id) = a.find_delegated(&cid, opening.sender_name()) {
+            if let Some(d) = a.delegated.remove(&id) {
+                tracing::warn!(agent = %ctx.aid(), "no decision on delegation {cid}; bookings undone");
+                a.undo(&d, ctx);
+            }
+        }
+    }
+}

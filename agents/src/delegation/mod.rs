@@ -1,0 +1,572 @@
+//! The delegation agent of a platform (thesis sections 4.2, 4.5 and 5.3.2): AllocateTST run
+//! by agents that talk ACL.
+//!
+//! Every platform (and the operator station) runs one. It has two roles.
+//!
+//! **Delegator.** Asked to allocate a TST (a `fipa-request` in ontology [`ONTOLOGY`] with
+//! `(allocate :tst "<TST text>" ...)`, see [`AllocateRequest`]), it answers `agree` and runs
+//! AllocateTST ([`crate::allocate::Search`]) with every step that involves another platform
+//! done as a real conversation:
+//!
+//! * **Capability lookup** (section 5.4.1): a DF `search` for services of the node's
+//!   capability type; the platforms are the services' `platform` property. One lookup per
+//!   capability and job (the registrations do not change while it runs; each lookup is
+//!   counted).
+//! * **Auction** (section 5.4.2): a `fipa-request` `(bid ...)` to each candidate's interface
+//!   agent, which passes it to the resource agent; the bid tells the bidder the allocation in
+//!   progress (when the node can start, when the platform is free, its tentative tasks), and
+//!   the answer gives the platform's own marginal cost, start and end. Candidates that refuse
+//!   or do not answer in time are not tried. The search tries the bidders in the strategy's
+//!   order: marginal cost and earliest finish rank by the bids; the team-aware strategies
+//!   rank the bidders with the delegator's team model. The bidder's duration replaces the
+//!   team model's for that node and platform.
+//! * **Subtrees in charge** (section 4.5: "a platform is in charge of all nodes below a
+//!   node it has been allocated"): with [`AllocateRequest::in_charge`] (the default), a
+//!   composite node allocated to another platform is not searched here: the delegator asks
+//!   that platform's interface, by a `fipa-request` in ontology
+//!   [`crate::subtree::ALLOCATION_ONTOLOGY`] `(allocate-subtree ...)` with the allocation so
+//!   far, to allocate the subtree. That platform's delegation agent runs
+//!   [`Search::within`] the given allocation, itself in charge (its composite children on
+//!   others are asked of them the same way), with its own lookups and auctions, and answers
+//!   `allocation-succeeded` (the subtree's nodes, their platforms and stated durations, and
+//!   a handle), `allocation-failed` (the given decisions the failure depends on) or
+//!   `allocation-stopped`; answers carry the work done, which the delegator adds to its
+//!   report. When a later failure depends on decisions inside the subtree, the delegator
+//!   sends `(activate :handle H :conflict (...))` (section 5.4.9's backjumping protocol,
+//!   based on fipa-request): the allocator resumes its kept search with the conflict
+//!   ([`Search::resume`]) and answers with its next allocation of the subtree or a failure.
+//!   `(release :handle H)` ends a kept search the delegator no longer needs; a lease
+//!   (`:keep`) ends one it forgot. Bids and DF answers are shared between the subtree
+//!   searches of one job on a platform. An answer the delegator cannot use (timeout,
+//!   refusal, unreadable) stops its search as incomplete rather than count as a failure.
+//! * **Delegation** (section 5.3.2, the Delegation Protocol, an extension of
+//!   `fipa-contract-net`): once the search has an allocation, the delegator sends a `cfp`
+//!   `(delegate :tst "<sub-TST>" :allocation (sequence (node ...) ...))` to the interface of
+//!   the platform allocated the root. That platform's delegation agent books its own nodes
+//!   with its resource agent and delegates each sub-TST rooted at a child allocated to
+//!   another platform by the same protocol, recursively, in depth-first order; when the whole
+//!   sub-TST is booked it answers `propose` with the allocated sub-TST, else `refuse` with
+//!   the reason. The delegator's approval policy accepts (`accept-proposal` travels down the
+//!   tree, every platform hands its tasks to its execution agent and answers `inform` when
+//!   its sub-TST is accepted) or rejects, and then, as when a delegation is refused, the
+//!   search goes on to the next consistent allocation ([`Search::next`]).
+//!
+//! * **Distributed consistency** (section 4.4): before delegating an allocation, and with
+//!   [`DisCspMode::EachStep`] after every allocation step as the thesis does, the delegator
+//!   starts one DisCSP node agent per platform (`{platform}-discsp{k}`, each owning the time
+//!   points of the nodes allocated to its platform) which check the constraint network by
+//!   distributed bounds propagation and report to the delegator; the verdict and the
+//!   earliest schedule must agree with the delegator's own temporal network.
+//! * **Portfolio, tightening and the anytime improvement**: the job runs the strategies of
+//!   the portfolio one search after the other, then with `:tightest` the probes of
+//!   [`crate::allocate::TighteningPlan`], or, for `:improve` milliseconds without a bound,
+//!   the neighbourhood searches of [`crate::allocate::Windows`]; every auction of every
+//!   search is an ACL conversation.
+//!
+//! It answers with `inform` `(allocation ...)` (see [`AllocationResult`]): the allocation, or
+//! that none meets the constraints (complete search) or that the time limit stopped it.
+//!
+//! **Delegatee.** It answers the Delegation Protocol and the subtree allocation protocol as
+//! above.
+//!
+//! Deviations and what is still centralized (said plainly): the thesis's `cfp` carries the
+//! unallocated sub-TST and its `propose` the allocated one; here the allocation of a subtree
+//! is its own request (`allocate-subtree`, answered with the allocation) and the Delegation
+//! Protocol's `cfp` then commits the allocation the whole search chose, because a proposal
+//! held open for the rest of a search would need a decision deadline as long as the search,
+//! and the tightening plan runs many searches whose allocations are never committed. Every
+//! allocator's search keeps the temporal network of the whole TST (the nodes outside its
+//! part at their least durations) and decides consistency itself; the DisCSP nodes confirm
+//! allocations rather than decide them. Within one allocator, the thesis's Search
+//! Upwards/Downwards is [`crate::allocate::Backtracking::SearchUpDown`]; across allocators
+//! a failure's conflict set picks the subtree to activate. Resource agents resolve node
+//! names in the mission TST they were given.
+
+//! The agent is split by concern: the job state and the agent itself (this file), the
+//! delegator's job loop (`delegator.rs`), portfolio, tightening and neighbourhoods
+//! (`portfolio.rs`), the DisCSP check (`check.rs`), the Delegation Protocol's two sides
+//! (`delegate.rs`, `delegatee.rs`), and the search distributed by who is in charge
+//! (`in_charge.rs` asks, `allocator.rs` serves). The message contents are in
+//! [`crate::contents`].
+
+mod allocator;
+mod check;
+mod delegate;
+mod delegatee;
+mod delegator;
+mod in_charge;
+mod portfolio;
+
+use std::collections::HashMap;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use rade_acl::protocol::Decision;
+use rade_acl::{content, AclMessage, AgentId, Expr, Performative, Protocol};
+use rade_df::{client, df_aid, DfAgentDescription, ServiceDescription};
+use rade_runtime::{Agent, AgentContext, InitiatorHandler, Reply, ResponderHandler};
+use rade_tst::Node;
+
+use crate::allocate::{
+    Allocated, AuctionStrategy, Counters, Outcome, PlatformModel, Search, SearchError, Settings,
+    Step, WindowWalk, Windows,
+};
+use crate::execution::execute_act;
+use crate::resource::{book_act, read_bid, request, what_if_bid_act, ONTOLOGY};
+use crate::subtree::{
+    activate_act, release_act, Control, Extra, NodeAllocation, SubtreeReply, SubtreeRequest,
+    ALLOCATION_ONTOLOGY,
+};
+
+pub use crate::contents::{AllocateRequest, AllocationResult, DisCspMode, Entry};
+
+use crate::contents::{entries_expr, proposal_content, read_entries, read_proposal};
+use allocator::{retire, retire_job, Allocations};
+use delegate::{delegate_act, same_allocation};
+use delegatee::{Delegations, Quiet};
+use in_charge::send_release;
+
+/// A delegator's knowledge of the team, for its search.
+pub type Team = dyn PlatformModel;
+
+/// How the agents of a platform are named: `{platform}-{role}`.
+pub mod names {
+    /// The roles of a platform's agents.
+    pub const ROLES: [&str; 4] = ["interface", "resource", "delegation", "execution"];
+
+    /// The agent of `platform`'s DisCSP node in check number `k`.
+    pub fn discsp(platform: &str, k: u64) -> String {
+        format!("{platform}-discsp{k}")
+    }
+
+    pub fn interface(platform: &str) -> String {
+        format!("{platform}-interface")
+    }
+    pub fn resource(platform: &str) -> String {
+        format!("{platform}-resource")
+    }
+    pub fn delegation(platform: &str) -> String {
+        format!("{platform}-delegation")
+    }
+    pub fn execution(platform: &str) -> String {
+        format!("{platform}-execution")
+    }
+
+    /// The platform an agent belongs to, from its name (`None` for the agent platform's own
+    /// agents, the DF, the AMS and gateways).
+    pub fn platform_of(agent: &str) -> Option<&str> {
+        let local = agent.split('@').next().unwrap_or(agent);
+        let (platform, role) = local.rsplit_once('-')?;
+        let discsp = role
+            .strip_prefix("discsp")
+            .is_some_and(|k| k.bytes().all(|b| b.is_ascii_digit()));
+        (ROLES.contains(&role) || discsp).then_some(platform)
+    }
+}
+
+/// What follows a DisCSP check.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum AfterCheck {
+    /// Delegate the allocation on offer.
+    Delegate,
+    /// Go on searching (the check came after an allocation step).
+    Search,
+}
+
+/// Decides whether the delegator accepts an allocation the platforms proposed: `Err(reason)`
+/// rejects it, and the search goes on to the next one.
+pub type Approval = Box<dyn Fn(&[Entry]) -> Result<(), String>>;
+
+/// Accepts every proposed allocation.
+pub fn accept_all() -> Approval {
+    Box::new(|_| Ok(()))
+}
+
+/// The search of one job, owning what it borrows.
+struct Owner {
+    model: Arc<Team>,
+    tst: Node,
+    /// The subtrees the search delegated that their allocators still hold: node →
+    /// (platform, the allocator's handle).
+    remote: std::cell::RefCell<HashMap<usize, (usize, u64)>>,
+}
+
+type SearchOf<'a> = Search<'a, Team>;
+
+self_cell::self_cell!(
+    struct SearchCell {
+        owner: Owner,
+        #[covariant]
+        dependent: SearchOf,
+    }
+);
+
+/// What a bid answers: node, platform, earliest start, when the platform is free, and
+/// a hash of its tentative history.
+type BidKey = (usize, usize, i64, i64, u64);
+
+/// How many bids a job remembers at most.
+const BID_CACHE: usize = 1_000_000;
+
+/// An auction in progress.
+struct Auction {
+    /// What each asked platform was asked.
+    keys: HashMap<usize, BidKey>,
+    node: usize,
+    asked: Vec<usize>,
+    /// Per platform asked: its bid `(cost, start, end)`, or `None` (refused, no answer).
+    answers: HashMap<usize, Option<(i64, i64, i64)>>,
+}
+
+/// What a job does now.
+enum Phase {
+    Searching,
+    /// Waiting for the DF's answer about a capability.
+    LookingUp(String),
+    Bidding(Auction),
+    /// The platforms' DisCSP nodes check the allocation (the check's conversation, and the
+    /// earliest schedule the search computed, which the check must reproduce).
+    Checking {
+        conversation: String,
+        schedule: Vec<i64>,
+        after: AfterCheck,
+    },
+    /// The allocation is offered to the platforms.
+    Delegating,
+    /// Waiting for the platform in charge of a subtree to allocate it (or its next
+    /// allocation, after an activation).
+    Subtree(usize),
+    /// A subtree job that answered: its search waits for an activation or a release.
+    Idle,
+}
+
+/// An allocation request being served.
+struct Job {
+    /// The request's conversation and initiator, for the answer.
+    cid: String,
+    initiator: String,
+    request: AllocateRequest,
+    tst: Node,
+    /// The search running (or, once final, the one whose allocation is on offer).
+    search: Option<SearchCell>,
+    /// Strategies of the portfolio still to run after the current search.
+    strategies: Vec<AuctionStrategy>,
+    /// The search that found the best allocation so far, and its makespan.
+    best: Option<(i64, SearchCell)>,
+    /// The tightening phase runs (after the portfolio).
+    tightening: bool,
+    /// The search was resumed for the next allocation after a failed delegation: its next
+    /// answer is final.
+    resumed: bool,
+    proven: Option<bool>,
+    counters: Counters,
+    lookups: u64,
+    delegations: u64,
+    discsp_checks: u64,
+    awcs_invocations: u64,
+    capabilities: HashMap<String, Vec<usize>>,
+    /// Bids received in this job, by what was asked: a platform is not asked the same
+    /// question twice (its answer depends only on the question and its bookings, which
+    /// only this job's delegation changes, after the search).
+    bids: HashMap<BidKey, (i64, i64, i64)>,
+    cached_bids: u64,
+    phase: Phase,
+    started: Instant,
+    /// The allocation on offer.
+    offered: Vec<Entry>,
+    /// When the anytime improvement stops.
+    improve_until: Option<Instant>,
+    /// The search step last checked by the DisCSP (tries, undos, node), with `each-step`.
+    checked: Option<(u64, u64, usize)>,
+    /// The tightening plan's state, once it runs.
+    tighten: Option<Tighten>,
+    /// Set when the job allocates a subtree for another delegator.
+    sub: Option<SubJob>,
+    /// The anytime improvement's walk over neighbourhoods, once it runs, and whether the
+    /// current search is one of them.
+    walk: Option<WindowWalk>,
+    window_search: bool,
+    /// With `:tightest`: when the neighbourhoods give way to the probes, and whether they
+    /// have.
+    windows_until: Option<Instant>,
+    windows_done: bool,
+}
+
+type Bids = HashMap<BidKey, (i64, i64, i64)>;
+type Capabilities = HashMap<String, Vec<usize>>;
+
+/// Bids and capability lookups a platform's subtree searches learnt, by delegation job (see
+/// [`SubtreeRequest::job`]), kept between them until `expires`.
+struct Memory {
+    bids: Bids,
+    /// The DF's answers: the platforms with each capability.
+    capabilities: Capabilities,
+    expires: Instant,
+}
+
+/// A job that allocates the subtree of `root` for the delegator that allocated `root` to
+/// this platform (see [`crate::subtree`]).
+struct SubJob {
+    root: usize,
+    /// The delegation job it is part of.
+    job: String,
+    /// How long the search is kept after an answer, and until when it is now.
+    keep: Duration,
+    expires: Instant,
+}
+
+/// Timer tags with this bit set are subtree jobs' leases (the rest advance a job).
+const LEASE: u64 = 1 << 62;
+
+impl Job {
+    fn new(opening: &AclMessage, request: AllocateRequest, tst: Node, search: SearchCell) -> Job {
+        Job {
+            cid: opening.conversation_id.clone().unwrap_or_default(),
+            initiator: opening.sender_name().to_string(),
+            request,
+            tst,
+            search: Some(search),
+            strategies: Vec::new(),
+            best: None,
+            tightening: false,
+            resumed: false,
+            proven: None,
+            counters: Counters::default(),
+            lookups: 0,
+            delegations: 0,
+            discsp_checks: 0,
+            awcs_invocations: 0,
+            capabilities: HashMap::new(),
+            bids: HashMap::new(),
+            cached_bids: 0,
+            phase: Phase::Searching,
+            started: Instant::now(),
+            offered: Vec::new(),
+            improve_until: None,
+            checked: None,
+            tighten: None,
+            sub: None,
+            walk: None,
+            window_search: false,
+            windows_until: None,
+            windows_done: false,
+        }
+    }
+}
+
+/// What the tightening plan knows (see [`crate::allocate::TighteningPlan`]).
+struct Tighten {
+    /// Every bound up to it is proven to admit no allocation.
+    floor: i64,
+    /// The highest bound a probe timed out at.
+    stuck: i64,
+    step: i64,
+    current: Option<Probe>,
+}
+
+/// One probe of the tightening plan: a bound, tried with discrepancy limits 0..3 and then
+/// completely, until `until`; `last`: a complete search with the time left (see
+/// [`crate::allocate::next_bound`]).
+#[derive(Clone, Copy)]
+struct Probe {
+    bound: i64,
+    last: bool,
+    k: usize,
+    until: Instant,
+}
+
+/// A sub-TST this platform was asked to take (delegatee side).
+struct Delegated {
+    cid: String,
+    initiator: String,
+    /// Every entry of the sub-TST, in depth-first order.
+    entries: Vec<Entry>,
+    /// The work in depth-first order: book an own node, or delegate a child's sub-TST.
+    items: Vec<Item>,
+    next: usize,
+    /// The answers gathered: own entries and the children's proposed sub-allocations.
+    proposed: Vec<Entry>,
+    /// Booked own nodes (to undo on failure).
+    booked: Vec<String>,
+    /// Open child conversations (cid), accepted or not yet decided.
+    children: Vec<String>,
+    /// After acceptance: answers still expected (children and execution hand-overs).
+    outstanding: usize,
+    failed: Option<String>,
+    accepted: bool,
+}
+
+enum Item {
+    Book(Entry),
+    Delegate { root: String, tst: String },
+}
+
+/// A platform's delegation agent (or the operator's).
+pub struct DelegationAgent {
+    team: Arc<Team>,
+    /// This platform's name (`None`: the operator, who only delegates).
+    platform: Option<String>,
+    approval: Approval,
+    jobs: HashMap<u64, Job>,
+    delegated: HashMap<u64, Delegated>,
+    memories: HashMap<String, Memory>,
+    next_id: u64,
+}
+
+impl std::fmt::Debug for DelegationAgent {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DelegationAgent")
+            .field("platform", &self.platform)
+            .field("jobs", &self.jobs.len())
+            .field("delegated", &self.delegated.len())
+            .finish()
+    }
+}
+
+impl DelegationAgent {
+    /// The delegation agent of `platform` (`None` for an operator station), whose searches
+    /// use `team` as their model of the platforms.
+    pub fn new(team: Arc<Team>, platform: Option<String>) -> Self {
+        DelegationAgent {
+            team,
+            platform,
+            approval: accept_all(),
+            jobs: HashMap::new(),
+            delegated: HashMap::new(),
+            memories: HashMap::new(),
+            next_id: 0,
+        }
+    }
+
+    /// With this approval policy for allocations it delegates.
+    pub fn with_approval(mut self, approval: Approval) -> Self {
+        self.approval = approval;
+        self
+    }
+
+    fn id(&mut self) -> u64 {
+        self.next_id += 1;
+        self.next_id
+    }
+
+    fn aid(ctx: &AgentContext<Self>, name: &str) -> AgentId {
+        AgentId::new(ctx.platform().full_name(name))
+    }
+
+    fn distribution(&self, request: &AllocateRequest) -> Option<Option<usize>> {
+        me_of(&self.team, &self.platform, request)
+    }
+}
+
+/// The index of the platform named `name` in the team.
+fn platform_named<M: PlatformModel + ?Sized>(team: &M, name: &str) -> Option<usize> {
+    (0..team.platforms()).find(|&p| team.name(p) == name)
+}
+
+/// The nodes of `order` named in `names` (a conflict as the subtree protocol carries it);
+/// `None` if one is not in the TST.
+fn nodes_named(order: &[&Node], names: &[String]) -> Option<std::collections::BTreeSet<usize>> {
+    let at: HashMap<&str, usize> = order
+        .iter()
+        .enumerate()
+        .map(|(k, n)| (n.name.as_str(), k))
+        .collect();
+    names.iter().map(|n| at.get(n.as_str()).copied()).collect()
+}
+
+/// The names of nodes `set` of `order`, as the subtree protocol carries a conflict.
+fn names_of(order: &[&Node], set: &std::collections::BTreeSet<usize>) -> Vec<String> {
+    set.iter().map(|&k| order[k].name.clone()).collect()
+}
+
+/// How a job's searches are distributed (see [`new_search`]): `None` if not at all.
+fn me_of(
+    team: &Arc<Team>,
+    platform: &Option<String>,
+    r: &AllocateRequest,
+) -> Option<Option<usize>> {
+    r.in_charge
+        .then(|| platform.as_ref().and_then(|me| platform_named(&**team, me)))
+}
+
+fn settings_of(r: &AllocateRequest, strategy: AuctionStrategy, left: Duration) -> Settings {
+    Settings {
+        strategy,
+        backtracking: r.backtracking,
+        bound: r.bound,
+        time_limit: left,
+        lookahead: r.lookahead,
+        discrepancies: None,
+        steer: r.steer,
+    }
+}
+
+/// A search of `tst`; with `in_charge: Some(me)` distributed (see
+/// [`Search::in_charge`]), `me` being the platform running it (`None`: an operator).
+fn new_search(
+    team: &Arc<Team>,
+    tst: &Node,
+    settings: Settings,
+    in_charge: Option<Option<usize>>,
+) -> Result<SearchCell, SearchError> {
+    SearchCell::try_new(
+        Owner {
+            model: team.clone(),
+            tst: tst.clone(),
+            remote: Default::default(),
+        },
+        |o| {
+            let mut s = Search::new(&*o.model, &o.tst, settings)?;
+            if let Some(me) = in_charge {
+                s.in_charge(me);
+            }
+            Ok(s)
+        },
+    )
+}
+
+// The delegatee.
+
+impl Agent for DelegationAgent {
+    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
+        ctx.register_responder(Protocol::Request, Allocations);
+        ctx.register_responder(Protocol::ContractNet, Delegations);
+    }
+
+    fn handle_message(&mut self, msg: AclMessage, ctx: &mut AgentContext<Self>) {
+        if msg.ontology.as_deref() == Some(crate::discsp::ONTOLOGY)
+            && msg.performative == Performative::Inform
+        {
+            self.checked(&msg, ctx);
+            return;
+        }
+        tracing::warn!(agent = %ctx.aid(), "unsolicited: {}", msg.to_fipa_string());
+    }
+
+    fn handle_timer(&mut self, tag: u64, ctx: &mut AgentContext<Self>) {
+        if tag & LEASE != 0 {
+            self.lease_over(tag & !LEASE, ctx);
+        } else {
+            self.advance(tag, ctx);
+        }
+    }
+}
+
+// The search distributed by who is in charge ([`crate::subtree`]): the delegator's side
+// asks for subtrees, activates and releases them; the allocator's side serves them.
+
+/// The allocation a search found, with platform indices (for callers that hold the model).
+pub fn allocated_of<M: PlatformModel + ?Sized>(team: &M, entries: &[Entry]) -> Vec<Allocated> {
+    entries
+        .iter()
+        .filter_map(|e| {
+            let p = platform_named(team, &e.platform)?;
+            Some(Allocated {
+                node: e.node.clone(),
+                platform: p,
+                start: e.start,
+                end: e.end,
+            })
+        })
+        .collect()
+}

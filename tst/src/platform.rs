@@ -1,0 +1,62 @@
+//! What a platform can do with the nodes of a TST: [`PlatformModel`], the resource models
+//! of a team as the allocation search (`rade_agents::allocate`) sees them: capabilities,
+//! durations after a history, exclusivity, state keys for dominance, interchangeable
+//! platforms. It lives here, beside the TST model, so that the crates that describe
+//! platforms (`rade-platforms`) implement it without depending on the agents, and the
+//! agents (the search, the resource and execution agents) use it without depending on any
+//! one kind of platform.
+
+use crate::model::Node;
+
+/// What AllocateTST needs to know about the platforms.
+pub trait PlatformModel {
+    /// How many platforms.
+    fn platforms(&self) -> usize;
+    /// A platform's name.
+    fn name(&self, p: usize) -> &str;
+    /// The capability names platform `p` registers in the DF.
+    fn capabilities(&self, p: usize) -> Vec<String>;
+    /// Can platform `p` take `node` (composite nodes included)?
+    fn capable(&self, p: usize, node: &Node) -> bool;
+    /// The minimum duration of leaf `node` on `p`, after `history`: the exclusive tasks `p`
+    /// does before it, in order (empty: it starts from its start state).
+    fn duration(&self, p: usize, history: &[&Node], node: &Node) -> i64;
+    /// A lower bound of the duration of `node` on any capable platform.
+    fn min_duration(&self, node: &Node) -> i64;
+    /// Does `node` occupy its platform exclusively?
+    fn exclusive(&self, node: &Node) -> bool;
+    /// A lower bound on leaf `node`'s duration on `p` when `prev` is the exclusive task `p`
+    /// does just before it, whatever `p` did before that. `None` (the default): the model
+    /// cannot say, and the search assumes [`PlatformModel::min_duration`]. The search's
+    /// chain bound (see `rade_agents::chains`) is as strong as these are tight.
+    fn duration_after(&self, _p: usize, _prev: &Node, _node: &Node) -> Option<i64> {
+        None
+    }
+    /// A key of platform `p`'s state after `history` such that equal keys give every later
+    /// task the same duration on `p` (its position, for a UAV). `None` (the default): the
+    /// model cannot say, and the search does not compare states (no dominance pruning).
+    fn state_key(&self, _p: usize, _history: &[&Node]) -> Option<[u64; 2]> {
+        None
+    }
+    /// Platforms with the same `Some` class are interchangeable: capable of the same leaves,
+    /// equally exclusive, and with equal [`PlatformModel::state_key`]s they give every leaf
+    /// the same duration (they may differ in composite nodes, which take no time and never
+    /// enter a history). The search then compares states up to swapping such platforms:
+    /// P1 at the carrier free at 40 and P2 at a box free at 30 is the same state as the other
+    /// way round. `None` (the default): the platform is like no other.
+    fn interchangeable(&self, _p: usize) -> Option<u64> {
+        None
+    }
+    /// The capability (the DF service type) a platform needs to take `node`: the action's
+    /// name for a leaf, [`COORDINATE`] for a composite node.
+    fn capability(&self, node: &Node) -> String {
+        if node.is_leaf() {
+            node.kind().to_string()
+        } else {
+            COORDINATE.to_string()
+        }
+    }
+}
+
+/// The capability of coordinating a composite node's children.
+pub const COORDINATE: &str = "coordinate";
