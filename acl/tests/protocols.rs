@@ -608,3 +608,99 @@ fn not_understood_from_the_initiator_ends_the_responder_session() {
     ));
     assert!(rs[0].is_done());
 }
+
+/// A Contract Net as JADE-style agents write it: `reply-with` only where they chose one, and
+/// replies whose `in-reply-to` is absent (FIPA ACL makes it optional) or names any
+/// `reply-with` the other side sent earlier in the conversation.
+fn jade_contract_net(inform_in_reply_to: Option<&str>) -> Vec<AclMessage> {
+    let cfp = AclMessage::new(P::Cfp)
+        .with_sender("init")
+        .with_receiver("r")
+        .with_protocol("fipa-contract-net")
+        .with_conversation_id("j1")
+        .with_reply_with("cfp-1")
+        .with_content("(act)");
+    let propose = AclMessage::new(P::Propose)
+        .with_sender("r")
+        .with_receiver("init")
+        .with_protocol("fipa-contract-net")
+        .with_conversation_id("j1")
+        .with_in_reply_to("cfp-1")
+        .with_reply_with("prop-1")
+        .with_content("(price 5)");
+    // The acceptance names the proposal but carries no reply-with of its own.
+    let accept = AclMessage::new(P::AcceptProposal)
+        .with_sender("init")
+        .with_receiver("r")
+        .with_protocol("fipa-contract-net")
+        .with_conversation_id("j1")
+        .with_in_reply_to("prop-1");
+    let mut inform = AclMessage::new(P::Inform)
+        .with_sender("r")
+        .with_receiver("init")
+        .with_protocol("fipa-contract-net")
+        .with_conversation_id("j1")
+        .with_content("(done)");
+    inform.in_reply_to = inform_in_reply_to.map(str::to_string);
+    vec![cfp, propose, accept, inform]
+}
+
+#[test]
+fn in_reply_to_is_optional_as_fipa_says_and_checked_when_present() {
+    // Absent, or naming the cfp (the initiator's only reply-with): conforms.
+    for irt in [None, Some("cfp-1")] {
+        let trace = jade_contract_net(irt);
+        let reports = check_trace(&trace);
+        assert_eq!(reports.len(), 1);
+        assert!(reports[0].is_ok(), "{irt:?}: {}", reports[0]);
+    }
+    // Naming something the initiator never sent: a violation at the inform.
+    let reports = check_trace(&jade_contract_net(Some("nonsense")));
+    assert!(
+        matches!(
+            &reports[0].verdict,
+            rade_acl::protocol::monitor::Verdict::Violation {
+                index: 3,
+                error: ProtocolError::InReplyToMismatch { .. }
+            }
+        ),
+        "{}",
+        reports[0]
+    );
+    // Out of order is still out of order, whatever in-reply-to says: the inform before the
+    // acceptance.
+    let mut trace = jade_contract_net(None);
+    trace.swap(2, 3);
+    let reports = check_trace(&trace);
+    assert!(
+        matches!(
+            &reports[0].verdict,
+            rade_acl::protocol::monitor::Verdict::Violation { index: 2, .. }
+        ),
+        "{}",
+        reports[0]
+    );
+
+    // The live machines read the same messages alike: the initiator takes an inform
+    // without in-reply-to after its acceptance, and the responder an acceptance without
+    // reply-with.
+    let (mut ini, mut rs, _) = start(Protocol::ContractNet, P::Cfp, &["r"]);
+    let p = as_from(
+        rs[0].reply(P::Propose, Some("(price 5)".into()), at(1)).expect("p"),
+        "r",
+    );
+    ini.handle(&p, at(2)).expect("proposal");
+    let out = ini
+        .award(at(3), |_| Decision::Accept(None))
+        .expect("awarded");
+    let mut accept = as_from(out[0].clone(), "init");
+    accept.reply_with = None;
+    rs[0].handle(&accept, at(4)).expect("acceptance without reply-with");
+    let mut inform = as_from(
+        rs[0].reply(P::Inform, Some("(done)".into()), at(5)).expect("i"),
+        "r",
+    );
+    inform.in_reply_to = None;
+    let ev = ini.handle(&inform, at(6)).expect("inform without in-reply-to");
+    assert!(perfs(&ev).contains(&"inform".to_string()), "{:?}", perfs(&ev));
+}

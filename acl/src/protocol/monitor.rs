@@ -3,8 +3,11 @@
 //! A trace is the messages in the order they were sent. Messages are grouped by
 //! conversation-id; the first message of a conversation names the protocol and the
 //! initiator, and each of its receivers opens a session. Every later message is checked
-//! against the session table ([`super::step`]) and the reply rules: an answer must carry,
-//! in `in-reply-to`, the `reply-with` of a message the other party sent in that session.
+//! against the session table ([`super::step`]) and the reply rules: an answer's
+//! `in-reply-to`, when present, must be the `reply-with` of a message the other party sent in
+//! that session. FIPA ACL makes `in-reply-to` optional (JADE's replies to a message without
+//! `reply-with` carry none), so an answer without it is matched by conversation-id and role
+//! alone; its place in the session is still checked.
 //! An AMS delivery failure (a `failure` from the AMS carrying
 //! [`super::UNDELIVERABLE_PARAM`]) ends the session with the agent it names. The report
 //! gives, for each bad conversation, the first violating message. A trace that stops while
@@ -268,10 +271,10 @@ fn check_in_reply_to(
     msg: &AclMessage,
     sent: &[String],
 ) -> Result<(), ProtocolError> {
-    if sent.is_empty() {
-        return Ok(());
-    }
     match &msg.in_reply_to {
+        // Optional in FIPA ACL: the conversation-id and the sender's role place it.
+        None => Ok(()),
+        Some(_) if sent.is_empty() => Ok(()),
         Some(irt) if sent.iter().any(|s| s == irt) => Ok(()),
         other => Err(ProtocolError::InReplyToMismatch {
             conversation: conversation.to_string(),
