@@ -37,11 +37,11 @@ pub struct AllocateRequest {
     pub improve: Duration,
     /// Distribute the search by who is in charge (`true`, the default; thesis section
     /// 4.5): a composite node allocated to another platform is delegated with its subtree,
-    /// which that platform's delegation agent allocates (see [`ALLOCATION_ONTOLOGY`]).
+    /// which that platform's delegation agent allocates (see [`crate::subtree::ALLOCATION_ONTOLOGY`]).
     /// `false`: this delegator searches the whole TST itself, with auctions by ACL.
     pub in_charge: bool,
     /// With a bound, try first the candidate the chain bound's assignment suggests
-    /// ([`Settings::steer`]; `:order chains`, the default) or strictly in bid order
+    /// ([`crate::allocate::Settings::steer`]; `:order chains`, the default) or strictly in bid order
     /// (`:order bids`, the thesis's).
     pub steer: bool,
 }

@@ -697,7 +697,7 @@ fn readme_duration(instance: &Instance, platform: usize, at: Pos, job: &Job) -> 
 /// Recomputes the earliest schedule of an assignment (one platform index per job, in
 /// depth-first order) by the README's rules: each platform does its jobs in order from its
 /// start position; a job starts when its platform is free and the previous phase of its
-/// pattern is done. Durations come from the README's table as [`readme_duration`] writes it
+/// pattern is done. Durations come from the README's table as `readme_duration` writes it
 /// out, not from the model's code. Returns the makespan and (start, end) per job, or the
 /// first job a platform cannot do.
 pub fn recompute(
