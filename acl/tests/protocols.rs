@@ -686,7 +686,9 @@ fn in_reply_to_is_optional_as_fipa_says_and_checked_when_present() {
     // reply-with.
     let (mut ini, mut rs, _) = start(Protocol::ContractNet, P::Cfp, &["r"]);
     let p = as_from(
-        rs[0].reply(P::Propose, Some("(price 5)".into()), at(1)).expect("p"),
+        rs[0]
+            .reply(P::Propose, Some("(price 5)".into()), at(1))
+            .expect("p"),
         "r",
     );
     ini.handle(&p, at(2)).expect("proposal");
@@ -695,12 +697,22 @@ fn in_reply_to_is_optional_as_fipa_says_and_checked_when_present() {
         .expect("awarded");
     let mut accept = as_from(out[0].clone(), "init");
     accept.reply_with = None;
-    rs[0].handle(&accept, at(4)).expect("acceptance without reply-with");
+    rs[0]
+        .handle(&accept, at(4))
+        .expect("acceptance without reply-with");
     let mut inform = as_from(
-        rs[0].reply(P::Inform, Some("(done)".into()), at(5)).expect("i"),
+        rs[0]
+            .reply(P::Inform, Some("(done)".into()), at(5))
+            .expect("i"),
         "r",
     );
     inform.in_reply_to = None;
-    let ev = ini.handle(&inform, at(6)).expect("inform without in-reply-to");
-    assert!(perfs(&ev).contains(&"inform".to_string()), "{:?}", perfs(&ev));
+    let ev = ini
+        .handle(&inform, at(6))
+        .expect("inform without in-reply-to");
+    assert!(
+        perfs(&ev).contains(&"inform".to_string()),
+        "{:?}",
+        perfs(&ev)
+    );
 }

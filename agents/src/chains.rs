@@ -229,7 +229,7 @@ impl Chains {
     /// Does the work left from leaf `from` (an index into `leaves`) on exceed what the
     /// platforms have time for? `free[p]` is when platform `p` is free, `bound` the bound,
     /// `head(p, j)` the duration of leaf `j` (a node index) as platform `p`'s next task
-    /// (asked only where `p` may take it), `after` as in [`Chains::fill`].
+    /// (asked only where `p` may take it), `after` as in `Chains::fill`.
     pub fn exceeds(
         &mut self,
         from: usize,

@@ -385,3 +385,112 @@ fn chain_costs_cut_the_proof_of_c2_p4() {
         kc.auctions
     );
 }
+
+/// The leaves of one pattern's TST in depth-first order (the jobs' order).
+const LEAVES: [&str; 9] = [
+    "load0_0",
+    "load0_1",
+    "load0_2",
+    "load0_3",
+    "fly0",
+    "unload0_0",
+    "unload0_1",
+    "unload0_2",
+    "unload0_3",
+];
+
+/// A platform constraint of the TST: leaf `a`'s platform equal to (or not) leaf `b`'s, or
+/// (with `b` = `None`) to the platform named `P{named}`.
+#[derive(Debug, Clone)]
+struct PlatformRule {
+    a: usize,
+    b: Option<usize>,
+    named: usize,
+    equal: bool,
+}
+
+fn rules() -> impl Strategy<Value = Vec<PlatformRule>> {
+    prop::collection::vec(
+        (
+            0usize..9,
+            prop::option::weighted(0.8, 0usize..9),
+            0usize..3,
+            any::<bool>(),
+        )
+            .prop_map(|(a, b, named, equal)| PlatformRule { a, b, named, equal }),
+        1..4,
+    )
+}
+
+fn holds(rules: &[PlatformRule], assignment: &[usize]) -> bool {
+    rules.iter().all(|r| {
+        let other = r.b.map_or(r.named, |b| assignment[b]);
+        (assignment[r.a] == other) == r.equal
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, .. ProptestConfig::default() })]
+
+    /// Constraints on the leaves' platforms (`a.P != b.P`, `a.P = b.P`, `a.P != P1`, ...):
+    /// the proven tightest equals brute force over the assignments that satisfy them, and a
+    /// search finds none exactly when none exists, in every backtracking mode.
+    #[test]
+    fn platform_constraints_keep_the_search_complete(inst in instance(), rules in rules()) {
+        use rade_constraints::expr::{Expr, Relation};
+        use rade_constraints::Cmp;
+        let n = inst.jobs().len();
+        let p = inst.platforms.len();
+        let mut want: Option<i64> = None;
+        let mut a = vec![0usize; n];
+        'all: loop {
+            if holds(&rules, &a) {
+                if let Ok((mk, _)) = recompute(&inst, &a) {
+                    want = Some(want.map_or(mk, |w| w.min(mk)));
+                }
+            }
+            let mut i = 0;
+            loop {
+                if i == n {
+                    break 'all;
+                }
+                a[i] += 1;
+                if a[i] < p {
+                    break;
+                }
+                a[i] = 0;
+                i += 1;
+            }
+        }
+        let mut tst = inst.tst();
+        for r in &rules {
+            let rhs = match r.b {
+                Some(b) => format!("{}.P", LEAVES[b]),
+                None => format!("P{}", r.named),
+            };
+            tst.constraints.push(Relation {
+                lhs: Expr::name(format!("{}.P", LEAVES[r.a])),
+                cmp: if r.equal { Cmp::Eq } else { Cmp::Ne },
+                rhs: Expr::name(rhs),
+            });
+        }
+        for backtracking in Backtracking::ALL {
+            let model = Model::new(&inst);
+            let settings = Settings { backtracking, time_limit: Duration::from_secs(120), ..Default::default() };
+            let t = tightest(&model, &tst, settings).expect("searchable");
+            prop_assert!(t.proven, "{:?}", backtracking);
+            let got = match t.best {
+                Outcome::Allocated { makespan, nodes } => {
+                    let assignment: Vec<usize> = LEAVES
+                        .iter()
+                        .map(|l| nodes.iter().find(|x| x.node == *l).expect("leaf").platform)
+                        .collect();
+                    prop_assert!(holds(&rules, &assignment), "{:?}: {:?}", backtracking, assignment);
+                    Some(makespan)
+                }
+                _ => None,
+            };
+            prop_assert_eq!(got, want, "{:?} {:?}", backtracking, rules);
+        }
+    }
+}

@@ -134,3 +134,94 @@ fn bad_scenarios_are_rejected_with_context() {
         assert!(e.to_string().contains(want), "{want}: {e}");
     }
 }
+
+/// The victim search of section 6.2 (two UAVs that can both scan and fly) with extra
+/// `where` clauses on the TST's root, searched with every backtracking mode.
+fn victim_search_with(clauses: &str) -> Vec<Outcome> {
+    let text = std::fs::read_to_string(format!(
+        "{}/data/scenarios/victim_search_6_2.json",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("fixture");
+    let mut s: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let tst = s["tst"].as_str().expect("tst").to_string() + " and " + clauses;
+    s["tst"] = serde_json::Value::String(tst);
+    s["bound"] = serde_json::Value::Null;
+    let loaded = Scenario::load(&s.to_string()).expect("loads");
+    let tst = loaded.tst.clone();
+    rade_agents::allocate::Backtracking::ALL
+        .iter()
+        .map(|&backtracking| {
+            Search::new(
+                &loaded,
+                &tst,
+                Settings {
+                    backtracking,
+                    strategy: rade_agents::allocate::AuctionStrategy::MarginalCost,
+                    ..Default::default()
+                },
+            )
+            .expect("searchable")
+            .run()
+        })
+        .collect()
+}
+
+#[test]
+fn platform_constraints_between_nodes_and_against_named_platforms_are_honoured() {
+    // Section 3.3's example: two scans on different platforms, and the same one.
+    for o in victim_search_with("tau2.P != tau3.P") {
+        assert_ne!(platform_of(&o, "tau2"), platform_of(&o, "tau3"), "{o:?}");
+    }
+    for o in victim_search_with("tau2.P = tau3.P") {
+        assert_eq!(platform_of(&o, "tau2"), platform_of(&o, "tau3"), "{o:?}");
+    }
+    // Against a named platform (P1 is index 0, P2 index 1).
+    for o in victim_search_with("tau2.P != P1 and tau4.P = P2") {
+        assert_eq!(platform_of(&o, "tau2"), 1, "{o:?}");
+        assert_eq!(platform_of(&o, "tau4"), 1, "{o:?}");
+    }
+    // tau3 may only be on P1 and must differ from tau2, which comes first: whatever tau2's
+    // auction prefers, the search must come back to it when tau3 has no candidate (the
+    // failure depends on tau2's decision, which backjumping must not skip).
+    for clauses in [
+        "tau3.P = P1 and tau2.P != tau3.P",
+        "tau3.P = P2 and tau2.P != tau3.P",
+    ] {
+        for o in victim_search_with(clauses) {
+            let p3 = platform_of(&o, "tau3");
+            assert_eq!(
+                p3,
+                usize::from(clauses.starts_with("tau3.P = P2")),
+                "{clauses}: {o:?}"
+            );
+            assert_ne!(platform_of(&o, "tau2"), p3, "{clauses}: {o:?}");
+        }
+    }
+}
+
+#[test]
+fn contradictory_platform_constraints_are_refuted_by_a_complete_search() {
+    // Three nodes pairwise on different platforms, with two platforms: none exists.
+    for o in victim_search_with("tau2.P != tau3.P and tau3.P != tau4.P and tau2.P != tau4.P") {
+        assert_eq!(o, Outcome::Infeasible);
+    }
+    for o in victim_search_with("tau2.P != tau2.P") {
+        assert_eq!(o, Outcome::Infeasible);
+    }
+    for o in victim_search_with("tau2.P = P1 and tau2.P != P1") {
+        assert_eq!(o, Outcome::Infeasible);
+    }
+    // A constraint naming no node of the TST is an error, not a silent no-op.
+    let text = std::fs::read_to_string(format!(
+        "{}/data/scenarios/victim_search_6_2.json",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("fixture");
+    let mut s: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let tst = s["tst"].as_str().expect("tst").to_string() + " and tau9.P != tau2.P";
+    s["tst"] = serde_json::Value::String(tst);
+    let loaded = Scenario::load(&s.to_string()).expect("loads");
+    let err = Search::new(&loaded, &loaded.tst, Settings::default()).expect_err("no tau9");
+    assert!(err.to_string().contains("no node named tau9"), "{err}");
+}

@@ -17,5 +17,7 @@ pub mod syntax;
 
 pub use model::{Arg, Node, Status, Task};
 pub use platform::PlatformModel;
-pub use semantics::{derive, derive_with, Network, Origin};
+pub use semantics::{
+    derive, derive_with, platform_relation, Network, Origin, PlatformRelation, PlatformTerm,
+};
 pub use syntax::{parse, parse_expr, print, SyntaxError};

@@ -74,6 +74,50 @@ pub enum NetworkError {
     Inconsistent(Conflict),
 }
 
+/// One side of a constraint on platform variables: another node's platform, or a platform
+/// named outright.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum PlatformTerm {
+    /// `M.P`: the platform node `M` is allocated to.
+    Node(String),
+    /// A platform's name.
+    Named(String),
+}
+
+/// A constraint on a node's platform (thesis section 3.3: `tau2.P != tau3.P`): node `node`
+/// is allocated to the same platform as `other` (`equal`) or to another one.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PlatformRelation {
+    pub node: String,
+    pub equal: bool,
+    pub other: PlatformTerm,
+}
+
+/// `N.P = M.P`, `N.P != M.P`, `N.P = name` or `N.P != name` (either way round) as a
+/// [`PlatformRelation`]; `None` for any other relation.
+pub fn platform_relation(r: &Relation) -> Option<PlatformRelation> {
+    let equal = match r.cmp {
+        Cmp::Eq => true,
+        Cmp::Ne => false,
+        _ => return None,
+    };
+    let var = |e: &Expr| match e {
+        Expr::Name(n) => n.strip_suffix(".P").map(str::to_string),
+        _ => None,
+    };
+    let named = |e: &Expr| match e {
+        Expr::Name(n) if !n.contains('.') => Some(n.clone()),
+        _ => None,
+    };
+    let (node, other) = match (var(&r.lhs), var(&r.rhs)) {
+        (Some(a), Some(b)) => (a, PlatformTerm::Node(b)),
+        (Some(a), None) => (a, PlatformTerm::Named(named(&r.rhs)?)),
+        (None, Some(b)) => (b, PlatformTerm::Named(named(&r.lhs)?)),
+        (None, None) => return None,
+    };
+    Some(PlatformRelation { node, equal, other })
+}
+
 fn le(a: &str, b: &str) -> Relation {
     Relation {
         lhs: Expr::name(a),

@@ -730,18 +730,19 @@ impl<'a> Parser<'a> {
 fn fits(node: &Node, rels: &[Relation]) -> bool {
     let scope = node.scope();
     rels.iter().all(|r| {
-        let mut names = Vec::new();
-        if platform_value(r).is_some() {
-            r.lhs.names(&mut names);
-        } else {
-            r.lhs.names(&mut names);
-            r.rhs.names(&mut names);
+        // A constraint on platform variables names nodes (dotted) and platforms, which
+        // are in no node's scope: it fits anywhere.
+        if crate::semantics::platform_relation(r).is_some() {
+            return true;
         }
+        let mut names = Vec::new();
+        r.lhs.names(&mut names);
+        r.rhs.names(&mut names);
         names.iter().all(|n| n.contains('.') || scope.contains(n))
     })
 }
 
-/// `X.P = value` with a bare value name.
+/// `X.P = value` with a bare value name (a platform).
 fn platform_value(r: &Relation) -> Option<(&str, &str)> {
     match (&r.lhs, r.cmp, &r.rhs) {
         (Expr::Name(x), Cmp::Eq, Expr::Name(v)) if x.ends_with(".P") && !v.contains('.') => {

@@ -417,3 +417,34 @@ fn deep_nesting_is_a_located_error_not_a_stack_overflow() {
     let err = parse(&cond).expect_err("too deep");
     assert!(err.expected.contains("levels of nesting"), "{err}");
 }
+
+#[test]
+fn platform_constraints_parse_and_read_as_platform_relations() {
+    use rade_tst::{platform_relation, PlatformRelation, PlatformTerm};
+    let text = "tau0(TS0, TE0) = with TS2, TE2, TS3, TE3 concurrent
+  tau2(TS2, TE2) = scan(TS2, TE2, A);
+  tau3(TS3, TE3) = scan(TS3, TE3, B)
+where tau2.P != tau3.P and tau3.P != uav1 and uav2 = tau2.P";
+    let t = parse(text).expect("parses");
+    assert_eq!(parse(&print(&t)).as_ref(), Ok(&t));
+    let rels: Vec<PlatformRelation> = t
+        .walk()
+        .iter()
+        .flat_map(|n| n.constraints.iter().filter_map(platform_relation))
+        .collect();
+    let rel = |node: &str, equal, other| PlatformRelation {
+        node: node.into(),
+        equal,
+        other,
+    };
+    assert_eq!(
+        rels,
+        [
+            rel("tau2", false, PlatformTerm::Node("tau3".into())),
+            rel("tau3", false, PlatformTerm::Named("uav1".into())),
+            rel("tau2", true, PlatformTerm::Named("uav2".into())),
+        ]
+    );
+    // The network keeps them apart from the temporal constraints.
+    assert_eq!(derive(&t).platform_constraints.len(), 3);
+}

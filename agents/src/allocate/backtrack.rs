@@ -95,8 +95,10 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         }
         let node = self.order[f];
         let mut fits = false;
+        let gone_list: Vec<usize> = gone.iter().copied().collect();
         for p in 0..self.model.platforms() {
-            if !self.admissible(p, f) {
+            // A disconnected node's platform restricts nothing either.
+            if !self.admissible_without(p, f, &gone_list) {
                 continue;
             }
             let connected: Vec<usize> = (0..f)

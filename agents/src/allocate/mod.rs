@@ -90,6 +90,14 @@ struct Decision {
     support: (usize, usize),
 }
 
+/// `earlier.P = later.P` (`equal`) or `earlier.P != later.P`, by node index.
+#[derive(Debug, Clone, Copy)]
+struct PlatformLink {
+    earlier: usize,
+    later: usize,
+    equal: bool,
+}
+
 /// A node of the depth-first search in progress.
 #[derive(Debug)]
 struct Frame {
@@ -239,6 +247,10 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     /// subtree (see [`Search::in_charge`]).
     delegating: bool,
     me: Option<usize>,
+    /// Constraints between two nodes' platforms (`tau2.P != tau3.P`).
+    links: Vec<PlatformLink>,
+    /// Per node, the platforms it must (`true`) or must not take, by name.
+    named: Vec<Vec<(bool, String)>>,
     /// The nodes this search allocates: `floor..ceiling` (all, unless [`Search::within`]).
     floor: usize,
     ceiling: usize,

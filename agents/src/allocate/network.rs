@@ -63,9 +63,34 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             points.insert(n.start(), start[i]);
             points.insert(n.end(), end[i]);
         }
+        // Constraints on platform variables (`tau2.P != tau3.P`, `tau2.P != P1`) restrict
+        // the candidates; the others go into the temporal network.
+        let mut links = Vec::new();
+        let mut named = vec![Vec::new(); order.len()];
         for n in &order {
             for rel in &n.constraints {
-                add_where(&mut stn, &points, n, rel)?;
+                match rade_tst::platform_relation(rel) {
+                    Some(r) => {
+                        let unknown = |what: &str| SearchError::Constraint {
+                            node: n.name.clone(),
+                            constraint: rel.to_string(),
+                            reason: format!("no node named {what}"),
+                        };
+                        let a = *index.get(r.node.as_str()).ok_or_else(|| unknown(&r.node))?;
+                        match r.other {
+                            rade_tst::PlatformTerm::Node(m) => {
+                                let b = *index.get(m.as_str()).ok_or_else(|| unknown(&m))?;
+                                links.push(PlatformLink {
+                                    earlier: a.min(b),
+                                    later: a.max(b),
+                                    equal: r.equal,
+                                });
+                            }
+                            rade_tst::PlatformTerm::Named(name) => named[a].push((r.equal, name)),
+                        }
+                    }
+                    None => add_where(&mut stn, &points, n, rel)?,
+                }
             }
         }
         if let Some(b) = settings.bound {
@@ -86,10 +111,13 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         }
         // Dominance needs a network where being earlier never hurts: no upper bound between
         // two nodes' points (only against the origin, as the bound is), and no compound
-        // tasks or pre-assigned platforms (admissibility would depend on earlier choices).
-        let comparable = order
-            .iter()
-            .all(|n| n.compound.is_none() && n.platform.is_none())
+        // tasks, pre-assigned platforms or platform constraints (admissibility would depend
+        // on earlier choices).
+        let comparable = links.is_empty()
+            && named.iter().all(Vec::is_empty)
+            && order
+                .iter()
+                .all(|n| n.compound.is_none() && n.platform.is_none())
             && stn
                 .edges()
                 .all(|(_, e)| e.gap >= 0 || e.from == ORIGIN || e.to == ORIGIN);
@@ -172,6 +200,8 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             limited: false,
             delegating: false,
             me: None,
+            links,
+            named,
             floor: 0,
             ceiling: order_len,
             conflict_out: None,

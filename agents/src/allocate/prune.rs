@@ -118,18 +118,39 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
     }
 
     /// Can `p` take node `j` here: capable, the operator's pre-assigned platform if there is
-    /// one, and the platform of any earlier node of the same compound task.
+    /// one, the platform of any earlier node of the same compound task, and the platform
+    /// constraints with earlier nodes (`tau2.P != tau3.P`).
     pub(super) fn admissible(&self, p: usize, j: usize) -> bool {
-        let node = self.order[j];
+        self.admissible_without(p, j, &[])
+    }
+
+    /// [`Search::admissible`] as if the decisions `gone` were not made (Search Upwards and
+    /// Downwards disconnects them).
+    pub(super) fn admissible_without(&self, p: usize, j: usize, gone: &[usize]) -> bool {
         if !self.allowed(p, j) {
             return false;
         }
-        if let Some(g) = &node.compound {
-            if let Some(d) = (0..j).find(|&d| self.order[d].compound.as_ref() == Some(g)) {
-                return self.decisions[d].platform == p;
-            }
-        }
-        true
+        let made = |d: usize| d < self.decisions.len() && !gone.contains(&d);
+        self.restrictions(j)
+            .filter(|&(d, _)| made(d))
+            .all(|(d, equal)| (self.decisions[d].platform == p) == equal)
+    }
+
+    /// The earlier nodes whose platforms restrict node `j`'s, each with whether `j` must take
+    /// the same one: the first earlier node of its compound task, and the earlier nodes of
+    /// its platform constraints. A failure of `j` depends on their decisions.
+    pub(super) fn restrictions(&self, j: usize) -> impl Iterator<Item = (usize, bool)> + '_ {
+        let group = self.order[j].compound.as_ref().and_then(|g| {
+            (0..j)
+                .find(|&d| self.order[d].compound.as_ref() == Some(g))
+                .map(|d| (d, true))
+        });
+        group.into_iter().chain(
+            self.links
+                .iter()
+                .filter(move |l| l.later == j && l.earlier < j)
+                .map(|l| (l.earlier, l.equal)),
+        )
     }
 
     /// A lower bound on the makespan of any completion of the first `j` decisions: every
@@ -158,6 +179,14 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                 .platform
                 .as_ref()
                 .is_none_or(|w| self.model.name(p) == w)
+            && self.named[j]
+                .iter()
+                .all(|(equal, name)| (self.model.name(p) == name) == *equal)
+            // `j.P != j.P` leaves it no platform at all.
+            && !self
+                .links
+                .iter()
+                .any(|l| l.earlier == j && l.later == j && !l.equal)
     }
 
     /// The chain bound's data for this search (see [`crate::chains`]).

@@ -99,6 +99,10 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                 let candidates: Vec<usize> = (0..self.model.platforms())
                     .filter(|&p| self.admissible(p, j))
                     .collect();
+                // Candidates left out because of an earlier node's platform (a compound
+                // task, a platform constraint): the node's failure depends on that decision.
+                let restricting: Vec<usize> = self.restrictions(j).map(|(d, _)| d).collect();
+                self.stack[top].conflict.extend(restricting);
                 self.counters.auctions += 1;
                 self.awaiting = Some(candidates.clone());
                 return Step::NeedAuction {
