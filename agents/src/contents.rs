@@ -23,8 +23,10 @@ pub struct AllocateRequest {
     pub tightest: bool,
     pub time_limit: Duration,
     pub lookahead: usize,
-    /// How many allocations to try delegating before giving up.
-    pub attempts: u32,
+    /// At most how many allocations to offer (`:attempts A`). `None`, the default: as
+    /// section 4.2's step 2 says, the next consistent allocation after every refusal, until
+    /// none is left (or the time limit stops the search).
+    pub attempts: Option<u32>,
     /// When the platforms' DisCSP nodes check the constraint network.
     pub discsp: DisCspMode,
     /// Their algorithm: distributed bounds propagation (`false`, complete for temporal
@@ -57,7 +59,7 @@ impl AllocateRequest {
             tightest: false,
             time_limit: Duration::from_secs(60),
             lookahead: LOOKAHEAD,
-            attempts: 8,
+            attempts: None,
             discsp: DisCspMode::Final,
             awcs: false,
             improve: Duration::ZERO,
@@ -89,8 +91,6 @@ impl AllocateRequest {
             Expr::Num(self.time_limit.as_millis().to_string()),
             Expr::word(":lookahead"),
             Expr::Num(self.lookahead.to_string()),
-            Expr::word(":attempts"),
-            Expr::Num(self.attempts.to_string()),
             Expr::word(":discsp"),
             Expr::word(self.discsp.name()),
             Expr::word(":discsp-strategy"),
@@ -106,6 +106,9 @@ impl AllocateRequest {
             Expr::word(":order"),
             Expr::word(if self.steer { "chains" } else { "bids" }),
         ]);
+        if let Some(a) = self.attempts {
+            v.extend([Expr::word(":attempts"), Expr::Num(a.to_string())]);
+        }
         Expr::List(v)
     }
 
@@ -161,7 +164,7 @@ impl AllocateRequest {
             r.lookahead = k.max(0) as usize;
         }
         if let Some(a) = num("attempts")? {
-            r.attempts = a.clamp(1, 1_000) as u32;
+            r.attempts = Some(a.clamp(1, i64::from(u32::MAX)) as u32);
         }
         if let Some(d) = f.slot("discsp").and_then(Expr::as_text) {
             r.discsp = DisCspMode::from_name(d)
@@ -302,6 +305,13 @@ pub struct AllocationResult {
     /// Allocations offered to the platforms (more than one when a delegation was refused
     /// or not approved).
     pub delegations: u64,
+    /// Of those, the ones not taken (refused, not approved, or unanswered): with
+    /// `allocated: false` and `complete: true`, every consistent allocation was offered and
+    /// none was taken.
+    pub refused: u64,
+    /// The request's `:attempts` cap stopped the job before the allocations ran out
+    /// (`complete` is then false: more may exist).
+    pub capped: bool,
     /// Distributed consistency checks (DisCSP) of allocations and steps.
     pub discsp_checks: u64,
     /// How many of them ran AWCS.
@@ -326,6 +336,9 @@ impl AllocationResult {
         if let Some(p) = self.tightest_proven {
             v.extend([Expr::word(":tightest-proven"), Expr::word(p.to_string())]);
         }
+        if self.capped {
+            v.extend([Expr::word(":capped"), Expr::word("true")]);
+        }
         for (k, n) in [
             ("auctions", c.auctions),
             ("tries", c.tries),
@@ -338,6 +351,7 @@ impl AllocationResult {
             ("activations", c.activations),
             ("lookups", self.lookups),
             ("delegations", self.delegations),
+            ("refused", self.refused),
             ("discsp-checks", self.discsp_checks),
             ("awcs-invocations", self.awcs_invocations),
             ("cached-bids", self.cached_bids),
@@ -389,6 +403,8 @@ impl AllocationResult {
             },
             lookups: count("lookups"),
             delegations: count("delegations"),
+            refused: count("refused"),
+            capped: flag("capped").unwrap_or(false),
             discsp_checks: count("discsp-checks"),
             awcs_invocations: count("awcs-invocations"),
             cached_bids: count("cached-bids"),
@@ -431,6 +447,12 @@ mod tests {
         let text = r.to_act().to_string();
         let back = AllocateRequest::from_act(&Expr::parse(&text).expect("parses")).expect("reads");
         assert_eq!(back, r);
+        // No cap by default (until none is left), and a cap reads back.
+        assert_eq!(back.attempts, None);
+        r.attempts = Some(3);
+        let text = r.to_act().to_string();
+        let back = AllocateRequest::from_act(&Expr::parse(&text).expect("parses")).expect("reads");
+        assert_eq!(back.attempts, Some(3));
 
         let result = AllocationResult {
             allocated: true,
@@ -456,6 +478,8 @@ mod tests {
             },
             lookups: 1,
             delegations: 2,
+            refused: 1,
+            capped: true,
             discsp_checks: 3,
             awcs_invocations: 1,
             cached_bids: 9,

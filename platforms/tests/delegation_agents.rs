@@ -229,6 +229,7 @@ async fn a_refused_delegation_makes_the_delegator_take_the_next_allocation() {
     let r = &run.result;
     assert!(r.allocated, "{r:?}");
     assert_eq!(r.delegations, 2, "{r:?}");
+    assert_eq!((r.refused, r.capped), (1, false), "{r:?}");
     let trace: Vec<AclMessage> = run.platform.trace().into_iter().map(|e| e.msg).collect();
     assert!(trace.iter().any(|m| m.performative == P::Refuse
         && m.content
@@ -467,4 +468,44 @@ async fn hostile_allocate_requests_are_refused_and_the_delegation_agent_lives_on
         p.stats().panics.load(std::sync::atomic::Ordering::Relaxed),
         0
     );
+}
+
+/// An owner who refuses every delegation.
+fn refuse_all() -> rade_agents::interface::Approval {
+    Box::new(|m: &AclMessage| {
+        if m.performative == P::Cfp {
+            Err("no missions today".into())
+        } else {
+            Ok(())
+        }
+    })
+}
+
+#[actix::test]
+async fn refused_allocations_are_retried_until_none_is_left_and_the_report_says_so() {
+    // Section 4.2, step 2: after every refusal the next consistent allocation, until none is
+    // left. With one platform there is one allocation: refused, the search runs out, and
+    // the report says that none was taken (complete, one refused), not that none exists.
+    let one = canonical(1, 1);
+    let run = allocate(
+        &one,
+        AllocateRequest::new(rade_tst::print(&one.tst())),
+        |_| refuse_all(),
+    )
+    .await;
+    let r = &run.result;
+    assert!(!r.allocated && r.complete, "{r:?}");
+    assert_eq!((r.delegations, r.refused, r.capped), (1, 1, false), "{r:?}");
+    conforms(&run.platform);
+    run.platform.shutdown();
+    // A cap on the offers stops earlier, and says so: not complete, capped.
+    let two = canonical(1, 2);
+    let mut req = AllocateRequest::new(rade_tst::print(&two.tst()));
+    req.attempts = Some(3);
+    req.strategy = Some(AuctionStrategy::MarginalCost);
+    let run = allocate(&two, req, |_| refuse_all()).await;
+    let r = &run.result;
+    assert!(!r.allocated && !r.complete, "{r:?}");
+    assert_eq!((r.delegations, r.refused, r.capped), (3, 3, true), "{r:?}");
+    run.platform.shutdown();
 }

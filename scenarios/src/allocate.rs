@@ -31,6 +31,10 @@ pub struct AgentStats {
     pub messages: MessageCounts,
     pub lookups: u64,
     pub delegations: u64,
+    /// Allocations offered and not taken (refused, not approved, unanswered).
+    pub refused: u64,
+    /// The request's `:attempts` cap stopped the job.
+    pub capped: bool,
     pub discsp_checks: u64,
     pub awcs_invocations: u64,
     pub awcs: bool,
@@ -137,6 +141,8 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
                 messages,
                 lookups: r.lookups,
                 delegations: r.delegations,
+                refused: r.refused,
+                capped: r.capped,
                 discsp_checks: r.discsp_checks,
                 awcs_invocations: r.awcs_invocations,
                 awcs: plan.awcs,
@@ -313,6 +319,8 @@ fn agents_json(a: &Option<AgentStats>) -> (serde_json::Value, serde_json::Value)
             json!({
                 "capability_lookups": a.lookups,
                 "delegations": a.delegations,
+                "refused_allocations": a.refused,
+                "attempts_cap_reached": a.capped,
                 "discsp_checks": a.discsp_checks,
                 "discsp_strategy": if a.awcs { "awcs" } else { "bounds" },
                 "search": if a.in_charge { "in-charge" } else { "delegator" },
@@ -386,6 +394,17 @@ fn agents_line(m: &MessageCounts, a: &AgentStats, c: &Counters) -> String {
         m.lookup,
         m.local
     );
+    if a.refused > 0 {
+        out.push_str(&format!(
+            "  delegation: {} consistent allocations were offered and not taken{}\n",
+            a.refused,
+            if a.capped {
+                "; the request's :attempts cap stopped there"
+            } else {
+                ""
+            }
+        ));
+    }
     if a.in_charge {
         out.push_str(&format!(
             "  in charge: {} subtree searches asked of the platforms allocated their roots, {} activations\n",

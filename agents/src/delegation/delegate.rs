@@ -77,12 +77,20 @@ impl DelegationAgent {
             return;
         }
         tracing::info!(agent = %ctx.aid(), "delegation {} of job {id} failed: {why}", job.delegations);
-        if job.delegations >= job.request.attempts as u64 {
-            let why = format!(
-                "{} allocations were offered and none was taken; the last: {why}",
+        if job
+            .request
+            .attempts
+            .is_some_and(|a| job.delegations >= u64::from(a))
+        {
+            // The request's cap, not the allocations, ran out: say so.
+            tracing::info!(
+                agent = %ctx.aid(),
+                "job {id}: {} allocations were offered and none was taken (the :attempts cap)",
                 job.delegations
             );
-            self.fail_job(id, ctx, &why);
+            let mut result = job.result(false, None, Vec::new());
+            result.capped = true;
+            self.finish_job(id, ctx, result);
             return;
         }
         if let Some(s) = job.search.as_mut() {
@@ -107,23 +115,7 @@ impl DelegationAgent {
                 _ => None,
             })
         });
-        let result = AllocationResult {
-            allocated: true,
-            complete: true,
-            makespan,
-            tightest_proven: if job.request.tightest {
-                Some(job.proven.unwrap_or(false))
-            } else {
-                None
-            },
-            nodes: job.offered.clone(),
-            counters: job.counters,
-            lookups: job.lookups,
-            delegations: job.delegations,
-            discsp_checks: job.discsp_checks,
-            awcs_invocations: job.awcs_invocations,
-            cached_bids: job.cached_bids,
-        };
+        let result = job.result(true, makespan, job.offered.clone());
         self.finish_job(id, ctx, result);
     }
 }

@@ -41,6 +41,8 @@ impl DelegationAgent {
                     counters: Counters::default(),
                     lookups: 0,
                     delegations: 0,
+                    refused: 0,
+                    capped: false,
                     discsp_checks: 0,
                     awcs_invocations: 0,
                     cached_bids: 0,

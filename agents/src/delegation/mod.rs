@@ -319,6 +319,28 @@ struct SubJob {
 const LEASE: u64 = 1 << 62;
 
 impl Job {
+    /// The job's answer: an allocation (`nodes`, with its makespan) or none, with the work
+    /// counted so far. Offers not taken are the ones before the accepted one, or all of
+    /// them when nothing was allocated.
+    fn result(&self, complete: bool, makespan: Option<i64>, nodes: Vec<Entry>) -> AllocationResult {
+        let allocated = !nodes.is_empty();
+        AllocationResult {
+            allocated,
+            complete,
+            makespan,
+            tightest_proven: self.request.tightest.then(|| self.proven.unwrap_or(false)),
+            nodes,
+            counters: self.counters,
+            lookups: self.lookups,
+            delegations: self.delegations,
+            refused: self.delegations - u64::from(allocated && self.delegations > 0),
+            capped: false,
+            discsp_checks: self.discsp_checks,
+            awcs_invocations: self.awcs_invocations,
+            cached_bids: self.cached_bids,
+        }
+    }
+
     fn new(opening: &AclMessage, request: AllocateRequest, tst: Node, search: SearchCell) -> Job {
         Job {
             cid: opening.conversation_id.clone().unwrap_or_default(),

@@ -114,19 +114,8 @@ impl DelegationAgent {
                 self.delegate_current(id, ctx);
             }
             None => {
-                let result = AllocationResult {
-                    allocated: false,
-                    complete: !matches!(outcome, Outcome::Stopped) && !narrowed,
-                    makespan: None,
-                    tightest_proven: job.request.tightest.then(|| job.proven.unwrap_or(false)),
-                    nodes: Vec::new(),
-                    counters: job.counters,
-                    lookups: job.lookups,
-                    delegations: job.delegations,
-                    discsp_checks: job.discsp_checks,
-                    awcs_invocations: job.awcs_invocations,
-                    cached_bids: job.cached_bids,
-                };
+                let complete = !matches!(outcome, Outcome::Stopped) && !narrowed;
+                let result = job.result(complete, None, Vec::new());
                 self.finish_job(id, ctx, result);
             }
         }
