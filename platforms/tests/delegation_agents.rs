@@ -509,3 +509,51 @@ async fn refused_allocations_are_retried_until_none_is_left_and_the_report_says_
     assert_eq!((r.delegations, r.refused, r.capped), (3, 3, true), "{r:?}");
     run.platform.shutdown();
 }
+
+#[actix::test]
+async fn a_node_with_a_single_candidate_is_delegated_without_an_auction() {
+    // Section 7.1: "Nodes with only one possible candidate are not auctioned out, but
+    // delegated to the candidate directly." With one platform every node has one candidate:
+    // no bid request crosses between platforms, and the allocation is the search's alone.
+    let one = canonical(1, 1);
+    let run = allocate(
+        &one,
+        AllocateRequest::new(rade_tst::print(&one.tst())),
+        |_| approve_all(),
+    )
+    .await;
+    assert!(run.result.allocated, "{:?}", run.result);
+    let trace = conforms(&run.platform);
+    assert_eq!(MessageCounts::of(&trace).auction, 0);
+    assert!(
+        !trace
+            .iter()
+            .any(|m| m.content.as_deref().is_some_and(|c| c.contains("(bid "))),
+        "no bid request at all"
+    );
+    // With two platforms the composite nodes (only P0 coordinates) are still not auctioned,
+    // while the leaves (two candidates each) are.
+    let two = canonical(1, 2);
+    let run = allocate(
+        &two,
+        AllocateRequest::new(rade_tst::print(&two.tst())),
+        |_| approve_all(),
+    )
+    .await;
+    let trace = conforms(&run.platform);
+    let bid_nodes: std::collections::BTreeSet<String> = trace
+        .iter()
+        .filter_map(|m| m.content.as_deref())
+        .filter(|c| c.contains("(bid "))
+        .filter_map(|c| c.split(":node ").nth(1))
+        .filter_map(|rest| rest.split([' ', ')']).next().map(str::to_string))
+        .collect();
+    assert!(!bid_nodes.is_empty());
+    assert!(
+        bid_nodes
+            .iter()
+            .all(|n| n.starts_with("load") || n.starts_with("fly") || n.starts_with("unload")),
+        "{bid_nodes:?}"
+    );
+    run.platform.shutdown();
+}

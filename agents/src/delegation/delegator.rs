@@ -141,6 +141,14 @@ impl DelegationAgent {
                         search.with_dependent_mut(|_, s| s.supply_auction(Vec::new()));
                         continue;
                     }
+                    if let [only] = asked[..] {
+                        // Section 7.1: a node with a single candidate is not auctioned out
+                        // but delegated to it directly; the search takes its own model's
+                        // duration, and the delegation (or the subtree request) is where
+                        // the platform answers for it.
+                        search.with_dependent_mut(|_, s| s.supply_auction(vec![(only, None)]));
+                        continue;
+                    }
                     let mut out = Vec::new();
                     let mut keys = HashMap::new();
                     let mut known = HashMap::new();

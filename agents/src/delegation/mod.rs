@@ -19,7 +19,8 @@
 //!   or do not answer in time are not tried. The search tries the bidders in the strategy's
 //!   order: marginal cost and earliest finish rank by the bids; the team-aware strategies
 //!   rank the bidders with the delegator's team model. The bidder's duration replaces the
-//!   team model's for that node and platform.
+//!   team model's for that node and platform. A node with a single candidate is not
+//!   auctioned out but given to it directly (section 7.1), with the team model's duration.
 //! * **Subtrees in charge** (section 4.5: "a platform is in charge of all nodes below a
 //!   node it has been allocated"): with [`AllocateRequest::in_charge`] (the default), a
 //!   composite node allocated to another platform is not searched here: the delegator asks
