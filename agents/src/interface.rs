@@ -1,5 +1,9 @@
 //! The interface agent of a platform (thesis section 5.3.1): the clearinghouse through
-//! which every message between platforms passes.
+//! which another platform's requests and calls for proposals (bids, subtree allocations,
+//! delegations, bookings asked from outside) reach this platform's agents. Not every message
+//! between platforms passes an interface: a platform's own outgoing messages leave from the
+//! sending agent, not through its interface, and the DisCSP node agents of a check talk to
+//! each other directly.
 //!
 //! It implements no protocol of its own. A `fipa-request` or `cfp` addressed to it is first
 //! put to the platform owner's [`Approval`] policy; if the policy declines, the caller gets

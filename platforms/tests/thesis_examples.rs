@@ -16,14 +16,17 @@
 //!   branch (`tau1`) lets it fit; reconnecting and disconnecting the sub-branches in reverse
 //!   order, `tau3` has no effect and `tau2` does: the backjump point is `tau2`, whose next
 //!   candidate `P0` is consistent, then `tau3` goes to `P1` and `tau4` to `P0`.
-//! * Section 4.5's example as the thesis distributes it (`figures_4_5_4_6_in_charge.json`,
-//!   the same numbers with `tau1` pre-assigned to `P0`): the operator allocates `tau0` to
+//! * Section 4.5's example distributed by who is in charge (`figures_4_5_4_6_in_charge.json`,
+//!   the same numbers with `tau1` pre-assigned to `P0`, which the thesis does not do: it
+//!   makes a second allocator, so that backtracking becomes an activation message): the operator allocates `tau0` to
 //!   `P1`, which is then in charge of it and allocates the rest; `tau1` goes to `P0`, in
 //!   charge of the scans; `tau4` fits nowhere within the bound, the failure depends on
 //!   `tau3`, so `P1` sends `P0` an activation message, and `P0`'s next candidate for `tau3`
 //!   makes `tau4` fit: the allocation of Figure 4.6, found by three allocators over ACL.
 //! * Section 5.4's message sequence: capability lookup in the DF, the auction, then the
 //!   Delegation Protocol's cfp, propose, accept-proposal and inform.
+//! * Section 6.2.2 (`victim_search_6_2.json`): N0, N1 and N3 on P1, N2 and N4 on P2, the
+//!   auctions' orders as narrated.
 //! * Every shipped scenario (these two, Figure 3.1, and chapter 6's victim search and
 //!   communication relay missions) allocates alike alone and by agents.
 
@@ -415,4 +418,44 @@ async fn every_shipped_scenario_allocates_alone_and_by_agents_alike() {
         }
         p.shutdown();
     }
+}
+
+/// Section 6.2.2: the victim search is allocated as the thesis narrates it. The composite
+/// nodes N0 and N1 cost every platform the same, and P1 takes them; the auction for N2 (the
+/// first scan) is won by P2, for N3 (the second scan) by P1, and N4 (the flight back to the
+/// operator) is delegated to P2. The scenario's positions and speeds are chosen so that the
+/// marginal-cost bids come out in that order (the thesis gives no numbers).
+#[actix::test]
+async fn section_6_2s_victim_search_allocation_alone_and_by_agents() {
+    let loaded = load("victim_search_6_2.json");
+    let want = pairs(&[
+        ("tau0", "P1"),
+        ("tau1", "P1"),
+        ("tau2", "P2"),
+        ("tau3", "P1"),
+        ("tau4", "P2"),
+    ]);
+    let (steps, o) = steps(&loaded, Backtracking::Chronological);
+    let Outcome::Allocated { nodes, .. } = &o else {
+        panic!("allocated: {o:?}");
+    };
+    assert_eq!(on_platforms(&loaded, nodes), want, "{steps:?}");
+    assert!(
+        steps.contains(&"auction tau2: P2 P1".to_string()),
+        "{steps:?}"
+    );
+    assert!(
+        steps.contains(&"auction tau3: P1 P2".to_string()),
+        "{steps:?}"
+    );
+    let (p, r) = by_agents(&loaded, Backtracking::Chronological).await;
+    assert!(r.allocated, "{r:?}");
+    let got: Vec<(String, String)> = r
+        .nodes
+        .iter()
+        .map(|e| (e.node.clone(), e.platform.clone()))
+        .collect();
+    assert_eq!(got, want);
+    common::conforms(&p);
+    p.shutdown();
 }
