@@ -215,6 +215,14 @@ fn section_5_4_9_backjumping_walk_through() {
 }
 
 /// Runs a scenario by agents: every platform's four agents, an operator station `OP`.
+/// Each node of an agents' allocation with its platform's id.
+fn entry_platforms(r: &AllocationResult) -> Vec<(String, String)> {
+    r.nodes
+        .iter()
+        .map(|e| (e.node.clone(), e.platform.clone()))
+        .collect()
+}
+
 async fn by_agents(loaded: &Loaded, backtracking: Backtracking) -> (Platform, AllocationResult) {
     let p = Platform::start(PlatformConfig::named("thesis").sniffing());
     rade_df::start(&p).expect("df");
@@ -252,11 +260,7 @@ async fn the_examples_replay_by_agents_with_section_5_4s_message_sequence() {
         let (_, alone) = steps(&loaded, backtracking);
         let (p, r) = by_agents(&loaded, backtracking).await;
         assert!(r.allocated, "{file}: {r:?}");
-        let by_agents: Vec<(String, String)> = r
-            .nodes
-            .iter()
-            .map(|e| (e.node.clone(), e.platform.clone()))
-            .collect();
+        let by_agents = entry_platforms(&r);
         let Outcome::Allocated { nodes, .. } = &alone else {
             panic!("allocated");
         };
@@ -343,12 +347,7 @@ async fn section_4_5s_example_distributed_with_an_activation_message() {
         ])
     );
     let (p, r) = by_agents(&loaded, Backtracking::Backjumping).await;
-    let got: Vec<(String, String)> = r
-        .nodes
-        .iter()
-        .map(|e| (e.node.clone(), e.platform.clone()))
-        .collect();
-    assert_eq!(got, want);
+    assert_eq!(entry_platforms(&r), want);
     // tau0's subtree to P1, tau1's to P0, and one activation of P0 by P1.
     assert_eq!(r.counters.subtree_delegations, 2, "{r:?}");
     assert_eq!(r.counters.activations, 1, "{r:?}");
@@ -450,12 +449,7 @@ async fn section_6_2s_victim_search_allocation_alone_and_by_agents() {
     );
     let (p, r) = by_agents(&loaded, Backtracking::Chronological).await;
     assert!(r.allocated, "{r:?}");
-    let got: Vec<(String, String)> = r
-        .nodes
-        .iter()
-        .map(|e| (e.node.clone(), e.platform.clone()))
-        .collect();
-    assert_eq!(got, want);
+    assert_eq!(entry_platforms(&r), want);
     common::conforms(&p);
     p.shutdown();
 }
