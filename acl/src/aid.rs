@@ -65,3 +65,9 @@ impl From<&str> for AgentId {
         AgentId::new(name)
     }
 }
+
+impl From<String> for AgentId {
+    fn from(name: String) -> AgentId {
+        AgentId::new(name)
+    }
+}

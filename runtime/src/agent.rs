@@ -46,14 +46,21 @@ use crate::platform::{GatewayError, Platform};
 /// How many ended conversation ids an agent remembers, to tell late messages from strays.
 const ENDED_MEMORY: usize = 4096;
 
-/// An agent. Only [`Agent::handle_message`] is required. See the module docs for the life
-/// cycle.
+/// An agent. Every method has a default: an agent that only runs protocols needs nothing
+/// but [`Agent::setup`] to register its handlers. See the module docs for the life cycle.
 pub trait Agent: Unpin + Sized + 'static {
     /// Runs once when the agent starts (and after each supervised restart).
     fn setup(&mut self, _ctx: &mut AgentContext<Self>) {}
 
-    /// A message that no protocol session of this agent claimed.
-    fn handle_message(&mut self, msg: AclMessage, ctx: &mut AgentContext<Self>);
+    /// A message that no protocol session of this agent claimed. The default follows FIPA's
+    /// rule: a message that asks for something (a request, query, cfp, proposal,
+    /// subscription, ...) is answered `not-understood` with the reason, so that the sender
+    /// learns at once instead of waiting for its deadline; an answer or a statement (inform,
+    /// agree, refuse, failure, not-understood, ...) is logged and dropped, never answered,
+    /// so that two agents cannot bounce not-understood between them.
+    fn handle_message(&mut self, msg: AclMessage, ctx: &mut AgentContext<Self>) {
+        not_understood_by_default(msg, ctx);
+    }
 
     /// A timer set with [`AgentContext::schedule`] fired.
     fn handle_timer(&mut self, _tag: u64, _ctx: &mut AgentContext<Self>) {}
@@ -71,6 +78,45 @@ pub trait Agent: Unpin + Sized + 'static {
 
     /// Runs when the agent stops or is deleted.
     fn takedown(&mut self, _ctx: &mut AgentContext<Self>) {}
+}
+
+/// Does `p` ask its receiver for an answer (so that an agent with no use for it owes the
+/// sender a `not-understood`)?
+fn asks_for_an_answer(p: Performative) -> bool {
+    !matches!(
+        p,
+        Performative::Inform
+            | Performative::InformIf
+            | Performative::InformRef
+            | Performative::Confirm
+            | Performative::Disconfirm
+            | Performative::Agree
+            | Performative::Refuse
+            | Performative::Failure
+            | Performative::NotUnderstood
+    )
+}
+
+/// What [`Agent::handle_message`] does by default.
+fn not_understood_by_default<A: Agent>(msg: AclMessage, ctx: &mut AgentContext<A>) {
+    if asks_for_an_answer(msg.performative) && msg.sender.is_some() {
+        tracing::info!(agent = %ctx.aid(), from = msg.sender_name(), "{} not understood: this agent has no handler for it", msg.performative);
+        let mut r = msg.reply(Performative::NotUnderstood);
+        r.content = Some(rade_acl::content::reason(
+            None,
+            "unexpected-act",
+            Some(&format!(
+                "{} has no handler for a {} in protocol {} and ontology {}",
+                ctx.aid().name,
+                msg.performative,
+                msg.protocol.as_deref().unwrap_or("(none)"),
+                msg.ontology.as_deref().unwrap_or("(none)")
+            )),
+        ));
+        ctx.send(r);
+    } else {
+        tracing::debug!(agent = %ctx.aid(), from = msg.sender_name(), "{} dropped: this agent has no handler for it", msg.performative);
+    }
 }
 
 /// A protocol message delivered to an agent's mailbox.

@@ -33,6 +33,10 @@
 pub mod agent;
 pub mod ams;
 pub mod platform;
+pub mod prelude;
+
+/// The FIPA ACL layer, re-exported so that agent code needs one dependency.
+pub use rade_acl as acl;
 
 pub use agent::{
     Agent, AgentContext, Deliver, InitiatorHandler, Reply, ResponderHandler, RestartPolicy, TimerId,

@@ -547,11 +547,20 @@ impl Platform {
 
     /// Sends `msg` from a temporary gateway agent and waits for the first reply in its
     /// conversation, for at most `deadline` (JADE's gateway, for code that is not an agent).
+    /// A message that names no `:protocol` gets the one its performative opens
+    /// ([`rade_acl::Protocol::opened_by`]: a `request` is a fipa-request), so that the
+    /// receiver's protocol handlers see it; an `agree` is not the reply waited for (the
+    /// result after it is).
     pub async fn request(
         &self,
-        msg: AclMessage,
+        mut msg: AclMessage,
         deadline: Duration,
     ) -> Result<AclMessage, GatewayError> {
+        if msg.protocol.is_none() {
+            if let Some(p) = rade_acl::Protocol::opened_by(msg.performative) {
+                msg.protocol = Some(p.name().to_string());
+            }
+        }
         let (tx, rx) = tokio::sync::oneshot::channel();
         let n = self
             .inner

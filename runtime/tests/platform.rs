@@ -552,3 +552,47 @@ async fn the_transport_stamps_senders_and_refuses_forged_ones() {
         1
     );
 }
+
+/// An agent with no handlers at all: every method is the trait's default.
+struct Blank;
+impl Agent for Blank {}
+
+#[actix::test]
+async fn an_unhandled_request_is_answered_not_understood_and_an_inform_is_not() {
+    let p = Platform::start(PlatformConfig::named("t"));
+    p.spawn("blank", Blank).expect("spawn");
+    // A request that no handler takes: FIPA's not-understood comes back at once, with the
+    // reason, instead of the caller waiting out its deadline.
+    let ask = AclMessage::new(P::Request)
+        .with_receiver("blank")
+        .with_content("((action (agent-identifier :name blank@t) (work)))");
+    let started = std::time::Instant::now();
+    let r = p
+        .request(ask, Duration::from_secs(5))
+        .await
+        .expect("an answer");
+    assert_eq!(r.performative, P::NotUnderstood);
+    assert!(started.elapsed() < Duration::from_secs(2));
+    let why = r.content.expect("a reason");
+    assert!(
+        why.contains("unexpected-act") && why.contains("no handler"),
+        "{why}"
+    );
+    // The gateway gave the request the protocol its performative opens.
+    assert_eq!(r.protocol.as_deref(), Some("fipa-request"));
+    // A statement is not answered (two default agents must not bounce not-understood).
+    let tell = AclMessage::new(P::Inform)
+        .with_receiver("blank")
+        .with_content("((weather fine))");
+    assert!(matches!(
+        p.request(tell, Duration::from_millis(200)).await,
+        Err(rade_runtime::GatewayError::Timeout(_))
+    ));
+}
+
+#[test]
+fn agent_ids_come_from_strings_too() {
+    let owned: rade_acl::AgentId = String::from("uav1@base").into();
+    let borrowed: rade_acl::AgentId = "uav1@base".into();
+    assert_eq!(owned, borrowed);
+}

@@ -95,6 +95,15 @@ impl Protocol {
             .find(|p| p.name().eq_ignore_ascii_case(name))
     }
 
+    /// The protocol a conversation opened by `p` follows when it names none: the one FIPA
+    /// protocol that `p` opens (`request` → fipa-request, `query-if`/`query-ref` →
+    /// fipa-query, `cfp` → fipa-contract-net, ...), or `None` if no protocol opens with it.
+    pub fn opened_by(p: Performative) -> Option<Protocol> {
+        Protocol::ALL
+            .into_iter()
+            .find(|proto| proto.initiating().contains(&p))
+    }
+
     /// The performatives that open a conversation of this protocol.
     pub fn initiating(self) -> &'static [Performative] {
         match self {
