@@ -378,6 +378,8 @@ pub(crate) struct Core<A: Agent> {
     restarts: u32,
     /// Work queued by the context for the actor to do after the callback returns.
     rearm: Vec<Rearm>,
+    /// The value the agent finishes with, and the signal that it has ended.
+    ending: std::sync::Arc<crate::handle::Ending>,
 }
 
 enum Rearm {
@@ -450,6 +452,13 @@ impl<'a, A: Agent> AgentContext<'a, A> {
 
     /// Stops this agent once the current callback returns (its takedown runs).
     pub fn stop(&mut self) {
+        self.core.stop_requested = true;
+    }
+
+    /// Stops this agent, as [`AgentContext::stop`], finishing with `value`: what
+    /// [`crate::AgentHandle::join`] returns to whoever awaits the agent's end.
+    pub fn finish<T: std::any::Any + Send>(&mut self, value: T) {
+        self.core.ending.set_value(Box::new(value));
         self.core.stop_requested = true;
     }
 
@@ -659,6 +668,7 @@ impl<A: Agent> AgentActor<A> {
         agent: A,
         factory: Option<Box<dyn Fn() -> A>>,
         policy: RestartPolicy,
+        ending: std::sync::Arc<crate::handle::Ending>,
     ) -> Self {
         AgentActor {
             agent,
@@ -677,6 +687,7 @@ impl<A: Agent> AgentActor<A> {
                 stop_requested: false,
                 restarts: 0,
                 rearm: Vec::new(),
+                ending,
             },
             factory,
             policy,
@@ -1176,6 +1187,29 @@ impl<A: Agent> Actor for AgentActor<A> {
             .core
             .platform
             .transition(&self.core.aid.name, Transition::Quit);
+        // After the takedown: whoever awaits the agent's end may go on.
+        self.core.ending.end();
+    }
+}
+
+/// What [`Call`] carries: a closure over the agent and its context.
+pub(crate) type CallFn<A> = Box<dyn FnOnce(&mut A, &mut AgentContext<'_, A>) + Send>;
+
+/// A closure run on the agent from outside it ([`crate::AgentHandle::call`]).
+pub(crate) struct Call<A: Agent>(pub(crate) CallFn<A>);
+
+impl<A: Agent> Message for Call<A> {
+    type Result = ();
+}
+
+impl<A: Agent> Handler<Call<A>> for AgentActor<A> {
+    type Result = ();
+
+    fn handle(&mut self, Call(f): Call<A>, ctx: &mut Context<Self>) {
+        self.guarded(ctx, |act, ctx| {
+            let AgentActor { agent, core, .. } = act;
+            f(agent, &mut Self::cx(core, ctx));
+        });
     }
 }
 

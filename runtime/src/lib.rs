@@ -32,6 +32,7 @@
 
 pub mod agent;
 pub mod ams;
+pub mod handle;
 pub mod platform;
 pub mod prelude;
 
@@ -42,4 +43,7 @@ pub use agent::{
     Agent, AgentContext, Deliver, InitiatorHandler, Reply, ResponderHandler, RestartPolicy, TimerId,
 };
 pub use ams::{AgentState, AmsError, Transition};
-pub use platform::{AgentInfo, GatewayError, Platform, PlatformConfig, Stats, TraceEntry};
+pub use handle::{AgentHandle, HandleError};
+pub use platform::{
+    AgentInfo, GatewayError, Platform, PlatformConfig, ShutdownError, Stats, TraceEntry,
+};

@@ -74,6 +74,8 @@ struct Entry {
     state: AgentState,
     mailbox: Recipient<Deliver>,
     control: Recipient<Control>,
+    /// Signals the agent's end, for [`Platform::shutdown_and_wait`].
+    ending: Arc<crate::handle::Ending>,
 }
 
 /// Counters of the message transport.
@@ -224,6 +226,18 @@ impl Platform {
     /// deregistered (use [`Platform::spawn_supervised`] to restart it instead).
     pub fn spawn<A: Agent>(&self, local_name: &str, agent: A) -> Result<AgentId, AmsError> {
         self.spawn_inner(local_name, agent, None, RestartPolicy::Deregister)
+            .map(|h| h.aid().clone())
+    }
+
+    /// [`Platform::spawn`], returning a handle that can await the agent's end and the value
+    /// it finishes with ([`crate::AgentContext::finish`]) and run closures on it
+    /// ([`crate::AgentHandle::call`]).
+    pub fn spawn_with_handle<A: Agent>(
+        &self,
+        local_name: &str,
+        agent: A,
+    ) -> Result<crate::AgentHandle<A>, AmsError> {
+        self.spawn_inner(local_name, agent, None, RestartPolicy::Deregister)
     }
 
     /// Registers and starts an agent that the platform rebuilds with `factory` after a
@@ -240,6 +254,7 @@ impl Platform {
             Some(Box::new(factory)),
             RestartPolicy::Restart { max_restarts },
         )
+        .map(|h| h.aid().clone())
     }
 
     fn spawn_inner<A: Agent>(
@@ -248,7 +263,7 @@ impl Platform {
         agent: A,
         factory: Option<Box<dyn Fn() -> A>>,
         policy: RestartPolicy,
-    ) -> Result<AgentId, AmsError> {
+    ) -> Result<crate::AgentHandle<A>, AmsError> {
         if self.inner.shut_down.load(Ordering::Relaxed) {
             return Err(AmsError::ShutDown);
         }
@@ -265,7 +280,15 @@ impl Platform {
         if dir.contains_key(&full) {
             return Err(AmsError::AlreadyRegistered(full));
         }
-        let actor = AgentActor::new(aid.clone(), self.clone(), agent, factory, policy);
+        let ending = crate::handle::Ending::new();
+        let actor = AgentActor::new(
+            aid.clone(),
+            self.clone(),
+            agent,
+            factory,
+            policy,
+            ending.clone(),
+        );
         let addr = actor.start();
         dir.insert(
             full,
@@ -273,10 +296,11 @@ impl Platform {
                 aid: aid.clone(),
                 state: AgentState::Initiated,
                 mailbox: addr.clone().recipient(),
-                control: addr.recipient(),
+                control: addr.clone().recipient(),
+                ending: ending.clone(),
             },
         );
-        Ok(aid)
+        Ok(crate::AgentHandle::new(aid, addr, ending))
     }
 
     /// Applies a life-cycle transition in the white pages.
@@ -575,11 +599,39 @@ impl Platform {
         }
     }
 
-    /// Stops accepting new agents and deletes every agent (their takedowns run).
+    /// Stops accepting new agents and deletes every agent; their takedowns run once the
+    /// current callbacks return. Returns at once: [`Platform::shutdown_and_wait`] awaits
+    /// them.
     pub fn shutdown(&self) {
         self.inner.shut_down.store(true, Ordering::Relaxed);
         for a in self.agents() {
             let _ = self.kill(&a.aid.name);
+        }
+    }
+
+    /// [`Platform::shutdown`], then waits, for at most `deadline` in all, until every agent
+    /// has ended with its takedown run. The error names the agents still running.
+    pub async fn shutdown_and_wait(&self, deadline: Duration) -> Result<(), ShutdownError> {
+        let endings: Vec<(String, Arc<crate::handle::Ending>)> = match self.inner.directory.read() {
+            Ok(dir) => dir
+                .values()
+                .map(|e| (e.aid.name.clone(), e.ending.clone()))
+                .collect(),
+            Err(_) => Vec::new(),
+        };
+        self.shutdown();
+        let until = std::time::Instant::now() + deadline;
+        let mut running = Vec::new();
+        for (name, ending) in endings {
+            let left = until.saturating_duration_since(std::time::Instant::now());
+            if !ending.wait(left).await {
+                running.push(name);
+            }
+        }
+        if running.is_empty() {
+            Ok(())
+        } else {
+            Err(ShutdownError { deadline, running })
         }
     }
 }
@@ -592,6 +644,14 @@ fn own_name<'a>(name: &'a str, platform: &str) -> (bool, &'a str) {
         Some(_) => (false, name),
         None => (true, name),
     }
+}
+
+/// [`Platform::shutdown_and_wait`]'s deadline passed with agents still running.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{} agents did not end within {deadline:?}: {}", running.len(), running.join(", "))]
+pub struct ShutdownError {
+    pub deadline: Duration,
+    pub running: Vec<String>,
 }
 
 /// Why [`Platform::request`] got no reply.

@@ -596,3 +596,106 @@ fn agent_ids_come_from_strings_too() {
     let borrowed: rade_acl::AgentId = "uav1@base".into();
     assert_eq!(owned, borrowed);
 }
+
+/// Counts calls; finishes with its count when told to, after `after` timer ticks.
+struct Tally {
+    n: u32,
+    down: Option<Tx>,
+}
+impl Agent for Tally {
+    fn takedown(&mut self, _ctx: &mut AgentContext<Self>) {
+        if let Some(tx) = &self.down {
+            let _ = tx.send(format!("takedown at {}", self.n));
+        }
+    }
+    fn handle_timer(&mut self, _tag: u64, ctx: &mut AgentContext<Self>) {
+        ctx.finish(self.n);
+    }
+}
+
+#[actix::test]
+async fn a_handle_awaits_the_value_an_agent_finishes_with_and_calls_into_it() {
+    let p = Platform::start(PlatformConfig::named("h"));
+    let h = p
+        .spawn_with_handle("tally", Tally { n: 0, down: None })
+        .expect("spawn");
+    assert_eq!(h.aid().name, "tally@h");
+    // Object-to-agent calls run between callbacks and return the closure's value.
+    for want in 1..=3 {
+        let got = h
+            .call(Duration::from_secs(1), |a: &mut Tally, _ctx| {
+                a.n += 1;
+                a.n
+            })
+            .await
+            .expect("called");
+        assert_eq!(got, want);
+    }
+    // A join that times out says so; the agent is still running.
+    assert!(matches!(
+        h.join::<u32>(Duration::from_millis(30)).await,
+        Err(rade_runtime::HandleError::Timeout { .. })
+    ));
+    assert!(!h.is_finished());
+    // The call may use the context: here it sets the timer whose handler finishes.
+    h.call(Duration::from_secs(1), |_a: &mut Tally, ctx| {
+        ctx.schedule(Duration::from_millis(10), 0);
+    })
+    .await
+    .expect("called");
+    assert_eq!(h.join::<u32>(Duration::from_secs(2)).await, Ok(Some(3)));
+    assert!(h.is_finished());
+    assert_eq!(
+        h.join::<u32>(Duration::from_secs(1)).await,
+        Ok(None),
+        "handed out once"
+    );
+    assert!(matches!(
+        h.call(Duration::from_secs(1), |a: &mut Tally, _| a.n).await,
+        Err(rade_runtime::HandleError::Ended { .. })
+    ));
+    assert_eq!(p.state_of("tally"), None, "deregistered");
+    // The wrong type is an error, not a panic.
+    let h = p
+        .spawn_with_handle("other", Tally { n: 7, down: None })
+        .expect("spawn");
+    h.call(Duration::from_secs(1), |_a: &mut Tally, ctx| {
+        ctx.schedule(Duration::ZERO, 0)
+    })
+    .await
+    .expect("called");
+    assert!(matches!(
+        h.join::<String>(Duration::from_secs(2)).await,
+        Err(rade_runtime::HandleError::WrongType { .. })
+    ));
+}
+
+#[actix::test]
+async fn shutdown_and_wait_returns_after_every_takedown_ran() {
+    let p = Platform::start(PlatformConfig::named("s"));
+    let (tx, mut rx) = unbounded_channel();
+    for i in 0..20 {
+        p.spawn(
+            &format!("a{i}"),
+            Tally {
+                n: i,
+                down: Some(tx.clone()),
+            },
+        )
+        .expect("spawn");
+    }
+    p.shutdown_and_wait(Duration::from_secs(5))
+        .await
+        .expect("every agent ended");
+    // Every takedown has already run: the channel holds all twenty, no waiting needed.
+    let mut seen = 0;
+    while rx.try_recv().is_ok() {
+        seen += 1;
+    }
+    assert_eq!(seen, 20);
+    assert!(p.agents().is_empty(), "{:?}", p.agents());
+    assert!(
+        p.spawn("late", Blank).is_err(),
+        "no new agents after shutdown"
+    );
+}
