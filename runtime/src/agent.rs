@@ -22,6 +22,28 @@
 //!    ([`AgentContext::stop`]) or the AMS deletes it; then it is deregistered and messages
 //!    to it come back as failures from the AMS.
 //!
+//! # Callback order and threads
+//!
+//! * All of one agent's callbacks (its own, and its protocol handlers') run one at a time on
+//!   its actor, never concurrently; every agent of a platform runs on the thread of the actix
+//!   `System` (or arbiter) that spawned it, so a platform started in `#[actix::main]` is one
+//!   thread. Mailboxes are unbounded (actix's capacity 0), as JADE's are.
+//! * [`Agent::setup`] may send, initiate conversations and set timers: the agent is
+//!   registered (Active) before it runs.
+//! * For a conversation this agent initiated, each answer's callback
+//!   ([`InitiatorHandler::handle_agree`], `handle_inform`, `handle_refuse`, `handle_propose`,
+//!   ...) runs in the order the answers arrive; [`InitiatorHandler::handle_all_responses`]
+//!   runs once every responder has answered or timed out, and for a Contract Net
+//!   [`InitiatorHandler::decide`] right after it (unless the handler decides later with
+//!   [`AgentContext::award`]); [`InitiatorHandler::handle_finished`] runs last, exactly once,
+//!   after the callback of the message (or deadline) that ended the conversation: a result's
+//!   `handle_inform` comes before `handle_finished`.
+//! * Inside `handle_finished` (or any callback) the agent may [`AgentContext::initiate`]
+//!   again: the new conversation has its own id.
+//! * [`AgentContext::stop`] and [`AgentContext::finish`] take effect when the current
+//!   callback returns: [`Agent::takedown`] runs, then the agent's end is signalled to its
+//!   [`crate::AgentHandle`] and to [`crate::Platform::shutdown_and_wait`].
+//!
 //! A handler that panics does not take the platform down: the panic is caught and
 //! counted, the agent's open responder sessions are answered with `failure`, and the agent
 //! is rebuilt and set up again ([`Platform::spawn_supervised`]) or deregistered.
