@@ -433,6 +433,12 @@ impl<'a, A: Agent> AgentContext<'a, A> {
         &self.core.aid
     }
 
+    /// Was `msg` sent by the agent `name` (local, `bidder3`, or qualified, `bidder3@cnet`)?
+    /// The transport stamps senders, so the answer can be trusted.
+    pub fn is_from(&self, msg: &AclMessage, name: &str) -> bool {
+        msg.sender.is_some() && self.core.platform.same_agent(msg.sender_name(), name)
+    }
+
     /// The platform.
     pub fn platform(&self) -> &Platform {
         &self.core.platform

@@ -699,3 +699,30 @@ async fn shutdown_and_wait_returns_after_every_takedown_ran() {
         "no new agents after shutdown"
     );
 }
+
+/// Reports whether each message came from `talker`, by local and by qualified name.
+struct Judge(Tx);
+impl Agent for Judge {
+    fn handle_message(&mut self, msg: AclMessage, ctx: &mut AgentContext<Self>) {
+        let _ = self.0.send(format!(
+            "{} {} {} {}",
+            msg.sender_name(),
+            ctx.is_from(&msg, "talker"),
+            ctx.is_from(&msg, "talker@t"),
+            ctx.is_from(&msg, "sink")
+        ));
+    }
+}
+
+#[actix::test]
+async fn a_sender_is_recognised_by_its_local_or_qualified_name() {
+    let p = Platform::start(PlatformConfig::named("t"));
+    let (tx, mut rx) = unbounded_channel();
+    p.spawn("sink", Judge(tx)).expect("spawn");
+    let (ttx, _trx) = unbounded_channel();
+    p.spawn("talker", Talker(ttx)).expect("spawn");
+    // The qualified sender name compares equal to both forms of the name it was spawned as.
+    assert_eq!(next(&mut rx).await, "talker@t true true false");
+    assert_eq!(next(&mut rx).await, "talker@t true true false");
+    assert!(p.same_agent("talker", "talker@t"));
+}
