@@ -9,6 +9,11 @@
 //!   each driven by the full protocol machines on both sides.
 //! * Scale: A agents with M messages routed before any is handled (all in flight at once);
 //!   every one must arrive.
+//! * Contract Net rounds: one initiator, ten responders that propose, the best accepted and
+//!   nine rejected, the winner informs; each round is a full conversation of both roles'
+//!   protocol machines (31 messages), sequential.
+//! * Throughput with messages built per send (a fresh `AclMessage` each time, as agent code
+//!   usually does), beside the pre-built one.
 
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
@@ -118,6 +123,176 @@ impl Agent for Blaster {
         }
     }
     fn handle_message(&mut self, _m: AclMessage, _: &mut AgentContext<Self>) {}
+}
+
+/// Sends `n` messages, each built when it is sent.
+struct Builder {
+    n: usize,
+}
+impl Agent for Builder {
+    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
+        ctx.schedule(Duration::ZERO, 0);
+    }
+    fn handle_timer(&mut self, _: u64, ctx: &mut AgentContext<Self>) {
+        for k in 0..self.n {
+            ctx.send(
+                AclMessage::new(Performative::Inform)
+                    .with_receiver("receiver")
+                    .with_content(format!("((done (scan area-{k})))"))
+                    .with_language("fipa-sl0")
+                    .with_ontology("delegation"),
+            );
+        }
+    }
+}
+
+/// Messages per second between two rade agents, each message built when it is sent.
+pub async fn rade_transport_built(n: usize) -> anyhow::Result<f64> {
+    let p = Platform::start(PlatformConfig::named("built"));
+    let (tx, rx) = oneshot::channel();
+    p.spawn(
+        "receiver",
+        Counter {
+            left: n,
+            done: Some(tx),
+        },
+    )?;
+    let t = Instant::now();
+    p.spawn("sender", Builder { n })?;
+    actix::clock::timeout(Duration::from_secs(60), rx).await??;
+    let rate = n as f64 / t.elapsed().as_secs_f64();
+    p.shutdown();
+    Ok(rate)
+}
+
+/// Proposes a price (its index) to every cfp and informs when accepted.
+struct Bidder(u32);
+struct BidderCfps;
+impl Agent for Bidder {
+    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
+        ctx.register_responder(Protocol::ContractNet, BidderCfps);
+    }
+}
+impl ResponderHandler<Bidder> for BidderCfps {
+    fn prepare_response(
+        &mut self,
+        b: &mut Bidder,
+        _: &AclMessage,
+        _: &mut AgentContext<Bidder>,
+    ) -> Reply {
+        Reply::Propose(format!("((price {}))", b.0))
+    }
+    fn handle_accept_proposal(
+        &mut self,
+        _: &mut Bidder,
+        _: &AclMessage,
+        _: &AclMessage,
+        _: &mut AgentContext<Bidder>,
+    ) -> Reply {
+        Reply::Inform("((done))".into())
+    }
+}
+
+/// Runs Contract Net rounds one after the other among `bidders` bidders.
+struct Manager {
+    bidders: usize,
+    left: usize,
+    started: Instant,
+    samples: Vec<Duration>,
+    informed: usize,
+    done: Option<oneshot::Sender<(Vec<Duration>, usize)>>,
+}
+struct Round;
+impl Manager {
+    fn round(&mut self, ctx: &mut AgentContext<Self>) {
+        self.started = Instant::now();
+        let mut cfp = AclMessage::new(Performative::Cfp).with_content("((action deliver))");
+        for i in 0..self.bidders {
+            cfp = cfp.with_receiver(format!("bidder{i}"));
+        }
+        if let Err(e) = ctx.initiate(Protocol::ContractNet, cfp, Round) {
+            tracing::error!("cfp: {e}");
+        }
+    }
+}
+impl Agent for Manager {
+    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
+        self.round(ctx);
+    }
+}
+impl InitiatorHandler<Manager> for Round {
+    fn decide(
+        &mut self,
+        _: &mut Manager,
+        proposals: &[AclMessage],
+        _: &mut AgentContext<Manager>,
+    ) -> Vec<rade_acl::protocol::Decision> {
+        use rade_acl::protocol::Decision;
+        let price = |m: &AclMessage| {
+            m.content
+                .as_deref()
+                .and_then(|c| {
+                    c.trim_matches(|ch: char| !ch.is_ascii_digit())
+                        .parse::<u32>()
+                        .ok()
+                })
+                .unwrap_or(u32::MAX)
+        };
+        let best = proposals.iter().map(price).min();
+        proposals
+            .iter()
+            .map(|m| {
+                if Some(price(m)) == best {
+                    Decision::Accept(None)
+                } else {
+                    Decision::Reject(None)
+                }
+            })
+            .collect()
+    }
+    fn handle_inform(&mut self, m: &mut Manager, _: &AclMessage, _: &mut AgentContext<Manager>) {
+        m.informed += 1;
+    }
+    fn handle_finished(&mut self, m: &mut Manager, ctx: &mut AgentContext<Manager>) {
+        m.samples.push(m.started.elapsed());
+        m.left -= 1;
+        if m.left == 0 {
+            if let Some(d) = m.done.take() {
+                let _ = d.send((std::mem::take(&mut m.samples), m.informed));
+            }
+        } else {
+            m.round(ctx);
+        }
+    }
+}
+
+/// Times of `n` sequential Contract Net rounds with `bidders` bidders; the rounds whose
+/// winner informed must be all of them.
+pub async fn contract_net_rounds(n: usize, bidders: usize) -> anyhow::Result<Vec<Duration>> {
+    let p = Platform::start(PlatformConfig::named("cnet"));
+    for i in 0..bidders {
+        p.spawn(&format!("bidder{i}"), Bidder(i as u32 + 1))?;
+    }
+    let (tx, rx) = oneshot::channel();
+    p.spawn(
+        "manager",
+        Manager {
+            bidders,
+            left: n,
+            started: Instant::now(),
+            samples: Vec::with_capacity(n),
+            informed: 0,
+            done: Some(tx),
+        },
+    )?;
+    let (mut s, informed) = actix::clock::timeout(Duration::from_secs(120), rx).await??;
+    anyhow::ensure!(
+        informed == n,
+        "{informed} of {n} rounds ended with the winner's inform"
+    );
+    s.sort();
+    p.shutdown();
+    Ok(s)
 }
 
 /// Messages per second between two rade agents through the transport.
@@ -274,12 +449,18 @@ pub async fn messaging(
 ) -> anyhow::Result<String> {
     let mut raw = Vec::new();
     let mut rade = Vec::new();
+    let mut built = Vec::new();
     for _ in 0..rounds {
         raw.push(raw_actix(messages).await);
         rade.push(rade_transport(messages).await?);
+        built.push(rade_transport_built(messages).await?);
     }
     raw.sort_by(f64::total_cmp);
     rade.sort_by(f64::total_cmp);
+    built.sort_by(f64::total_cmp);
+    let cnet_rounds = (round_trips / 5).max(1);
+    let cnet = contract_net_rounds(cnet_rounds, 10).await?;
+    let cnet_mean = cnet.iter().sum::<Duration>() / cnet.len().max(1) as u32;
     let med = |v: &[f64]| v[v.len() / 2];
     let rtt = request_round_trips(round_trips).await?;
     let mean = rtt.iter().sum::<Duration>() / rtt.len().max(1) as u32;
@@ -291,6 +472,18 @@ pub async fn messaging(
         med(&rade),
         med(&raw),
         med(&rade) / med(&raw)
+    ));
+    out.push_str(&format!(
+        "| throughput, {messages} msgs built per send, median of {rounds} (msg/s) | {:.0} | {:.0} | {:.2} |\n",
+        med(&built),
+        med(&raw),
+        med(&built) / med(&raw)
+    ));
+    out.push_str(&format!(
+        "| Contract Net round, 1 initiator and 10 responders, {cnet_rounds} sequential | mean {:.1} µs, p50 {:.1} µs, p99 {:.1} µs | | |\n",
+        cnet_mean.as_secs_f64() * 1e6,
+        pct(&cnet, 0.5).as_secs_f64() * 1e6,
+        pct(&cnet, 0.99).as_secs_f64() * 1e6
     ));
     out.push_str(&format!(
         "| FIPA Request round trip, {round_trips} sequential | mean {:.1} µs, p50 {:.1} µs, p99 {:.1} µs | | |\n",

@@ -427,3 +427,36 @@ fn allocate_explain_prints_the_steps_of_the_thesis_example() {
         "{text}"
     );
 }
+
+#[test]
+fn bench_messaging_runs_every_measure_on_a_small_load() {
+    let out = succeeded(
+        rade()
+            .args([
+                "bench",
+                "messaging",
+                "--messages",
+                "2000",
+                "--round-trips",
+                "50",
+                "--agents",
+                "10",
+                "--in-flight",
+                "1000",
+                "--rounds",
+                "1",
+            ])
+            .output()
+            .expect("runs"),
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    for row in [
+        "| throughput, 2000 msgs, median of 1",
+        "| throughput, 2000 msgs built per send",
+        "| Contract Net round, 1 initiator and 10 responders, 10 sequential",
+        "| FIPA Request round trip, 50 sequential",
+        "| 10 agents, 1000 msgs in flight | all delivered (1000)",
+    ] {
+        assert!(text.contains(row), "{row} missing from:\n{text}");
+    }
+}
