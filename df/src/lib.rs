@@ -15,6 +15,8 @@
 //! entries; a removed entry is notified as its description without services (JADE's
 //! convention).
 
+#![warn(missing_docs)]
+
 pub mod client;
 pub mod model;
 pub mod store;

@@ -7,12 +7,19 @@ use rade_acl::{AclDateTime, AgentId, Expr};
 /// One service an agent offers.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct ServiceDescription {
+    /// The service's name.
     pub name: Option<String>,
+    /// Its type (`:type`), what searches by capability match: `scan`, `coordinate`, ...
     pub service_type: Option<String>,
+    /// Interaction protocols it takes part in.
     pub protocols: Vec<String>,
+    /// Ontologies it understands.
     pub ontologies: Vec<String>,
+    /// Content languages it understands.
     pub languages: Vec<String>,
+    /// Who owns the service.
     pub ownership: Option<String>,
+    /// Further properties, name and value (rade's resource agents publish `platform`).
     pub properties: Vec<(String, String)>,
 }
 
@@ -20,10 +27,15 @@ pub struct ServiceDescription {
 /// anything, and a set matches when the template's set is contained in the entry's.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct DfAgentDescription {
+    /// The agent the entry describes.
     pub name: Option<AgentId>,
+    /// The services it offers.
     pub services: Vec<ServiceDescription>,
+    /// Interaction protocols it takes part in.
     pub protocols: Vec<String>,
+    /// Ontologies it understands.
     pub ontologies: Vec<String>,
+    /// Content languages it understands.
     pub languages: Vec<String>,
     /// When the registration expires (absolute, or relative to the registration).
     pub lease_time: Option<AclDateTime>,

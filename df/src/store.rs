@@ -11,12 +11,21 @@ use crate::model::DfAgentDescription;
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
 pub enum DfError {
+    /// The agent has an entry already.
     #[error("already-registered: {0}")]
     AlreadyRegistered(String),
+    /// The agent has no entry.
     #[error("not-registered: {0}")]
     NotRegistered(String),
+    /// Only the agent that registered an entry may change or remove it.
     #[error("unauthorised: {requester} does not own the entry of {entry}")]
-    Unauthorised { requester: String, entry: String },
+    Unauthorised {
+        /// Who asked.
+        requester: String,
+        /// Whose entry it is.
+        entry: String,
+    },
+    /// A registration needs the agent's name.
     #[error("missing-argument: the description has no :name")]
     MissingName,
 }
@@ -40,8 +49,11 @@ struct Registration {
 /// A standing search.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Subscription {
+    /// The subscribe conversation its notifications belong to.
     pub conversation_id: String,
+    /// Who is told.
     pub subscriber: String,
+    /// What entries it is about (a search template).
     pub template: DfAgentDescription,
 }
 

@@ -161,21 +161,33 @@ pub enum RestartPolicy {
     /// Deregister it.
     Deregister,
     /// Rebuild it from its factory, at most this many times, then deregister it.
-    Restart { max_restarts: u32 },
+    Restart {
+        /// How many rebuilds at most.
+        max_restarts: u32,
+    },
 }
 
 /// A responder's answer. `Later` sends nothing now: answer later with
 /// [`AgentContext::respond`].
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Reply {
+    /// `agree`: the result follows ([`ResponderHandler::prepare_result`]).
     Agree,
+    /// `refuse`, with the reason as content.
     Refuse(String),
+    /// `not-understood`, with the reason as content.
     NotUnderstood(String),
+    /// `failure`, with the reason as content.
     Failure(String),
+    /// `inform`: the result (or a notification), as content.
     Inform(String),
+    /// `propose` (Contract Net), with the proposal as content.
     Propose(String),
+    /// `accept-proposal` (fipa-propose's responder), with content.
     AcceptProposal(String),
+    /// `reject-proposal` (fipa-propose's responder), with content.
     RejectProposal(String),
+    /// Nothing now: answer later with [`AgentContext::respond`].
     Later,
 }
 
@@ -203,6 +215,7 @@ fn content_of(msg: &AclMessage) -> &str {
 /// `ContractNetInitiator`, `SubscriptionInitiator`). All have defaults.
 #[allow(unused_variables)]
 pub trait InitiatorHandler<A: Agent>: 'static {
+    /// A responder agreed; its result follows.
     fn handle_agree(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {}
     /// By default: [`InitiatorHandler::handle_no_result`].
     fn handle_refuse(&mut self, agent: &mut A, msg: &AclMessage, ctx: &mut AgentContext<A>) {

@@ -84,10 +84,15 @@ impl fmt::Display for AgentState {
 /// The FIPA life-cycle transitions (mobility's move/execute are not supported).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Transition {
+    /// Initiated → Active: the agent starts.
     Invoke,
+    /// Active → Suspended (by the AMS).
     Suspend,
+    /// Suspended → Active.
     Resume,
+    /// Active → Waiting (the agent waits for a message).
     Wait,
+    /// Waiting → Active (a message arrived).
     WakeUp,
     /// Forced deletion by the AMS.
     Destroy,
@@ -99,17 +104,24 @@ pub enum Transition {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
 pub enum AmsError {
+    /// The name is taken.
     #[error("an agent named {0} is already registered")]
     AlreadyRegistered(String),
+    /// No agent has this name.
     #[error("no agent named {0} is registered")]
     NotRegistered(String),
+    /// The name is not an SL word.
     #[error("agent names must be non-empty words without white space or parentheses: {0:?}")]
     BadName(String),
+    /// The life cycle does not allow this transition from this state.
     #[error("transition {transition:?} is not allowed from state {from}")]
     IllegalTransition {
+        /// The agent's state.
         from: AgentState,
+        /// The transition asked for.
         transition: Transition,
     },
+    /// The platform was shut down: no new agents.
     #[error("the agent platform is shut down")]
     ShutDown,
 }

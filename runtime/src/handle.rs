@@ -61,12 +61,26 @@ impl Ending {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
 pub enum HandleError {
+    /// The deadline passed first.
     #[error("agent {agent} did not end within {deadline:?}")]
-    Timeout { agent: String, deadline: Duration },
+    Timeout {
+        /// The agent's name.
+        agent: String,
+        /// The deadline waited.
+        deadline: Duration,
+    },
+    /// The agent finished with a value of another type.
     #[error("agent {agent} finished with a value of another type than the one asked for")]
-    WrongType { agent: String },
+    WrongType {
+        /// The agent's name.
+        agent: String,
+    },
+    /// The agent has ended, or panicked in the call.
     #[error("agent {agent} has ended (or panicked in the call): the call did not run")]
-    Ended { agent: String },
+    Ended {
+        /// The agent's name.
+        agent: String,
+    },
 }
 
 /// A running agent, seen from outside it.

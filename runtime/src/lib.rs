@@ -30,6 +30,8 @@
 //! See [`agent`] for the life cycle and the protocol callbacks, [`Platform`] for the
 //! transport and the AMS, [`ams`] for life-cycle states.
 
+#![warn(missing_docs)]
+
 pub mod agent;
 pub mod ams;
 pub mod handle;

@@ -65,7 +65,9 @@ impl PlatformConfig {
 /// What the AMS knows of one agent.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct AgentInfo {
+    /// Its identifier.
     pub aid: AgentId,
+    /// Its life-cycle state.
     pub state: AgentState,
 }
 
@@ -102,7 +104,9 @@ pub struct Stats {
 /// One recorded message.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct TraceEntry {
+    /// When it was routed.
     pub at: Timestamp,
+    /// The message, as routed.
     pub msg: AclMessage,
 }
 
@@ -650,7 +654,9 @@ fn own_name<'a>(name: &'a str, platform: &str) -> (bool, &'a str) {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{} agents did not end within {deadline:?}: {}", running.len(), running.join(", "))]
 pub struct ShutdownError {
+    /// The deadline waited.
     pub deadline: Duration,
+    /// The agents still running at the deadline.
     pub running: Vec<String>,
 }
 
@@ -658,8 +664,10 @@ pub struct ShutdownError {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
 pub enum GatewayError {
+    /// No reply came within the deadline.
     #[error("no reply within {0:?}")]
     Timeout(Duration),
+    /// The gateway agent could not be started.
     #[error("could not start the gateway agent: {0}")]
     Spawn(AmsError),
 }
