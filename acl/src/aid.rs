@@ -10,7 +10,9 @@ use crate::expr::Expr;
 /// is stored as written after the colon, including its `X-` prefix.
 #[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct UserParam {
+    /// The parameter's name, `X-` prefix included.
     pub name: String,
+    /// Its value.
     pub value: Expr,
 }
 
@@ -18,16 +20,20 @@ pub struct UserParam {
 /// in order of preference, and name resolvers.
 #[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct AgentId {
+    /// The parameter's name, `X-` prefix included.
     pub name: String,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    /// Transport addresses (URLs).
     pub addresses: Vec<String>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    /// Naming services that can resolve the name.
     pub resolvers: Vec<AgentId>,
     #[serde(
         default,
         skip_serializing_if = "Vec::is_empty",
         rename = "user-defined"
     )]
+    /// `:X-` parameters.
     pub user_params: Vec<UserParam>,
 }
 

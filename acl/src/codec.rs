@@ -24,8 +24,11 @@ pub const MAX_DEPTH: usize = 128;
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{offset}: expected {expected}, found {found}")]
 pub struct ParseError {
+    /// Byte offset in the input.
     pub offset: usize,
+    /// What the parser expected there.
     pub expected: String,
+    /// What it found instead.
     pub found: String,
 }
 

@@ -19,11 +19,19 @@ pub const SL0: &str = "fipa-sl0";
 #[non_exhaustive]
 pub enum ContentError {
     #[error("content is not an expression: {0}")]
+    /// The content does not parse.
     Syntax(#[from] ParseError),
     #[error("content lacks {0}")]
+    /// A required part is missing.
     Missing(&'static str),
     #[error("content has {found} where {expected} was expected")]
-    Unexpected { expected: String, found: String },
+    /// Something else than the expected part.
+    Unexpected {
+        /// What was expected.
+        expected: String,
+        /// What was there.
+        found: String,
+    },
 }
 
 /// An agent identifier as an expression.

@@ -98,8 +98,11 @@ impl Expr {
 /// A list read as `(head positional... :slot value ...)`.
 #[derive(Debug, Clone)]
 pub struct Frame<'a> {
+    /// The list's head word.
     pub head: &'a str,
+    /// Its arguments before the first `:slot`.
     pub positional: Vec<&'a Expr>,
+    /// Its `:slot value` pairs.
     pub slots: Vec<(&'a str, &'a Expr)>,
 }
 

@@ -21,6 +21,8 @@
 //! and expectations, count bytes in `#N"` strings, and never panic on any input (a fuzz
 //! target in `fuzz/` and a property test hold it to that).
 
+#![warn(missing_docs)]
+
 pub mod aid;
 pub mod codec;
 pub mod content;

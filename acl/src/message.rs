@@ -15,36 +15,50 @@ use crate::time::AclDateTime;
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub struct AclMessage {
+    /// The communicative act.
     pub performative: Performative,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Who sends it (on a rade platform, stamped by the transport).
     pub sender: Option<AgentId>,
     #[serde(default, skip_serializing_if = "Vec::is_empty", rename = "receiver")]
+    /// Who receives it.
     pub receivers: Vec<AgentId>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    /// Where replies go instead of the sender.
     pub reply_to: Vec<AgentId>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// The content, in `language`.
     pub content: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// The content language (`fipa-sl0`, ...).
     pub language: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// The content encoding.
     pub encoding: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// The ontology the content uses.
     pub ontology: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// The interaction protocol.
     pub protocol: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// The conversation it belongs to.
     pub conversation_id: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// What a reply must name in `in-reply-to`.
     pub reply_with: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// The `reply-with` of the message it answers.
     pub in_reply_to: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// The deadline for a reply.
     pub reply_by: Option<AclDateTime>,
     #[serde(
         default,
         skip_serializing_if = "Vec::is_empty",
         rename = "user-defined"
     )]
+    /// `:X-` parameters.
     pub user_params: Vec<UserParam>,
 }
 

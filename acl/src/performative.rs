@@ -10,27 +10,49 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Performative {
+    /// Accepting a proposal made earlier (Contract Net, fipa-propose).
     AcceptProposal,
+    /// Agreeing to perform a requested action.
     Agree,
+    /// Cancelling an earlier request (the cancel meta-protocol).
     Cancel,
+    /// A call for proposals.
     Cfp,
+    /// Telling a receiver that doubts it that a proposition is true.
     Confirm,
+    /// Telling a receiver that believes it that a proposition is false.
     Disconfirm,
+    /// An attempted action failed.
     Failure,
+    /// A proposition is true (a result, a notification).
     Inform,
+    /// Macro act: inform whether a proposition holds.
     InformIf,
+    /// Macro act: inform of the object an expression refers to.
     InformRef,
+    /// The message was not understood.
     NotUnderstood,
+    /// Pass the embedded message on to the agents a description denotes, and on.
     Propagate,
+    /// A proposal.
     Propose,
+    /// Forward the embedded message to the agents a description denotes.
     Proxy,
+    /// Asking whether a proposition holds.
     QueryIf,
+    /// Asking for the object an expression refers to.
     QueryRef,
+    /// Refusing to perform a requested action.
     Refuse,
+    /// Rejecting a proposal.
     RejectProposal,
+    /// Asking the receiver to perform an action.
     Request,
+    /// Asking for an action once a proposition becomes true.
     RequestWhen,
+    /// Asking for an action each time a proposition becomes true.
     RequestWhenever,
+    /// Asking to be told whenever the object an expression refers to changes.
     Subscribe,
 }
 

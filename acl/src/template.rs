@@ -9,21 +9,31 @@ use crate::performative::Performative;
 pub enum MessageTemplate {
     /// Matches every message.
     All,
+    /// Matches the performative.
     Performative(Performative),
+    /// Matches the conversation-id.
     ConversationId(String),
+    /// Matches the protocol.
     Protocol(String),
     /// Matches the sender's name.
     Sender(String),
     /// Matches if any receiver has this name.
     Receiver(String),
+    /// Matches the ontology.
     Ontology(String),
+    /// Matches the content language.
     Language(String),
+    /// Matches the `reply-with`.
     ReplyWith(String),
+    /// Matches the `in-reply-to`.
     InReplyTo(String),
     /// Matches the exact content.
     Content(String),
+    /// Matches when every one matches.
     And(Vec<MessageTemplate>),
+    /// Matches when one matches.
     Or(Vec<MessageTemplate>),
+    /// Matches when it does not.
     Not(Box<MessageTemplate>),
 }
 

@@ -50,18 +50,28 @@ pub enum AclDateTime {
     /// A point in time. `designator` is the time-zone letter: `Z` is UTC, `A`..`M` (no `J`)
     /// are UTC+1..+12, `N`..`Y` are UTC-1..-12; `None` means local time, which rade reads as UTC.
     Absolute {
+        /// The date and time.
         at: NaiveDateTime,
+        /// The time-zone letter.
         designator: Option<char>,
     },
     /// An offset from the moment the value is read. Years count as 365 days and months as 30.
     Relative {
+        /// An offset into the past.
         negative: bool,
+        /// Years.
         years: u16,
+        /// Months.
         months: u8,
+        /// Days.
         days: u8,
+        /// Hours.
         hours: u8,
+        /// Minutes.
         minutes: u8,
+        /// Seconds.
         seconds: u8,
+        /// Milliseconds.
         millis: u16,
     },
 }

@@ -18,15 +18,25 @@ pub enum InitiatorEvent {
     Message(AclMessage),
     /// The answer to a cancel: `cancelled` is true for inform, false for failure.
     CancelAnswered {
+        /// The responder concerned.
         responder: String,
+        /// True if it cancelled (`inform`), false if it failed to.
         cancelled: bool,
+        /// Its answer.
         msg: AclMessage,
     },
     /// The AMS could not deliver our message to this responder.
-    Undeliverable { responder: String, reason: String },
+    Undeliverable {
+        /// The responder the AMS could not reach.
+        responder: String,
+        /// The AMS's reason.
+        reason: String,
+    },
     /// A deadline passed while waiting for this responder.
     TimedOut {
+        /// The responder concerned.
         responder: String,
+        /// What it had not sent yet.
         expected: Performatives,
     },
     /// Every responder has given its first answer or timed out. In Contract Net this closes

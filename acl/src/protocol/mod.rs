@@ -57,11 +57,17 @@ pub const UNDELIVERABLE_PARAM: &str = "X-rade-undeliverable";
 /// The interaction protocols rade implements.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Protocol {
+    /// fipa-request.
     Request,
+    /// fipa-query (query-if, query-ref).
     Query,
+    /// fipa-request-when.
     RequestWhen,
+    /// fipa-contract-net.
     ContractNet,
+    /// fipa-subscribe.
     Subscribe,
+    /// fipa-propose.
     Propose,
 }
 
@@ -126,7 +132,9 @@ impl fmt::Display for Protocol {
 /// Which side of a session sends a message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Party {
+    /// The party that opened the conversation.
     Initiator,
+    /// A party that answers it.
     Responder,
 }
 
@@ -252,77 +260,137 @@ impl fmt::Display for Performatives {
 #[non_exhaustive]
 pub enum ProtocolError {
     #[error("conversation {conversation}: the {from} may not send {got} while {state}; expected {expected}")]
+    /// A performative the protocol does not allow at this point.
     UnexpectedPerformative {
+        /// The conversation's id.
         conversation: String,
+        /// Which party sent it.
         from: Party,
+        /// What the message had.
         got: Performative,
+        /// The session's state.
         state: &'static str,
+        /// What was expected instead.
         expected: Performatives,
     },
     #[error("conversation {conversation}: {got} from {sender} after the session ended ({outcome}); expected nothing")]
+    /// A message after the session ended.
     SessionOver {
+        /// The conversation's id.
         conversation: String,
+        /// Who sent it.
         sender: String,
+        /// What the message had.
         got: Performative,
+        /// How the session ended.
         outcome: Outcome,
     },
     #[error("conversation {conversation}: {got} from {sender} is late: the deadline was {deadline}, it came at {at}; expected nothing")]
+    /// A message after its deadline.
     Late {
+        /// The conversation's id.
         conversation: String,
+        /// Who sent it.
         sender: String,
+        /// What the message had.
         got: Performative,
+        /// The deadline that passed.
         deadline: Timestamp,
+        /// When the message came.
         at: Timestamp,
     },
     #[error("conversation {conversation}: {sender} is not a party to it")]
+    /// A message from an agent that is not a party to the conversation.
     NotAParty {
+        /// The conversation's id.
         conversation: String,
+        /// Who sent it.
         sender: String,
     },
     #[error("message {got} belongs to conversation {got_conversation:?}, not {conversation}")]
+    /// A message of another conversation.
     WrongConversation {
+        /// The conversation's id.
         conversation: String,
+        /// The conversation-id the message carried.
         got_conversation: Option<String>,
+        /// What the message had.
         got: Performative,
     },
     #[error("{got} opens no {protocol} conversation; expected {expected}")]
+    /// A message that cannot open a conversation of this protocol.
     NotInitiating {
+        /// The protocol.
         protocol: Protocol,
+        /// What the message had.
         got: Performative,
+        /// What was expected instead.
         expected: Performatives,
     },
     #[error("unknown or missing :protocol {got:?}; expected one of fipa-request, fipa-query, fipa-request-when, fipa-contract-net, fipa-subscribe, fipa-propose")]
-    UnknownProtocol { got: Option<String> },
+    /// A `:protocol` rade does not know, or none.
+    UnknownProtocol {
+        /// The `:protocol` given, if any.
+        got: Option<String>,
+    },
     #[error(
         "conversation {conversation}: :protocol {got:?} differs from the conversation's {expected}"
     )]
+    /// A message naming another protocol than its conversation.
     ProtocolMismatch {
+        /// The conversation's id.
         conversation: String,
+        /// What was expected instead.
         expected: Protocol,
+        /// What the message had.
         got: String,
     },
     #[error("conversation {conversation}: {got} from {sender} has in-reply-to {got_in_reply_to:?}; expected one of {expected:?}")]
+    /// An `in-reply-to` that names no `reply-with` of the other party.
     InReplyToMismatch {
+        /// The conversation's id.
         conversation: String,
+        /// Who sent it.
         sender: String,
+        /// What the message had.
         got: Performative,
+        /// The `in-reply-to` the message carried.
         got_in_reply_to: Option<String>,
+        /// What was expected instead.
         expected: Vec<String>,
     },
     #[error("{got} without :conversation-id in a {protocol} conversation")]
-    MissingConversationId { protocol: String, got: Performative },
+    /// A protocol message without a conversation-id.
+    MissingConversationId {
+        /// The protocol named.
+        protocol: String,
+        /// The performative received.
+        got: Performative,
+    },
     #[error("a {protocol} initiation needs at least one receiver")]
-    NoReceivers { protocol: Protocol },
+    /// An initiation with no receiver.
+    NoReceivers {
+        /// The protocol to open.
+        protocol: Protocol,
+    },
     #[error("conversation {conversation} has ended: {got} from {sender} came after it; expected nothing")]
+    /// A message for a conversation this agent has ended.
     ConversationEnded {
+        /// The conversation's id.
         conversation: String,
+        /// Who sent it.
         sender: String,
+        /// What the message had.
         got: Performative,
     },
     #[error("conversation {conversation}: cannot {action} now: {reason}")]
+    /// An action the machine cannot take yet (awarding before every proposal is in).
     NotReady {
+        /// The conversation's id.
         conversation: String,
+        /// What was asked of the machine.
         action: &'static str,
+        /// Why it cannot be done yet.
         reason: String,
     },
 }

@@ -31,7 +31,12 @@ pub enum Verdict {
     /// The conversation carries no `:protocol`; nothing was checked.
     Unchecked,
     /// The first violating message: its position in the trace (0-based) and the error.
-    Violation { index: usize, error: ProtocolError },
+    Violation {
+        /// The message's position in the trace (0-based).
+        index: usize,
+        /// What is wrong with it.
+        error: ProtocolError,
+    },
 }
 
 /// The report on one conversation.
@@ -39,9 +44,11 @@ pub enum Verdict {
 pub struct ConversationReport {
     /// The conversation id (`(none)` for a protocol message without one).
     pub conversation_id: String,
+    /// Its `:protocol`, if it names one.
     pub protocol: Option<String>,
     /// How many messages of the trace belong to it.
     pub messages: usize,
+    /// What the check found.
     pub verdict: Verdict,
 }
 

@@ -22,7 +22,10 @@ pub enum ResponderEvent {
     /// The initiator did not understand us; the session is over.
     NotUnderstood(AclMessage),
     /// We waited for the initiator's decision past the deadline; the session is over.
-    TimedOut { expected: Performatives },
+    TimedOut {
+        /// What the initiator had not sent.
+        expected: Performatives,
+    },
 }
 
 /// The responder side of one conversation, built from the initiating message.
