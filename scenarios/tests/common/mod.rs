@@ -56,3 +56,33 @@ pub fn check_report(instance: &Path, report: &[u8]) {
         String::from_utf8_lossy(&o.stdout)
     );
 }
+
+/// Runs the example program `name` that `cargo test` built beside the test binaries
+/// (target/*/examples/), with a deadline of ten seconds: it must end by itself and succeed.
+/// Returns what it printed.
+pub fn run_example(name: &str) -> String {
+    let exe = std::env::current_exe().expect("test binary");
+    let dir = exe.parent().and_then(|d| d.parent()).expect("target dir");
+    let program = dir
+        .join("examples")
+        .join(format!("{name}{}", std::env::consts::EXE_SUFFIX));
+    assert!(program.exists(), "{} was not built", program.display());
+    let mut child = Command::new(&program)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("waits") {
+            break s;
+        }
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("the example {name} did not end by itself");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let out = child.wait_with_output().expect("output");
+    assert!(status.success(), "{name} failed");
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
