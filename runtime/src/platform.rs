@@ -450,14 +450,7 @@ impl Platform {
                     from.name,
                     self.full_name(&s.name)
                 );
-                let mut f = msg.reply(Performative::Failure);
-                f.receivers = vec![from.clone()];
-                f.sender = Some(self.ams());
-                f.content = Some(content::content_of([Expr::list([
-                    Expr::word("MTS-error"),
-                    content::aid_expr(s),
-                    Expr::string(why),
-                ])]));
+                let f = self.mts_error(&msg, from.clone(), s, why);
                 self.route(f);
                 return;
             }
@@ -538,6 +531,25 @@ impl Platform {
         }
     }
 
+    /// The AMS's `failure` answering `original`, sent to `to`: `(MTS-error <about> "why")`.
+    fn mts_error(
+        &self,
+        original: &AclMessage,
+        to: AgentId,
+        about: &AgentId,
+        why: String,
+    ) -> AclMessage {
+        let mut f = original.reply(Performative::Failure);
+        f.receivers = vec![to];
+        f.sender = Some(self.ams());
+        f.content = Some(content::content_of([Expr::list([
+            Expr::word("MTS-error"),
+            content::aid_expr(about),
+            Expr::string(why),
+        ])]));
+        f
+    }
+
     /// Returns a failure from the AMS to the sender of `original`.
     fn bounce(&self, original: &AclMessage, to: &str, why: &str) {
         let inner = &*self.inner;
@@ -553,14 +565,7 @@ impl Platform {
             tracing::warn!(to, why, "undeliverable AMS failure");
             return;
         }
-        let mut f = original.reply(Performative::Failure);
-        f.receivers = vec![sender];
-        f.sender = Some(ams);
-        f.content = Some(content::content_of([Expr::list([
-            Expr::word("MTS-error"),
-            content::aid_expr(&AgentId::new(to)),
-            Expr::string(format!("{why}: {to}")),
-        ])]));
+        let mut f = self.mts_error(original, sender, &AgentId::new(to), format!("{why}: {to}"));
         let value = if rade_acl::expr::is_word(to) {
             Expr::word(to.to_string())
         } else {
