@@ -17,7 +17,6 @@ use std::sync::Arc;
 
 use rade_acl::{content, AclMessage, AgentId, Expr, Performative};
 use rade_runtime::{AmsError, Platform};
-use rade_tst::Node;
 use serde::Serialize;
 
 use crate::allocate::PlatformModel;
@@ -33,14 +32,11 @@ pub fn spawn_platform<M: PlatformModel + 'static>(
     model: Arc<M>,
     team: Arc<Team>,
     p: usize,
-    tst: Arc<Node>,
     approval: Approval,
 ) -> Result<AgentId, AmsError> {
     let id = model.name(p).to_string();
-    let resource = agent_platform.spawn(
-        &names::resource(&id),
-        ResourceAgent::new(model.clone(), p, tst),
-    )?;
+    let resource =
+        agent_platform.spawn(&names::resource(&id), ResourceAgent::new(model.clone(), p))?;
     agent_platform.spawn(&names::execution(&id), ExecutionAgent::new())?;
     let delegation = agent_platform.spawn(
         &names::delegation(&id),
@@ -68,20 +64,12 @@ pub fn spawn_platform<M: PlatformModel + 'static>(
 pub fn spawn_team<M: PlatformModel + 'static>(
     agent_platform: &Platform,
     model: Arc<M>,
-    tst: Arc<Node>,
     approval: impl Fn(usize) -> Approval,
     operator: &str,
 ) -> Result<AgentId, AmsError> {
     let team: Arc<Team> = model.clone();
     for p in 0..model.platforms() {
-        spawn_platform(
-            agent_platform,
-            model.clone(),
-            team.clone(),
-            p,
-            tst.clone(),
-            approval(p),
-        )?;
+        spawn_platform(agent_platform, model.clone(), team.clone(), p, approval(p))?;
     }
     spawn_operator(agent_platform, operator, team)
 }
@@ -332,7 +320,17 @@ mod tests {
     #[test]
     fn the_act_head_is_found_without_parsing() {
         let aid = AgentId::new("P0-resource@x");
-        let act = crate::resource::what_if_bid_act("load0_0", 3, 4, &["a".into(), "b".into()]);
+        let leaf = |name: &str| {
+            rade_tst::Node::new(
+                name,
+                rade_tst::Task::Action {
+                    name: "load-box".into(),
+                    args: vec![rade_tst::Arg::Num(0), rade_tst::Arg::Num(1)],
+                },
+            )
+        };
+        let (a, b) = (leaf("a"), leaf("b"));
+        let act = crate::resource::what_if_bid_act(&leaf("load0_0"), 3, 4, &[&a, &b]);
         let text = content::content_of([content::action(&aid, act)]);
         assert_eq!(act_head(&text), Some("bid"));
         let tricky =

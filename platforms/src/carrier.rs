@@ -590,6 +590,9 @@ impl rade_tst::PlatformModel for Model<'_> {
     fn capable(&self, p: usize, node: &Node) -> bool {
         match self.job(node) {
             Some(j) => self.instance.capable(p, j),
+            // A leaf that is no job of this instance (`load-box(7, 0)` with one pattern, or
+            // an action the benchmark does not have) is nothing a platform can do.
+            None if node.is_leaf() => false,
             None => self.instance.platforms[p]
                 .capabilities
                 .iter()

@@ -22,7 +22,7 @@ async fn requests_pass_the_clearinghouse_or_are_refused() {
     let resource = p
         .spawn(
             "P0-resource",
-            ResourceAgent::new(Arc::new(Model::new(instance)), 0, Arc::new(instance.tst())),
+            ResourceAgent::new(Arc::new(Model::new(instance)), 0),
         )
         .expect("spawn");
     let open = p
@@ -45,13 +45,15 @@ async fn requests_pass_the_clearinghouse_or_are_refused() {
         )
         .expect("spawn");
     actix::clock::sleep(Duration::from_millis(30)).await;
+    let tst = instance.tst();
+    let load = tst.find("load0_0").expect("a leaf");
 
     let direct = p
-        .request(request(&resource, bid_act("load0_0", 0)), WAIT)
+        .request(request(&resource, bid_act(load, 0)), WAIT)
         .await
         .expect("answer");
     let via = p
-        .request(request(&open, bid_act("load0_0", 0)), WAIT)
+        .request(request(&open, bid_act(load, 0)), WAIT)
         .await
         .expect("answer");
     assert_eq!(via.performative, P::Inform);
@@ -66,7 +68,7 @@ async fn requests_pass_the_clearinghouse_or_are_refused() {
     );
 
     let refused = p
-        .request(request(&closed, bid_act("load0_0", 0)), WAIT)
+        .request(request(&closed, bid_act(load, 0)), WAIT)
         .await
         .expect("answer");
     assert_eq!(refused.performative, P::Refuse);
@@ -76,7 +78,7 @@ async fn requests_pass_the_clearinghouse_or_are_refused() {
         "{why}"
     );
 
-    let mut other = request(&open, bid_act("load0_0", 0));
+    let mut other = request(&open, bid_act(load, 0));
     other.ontology = Some("weather".into());
     let unrouted = p.request(other, WAIT).await.expect("answer");
     assert_eq!(unrouted.performative, P::Refuse);
@@ -89,7 +91,7 @@ async fn requests_pass_the_clearinghouse_or_are_refused() {
 
     // Claiming to be the operator does not get a stranger past `only_from`: the transport
     // refuses the forged sender before the interface sees it (issue 10, item 5).
-    let spoof = request(&closed, bid_act("load0_0", 0)).with_sender("op1@i");
+    let spoof = request(&closed, bid_act(load, 0)).with_sender("op1@i");
     let r = p.request(spoof, WAIT).await.expect("answer");
     assert_eq!((r.performative, r.sender_name()), (P::Failure, "ams@i"));
     assert_eq!(
@@ -119,7 +121,16 @@ async fn a_silent_local_agent_gives_the_caller_a_failure_not_a_hang() {
         )
         .expect("spawn");
     let r = p
-        .request(request(&iface, bid_act("x", 0)), Duration::from_secs(2))
+        .request(
+            request(
+                &iface,
+                bid_act(
+                    &rade_tst::Node::new("x", rade_tst::Task::Sequence(Vec::new())),
+                    0,
+                ),
+            ),
+            Duration::from_secs(2),
+        )
         .await
         .expect("an answer");
     assert_eq!(r.performative, P::Failure);

@@ -15,6 +15,11 @@ use rade_runtime::{Platform, PlatformConfig};
 
 const WAIT: Duration = Duration::from_secs(3);
 
+/// The node named `name` of `tst`.
+fn node<'a>(tst: &'a rade_tst::Node, name: &str) -> &'a rade_tst::Node {
+    tst.find(name).expect("a node of the TST")
+}
+
 async fn ask(p: &Platform, to: &AgentId, act: Expr) -> AclMessage {
     p.request(request(to, act), WAIT).await.expect("an answer")
 }
@@ -30,7 +35,7 @@ async fn capability_lookup_auction_and_bookings() {
         .map(|i| {
             p.spawn(
                 &format!("P{i}-resource"),
-                ResourceAgent::new(model.clone(), i, tst.clone()),
+                ResourceAgent::new(model.clone(), i),
             )
             .expect("spawn")
         })
@@ -79,7 +84,7 @@ async fn capability_lookup_auction_and_bookings() {
     // The auction: each platform bids its marginal cost from where it is.
     let jobs = instance.jobs();
     for (i, a) in agents.iter().enumerate() {
-        let r = ask(&p, a, bid_act("load0_0", 0)).await;
+        let r = ask(&p, a, bid_act(node(&tst, "load0_0"), 0)).await;
         assert_eq!(r.performative, P::Inform, "{:?}", r.content);
         let d = instance.duration(i, instance.platforms[i].start, &jobs[0]);
         assert_eq!(
@@ -89,45 +94,55 @@ async fn capability_lookup_auction_and_bookings() {
         );
     }
     // Only the coordinator bids for a composite node.
-    let r = ask(&p, &agents[1], bid_act("root", 0)).await;
+    let r = ask(&p, &agents[1], bid_act(node(&tst, "root"), 0)).await;
     assert_eq!(r.performative, P::Refuse);
     assert!(r.content.expect("c").contains("unsupported-capability"));
 
     // Book load0_0 on P0; its next bid starts when it is free, from the carrier.
     let d0 = instance.duration(0, instance.platforms[0].start, &jobs[0]);
     assert_eq!(
-        ask(&p, &agents[0], book_act("load0_0", 0, d0))
+        ask(&p, &agents[0], book_act(node(&tst, "load0_0"), 0, d0))
             .await
             .performative,
         P::Inform
     );
-    let r = ask(&p, &agents[0], bid_act("load0_1", 0)).await;
+    let r = ask(&p, &agents[0], bid_act(node(&tst, "load0_1"), 0)).await;
     let d1 = instance.duration(0, jobs[0].to, &jobs[1]);
     assert_eq!(
         read_bid(r.content.as_deref().unwrap_or("")),
         Some((d1, d0, d0 + d1))
     );
     // Booking constraints: no overlap, no shorter than the minimum duration.
-    let clash = ask(&p, &agents[0], book_act("load0_1", d0 - 1, d0 + d1)).await;
+    let clash = ask(
+        &p,
+        &agents[0],
+        book_act(node(&tst, "load0_1"), d0 - 1, d0 + d1),
+    )
+    .await;
     assert_eq!(clash.performative, P::Failure);
     assert!(clash.content.expect("c").contains("booking-conflict"));
-    let short = ask(&p, &agents[0], book_act("load0_1", d0, d0 + d1 - 1)).await;
+    let short = ask(
+        &p,
+        &agents[0],
+        book_act(node(&tst, "load0_1"), d0, d0 + d1 - 1),
+    )
+    .await;
     assert!(short.content.expect("c").contains("too-short"));
     // Times a peer sends are checked before any arithmetic: the repro
     // (`:start -9223372036854775808 :end 1`) used to overflow `end - start`.
     for (start, end) in [(i64::MIN, 1), (0, i64::MAX), (-1, 5)] {
-        let r = ask(&p, &agents[0], book_act("load0_1", start, end)).await;
+        let r = ask(&p, &agents[0], book_act(node(&tst, "load0_1"), start, end)).await;
         assert_eq!(r.performative, P::Refuse, "{start}..{end}");
         assert!(r
             .content
             .expect("c")
             .contains("must be a whole number of time steps"));
     }
-    let far = ask(&p, &agents[0], bid_act("load0_1", i64::MAX)).await;
+    let far = ask(&p, &agents[0], bid_act(node(&tst, "load0_1"), i64::MAX)).await;
     assert_eq!(far.performative, P::Refuse);
     assert!(far.content.expect("c").contains(":earliest must be"));
     assert_eq!(
-        ask(&p, &agents[0], book_act("load0_1", d0, d0 + d1))
+        ask(&p, &agents[0], book_act(node(&tst, "load0_1"), d0, d0 + d1))
             .await
             .performative,
         P::Inform
@@ -166,6 +181,81 @@ async fn capability_lookup_auction_and_bookings() {
     // Every conversation followed its protocol.
     let trace: Vec<AclMessage> = p.trace().into_iter().map(|e| e.msg).collect();
     assert!(trace.len() > 20);
+    for r in check_trace(&trace) {
+        assert!(r.is_ok(), "{r}");
+    }
+}
+
+/// A resource agent is given no TST: every request describes its tasks, so it prices a
+/// node of a mission written after it started (here a hand-written TST, not the
+/// instance's), answers for its own constraints, and refuses a task its model does not
+/// know rather than pricing it at zero.
+#[actix::test]
+async fn resource_agents_price_any_tst_and_state_their_own_constraints() {
+    let instance: &'static Instance = Box::leak(Box::new(canonical(2, 1)));
+    let p = Platform::start(PlatformConfig::named("any").sniffing());
+    rade_df::start(&p).expect("df");
+    let agent = p
+        .spawn(
+            "P0-resource",
+            ResourceAgent::new(Arc::new(Model::new(instance)), 0),
+        )
+        .expect("spawn");
+    actix::clock::sleep(Duration::from_millis(30)).await;
+    // Another mission over the same map: pattern 1's carrier flight, then a box of it.
+    let tst = rade_tst::parse(
+        "m(TS, TE) = sequence { f(TS1, TE1) = fly-carrier(1, 0) ; u(TS2, TE2) = unload-box(1, 2) }",
+    )
+    .expect("a TST");
+    let (f, u) = (node(&tst, "f"), node(&tst, "u"));
+    let jobs = instance.jobs();
+    let (jf, ju) = (&jobs[9 + 4], &jobs[9 + 5 + 2]);
+    let df = instance.duration(0, instance.platforms[0].start, jf);
+    let du = instance.duration(0, jf.to, ju);
+    let r = ask(&p, &agent, bid_act(f, 4)).await;
+    assert_eq!(
+        read_bid(r.content.as_deref().unwrap_or("")),
+        Some((4 + df, 4, 4 + df))
+    );
+    // What-if: after the flight (told, not booked), the box starts from the destination.
+    let r = ask(
+        &p,
+        &agent,
+        rade_agents::resource::what_if_bid_act(u, 0, df, &[f]),
+    )
+    .await;
+    assert_eq!(
+        read_bid(r.content.as_deref().unwrap_or("")),
+        Some((du, df, df + du))
+    );
+    // Its own constraints on an allocation giving it both, in order, after a booking.
+    let other = rade_tst::parse("o(TS, TE) = load-box(0, 0)").expect("a TST");
+    let dl = instance.duration(0, instance.platforms[0].start, &jobs[0]);
+    assert_eq!(
+        ask(&p, &agent, book_act(&other, 0, dl)).await.performative,
+        P::Inform
+    );
+    let r = ask(&p, &agent, rade_agents::resource::constraints_act(&[f, u])).await;
+    assert_eq!(r.performative, P::Inform, "{:?}", r.content);
+    let own = rade_agents::resource::read_constraints(r.content.as_deref().unwrap_or(""))
+        .expect("an answer");
+    let df_after = instance.duration(0, jobs[0].to, jf);
+    assert_eq!(own.free, dl);
+    assert_eq!(
+        own.least,
+        vec![("f".to_string(), df_after), ("u".to_string(), du)]
+    );
+    // A task that is no job of this map is refused, not priced.
+    let stray = rade_tst::parse("x(TS, TE) = load-box(7, 0)").expect("a TST");
+    let r = ask(&p, &agent, bid_act(&stray, 0)).await;
+    assert_eq!(r.performative, P::Refuse);
+    assert!(r.content.expect("c").contains("unsupported-capability"));
+    // A bid that names a node without saying what it is cannot be priced.
+    let bare = Expr::list([Expr::word("bid"), Expr::word(":node"), Expr::word("f")]);
+    let r = ask(&p, &agent, bare).await;
+    assert_eq!(r.performative, P::Refuse);
+    assert!(r.content.expect("c").contains("missing-argument"));
+    let trace: Vec<AclMessage> = p.trace().into_iter().map(|e| e.msg).collect();
     for r in check_trace(&trace) {
         assert!(r.is_ok(), "{r}");
     }

@@ -91,7 +91,6 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
     req.discsp = plan.discsp;
     req.awcs = plan.awcs;
     req.in_charge = plan.in_charge;
-    let tst = Arc::new(tst.clone());
     let system = actix::System::new();
     system.block_on(async move {
         // The allocation request waits for the whole search.
@@ -106,7 +105,6 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
             let op = rade_agents::team::spawn_team(
                 &p,
                 model.clone(),
-                tst.clone(),
                 |_| rade_agents::interface::approve_all(),
                 "OP",
             )

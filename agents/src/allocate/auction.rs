@@ -186,6 +186,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             earliest: self.stn.earliest(self.start[j]),
             free,
             history: self.task_nodes[p].iter().map(|n| n.name.clone()).collect(),
+            tasks: self.tasks[p].clone(),
         }
     }
 

@@ -189,7 +189,10 @@ pub struct Network {
 pub struct BidContext {
     pub earliest: i64,
     pub free: i64,
+    /// The platform's tentative tasks, by name, in order.
     pub history: Vec<String>,
+    /// The same tasks as indices into [`Search::order`].
+    pub tasks: Vec<usize>,
 }
 
 /// One AllocateTST search over a TST.

@@ -71,7 +71,10 @@ impl DelegationAgent {
                 });
                 continue;
             }
-            items.push(Item::Book((*e).clone()));
+            // The node without its children: what the booking request describes.
+            let described = crate::resource::read_task(&n.name, &crate::resource::task_expr(n))
+                .unwrap_or_else(|_| Node::new(n.name.clone(), n.task.clone()));
+            items.push(Item::Book((*e).clone(), described));
             for c in n.children().into_iter().rev() {
                 stack.push(c);
             }
@@ -118,9 +121,9 @@ impl DelegationAgent {
         };
         d.next += 1;
         match item {
-            Item::Book(e) => {
+            Item::Book(e, node) => {
                 let to = Self::aid(ctx, &names::resource(&me));
-                let msg = request(&to, book_act(&e.node, e.start, e.end));
+                let msg = request(&to, book_act(node, e.start, e.end));
                 let e = e.clone();
                 if let Err(err) = ctx.initiate(Protocol::Request, msg, Booked { id, entry: e }) {
                     self.item_failed(id, ctx, &format!("booking: {err}"));
@@ -233,7 +236,7 @@ impl DelegationAgent {
             .items
             .iter()
             .filter_map(|i| match i {
-                Item::Book(e) => Some(e.clone()),
+                Item::Book(e, _) => Some(e.clone()),
                 Item::Delegate { .. } => None,
             })
             .collect();

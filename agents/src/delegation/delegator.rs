@@ -107,12 +107,7 @@ impl DelegationAgent {
                             return;
                         }
                     }
-                    let (kind, name) = search.with_dependent(|o, s| {
-                        (
-                            o.model.capability(s.order()[node]),
-                            s.order()[node].name.clone(),
-                        )
-                    });
+                    let kind = search.with_dependent(|o, s| o.model.capability(s.order()[node]));
                     let Some(capable) = job.capabilities.get(&kind).cloned() else {
                         job.phase = Phase::LookingUp(kind.clone());
                         job.lookups += 1;
@@ -169,11 +164,13 @@ impl DelegationAgent {
                             } else {
                                 Self::aid(ctx, &names::interface(bidder))
                             };
+                            let order = s.order();
+                            let after: Vec<&Node> = b.tasks.iter().map(|&t| order[t]).collect();
                             out.push((
                                 p,
                                 request(
                                     &to,
-                                    what_if_bid_act(&name, b.earliest, b.free, &b.history),
+                                    what_if_bid_act(order[node], b.earliest, b.free, &after),
                                 ),
                             ));
                         }

@@ -420,8 +420,13 @@ struct Delegated {
 }
 
 enum Item {
-    Book(Entry),
-    Delegate { root: String, tst: String },
+    /// Book one of this platform's nodes (the entry, and the node as the resource agent is
+    /// told it: name and task, no children).
+    Book(Entry, Node),
+    Delegate {
+        root: String,
+        tst: String,
+    },
 }
 
 /// A platform's delegation agent (or the operator's).
