@@ -501,7 +501,7 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
             "constraints" => {
                 let tasks = match f
                     .slot("tasks")
-                    .map(|l| slot_after_list(l))
+                    .map(slot_after_list)
                     .unwrap_or_else(|| Err(":tasks is missing".into()))
                 {
                     Ok(t) => t,

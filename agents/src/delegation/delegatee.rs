@@ -74,7 +74,7 @@ impl DelegationAgent {
             // The node without its children: what the booking request describes.
             let described = crate::resource::read_task(&n.name, &crate::resource::task_expr(n))
                 .unwrap_or_else(|_| Node::new(n.name.clone(), n.task.clone()));
-            items.push(Item::Book((*e).clone(), described));
+            items.push(Item::Book((*e).clone(), Box::new(described)));
             for c in n.children().into_iter().rev() {
                 stack.push(c);
             }

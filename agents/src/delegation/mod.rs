@@ -422,7 +422,7 @@ struct Delegated {
 enum Item {
     /// Book one of this platform's nodes (the entry, and the node as the resource agent is
     /// told it: name and task, no children).
-    Book(Entry, Node),
+    Book(Entry, Box<Node>),
     Delegate {
         root: String,
         tst: String,
