@@ -23,9 +23,10 @@ pub struct AllocateRequest {
     pub tightest: bool,
     pub time_limit: Duration,
     pub lookahead: usize,
-    /// At most how many allocations to offer (`:attempts A`). `None`, the default: as
-    /// section 4.2's step 2 says, the next consistent allocation after every refusal, until
-    /// none is left (or the time limit stops the search).
+    /// At most how many allocations to try (`:attempts A`): offered to the platforms or
+    /// rejected by the DisCSP check before that. `None`, the default: as section 4.2's
+    /// step 2 says, the next consistent allocation after every refusal, until none is left
+    /// (or the time limit stops the search).
     pub attempts: Option<u32>,
     /// When the platforms' DisCSP nodes check the constraint network.
     pub discsp: DisCspMode,
@@ -316,6 +317,12 @@ pub struct AllocationResult {
     pub discsp_checks: u64,
     /// How many of them ran AWCS.
     pub awcs_invocations: u64,
+    /// Allocations the DisCSP check rejected: the platforms' own constraints (their
+    /// bookings, their own durations) admit no schedule of it within the bound.
+    pub check_rejections: u64,
+    /// The platforms' own constraints moved the accepted allocation's schedule later than
+    /// the delegator planned: `nodes` and `makespan` are the platforms' schedule.
+    pub rescheduled: bool,
     /// Bids taken from the job's memory of earlier answers instead of asked again.
     pub cached_bids: u64,
 }
@@ -339,6 +346,9 @@ impl AllocationResult {
         if self.capped {
             v.extend([Expr::word(":capped"), Expr::word("true")]);
         }
+        if self.rescheduled {
+            v.extend([Expr::word(":rescheduled"), Expr::word("true")]);
+        }
         for (k, n) in [
             ("auctions", c.auctions),
             ("tries", c.tries),
@@ -353,6 +363,7 @@ impl AllocationResult {
             ("delegations", self.delegations),
             ("refused", self.refused),
             ("discsp-checks", self.discsp_checks),
+            ("check-rejections", self.check_rejections),
             ("awcs-invocations", self.awcs_invocations),
             ("cached-bids", self.cached_bids),
         ] {
@@ -406,6 +417,8 @@ impl AllocationResult {
             refused: count("refused"),
             capped: flag("capped").unwrap_or(false),
             discsp_checks: count("discsp-checks"),
+            check_rejections: count("check-rejections"),
+            rescheduled: flag("rescheduled").unwrap_or(false),
             awcs_invocations: count("awcs-invocations"),
             cached_bids: count("cached-bids"),
         })
@@ -481,6 +494,8 @@ mod tests {
             refused: 1,
             capped: true,
             discsp_checks: 3,
+            check_rejections: 2,
+            rescheduled: true,
             awcs_invocations: 1,
             cached_bids: 9,
         };

@@ -223,6 +223,8 @@ impl Kind {
         }
         match act_head(m.content.as_deref().unwrap_or("")) {
             Some("bid") => Kind::Auction,
+            // A platform's own constraints for a DisCSP check.
+            Some("constraints") => Kind::Constraint,
             _ => Kind::Other,
         }
     }

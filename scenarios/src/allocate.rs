@@ -36,6 +36,10 @@ pub struct AgentStats {
     /// The request's `:attempts` cap stopped the job.
     pub capped: bool,
     pub discsp_checks: u64,
+    /// Allocations the DisCSP check rejected (the platforms' own constraints said no).
+    pub check_rejections: u64,
+    /// The platforms' own constraints moved the allocation's schedule later.
+    pub rescheduled: bool,
     pub awcs_invocations: u64,
     pub awcs: bool,
     pub cached_bids: u64,
@@ -142,6 +146,8 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
                 refused: r.refused,
                 capped: r.capped,
                 discsp_checks: r.discsp_checks,
+                check_rejections: r.check_rejections,
+                rescheduled: r.rescheduled,
                 awcs_invocations: r.awcs_invocations,
                 awcs: plan.awcs,
                 cached_bids: r.cached_bids,
@@ -320,6 +326,8 @@ fn agents_json(a: &Option<AgentStats>) -> (serde_json::Value, serde_json::Value)
                 "refused_allocations": a.refused,
                 "attempts_cap_reached": a.capped,
                 "discsp_checks": a.discsp_checks,
+                "discsp_rejections": a.check_rejections,
+                "rescheduled_by_platforms": a.rescheduled,
                 "discsp_strategy": if a.awcs { "awcs" } else { "bounds" },
                 "search": if a.in_charge { "in-charge" } else { "delegator" },
                 "bids_from_memory": a.cached_bids,

@@ -179,6 +179,9 @@ pub enum Step {
 pub struct Network {
     /// Per point, the node (index into [`Search::order`]) it is the start or end of.
     pub node_of: Vec<Option<usize>>,
+    /// Per node (in [`Search::order`]), its start point and its end point.
+    pub starts: Vec<usize>,
+    pub ends: Vec<usize>,
     pub edges: Vec<rade_constraints::temporal::Edge>,
     /// The earliest schedule of every point.
     pub schedule: Vec<i64>,
@@ -361,6 +364,8 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         }
         Network {
             node_of,
+            starts: self.start.iter().map(|p| p.0 as usize).collect(),
+            ends: self.end.iter().map(|p| p.0 as usize).collect(),
             edges: self.stn.edges().map(|(_, e)| e).collect(),
             schedule: self.stn.schedule().to_vec(),
         }

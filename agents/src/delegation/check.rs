@@ -1,12 +1,85 @@
 //! The DisCSP check (thesis section 4.4): the allocation's constraint network handed to one
-//! DisCSP node agent per platform, and their verdict compared with the delegator's own.
+//! DisCSP node agent per platform, each holding its own platform's constraints, and their
+//! verdict.
+//!
+//! The check runs in two steps. **Gathering:** every platform given tasks by the
+//! allocation is asked, by a `fipa-request` `(constraints :tasks ...)` to its interface
+//! (counted as constraint messages), for its own constraints on them: when it is free
+//! (its bookings, other missions' included) and how long each task takes it by its own
+//! model after those bookings and the tasks before it. **Checking:** the shared network
+//! (the TST's structure and the delegator's allocation, the bound as upper bounds) goes to
+//! every node agent, and each platform's own constraints, which involve only the time
+//! points it owns, to its node alone; the nodes then run bounds propagation (or AWCS).
+//!
+//! The verdict can say no: when a platform's own state admits no schedule within the bound
+//! (a booking the delegator did not know of, a task slower than the delegator thought), the
+//! allocation is rejected and the search goes on to the next one, as after a refused
+//! delegation. When the platforms' schedule is consistent but later than the delegator's
+//! (no bound, or room under it), the allocation stands with the platforms' schedule:
+//! the offered times and the makespan become theirs, and the result says `rescheduled`.
+//!
+//! All node agents run in this process, so the root's independent re-verification of a
+//! claimed solution reads every constraint, the private ones included; no other node acts
+//! on a constraint that does not involve its own points.
 
 use super::*;
+
+use crate::resource::{constraints_act, read_constraints, OwnConstraints};
+
+/// A check gathering the platforms' own constraints.
+pub(super) struct Gathering {
+    /// Per point, its owner's platform.
+    owner: Vec<usize>,
+    net: crate::allocate::Network,
+    /// The platforms asked, and their answers so far.
+    asked: Vec<usize>,
+    answers: HashMap<usize, OwnConstraints>,
+    /// Per platform asked, its tasks (node indices) in the order it would do them.
+    tasks: HashMap<usize, Vec<usize>>,
+    after: AfterCheck,
+}
+
+/// A check running on the platforms' DisCSP nodes.
+pub(super) struct Checking {
+    pub(super) conversation: String,
+    problem: rade_constraints::discsp::Problem,
+    net: crate::allocate::Network,
+    after: AfterCheck,
+}
+
+/// The answer of a platform asked for its own constraints.
+struct OwnAnswer {
+    job: u64,
+    platform: usize,
+}
+
+impl InitiatorHandler<DelegationAgent> for OwnAnswer {
+    fn handle_inform(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let answer = read_constraints(m.content.as_deref().unwrap_or(""))
+            .map_err(|e| format!("an unreadable answer from {}: {e}", m.sender_name()));
+        a.own_constraints(self.job, self.platform, answer, ctx);
+    }
+    fn handle_no_result(
+        &mut self,
+        a: &mut DelegationAgent,
+        why: &str,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let why = format!("no constraints from platform {}: {why}", self.platform);
+        a.own_constraints(self.job, self.platform, Err(why), ctx);
+    }
+}
 
 impl DelegationAgent {
     /// Starts a DisCSP check of the current search's network: node `i`'s points belong to
     /// `platform_of[i]`'s DisCSP node (a node not allocated yet to its nearest allocated
-    /// ancestor's, the delegator responsible for it). The verdict arrives as a message.
+    /// ancestor's, the delegator responsible for it). First every platform with tasks is
+    /// asked for its own constraints on them; the verdict arrives later as a message.
     pub(super) fn start_discsp(
         &mut self,
         id: u64,
@@ -15,13 +88,17 @@ impl DelegationAgent {
         ctx: &mut AgentContext<Self>,
     ) {
         let team = self.team.clone();
+        let me = self.platform.clone();
         let Some(job) = self.jobs.get_mut(&id) else {
             return;
         };
         let Some(search) = job.search.as_ref() else {
             return;
         };
-        let (net, parents) = search.with_dependent(|_, s| (s.network(), s.parents()));
+        let (net, parents, leaves) = search.with_dependent(|_, s| {
+            let leaves: Vec<bool> = s.order().iter().map(|n| n.is_leaf()).collect();
+            (s.network(), s.parents(), leaves)
+        });
         let owner: Vec<usize> = (0..platform_of.len())
             .map(|mut j| loop {
                 if let Some(p) = platform_of[j] {
@@ -33,8 +110,111 @@ impl DelegationAgent {
                 }
             })
             .collect();
-        let horizon = net.schedule.iter().copied().max().unwrap_or(0);
-        let problem = discsp_problem(&net, &owner, horizon);
+        // Each platform's leaves, in the order the delegator's schedule has it do them.
+        let mut tasks: HashMap<usize, Vec<usize>> = HashMap::new();
+        for (j, p) in platform_of.iter().enumerate() {
+            if let (Some(p), true) = (p, leaves.get(j).copied().unwrap_or(false)) {
+                tasks.entry(*p).or_default().push(j);
+            }
+        }
+        for list in tasks.values_mut() {
+            list.sort_by_key(|&j| (net.schedule[net.starts[j]], j));
+        }
+        let mut asked: Vec<usize> = tasks.keys().copied().collect();
+        asked.sort_unstable();
+        let mut out = Vec::new();
+        search.with_dependent(|_, s| {
+            let order = s.order();
+            for &p in &asked {
+                let name = team.name(p);
+                let to = if me.as_deref() == Some(name) {
+                    Self::aid(ctx, &names::resource(name))
+                } else {
+                    Self::aid(ctx, &names::interface(name))
+                };
+                let nodes: Vec<&Node> = tasks[&p].iter().map(|&j| order[j]).collect();
+                out.push((p, request(&to, constraints_act(&nodes))));
+            }
+        });
+        job.phase = Phase::Gathering(Gathering {
+            owner,
+            net,
+            asked,
+            answers: HashMap::new(),
+            tasks,
+            after,
+        });
+        if out.is_empty() {
+            self.run_check(id, ctx);
+            return;
+        }
+        for (p, msg) in out {
+            if let Err(e) = ctx.initiate(
+                Protocol::Request,
+                msg,
+                OwnAnswer {
+                    job: id,
+                    platform: p,
+                },
+            ) {
+                self.own_constraints(id, p, Err(format!("cannot ask: {e}")), ctx);
+            }
+        }
+    }
+
+    /// A platform answered with its own constraints (or could not).
+    fn own_constraints(
+        &mut self,
+        id: u64,
+        p: usize,
+        answer: Result<OwnConstraints, String>,
+        ctx: &mut AgentContext<Self>,
+    ) {
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        let Phase::Gathering(g) = &mut job.phase else {
+            // A late answer for a check that is over.
+            return;
+        };
+        match answer {
+            Ok(own) => {
+                g.answers.insert(p, own);
+                if g.answers.len() == g.asked.len() {
+                    self.run_check(id, ctx);
+                }
+            }
+            Err(why) => {
+                // A platform that does not state its constraints cannot vouch for its part.
+                let after = g.after;
+                tracing::info!(agent = %ctx.aid(), "DisCSP check of job {id}: {why}");
+                self.check_said_no(id, after, &why, ctx);
+            }
+        }
+    }
+
+    /// Every platform's constraints are in: the node agents run.
+    fn run_check(&mut self, id: u64, ctx: &mut AgentContext<Self>) {
+        let team = self.team.clone();
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        let Phase::Gathering(g) = std::mem::replace(&mut job.phase, Phase::Delegating) else {
+            return;
+        };
+        let names_of: Vec<String> = job
+            .search
+            .as_ref()
+            .map(|c| c.with_dependent(|_, s| s.order().iter().map(|n| n.name.clone()).collect()))
+            .unwrap_or_default();
+        let problem = match discsp_problem(&g, &names_of) {
+            Ok(p) => p,
+            Err(why) => {
+                let after = g.after;
+                self.check_said_no(id, after, &why, ctx);
+                return;
+            }
+        };
         let k = CHECKS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let agent_names: Vec<String> = (0..team.platforms())
             .map(|p| names::discsp(team.name(p), k))
@@ -44,7 +224,7 @@ impl DelegationAgent {
         let started = if job.request.awcs {
             crate::discsp::start_check::<rade_constraints::discsp::Awcs>(
                 ctx.platform(),
-                problem,
+                problem.clone(),
                 &agent_names,
                 deadline,
                 report,
@@ -52,7 +232,7 @@ impl DelegationAgent {
         } else {
             crate::discsp::start_check::<rade_constraints::discsp::Bounds>(
                 ctx.platform(),
-                problem,
+                problem.clone(),
                 &agent_names,
                 deadline,
                 report,
@@ -64,59 +244,125 @@ impl DelegationAgent {
                 if job.request.awcs {
                     job.awcs_invocations += 1;
                 }
-                job.phase = Phase::Checking {
+                job.phase = Phase::Checking(Checking {
                     conversation,
-                    schedule: net.schedule[1..].to_vec(),
-                    after,
-                };
+                    problem,
+                    net: g.net,
+                    after: g.after,
+                });
             }
             Err(e) => self.fail_job(id, ctx, &format!("the DisCSP check: {e}")),
+        }
+    }
+
+    /// The check rejects the allocation (or, after a step, its prefix).
+    fn check_said_no(
+        &mut self,
+        id: u64,
+        after: AfterCheck,
+        why: &str,
+        ctx: &mut AgentContext<Self>,
+    ) {
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        match after {
+            AfterCheck::Delegate => {
+                job.check_rejections += 1;
+                // `delegation_failed` takes the next allocation, as after a refusal.
+                job.phase = Phase::Delegating;
+                tracing::info!(agent = %ctx.aid(), "DisCSP check of job {id} says no: {why}");
+                self.delegation_failed(id, &format!("DisCSP check: {why}"), ctx);
+            }
+            AfterCheck::Search => {
+                // The search cannot take back one step from outside; the check before the
+                // allocation is delegated rejects every completion of this prefix.
+                tracing::info!(
+                    agent = %ctx.aid(),
+                    "DisCSP check after a step of job {id}: {why}; the check before delegating decides"
+                );
+                job.phase = Phase::Searching;
+                self.advance(id, ctx);
+            }
         }
     }
 
     /// The DisCSP check's verdict arrived.
     pub(super) fn checked(&mut self, msg: &AclMessage, ctx: &mut AgentContext<Self>) {
         let cid = msg.conversation_id.as_deref().unwrap_or("");
-        let Some((&id, job)) = self.jobs.iter_mut().find(
-            |(_, j)| matches!(&j.phase, Phase::Checking { conversation, .. } if conversation == cid),
-        ) else {
+        let Some((&id, job)) = self
+            .jobs
+            .iter_mut()
+            .find(|(_, j)| matches!(&j.phase, Phase::Checking(c) if c.conversation == cid))
+        else {
             tracing::warn!(agent = %ctx.aid(), "a DisCSP report for no check of ours: {cid}");
             return;
         };
-        let Phase::Checking {
-            schedule, after, ..
-        } = std::mem::replace(&mut job.phase, Phase::Delegating)
-        else {
+        let Phase::Checking(c) = std::mem::replace(&mut job.phase, Phase::Delegating) else {
             return;
         };
         let verdict = crate::discsp::read_report(msg.content.as_deref().unwrap_or(""));
-        let problem = match verdict {
-            Err(e) => Some(e),
+        let solution = match verdict {
+            Err(e) => Err(e),
             Ok(r) => match (r.error, r.consistent) {
-                (Some(e), _) => Some(format!("no verdict: {e}")),
-                (None, None) => Some("the platforms' constraints are inconsistent".to_string()),
-                // Bounds propagation gives the earliest schedule, which must be the
-                // delegator's; AWCS gives some solution (verified by node 0).
-                (None, Some(s)) if r.strategy == "bounds" && s != schedule => Some(
-                    "the platforms' earliest schedule differs from the delegator's".to_string(),
+                (Some(e), _) => Err(format!("no verdict: {e}")),
+                (None, None) => Err(
+                    "the platforms' own constraints admit no schedule of this allocation"
+                        .to_string(),
                 ),
-                (None, Some(_)) => None,
+                (None, Some(s)) => Ok(s),
             },
         };
-        match (problem, after) {
-            (None, AfterCheck::Delegate) => self.send_cfp(id, ctx),
-            (None, AfterCheck::Search) => {
+        let solution = match solution {
+            Ok(s) => s,
+            Err(why) => {
+                self.check_said_no(id, c.after, &why, ctx);
+                return;
+            }
+        };
+        // The delegator's own schedule stands if the platforms' constraints admit it;
+        // otherwise theirs (the earliest, with bounds propagation) replaces it.
+        let planned = &c.net.schedule[1..];
+        let keeps = rade_constraints::discsp::verify(&c.problem, planned).is_ok();
+        match c.after {
+            AfterCheck::Delegate => {
+                if !keeps {
+                    let at = |point: usize| solution.get(point.wrapping_sub(1)).copied();
+                    let names: HashMap<&str, usize> = job
+                        .search
+                        .as_ref()
+                        .map(|cell| {
+                            cell.with_dependent(|_, s| {
+                                s.order()
+                                    .iter()
+                                    .enumerate()
+                                    .map(|(j, n)| (n.name.as_str(), j))
+                                    .collect::<Vec<_>>()
+                            })
+                        })
+                        .unwrap_or_default()
+                        .into_iter()
+                        .collect();
+                    for e in job.offered.iter_mut() {
+                        if let Some(&j) = names.get(e.node.as_str()) {
+                            if let (Some(s), Some(t)) = (at(c.net.starts[j]), at(c.net.ends[j])) {
+                                e.start = s;
+                                e.end = t;
+                            }
+                        }
+                    }
+                    let makespan = job.offered.first().map(|e| e.end);
+                    tracing::info!(
+                        agent = %ctx.aid(),
+                        "job {id}: the platforms' own constraints move the schedule to makespan {makespan:?}"
+                    );
+                    job.rescheduled = makespan;
+                }
+                self.send_cfp(id, ctx);
+            }
+            AfterCheck::Search => {
                 job.phase = Phase::Searching;
                 self.advance(id, ctx);
-            }
-            (Some(why), AfterCheck::Delegate) => {
-                tracing::error!(agent = %ctx.aid(), "DisCSP check of job {id}: {why}");
-                self.delegation_failed(id, &format!("DisCSP check: {why}"), ctx);
-            }
-            (Some(why), AfterCheck::Search) => {
-                // The delegator's network and the platforms' disagree: a bug, not a choice.
-                let why = format!("the DisCSP check after an allocation step disagrees: {why}");
-                self.fail_job(id, ctx, &why);
             }
         }
     }
@@ -127,13 +373,28 @@ pub(super) static CHECKS: std::sync::atomic::AtomicU64 = std::sync::atomic::Atom
 
 /// The allocation's constraint network as a distributed CSP: one variable per time point
 /// (the origin is fixed at 0, so its edges become domain bounds), owned by the DisCSP node
-/// of the platform allocated the point's node, within `[0, horizon]`.
-pub(super) fn discsp_problem(
-    net: &crate::allocate::Network,
-    platform_of: &[usize],
-    horizon: i64,
-) -> rade_constraints::discsp::Problem {
+/// of the platform allocated the point's node, and each platform's own constraints on its
+/// points: no task before it is free, each leaf at least as long as the platform says.
+/// The horizon leaves room for every delay the platforms' constraints can add.
+fn discsp_problem(
+    g: &Gathering,
+    node_names: &[String],
+) -> Result<rade_constraints::discsp::Problem, String> {
     use rade_constraints::{Constraint, Var};
+    let net = &g.net;
+    let mut horizon = net.schedule.iter().copied().max().unwrap_or(0);
+    for own in g.answers.values() {
+        horizon = horizon.saturating_add(own.free);
+        for (_, d) in &own.least {
+            horizon = horizon.saturating_add((*d).max(0));
+        }
+    }
+    if horizon > rade_constraints::limits::MAX_TIME {
+        return Err(format!(
+            "the platforms' constraints reach past time {}",
+            rade_constraints::limits::MAX_TIME
+        ));
+    }
     let mut p = rade_constraints::discsp::Problem::default();
     let mut lo = vec![0i64; net.node_of.len()];
     let mut hi = vec![horizon; net.node_of.len()];
@@ -145,23 +406,44 @@ pub(super) fn discsp_problem(
             hi[f] = hi[f].min(-e.gap);
         }
     }
+    // The platforms' own constraints: unary ones as bounds, durations as differences.
+    let mut own_edges = Vec::new();
+    for (&platform, own) in &g.answers {
+        let tasks = g.tasks.get(&platform).map(Vec::as_slice).unwrap_or(&[]);
+        for &j in tasks {
+            let s = net.starts[j];
+            lo[s] = lo[s].max(own.free);
+        }
+        for (node, d) in &own.least {
+            let Some(&j) = tasks.iter().find(|&&j| node_names.get(j) == Some(node)) else {
+                return Err(format!(
+                    "platform {platform} states a duration for {node}, which it was not asked about"
+                ));
+            };
+            own_edges.push((net.starts[j], net.ends[j], *d));
+        }
+    }
     for k in 1..net.node_of.len() {
         let owner = net.node_of[k]
-            .and_then(|j| platform_of.get(j))
+            .and_then(|j| g.owner.get(j))
             .copied()
             .unwrap_or(0);
         p.var(format!("t{k}"), owner, lo[k], hi[k]);
     }
-    for e in &net.edges {
-        let (f, t) = (e.from.0 as usize, e.to.0 as usize);
+    let edges = net
+        .edges
+        .iter()
+        .map(|e| (e.from.0 as usize, e.to.0 as usize, e.gap))
+        .chain(own_edges);
+    for (f, t, gap) in edges {
         if f != 0 && t != 0 {
             // t[to] >= t[from] + gap  <=>  t[from] - t[to] <= -gap
             p.constrain(Constraint::difference(
                 Var(f as u32 - 1),
                 Var(t as u32 - 1),
-                -e.gap,
+                -gap,
             ));
         }
     }
-    p
+    Ok(p)
 }

@@ -35,6 +35,7 @@ impl DelegationAgent {
             return;
         }
         job.offered = entries;
+        job.rescheduled = None;
         if job.request.discsp != DisCspMode::Off {
             let platform_of: Vec<Option<usize>> = nodes.iter().map(|a| Some(a.platform)).collect();
             self.start_discsp(id, &platform_of, AfterCheck::Delegate, ctx);
@@ -80,7 +81,7 @@ impl DelegationAgent {
         if job
             .request
             .attempts
-            .is_some_and(|a| job.delegations >= u64::from(a))
+            .is_some_and(|a| job.delegations + job.check_rejections >= u64::from(a))
         {
             // The request's cap, not the allocations, ran out: say so.
             tracing::info!(
@@ -109,12 +110,14 @@ impl DelegationAgent {
         let Some(job) = self.jobs.get(&id) else {
             return;
         };
-        let makespan = job.search.as_ref().and_then(|c| {
+        let planned = job.search.as_ref().and_then(|c| {
             c.with_dependent(|_, s| match s.outcome() {
                 Some(Outcome::Allocated { makespan, .. }) => Some(*makespan),
                 _ => None,
             })
         });
+        // The platforms' own schedule, if their constraints moved it.
+        let makespan = job.rescheduled.or(planned);
         let result = job.result(true, makespan, job.offered.clone());
         self.finish_job(id, ctx, result);
     }

@@ -44,6 +44,8 @@ impl DelegationAgent {
                     refused: 0,
                     capped: false,
                     discsp_checks: 0,
+                    check_rejections: 0,
+                    rescheduled: false,
                     awcs_invocations: 0,
                     cached_bids: 0,
                 };

@@ -225,13 +225,12 @@ enum Phase {
     /// Waiting for the DF's answer about a capability.
     LookingUp(String),
     Bidding(Auction),
-    /// The platforms' DisCSP nodes check the allocation (the check's conversation, and the
-    /// earliest schedule the search computed, which the check must reproduce).
-    Checking {
-        conversation: String,
-        schedule: Vec<i64>,
-        after: AfterCheck,
-    },
+    /// Each platform with tasks in the allocation is asked for its own constraints on
+    /// them, before its DisCSP node can hold them.
+    Gathering(check::Gathering),
+    /// The platforms' DisCSP nodes check the allocation (the check's conversation, the
+    /// problem they run on, and the delegator's own schedule of it).
+    Checking(check::Checking),
     /// The allocation is offered to the platforms.
     Delegating,
     /// Waiting for the platform in charge of a subtree to allocate it (or its next
@@ -265,6 +264,11 @@ struct Job {
     delegations: u64,
     discsp_checks: u64,
     awcs_invocations: u64,
+    /// Allocations the DisCSP check said no to.
+    check_rejections: u64,
+    /// The makespan of the platforms' schedule, when their own constraints moved the
+    /// offered allocation later than the search planned (`offered` holds their times).
+    rescheduled: Option<i64>,
     capabilities: HashMap<String, Vec<usize>>,
     /// Bids received in this job, by what was asked: a platform is not asked the same
     /// question twice (its answer depends only on the question and its bookings, which
@@ -329,7 +333,11 @@ impl Job {
             allocated,
             complete,
             makespan,
-            tightest_proven: self.request.tightest.then(|| self.proven.unwrap_or(false)),
+            // A schedule the platforms moved later was not the one the proof was about.
+            tightest_proven: self
+                .request
+                .tightest
+                .then(|| self.proven.unwrap_or(false) && self.rescheduled.is_none()),
             nodes,
             counters: self.counters,
             lookups: self.lookups,
@@ -337,6 +345,8 @@ impl Job {
             refused: self.delegations - u64::from(allocated && self.delegations > 0),
             capped: false,
             discsp_checks: self.discsp_checks,
+            check_rejections: self.check_rejections,
+            rescheduled: self.rescheduled.is_some() && allocated,
             awcs_invocations: self.awcs_invocations,
             cached_bids: self.cached_bids,
         }
@@ -359,6 +369,8 @@ impl Job {
             delegations: 0,
             discsp_checks: 0,
             awcs_invocations: 0,
+            check_rejections: 0,
+            rescheduled: None,
             capabilities: HashMap::new(),
             bids: HashMap::new(),
             cached_bids: 0,
