@@ -2,7 +2,9 @@
 //!
 //! It owns the platform's capabilities and its resource database. At setup it registers
 //! one DF service per capability (type = the capability name, property `platform` = the
-//! platform's id), which is what the Capability Lookup finds. It answers `fipa-request`s in
+//! platform's id, and, unless told to publish only its capabilities ([`Publish`]), the
+//! platform's specification as further properties), which is what the Capability Lookup
+//! finds and what delegators model the platform from. It answers `fipa-request`s in
 //! the ontology [`ONTOLOGY`]:
 //!
 //! Every request describes the tasks it is about: `:node N :task T`, where `T` is what the
@@ -55,10 +57,23 @@ pub struct Booking {
     pub end: i64,
 }
 
+/// What a resource agent publishes about its platform in the DF.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Publish {
+    /// Its capabilities and its specification ([`PlatformModel::published`]): what lets a
+    /// delegator model it exactly.
+    #[default]
+    Specification,
+    /// Its capabilities only: delegators then know its durations only as lower bounds, and
+    /// learn the rest from its bids and its own constraints.
+    Capabilities,
+}
+
 /// A platform's resource agent.
 pub struct ResourceAgent<M: PlatformModel + 'static> {
     model: Arc<M>,
     platform: usize,
+    publish: Publish,
     bookings: Vec<Booking>,
     /// The booked tasks, as the booking requests described them (parallel to `bookings`).
     booked: Vec<Node>,
@@ -83,9 +98,16 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
         ResourceAgent {
             model,
             platform,
+            publish: Publish::default(),
             bookings: Vec::new(),
             booked: Vec::new(),
         }
+    }
+
+    /// Publishing `publish` in the DF.
+    pub fn publishing(mut self, publish: Publish) -> Self {
+        self.publish = publish;
+        self
     }
 
     /// The bookings, in the order they were made.
@@ -118,6 +140,10 @@ impl<M: PlatformModel + 'static> Agent for ResourceAgent<M> {
     fn setup(&mut self, ctx: &mut AgentContext<Self>) {
         let me = ctx.aid().clone();
         let id = self.model.name(self.platform).to_string();
+        let mut properties = vec![("platform".to_string(), id.clone())];
+        if self.publish == Publish::Specification {
+            properties.extend(self.model.published(self.platform));
+        }
         let services = self
             .model
             .capabilities(self.platform)
@@ -125,7 +151,7 @@ impl<M: PlatformModel + 'static> Agent for ResourceAgent<M> {
             .map(|cap| {
                 let mut s = ServiceDescription::new(&format!("{id}-{cap}"), &cap);
                 s.ontologies = vec![ONTOLOGY.into()];
-                s.properties = vec![("platform".into(), id.clone())];
+                s.properties = properties.clone();
                 s
             })
             .collect();

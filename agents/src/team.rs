@@ -5,7 +5,9 @@
 //! agent, every other request of the delegation ontology to the resource agent), the
 //! resource agent (its capabilities registered in the DF), the delegation agent and the
 //! execution agent. [`spawn_operator`] starts an operator station: a delegation agent that
-//! only delegates, behind an interface. [`spawn_team`] starts both for a whole model.
+//! only delegates, behind an interface. [`spawn_team`] starts both for a whole model. The
+//! model is only where the platforms' own agents read their specifications from: every
+//! delegation agent knows the other platforms from their DF descriptions alone.
 //!
 //! [`MessageCounts::of`] counts a sniffed trace as section 7.1 does: only messages between
 //! agents of different platforms, by kind (auction, delegation, constraint), plus the
@@ -20,27 +22,33 @@ use rade_runtime::{AmsError, Platform};
 use serde::Serialize;
 
 use crate::allocate::PlatformModel;
-use crate::delegation::{names, DelegationAgent, Team};
+use crate::delegation::{names, DelegationAgent, TeamKnowledge};
 use crate::execution::ExecutionAgent;
 use crate::interface::{Approval, InterfaceAgent, Routes};
-use crate::resource::{ResourceAgent, ONTOLOGY};
+use crate::resource::{Publish, ResourceAgent, ONTOLOGY};
 
 /// Starts the agents of platform `p` of `model` on `agent_platform`; `approval` is its
-/// owner's policy for requests from other platforms. Returns the interface's id.
+/// owner's policy for requests from other platforms, `publish` what its resource agent
+/// publishes about it in the DF. Its resource agent consults only platform `p` of `model`;
+/// its delegation agent knows the others only from the DF, through `knowledge`. Returns
+/// the interface's id.
 pub fn spawn_platform<M: PlatformModel + 'static>(
     agent_platform: &Platform,
     model: Arc<M>,
-    team: Arc<Team>,
+    knowledge: Arc<dyn TeamKnowledge>,
     p: usize,
     approval: Approval,
+    publish: Publish,
 ) -> Result<AgentId, AmsError> {
     let id = model.name(p).to_string();
-    let resource =
-        agent_platform.spawn(&names::resource(&id), ResourceAgent::new(model.clone(), p))?;
+    let resource = agent_platform.spawn(
+        &names::resource(&id),
+        ResourceAgent::new(model.clone(), p).publishing(publish),
+    )?;
     agent_platform.spawn(&names::execution(&id), ExecutionAgent::new())?;
     let delegation = agent_platform.spawn(
         &names::delegation(&id),
-        DelegationAgent::new(team, Some(id.clone())),
+        DelegationAgent::new(knowledge, Some(id.clone())),
     )?;
     agent_platform.spawn(
         &names::interface(&id),
@@ -58,29 +66,58 @@ pub fn spawn_platform<M: PlatformModel + 'static>(
     )
 }
 
-/// Starts every platform of `model` (platform `p` with the owner's policy `approval(p)`)
-/// and an operator station named `operator`; returns the operator's delegation agent, which
-/// the user asks to allocate.
+/// Starts every platform of `model` (platform `p` with the owner's policy `approval(p)`,
+/// publishing its whole specification) and an operator station named `operator`; returns
+/// the operator's delegation agent, which the user asks to allocate. `knowledge` is how
+/// the delegation agents make a team model of what the platforms publish (for the carrier
+/// benchmark `rade_platforms::told::CarrierKnowledge`).
 pub fn spawn_team<M: PlatformModel + 'static>(
     agent_platform: &Platform,
     model: Arc<M>,
+    knowledge: Arc<dyn TeamKnowledge>,
     approval: impl Fn(usize) -> Approval,
     operator: &str,
 ) -> Result<AgentId, AmsError> {
-    let team: Arc<Team> = model.clone();
+    spawn_team_publishing(
+        agent_platform,
+        model,
+        knowledge,
+        approval,
+        |_| Publish::Specification,
+        operator,
+    )
+}
+
+/// [`spawn_team`] with platform `p` publishing `publish(p)`.
+pub fn spawn_team_publishing<M: PlatformModel + 'static>(
+    agent_platform: &Platform,
+    model: Arc<M>,
+    knowledge: Arc<dyn TeamKnowledge>,
+    approval: impl Fn(usize) -> Approval,
+    publish: impl Fn(usize) -> Publish,
+    operator: &str,
+) -> Result<AgentId, AmsError> {
     for p in 0..model.platforms() {
-        spawn_platform(agent_platform, model.clone(), team.clone(), p, approval(p))?;
+        spawn_platform(
+            agent_platform,
+            model.clone(),
+            knowledge.clone(),
+            p,
+            approval(p),
+            publish(p),
+        )?;
     }
-    spawn_operator(agent_platform, operator, team)
+    spawn_operator(agent_platform, operator, knowledge)
 }
 
 /// Starts an operator station named `name`: its delegation agent (which the operator asks
-/// to allocate TSTs) and an interface that refuses every request (it takes no tasks).
-/// Returns the delegation agent's id.
+/// to allocate TSTs; it knows the platforms from the DF through `knowledge`) and an
+/// interface that refuses every request (it takes no tasks). Returns the delegation
+/// agent's id.
 pub fn spawn_operator(
     agent_platform: &Platform,
     name: &str,
-    team: Arc<Team>,
+    knowledge: Arc<dyn TeamKnowledge>,
 ) -> Result<AgentId, AmsError> {
     agent_platform.spawn(
         &names::interface(name),
@@ -89,7 +126,10 @@ pub fn spawn_operator(
             Routes::default(),
         ),
     )?;
-    agent_platform.spawn(&names::delegation(name), DelegationAgent::new(team, None))
+    agent_platform.spawn(
+        &names::delegation(name),
+        DelegationAgent::new(knowledge, None),
+    )
 }
 
 /// Messages by kind, as section 7.1 counts them (between different platforms) and the rest.
@@ -205,8 +245,10 @@ impl Kind {
             Some(crate::discsp::ONTOLOGY) => return Kind::Constraint,
             Some(o) if o.eq_ignore_ascii_case(content::AGENT_MANAGEMENT) => {
                 let to_df = m.receivers.iter().any(|r| r.name.starts_with("df@"));
-                let search = act_head(m.content.as_deref().unwrap_or("")) == Some("search");
-                // A search of the DF is a capability lookup; registrations are not.
+                let search = act_head(m.content.as_deref().unwrap_or("")) == Some("search")
+                    || m.performative == Performative::Subscribe;
+                // A search of the DF (or a standing one: the delegators' subscription to
+                // the team's entries) is a lookup; registrations are not.
                 return if to_df && search {
                     Kind::Lookup
                 } else {

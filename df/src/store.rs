@@ -44,6 +44,8 @@ struct Registration {
     owner: String,
     description: DfAgentDescription,
     expires: Option<Timestamp>,
+    /// When it was registered (a modification keeps it): searches answer in this order.
+    seq: u64,
 }
 
 /// A standing search.
@@ -62,6 +64,8 @@ pub struct Subscription {
 pub struct Directory {
     entries: BTreeMap<String, Registration>,
     subscriptions: Vec<Subscription>,
+    /// The next registration's number.
+    next_seq: u64,
 }
 
 impl Directory {
@@ -77,12 +81,14 @@ impl Directory {
             return Err(DfError::AlreadyRegistered(name));
         }
         let expires = d.lease_time.map(|l| l.resolve(now));
+        self.next_seq += 1;
         self.entries.insert(
             name,
             Registration {
                 owner: owner.to_string(),
                 description: d.clone(),
                 expires,
+                seq: self.next_seq,
             },
         );
         Ok(self.notify(Change::Registered(d)))
@@ -134,17 +140,24 @@ impl Directory {
         Ok(self.notify(Change::Removed(r.description)))
     }
 
-    /// The live entries matching `template`, at most `max` (all if `None`), in name order.
+    /// The live entries matching `template`, at most `max` (all if `None`), in the order
+    /// they were registered (a modification keeps an entry's place): the order agents
+    /// came, which in one process is the order they were started.
     pub fn search(
         &self,
         template: &DfAgentDescription,
         max: Option<usize>,
         now: Timestamp,
     ) -> Vec<DfAgentDescription> {
-        self.entries
+        let mut found: Vec<&Registration> = self
+            .entries
             .values()
             .filter(|r| r.expires.is_none_or(|e| e > now))
             .filter(|r| r.description.matches(template))
+            .collect();
+        found.sort_by_key(|r| r.seq);
+        found
+            .into_iter()
             .take(max.unwrap_or(usize::MAX))
             .map(|r| r.description.clone())
             .collect()
@@ -211,6 +224,31 @@ impl Directory {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn searches_answer_in_registration_order() {
+        let mut d = Directory::default();
+        let now = Timestamp::now();
+        for name in ["zeta", "alpha", "mid"] {
+            let desc = DfAgentDescription::new(AgentId::new(name), Vec::new());
+            d.register(name, desc, now).expect("registered");
+        }
+        let names = |d: &Directory| -> Vec<String> {
+            d.search(&DfAgentDescription::default(), None, now)
+                .into_iter()
+                .filter_map(|x| x.name.map(|a| a.name))
+                .collect()
+        };
+        assert_eq!(names(&d), ["zeta", "alpha", "mid"]);
+        // A modification keeps an entry's place; registering again puts it last.
+        let desc = DfAgentDescription::new(AgentId::new("zeta"), Vec::new());
+        d.modify("zeta", desc.clone(), now).expect("modified");
+        assert_eq!(names(&d), ["zeta", "alpha", "mid"]);
+        d.deregister("zeta", "zeta").expect("gone");
+        d.register("zeta", desc, now).expect("again");
+        assert_eq!(names(&d), ["alpha", "mid", "zeta"]);
+    }
+
     use super::*;
     use crate::model::ServiceDescription;
     use rade_acl::{AclDateTime, AgentId};

@@ -645,6 +645,9 @@ impl rade_tst::PlatformModel for Model<'_> {
             .unwrap_or(self.instance.platforms[p].start);
         Some([pos[0].to_bits(), pos[1].to_bits()])
     }
+    fn published(&self, p: usize) -> Vec<(String, String)> {
+        spec_properties(&self.instance.platforms[p])
+    }
     fn interchangeable(&self, p: usize) -> Option<u64> {
         // A leaf's duration depends on the three speeds and where the platform is, and
         // whether it can take the leaf on its action's capability; `coordinate` only
@@ -660,6 +663,22 @@ impl rade_tst::PlatformModel for Model<'_> {
             .hash(&mut h);
         Some(h.finish())
     }
+}
+
+/// The DF service properties that publish a platform's specification (see
+/// [`crate::told`]): `start-x`, `start-y`, `speed-empty`, `speed-box`, `speed-carrier`,
+/// each number in Rust's shortest form that reads back to the same `f64`.
+pub fn spec_properties(p: &Platform) -> Vec<(String, String)> {
+    [
+        ("start-x", p.start[0]),
+        ("start-y", p.start[1]),
+        ("speed-empty", p.speed_empty),
+        ("speed-box", p.speed_box),
+        ("speed-carrier", p.speed_carrier),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v.to_string()))
+    .collect()
 }
 
 /// One elementary action of an allocation report.

@@ -4,7 +4,10 @@
 //! capabilities and its resource models. Today that is the carrier benchmark of thesis
 //! chapter 7 ([`carrier`]): the instance format, the canonical generator, the TST of `Cx`,
 //! and the minimum-duration models of `load-box`, `fly-carrier` and `unload-box`. It knows
-//! nothing of actix or ACL. Canonical instances ship in `data/carrier/`.
+//! nothing of actix or ACL. Canonical instances ship in `data/carrier/`. [`told`] is what a
+//! delegator makes of what platforms publish about themselves: the team models of the
+//! carrier benchmark and of scenarios built from DF descriptions, not from the files.
 
 pub mod carrier;
 pub mod scenario;
+pub mod told;

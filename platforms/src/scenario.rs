@@ -298,6 +298,21 @@ impl Env for StateEnv<'_> {
 }
 
 impl Loaded {
+    /// The same map (places, resource models, TST) with other platforms, checked as a file
+    /// would be (numbers and every duration within the limits).
+    pub fn with_platforms(&self, platforms: Vec<PlatformSpec>) -> Result<Loaded, ScenarioError> {
+        let mut scenario = self.scenario.clone();
+        scenario.platforms = platforms;
+        check_numbers(&scenario)?;
+        let loaded = Loaded {
+            scenario,
+            tst: self.tst.clone(),
+            durations: self.durations.clone(),
+        };
+        loaded.check_durations()?;
+        Ok(loaded)
+    }
+
     /// Evaluates every leaf's duration on every capable platform from every place the
     /// platform can be when the leaf starts (its start, or where any action ends), so that
     /// a bad model is an error now rather than in the middle of a search, and refuses the
@@ -384,7 +399,7 @@ impl Loaded {
 
     /// The named place `n` ends at, if its capability says (otherwise the platform stays
     /// where it was).
-    fn end_place(&self, n: &Node) -> Option<[f64; 2]> {
+    pub(crate) fn end_place(&self, n: &Node) -> Option<[f64; 2]> {
         let (names, _) = self.bindings(n);
         self.scenario
             .capabilities
@@ -475,6 +490,9 @@ impl rade_tst::PlatformModel for Loaded {
         caps.hash(&mut h);
         Some(h.finish())
     }
+    fn published(&self, p: usize) -> Vec<(String, String)> {
+        spec_properties(&self.scenario.platforms[p])
+    }
     fn exclusive(&self, node: &Node) -> bool {
         node.is_leaf()
             && self
@@ -483,4 +501,24 @@ impl rade_tst::PlatformModel for Loaded {
                 .get(node.kind())
                 .is_none_or(|c| c.exclusive)
     }
+}
+
+/// The DF service properties that publish a scenario platform's specification (see
+/// [`crate::told`]): `start-x`, `start-y`, `attributes` (the attribute names, comma
+/// separated) and `attr-NAME` for each.
+pub fn spec_properties(p: &PlatformSpec) -> Vec<(String, String)> {
+    let mut v = vec![
+        ("start-x".to_string(), p.start[0].to_string()),
+        ("start-y".to_string(), p.start[1].to_string()),
+        (
+            "attributes".to_string(),
+            p.attributes.keys().cloned().collect::<Vec<_>>().join(","),
+        ),
+    ];
+    v.extend(
+        p.attributes
+            .iter()
+            .map(|(k, x)| (format!("attr-{k}"), x.to_string())),
+    );
+    v
 }

@@ -78,7 +78,14 @@ async fn capability_lookup_auction_and_bookings() {
             .iter()
             .find(|s| s.service_type.as_deref() == Some("coordinate"))
             .map(|s| s.properties.clone()),
-        Some(vec![("platform".to_string(), "P0".to_string())])
+        Some(
+            std::iter::once(("platform".to_string(), "P0".to_string()))
+                .chain(rade_platforms::carrier::spec_properties(
+                    &instance.platforms[0]
+                ))
+                .collect()
+        ),
+        "the platform's name and the specification it publishes"
     );
 
     // The auction: each platform bids its marginal cost from where it is.

@@ -226,8 +226,14 @@ fn entry_platforms(r: &AllocationResult) -> Vec<(String, String)> {
 async fn by_agents(loaded: &Loaded, backtracking: Backtracking) -> (Platform, AllocationResult) {
     let p = Platform::start(PlatformConfig::named("thesis").sniffing());
     rade_df::start(&p).expect("df");
-    let op = spawn_team(&p, Arc::new(loaded.clone()), |_| approve_all(), "OP")
-        .expect("the agents start");
+    let op = spawn_team(
+        &p,
+        Arc::new(loaded.clone()),
+        Arc::new(rade_platforms::told::ScenarioKnowledge::new(loaded)),
+        |_| approve_all(),
+        "OP",
+    )
+    .expect("the agents start");
     actix::clock::sleep(Duration::from_millis(50)).await;
     let mut req = AllocateRequest::new(rade_tst::print(&loaded.tst));
     req.strategy = Some(AuctionStrategy::MarginalCost);

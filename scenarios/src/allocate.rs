@@ -73,9 +73,12 @@ pub type Found = (Outcome, Option<bool>, Counters, Option<AgentStats>);
 
 /// AllocateTST run by agents, every platform's four and an operator station, on one agent
 /// platform: the operator's delegation agent is asked by ACL and allocates with DF lookups,
-/// auctions and the Delegation Protocol (see `rade_agents::delegation`).
+/// auctions and the Delegation Protocol (see `rade_agents::delegation`). `model` is where
+/// each platform's own agents read its specification; the delegation agents know the
+/// others only from the DF, through `knowledge`.
 pub fn search_with_agents<M: PlatformModel + 'static>(
     model: Arc<M>,
+    knowledge: Arc<dyn rade_tst::TeamKnowledge>,
     tst: &rade_tst::Node,
     settings: Settings,
     plan: Plan,
@@ -109,6 +112,7 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
             let op = rade_agents::team::spawn_team(
                 &p,
                 model.clone(),
+                knowledge,
                 |_| rade_agents::interface::approve_all(),
                 "OP",
             )
@@ -294,6 +298,7 @@ pub fn run(
     } else {
         search_with_agents(
             Arc::new(Model::owned(instance.clone())),
+            Arc::new(rade_platforms::told::CarrierKnowledge::new(&instance)),
             &tst,
             settings,
             plan,
@@ -492,7 +497,13 @@ pub fn run_scenario(
     let (o, proven, c, a) = if central {
         search(loaded, &loaded.tst, settings, plan)?
     } else {
-        search_with_agents(Arc::new(loaded.clone()), &loaded.tst, settings, plan)?
+        search_with_agents(
+            Arc::new(loaded.clone()),
+            Arc::new(rade_platforms::told::ScenarioKnowledge::new(loaded)),
+            &loaded.tst,
+            settings,
+            plan,
+        )?
     };
     Ok((o, proven, c, started.elapsed(), a))
 }

@@ -16,7 +16,7 @@ pub mod semantics;
 pub mod syntax;
 
 pub use model::{Arg, Node, Status, Task};
-pub use platform::PlatformModel;
+pub use platform::{PlatformModel, Published, TeamKnowledge};
 pub use semantics::{
     derive, derive_with, platform_relation, Network, Origin, PlatformRelation, PlatformTerm,
 };

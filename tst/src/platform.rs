@@ -47,6 +47,19 @@ pub trait PlatformModel {
     fn interchangeable(&self, _p: usize) -> Option<u64> {
         None
     }
+    /// Are the durations this model gives for platform `p` exact (`true`, the default), or
+    /// only lower bounds (a delegator's model of a platform that published less than its
+    /// whole specification)? With `false` the delegator auctions even a node `p` is the
+    /// only candidate for, so that the duration it plans with is the platform's own.
+    fn exact(&self, _p: usize) -> bool {
+        true
+    }
+    /// What platform `p` publishes about itself beside its capabilities, as DF service
+    /// properties (name, value): the specification a delegator's [`TeamKnowledge`] turns
+    /// into its model of the platform. Empty (the default): nothing.
+    fn published(&self, _p: usize) -> Vec<(String, String)> {
+        Vec::new()
+    }
     /// The capability (the DF service type) a platform needs to take `node`: the action's
     /// name for a leaf, [`COORDINATE`] for a composite node.
     fn capability(&self, node: &Node) -> String {
@@ -60,3 +73,35 @@ pub trait PlatformModel {
 
 /// The capability of coordinating a composite node's children.
 pub const COORDINATE: &str = "coordinate";
+
+/// What one platform published about itself in the DF, as a delegator reads it: its name
+/// (the services' `platform` property), its capabilities (the service types) and the other
+/// service properties (its specification, as much as it chose to share).
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Published {
+    pub platform: String,
+    pub capabilities: Vec<String>,
+    pub properties: Vec<(String, String)>,
+}
+
+impl Published {
+    /// The value of property `name`, if published.
+    pub fn property(&self, name: &str) -> Option<&str> {
+        self.properties
+            .iter()
+            .find(|(k, _)| k == name)
+            .map(|(_, v)| v.as_str())
+    }
+}
+
+/// How a delegator turns what platforms published into the model its search uses: the
+/// only knowledge of other platforms a delegation agent has (thesis section 4.2: the
+/// delegator keeps no knowledge base of the others; it looks capabilities up and asks for
+/// bids). The model's platform `p` is `published[p]`. A platform that published less is
+/// modelled by lower bounds ([`PlatformModel::exact`] false), so that the search's bounds
+/// are weaker, never wrong; the bids and the platforms' own constraints in the DisCSP
+/// check then say what it really takes.
+pub trait TeamKnowledge {
+    /// The team model for these platforms, in this order.
+    fn team(&self, published: &[Published]) -> std::sync::Arc<dyn PlatformModel>;
+}

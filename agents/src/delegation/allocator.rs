@@ -351,6 +351,18 @@ impl ResponderHandler<DelegationAgent> for Allocations {
             Err(why) => return Reply::NotUnderstood(why),
         };
         let head = act.frame().map(|f| f.head.to_ascii_lowercase());
+        let control = matches!(head.as_deref(), Some("activate") | Some("release"));
+        if let (false, false, Some(why)) = (a.view.heard, control, &a.view.failed) {
+            return Reply::Refuse(content::reason(None, "unavailable", Some(why)));
+        }
+        if !a.view.heard && !control {
+            // Who the platforms are is not known yet: wait for the DF (at most TEAM_WAIT).
+            if a.view.waiting.is_empty() {
+                ctx.schedule(super::view::TEAM_WAIT, super::view::TEAM_TIMER);
+            }
+            a.view.waiting.push(opening.clone());
+            return Reply::Later;
+        }
         let bad =
             |why: String| Reply::Refuse(content::reason(None, "unrecognised-value", Some(&why)));
         match head.as_deref() {

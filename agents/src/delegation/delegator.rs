@@ -138,13 +138,18 @@ impl DelegationAgent {
                         search.with_dependent_mut(|_, s| s.supply_auction(Vec::new()));
                         continue;
                     }
+                    let exact = |p: usize| search.with_dependent(|o, _| o.model.exact(p));
                     if let [only] = asked[..] {
-                        // Section 7.1: a node with a single candidate is not auctioned out
-                        // but delegated to it directly; the search takes its own model's
-                        // duration, and the delegation (or the subtree request) is where
-                        // the platform answers for it.
-                        search.with_dependent_mut(|_, s| s.supply_auction(vec![(only, None)]));
-                        continue;
+                        if exact(only) {
+                            // Section 7.1: a node with a single candidate is not auctioned
+                            // out but delegated to it directly; the search takes its model
+                            // of the platform's duration (exact: the platform published its
+                            // specification), and the delegation (or the subtree request)
+                            // is where the platform answers for it. A platform modelled by
+                            // lower bounds is asked for a bid instead.
+                            search.with_dependent_mut(|_, s| s.supply_auction(vec![(only, None)]));
+                            continue;
+                        }
                     }
                     let mut out = Vec::new();
                     let mut keys = HashMap::new();
@@ -242,7 +247,12 @@ impl DelegationAgent {
         match found {
             Err(why) => self.fail_job(id, ctx, &format!("capability lookup of {kind}: {why}")),
             Ok(platforms) => {
-                let team = &self.team;
+                // The job's own model: a platform that joined the view since is no
+                // candidate of this job.
+                let team = match job.search.as_ref() {
+                    Some(c) => c.borrow_owner().model.clone(),
+                    None => self.team.clone(),
+                };
                 let idx: Vec<usize> = (0..team.platforms())
                     .filter(|&p| platforms.iter().any(|n| n == team.name(p)))
                     .collect();

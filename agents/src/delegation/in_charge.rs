@@ -139,7 +139,10 @@ impl DelegationAgent {
                         search.with_dependent(|o, _| {
                             o.remote.borrow_mut().insert(node, (platform, handle))
                         });
-                        search.with_dependent(|_, s| {
+                        search.with_dependent(|o, s| {
+                            // Platforms the job's own model knows (the allocator's view may
+                            // have more): an answer naming another is unusable.
+                            let known = o.model.platforms();
                             let end = s.end_of(node);
                             let order = s.order();
                             if nodes.len() + node + 1 != end {
@@ -152,6 +155,7 @@ impl DelegationAgent {
                                     (n.node == order[k].name)
                                         .then(|| platform_named(&*team, &n.platform))
                                         .flatten()
+                                        .filter(|&p| p < known)
                                         .map(|p| (p, n.duration))
                                 })
                                 .collect::<Option<Vec<_>>>()

@@ -97,6 +97,7 @@ mod delegatee;
 mod delegator;
 mod in_charge;
 mod portfolio;
+mod view;
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -127,8 +128,12 @@ use delegate::{delegate_act, same_allocation};
 use delegatee::{Delegations, Quiet};
 use in_charge::send_release;
 
-/// A delegator's knowledge of the team, for its search.
+/// A delegator's knowledge of the team, for its search: what [`TeamKnowledge`] made of
+/// the platforms' DF descriptions (see `view.rs`).
 pub type Team = dyn PlatformModel;
+
+pub use rade_tst::{Published, TeamKnowledge};
+pub use view::TEAM_WAIT;
 
 /// How the agents of a platform are named: `{platform}-{role}`.
 pub mod names {
@@ -443,7 +448,10 @@ enum Item {
 
 /// A platform's delegation agent (or the operator's).
 pub struct DelegationAgent {
+    /// The team model made of the view (replaced as the view changes; every job keeps the
+    /// one it started with).
     team: Arc<Team>,
+    view: view::TeamView,
     /// This platform's name (`None`: the operator, who only delegates).
     platform: Option<String>,
     approval: Approval,
@@ -464,11 +472,13 @@ impl std::fmt::Debug for DelegationAgent {
 }
 
 impl DelegationAgent {
-    /// The delegation agent of `platform` (`None` for an operator station), whose searches
-    /// use `team` as their model of the platforms.
-    pub fn new(team: Arc<Team>, platform: Option<String>) -> Self {
+    /// The delegation agent of `platform` (`None` for an operator station). It knows the
+    /// other platforms only from their DF descriptions, which `knowledge` turns into the
+    /// model its searches use.
+    pub fn new(knowledge: Arc<dyn TeamKnowledge>, platform: Option<String>) -> Self {
         DelegationAgent {
-            team,
+            team: knowledge.team(&[]),
+            view: view::TeamView::new(knowledge),
             platform,
             approval: accept_all(),
             jobs: HashMap::new(),
@@ -571,6 +581,7 @@ impl Agent for DelegationAgent {
     fn setup(&mut self, ctx: &mut AgentContext<Self>) {
         ctx.register_responder(Protocol::Request, Allocations);
         ctx.register_responder(Protocol::ContractNet, Delegations);
+        self.subscribe_team(ctx);
     }
 
     fn handle_message(&mut self, msg: AclMessage, ctx: &mut AgentContext<Self>) {
@@ -584,7 +595,11 @@ impl Agent for DelegationAgent {
     }
 
     fn handle_timer(&mut self, tag: u64, ctx: &mut AgentContext<Self>) {
-        if tag & LEASE != 0 {
+        if tag == view::TEAM_TIMER {
+            if !self.view.heard {
+                self.refuse_waiting(ctx, "the DF has not described the team in time");
+            }
+        } else if tag & LEASE != 0 {
             self.lease_over(tag & !LEASE, ctx);
         } else {
             self.advance(tag, ctx);

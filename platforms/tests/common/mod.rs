@@ -57,6 +57,7 @@ pub async fn team(
     let op = rade_agents::team::spawn_team(
         &p,
         std::sync::Arc::new(rade_platforms::carrier::Model::owned(instance.clone())),
+        std::sync::Arc::new(rade_platforms::told::CarrierKnowledge::new(instance)),
         approval,
         "OP",
     )
