@@ -227,6 +227,24 @@ impl DisCspMode {
     }
 }
 
+/// Appends `:parameters (sequence ...)` to an entry's list when there are any.
+trait WithParameters {
+    fn with_parameters(self, parameters: &[(String, String)]) -> Expr;
+}
+
+impl WithParameters for Expr {
+    fn with_parameters(self, parameters: &[(String, String)]) -> Expr {
+        match self {
+            Expr::List(mut v) if !parameters.is_empty() => {
+                v.push(Expr::word(":parameters"));
+                v.push(crate::resource::parameters_expr(parameters));
+                Expr::List(v)
+            }
+            other => other,
+        }
+    }
+}
+
 /// One node of an allocation, as the messages carry it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Entry {
@@ -234,6 +252,9 @@ pub struct Entry {
     pub platform: String,
     pub start: i64,
     pub end: i64,
+    /// The values the platform gave the node's free parameters when it booked it (its
+    /// speed, say), as (variable, value); empty until booked, or if it has none.
+    pub parameters: Vec<(String, String)>,
 }
 
 impl Entry {
@@ -249,6 +270,7 @@ impl Entry {
             Expr::word(":end"),
             Expr::Num(self.end.to_string()),
         ])
+        .with_parameters(&self.parameters)
     }
 
     fn from_expr(e: &Expr) -> Result<Entry, String> {
@@ -272,6 +294,10 @@ impl Entry {
             platform: text("platform")?,
             start: num("start")?,
             end: num("end")?,
+            parameters: match f.slot("parameters") {
+                Some(p) => crate::resource::read_parameters(p)?,
+                None => Vec::new(),
+            },
         })
     }
 }
@@ -477,6 +503,7 @@ mod tests {
                 platform: "P0".into(),
                 start: 0,
                 end: 42,
+                parameters: vec![("Speed0".into(), "7".into())],
             }],
             counters: Counters {
                 auctions: 3,

@@ -427,6 +427,83 @@ impl Loaded {
             .map(|d| d.max(0))
     }
 
+    /// The speed `p` flies leaf `n` at when it has `interval` time steps for it, after
+    /// `history`: the node's `Speed` argument (a variable such as `Speed2`, at the position
+    /// of the capability's `Speed` parameter) and the lowest whole speed from the
+    /// platform's `min_speed` (default: its `max_speed`) up to its `max_speed` at which the
+    /// action fits the interval, else `max_speed` (the minimum duration's speed). `None` if
+    /// the node has no free `Speed` argument or the platform no `max_speed`.
+    pub fn speed_for(
+        &self,
+        p: usize,
+        history: &[&Node],
+        n: &Node,
+        interval: i64,
+    ) -> Option<(String, f64)> {
+        let Task::Action { args, .. } = &n.task else {
+            return None;
+        };
+        let cap = self.scenario.capabilities.get(n.kind())?;
+        let at = cap.params.iter().position(|x| x == "Speed")?;
+        let Some(Arg::Name(var)) = args.get(at) else {
+            return None;
+        };
+        let spec = &self.scenario.platforms[p];
+        let max = spec
+            .attributes
+            .get("max_speed")
+            .copied()
+            .filter(|v| *v > 0.0)?;
+        let min = spec
+            .attributes
+            .get("min_speed")
+            .copied()
+            .filter(|v| *v > 0.0 && *v <= max)
+            .unwrap_or(max);
+        let pos = self.position_after(p, history);
+        let fits = |v: f64| {
+            let mut at_v = self.clone_spec(p);
+            at_v.attributes.insert("max_speed".into(), v);
+            self.duration_with(&at_v, pos, n)
+                .is_ok_and(|d| d <= interval)
+        };
+        // Durations fall as the speed rises: bisect for the lowest whole speed that fits.
+        let (mut lo, mut hi) = (min.ceil() as i64, max.floor() as i64);
+        if lo > hi || !fits(hi as f64) {
+            return Some((var.clone(), max));
+        }
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            if fits(mid as f64) {
+                hi = mid;
+            } else {
+                lo = mid + 1;
+            }
+        }
+        Some((var.clone(), lo as f64))
+    }
+
+    fn clone_spec(&self, p: usize) -> PlatformSpec {
+        self.scenario.platforms[p].clone()
+    }
+
+    fn duration_with(&self, spec: &PlatformSpec, pos: [f64; 2], n: &Node) -> Result<i64, String> {
+        let Some(expr) = self.durations.get(n.kind()) else {
+            return Ok(0);
+        };
+        let (args, numbers) = self.bindings(n);
+        let env = StateEnv {
+            loaded: self,
+            platform: spec,
+            pos,
+            args,
+            numbers,
+        };
+        evaluate(expr, &env)
+            .map_err(|e| e.to_string())
+            .map(|d| d.max(0))
+    }
+
     /// Where platform `p` is after doing `history` in order.
     fn position_after(&self, p: usize, history: &[&Node]) -> [f64; 2] {
         history
@@ -493,6 +570,17 @@ impl rade_tst::PlatformModel for Loaded {
     fn published(&self, p: usize) -> Vec<(String, String)> {
         spec_properties(&self.scenario.platforms[p])
     }
+    fn parameters(
+        &self,
+        p: usize,
+        history: &[&Node],
+        node: &Node,
+        interval: i64,
+    ) -> Vec<(String, String)> {
+        self.speed_for(p, history, node, interval)
+            .map(|(var, v)| vec![(var, format_speed(v))])
+            .unwrap_or_default()
+    }
     fn exclusive(&self, node: &Node) -> bool {
         node.is_leaf()
             && self
@@ -521,4 +609,77 @@ pub fn spec_properties(p: &PlatformSpec) -> Vec<(String, String)> {
             .map(|(k, x)| (format!("attr-{k}"), x.to_string())),
     );
     v
+}
+
+/// A speed as a parameter value: a whole number without a fraction.
+fn format_speed(v: f64) -> String {
+    if v.fract() == 0.0 && v.abs() < 1e15 {
+        format!("{}", v as i64)
+    } else {
+        v.to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rade_tst::PlatformModel;
+
+    fn loaded(min_speed: Option<f64>) -> Loaded {
+        let mut attributes = serde_json::json!({ "max_speed": 10, "coverage": 1 });
+        if let Some(v) = min_speed {
+            attributes["min_speed"] = serde_json::json!(v);
+        }
+        let text = serde_json::json!({
+            "format": FORMAT,
+            "name": "speeds",
+            "places": { "A": { "at": [100, 0] } },
+            "platforms": [{ "id": "P0", "start": [0, 0], "attributes": attributes,
+                            "capabilities": ["flyto", "wait"] }],
+            "capabilities": {
+                "flyto": { "params": ["TS", "TE", "Speed", "Dest"], "duration": "travel(Dest)",
+                           "ends_at": "Dest" },
+                "wait": { "params": ["TS", "TE"], "duration": "3" }
+            },
+            "tst": "f(TS, TE) = flyto(TS, TE, Speed0, A)"
+        });
+        Scenario::load(&text.to_string()).expect("loads")
+    }
+
+    #[test]
+    fn the_speed_is_the_lowest_whole_one_in_range_that_fits_the_interval() {
+        let with_range = loaded(Some(2.0));
+        let f = with_range.tst.clone();
+        // 100 units at 10 take 10 steps: no slack, full speed.
+        assert_eq!(with_range.duration(0, &[], &f), 10);
+        assert_eq!(
+            with_range.speed_for(0, &[], &f, 10),
+            Some(("Speed0".into(), 10.0))
+        );
+        // 30 steps: 4 is the lowest whole speed with ceil(100 / v) <= 30.
+        assert_eq!(
+            with_range.speed_for(0, &[], &f, 30),
+            Some(("Speed0".into(), 4.0))
+        );
+        assert_eq!(
+            with_range.parameters(0, &[], &f, 30),
+            vec![("Speed0".to_string(), "4".to_string())]
+        );
+        // Far more time than needed: the range's floor.
+        assert_eq!(
+            with_range.speed_for(0, &[], &f, 1000),
+            Some(("Speed0".into(), 2.0))
+        );
+        // Without a min_speed the speed is fixed.
+        let fixed = loaded(None);
+        assert_eq!(
+            fixed.speed_for(0, &[], &f, 1000),
+            Some(("Speed0".into(), 10.0))
+        );
+        // An action without a Speed parameter, or one already given, has none to choose.
+        let wait = rade_tst::parse("w(TS, TE) = wait(TS, TE)").expect("a TST");
+        assert!(with_range.parameters(0, &[], &wait, 50).is_empty());
+        let given = rade_tst::parse("g(TS, TE) = flyto(TS, TE, 5, A)").expect("a TST");
+        assert!(with_range.parameters(0, &[], &given, 50).is_empty());
+    }
 }

@@ -1,6 +1,7 @@
 //! `rade allocate`: AllocateTST on a carrier benchmark instance, printed as a text Gantt
 //! chart or as the benchmark's allocation report.
 
+use std::collections::{BTreeMap, HashMap};
 use std::time::{Duration, Instant};
 
 use std::sync::Arc;
@@ -26,7 +27,7 @@ pub struct Run {
 }
 
 /// What the agents of a run exchanged and did.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct AgentStats {
     pub messages: MessageCounts,
     pub lookups: u64,
@@ -45,6 +46,8 @@ pub struct AgentStats {
     pub cached_bids: u64,
     /// The search was distributed by who is in charge.
     pub in_charge: bool,
+    /// The values the platforms gave each node's free parameters when they booked it.
+    pub parameters: Vec<(String, Vec<(String, String)>)>,
 }
 
 /// What `rade allocate` asks for besides the search settings.
@@ -156,6 +159,12 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
                 awcs: plan.awcs,
                 cached_bids: r.cached_bids,
                 in_charge: plan.in_charge,
+                parameters: r
+                    .nodes
+                    .iter()
+                    .filter(|e| !e.parameters.is_empty())
+                    .map(|e| (e.node.clone(), e.parameters.clone()))
+                    .collect(),
             };
             Ok((outcome, r.tightest_proven, r.counters, Some(stats)))
         }
@@ -378,7 +387,7 @@ pub fn report(run: &Run) -> serde_json::Value {
         "messages": messages,
         // Distributed checks that ran AWCS (by default they run bounds propagation: see
         // "agents").
-        "awcs_invocations": run.agents.map(|a| a.awcs_invocations).unwrap_or(0),
+        "awcs_invocations": run.agents.as_ref().map(|a| a.awcs_invocations).unwrap_or(0),
         "local_csp_invocations": run.counters.checks,
         "agents": agents,
         "search": { "auctions": run.counters.auctions, "tries": run.counters.tries, "undos": run.counters.undos, "backjumps": run.counters.backjumps, "energy_cuts": run.counters.energy_cuts, "dominance_cuts": run.counters.dominance_cuts, "subtree_delegations": run.counters.subtree_delegations, "activations": run.counters.activations, "seconds": run.elapsed.as_secs_f64() },
@@ -534,16 +543,95 @@ pub fn scenario_report(
         "search": { "auctions": c.auctions, "tries": c.tries, "undos": c.undos, "backjumps": c.backjumps, "energy_cuts": c.energy_cuts, "dominance_cuts": c.dominance_cuts, "subtree_delegations": c.subtree_delegations, "activations": c.activations, "seconds": t.as_secs_f64() },
     });
     if let Outcome::Allocated { nodes, makespan } = o {
+        let parameters = scenario_parameters(loaded, nodes, a);
         v["expected_execution_time"] = json!(makespan);
         v["nodes"] = json!(nodes
             .iter()
-            .map(|n| json!({ "node": n.node, "platform": loaded.scenario.platforms[n.platform].id, "start": n.start, "end": n.end }))
+            .map(|n| {
+                let mut e = json!({ "node": n.node, "platform": loaded.scenario.platforms[n.platform].id, "start": n.start, "end": n.end });
+                if let Some(p) = parameters.get(&n.node) {
+                    e["parameters"] = json!(p.iter().cloned().collect::<BTreeMap<_, _>>());
+                }
+                e
+            })
             .collect::<Vec<_>>());
+        v["allocated_tst"] = json!(allocated_tst(loaded, nodes, &parameters));
     }
     if let Some(p) = proven {
         v["tightest_proven"] = json!(p);
     }
     v
+}
+
+/// The values of each node's free parameters in an allocation of a scenario: as the
+/// platforms stated them when they booked it (by agents), or as the platforms' models give
+/// them for the allocated intervals (alone), which is the same computation.
+pub fn scenario_parameters(
+    loaded: &rade_platforms::scenario::Loaded,
+    nodes: &[rade_agents::allocate::Allocated],
+    agents: &Option<AgentStats>,
+) -> HashMap<String, Vec<(String, String)>> {
+    if let Some(a) = agents {
+        return a.parameters.iter().cloned().collect();
+    }
+    let by_name: HashMap<&str, &rade_tst::Node> = loaded
+        .tst
+        .walk()
+        .into_iter()
+        .map(|n| (n.name.as_str(), n))
+        .collect();
+    let mut out = HashMap::new();
+    for p in 0..loaded.scenario.platforms.len() {
+        let mut mine: Vec<&rade_agents::allocate::Allocated> = nodes
+            .iter()
+            .filter(|n| {
+                n.platform == p && by_name.get(n.node.as_str()).is_some_and(|x| x.is_leaf())
+            })
+            .collect();
+        mine.sort_by_key(|n| (n.start, n.end));
+        let mut history: Vec<&rade_tst::Node> = Vec::new();
+        for a in mine {
+            let node = by_name[a.node.as_str()];
+            let values = loaded.parameters(p, &history, node, a.end - a.start);
+            if !values.is_empty() {
+                out.insert(a.node.clone(), values);
+            }
+            if loaded.exclusive(node) {
+                history.push(node);
+            }
+        }
+    }
+    out
+}
+
+/// The allocated TST of a scenario run: every node's platform (`N.P = P`) and its
+/// parameters' values (`scan(TS2, TE2, 8, Section1)` for `Speed2 = 8`) written into it, in
+/// the text syntax.
+pub fn allocated_tst(
+    loaded: &rade_platforms::scenario::Loaded,
+    nodes: &[rade_agents::allocate::Allocated],
+    parameters: &HashMap<String, Vec<(String, String)>>,
+) -> String {
+    let mut tst = loaded.tst.clone();
+    for a in nodes {
+        if let Some(n) = tst.find_mut(&a.node) {
+            n.platform = Some(loaded.scenario.platforms[a.platform].id.clone());
+            // Each parameter's value replaces its variable among the action's arguments.
+            if let rade_tst::Task::Action { args, .. } = &mut n.task {
+                for (var, value) in parameters.get(&a.node).into_iter().flatten() {
+                    for arg in args.iter_mut() {
+                        if matches!(arg, rade_tst::Arg::Name(x) if x == var) {
+                            *arg = match value.parse::<i64>() {
+                                Ok(v) => rade_tst::Arg::Num(v),
+                                Err(_) => rade_tst::Arg::Str(value.clone()),
+                            };
+                        }
+                    }
+                }
+            }
+        }
+    }
+    rade_tst::print(&tst)
 }
 
 /// A text Gantt chart of a scenario run: one row per platform, the elementary actions as

@@ -460,3 +460,54 @@ fn bench_messaging_runs_every_measure_on_a_small_load() {
         assert!(text.contains(row), "{row} missing from:\n{text}");
     }
 }
+
+/// Section 4.2, step 1: the platforms give the actions' parameters values. A scan whose
+/// interval a `where` clause stretches to 1500 is flown at the lowest whole speed that
+/// fits (6, within P1's `min_speed` 2 and `max_speed` 8), the others at full speed; by
+/// agents (the resource agents choose when they book) and alone alike, and the allocated
+/// TST carries the values and platforms and reads back.
+#[test]
+fn allocate_gives_speeds_within_the_platforms_ranges_and_writes_them_into_the_tst() {
+    let file = repo("tests/data/scenarios/victim_slack.json");
+    let mut seen = Vec::new();
+    for mode in [
+        &["allocate", "--json"][..],
+        &["allocate", "--json", "--central"][..],
+    ] {
+        let out = succeeded(run(mode, &file));
+        let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+        let speed = |node: &str| {
+            r["nodes"]
+                .as_array()
+                .and_then(|ns| ns.iter().find(|n| n["node"] == node))
+                .map(|n| n["parameters"].clone())
+        };
+        assert_eq!(
+            speed("tau3"),
+            Some(serde_json::json!({ "Speed3": "6" })),
+            "{r}"
+        );
+        assert_eq!(
+            speed("tau4"),
+            Some(serde_json::json!({ "Speed4": "10" })),
+            "{r}"
+        );
+        assert_eq!(
+            speed("tau1"),
+            Some(serde_json::Value::Null),
+            "composite: none"
+        );
+        let tst = r["allocated_tst"].as_str().expect("the allocated TST");
+        assert!(tst.contains("scan(TS3, TE3, 6, Section2)"), "{tst}");
+        assert!(tst.contains("tau3.P = P1"), "{tst}");
+        let back = rade_tst::parse(tst).expect("the allocated TST reads back");
+        assert_eq!(
+            back.find("tau3")
+                .and_then(|n| n.platform.clone())
+                .as_deref(),
+            Some("P1")
+        );
+        seen.push((r["nodes"].clone(), r["allocated_tst"].clone()));
+    }
+    assert_eq!(seen[0], seen[1], "by agents and alone alike");
+}

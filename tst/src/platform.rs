@@ -54,6 +54,20 @@ pub trait PlatformModel {
     fn exact(&self, _p: usize) -> bool {
         true
     }
+    /// Values for leaf `node`'s free parameters when `p` does it after `history` in
+    /// `interval` time steps (its allocated interval, at least its minimum duration): pairs
+    /// of the node's variable (an action argument such as `Speed2`) and its value, as the
+    /// platform chooses them within its own ranges (thesis section 4.2, step 1: the
+    /// parameters are given values). Empty (the default): the node has none.
+    fn parameters(
+        &self,
+        _p: usize,
+        _history: &[&Node],
+        _node: &Node,
+        _interval: i64,
+    ) -> Vec<(String, String)> {
+        Vec::new()
+    }
     /// What platform `p` publishes about itself beside its capabilities, as DF service
     /// properties (name, value): the specification a delegator's [`TeamKnowledge`] turns
     /// into its model of the platform. Empty (the default): nothing.

@@ -28,6 +28,7 @@ impl DelegationAgent {
                 platform: team.name(a.platform).to_string(),
                 start: a.start,
                 end: a.end,
+                parameters: Vec::new(),
             })
             .collect();
         if entries.is_empty() {
@@ -162,7 +163,17 @@ impl InitiatorHandler<DelegationAgent> for TopDelegation {
             }
         };
         match verdict {
-            Ok(()) => vec![Decision::Accept(None)],
+            Ok(()) => {
+                // The offer as the platforms completed it: with their parameters' values.
+                if let (Ok(entries), Some(job)) = (proposed, a.jobs.get_mut(&self.job)) {
+                    for e in job.offered.iter_mut() {
+                        if let Some(p) = entries.iter().find(|p| p.node == e.node) {
+                            e.parameters = p.parameters.clone();
+                        }
+                    }
+                }
+                vec![Decision::Accept(None)]
+            }
             Err(why) => {
                 a.delegation_failed(self.job, &format!("not approved: {why}"), ctx);
                 vec![Decision::Reject(Some(content::reason(
@@ -191,10 +202,13 @@ impl InitiatorHandler<DelegationAgent> for TopDelegation {
     }
 }
 
+/// The same nodes on the same platforms at the same times (the parameters a proposal adds,
+/// the values the platforms chose, are not compared).
 pub(super) fn same_allocation(a: &[Entry], b: &[Entry]) -> bool {
-    let mut a: Vec<&Entry> = a.iter().collect();
-    let mut b: Vec<&Entry> = b.iter().collect();
-    a.sort_by(|x, y| x.node.cmp(&y.node));
-    b.sort_by(|x, y| x.node.cmp(&y.node));
+    let key = |e: &Entry| (e.node.clone(), e.platform.clone(), e.start, e.end);
+    let mut a: Vec<_> = a.iter().map(key).collect();
+    let mut b: Vec<_> = b.iter().map(key).collect();
+    a.sort();
+    b.sort();
     a == b
 }

@@ -296,12 +296,20 @@ impl InitiatorHandler<DelegationAgent> for Booked {
     fn handle_inform(
         &mut self,
         a: &mut DelegationAgent,
-        _: &AclMessage,
+        m: &AclMessage,
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
+        // The values the platform gave the node's parameters go into the proposal.
+        let mut entry = self.entry.clone();
+        match crate::resource::read_booked(m.content.as_deref().unwrap_or("")) {
+            Ok(p) => entry.parameters = p,
+            Err(why) => {
+                tracing::warn!(agent = %ctx.aid(), "booking {}: {why}", entry.node);
+            }
+        }
         if let Some(d) = a.delegated.get_mut(&self.id) {
-            d.booked.push(self.entry.node.clone());
-            d.proposed.push(self.entry.clone());
+            d.booked.push(entry.node.clone());
+            d.proposed.push(entry);
         }
         a.work(self.id, ctx);
     }

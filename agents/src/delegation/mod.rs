@@ -8,6 +8,12 @@
 //! AllocateTST ([`crate::allocate::Search`]) with every step that involves another platform
 //! done as a real conversation:
 //!
+//! * **What it knows of the team**: only what the platforms publish in the DF. At setup it
+//!   subscribes to the entries of the delegation ontology (`view.rs`): each platform's
+//!   capabilities and the specification it chose to publish, which a [`TeamKnowledge`]
+//!   (given at construction; e.g. `rade_platforms::told::CarrierKnowledge`) turns into the
+//!   search's model, exact for a platform that published everything, lower bounds for one
+//!   that did not ([`PlatformModel::exact`]).
 //! * **Capability lookup** (section 5.4.1): a DF `search` for services of the node's
 //!   capability type; the platforms are the services' `platform` property. One lookup per
 //!   capability and job (the registrations do not change while it runs; each lookup is
@@ -20,7 +26,10 @@
 //!   order: marginal cost and earliest finish rank by the bids; the team-aware strategies
 //!   rank the bidders with the delegator's team model. The bidder's duration replaces the
 //!   team model's for that node and platform. A node with a single candidate is not
-//!   auctioned out but given to it directly (section 7.1), with the team model's duration.
+//!   auctioned out but given to it directly (section 7.1), with the team model's duration,
+//!   when that model is exact (the platform published its specification). Every bid
+//!   describes the node and the tentative tasks (`resource::task_expr`): the bidder needs
+//!   no copy of the TST.
 //! * **Subtrees in charge** (section 4.5: "a platform is in charge of all nodes below a
 //!   node it has been allocated"): with [`AllocateRequest::in_charge`] (the default), a
 //!   composite node allocated to another platform is not searched here: the delegator asks
@@ -54,10 +63,13 @@
 //!
 //! * **Distributed consistency** (section 4.4): before delegating an allocation, and with
 //!   [`DisCspMode::EachStep`] after every allocation step as the thesis does, the delegator
-//!   starts one DisCSP node agent per platform (`{platform}-discsp{k}`, each owning the time
-//!   points of the nodes allocated to its platform) which check the constraint network by
-//!   distributed bounds propagation and report to the delegator; the verdict and the
-//!   earliest schedule must agree with the delegator's own temporal network.
+//!   asks every platform with tasks for its own constraints on them and starts one DisCSP
+//!   node agent per platform (`{platform}-discsp{k}`, each owning the time points of the
+//!   nodes allocated to its platform and holding its platform's constraints), which check
+//!   the network by distributed bounds propagation and report to the delegator (`check.rs`).
+//!   The check can say no: an allocation the platforms' own state rules out within the
+//!   bound is rejected and the search goes on; a consistent but later schedule replaces the
+//!   delegator's.
 //! * **Portfolio, tightening and the anytime improvement**: the job runs the strategies of
 //!   the portfolio one search after the other, then with `:tightest` the probes of
 //!   [`crate::allocate::TighteningPlan`], or, for `:improve` milliseconds without a bound,
@@ -78,10 +90,10 @@
 //! and the tightening plan runs many searches whose allocations are never committed. Every
 //! allocator's search keeps the temporal network of the whole TST (the nodes outside its
 //! part at their least durations) and decides consistency itself; the DisCSP nodes confirm
-//! allocations rather than decide them. Within one allocator, the thesis's Search
-//! Upwards/Downwards is [`crate::allocate::Backtracking::SearchUpDown`]; across allocators
-//! a failure's conflict set picks the subtree to activate. Resource agents resolve node
-//! names in the mission TST they were given.
+//! allocations rather than decide them (they can reject one, or move its schedule). Within
+//! one allocator, the thesis's Search Upwards/Downwards is
+//! [`crate::allocate::Backtracking::SearchUpDown`]; across allocators a failure's conflict
+//! set picks the subtree to activate.
 
 //! The agent is split by concern: the job state and the agent itself (this file), the
 //! delegator's job loop (`delegator.rs`), portfolio, tightening and neighbourhoods
