@@ -646,7 +646,13 @@ impl rade_tst::PlatformModel for Model<'_> {
         Some([pos[0].to_bits(), pos[1].to_bits()])
     }
     fn published(&self, p: usize) -> Vec<(String, String)> {
-        spec_properties(&self.instance.platforms[p])
+        let mut v = spec_properties(&self.instance.platforms[p]);
+        v.push(("history-depth".into(), "1".into()));
+        v
+    }
+    fn history_depth(&self, _p: usize) -> Option<usize> {
+        // Where the platform is depends only on its last job.
+        Some(1)
     }
     fn interchangeable(&self, p: usize) -> Option<u64> {
         // A leaf's duration depends on the three speeds and where the platform is, and

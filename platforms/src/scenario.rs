@@ -568,7 +568,20 @@ impl rade_tst::PlatformModel for Loaded {
         Some(h.finish())
     }
     fn published(&self, p: usize) -> Vec<(String, String)> {
-        spec_properties(&self.scenario.platforms[p])
+        let mut v = spec_properties(&self.scenario.platforms[p]);
+        if let Some(d) = self.history_depth(p) {
+            v.push(("history-depth".into(), d.to_string()));
+        }
+        v
+    }
+    fn history_depth(&self, _p: usize) -> Option<usize> {
+        // When every action ends at a named place, where a platform is (all its durations
+        // depend on) is where its last action ended.
+        self.scenario
+            .capabilities
+            .values()
+            .all(|c| c.ends_at.is_some())
+            .then_some(1)
     }
     fn parameters(
         &self,

@@ -52,6 +52,8 @@ struct Known {
     speed_empty: Option<f64>,
     speed_box: Option<f64>,
     speed_carrier: Option<f64>,
+    /// The history depth it published (`history-depth`), if any.
+    depth: Option<usize>,
 }
 
 impl Known {
@@ -71,6 +73,9 @@ impl Known {
             speed_empty: speed("speed-empty"),
             speed_box: speed("speed-box"),
             speed_carrier: speed("speed-carrier"),
+            depth: p
+                .property("history-depth")
+                .and_then(|v| v.trim().parse().ok()),
         }
     }
 
@@ -226,6 +231,9 @@ impl PlatformModel for Told {
     fn exact(&self, p: usize) -> bool {
         self.platforms[p].exact()
     }
+    fn history_depth(&self, p: usize) -> Option<usize> {
+        self.platforms[p].depth
+    }
 }
 
 /// A scenario's map (places, resource models), to model the platforms that publish their
@@ -370,6 +378,11 @@ impl PlatformModel for ToldScenario {
     }
     fn exact(&self, p: usize) -> bool {
         self.known(p).is_some()
+    }
+    fn history_depth(&self, p: usize) -> Option<usize> {
+        self.published[p]
+            .property("history-depth")
+            .and_then(|v| v.trim().parse().ok())
     }
 }
 

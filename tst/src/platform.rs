@@ -68,6 +68,13 @@ pub trait PlatformModel {
     ) -> Vec<(String, String)> {
         Vec::new()
     }
+    /// How many of `p`'s latest exclusive tasks its durations depend on (`Some(1)`: only
+    /// the last, as for a UAV whose state is where its last task left it). A delegator tells
+    /// a bidder only that many of its tentative tasks, which keeps bids small on long
+    /// missions. `None` (the default): the whole history.
+    fn history_depth(&self, _p: usize) -> Option<usize> {
+        None
+    }
     /// What platform `p` publishes about itself beside its capabilities, as DF service
     /// properties (name, value): the specification a delegator's [`TeamKnowledge`] turns
     /// into its model of the platform. Empty (the default): nothing.

@@ -171,8 +171,13 @@ impl DelegationAgent {
                             } else {
                                 Self::aid(ctx, &names::interface(bidder))
                             };
+                            // As much of the history as the bidder said its durations
+                            // depend on.
                             let order = s.order();
-                            let after: Vec<&Node> = b.tasks.iter().map(|&t| order[t]).collect();
+                            let keep = o.model.history_depth(p).unwrap_or(usize::MAX);
+                            let skip = b.tasks.len().saturating_sub(keep);
+                            let after: Vec<&Node> =
+                                b.tasks[skip..].iter().map(|&t| order[t]).collect();
                             out.push((
                                 p,
                                 request(
