@@ -83,6 +83,7 @@ async fn capability_lookup_auction_and_bookings() {
                 .chain(rade_platforms::carrier::spec_properties(
                     &instance.platforms[0]
                 ))
+                .chain([("history-depth".to_string(), "1".to_string())])
                 .collect()
         ),
         "the platform's name and the specification it publishes"
