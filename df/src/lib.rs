@@ -38,9 +38,12 @@ pub fn df_aid(platform: &Platform) -> AgentId {
     AgentId::new(platform.full_name("df"))
 }
 
-/// Starts the DF on `platform` under the name `df`.
+/// Starts the DF on `platform` under the name `df`, one of the platform's services
+/// ([`Platform::mark_service`]: `Platform::run_until_done` does not wait for it).
 pub fn start(platform: &Platform) -> Result<AgentId, AmsError> {
-    platform.spawn("df", DfAgent::default())
+    let aid = platform.spawn("df", DfAgent::default())?;
+    platform.mark_service("df");
+    Ok(aid)
 }
 
 /// The DF as an agent.

@@ -44,6 +44,11 @@ impl Ending {
     }
 
     /// Waits until the agent has ended, for at most `deadline`; false if it has not.
+    /// Has the agent ended?
+    pub(crate) fn ended(&self) -> bool {
+        *self.done.borrow()
+    }
+
     pub(crate) async fn wait(&self, deadline: Duration) -> bool {
         let mut rx = self.done.subscribe();
         let ended = actix::clock::timeout(deadline, rx.wait_for(|d| *d))

@@ -123,6 +123,8 @@ struct Inner {
     stats: Stats,
     conversation_counter: AtomicU64,
     shut_down: AtomicBool,
+    /// Local names of the platform's services (see [`Platform::mark_service`]).
+    services: RwLock<std::collections::HashSet<String>>,
 }
 
 /// A handle on a running agent platform.
@@ -148,6 +150,7 @@ impl Platform {
                 name: config.name,
                 timeouts: config.timeouts,
                 directory: RwLock::new(HashMap::new()),
+                services: RwLock::new(["ams".to_string()].into_iter().collect()),
                 sniffing: AtomicBool::new(config.sniff),
                 trace: Mutex::new(Vec::new()),
                 observers: RwLock::new(Vec::new()),
@@ -642,6 +645,56 @@ impl Platform {
         } else {
             Err(ShutdownError { deadline, running })
         }
+    }
+}
+
+impl Platform {
+    /// Marks the agent `local_name` as one of the platform's services: an agent that serves
+    /// others and does not end by itself, which [`Platform::run_until_done`] does not wait
+    /// for. The AMS is one; `rade_df::start` marks the DF.
+    pub fn mark_service(&self, local_name: &str) {
+        if let Ok(mut s) = self.inner.services.write() {
+            s.insert(local_name.to_string());
+        }
+    }
+
+    /// Runs until every agent but the services ([`Platform::mark_service`]) has ended,
+    /// agents started meanwhile included, then shuts the platform down and waits for the
+    /// services' takedowns: the `main` of a program whose agents finish by themselves. At
+    /// most `deadline` in all; if it passes first, the platform is left running and the
+    /// error names the agents that were (call [`Platform::shutdown_and_wait`] to stop them).
+    pub async fn run_until_done(&self, deadline: Duration) -> Result<(), ShutdownError> {
+        let until = std::time::Instant::now() + deadline;
+        loop {
+            let waiting: Vec<(String, Arc<crate::handle::Ending>)> = {
+                let services = self
+                    .inner
+                    .services
+                    .read()
+                    .map(|s| s.clone())
+                    .unwrap_or_default();
+                match self.inner.directory.read() {
+                    Ok(dir) => dir
+                        .values()
+                        .filter(|e| !services.contains(e.aid.local_name()) && !e.ending.ended())
+                        .map(|e| (e.aid.name.clone(), e.ending.clone()))
+                        .collect(),
+                    Err(_) => Vec::new(),
+                }
+            };
+            let Some((_, first)) = waiting.first() else {
+                break;
+            };
+            let left = until.saturating_duration_since(std::time::Instant::now());
+            if !first.wait(left).await {
+                return Err(ShutdownError {
+                    deadline,
+                    running: waiting.into_iter().map(|(n, _)| n).collect(),
+                });
+            }
+        }
+        let left = until.saturating_duration_since(std::time::Instant::now());
+        self.shutdown_and_wait(left).await
     }
 }
 

@@ -726,3 +726,67 @@ async fn a_sender_is_recognised_by_its_local_or_qualified_name() {
     assert_eq!(next(&mut rx).await, "talker@t true true false");
     assert!(p.same_agent("talker", "talker@t"));
 }
+
+/// Ends itself after `after`, having started `child` (if any) first: agents started while
+/// the platform runs are waited for too.
+struct EndsLater {
+    after: Duration,
+    child: Option<Duration>,
+}
+
+impl Agent for EndsLater {
+    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
+        if let Some(after) = self.child.take() {
+            let name = format!("{}-child", ctx.aid().local_name());
+            ctx.platform()
+                .spawn(&name, EndsLater { after, child: None })
+                .expect("spawn the child");
+        }
+        ctx.schedule(self.after, 0);
+    }
+    fn handle_timer(&mut self, _: u64, ctx: &mut AgentContext<Self>) {
+        ctx.stop();
+    }
+}
+
+/// A service: never ends by itself.
+struct Forever;
+impl Agent for Forever {}
+
+#[actix::test]
+async fn run_until_done_waits_for_the_agents_but_not_the_services() {
+    let p = Platform::start(PlatformConfig::named("done"));
+    p.spawn("svc", Forever).expect("spawn");
+    p.mark_service("svc");
+    p.spawn(
+        "a",
+        EndsLater {
+            after: Duration::from_millis(20),
+            // Outlives its parent: still waited for.
+            child: Some(Duration::from_millis(80)),
+        },
+    )
+    .expect("spawn");
+    p.run_until_done(Duration::from_secs(5))
+        .await
+        .expect("every agent ended");
+    assert!(
+        p.agents().is_empty(),
+        "the services were shut down too: {:?}",
+        p.agents()
+    );
+
+    // An agent that never ends: the deadline passes, the error names it, and the
+    // platform is still running.
+    let q = Platform::start(PlatformConfig::named("stuck"));
+    q.spawn("stuck", Forever).expect("spawn");
+    let err = q
+        .run_until_done(Duration::from_millis(50))
+        .await
+        .expect_err("it never ends");
+    assert_eq!(err.running, vec!["stuck@stuck".to_string()]);
+    assert!(q.spawn("more", Forever).is_ok(), "still running");
+    q.shutdown_and_wait(Duration::from_secs(1))
+        .await
+        .expect("stops");
+}
