@@ -1,11 +1,16 @@
 //! The contents of the subtree allocation protocol (ontology [`ALLOCATION_ONTOLOGY`]): how
 //! a delegator asks the platform it allocated a composite node to allocate that node's
-//! subtree, how an activation message (thesis section 5.4.9) asks for the next allocation
-//! of it, and the answers. Plain types that read and write SL expressions; the delegation
+//! subtree, how a *subtree activation* asks for the next allocation of it, and the answers.
+//! A subtree activation is rade's, not section 5.4.9's backjumping protocol: it goes from a
+//! delegator to the allocator of a subtree it delegated, with the conflict that picked that
+//! subtree, and asks for the subtree's next allocation; section 5.4.9's activation goes from
+//! the platform running Search Upwards/Downwards to the *failure point allocator*, asking
+//! whether the failure point can be allocated with parts of the network disconnected (not
+//! built yet; issue 12). Plain types that read and write SL expressions; the delegation
 //! agent ([`crate::delegation`]) sends and serves them.
 //!
-//! All three are `fipa-request`s answered by `inform` (the backjumping protocol of section
-//! 5.4.9 "is based on the FIPA-request protocol"):
+//! All three are `fipa-request`s answered by `inform`, as section 5.4.9's protocol "is based
+//! on the FIPA-request protocol":
 //!
 //! ```text
 //! (allocate-subtree :request (allocate ...) :root N :given ((tau0 P0 none) (tau1 P1 12) ...)
@@ -212,8 +217,9 @@ impl SubtreeRequest {
     }
 }
 
-/// `(activate :handle H :conflict (...))`: the activation message of section 5.4.9, to the
-/// allocator of a subtree that a failure depends on.
+/// `(activate :handle H :conflict (...))`: a subtree activation, to the allocator of a
+/// subtree that a failure depends on, for the subtree's next allocation (not section
+/// 5.4.9's failure-point activation; see the module doc).
 pub fn activate_act(handle: u64, conflict: &[String]) -> Expr {
     Expr::list([
         Expr::word("activate"),

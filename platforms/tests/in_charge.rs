@@ -1,4 +1,5 @@
-//! AllocateTST distributed by "in charge" (thesis sections 4.5 and 5.4.9): a composite node
+//! AllocateTST distributed by "in charge" (thesis section 4.5; the activations are rade's
+//! subtree activations, not section 5.4.9's failure-point protocol): a composite node
 //! allocated to another platform is delegated with its subtree, which that platform's own
 //! search allocates, and a failure that depends on decisions inside it activates that
 //! search for its next allocation. These tests drive the searches in one thread

@@ -1,5 +1,6 @@
-//! AllocateTST distributed over the agents by who is in charge (thesis sections 4.5 and
-//! 5.4.9): the operator allocates the root to a coordinator and asks it, by the subtree
+//! AllocateTST distributed over the agents by who is in charge (thesis section 4.5;
+//! the activations are rade's subtree activations, not section 5.4.9's failure-point
+//! protocol): the operator allocates the root to a coordinator and asks it, by the subtree
 //! allocation protocol (`rade-allocation`), to allocate the subtree; a coordinator does the
 //! same with composite children it allocates to others, and a failure that depends on a
 //! subtree sends its allocator an activation. The verdicts equal the search alone's, every

@@ -22,8 +22,10 @@
 //! all nodes below a node it has been allocated"): with [`Search::in_charge`], a composite
 //! node allocated to another platform is a delegation of its subtree ([`Step::NeedSubtree`]),
 //! which that platform allocates with its own [`Search::within`] the allocation so far; a
-//! failure that depends on decisions inside a delegated subtree is an activation of its
-//! allocator ([`Search::resume`] with the conflict), section 5.4.9's backjumping protocol.
+//! failure that depends on decisions inside a delegated subtree is a subtree activation of
+//! its allocator ([`Search::resume`] with the conflict): rade's conflict-directed
+//! counterpart of section 5.4.9's backjumping protocol, which it is not (see
+//! `crate::subtree`).
 //! [`Search::run`] drives such nested searches in one thread.
 //!
 //! More prunings keep bounded searches complete: dominance of failed states, up to
@@ -161,10 +163,9 @@ pub enum Step {
     /// subtree (thesis section 4.5): it must allocate the subtree and answer through
     /// [`Search::supply_subtree`]. With `activation: None` this is a delegation (the
     /// platform starts a [`Search::within`] the allocation so far, [`Search::given`]);
-    /// with `Some(conflict)` it is section 5.4.9's activation message to the failure point
-    /// allocator: a failure here depends on decisions inside that subtree, and the platform
-    /// must resume its search with the conflict ([`Search::resume`]) for its next
-    /// allocation of the subtree.
+    /// with `Some(conflict)` it is a subtree activation: a failure here depends on
+    /// decisions inside that subtree, and the platform must resume its search with the
+    /// conflict ([`Search::resume`]) for its next allocation of the subtree.
     NeedSubtree {
         node: usize,
         platform: usize,

@@ -42,8 +42,9 @@
 //!   a handle), `allocation-failed` (the given decisions the failure depends on) or
 //!   `allocation-stopped`; answers carry the work done, which the delegator adds to its
 //!   report. When a later failure depends on decisions inside the subtree, the delegator
-//!   sends `(activate :handle H :conflict (...))` (section 5.4.9's backjumping protocol,
-//!   based on fipa-request): the allocator resumes its kept search with the conflict
+//!   sends `(activate :handle H :conflict (...))` (a subtree activation, based on
+//!   fipa-request like section 5.4.9's backjumping protocol, which it is not: see
+//!   [`crate::subtree`]): the allocator resumes its kept search with the conflict
 //!   ([`Search::resume`]) and answers with its next allocation of the subtree or a failure.
 //!   `(release :handle H)` ends a kept search the delegator no longer needs; a lease
 //!   (`:keep`) ends one it forgot. Bids and DF answers are shared between the subtree
