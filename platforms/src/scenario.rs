@@ -411,20 +411,7 @@ impl Loaded {
     }
 
     fn duration_from(&self, p: usize, pos: [f64; 2], n: &Node) -> Result<i64, String> {
-        let Some(expr) = self.durations.get(n.kind()) else {
-            return Ok(0);
-        };
-        let (args, numbers) = self.bindings(n);
-        let env = StateEnv {
-            loaded: self,
-            platform: &self.scenario.platforms[p],
-            pos,
-            args,
-            numbers,
-        };
-        evaluate(expr, &env)
-            .map_err(|e| e.to_string())
-            .map(|d| d.max(0))
+        self.duration_with(&self.scenario.platforms[p], pos, n)
     }
 
     /// The speed `p` flies leaf `n` at when it has `interval` time steps for it, after

@@ -110,18 +110,30 @@ pub fn request(to: &rade_acl::AgentId, act: Expr) -> AclMessage {
         .with_content(content::content_of([content::action(to, act)]))
 }
 
-/// `(bid :node N :task T :earliest E)`: what `node` would cost this platform, starting no
-/// earlier than `earliest`.
-pub fn bid_act(node: &Node, earliest: i64) -> Expr {
-    Expr::list([
-        Expr::word("bid"),
+/// `(HEAD :node N :task T SLOT VALUE ...)`: an act about one described node.
+fn node_act(head: &str, node: &Node, slots: &[(&str, Expr)]) -> Expr {
+    let mut v = vec![
+        Expr::word(head),
         Expr::word(":node"),
         Expr::word(node.name.clone()),
         Expr::word(":task"),
         task_expr(node),
-        Expr::word(":earliest"),
-        Expr::Num(earliest.to_string()),
-    ])
+    ];
+    for (slot, value) in slots {
+        v.push(Expr::word(format!(":{slot}")));
+        v.push(value.clone());
+    }
+    Expr::List(v)
+}
+
+/// `(bid :node N :task T :earliest E)`: what `node` would cost this platform, starting no
+/// earlier than `earliest`.
+pub fn bid_act(node: &Node, earliest: i64) -> Expr {
+    node_act(
+        "bid",
+        node,
+        &[("earliest", Expr::Num(earliest.to_string()))],
+    )
 }
 
 /// `(bid :node N :task T :earliest E :free F :after (sequence (task :node A :task TA) ...))`:
@@ -131,34 +143,27 @@ pub fn bid_act(node: &Node, earliest: i64) -> Expr {
 pub fn what_if_bid_act(node: &Node, earliest: i64, free: i64, after: &[&Node]) -> Expr {
     let mut seq = vec![Expr::word("sequence")];
     seq.extend(after.iter().map(|n| named_task_expr(n)));
-    Expr::list([
-        Expr::word("bid"),
-        Expr::word(":node"),
-        Expr::word(node.name.clone()),
-        Expr::word(":task"),
-        task_expr(node),
-        Expr::word(":earliest"),
-        Expr::Num(earliest.to_string()),
-        Expr::word(":free"),
-        Expr::Num(free.to_string()),
-        Expr::word(":after"),
-        Expr::List(seq),
-    ])
+    node_act(
+        "bid",
+        node,
+        &[
+            ("earliest", Expr::Num(earliest.to_string())),
+            ("free", Expr::Num(free.to_string())),
+            ("after", Expr::List(seq)),
+        ],
+    )
 }
 
 /// `(book :node N :task T :start S :end E)`.
 pub fn book_act(node: &Node, start: i64, end: i64) -> Expr {
-    Expr::list([
-        Expr::word("book"),
-        Expr::word(":node"),
-        Expr::word(node.name.clone()),
-        Expr::word(":task"),
-        task_expr(node),
-        Expr::word(":start"),
-        Expr::Num(start.to_string()),
-        Expr::word(":end"),
-        Expr::Num(end.to_string()),
-    ])
+    node_act(
+        "book",
+        node,
+        &[
+            ("start", Expr::Num(start.to_string())),
+            ("end", Expr::Num(end.to_string())),
+        ],
+    )
 }
 
 /// Reads `(bid :cost C :start S :end E)` out of an auction answer.
