@@ -204,15 +204,12 @@ pub struct OwnConstraints {
 
 /// Reads the answer to [`constraints_act`].
 pub fn read_constraints(content_text: &str) -> Result<OwnConstraints, String> {
-    let terms = content::terms(content_text).map_err(|e| e.to_string())?;
-    let f = terms
-        .first()
-        .and_then(Expr::as_list)
-        .and_then(|items| items.last())
-        .and_then(Expr::frame)
-        .filter(|f| f.is("constraints"))
-        .ok_or("not a (result ... (constraints ...)) answer")?;
-    let free = number(&f, "free").ok_or("no :free")?;
+    in_result(content_text, "constraints", |f| read_own(&f))
+}
+
+/// Reads `(constraints :free F :least (sequence (least :node N :duration D) ...))`.
+fn read_own(f: &rade_acl::expr::Frame<'_>) -> Result<OwnConstraints, String> {
+    let free = number(f, "free").ok_or("no :free")?;
     let mut least = Vec::new();
     let items = f.slot("least").and_then(Expr::as_list).ok_or("no :least")?;
     for e in items.iter().skip(1) {
@@ -269,18 +266,27 @@ pub fn read_parameters(e: &Expr) -> Result<Vec<(String, String)>, String> {
 
 /// The parameters a `book` answer gives (empty if it names none).
 pub fn read_booked(content_text: &str) -> Result<Vec<(String, String)>, String> {
+    in_result(content_text, "booked", |f| match f.slot("parameters") {
+        Some(p) => read_parameters(p),
+        None => Ok(Vec::new()),
+    })
+}
+
+/// Reads the `(HEAD ...)` frame of an answer `((result <action> (HEAD ...)))` with `read`.
+fn in_result<T>(
+    content_text: &str,
+    head: &str,
+    read: impl FnOnce(rade_acl::expr::Frame<'_>) -> Result<T, String>,
+) -> Result<T, String> {
     let terms = content::terms(content_text).map_err(|e| e.to_string())?;
     let f = terms
         .first()
         .and_then(Expr::as_list)
         .and_then(|items| items.last())
         .and_then(Expr::frame)
-        .filter(|f| f.is("booked"))
-        .ok_or("not a (result ... (booked ...)) answer")?;
-    match f.slot("parameters") {
-        Some(p) => read_parameters(p),
-        None => Ok(Vec::new()),
-    }
+        .filter(|f| f.is(head))
+        .ok_or_else(|| format!("not a (result ... ({head} ...)) answer"))?;
+    read(f)
 }
 
 #[cfg(test)]
