@@ -268,3 +268,33 @@ async fn resource_agents_price_any_tst_and_state_their_own_constraints() {
         assert!(r.is_ok(), "{r}");
     }
 }
+
+/// A request that describes more tasks than any mission has is refused with the limit, and
+/// the agent answers the next request.
+#[actix::test]
+async fn an_overlong_task_list_is_refused() {
+    let instance: &'static Instance = Box::leak(Box::new(canonical(1, 1)));
+    let p = Platform::start(PlatformConfig::named("long"));
+    rade_df::start(&p).expect("df");
+    let agent = p
+        .spawn(
+            "P0-resource",
+            ResourceAgent::new(Arc::new(Model::new(instance)), 0),
+        )
+        .expect("spawn");
+    let tst = instance.tst();
+    let leaf = node(&tst, "load0_0");
+    let many: Vec<&rade_tst::Node> = vec![leaf; rade_agents::resource::MAX_TASKS + 1];
+    let r = ask(&p, &agent, rade_agents::resource::constraints_act(&many)).await;
+    assert_eq!(r.performative, P::Refuse);
+    assert!(r.content.expect("c").contains("at most 10000"));
+    let r = ask(
+        &p,
+        &agent,
+        rade_agents::resource::what_if_bid_act(leaf, 0, 0, &many),
+    )
+    .await;
+    assert_eq!(r.performative, P::Refuse);
+    let r = ask(&p, &agent, bid_act(leaf, 0)).await;
+    assert_eq!(r.performative, P::Inform);
+}

@@ -77,6 +77,12 @@ impl TeamView {
                     .find(|(k, _)| k == "platform")
                     .map(|(_, v)| v.clone())
             });
+            // A platform is described by its own resource agent (`{platform}-resource`);
+            // an entry naming a platform it does not belong to is not that platform's word.
+            let platform = platform.filter(|p| {
+                let local = agent.split('@').next().unwrap_or(&agent);
+                local == names::resource(p)
+            });
             let Some(platform) = platform else {
                 // Removed (or never a platform's): it can take nothing now.
                 if let Some(&p) = self.agents.get(&agent) {
@@ -180,5 +186,95 @@ impl DelegationAgent {
                 tracing::warn!(agent = %ctx.aid(), "cannot refuse a waiting request: {e}");
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A knowledge that models nothing (the view is what the test reads).
+    struct Nothing;
+    impl TeamKnowledge for Nothing {
+        fn team(&self, _: &[Published]) -> Arc<dyn PlatformModel> {
+            Arc::new(Empty)
+        }
+    }
+    struct Empty;
+    impl PlatformModel for Empty {
+        fn platforms(&self) -> usize {
+            0
+        }
+        fn name(&self, _: usize) -> &str {
+            ""
+        }
+        fn capabilities(&self, _: usize) -> Vec<String> {
+            Vec::new()
+        }
+        fn capable(&self, _: usize, _: &Node) -> bool {
+            false
+        }
+        fn duration(&self, _: usize, _: &[&Node], _: &Node) -> i64 {
+            0
+        }
+        fn min_duration(&self, _: &Node) -> i64 {
+            0
+        }
+        fn exclusive(&self, _: &Node) -> bool {
+            false
+        }
+    }
+
+    fn entry(
+        agent: &str,
+        platform: &str,
+        caps: &[&str],
+        props: &[(&str, &str)],
+    ) -> DfAgentDescription {
+        let services = caps
+            .iter()
+            .map(|c| {
+                let mut s = ServiceDescription::new(&format!("{platform}-{c}"), c);
+                s.ontologies = vec![ONTOLOGY.into()];
+                s.properties = std::iter::once(("platform".to_string(), platform.to_string()))
+                    .chain(props.iter().map(|(k, v)| (k.to_string(), v.to_string())))
+                    .collect();
+                s
+            })
+            .collect();
+        DfAgentDescription::new(AgentId::new(agent), services)
+    }
+
+    #[test]
+    fn the_view_keeps_each_platforms_place_and_only_its_own_word() {
+        let mut v = TeamView::new(Arc::new(Nothing));
+        v.apply(&[
+            entry(
+                "P1-resource@x",
+                "P1",
+                &["scan", "coordinate"],
+                &[("speed", "8")],
+            ),
+            entry("P0-resource@x", "P0", &["scan"], &[]),
+        ]);
+        assert!(v.heard);
+        let names: Vec<&str> = v.platforms.iter().map(|p| p.platform.as_str()).collect();
+        assert_eq!(names, ["P1", "P0"], "the order the DF gave");
+        assert_eq!(v.platforms[0].capabilities, ["scan", "coordinate"]);
+        assert_eq!(v.platforms[0].property("speed"), Some("8"));
+        // Another agent claiming to be P1 is not P1's word.
+        v.apply(&[entry("evil@x", "P1", &["scan"], &[("speed", "1000")])]);
+        assert_eq!(v.platforms[0].property("speed"), Some("8"));
+        // P1 deregisters (a removal names the agent only): it keeps its place, with nothing.
+        v.apply(&[DfAgentDescription::new(
+            AgentId::new("P1-resource@x"),
+            Vec::new(),
+        )]);
+        assert_eq!(v.platforms.len(), 2);
+        assert!(v.platforms[0].capabilities.is_empty());
+        // And registers again, in the same place.
+        v.apply(&[entry("P1-resource@x", "P1", &["scan"], &[])]);
+        assert_eq!(v.platforms[0].platform, "P1");
+        assert_eq!(v.platforms[0].capabilities, ["scan"]);
     }
 }

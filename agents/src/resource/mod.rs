@@ -293,8 +293,19 @@ fn slot_after_list(list: &Expr) -> Result<Vec<Node>, String> {
         Some(Expr::Word(w)) if w == "sequence" || w == "set" => &items[1..],
         _ => items,
     };
+    if items.len() > MAX_TASKS {
+        // Each task's duration reads the ones before it: a longer list is a peer's way of
+        // keeping the agent busy, not a mission.
+        return Err(format!(
+            "{} tasks in one request; at most {MAX_TASKS}",
+            items.len()
+        ));
+    }
     items.iter().map(read_named_task).collect()
 }
+
+/// At most how many tasks one request may describe (`:after`, `:tasks`).
+pub const MAX_TASKS: usize = 10_000;
 
 impl<M: PlatformModel + 'static> ResourceAgent<M> {
     fn answer(
