@@ -20,6 +20,21 @@ fn node<'a>(tst: &'a rade_tst::Node, name: &str) -> &'a rade_tst::Node {
     tst.find(name).expect("a node of the TST")
 }
 
+/// A sniffing agent platform `name` with the DF and P0's resource agent of `instance`,
+/// registered.
+async fn one_resource_agent(name: &str, instance: &'static Instance) -> (Platform, AgentId) {
+    let p = Platform::start(PlatformConfig::named(name).sniffing());
+    rade_df::start(&p).expect("df");
+    let agent = p
+        .spawn(
+            "P0-resource",
+            ResourceAgent::new(Arc::new(Model::new(instance)), 0),
+        )
+        .expect("spawn");
+    actix::clock::sleep(Duration::from_millis(30)).await;
+    (p, agent)
+}
+
 async fn ask(p: &Platform, to: &AgentId, act: Expr) -> AclMessage {
     p.request(request(to, act), WAIT).await.expect("an answer")
 }
@@ -201,15 +216,7 @@ async fn capability_lookup_auction_and_bookings() {
 #[actix::test]
 async fn resource_agents_price_any_tst_and_state_their_own_constraints() {
     let instance: &'static Instance = Box::leak(Box::new(canonical(2, 1)));
-    let p = Platform::start(PlatformConfig::named("any").sniffing());
-    rade_df::start(&p).expect("df");
-    let agent = p
-        .spawn(
-            "P0-resource",
-            ResourceAgent::new(Arc::new(Model::new(instance)), 0),
-        )
-        .expect("spawn");
-    actix::clock::sleep(Duration::from_millis(30)).await;
+    let (p, agent) = one_resource_agent("any", instance).await;
     // Another mission over the same map: pattern 1's carrier flight, then a box of it.
     let tst = rade_tst::parse(
         "m(TS, TE) = sequence { f(TS1, TE1) = fly-carrier(1, 0) ; u(TS2, TE2) = unload-box(1, 2) }",
@@ -274,14 +281,7 @@ async fn resource_agents_price_any_tst_and_state_their_own_constraints() {
 #[actix::test]
 async fn an_overlong_task_list_is_refused() {
     let instance: &'static Instance = Box::leak(Box::new(canonical(1, 1)));
-    let p = Platform::start(PlatformConfig::named("long"));
-    rade_df::start(&p).expect("df");
-    let agent = p
-        .spawn(
-            "P0-resource",
-            ResourceAgent::new(Arc::new(Model::new(instance)), 0),
-        )
-        .expect("spawn");
+    let (p, agent) = one_resource_agent("long", instance).await;
     let tst = instance.tst();
     let leaf = node(&tst, "load0_0");
     let many: Vec<&rade_tst::Node> = vec![leaf; rade_agents::resource::MAX_TASKS + 1];
