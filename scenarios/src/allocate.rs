@@ -680,11 +680,24 @@ pub fn scenario_gantt(loaded: &rade_platforms::scenario::Loaded, run: &ScenarioR
             row.iter().collect::<String>()
         ));
     }
+    let parameters = scenario_parameters(loaded, nodes, &run.4);
     for n in nodes {
-        out.push_str(&format!(
-            "  {:<10} on {:<6} {:>6} .. {:<6}\n",
-            n.node, loaded.scenario.platforms[n.platform].id, n.start, n.end
-        ));
+        let values: Vec<String> = parameters
+            .get(&n.node)
+            .into_iter()
+            .flatten()
+            .map(|(k, v)| format!("{k} = {v}"))
+            .collect();
+        let line = format!(
+            "  {:<10} on {:<6} {:>6} .. {:<6} {}",
+            n.node,
+            loaded.scenario.platforms[n.platform].id,
+            n.start,
+            n.end,
+            values.join(", ")
+        );
+        out.push_str(line.trim_end());
+        out.push('\n');
     }
     out
 }
