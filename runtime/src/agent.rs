@@ -27,7 +27,9 @@
 //! * All of one agent's callbacks (its own, and its protocol handlers') run one at a time on
 //!   its actor, never concurrently; every agent of a platform runs on the thread of the actix
 //!   `System` (or arbiter) that spawned it, so a platform started in `#[actix::main]` is one
-//!   thread. Mailboxes are unbounded (actix's capacity 0), as JADE's are.
+//!   thread. Mailboxes hold [`crate::PlatformConfig::mailbox`] messages (2^20 by default);
+//!   a message to a full one is not delivered and its sender gets the AMS's `failure`
+//!   (`mailbox-full`), which the platform counts.
 //! * [`Agent::setup`] may send, initiate conversations and set timers: the agent is
 //!   registered (Active) before it runs.
 //! * For a conversation this agent initiated, each answer's callback

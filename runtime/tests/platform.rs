@@ -790,3 +790,77 @@ async fn run_until_done_waits_for_the_agents_but_not_the_services() {
         .await
         .expect("stops");
 }
+
+/// Counts the `inform`s it is given and tells the AMS failures it gets.
+struct Tallier {
+    informs: std::rc::Rc<std::cell::Cell<usize>>,
+    failures: Tx,
+}
+
+impl Agent for Tallier {
+    fn handle_message(&mut self, msg: AclMessage, _: &mut AgentContext<Self>) {
+        match msg.performative {
+            P::Inform => self.informs.set(self.informs.get() + 1),
+            P::Failure => {
+                let _ = self.failures.send(msg.content.unwrap_or_default());
+            }
+            _ => {}
+        }
+    }
+}
+
+#[actix::test]
+async fn a_full_mailbox_sends_the_sender_a_failure_and_is_counted() {
+    let p = Platform::start(PlatformConfig::named("mb").with_mailbox(8));
+    assert_eq!(p.mailbox_capacity(), 8);
+    let informs = std::rc::Rc::new(std::cell::Cell::new(0));
+    let (tx, mut rx) = unbounded_channel();
+    p.spawn(
+        "slow",
+        Tallier {
+            informs: informs.clone(),
+            failures: unbounded_channel().0,
+        },
+    )
+    .expect("spawn");
+    p.spawn(
+        "sender",
+        Tallier {
+            informs: std::rc::Rc::new(std::cell::Cell::new(0)),
+            failures: tx,
+        },
+    )
+    .expect("spawn");
+    // 50 messages in one burst, before the receiver runs: only what its mailbox holds is
+    // delivered; every other copy comes back to its sender.
+    for _ in 0..50 {
+        p.route(
+            AclMessage::new(P::Inform)
+                .with_sender(p.full_name("sender"))
+                .with_receiver(p.full_name("slow"))
+                .with_content("x"),
+        );
+    }
+    let full = p.stats().full.load(std::sync::atomic::Ordering::Relaxed);
+    let delivered = 50 - full as usize;
+    assert!(full > 0 && delivered >= 8, "{full} full");
+    let first = next(&mut rx).await;
+    assert!(first.contains("mailbox-full"), "{first}");
+    for _ in 1..full {
+        assert!(next(&mut rx).await.contains("mailbox-full"));
+    }
+    until(|| informs.get() == delivered).await;
+    // Read, the mailbox takes messages again.
+    p.route(
+        AclMessage::new(P::Inform)
+            .with_sender(p.full_name("sender"))
+            .with_receiver(p.full_name("slow"))
+            .with_content("again"),
+    );
+    until(|| informs.get() == delivered + 1).await;
+    assert_eq!(
+        p.stats().full.load(std::sync::atomic::Ordering::Relaxed),
+        full,
+        "nothing more refused"
+    );
+}

@@ -523,9 +523,10 @@ impl<A: Agent> Actor for AgentActor<A> {
     type Context = Context<Self>;
 
     fn started(&mut self, ctx: &mut Context<Self>) {
-        // Capacity 0 is actix's unbounded mailbox: `try_send` never reports it full, and
-        // delivery is unbounded, like JADE's default.
-        ctx.set_mailbox_capacity(0);
+        // The platform's capacity (0 is actix's unbounded mailbox), set again for an actor
+        // restarted after a panic: the transport's `try_send` reports a full one, and the
+        // sender is told (see `PlatformConfig::mailbox`).
+        ctx.set_mailbox_capacity(self.core.platform.mailbox_capacity());
         let _ = self
             .core
             .platform

@@ -16,6 +16,8 @@ use actix::prelude::*;
 use rade_acl::protocol::{Timeouts, UNDELIVERABLE_PARAM};
 use rade_acl::{content, AclMessage, AgentId, Expr, Performative, Timestamp};
 
+mod ending;
+
 use crate::agent::{Agent, AgentActor, Control, Deliver, RestartPolicy};
 use crate::ams::{AgentState, AmsAgent, AmsError, Transition};
 
@@ -28,7 +30,17 @@ pub struct PlatformConfig {
     pub timeouts: Timeouts,
     /// Record every routed message (see [`Platform::trace`]).
     pub sniff: bool,
+    /// How many messages an agent's mailbox holds ([`DEFAULT_MAILBOX`] by default; 0:
+    /// unbounded). A message routed to a full mailbox is not delivered: its sender gets
+    /// the AMS's `failure` `(MTS-error <receiver> "mailbox-full: ...")` and the platform
+    /// counts it in [`Stats::full`] (and [`Stats::undeliverable`]).
+    pub mailbox: usize,
 }
+
+/// The default mailbox capacity: 2^20 messages, far above what rade's benchmarks queue
+/// (the throughput benchmark sends 200,000 messages to one agent before it reads one), and
+/// a bound on what one agent's backlog can cost.
+pub const DEFAULT_MAILBOX: usize = 1 << 20;
 
 impl Default for PlatformConfig {
     fn default() -> Self {
@@ -36,6 +48,7 @@ impl Default for PlatformConfig {
             name: "rade".into(),
             timeouts: Timeouts::default(),
             sniff: false,
+            mailbox: DEFAULT_MAILBOX,
         }
     }
 }
@@ -58,6 +71,12 @@ impl PlatformConfig {
     /// Sets the default deadlines.
     pub fn with_timeouts(mut self, t: Timeouts) -> Self {
         self.timeouts = t;
+        self
+    }
+
+    /// Sets the mailbox capacity of every agent (0: unbounded).
+    pub fn with_mailbox(mut self, capacity: usize) -> Self {
+        self.mailbox = capacity;
         self
     }
 }
@@ -97,6 +116,9 @@ pub struct Stats {
     pub forged: AtomicU64,
     /// Agent handlers that panicked.
     pub panics: AtomicU64,
+    /// Copies not delivered because the receiver's mailbox was full (each also counted in
+    /// `undeliverable`: its sender got a `failure`).
+    pub full: AtomicU64,
     /// Agents restarted after a panic.
     pub restarts: AtomicU64,
 }
@@ -123,6 +145,7 @@ struct Inner {
     stats: Stats,
     conversation_counter: AtomicU64,
     shut_down: AtomicBool,
+    mailbox: usize,
     /// Local names of the platform's services (see [`Platform::mark_service`]).
     services: RwLock<std::collections::HashSet<String>>,
 }
@@ -151,6 +174,7 @@ impl Platform {
                 timeouts: config.timeouts,
                 directory: RwLock::new(HashMap::new()),
                 services: RwLock::new(["ams".to_string()].into_iter().collect()),
+                mailbox: config.mailbox,
                 sniffing: AtomicBool::new(config.sniff),
                 trace: Mutex::new(Vec::new()),
                 observers: RwLock::new(Vec::new()),
@@ -202,6 +226,12 @@ impl Platform {
         }
         msg.receivers.iter_mut().for_each(fix);
         msg.reply_to.iter_mut().for_each(fix);
+    }
+
+    /// How many messages an agent's mailbox holds (0: unbounded); see
+    /// [`PlatformConfig::mailbox`].
+    pub fn mailbox_capacity(&self) -> usize {
+        self.inner.mailbox
     }
 
     /// True if the two names denote the same agent of this platform (a local name and its
@@ -296,7 +326,11 @@ impl Platform {
             policy,
             ending.clone(),
         );
-        let addr = actor.start();
+        // The capacity is set before the actor runs: messages routed to it before it starts
+        // (actix's default holds 16) see the platform's capacity too.
+        let mut actor_ctx = actix::Context::new();
+        actor_ctx.set_mailbox_capacity(self.inner.mailbox);
+        let addr = actor_ctx.run(actor);
         dir.insert(
             full,
             Entry {
@@ -500,6 +534,13 @@ impl Platform {
                 );
                 return;
             };
+            // The AMS's notice that a message was not delivered reaches its sender even past
+            // a full mailbox (at most one per message the sender sent): else it would be lost.
+            let notice = msg.performative == Performative::Failure
+                && msg
+                    .sender
+                    .as_ref()
+                    .is_some_and(|s| self.same_agent(&s.name, "ams"));
             for i in 0..n {
                 let name = &msg.receivers[i].name;
                 let entry = dir.get(name.as_str());
@@ -516,9 +557,19 @@ impl Platform {
                     Ok(()) => {
                         inner.stats.delivered.fetch_add(1, Ordering::Relaxed);
                     }
-                    Err(SendError::Full(d)) => {
+                    Err(SendError::Full(d)) if notice => {
                         entry.mailbox.do_send(d);
                         inner.stats.delivered.fetch_add(1, Ordering::Relaxed);
+                    }
+                    Err(SendError::Full(d)) => {
+                        if i + 1 == n {
+                            msg = d.0;
+                        }
+                        inner.stats.full.fetch_add(1, Ordering::Relaxed);
+                        failed.push((
+                            entry.aid.name.clone(),
+                            "mailbox-full: the receiver has more messages waiting than its mailbox holds",
+                        ));
                     }
                     Err(SendError::Closed(d)) => {
                         if i + 1 == n {
@@ -619,82 +670,6 @@ impl Platform {
         for a in self.agents() {
             let _ = self.kill(&a.aid.name);
         }
-    }
-
-    /// [`Platform::shutdown`], then waits, for at most `deadline` in all, until every agent
-    /// has ended with its takedown run. The error names the agents still running.
-    pub async fn shutdown_and_wait(&self, deadline: Duration) -> Result<(), ShutdownError> {
-        let endings: Vec<(String, Arc<crate::handle::Ending>)> = match self.inner.directory.read() {
-            Ok(dir) => dir
-                .values()
-                .map(|e| (e.aid.name.clone(), e.ending.clone()))
-                .collect(),
-            Err(_) => Vec::new(),
-        };
-        self.shutdown();
-        let until = std::time::Instant::now() + deadline;
-        let mut running = Vec::new();
-        for (name, ending) in endings {
-            let left = until.saturating_duration_since(std::time::Instant::now());
-            if !ending.wait(left).await {
-                running.push(name);
-            }
-        }
-        if running.is_empty() {
-            Ok(())
-        } else {
-            Err(ShutdownError { deadline, running })
-        }
-    }
-}
-
-impl Platform {
-    /// Marks the agent `local_name` as one of the platform's services: an agent that serves
-    /// others and does not end by itself, which [`Platform::run_until_done`] does not wait
-    /// for. The AMS is one; `rade_df::start` marks the DF.
-    pub fn mark_service(&self, local_name: &str) {
-        if let Ok(mut s) = self.inner.services.write() {
-            s.insert(local_name.to_string());
-        }
-    }
-
-    /// Runs until every agent but the services ([`Platform::mark_service`]) has ended,
-    /// agents started meanwhile included, then shuts the platform down and waits for the
-    /// services' takedowns: the `main` of a program whose agents finish by themselves. At
-    /// most `deadline` in all; if it passes first, the platform is left running and the
-    /// error names the agents that were (call [`Platform::shutdown_and_wait`] to stop them).
-    pub async fn run_until_done(&self, deadline: Duration) -> Result<(), ShutdownError> {
-        let until = std::time::Instant::now() + deadline;
-        loop {
-            let waiting: Vec<(String, Arc<crate::handle::Ending>)> = {
-                let services = self
-                    .inner
-                    .services
-                    .read()
-                    .map(|s| s.clone())
-                    .unwrap_or_default();
-                match self.inner.directory.read() {
-                    Ok(dir) => dir
-                        .values()
-                        .filter(|e| !services.contains(e.aid.local_name()) && !e.ending.ended())
-                        .map(|e| (e.aid.name.clone(), e.ending.clone()))
-                        .collect(),
-                    Err(_) => Vec::new(),
-                }
-            };
-            let Some((_, first)) = waiting.first() else {
-                break;
-            };
-            let left = until.saturating_duration_since(std::time::Instant::now());
-            if !first.wait(left).await {
-                return Err(ShutdownError {
-                    deadline,
-                    running: waiting.into_iter().map(|(n, _)| n).collect(),
-                });
-            }
-        }
-        let left = until.saturating_duration_since(std::time::Instant::now());
-        self.shutdown_and_wait(left).await
     }
 }
 
