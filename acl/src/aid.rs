@@ -58,6 +58,37 @@ impl AgentId {
     pub fn local_name(&self) -> &str {
         self.name.split('@').next().unwrap_or(&self.name)
     }
+
+    /// Does `name` name this agent? A qualified name (`bidder3@cnet`) must be this one's; a
+    /// local name (`bidder3`) matches this one's local part, as a user who spawned
+    /// `bidder3` means it. `AgentId == "bidder3"` is this test. (Two `AgentId`s compare
+    /// whole with `==`, addresses included; `Platform::same_agent` also knows which
+    /// platform a local name is on.)
+    pub fn is(&self, name: &str) -> bool {
+        if name.contains('@') {
+            self.name == name
+        } else {
+            self.local_name() == name
+        }
+    }
+}
+
+impl PartialEq<str> for AgentId {
+    fn eq(&self, name: &str) -> bool {
+        self.is(name)
+    }
+}
+
+impl PartialEq<&str> for AgentId {
+    fn eq(&self, name: &&str) -> bool {
+        self.is(name)
+    }
+}
+
+impl PartialEq<String> for AgentId {
+    fn eq(&self, name: &String) -> bool {
+        self.is(name)
+    }
 }
 
 impl fmt::Display for AgentId {
@@ -75,5 +106,26 @@ impl From<&str> for AgentId {
 impl From<String> for AgentId {
     fn from(name: String) -> AgentId {
         AgentId::new(name)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_agent_id_is_named_by_its_local_or_its_qualified_name() {
+        let a = AgentId::new("bidder3@cnet").with_address("http://x:7778/acc");
+        assert!(a == "bidder3");
+        assert!(a == "bidder3@cnet");
+        let owned = String::from("bidder3");
+        assert!(a == owned);
+        assert!(a != "bidder3@other");
+        assert!(a != "bidder");
+        assert!(a != "bidder30");
+        let local = AgentId::new("solo");
+        assert!(local == "solo" && local != "solo@p");
+        // Whole identifiers still compare whole.
+        assert_ne!(a, AgentId::new("bidder3@cnet"));
     }
 }

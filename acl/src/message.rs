@@ -183,8 +183,9 @@ impl AclMessage {
     }
 
     /// The sender's name, or `""` for an anonymous message. On a rade agent platform it is
-    /// the qualified name (`bidder3@cnet` for an agent spawned as `bidder3`): compare it
-    /// with `AgentContext::is_from` or `Platform::same_agent`, which take either form.
+    /// the qualified name (`bidder3@cnet` for an agent spawned as `bidder3`): compare the
+    /// sender with `msg.sender.as_ref().is_some_and(|s| *s == "bidder3")` ([`AgentId::is`]),
+    /// `AgentContext::is_from` or `Platform::same_agent`, which take either form.
     pub fn sender_name(&self) -> &str {
         self.sender.as_ref().map(|a| a.name.as_str()).unwrap_or("")
     }
