@@ -13,8 +13,13 @@
 //! `:max-results` (or with a negative one) returns every match (JADE's `DFService`
 //! behaviour, not FIPA's default of 1). Subscription notifications carry the matching
 //! entries; a removed entry is notified as its description without services (JADE's
-//! convention).
-
+//! convention). Searches answer in the order entries were registered.
+//!
+//! **FIPA Subscribe with the DF** (`cargo run -p rade --example subscribe_df`, the program
+//! in `scenarios/examples/`, which `cargo test` runs): a watcher subscribes to the services
+//! of type `scan`, then starts a UAV that registers one, and the DF tells the watcher.
+//!
+#![doc = concat!("```no_run\n", include_str!("../../scenarios/examples/subscribe_df.rs"), "```")]
 #![warn(missing_docs)]
 
 pub mod client;
