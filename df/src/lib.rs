@@ -16,10 +16,10 @@
 //! convention). Searches answer in the order entries were registered.
 //!
 //! **FIPA Subscribe with the DF** (`cargo run -p rade --example subscribe_df`, the program
-//! in `scenarios/examples/`, which `cargo test` runs): a watcher subscribes to the services
+//! in `scenarios/examples/`, run as this crate's doc test): a watcher subscribes to the services
 //! of type `scan`, then starts a UAV that registers one, and the DF tells the watcher.
 //!
-#![doc = concat!("```no_run\n", include_str!("../../scenarios/examples/subscribe_df.rs"), "```")]
+#![doc = concat!("```\n", include_str!("../../scenarios/examples/subscribe_df.rs"), "```")]
 #![warn(missing_docs)]
 
 pub mod client;

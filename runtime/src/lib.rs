@@ -32,23 +32,23 @@
 //!
 //! # One program per protocol
 //!
-//! These are the programs in `scenarios/examples/`, shown whole: they compile as this
-//! crate's doc tests, and `cargo test` runs each one (`scenarios/tests/examples.rs`), which
-//! ends by itself and prints what happened. The Subscribe example, which needs the DF, is in
-//! `rade_df`'s documentation.
+//! These are the programs in `scenarios/examples/`, shown whole; each runs as one of this
+//! crate's doc tests (and as itself in `scenarios/tests/examples.rs`), ends by itself and
+//! prints what happened. The Subscribe example, which needs the DF, is in `rade_df`'s
+//! documentation.
 //!
 //! **FIPA Request** (`cargo run -p rade --example request`): a worker agrees, then informs;
 //! the client finishes with the result, which `main` awaits through its handle.
 //!
-#![doc = concat!("```no_run\n", include_str!("../../scenarios/examples/request.rs"), "```")]
+#![doc = concat!("```\n", include_str!("../../scenarios/examples/request.rs"), "```")]
 //!
 //! **FIPA Query** (`cargo run -p rade --example query`):
 //!
-#![doc = concat!("```no_run\n", include_str!("../../scenarios/examples/query.rs"), "```")]
+#![doc = concat!("```\n", include_str!("../../scenarios/examples/query.rs"), "```")]
 //!
 //! **FIPA Contract Net with ten responders** (`cargo run -p rade --example contract_net_ten`):
 //!
-#![doc = concat!("```no_run\n", include_str!("../../scenarios/examples/contract_net_ten.rs"), "```")]
+#![doc = concat!("```\n", include_str!("../../scenarios/examples/contract_net_ten.rs"), "```")]
 #![warn(missing_docs)]
 
 pub mod agent;
