@@ -4,6 +4,12 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+
+/// The `rade` command allocates with mimalloc: agents exchange many small messages, and
+/// glibc's allocator spent about 45% of a Contract Net round in malloc and free
+/// (docs/performance.md). Programs that embed rade choose their own allocator.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use rade_acl::protocol::monitor::check_trace;
 use rade_acl::{codec, AclMessage};
 
