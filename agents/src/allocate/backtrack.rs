@@ -14,64 +14,17 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
     /// that fails proves that no re-allocation of the disconnected nodes helps: jumping over
     /// them keeps the search complete.
     pub(super) fn backjump_point(&mut self, f: usize) -> Option<usize> {
-        // If the node fits as things stand, its candidates failed because of the nodes
-        // after it, which backtracked to it: go back chronologically.
-        if self.fits(f, &[]) {
-            return f.checked_sub(1);
-        }
-        // Search Upwards: the units of allocation left of the failure point, level by level.
-        let mut units: Vec<usize> = Vec::new();
-        let mut c = f;
-        let fits_at = loop {
-            let a = self.parent[c]?;
-            let left: Vec<usize> = self.children_of(a).into_iter().filter(|&b| b < c).collect();
-            if left.is_empty() {
-                // Nothing more to disconnect at this level.
-                c = a;
-                if self.parent[c].is_none() {
-                    break false;
-                }
-                continue;
-            }
-            units.extend(left.iter().rev());
-            let disconnected: Vec<usize> = units.iter().flat_map(|&b| b..self.end_of[b]).collect();
-            if self.fits(f, &disconnected) {
-                break true;
-            }
-            c = a;
-            if self.parent[c].is_none() {
-                break false;
-            }
-        };
-        if !fits_at {
-            return None;
-        }
-        // Search Downwards: disconnect the units one at a time, latest allocated first; the
-        // one whose removal lets the failed node fit holds the backjump point.
-        let mut kept: Vec<usize> = Vec::new();
-        let mut queue = units;
+        // The machine asks; this search answers with its own network.
+        let mut m = UpDown::new(f);
+        let mut step = m.start();
         loop {
-            let mut found = None;
-            for (i, &b) in queue.iter().enumerate() {
-                kept.extend(b..self.end_of[b]);
-                if self.fits(f, &kept) {
-                    found = Some(i);
-                    break;
+            match step {
+                UpDownStep::Ask(disconnected) => {
+                    let fits = self.fits(f, &disconnected);
+                    step = m.answer(self, fits);
                 }
+                UpDownStep::Done(point) => return point,
             }
-            let i = found?;
-            let b = queue[i];
-            if self.order[b].is_leaf() {
-                return Some(b);
-            }
-            // Reconnect the branch and look inside it, latest child first.
-            kept.retain(|&d| d < b || d >= self.end_of[b]);
-            let mut inner: Vec<usize> = self.children_of(b);
-            inner.reverse();
-            if inner.is_empty() {
-                return Some(b);
-            }
-            queue = inner;
         }
     }
 
@@ -188,5 +141,144 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         } else {
             self.pending = Some(why);
         }
+    }
+}
+
+/// Section 4.5.1's Search Upwards / Search Downwards for a failed node, as a machine that
+/// asks whether the failure point fits with some decisions disconnected and is told the
+/// answer. [`Search::backjump_point`] answers from its own network ([`Search::fits`]);
+/// section 5.4.9's backjumping protocol is the same questions asked of the failure point
+/// allocator by ACL, which is why the procedure is a machine and not a loop.
+#[derive(Debug, Clone)]
+pub(crate) struct UpDown {
+    f: usize,
+    state: UpDownState,
+}
+
+#[derive(Debug, Clone)]
+enum UpDownState {
+    /// Asked whether the node fits as things stand.
+    Start,
+    /// Search Upwards: the units of allocation left of the failure point gathered so far,
+    /// level by level; `a` is the composite node of the level asked about.
+    Up {
+        a: usize,
+        units: Vec<usize>,
+    },
+    /// Search Downwards: the units tried one at a time, latest allocated first.
+    Down {
+        queue: Vec<usize>,
+        kept: Vec<usize>,
+        i: usize,
+    },
+    Done,
+}
+
+/// What [`UpDown`] needs next.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) enum UpDownStep {
+    /// Does the failure point fit with these decisions disconnected?
+    Ask(Vec<usize>),
+    /// The backjump point (`None`: no allocation exists).
+    Done(Option<usize>),
+}
+
+impl UpDown {
+    pub(crate) fn new(f: usize) -> UpDown {
+        UpDown {
+            f,
+            state: UpDownState::Start,
+        }
+    }
+
+    /// The first question: does the failure point fit as things stand?
+    pub(crate) fn start(&mut self) -> UpDownStep {
+        self.state = UpDownState::Start;
+        UpDownStep::Ask(Vec::new())
+    }
+
+    /// The answer to the last question; the next one, or the backjump point.
+    pub(crate) fn answer<M: PlatformModel + ?Sized>(
+        &mut self,
+        s: &Search<'_, M>,
+        fits: bool,
+    ) -> UpDownStep {
+        match std::mem::replace(&mut self.state, UpDownState::Done) {
+            UpDownState::Start if fits => {
+                // Its candidates failed because of the nodes after it, which backtracked to
+                // it: go back chronologically.
+                UpDownStep::Done(self.f.checked_sub(1))
+            }
+            UpDownState::Start => self.climb(s, self.f, Vec::new()),
+            UpDownState::Up { units, .. } if fits => self.down(s, units, Vec::new(), 0),
+            UpDownState::Up { a, units, .. } => {
+                if s.parent[a].is_none() {
+                    UpDownStep::Done(None)
+                } else {
+                    self.climb(s, a, units)
+                }
+            }
+            UpDownState::Down { queue, mut kept, i } if fits => {
+                let b = queue[i];
+                if s.order[b].is_leaf() {
+                    return UpDownStep::Done(Some(b));
+                }
+                // Reconnect the branch and look inside it, latest child first.
+                kept.retain(|&d| d < b || d >= s.end_of[b]);
+                let mut inner = s.children_of(b);
+                inner.reverse();
+                if inner.is_empty() {
+                    return UpDownStep::Done(Some(b));
+                }
+                self.down(s, inner, kept, 0)
+            }
+            UpDownState::Down { queue, kept, i } => self.down(s, queue, kept, i + 1),
+            UpDownState::Done => UpDownStep::Done(None),
+        }
+    }
+
+    /// Search Upwards from `c`: the next level with units left of it, asked about.
+    fn climb<M: PlatformModel + ?Sized>(
+        &mut self,
+        s: &Search<'_, M>,
+        mut c: usize,
+        mut units: Vec<usize>,
+    ) -> UpDownStep {
+        loop {
+            let Some(a) = s.parent[c] else {
+                return UpDownStep::Done(None);
+            };
+            let left: Vec<usize> = s.children_of(a).into_iter().filter(|&b| b < c).collect();
+            if left.is_empty() {
+                // Nothing more to disconnect at this level.
+                c = a;
+                if s.parent[c].is_none() {
+                    return UpDownStep::Done(None);
+                }
+                continue;
+            }
+            units.extend(left.iter().rev());
+            let disconnected: Vec<usize> = units.iter().flat_map(|&b| b..s.end_of[b]).collect();
+            self.state = UpDownState::Up { a, units };
+            return UpDownStep::Ask(disconnected);
+        }
+    }
+
+    /// Search Downwards: disconnect unit `queue[i]` too and ask (the first whose removal
+    /// lets the failure point fit holds the backjump point).
+    fn down<M: PlatformModel + ?Sized>(
+        &mut self,
+        s: &Search<'_, M>,
+        queue: Vec<usize>,
+        mut kept: Vec<usize>,
+        i: usize,
+    ) -> UpDownStep {
+        let Some(&b) = queue.get(i) else {
+            return UpDownStep::Done(None);
+        };
+        kept.extend(b..s.end_of[b]);
+        let ask = kept.clone();
+        self.state = UpDownState::Down { queue, kept, i };
+        UpDownStep::Ask(ask)
     }
 }
