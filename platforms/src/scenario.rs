@@ -449,7 +449,7 @@ impl Loaded {
             .unwrap_or(max);
         let pos = self.position_after(p, history);
         let fits = |v: f64| {
-            let mut at_v = self.clone_spec(p);
+            let mut at_v = self.scenario.platforms[p].clone();
             at_v.attributes.insert("max_speed".into(), v);
             self.duration_with(&at_v, pos, n)
                 .is_ok_and(|d| d <= interval)
@@ -468,10 +468,6 @@ impl Loaded {
             }
         }
         Some((var.clone(), lo as f64))
-    }
-
-    fn clone_spec(&self, p: usize) -> PlatformSpec {
-        self.scenario.platforms[p].clone()
     }
 
     fn duration_with(&self, spec: &PlatformSpec, pos: [f64; 2], n: &Node) -> Result<i64, String> {

@@ -107,6 +107,8 @@ impl Told {
     pub fn new(map: &Instance, published: &[Published]) -> Told {
         let mut platforms: Vec<Known> = published.iter().map(Known::of).collect();
         // A speed whose longest leg on this map would pass MAX_TIME is as good as unknown.
+        // No leg is longer than the diagonal of the box around every place (one pass, not
+        // every pair: this runs on every DF notification).
         let places: Vec<Pos> = map
             .patterns
             .iter()
@@ -119,12 +121,18 @@ impl Told {
             })
             .collect();
         for k in &mut platforms {
-            let mut far = places.clone();
-            far.extend(k.start);
-            let longest = far
-                .iter()
-                .flat_map(|a| far.iter().map(move |b| (a[0] - b[0]).hypot(a[1] - b[1])))
-                .fold(0.0f64, f64::max);
+            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+            for at in places.iter().chain(k.start.as_ref()) {
+                for d in 0..2 {
+                    lo[d] = lo[d].min(at[d]);
+                    hi[d] = hi[d].max(at[d]);
+                }
+            }
+            let longest = if lo[0] <= hi[0] {
+                (hi[0] - lo[0]).hypot(hi[1] - lo[1])
+            } else {
+                0.0
+            };
             for v in [&mut k.speed_empty, &mut k.speed_box, &mut k.speed_carrier] {
                 if v.is_some_and(|s| longest / s > (MAX_TIME / 4) as f64) {
                     *v = None;

@@ -328,24 +328,10 @@ impl DelegationAgent {
             AfterCheck::Delegate => {
                 if !keeps {
                     let at = |point: usize| solution.get(point.wrapping_sub(1)).copied();
-                    let names: HashMap<&str, usize> = job
-                        .search
-                        .as_ref()
-                        .map(|cell| {
-                            cell.with_dependent(|_, s| {
-                                s.order()
-                                    .iter()
-                                    .enumerate()
-                                    .map(|(j, n)| (n.name.as_str(), j))
-                                    .collect::<Vec<_>>()
-                            })
-                        })
-                        .unwrap_or_default()
-                        .into_iter()
-                        .collect();
-                    for e in job.offered.iter_mut() {
-                        if let Some(&j) = names.get(e.node.as_str()) {
-                            if let (Some(s), Some(t)) = (at(c.net.starts[j]), at(c.net.ends[j])) {
+                    // The offer lists every node in the search's order, as the network.
+                    for (j, e) in job.offered.iter_mut().enumerate() {
+                        if let (Some(&s0), Some(&e0)) = (c.net.starts.get(j), c.net.ends.get(j)) {
+                            if let (Some(s), Some(t)) = (at(s0), at(e0)) {
                                 e.start = s;
                                 e.end = t;
                             }
