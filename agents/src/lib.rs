@@ -17,6 +17,7 @@
 //! than unsafe code.
 
 pub mod allocate;
+pub mod backjumping;
 pub mod chains;
 pub mod contents;
 pub mod delegation;

@@ -95,11 +95,11 @@ fn read_list(e: Option<&Expr>, slot: &str) -> Result<Vec<NodeAllocation>, String
         .collect()
 }
 
-fn names_of(names: &[String]) -> Expr {
+pub(crate) fn word_list(names: &[String]) -> Expr {
     Expr::list(names.iter().map(|n| Expr::word(n.clone())))
 }
 
-fn read_names(e: Option<&Expr>, slot: &str) -> Result<Vec<String>, String> {
+pub(crate) fn read_names(e: Option<&Expr>, slot: &str) -> Result<Vec<String>, String> {
     e.and_then(Expr::as_list)
         .ok_or_else(|| format!(":{slot} is missing or not a list"))?
         .iter()
@@ -111,7 +111,7 @@ fn read_names(e: Option<&Expr>, slot: &str) -> Result<Vec<String>, String> {
         .collect()
 }
 
-fn number(f: &rade_acl::expr::Frame<'_>, slot: &str) -> Result<Option<i64>, String> {
+pub(crate) fn number(f: &rade_acl::expr::Frame<'_>, slot: &str) -> Result<Option<i64>, String> {
     match f.slot(slot).and_then(Expr::as_text) {
         None => Ok(None),
         Some(t) => t
@@ -226,7 +226,7 @@ pub fn activate_act(handle: u64, conflict: &[String]) -> Expr {
         Expr::word(":handle"),
         Expr::Num(handle.to_string()),
         Expr::word(":conflict"),
-        names_of(conflict),
+        word_list(conflict),
     ])
 }
 
@@ -276,11 +276,22 @@ pub enum SubtreeReply {
     },
     /// No allocation: the given nodes the failure depends on.
     Failed { conflict: Vec<String> },
+    /// No allocation of failure point `node` with the levels of the subtree disconnected
+    /// (`disconnected`): section 5.4.9's Search Upwards goes on in the delegator, which
+    /// asks the failure point allocator (`allocator`'s job `allocator_handle`; see
+    /// [`crate::backjumping`]). `handle` is the answering job, kept for the release.
+    FailurePoint {
+        node: String,
+        disconnected: Vec<String>,
+        allocator: String,
+        allocator_handle: u64,
+        handle: u64,
+    },
     /// Out of time: nothing can be said.
     Stopped,
 }
 
-const WORK: [&str; 9] = [
+const WORK: [&str; 11] = [
     "auctions",
     "tries",
     "checks",
@@ -290,9 +301,11 @@ const WORK: [&str; 9] = [
     "dominance-cuts",
     "subtree-delegations",
     "activations",
+    "failure-point-activations",
+    "downward-searches",
 ];
 
-fn work_expr(c: &Counters, extra: &Extra) -> Expr {
+pub(crate) fn work_expr(c: &Counters, extra: &Extra) -> Expr {
     let values = [
         c.auctions,
         c.tries,
@@ -303,6 +316,8 @@ fn work_expr(c: &Counters, extra: &Extra) -> Expr {
         c.dominance_cuts,
         c.subtree_delegations,
         c.activations,
+        c.failure_point_activations,
+        c.downward_searches,
     ];
     let mut v = Vec::new();
     for (k, n) in WORK.iter().zip(values).chain([
@@ -326,7 +341,7 @@ pub struct Extra {
     pub discsp_checks: u64,
 }
 
-fn read_work(e: Option<&Expr>) -> Result<(Counters, Extra), String> {
+pub(crate) fn read_work(e: Option<&Expr>) -> Result<(Counters, Extra), String> {
     let Some(e) = e else {
         return Ok(Default::default());
     };
@@ -345,6 +360,8 @@ fn read_work(e: Option<&Expr>) -> Result<(Counters, Extra), String> {
         dominance_cuts: n("dominance-cuts")?,
         subtree_delegations: n("subtree-delegations")?,
         activations: n("activations")?,
+        failure_point_activations: n("failure-point-activations")?,
+        downward_searches: n("downward-searches")?,
     };
     Ok((
         c,
@@ -370,7 +387,26 @@ impl SubtreeReply {
             SubtreeReply::Failed { conflict } => vec![
                 Expr::word("allocation-failed"),
                 Expr::word(":conflict"),
-                names_of(conflict),
+                word_list(conflict),
+            ],
+            SubtreeReply::FailurePoint {
+                node,
+                disconnected,
+                allocator,
+                allocator_handle,
+                handle,
+            } => vec![
+                Expr::word("allocation-failed"),
+                Expr::word(":failure-point"),
+                Expr::word(node.clone()),
+                Expr::word(":disconnected"),
+                word_list(disconnected),
+                Expr::word(":allocator"),
+                Expr::word(allocator.clone()),
+                Expr::word(":allocator-handle"),
+                Expr::Num(allocator_handle.to_string()),
+                Expr::word(":handle"),
+                Expr::Num(handle.to_string()),
             ],
             SubtreeReply::Stopped => vec![Expr::word("allocation-stopped")],
         };
@@ -395,6 +431,25 @@ impl SubtreeReply {
                     .and_then(|h| u64::try_from(h).ok())
                     .ok_or(":handle is missing")?,
                 nodes: read_list(f.slot("nodes"), "nodes")?,
+            }
+        } else if f.is("allocation-failed") && f.slot("failure-point").is_some() {
+            let word = |slot: &str| {
+                f.slot(slot)
+                    .and_then(Expr::as_text)
+                    .map(str::to_string)
+                    .ok_or_else(|| format!(":{slot} is missing or not a word"))
+            };
+            let handle = |slot: &str| {
+                number(&f, slot)?
+                    .and_then(|h| u64::try_from(h).ok())
+                    .ok_or_else(|| format!(":{slot} is missing"))
+            };
+            SubtreeReply::FailurePoint {
+                node: word("failure-point")?,
+                disconnected: read_names(f.slot("disconnected"), "disconnected")?,
+                allocator: word("allocator")?,
+                allocator_handle: handle("allocator-handle")?,
+                handle: handle("handle")?,
             }
         } else if f.is("allocation-failed") {
             SubtreeReply::Failed {
@@ -470,6 +525,13 @@ mod tests {
             },
             SubtreeReply::Failed {
                 conflict: vec!["tau0".into()],
+            },
+            SubtreeReply::FailurePoint {
+                node: "tau4".into(),
+                disconnected: vec!["tau2".into()],
+                allocator: "P1".into(),
+                allocator_handle: 7,
+                handle: 3,
             },
             SubtreeReply::Stopped,
         ] {

@@ -390,7 +390,7 @@ pub fn report(run: &Run) -> serde_json::Value {
         "awcs_invocations": run.agents.as_ref().map(|a| a.awcs_invocations).unwrap_or(0),
         "local_csp_invocations": run.counters.checks,
         "agents": agents,
-        "search": { "auctions": run.counters.auctions, "tries": run.counters.tries, "undos": run.counters.undos, "backjumps": run.counters.backjumps, "energy_cuts": run.counters.energy_cuts, "dominance_cuts": run.counters.dominance_cuts, "subtree_delegations": run.counters.subtree_delegations, "activations": run.counters.activations, "seconds": run.elapsed.as_secs_f64() },
+        "search": { "auctions": run.counters.auctions, "tries": run.counters.tries, "undos": run.counters.undos, "backjumps": run.counters.backjumps, "energy_cuts": run.counters.energy_cuts, "dominance_cuts": run.counters.dominance_cuts, "subtree_delegations": run.counters.subtree_delegations, "activations": run.counters.activations, "failure_point_activations": run.counters.failure_point_activations, "downward_searches": run.counters.downward_searches, "seconds": run.elapsed.as_secs_f64() },
     });
     if let Outcome::Allocated { makespan, .. } = &run.outcome {
         v["expected_execution_time"] = json!(makespan);
@@ -430,6 +430,12 @@ fn agents_line(m: &MessageCounts, a: &AgentStats, c: &Counters) -> String {
             "  in charge: {} subtree searches asked of the platforms allocated their roots, {} activations\n",
             c.subtree_delegations, c.activations
         ));
+        if c.failure_point_activations + c.downward_searches > 0 {
+            out.push_str(&format!(
+                "  backjumping protocol (section 5.4.9): {} failure point activations, {} downward searches\n",
+                c.failure_point_activations, c.downward_searches
+            ));
+        }
     }
     out
 }
@@ -540,7 +546,7 @@ pub fn scenario_report(
         "messages": messages,
         "agents": agents,
         "local_csp_invocations": c.checks,
-        "search": { "auctions": c.auctions, "tries": c.tries, "undos": c.undos, "backjumps": c.backjumps, "energy_cuts": c.energy_cuts, "dominance_cuts": c.dominance_cuts, "subtree_delegations": c.subtree_delegations, "activations": c.activations, "seconds": t.as_secs_f64() },
+        "search": { "auctions": c.auctions, "tries": c.tries, "undos": c.undos, "backjumps": c.backjumps, "energy_cuts": c.energy_cuts, "dominance_cuts": c.dominance_cuts, "subtree_delegations": c.subtree_delegations, "activations": c.activations, "failure_point_activations": c.failure_point_activations, "downward_searches": c.downward_searches, "seconds": t.as_secs_f64() },
     });
     if let Outcome::Allocated { nodes, makespan } = o {
         let parameters = scenario_parameters(loaded, nodes, a);

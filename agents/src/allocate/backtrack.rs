@@ -1,33 +1,12 @@
-//! Backtracking: the backjump point of a failure (chronological or conflict-directed), the
-//! thesis's Search Upwards / Search Downwards (section 4.5.1), and a failure handed up out of
-//! a subtree with its conflict.
+//! Backtracking: the thesis's Search Upwards / Search Downwards (section 4.5.1) as a machine
+//! ([`UpDown`]), the failure point's test with parts of the network disconnected
+//! ([`Search::fits`]), and a failure handed up out of a subtree with its conflict. Who asks
+//! and who answers when the machine's questions cross platforms is section 5.4.9's
+//! backjumping protocol, in `failure_point.rs`.
 
 use super::*;
 
 impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
-    /// Section 4.5.1's backjump point for failed node `f` (every candidate was tried): the
-    /// decision to revise, or `None` if no allocation exists.
-    ///
-    /// A disconnected allocation keeps its node in the network with its least duration, and
-    /// the failed node is tested with the least duration any history could give it (its
-    /// platform's connected history, or that with any disconnected task last), so a test
-    /// that fails proves that no re-allocation of the disconnected nodes helps: jumping over
-    /// them keeps the search complete.
-    pub(super) fn backjump_point(&mut self, f: usize) -> Option<usize> {
-        // The machine asks; this search answers with its own network.
-        let mut m = UpDown::new(f);
-        let mut step = m.start();
-        loop {
-            match step {
-                UpDownStep::Ask(disconnected) => {
-                    let fits = self.fits(f, &disconnected);
-                    step = m.answer(self, fits);
-                }
-                UpDownStep::Done(point) => return point,
-            }
-        }
-    }
-
     pub(super) fn children_of(&self, a: usize) -> Vec<usize> {
         (a + 1..self.end_of[a])
             .filter(|&k| self.parent[k] == Some(a))
@@ -146,12 +125,21 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
 
 /// Section 4.5.1's Search Upwards / Search Downwards for a failed node, as a machine that
 /// asks whether the failure point fits with some decisions disconnected and is told the
-/// answer. [`Search::backjump_point`] answers from its own network ([`Search::fits`]);
-/// section 5.4.9's backjumping protocol is the same questions asked of the failure point
-/// allocator by ACL, which is why the procedure is a machine and not a loop.
+/// answer. The failure point allocator answers from its own network ([`Search::fits`]);
+/// a search that runs the machine for a failure point elsewhere asks it by section 5.4.9's
+/// protocol (`failure_point.rs`), which is why the procedure is a machine and not a loop.
+///
+/// The machine runs the levels its search is in charge of: Search Upwards stops at the
+/// search's own root ([`UpDownStep::Above`]: the delegator above goes on from there, with
+/// what is disconnected so far), and Search Downwards into a branch delegated to another
+/// platform stops there ([`UpDownStep::Delegated`]: that platform searches downwards in
+/// it).
 #[derive(Debug, Clone)]
 pub(crate) struct UpDown {
     f: usize,
+    /// Disconnected in every question: what the levels below disconnected (Search Upwards
+    /// found no allocation with them out, so the point is not among them).
+    base: Vec<usize>,
     state: UpDownState,
 }
 
@@ -165,8 +153,10 @@ enum UpDownState {
         a: usize,
         units: Vec<usize>,
     },
-    /// Search Downwards: the units tried one at a time, latest allocated first.
+    /// Search Downwards: the units tried one at a time, latest allocated first, in the
+    /// branch `owner` (`None`: the levels Search Upwards went through).
     Down {
+        owner: Option<usize>,
         queue: Vec<usize>,
         kept: Vec<usize>,
         i: usize,
@@ -181,12 +171,24 @@ pub(crate) enum UpDownStep {
     Ask(Vec<usize>),
     /// The backjump point (`None`: no allocation exists).
     Done(Option<usize>),
+    /// Search Upwards reached this search's root without an allocation of the failure
+    /// point: the levels above are its delegator's, which goes on with these decisions
+    /// disconnected.
+    Above(Vec<usize>),
+    /// The backjump point is in `branch`'s subtree, which `platform` is in charge of:
+    /// it searches downwards there, with `kept` disconnected, and its answer is the point.
+    Delegated {
+        branch: usize,
+        platform: usize,
+        kept: Vec<usize>,
+    },
 }
 
 impl UpDown {
     pub(crate) fn new(f: usize) -> UpDown {
         UpDown {
             f,
+            base: Vec::new(),
             state: UpDownState::Start,
         }
     }
@@ -194,7 +196,47 @@ impl UpDown {
     /// The first question: does the failure point fit as things stand?
     pub(crate) fn start(&mut self) -> UpDownStep {
         self.state = UpDownState::Start;
-        UpDownStep::Ask(Vec::new())
+        UpDownStep::Ask(self.base.clone())
+    }
+
+    /// Search Upwards from `root`, a delegated subtree's root, for failure point `f` inside
+    /// it, whose allocator found no allocation with `base` disconnected
+    /// ([`UpDownStep::Above`]).
+    pub(crate) fn above<M: PlatformModel + ?Sized>(
+        s: &Search<'_, M>,
+        f: usize,
+        root: usize,
+        base: Vec<usize>,
+    ) -> (UpDown, UpDownStep) {
+        let mut m = UpDown {
+            f,
+            base,
+            state: UpDownState::Done,
+        };
+        let step = m.climb(s, root, Vec::new());
+        (m, step)
+    }
+
+    /// Search Downwards in `branch`, a composite node this search is in charge of, for
+    /// failure point `f`, with `kept` disconnected ([`UpDownStep::Delegated`]).
+    pub(crate) fn inside<M: PlatformModel + ?Sized>(
+        s: &Search<'_, M>,
+        f: usize,
+        branch: usize,
+        kept: Vec<usize>,
+    ) -> (UpDown, UpDownStep) {
+        let mut m = UpDown {
+            f,
+            base: Vec::new(),
+            state: UpDownState::Done,
+        };
+        let step = m.descend(s, branch, kept);
+        (m, step)
+    }
+
+    /// The failure point.
+    pub(crate) fn failure(&self) -> usize {
+        self.f
     }
 
     /// The answer to the last question; the next one, or the backjump point.
@@ -210,7 +252,10 @@ impl UpDown {
                 UpDownStep::Done(self.f.checked_sub(1))
             }
             UpDownState::Start => self.climb(s, self.f, Vec::new()),
-            UpDownState::Up { units, .. } if fits => self.down(s, units, Vec::new(), 0),
+            UpDownState::Up { units, .. } if fits => {
+                let base = self.base.clone();
+                self.down(s, None, units, base, 0)
+            }
             UpDownState::Up { a, units, .. } => {
                 if s.parent[a].is_none() {
                     UpDownStep::Done(None)
@@ -218,21 +263,29 @@ impl UpDown {
                     self.climb(s, a, units)
                 }
             }
-            UpDownState::Down { queue, mut kept, i } if fits => {
+            UpDownState::Down { queue, kept, i, .. } if fits => {
                 let b = queue[i];
                 if s.order[b].is_leaf() {
                     return UpDownStep::Done(Some(b));
                 }
                 // Reconnect the branch and look inside it, latest child first.
+                let mut kept = kept;
                 kept.retain(|&d| d < b || d >= s.end_of[b]);
-                let mut inner = s.children_of(b);
-                inner.reverse();
-                if inner.is_empty() {
-                    return UpDownStep::Done(Some(b));
+                match s.remote_of(b) {
+                    Some(platform) => UpDownStep::Delegated {
+                        branch: b,
+                        platform,
+                        kept,
+                    },
+                    None => self.descend(s, b, kept),
                 }
-                self.down(s, inner, kept, 0)
             }
-            UpDownState::Down { queue, kept, i } => self.down(s, queue, kept, i + 1),
+            UpDownState::Down {
+                owner,
+                queue,
+                kept,
+                i,
+            } => self.down(s, owner, queue, kept, i + 1),
             UpDownState::Done => UpDownStep::Done(None),
         }
     }
@@ -245,6 +298,12 @@ impl UpDown {
         mut units: Vec<usize>,
     ) -> UpDownStep {
         loop {
+            if s.floor > 0 && c + 1 == s.floor {
+                // `c` is this search's root: the level above is the delegator's.
+                let mut gone = self.base.clone();
+                gone.extend(units.iter().flat_map(|&b| b..s.end_of[b]));
+                return UpDownStep::Above(gone);
+            }
             let Some(a) = s.parent[c] else {
                 return UpDownStep::Done(None);
             };
@@ -258,27 +317,51 @@ impl UpDown {
                 continue;
             }
             units.extend(left.iter().rev());
-            let disconnected: Vec<usize> = units.iter().flat_map(|&b| b..s.end_of[b]).collect();
+            let mut disconnected = self.base.clone();
+            disconnected.extend(units.iter().flat_map(|&b| b..s.end_of[b]));
             self.state = UpDownState::Up { a, units };
             return UpDownStep::Ask(disconnected);
         }
     }
 
+    /// Search Downwards inside composite `b`, latest child first.
+    fn descend<M: PlatformModel + ?Sized>(
+        &mut self,
+        s: &Search<'_, M>,
+        b: usize,
+        kept: Vec<usize>,
+    ) -> UpDownStep {
+        let mut inner = s.children_of(b);
+        inner.reverse();
+        if inner.is_empty() {
+            return UpDownStep::Done(Some(b));
+        }
+        self.down(s, Some(b), inner, kept, 0)
+    }
+
     /// Search Downwards: disconnect unit `queue[i]` too and ask (the first whose removal
-    /// lets the failure point fit holds the backjump point).
+    /// lets the failure point fit holds the backjump point). If none does, the point is
+    /// the branch's own node: what makes the failure point fit is taking it out with its
+    /// whole subtree.
     fn down<M: PlatformModel + ?Sized>(
         &mut self,
         s: &Search<'_, M>,
+        owner: Option<usize>,
         queue: Vec<usize>,
         mut kept: Vec<usize>,
         i: usize,
     ) -> UpDownStep {
         let Some(&b) = queue.get(i) else {
-            return UpDownStep::Done(None);
+            return UpDownStep::Done(owner);
         };
         kept.extend(b..s.end_of[b]);
         let ask = kept.clone();
-        self.state = UpDownState::Down { queue, kept, i };
+        self.state = UpDownState::Down {
+            owner,
+            queue,
+            kept,
+            i,
+        };
         UpDownStep::Ask(ask)
     }
 }

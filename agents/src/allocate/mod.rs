@@ -55,6 +55,7 @@
 
 mod auction;
 mod backtrack;
+mod failure_point;
 mod in_charge;
 mod model;
 mod network;
@@ -72,6 +73,8 @@ use rade_tst::{Node, Task};
 
 use crate::chains::Chains;
 
+pub(crate) use backtrack::{UpDown, UpDownStep};
+pub use failure_point::FailurePoint;
 pub use model::{PlatformModel, COORDINATE};
 pub use settings::{
     Allocated, AuctionStrategy, Backtracking, Counters, Event, Outcome, Settings, LOOKAHEAD,
@@ -171,6 +174,27 @@ pub enum Step {
         platform: usize,
         activation: Option<BTreeSet<usize>>,
     },
+    /// Section 5.4.9's activation of the failure point allocator (reached through subtree
+    /// `via`, which this search delegated): can failure point `failure` be allocated with
+    /// the decisions in `disconnected` taken out of the network? Answer with
+    /// [`Search::supply_fits`] (the allocator answers with [`Search::fits_for`]).
+    NeedFits {
+        failure: usize,
+        via: usize,
+        disconnected: Vec<usize>,
+    },
+    /// Section 5.4.9's Search Downwards: the backjump point of failure point `failure` is
+    /// in composite node `branch`'s subtree, which `platform` is in charge of; it searches
+    /// downwards there with `disconnected` taken out ([`Search::downwards`]), asking the
+    /// failure point allocator (this search's, `via: None`, or the one reached through
+    /// subtree `via`). Answer with [`Search::supply_downwards`].
+    NeedDownwards {
+        branch: usize,
+        platform: usize,
+        failure: usize,
+        via: Option<usize>,
+        disconnected: Vec<usize>,
+    },
     /// The search is over.
     Done(Outcome),
 }
@@ -265,6 +289,10 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     conflict_out: Option<BTreeSet<usize>>,
     /// The subtree the search waits for (node, platform, activation).
     awaiting_subtree: Option<(usize, usize, Option<BTreeSet<usize>>)>,
+    /// Section 5.4.9's Search Upwards / Downwards in progress (`failure_point.rs`).
+    backjump: Option<failure_point::Backjump>,
+    /// Paused at a failure point whose backjump point the delegator goes on locating.
+    failure_point: Option<FailurePoint>,
     /// Delegated subtrees no longer used, for the driver to release.
     released: Vec<(usize, usize)>,
     /// Per node, the platform it must take (see [`Search::fix`]).

@@ -206,6 +206,8 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             ceiling: order_len,
             conflict_out: None,
             awaiting_subtree: None,
+            backjump: None,
+            failure_point: None,
             released: Vec::new(),
             children: HashMap::new(),
             released_work: Counters::default(),

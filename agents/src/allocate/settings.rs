@@ -109,6 +109,9 @@ pub enum Event {
         disconnected: Vec<String>,
         fits: bool,
     },
+    /// Section 5.4.9: Search Upwards for `failed` left this search's part of the TST: the
+    /// delegator above goes on (logged by both).
+    HandedUp { failed: String },
 }
 
 /// Search settings.
@@ -190,6 +193,11 @@ pub struct Counters {
     pub subtree_delegations: u64,
     /// Activation messages to the allocator of a delegated subtree.
     pub activations: u64,
+    /// Section 5.4.9's activations: questions to a failure point allocator on another
+    /// platform (can the failure point be allocated with these parts disconnected?).
+    pub failure_point_activations: u64,
+    /// Search Downwards asked of the platform in charge of a branch (section 5.4.9).
+    pub downward_searches: u64,
 }
 
 impl std::fmt::Display for Event {
@@ -205,6 +213,10 @@ impl std::fmt::Display for Event {
                 Some(to) => write!(f, "no candidate fits {failed}: back to {to}"),
                 None => write!(f, "no candidate fits {failed}: no allocation"),
             },
+            Event::HandedUp { failed } => write!(
+                f,
+                "no allocation of {failed} with this part disconnected: search upwards goes on above"
+            ),
             Event::Test {
                 failed,
                 disconnected,
@@ -231,5 +243,7 @@ impl Counters {
         self.dominance_cuts += b.dominance_cuts;
         self.subtree_delegations += b.subtree_delegations;
         self.activations += b.activations;
+        self.failure_point_activations += b.failure_point_activations;
+        self.downward_searches += b.downward_searches;
     }
 }

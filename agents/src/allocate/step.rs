@@ -14,6 +14,9 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             if let Some(o) = &self.finished {
                 return Step::Done(o.clone());
             }
+            if let Some(w) = self.backjump_waiting() {
+                return w;
+            }
             if let Some(c) = &self.awaiting {
                 let node = self.stack.last().map(|f| f.j).unwrap_or(0);
                 return Step::NeedAuction {
@@ -169,7 +172,10 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                 // Without conflict sets every earlier decision is suspect.
                 Backtracking::Chronological => (0..j).collect(),
                 Backtracking::Backjumping => frame.map(|f| f.conflict).unwrap_or_default(),
-                Backtracking::SearchUpDown => self.backjump_point(j).into_iter().collect(),
+                Backtracking::SearchUpDown => {
+                    self.search_up_down(j);
+                    continue;
+                }
             };
             self.log(|s| Event::Backtrack {
                 failed: s.order[j].name.clone(),
@@ -231,7 +237,39 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                     activation,
                 } => {
                     let answer = self.run_subtree(node, platform, activation);
-                    self.supply_subtree(answer);
+                    let point = self.children.get(&node).and_then(|c| c.failure_point());
+                    match point.cloned() {
+                        Some(fp) if answer.is_err() => {
+                            self.supply_failure_point(fp.node, fp.disconnected)
+                        }
+                        _ => self.supply_subtree(answer),
+                    }
+                }
+                Step::NeedFits {
+                    failure,
+                    via,
+                    disconnected,
+                } => {
+                    let fits = self.run_fits(Some(via), failure, &disconnected);
+                    self.supply_fits(fits);
+                }
+                Step::NeedDownwards {
+                    branch,
+                    failure,
+                    via,
+                    disconnected,
+                    ..
+                } => {
+                    let point = match self.children.remove(&branch) {
+                        Some(mut child) => {
+                            let p =
+                                self.run_downwards(&mut child, failure, branch, disconnected, via);
+                            self.children.insert(branch, child);
+                            p
+                        }
+                        None => None,
+                    };
+                    self.supply_downwards(point);
                 }
                 Step::Done(o) => return o,
             }

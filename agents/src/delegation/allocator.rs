@@ -127,6 +127,7 @@ impl DelegationAgent {
     /// activations if it allocated.
     pub(super) fn subjob_done(&mut self, id: u64, outcome: Outcome, ctx: &mut AgentContext<Self>) {
         let team = self.team.clone();
+        let station = self.platform.clone().unwrap_or_default();
         let Some(job) = self.jobs.get_mut(&id) else {
             return;
         };
@@ -165,12 +166,36 @@ impl DelegationAgent {
                         .collect(),
                 }
             }),
-            Outcome::Infeasible => search.with_dependent(|_, s| SubtreeReply::Failed {
-                conflict: s
-                    .conflict()
-                    .map(|c| names_of(s.order(), c))
-                    .unwrap_or_default(),
-            }),
+            Outcome::Infeasible => {
+                let allocator = job.failure_allocator.clone();
+                search.with_dependent(|_, s| match s.failure_point() {
+                    Some(fp) => {
+                        let order = s.order();
+                        // The allocator is this job, or the one that reported to it.
+                        let (allocator, allocator_handle) = match fp.via {
+                            None => (station.clone(), id),
+                            Some(_) => allocator.unwrap_or((station.clone(), id)),
+                        };
+                        SubtreeReply::FailurePoint {
+                            node: order[fp.node].name.clone(),
+                            disconnected: fp
+                                .disconnected
+                                .iter()
+                                .map(|&d| order[d].name.clone())
+                                .collect(),
+                            allocator,
+                            allocator_handle,
+                            handle: id,
+                        }
+                    }
+                    None => SubtreeReply::Failed {
+                        conflict: s
+                            .conflict()
+                            .map(|c| names_of(s.order(), c))
+                            .unwrap_or_default(),
+                    },
+                })
+            }
             Outcome::Stopped => SubtreeReply::Stopped,
         };
         let (cid, initiator) = (job.cid.clone(), job.initiator.clone());
@@ -186,7 +211,11 @@ impl DelegationAgent {
         };
         let action = content::action(ctx.aid(), Expr::list([Expr::word("allocate-subtree")]));
         let text = content::result(&action, reply.to_expr(&work, &extra));
-        if matches!(reply, SubtreeReply::Succeeded { .. }) {
+        // A failure point stays: the delegators above ask its allocator, and release it.
+        if matches!(
+            reply,
+            SubtreeReply::Succeeded { .. } | SubtreeReply::FailurePoint { .. }
+        ) {
             job.phase = Phase::Idle;
             if let Some(sub) = job.sub.as_mut() {
                 sub.expires = Instant::now() + sub.keep;
@@ -351,7 +380,13 @@ impl ResponderHandler<DelegationAgent> for Allocations {
             Err(why) => return Reply::NotUnderstood(why),
         };
         let head = act.frame().map(|f| f.head.to_ascii_lowercase());
-        let control = matches!(head.as_deref(), Some("activate") | Some("release"));
+        let control = matches!(
+            head.as_deref(),
+            Some("activate")
+                | Some("release")
+                | Some("activate-failure-point")
+                | Some("search-downwards")
+        );
         if let (false, false, Some(why)) = (a.view.heard, control, &a.view.failed) {
             return Reply::Refuse(content::reason(None, "unavailable", Some(why)));
         }
@@ -374,6 +409,18 @@ impl ResponderHandler<DelegationAgent> for Allocations {
                 Ok(c) => a.control(ctx, opening, c),
                 Err(why) => bad(why),
             },
+            Some("activate-failure-point") => {
+                match crate::backjumping::FitsQuestion::from_act(&act) {
+                    Ok(q) => a.serve_fits(ctx, q),
+                    Err(why) => bad(why),
+                }
+            }
+            Some("search-downwards") => {
+                match crate::backjumping::DownwardsRequest::from_act(&act) {
+                    Ok(r) => a.serve_downwards(ctx, opening, r),
+                    Err(why) => bad(why),
+                }
+            }
             _ => match AllocateRequest::from_act(&act) {
                 Ok(r) => a.start_job(ctx, opening, r),
                 Err(why) => bad(why),

@@ -222,6 +222,33 @@ impl DelegationAgent {
                     self.ask_subtree(id, node, platform, activation, ctx);
                     return;
                 }
+                Step::NeedFits {
+                    failure,
+                    disconnected,
+                    ..
+                } => {
+                    self.ask_fits(id, failure, &disconnected, backjump::For::Search, ctx);
+                    return;
+                }
+                Step::NeedDownwards {
+                    branch,
+                    platform,
+                    failure,
+                    via,
+                    disconnected,
+                } => {
+                    self.ask_downwards(
+                        id,
+                        branch,
+                        platform,
+                        failure,
+                        via.is_none(),
+                        &disconnected,
+                        backjump::For::Search,
+                        ctx,
+                    );
+                    return;
+                }
                 Step::Done(outcome) => {
                     self.search_done(id, outcome, ctx);
                     if !self

@@ -170,6 +170,33 @@ impl DelegationAgent {
                         search.with_dependent(|o, _| o.remote.borrow_mut().remove(&node));
                         Err(None)
                     }
+                    SubtreeReply::FailurePoint {
+                        node: failure,
+                        disconnected,
+                        allocator,
+                        allocator_handle,
+                        handle,
+                    } => {
+                        // Kept by the platform until this search releases it.
+                        search.with_dependent(|o, _| {
+                            o.remote.borrow_mut().insert(node, (platform, handle))
+                        });
+                        let at = search.with_dependent(|_, s| {
+                            let order = s.order();
+                            let at = |n: &str| order.iter().position(|x| x.name == n);
+                            let gone: Option<Vec<usize>> =
+                                disconnected.iter().map(|g| at(g)).collect();
+                            Some((at(&failure)?, gone?))
+                        });
+                        if let Some((f, gone)) = at {
+                            job.failure_allocator = Some((allocator, allocator_handle));
+                            search.with_dependent_mut(|_, s| s.supply_failure_point(f, gone));
+                            job.phase = Phase::Searching;
+                            self.advance(id, ctx);
+                            return;
+                        }
+                        Err(None)
+                    }
                 }
             }
         };

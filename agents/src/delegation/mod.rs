@@ -104,6 +104,7 @@
 //! [`crate::contents`].
 
 mod allocator;
+mod backjump;
 mod check;
 mod delegate;
 mod delegatee;
@@ -256,6 +257,12 @@ enum Phase {
     Subtree(usize),
     /// A subtree job that answered: its search waits for an activation or a release.
     Idle,
+    /// Section 5.4.9: waiting for the failure point allocator's answer, or for the
+    /// platform in charge of a branch to locate the backjump point in it.
+    Backjumping,
+    /// Section 5.4.9: a subtree job runs Search Downwards in its part for another
+    /// delegator (then back to [`Phase::Idle`]).
+    Downwards(Box<backjump::Downwards>),
 }
 
 /// An allocation request being served.
@@ -305,6 +312,9 @@ struct Job {
     tighten: Option<Tighten>,
     /// Set when the job allocates a subtree for another delegator.
     sub: Option<SubJob>,
+    /// The failure point allocator (platform, its job) that reported the failure point
+    /// this job's search goes on locating (section 5.4.9).
+    failure_allocator: Option<(String, u64)>,
     /// The anytime improvement's walk over neighbourhoods, once it runs, and whether the
     /// current search is one of them.
     walk: Option<WindowWalk>,
@@ -399,6 +409,7 @@ impl Job {
             checked: None,
             tighten: None,
             sub: None,
+            failure_allocator: None,
             walk: None,
             window_search: false,
             windows_until: None,
@@ -614,6 +625,8 @@ impl Agent for DelegationAgent {
             }
         } else if tag & LEASE != 0 {
             self.lease_over(tag & !LEASE, ctx);
+        } else if tag & backjump::DOWNWARDS != 0 {
+            self.downwards_timer(tag & !backjump::DOWNWARDS, ctx);
         } else {
             self.advance(tag, ctx);
         }
