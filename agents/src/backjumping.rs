@@ -209,3 +209,68 @@ fn handle(f: &rade_acl::expr::Frame<'_>, slot: &str) -> Result<u64, String> {
         .and_then(|h| u64::try_from(h).ok())
         .ok_or_else(|| format!(":{slot} is missing"))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rade_acl::AgentId;
+
+    #[test]
+    fn questions_and_answers_read_back_what_was_written() {
+        let q = FitsQuestion {
+            handle: 7,
+            failure: "tau4".into(),
+            disconnected: vec!["tau1".into(), "tau2".into()],
+        };
+        assert_eq!(FitsQuestion::from_act(&q.to_act()), Ok(q.clone()));
+        let action = content::action(&AgentId::new("P1-delegation@x"), q.to_act());
+        for fits in [true, false] {
+            let text = content::result(&action, fits_answer("tau4", fits));
+            assert_eq!(read_fits_answer(&text, "tau4"), Ok(fits));
+            let e = read_fits_answer(&text, "tau3").expect_err("about another node");
+            assert!(e.contains("tau4"), "{e}");
+        }
+        let r = DownwardsRequest {
+            handle: 3,
+            branch: "tau1".into(),
+            failure: "tau4".into(),
+            allocator: "P0".into(),
+            allocator_handle: 9,
+            disconnected: vec![],
+        };
+        assert_eq!(DownwardsRequest::from_act(&r.to_act()), Ok(r.clone()));
+        let work = Counters {
+            failure_point_activations: 2,
+            ..Default::default()
+        };
+        let extra = Extra::default();
+        let action = content::action(&AgentId::new("P1-delegation@x"), r.to_act());
+        for point in [Some("tau2"), None] {
+            let text = content::result(&action, backjump_point_answer(point, &work, &extra));
+            assert_eq!(
+                read_backjump_point(&text),
+                Ok((point.map(str::to_string), work, extra))
+            );
+        }
+    }
+
+    #[test]
+    fn bad_contents_say_what_is_wrong() {
+        let act = |s: &str| content::terms(s).expect("parses").remove(0);
+        let e = FitsQuestion::from_act(&act("(activate-failure-point :failure-point tau4)"))
+            .expect_err("an error");
+        assert!(e.contains(":handle"), "{e}");
+        let e = FitsQuestion::from_act(&act(
+            "(activate-failure-point :handle 1 :failure-point tau4 :disconnected x)",
+        ))
+        .expect_err("an error");
+        assert!(e.contains(":disconnected"), "{e}");
+        let e = DownwardsRequest::from_act(&act("(search-downwards :handle 1 :branch tau1)"))
+            .expect_err("an error");
+        assert!(e.contains(":failure-point"), "{e}");
+        let e = read_backjump_point("((result x (allocation-failed)))").expect_err("an error");
+        assert!(e.contains("not a backjump point"), "{e}");
+        let e = read_fits_answer("((result x (backjump-point :node a)))", "a").expect_err("no");
+        assert!(e.contains("not an allocation answer"), "{e}");
+    }
+}

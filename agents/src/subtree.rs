@@ -3,11 +3,12 @@
 //! subtree, how a *subtree activation* asks for the next allocation of it, and the answers.
 //! A subtree activation is rade's, not section 5.4.9's backjumping protocol: it goes from a
 //! delegator to the allocator of a subtree it delegated, with the conflict that picked that
-//! subtree, and asks for the subtree's next allocation; section 5.4.9's activation goes from
-//! the platform running Search Upwards/Downwards to the *failure point allocator*, asking
-//! whether the failure point can be allocated with parts of the network disconnected (not
-//! built yet; issue 12). Plain types that read and write SL expressions; the delegation
-//! agent ([`crate::delegation`]) sends and serves them.
+//! subtree (or the backjump point located inside it), and asks for the subtree's next
+//! allocation; section 5.4.9's activation goes from the platform running Search
+//! Upwards/Downwards to the *failure point allocator*, asking whether the failure point can
+//! be allocated with parts of the network disconnected ([`crate::backjumping`], used with
+//! `search-up-down`). Plain types that read and write SL expressions; the delegation agent
+//! ([`crate::delegation`]) sends and serves them.
 //!
 //! All three are `fipa-request`s answered by `inform`, as section 5.4.9's protocol "is based
 //! on the FIPA-request protocol":

@@ -23,10 +23,12 @@
 //! node allocated to another platform is a delegation of its subtree ([`Step::NeedSubtree`]),
 //! which that platform allocates with its own [`Search::within`] the allocation so far; a
 //! failure that depends on decisions inside a delegated subtree is a subtree activation of
-//! its allocator ([`Search::resume`] with the conflict): rade's conflict-directed
-//! counterpart of section 5.4.9's backjumping protocol, which it is not (see
-//! `crate::subtree`).
-//! [`Search::run`] drives such nested searches in one thread.
+//! its allocator ([`Search::resume`] with the conflict). With
+//! [`Backtracking::SearchUpDown`], Search Upwards/Downwards crosses platforms by section
+//! 5.4.9's backjumping protocol (`failure_point.rs`: [`Step::NeedFits`],
+//! [`Step::NeedDownwards`], [`FailurePoint`]): each platform runs the levels it is in charge
+//! of and asks the failure point allocator. [`Search::run`] drives such nested searches in
+//! one thread.
 //!
 //! More prunings keep bounded searches complete: dominance of failed states, up to
 //! swapping platforms the model calls interchangeable ([`PlatformModel::interchangeable`]),

@@ -42,10 +42,17 @@
 //!   a handle), `allocation-failed` (the given decisions the failure depends on) or
 //!   `allocation-stopped`; answers carry the work done, which the delegator adds to its
 //!   report. When a later failure depends on decisions inside the subtree, the delegator
-//!   sends `(activate :handle H :conflict (...))` (a subtree activation, based on
-//!   fipa-request like section 5.4.9's backjumping protocol, which it is not: see
+//!   sends `(activate :handle H :conflict (...))` (a subtree activation, rade's: see
 //!   [`crate::subtree`]): the allocator resumes its kept search with the conflict
 //!   ([`Search::resume`]) and answers with its next allocation of the subtree or a failure.
+//! * **Section 5.4.9's backjumping protocol** (with `:backtracking search-up-down`,
+//!   `backjump.rs`, contents in [`crate::backjumping`]): a subtree allocator whose Search
+//!   Upwards leaves its part answers `allocation-failed` with the failure point; each
+//!   delegator above runs its levels of Search Upwards/Downwards, every question an
+//!   `activate-failure-point` to the failure point allocator (answered
+//!   `allocation-succeeded` or `allocation-failed`), and a branch delegated to another
+//!   platform is searched downwards by that platform (`search-downwards`, answered with the
+//!   backjump point), which asks the allocator itself.
 //!   `(release :handle H)` ends a kept search the delegator no longer needs; a lease
 //!   (`:keep`) ends one it forgot. Bids and DF answers are shared between the subtree
 //!   searches of one job on a platform. An answer the delegator cannot use (timeout,
@@ -91,16 +98,16 @@
 //! and the tightening plan runs many searches whose allocations are never committed. Every
 //! allocator's search keeps the temporal network of the whole TST (the nodes outside its
 //! part at their least durations) and decides consistency itself; the DisCSP nodes confirm
-//! allocations rather than decide them (they can reject one, or move its schedule). Within
-//! one allocator, the thesis's Search Upwards/Downwards is
-//! [`crate::allocate::Backtracking::SearchUpDown`]; across allocators a failure's conflict
-//! set picks the subtree to activate.
+//! allocations rather than decide them (they can reject one, or move its schedule). The
+//! thesis's Search Upwards/Downwards is [`crate::allocate::Backtracking::SearchUpDown`],
+//! across allocators by section 5.4.9's protocol; with conflict-directed backjumping (the
+//! default) a failure's conflict set picks the subtree to activate.
 
 //! The agent is split by concern: the job state and the agent itself (this file), the
 //! delegator's job loop (`delegator.rs`), portfolio, tightening and neighbourhoods
 //! (`portfolio.rs`), the DisCSP check (`check.rs`), the Delegation Protocol's two sides
 //! (`delegate.rs`, `delegatee.rs`), and the search distributed by who is in charge
-//! (`in_charge.rs` asks, `allocator.rs` serves). The message contents are in
+//! (`in_charge.rs` asks, `allocator.rs` serves, `backjump.rs` section 5.4.9's protocol). The message contents are in
 //! [`crate::contents`].
 
 mod allocator;
