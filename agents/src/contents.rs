@@ -47,6 +47,10 @@ pub struct AllocateRequest {
     /// ([`crate::allocate::Settings::steer`]; `:order chains`, the default) or strictly in bid order
     /// (`:order bids`, the thesis's).
     pub steer: bool,
+    /// Once the allocation is delegated and accepted, execute it (`:execute true`): the
+    /// answer then comes when the mission is over, with its report
+    /// ([`AllocationResult::mission`]).
+    pub execute: bool,
 }
 
 impl AllocateRequest {
@@ -66,6 +70,7 @@ impl AllocateRequest {
             improve: Duration::ZERO,
             in_charge: true,
             steer: true,
+            execute: false,
         }
     }
 
@@ -109,6 +114,9 @@ impl AllocateRequest {
         ]);
         if let Some(a) = self.attempts {
             v.extend([Expr::word(":attempts"), Expr::Num(a.to_string())]);
+        }
+        if self.execute {
+            v.extend([Expr::word(":execute"), Expr::word("true")]);
         }
         Expr::List(v)
     }
@@ -156,6 +164,10 @@ impl AllocateRequest {
         }
         r.tightest = f
             .slot("tightest")
+            .and_then(Expr::as_text)
+            .is_some_and(|t| t == "true");
+        r.execute = f
+            .slot("execute")
             .and_then(Expr::as_text)
             .is_some_and(|t| t == "true");
         if let Some(ms) = num("time-limit")? {
@@ -351,6 +363,23 @@ pub struct AllocationResult {
     pub rescheduled: bool,
     /// Bids taken from the job's memory of earlier answers instead of asked again.
     pub cached_bids: u64,
+    /// With [`AllocateRequest::execute`]: how the mission went.
+    pub mission: Option<MissionReport>,
+}
+
+/// How an executed mission went.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MissionReport {
+    /// The mission's id (a UUID).
+    pub id: String,
+    pub completed: bool,
+    /// When the root ended, in virtual time, if it did.
+    pub end: Option<i64>,
+    /// Why it failed.
+    pub reason: Option<String>,
+    /// Every elementary node executed or attempted (those that never started are in the
+    /// allocation but not here).
+    pub executed: Vec<crate::execution::Executed>,
 }
 
 impl AllocationResult {
@@ -398,6 +427,24 @@ impl AllocationResult {
             v.extend([Expr::word(format!(":{k}")), Expr::Num(n.to_string())]);
         }
         v.extend([Expr::word(":nodes"), entries_expr(&self.nodes)]);
+        if let Some(m) = &self.mission {
+            v.extend([
+                Expr::word(":mission-id"),
+                Expr::string(m.id.clone()),
+                Expr::word(":mission"),
+                Expr::word(if m.completed { "completed" } else { "failed" }),
+            ]);
+            if let Some(e) = m.end {
+                v.extend([Expr::word(":mission-end"), Expr::Num(e.to_string())]);
+            }
+            if let Some(r) = &m.reason {
+                v.extend([Expr::word(":mission-reason"), Expr::string(r.clone())]);
+            }
+            v.extend([
+                Expr::word(":executed"),
+                crate::execution::acts::executed_list(&m.executed),
+            ]);
+        }
         Expr::List(v)
     }
 
@@ -451,6 +498,23 @@ impl AllocationResult {
             rescheduled: flag("rescheduled").unwrap_or(false),
             awcs_invocations: count("awcs-invocations"),
             cached_bids: count("cached-bids"),
+            mission: match f.slot("mission").and_then(Expr::as_text) {
+                None => None,
+                Some(state) => Some(MissionReport {
+                    id: f
+                        .slot("mission-id")
+                        .and_then(Expr::as_text)
+                        .unwrap_or("")
+                        .to_string(),
+                    completed: state == "completed",
+                    end: num("mission-end"),
+                    reason: f
+                        .slot("mission-reason")
+                        .and_then(Expr::as_text)
+                        .map(str::to_string),
+                    executed: crate::execution::acts::read_executed_list(f.slot("executed"))?,
+                }),
+            },
         })
     }
 }
@@ -531,6 +595,24 @@ mod tests {
             rescheduled: true,
             awcs_invocations: 1,
             cached_bids: 9,
+            mission: Some(MissionReport {
+                id: "6f1c".into(),
+                completed: false,
+                end: None,
+                reason: Some("P1 stopped answering".into()),
+                executed: vec![crate::execution::Executed {
+                    node: "tau0".into(),
+                    action: "flyto".into(),
+                    platform: "P0".into(),
+                    planned_start: 0,
+                    planned_end: 42,
+                    actual_start: Some(0),
+                    actual_end: Some(40),
+                    status: "done".into(),
+                    reason: None,
+                    parameters: vec![("Speed0".into(), "8".into())],
+                }],
+            }),
         };
         let aid = AgentId::new("OP-delegation@x");
         let content = content::result(&content::action(&aid, r.to_act()), result.to_expr());

@@ -23,15 +23,15 @@ use serde::Serialize;
 
 use crate::allocate::PlatformModel;
 use crate::delegation::{names, DelegationAgent, TeamKnowledge};
-use crate::execution::ExecutionAgent;
+use crate::execution::{AsPlanned, ExecutionAgent, LegacySystem};
 use crate::interface::{Approval, InterfaceAgent, Routes};
 use crate::resource::{Publish, ResourceAgent, ONTOLOGY};
 
 /// Starts the agents of platform `p` of `model` on `agent_platform`; `approval` is its
 /// owner's policy for requests from other platforms, `publish` what its resource agent
 /// publishes about it in the DF. Its resource agent consults only platform `p` of `model`;
-/// its delegation agent knows the others only from the DF, through `knowledge`. Returns
-/// the interface's id.
+/// its delegation agent knows the others only from the DF, through `knowledge`; its
+/// execution agent runs elementary actions with `legacy`. Returns the interface's id.
 pub fn spawn_platform<M: PlatformModel + 'static>(
     agent_platform: &Platform,
     model: Arc<M>,
@@ -39,13 +39,15 @@ pub fn spawn_platform<M: PlatformModel + 'static>(
     p: usize,
     approval: Approval,
     publish: Publish,
+    legacy: Box<dyn LegacySystem>,
 ) -> Result<AgentId, AmsError> {
     let id = model.name(p).to_string();
     let resource = agent_platform.spawn(
         &names::resource(&id),
         ResourceAgent::new(model.clone(), p).publishing(publish),
     )?;
-    agent_platform.spawn(&names::execution(&id), ExecutionAgent::new())?;
+    let execution =
+        agent_platform.spawn(&names::execution(&id), ExecutionAgent::with_legacy(legacy))?;
     let delegation = agent_platform.spawn(
         &names::delegation(&id),
         DelegationAgent::new(knowledge, Some(id.clone())),
@@ -61,7 +63,12 @@ pub fn spawn_platform<M: PlatformModel + 'static>(
                     Some(Performative::Request),
                     delegation,
                 )
-                .route(ONTOLOGY, Some(Performative::Request), resource),
+                .route(ONTOLOGY, Some(Performative::Request), resource)
+                .route(
+                    crate::execution::EXECUTION_ONTOLOGY,
+                    Some(Performative::Request),
+                    execution,
+                ),
         ),
     )
 }
@@ -97,6 +104,28 @@ pub fn spawn_team_publishing<M: PlatformModel + 'static>(
     publish: impl Fn(usize) -> Publish,
     operator: &str,
 ) -> Result<AgentId, AmsError> {
+    spawn_team_with(
+        agent_platform,
+        model,
+        knowledge,
+        approval,
+        publish,
+        |_| Box::new(AsPlanned),
+        operator,
+    )
+}
+
+/// [`spawn_team_publishing`] with platform `p`'s actions run by `legacy(p)` (for example
+/// `rade_platforms::legacy`'s simulated UAVs, with faults).
+pub fn spawn_team_with<M: PlatformModel + 'static>(
+    agent_platform: &Platform,
+    model: Arc<M>,
+    knowledge: Arc<dyn TeamKnowledge>,
+    approval: impl Fn(usize) -> Approval,
+    publish: impl Fn(usize) -> Publish,
+    legacy: impl Fn(usize) -> Box<dyn LegacySystem>,
+    operator: &str,
+) -> Result<AgentId, AmsError> {
     for p in 0..model.platforms() {
         spawn_platform(
             agent_platform,
@@ -105,6 +134,7 @@ pub fn spawn_team_publishing<M: PlatformModel + 'static>(
             p,
             approval(p),
             publish(p),
+            legacy(p),
         )?;
     }
     spawn_operator(agent_platform, operator, knowledge)

@@ -9,5 +9,6 @@
 //! carrier benchmark and of scenarios built from DF descriptions, not from the files.
 
 pub mod carrier;
+pub mod legacy;
 pub mod scenario;
 pub mod told;

@@ -487,8 +487,22 @@ impl Loaded {
             .map(|d| d.max(0))
     }
 
+    /// How long `p` takes for leaf `n` after `history` flying at `speed` (its `max_speed`
+    /// replaced), or why the model cannot say.
+    pub fn duration_at(
+        &self,
+        p: usize,
+        history: &[&Node],
+        n: &Node,
+        speed: f64,
+    ) -> Result<i64, String> {
+        let mut at = self.scenario.platforms[p].clone();
+        at.attributes.insert("max_speed".into(), speed);
+        self.duration_with(&at, self.position_after(p, history), n)
+    }
+
     /// Where platform `p` is after doing `history` in order.
-    fn position_after(&self, p: usize, history: &[&Node]) -> [f64; 2] {
+    pub fn position_after(&self, p: usize, history: &[&Node]) -> [f64; 2] {
         history
             .iter()
             .fold(self.scenario.platforms[p].start, |pos, n| {

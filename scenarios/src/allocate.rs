@@ -175,7 +175,7 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
 }
 
 /// Waits (at most 5 s) until the DF lists a registration of every platform's resource agent.
-async fn wait_for_registrations(
+pub(crate) async fn wait_for_registrations(
     p: &rade_runtime::Platform,
     platforms: usize,
 ) -> anyhow::Result<()> {
@@ -348,6 +348,20 @@ fn agents_json(a: &Option<AgentStats>) -> (serde_json::Value, serde_json::Value)
             }),
         ),
     }
+}
+
+/// The pattern and box index of carrier leaf `node` (as the allocation report gives them).
+pub fn pattern_index(
+    inst: &rade_platforms::carrier::Instance,
+    node: &str,
+) -> Option<(usize, usize)> {
+    let tst = inst.tst();
+    let leaf = tst
+        .walk()
+        .into_iter()
+        .find(|n| n.name == node && n.is_leaf())?;
+    let job = inst.jobs().get(job_index(leaf)?)?.clone();
+    Some((job.pattern, job.index))
 }
 
 /// The elementary actions of an allocation, in depth-first order.

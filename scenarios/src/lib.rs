@@ -8,3 +8,4 @@ pub mod allocate;
 pub mod bench;
 pub mod bench_constraints;
 pub mod cnet;
+pub mod execute;

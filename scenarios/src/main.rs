@@ -41,6 +41,36 @@ enum Command {
         #[command(subcommand)]
         command: TstCommand,
     },
+    /// Run a mission end to end by agents: allocate, delegate, execute in virtual time
+    /// (each platform's actions by its simulated legacy system), and report planned beside
+    /// actual.
+    Execute {
+        /// A rade-scenario/1 file.
+        scenario: Option<PathBuf>,
+        /// A carrier-benchmark/1 instance file.
+        #[arg(long, conflicts_with = "scenario")]
+        instance: Option<PathBuf>,
+        /// The user constraint root.TE <= N (overrides the file's bound).
+        #[arg(long)]
+        bound: Option<i64>,
+        /// The auction strategy (see `rade allocate --help`; the portfolio is not offered:
+        /// one allocation is delegated and executed).
+        #[arg(long, default_value = "lookahead", value_parser = ["lookahead", "makespan", "earliest-finish", "marginal-cost"])]
+        strategy: String,
+        /// Stop the allocation's search after this many seconds.
+        #[arg(long, default_value_t = 60.0)]
+        time_limit: f64,
+        /// A fault, repeatable: lose:PLATFORM@T (the platform stops answering at virtual
+        /// time T) or slow:ACTION:F (that action takes F times its model's duration).
+        #[arg(long)]
+        fault: Vec<String>,
+        /// Write every ACL message of the run to FILE (the form `rade trace check` reads).
+        #[arg(long)]
+        trace: Option<PathBuf>,
+        /// Print the JSON report.
+        #[arg(long)]
+        json: bool,
+    },
     /// Run AllocateTST on a scenario file, or on a carrier benchmark instance.
     Allocate {
         /// A rade-scenario/1 file (see `platforms/src/scenario.rs`).
@@ -358,6 +388,93 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 rade_platforms::carrier::canonical(patterns, platforms).to_json()
             );
             Ok(ExitCode::SUCCESS)
+        }
+        Command::Execute {
+            scenario,
+            instance,
+            bound,
+            strategy,
+            time_limit,
+            fault,
+            trace,
+            json,
+        } => {
+            let mut faults = Vec::new();
+            for f in &fault {
+                match f.parse::<rade_platforms::legacy::Fault>() {
+                    Ok(x) => faults.push(x),
+                    Err(e) => return Err(usage_error(e)),
+                }
+            }
+            let (settings, _) =
+                allocation_settings(&strategy, "backjumping", bound, time_limit, 8, "chains")?;
+            use rade_platforms::legacy::SimulatedUav;
+            use std::sync::Arc;
+            let (run, (tst, carrier)) = match (scenario, instance) {
+                (Some(file), None) => {
+                    let loaded = Arc::new(load(&file, rade_platforms::scenario::Scenario::load)?);
+                    let settings = rade_agents::allocate::Settings {
+                        bound: settings.bound.or(loaded.scenario.bound),
+                        ..settings
+                    };
+                    let knowledge = Arc::new(rade_platforms::told::ScenarioKnowledge::new(&loaded));
+                    let l = loaded.clone();
+                    let tst = loaded.tst.clone();
+                    let shown = tst.clone();
+                    let run = rade::execute::execute(
+                        loaded,
+                        knowledge,
+                        move |p| Box::new(SimulatedUav::of_scenario(l.clone(), p, &faults)),
+                        &tst,
+                        settings,
+                        trace.is_some(),
+                    );
+                    (run, (shown, None))
+                }
+                (None, Some(file)) => {
+                    let inst = load(&file, rade_platforms::carrier::Instance::from_json)?;
+                    let settings = rade_agents::allocate::Settings {
+                        bound: settings.bound.or(inst.bound),
+                        ..settings
+                    };
+                    let model = Arc::new(rade_platforms::carrier::Model::owned(inst.clone()));
+                    let knowledge = Arc::new(rade_platforms::told::CarrierKnowledge::new(&inst));
+                    let m = model.clone();
+                    let run = rade::execute::execute(
+                        model,
+                        knowledge,
+                        move |p| Box::new(SimulatedUav::of_model(m.clone(), p, &faults)),
+                        &inst.tst(),
+                        settings,
+                        trace.is_some(),
+                    );
+                    (run, (inst.tst(), Some(inst)))
+                }
+                _ => {
+                    return Err(usage_error(
+                        "give a scenario file, or --instance with a carrier benchmark instance",
+                    ))
+                }
+            };
+            let run = run.map_err(|e| usage_error(format!("{e:#}")))?;
+            if let (Some(file), Some(t)) = (&trace, &run.trace) {
+                if let Err(e) = std::fs::write(file, t) {
+                    return Err(usage_error(format!("{}: {e}", file.display())));
+                }
+            }
+            if json {
+                println!(
+                    "{}",
+                    rade::execute::report(&run.result, &tst, carrier.as_ref())
+                );
+            } else {
+                print!("{}", rade::execute::text(&run.result));
+            }
+            Ok(match &run.result.mission {
+                Some(m) if m.completed => ExitCode::SUCCESS,
+                Some(_) => ExitCode::from(4),
+                None => ExitCode::from(1),
+            })
         }
         Command::Allocate {
             scenario,

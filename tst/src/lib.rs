@@ -10,11 +10,13 @@
 //! `rade-acl` (conditions are FIPA `query-if` messages) and `rade-constraints`, never on
 //! actix or on the agents.
 
+pub mod legacy;
 pub mod model;
 pub mod platform;
 pub mod semantics;
 pub mod syntax;
 
+pub use legacy::{LeafRun, LegacySystem};
 pub use model::{Arg, Node, Status, Task};
 pub use platform::{PlatformModel, Published, TeamKnowledge};
 pub use semantics::{

@@ -58,7 +58,11 @@ impl DelegationAgent {
         job.delegations += 1;
         job.phase = Phase::Delegating;
         let to = Self::aid(ctx, &names::interface(&root.platform));
-        let act = delegate_act(&job.tst, &entries);
+        let mission = job
+            .mission
+            .get_or_insert_with(|| uuid::Uuid::new_v4().to_string())
+            .clone();
+        let act = delegate_act(&job.tst, &entries, &mission);
         let cfp = AclMessage::new(Performative::Cfp)
             .with_receiver(to.clone())
             .with_protocol("fipa-contract-net")
@@ -120,19 +124,123 @@ impl DelegationAgent {
         // The platforms' own schedule, if their constraints moved it.
         let makespan = job.rescheduled.or(planned);
         let result = job.result(true, makespan, job.offered.clone());
+        if job.request.execute {
+            self.start_mission(id, result, ctx);
+            return;
+        }
         self.finish_job(id, ctx, result);
+    }
+
+    /// The accepted allocation executes: the root's platform is asked to start the root
+    /// at virtual time 0; the job answers when the mission is over.
+    fn start_mission(&mut self, id: u64, result: AllocationResult, ctx: &mut AgentContext<Self>) {
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        let (Some(root), Some(mission)) = (job.offered.first().cloned(), job.mission.clone())
+        else {
+            self.finish_job(id, ctx, result);
+            return;
+        };
+        // Each level waits one step less than the one above it.
+        let within = crate::execution::WAIT_STEP * crate::execution::levels(&job.tst);
+        job.phase = Phase::Executing;
+        let to = Self::aid(ctx, &names::interface(&root.platform));
+        let msg = crate::execution::start_request(&to, &mission, &root.node, 0, within);
+        let handler = MissionRun {
+            job: id,
+            result: Some(result),
+            mission,
+            platform: root.platform,
+        };
+        if let Err(e) = ctx.initiate(Protocol::Request, msg, handler) {
+            self.fail_job(id, ctx, &format!("cannot start the mission: {e}"));
+        }
     }
 }
 
-/// `(delegate :tst "<sub-TST>" :allocation (sequence ...))`.
-pub(super) fn delegate_act(tst: &Node, entries: &[Entry]) -> Expr {
+/// `(delegate :tst "<sub-TST>" :allocation (sequence ...) :mission "M")`: the mission's
+/// id (unique across processes) names what the platforms execute.
+pub(super) fn delegate_act(tst: &Node, entries: &[Entry], mission: &str) -> Expr {
     Expr::list([
         Expr::word("delegate"),
         Expr::word(":tst"),
         Expr::string(rade_tst::print(tst)),
         Expr::word(":allocation"),
         entries_expr(entries),
+        Expr::word(":mission"),
+        Expr::string(mission.to_string()),
     ])
+}
+
+/// The operator's `start-node` of the mission's root.
+struct MissionRun {
+    job: u64,
+    result: Option<AllocationResult>,
+    mission: String,
+    platform: String,
+}
+
+impl MissionRun {
+    fn over(
+        &mut self,
+        a: &mut DelegationAgent,
+        outcome: Result<(i64, i64), String>,
+        executed: Vec<crate::execution::Executed>,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let Some(mut result) = self.result.take() else {
+            return;
+        };
+        result.mission = Some(crate::contents::MissionReport {
+            id: self.mission.clone(),
+            completed: outcome.is_ok(),
+            end: outcome.as_ref().ok().map(|x| x.1),
+            reason: outcome.err(),
+            executed,
+        });
+        a.finish_job(self.job, ctx, result);
+    }
+}
+
+impl InitiatorHandler<DelegationAgent> for MissionRun {
+    fn handle_inform(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        match crate::execution::acts::read_outcome(m.content.as_deref().unwrap_or("")) {
+            Ok((_, o, ex)) => self.over(a, o, ex, ctx),
+            Err(e) => self.over(a, Err(format!("an unreadable end: {e}")), Vec::new(), ctx),
+        }
+    }
+    fn handle_failure(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let text = m.content.as_deref().unwrap_or("");
+        match crate::execution::acts::read_outcome(text) {
+            Ok((_, o, ex)) => self.over(a, o, ex, ctx),
+            Err(_) => self.over(
+                a,
+                Err(format!("{} did not execute: {text}", self.platform)),
+                Vec::new(),
+                ctx,
+            ),
+        }
+    }
+    fn handle_no_result(
+        &mut self,
+        a: &mut DelegationAgent,
+        why: &str,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let why = format!("{} stopped answering ({why})", self.platform);
+        self.over(a, Err(why), Vec::new(), ctx);
+    }
 }
 
 /// The delegator's Contract Net with the platform allocated the root.

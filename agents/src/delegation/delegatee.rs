@@ -18,6 +18,14 @@ impl DelegationAgent {
             Ok(x) => x,
             Err(why) => return Reply::NotUnderstood(why),
         };
+        let mission = act
+            .frame()
+            .and_then(|f| {
+                f.slot("mission")
+                    .and_then(Expr::as_text)
+                    .map(str::to_string)
+            })
+            .unwrap_or_else(|| cfp.conversation_id.clone().unwrap_or_default());
         let parsed = (|| -> Result<(Node, Vec<Entry>), String> {
             let f = act
                 .frame()
@@ -85,6 +93,8 @@ impl DelegationAgent {
             Delegated {
                 cid: cfp.conversation_id.clone().unwrap_or_default(),
                 initiator: cfp.sender_name().to_string(),
+                mission,
+                tst,
                 entries,
                 items,
                 next: 0,
@@ -163,7 +173,7 @@ impl DelegationAgent {
                     .with_ontology(ONTOLOGY)
                     .with_content(content::content_of([content::action(
                         &to,
-                        delegate_act(&sub, &entries),
+                        delegate_act(&sub, &entries, &d.mission),
                     )]));
                 match ctx.initiate(
                     Protocol::ContractNet,
@@ -232,15 +242,8 @@ impl DelegationAgent {
             ));
         };
         d.accepted = true;
-        let own: Vec<Entry> = d
-            .items
-            .iter()
-            .filter_map(|i| match i {
-                Item::Book(e, _) => Some(e.clone()),
-                Item::Delegate { .. } => None,
-            })
-            .collect();
-        d.outstanding = d.children.len() + own.len();
+        // One hand-over: the sub-TST with its allocation, for the execution agent.
+        d.outstanding = d.children.len() + 1;
         let children = d.children.clone();
         for cid in &children {
             if let Err(e) = ctx.award(cid, |_| Decision::Accept(None)) {
@@ -248,11 +251,16 @@ impl DelegationAgent {
             }
         }
         let to = Self::aid(ctx, &names::execution(&me));
-        for e in own {
-            let msg = request(&to, execute_act(&e.node, e.start, e.end));
-            if let Err(err) = ctx.initiate(Protocol::Request, msg, Handed { id }) {
-                tracing::warn!(agent = %ctx.aid(), "hand-over: {err}");
+        let mut entries = d.entries.clone();
+        // The booked parameters (a speed) are what the platform executes with.
+        for e in &mut entries {
+            if let Some(p) = d.proposed.iter().find(|p| p.node == e.node) {
+                e.parameters = p.parameters.clone();
             }
+        }
+        let msg = crate::execution::hand_over(&to, &d.mission, &d.tst, &entries);
+        if let Err(err) = ctx.initiate(Protocol::Request, msg, Handed { id }) {
+            tracing::warn!(agent = %ctx.aid(), "hand-over: {err}");
         }
         if self.delegated.get(&id).map_or(0, |d| d.outstanding) == 0 {
             self.delegated.remove(&id);

@@ -48,6 +48,7 @@ impl DelegationAgent {
                     rescheduled: false,
                     awcs_invocations: 0,
                     cached_bids: 0,
+                    mission: None,
                 };
                 tracing::info!(agent = %ctx.aid(), "the TST is refuted by its structure: {why}");
                 return Reply::Inform(content::result(

@@ -134,7 +134,6 @@ use crate::allocate::{
     Allocated, AuctionStrategy, Counters, Outcome, PlatformModel, Search, SearchError, Settings,
     Step, WindowWalk, Windows,
 };
-use crate::execution::execute_act;
 use crate::resource::{book_act, read_bid, request, what_if_bid_act, ONTOLOGY};
 use crate::subtree::{
     activate_act, release_act, Control, Extra, NodeAllocation, SubtreeReply, SubtreeRequest,
@@ -264,6 +263,8 @@ enum Phase {
     Subtree(usize),
     /// A subtree job that answered: its search waits for an activation or a release.
     Idle,
+    /// The accepted allocation executes; the answer comes when the mission is over.
+    Executing,
     /// Section 5.4.9: waiting for the failure point allocator's answer, or for the
     /// platform in charge of a branch to locate the backjump point in it.
     Backjumping,
@@ -319,6 +320,8 @@ struct Job {
     tighten: Option<Tighten>,
     /// Set when the job allocates a subtree for another delegator.
     sub: Option<SubJob>,
+    /// The mission id its delegation gives the allocation (set at the first `cfp`).
+    mission: Option<String>,
     /// The failure point allocator (platform, its job) that reported the failure point
     /// this job's search goes on locating (section 5.4.9).
     failure_allocator: Option<(String, u64)>,
@@ -384,6 +387,7 @@ impl Job {
             rescheduled: self.rescheduled.is_some() && allocated,
             awcs_invocations: self.awcs_invocations,
             cached_bids: self.cached_bids,
+            mission: None,
         }
     }
 
@@ -417,6 +421,7 @@ impl Job {
             tighten: None,
             sub: None,
             failure_allocator: None,
+            mission: None,
             walk: None,
             window_search: false,
             windows_until: None,
@@ -450,6 +455,9 @@ struct Probe {
 struct Delegated {
     cid: String,
     initiator: String,
+    /// The mission, and the sub-TST this platform took on in it.
+    mission: String,
+    tst: Node,
     /// Every entry of the sub-TST, in depth-first order.
     entries: Vec<Entry>,
     /// The work in depth-first order: book an own node, or delegate a child's sub-TST.

@@ -1,0 +1,242 @@
+//! The contents of the execution protocol (ontology [`super::EXECUTION_ONTOLOGY`]), plain
+//! types that read and write SL expressions:
+//!
+//! ```text
+//! (execute-tst :mission "M" :tst "<sub-TST>" :allocation (sequence (node ...) ...))
+//!     the delegation agent hands its execution agent an accepted sub-TST; inform done
+//! (start-node :mission "M" :node N :at T :within MS)
+//!     start held root N at virtual time T; answered, when it is over, by
+//!     inform  (node-done :node N :start S :end E :executed (sequence (executed ...) ...))
+//!     failure (node-failed :node N :reason "..." :executed (...))
+//! (tasks)
+//!     inform (sequence (task :node N :start S :end E) ...): every node held, as planned
+//! ```
+//!
+//! `:within` is how long the asker waits for the answer (milliseconds); the asked platform
+//! waits less for its own children, so that the platform nearest a silent one notices it
+//! first. Each `executed` is one elementary node: `(executed :node N :action A :platform P
+//! :planned-start S :planned-end E :actual-start S|none :actual-end E|none :status done
+//! :reason "..." :parameters (sequence (parameter :name Speed2 :value "8") ...))`.
+
+use rade_acl::{content, Expr};
+
+use super::mission::{Executed, NodeOutcome};
+use crate::contents::{entries_expr, read_entries, Entry};
+use crate::resource::{parameters_expr, read_parameters};
+
+fn num(e: Option<&Expr>) -> Option<i64> {
+    e.and_then(Expr::as_text).and_then(|t| t.parse().ok())
+}
+
+fn text(f: &rade_acl::expr::Frame<'_>, slot: &str) -> Result<String, String> {
+    f.slot(slot)
+        .and_then(Expr::as_text)
+        .map(str::to_string)
+        .ok_or_else(|| format!(":{slot} is missing or not a word"))
+}
+
+fn maybe(v: Option<i64>) -> Expr {
+    match v {
+        Some(v) => Expr::Num(v.to_string()),
+        None => Expr::word("none"),
+    }
+}
+
+/// `(execute-tst ...)`.
+pub fn execute_tst_act(mission: &str, tst: &rade_tst::Node, entries: &[Entry]) -> Expr {
+    Expr::list([
+        Expr::word("execute-tst"),
+        Expr::word(":mission"),
+        Expr::string(mission.to_string()),
+        Expr::word(":tst"),
+        Expr::string(rade_tst::print(tst)),
+        Expr::word(":allocation"),
+        entries_expr(entries),
+    ])
+}
+
+/// Reads `(execute-tst ...)`: mission, sub-TST, allocation.
+pub fn read_execute_tst(
+    f: &rade_acl::expr::Frame<'_>,
+) -> Result<(String, rade_tst::Node, Vec<Entry>), String> {
+    let mission = text(f, "mission")?;
+    let tst = rade_tst::parse(&text(f, "tst")?).map_err(|e| format!("the sub-TST: {e}"))?;
+    let entries = read_entries(f.slot("allocation").ok_or(":allocation is missing")?)?;
+    Ok((mission, tst, entries))
+}
+
+/// `(start-node ...)`.
+pub fn start_node_act(mission: &str, node: &str, at: i64, within_ms: u64) -> Expr {
+    Expr::list([
+        Expr::word("start-node"),
+        Expr::word(":mission"),
+        Expr::string(mission.to_string()),
+        Expr::word(":node"),
+        Expr::word(node.to_string()),
+        Expr::word(":at"),
+        Expr::Num(at.to_string()),
+        Expr::word(":within"),
+        Expr::Num(within_ms.to_string()),
+    ])
+}
+
+/// Reads `(start-node ...)`: mission, node, virtual time, how long the asker waits.
+pub fn read_start_node(
+    f: &rade_acl::expr::Frame<'_>,
+) -> Result<(String, String, i64, u64), String> {
+    let at = num(f.slot("at")).ok_or(":at is missing or not an integer")?;
+    let within = num(f.slot("within")).unwrap_or(0).max(0) as u64;
+    Ok((text(f, "mission")?, text(f, "node")?, at, within))
+}
+
+fn executed_expr(e: &Executed) -> Expr {
+    let mut v = vec![
+        Expr::word("executed"),
+        Expr::word(":node"),
+        Expr::word(e.node.clone()),
+        Expr::word(":action"),
+        Expr::word(e.action.clone()),
+        Expr::word(":platform"),
+        Expr::word(e.platform.clone()),
+        Expr::word(":planned-start"),
+        Expr::Num(e.planned_start.to_string()),
+        Expr::word(":planned-end"),
+        Expr::Num(e.planned_end.to_string()),
+        Expr::word(":actual-start"),
+        maybe(e.actual_start),
+        Expr::word(":actual-end"),
+        maybe(e.actual_end),
+        Expr::word(":status"),
+        Expr::word(e.status.clone()),
+    ];
+    if let Some(r) = &e.reason {
+        v.extend([Expr::word(":reason"), Expr::string(r.clone())]);
+    }
+    v.extend([Expr::word(":parameters"), parameters_expr(&e.parameters)]);
+    Expr::List(v)
+}
+
+fn read_executed(e: &Expr) -> Result<Executed, String> {
+    let f = e
+        .frame()
+        .filter(|f| f.is("executed"))
+        .ok_or("not an (executed ...)")?;
+    let need = |s: &str| num(f.slot(s)).ok_or_else(|| format!(":{s} is missing"));
+    Ok(Executed {
+        node: text(&f, "node")?,
+        action: text(&f, "action")?,
+        platform: text(&f, "platform")?,
+        planned_start: need("planned-start")?,
+        planned_end: need("planned-end")?,
+        actual_start: num(f.slot("actual-start")),
+        actual_end: num(f.slot("actual-end")),
+        status: text(&f, "status")?,
+        reason: f.slot("reason").and_then(Expr::as_text).map(str::to_string),
+        parameters: match f.slot("parameters") {
+            Some(p) => read_parameters(p)?,
+            None => Vec::new(),
+        },
+    })
+}
+
+pub(crate) fn executed_list(v: &[Executed]) -> Expr {
+    let mut l = vec![Expr::word("sequence")];
+    l.extend(v.iter().map(executed_expr));
+    Expr::List(l)
+}
+
+pub(crate) fn read_executed_list(e: Option<&Expr>) -> Result<Vec<Executed>, String> {
+    let l = e
+        .and_then(Expr::as_list)
+        .filter(|l| l.first().is_some_and(|h| h.is_word("sequence")))
+        .ok_or(":executed is not (sequence ...)")?;
+    l[1..].iter().map(read_executed).collect()
+}
+
+/// The value of a held root's answer: `(node-done ...)` or `(node-failed ...)`.
+pub fn outcome_expr(
+    node: &str,
+    outcome: &Result<(i64, i64), String>,
+    executed: &[Executed],
+) -> Expr {
+    let mut v = match outcome {
+        Ok((s, e)) => vec![
+            Expr::word("node-done"),
+            Expr::word(":node"),
+            Expr::word(node.to_string()),
+            Expr::word(":start"),
+            Expr::Num(s.to_string()),
+            Expr::word(":end"),
+            Expr::Num(e.to_string()),
+        ],
+        Err(why) => vec![
+            Expr::word("node-failed"),
+            Expr::word(":node"),
+            Expr::word(node.to_string()),
+            Expr::word(":reason"),
+            Expr::string(why.clone()),
+        ],
+    };
+    v.extend([Expr::word(":executed"), executed_list(executed)]);
+    Expr::List(v)
+}
+
+/// Reads an answer's content (`inform` `((result A V))` or `failure` `(A V)`): the node's
+/// outcome and the records, if the value is `(node-done ...)` or `(node-failed ...)`.
+pub fn read_outcome(content_text: &str) -> Result<(String, NodeOutcome, Vec<Executed>), String> {
+    let terms = content::terms(content_text).map_err(|e| e.to_string())?;
+    let value = match terms.as_slice() {
+        [one] => one.as_list().and_then(|l| l.last()).cloned(),
+        [_, v] => Some(v.clone()),
+        _ => None,
+    }
+    .ok_or("not an answer of the execution protocol")?;
+    let f = value.frame().ok_or("the answer's value is not a term")?;
+    let node = text(&f, "node")?;
+    let executed = read_executed_list(f.slot("executed"))?;
+    if f.is("node-done") {
+        let s = num(f.slot("start")).ok_or(":start is missing")?;
+        let e = num(f.slot("end")).ok_or(":end is missing")?;
+        Ok((node, Ok((s, e)), executed))
+    } else if f.is("node-failed") {
+        Ok((node, Err(text(&f, "reason")?), executed))
+    } else {
+        Err(format!("{:?} is not node-done or node-failed", f.head))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rade_acl::AgentId;
+
+    #[test]
+    fn outcomes_read_back_what_was_written() {
+        let ex = vec![Executed {
+            node: "tau2".into(),
+            action: "scan".into(),
+            platform: "P1".into(),
+            planned_start: 0,
+            planned_end: 10,
+            actual_start: Some(0),
+            actual_end: None,
+            status: "failed".into(),
+            reason: Some("lost".into()),
+            parameters: vec![("Speed2".into(), "4".into())],
+        }];
+        let action = content::action(
+            &AgentId::new("P0-execution@x"),
+            start_node_act("m", "tau0", 0, 5),
+        );
+        for o in [Ok((0, 12)), Err("P1 stopped answering".to_string())] {
+            let v = outcome_expr("tau0", &o, &ex);
+            let text = match &o {
+                Ok(_) => content::result(&action, v),
+                Err(_) => content::content_of([action.clone(), v]),
+            };
+            assert_eq!(read_outcome(&text), Ok(("tau0".to_string(), o, ex.clone())));
+        }
+        let e = read_outcome("((result x (node-done :node a)))").expect_err("no records");
+        assert!(e.contains(":executed"), "{e}");
+    }
+}

@@ -1,0 +1,484 @@
+//! The execution agent of a platform (thesis section 5.3.1): it executes what the platform
+//! accepted through delegation, in virtual time, by the node semantics ([`Mission`]), its
+//! elementary actions run by the platform's legacy system ([`LegacySystem`]; the simulated
+//! ones are in `rade_platforms::legacy`).
+//!
+//! It answers `fipa-request`s in ontology [`EXECUTION_ONTOLOGY`] (contents in [`acts`]):
+//! `execute-tst` from its own delegation agent when a delegation is accepted (the sub-TST
+//! and its allocation, for a mission), `start-node` from whoever starts a sub-TST it holds
+//! (the operator's delegation agent for the root, the execution agent of the platform
+//! holding the parent otherwise, through this platform's interface), answered when the node
+//! is over with `inform (node-done ...)` or `failure (node-failed ...)`, and `(tasks)`.
+//! A child on another platform is started with `start-node` to that platform's interface
+//! and waited for with a deadline: a platform that stops answering is noticed then, and
+//! the node fails with that reason.
+//!
+//! Virtual time: every time is a number carried in the messages (a node's ready time, a
+//! child's end), never read from a clock, so an execution is deterministic and a long
+//! mission executes in the time its messages take. A platform the legacy system says is
+//! lost (`--fault lose:P@T`) stops answering from virtual time `T` on.
+
+pub mod acts;
+mod mission;
+
+use std::collections::HashMap;
+use std::time::Duration;
+
+use rade_acl::{content, AclMessage, AgentId, Expr, Performative, Protocol};
+use rade_runtime::{Agent, AgentContext, InitiatorHandler, Reply, ResponderHandler};
+use rade_tst::Node;
+
+pub use mission::{Command, Executed, Mission, MissionError, NodeOutcome};
+pub use rade_tst::{LeafRun, LegacySystem};
+
+use acts::{outcome_expr, read_execute_tst, read_outcome, read_start_node, start_node_act};
+
+/// The ontology of the execution protocol.
+pub const EXECUTION_ONTOLOGY: &str = "rade-execution";
+
+/// How much less a platform waits for its children than its asker waits for it.
+pub const WAIT_STEP: Duration = Duration::from_millis(500);
+
+/// How many [`WAIT_STEP`]s the operator waits for a mission of `tst`: one per level, and
+/// two more (the deepest platform's own work, and the answer's way up).
+pub fn levels(tst: &Node) -> u32 {
+    fn depth(n: &Node) -> u32 {
+        1 + n.children().into_iter().map(depth).max().unwrap_or(0)
+    }
+    depth(tst).min(1_000) + 2
+}
+
+/// A legacy system whose every action takes exactly its booked time: what the allocation
+/// planned, executed.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct AsPlanned;
+
+impl LegacySystem for AsPlanned {
+    fn run(
+        &mut self,
+        _: &Node,
+        _: &[Node],
+        start: i64,
+        window: i64,
+        planned: i64,
+        booked: &[(String, String)],
+    ) -> LeafRun {
+        if planned > window {
+            return LeafRun::Failed {
+                at: start + window,
+                reason: format!("it takes {planned}, {window} are left until its booked end"),
+            };
+        }
+        LeafRun::Done {
+            end: start + planned,
+            parameters: booked.to_vec(),
+        }
+    }
+}
+
+/// Who started a held root, to be answered when it is over.
+#[derive(Debug, Clone)]
+struct Starter {
+    cid: String,
+    initiator: String,
+    act: Expr,
+    /// How long the starter waits: children are given less.
+    within: Duration,
+}
+
+#[derive(Debug)]
+struct MissionState {
+    m: Mission,
+    starters: HashMap<String, Starter>,
+    /// The platform is lost for this mission: it answers nothing more.
+    silent: bool,
+}
+
+/// A platform's execution agent.
+pub struct ExecutionAgent {
+    legacy: Box<dyn LegacySystem>,
+    missions: HashMap<String, MissionState>,
+    me: Option<String>,
+    /// Commands to carry out once the request that caused them is answered `Later`.
+    pending: Vec<(String, Vec<Command>)>,
+}
+
+impl std::fmt::Debug for ExecutionAgent {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ExecutionAgent")
+            .field("missions", &self.missions.len())
+            .finish()
+    }
+}
+
+impl Default for ExecutionAgent {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl ExecutionAgent {
+    /// An execution agent whose actions take their booked time ([`AsPlanned`]).
+    pub fn new() -> Self {
+        Self::with_legacy(Box::new(AsPlanned))
+    }
+
+    /// An execution agent whose actions `legacy` runs.
+    pub fn with_legacy(legacy: Box<dyn LegacySystem>) -> Self {
+        ExecutionAgent {
+            legacy,
+            missions: HashMap::new(),
+            me: None,
+            pending: Vec::new(),
+        }
+    }
+
+    /// Every node held, with its planned times, by mission.
+    pub fn held(&self) -> Vec<crate::contents::Entry> {
+        let mut v: Vec<_> = self
+            .missions
+            .values()
+            .flat_map(|s| s.m.held_entries())
+            .collect();
+        v.sort_by(|a, b| (a.start, a.end, &a.node).cmp(&(b.start, b.end, &b.node)));
+        v
+    }
+
+    fn platform(&self) -> String {
+        self.me.clone().unwrap_or_default()
+    }
+
+    /// Carries out the machine's commands for `mission`.
+    fn obey(&mut self, mission: &str, mut cmds: Vec<Command>, ctx: &mut AgentContext<Self>) {
+        while let Some(c) = cmds.pop() {
+            let Some(state) = self.missions.get_mut(mission) else {
+                return;
+            };
+            if state.silent {
+                return;
+            }
+            match c {
+                Command::RunLeaf {
+                    node,
+                    start,
+                    window,
+                } => {
+                    let Some(e) = state.m.entry(&node).cloned() else {
+                        continue;
+                    };
+                    let Some(task) = state.m.task(&node).cloned() else {
+                        continue;
+                    };
+                    let planned = e.end - e.start;
+                    let run = self.legacy.run(
+                        &task,
+                        state.m.history(),
+                        start,
+                        window,
+                        planned,
+                        &e.parameters,
+                    );
+                    let end = match &run {
+                        LeafRun::Done { end, .. } => *end,
+                        LeafRun::Failed { at, .. } => *at,
+                    };
+                    if self.legacy.lost_at().is_some_and(|t| t <= end) {
+                        tracing::info!(agent = %ctx.aid(), "lost at {:?} during {node}: silent from now on", self.legacy.lost_at());
+                        state.silent = true;
+                        return;
+                    }
+                    match state.m.leaf_ran(&node, run) {
+                        Ok(more) => cmds.extend(more),
+                        Err(e) => tracing::warn!(agent = %ctx.aid(), "{e}"),
+                    }
+                }
+                Command::StartRemote { node, platform, at } => {
+                    let within = state
+                        .starters
+                        .values()
+                        .map(|s| s.within)
+                        .min()
+                        .unwrap_or(WAIT_STEP * 4)
+                        .saturating_sub(WAIT_STEP)
+                        .max(WAIT_STEP);
+                    let to = AgentId::new(
+                        ctx.platform()
+                            .full_name(&crate::delegation::names::interface(&platform)),
+                    );
+                    let act = start_node_act(mission, &node, at, within.as_millis() as u64);
+                    let msg = request(&to, act, within);
+                    let handler = Started {
+                        mission: mission.to_string(),
+                        node: node.clone(),
+                        platform,
+                        within,
+                    };
+                    if let Err(e) = ctx.initiate(Protocol::Request, msg, handler) {
+                        let why = format!("cannot start {node}: {e}");
+                        if let Ok(more) = state.m.remote_done(&node, Err(why), Vec::new()) {
+                            cmds.extend(more);
+                        }
+                    }
+                }
+                Command::Report {
+                    node,
+                    outcome,
+                    executed,
+                } => {
+                    let Some(s) = state.starters.remove(&node) else {
+                        continue;
+                    };
+                    let action = content::action(ctx.aid(), s.act.clone());
+                    let value = outcome_expr(&node, &outcome, &executed);
+                    let reply = match outcome {
+                        Ok(_) => Reply::Inform(content::result(&action, value)),
+                        Err(_) => Reply::Failure(content::content_of([action, value])),
+                    };
+                    if let Err(e) = ctx.respond(&s.cid, &s.initiator, reply) {
+                        tracing::warn!(agent = %ctx.aid(), "cannot report {node}: {e}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// A remote child answered (or not: `None`).
+    fn remote_answered(
+        &mut self,
+        mission: &str,
+        node: &str,
+        answer: Result<(NodeOutcome, Vec<Executed>), String>,
+        ctx: &mut AgentContext<Self>,
+    ) {
+        let Some(state) = self.missions.get_mut(mission) else {
+            return;
+        };
+        if state.silent {
+            return;
+        }
+        let (outcome, executed) = match answer {
+            Ok(x) => x,
+            Err(why) => (Err(why), Vec::new()),
+        };
+        match state.m.remote_done(node, outcome, executed) {
+            Ok(more) => self.obey(mission, more, ctx),
+            Err(e) => tracing::info!(agent = %ctx.aid(), "late answer: {e}"),
+        }
+    }
+}
+
+impl Agent for ExecutionAgent {
+    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
+        self.me = crate::delegation::names::platform_of(&ctx.aid().name).map(str::to_string);
+        ctx.register_responder(Protocol::Request, Requests);
+    }
+
+    fn handle_message(&mut self, msg: AclMessage, ctx: &mut AgentContext<Self>) {
+        tracing::warn!(agent = %ctx.aid(), "unsolicited: {}", msg.to_fipa_string());
+    }
+
+    fn handle_timer(&mut self, _: u64, ctx: &mut AgentContext<Self>) {
+        for (mission, cmds) in std::mem::take(&mut self.pending) {
+            self.obey(&mission, cmds, ctx);
+        }
+    }
+}
+
+/// A `fipa-request` of the execution protocol to `to`, answered within `within`.
+fn request(to: &AgentId, act: Expr, within: Duration) -> AclMessage {
+    let mut m = AclMessage::new(Performative::Request)
+        .with_receiver(to.clone())
+        .with_protocol("fipa-request")
+        .with_language(content::SL0)
+        .with_ontology(EXECUTION_ONTOLOGY)
+        .with_content(content::content_of([content::action(to, act)]));
+    m.reply_by = Some(rade_acl::AclDateTime::from_timestamp(
+        rade_acl::Timestamp::now().after(within),
+    ));
+    m
+}
+
+/// `execute-tst` for `mission` to the execution agent `to` (the delegation agent's
+/// hand-over).
+pub fn hand_over(
+    to: &AgentId,
+    mission: &str,
+    tst: &Node,
+    entries: &[crate::contents::Entry],
+) -> AclMessage {
+    request(
+        to,
+        acts::execute_tst_act(mission, tst, entries),
+        Duration::from_secs(30),
+    )
+}
+
+/// `start-node` for held root `node` of `mission` at virtual time `at`, to `to` (a
+/// platform's interface), whose answer is awaited for `within`.
+pub fn start_request(
+    to: &AgentId,
+    mission: &str,
+    node: &str,
+    at: i64,
+    within: Duration,
+) -> AclMessage {
+    request(
+        to,
+        start_node_act(mission, node, at, within.as_millis() as u64),
+        within,
+    )
+}
+
+struct Started {
+    mission: String,
+    node: String,
+    platform: String,
+    within: Duration,
+}
+
+impl InitiatorHandler<ExecutionAgent> for Started {
+    fn handle_inform(
+        &mut self,
+        a: &mut ExecutionAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<ExecutionAgent>,
+    ) {
+        let answer = read_outcome(m.content.as_deref().unwrap_or(""))
+            .map(|(_, o, ex)| (o, ex))
+            .map_err(|e| format!("{} answered {} unreadably: {e}", self.platform, self.node));
+        a.remote_answered(&self.mission, &self.node, answer, ctx);
+    }
+    fn handle_failure(
+        &mut self,
+        a: &mut ExecutionAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<ExecutionAgent>,
+    ) {
+        // A node's failure carries its records; any other failure (the interface's, for
+        // one) means the platform could not execute it.
+        let answer = match read_outcome(m.content.as_deref().unwrap_or("")) {
+            Ok((_, o, ex)) => Ok((o, ex)),
+            Err(_) => Err(format!(
+                "{} did not execute {}: {}",
+                self.platform,
+                self.node,
+                m.content.as_deref().unwrap_or("")
+            )),
+        };
+        a.remote_answered(&self.mission, &self.node, answer, ctx);
+    }
+    fn handle_no_result(
+        &mut self,
+        a: &mut ExecutionAgent,
+        why: &str,
+        ctx: &mut AgentContext<ExecutionAgent>,
+    ) {
+        tracing::info!(agent = %ctx.aid(), "start-node {}: {why}", self.node);
+        let why = format!(
+            "{} stopped answering: no end of {} within {:.1} s",
+            self.platform,
+            self.node,
+            self.within.as_secs_f64()
+        );
+        a.remote_answered(&self.mission, &self.node, Err(why), ctx);
+    }
+}
+
+struct Requests;
+
+impl ResponderHandler<ExecutionAgent> for Requests {
+    fn prepare_response(
+        &mut self,
+        agent: &mut ExecutionAgent,
+        request: &AclMessage,
+        ctx: &mut AgentContext<ExecutionAgent>,
+    ) -> Reply {
+        let (action, act) = match content::read_request(request.content.as_deref().unwrap_or("")) {
+            Ok(x) => x,
+            Err(why) => return Reply::NotUnderstood(why),
+        };
+        let Some(f) = act.frame() else {
+            return Reply::NotUnderstood(content::reason(Some(&action), "unsupported-act", None));
+        };
+        let refuse = |why: String| {
+            Reply::Refuse(content::reason(
+                Some(&action),
+                "unrecognised-value",
+                Some(&why),
+            ))
+        };
+        match f.head {
+            "execute-tst" => {
+                let (mission, tst, entries) = match read_execute_tst(&f) {
+                    Ok(x) => x,
+                    Err(why) => return refuse(why),
+                };
+                let me = agent.platform();
+                let state = agent
+                    .missions
+                    .entry(mission)
+                    .or_insert_with(|| MissionState {
+                        m: Mission::new(&me),
+                        starters: HashMap::new(),
+                        silent: false,
+                    });
+                match state.m.hold(&tst, &entries) {
+                    Ok(()) => Reply::Inform(content::done(&action)),
+                    Err(e) => refuse(e.to_string()),
+                }
+            }
+            "start-node" => {
+                let (mission, node, at, within) = match read_start_node(&f) {
+                    Ok(x) => x,
+                    Err(why) => return refuse(why),
+                };
+                let lost = agent.legacy.lost_at().is_some_and(|t| t <= at);
+                let Some(state) = agent.missions.get_mut(&mission) else {
+                    return refuse(format!("no mission {mission} is held here"));
+                };
+                if state.silent || lost {
+                    state.silent = true;
+                    // Lost: no answer at all; the asker notices by its deadline.
+                    return Reply::Later;
+                }
+                let cmds = match state.m.start(&node, at) {
+                    Ok(c) => c,
+                    Err(e) => return refuse(e.to_string()),
+                };
+                state.starters.insert(
+                    node,
+                    Starter {
+                        cid: request.conversation_id.clone().unwrap_or_default(),
+                        initiator: request.sender_name().to_string(),
+                        act: act.clone(),
+                        within: Duration::from_millis(within),
+                    },
+                );
+                // Carried out after this answer (`Later`) is registered.
+                agent.pending.push((mission, cmds));
+                ctx.schedule(Duration::ZERO, 0);
+                Reply::Later
+            }
+            "tasks" => {
+                let mut seq = vec![Expr::word("sequence")];
+                for t in agent.held() {
+                    seq.push(Expr::list([
+                        Expr::word("task"),
+                        Expr::word(":node"),
+                        Expr::word(t.node.clone()),
+                        Expr::word(":start"),
+                        Expr::Num(t.start.to_string()),
+                        Expr::word(":end"),
+                        Expr::Num(t.end.to_string()),
+                    ]));
+                }
+                Reply::Inform(content::result(&action, Expr::List(seq)))
+            }
+            other => Reply::Refuse(content::reason(
+                Some(&action),
+                "unsupported-function",
+                Some(other),
+            )),
+        }
+    }
+}

@@ -1,0 +1,287 @@
+//! Simulated legacy systems: the platforms' own software that runs elementary actions
+//! ([`rade_agents::execution::LegacySystem`]), in virtual time, with faults.
+//!
+//! A simulated UAV ([`SimulatedUav`]) takes each action's duration from its own resource
+//! model (a scenario's duration expressions, the carrier benchmark's legs), at the speed it
+//! booked the action with; it keeps its position and the path it flew as `nalgebra` points.
+//! Faults ([`Fault`], `--fault` on the command line): `slow:ACTION:F` makes every `ACTION`
+//! take `F` times its model's duration (a head wind), which the UAV absorbs by flying
+//! faster within its speed range when it can still end by its booked end, and otherwise
+//! fails the action; `lose:PLATFORM@T` makes the platform stop answering from virtual
+//! time `T` on.
+
+use std::sync::Arc;
+
+use nalgebra::Point2;
+use rade_tst::{LeafRun, LegacySystem, Node, PlatformModel};
+
+use crate::scenario::Loaded;
+
+/// A fault to simulate.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Fault {
+    /// `lose:PLATFORM@T`: the platform stops answering from virtual time `T`.
+    Lose { platform: String, at: i64 },
+    /// `slow:ACTION:F`: every `ACTION` takes `F` times its model's duration.
+    Slow { action: String, factor: f64 },
+}
+
+/// Why a fault's text is not one.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("fault {text:?}: {why} (expected lose:PLATFORM@T or slow:ACTION:F)")]
+pub struct FaultError {
+    pub text: String,
+    pub why: String,
+}
+
+impl std::str::FromStr for Fault {
+    type Err = FaultError;
+    fn from_str(s: &str) -> Result<Fault, FaultError> {
+        let err = |why: &str| FaultError {
+            text: s.to_string(),
+            why: why.to_string(),
+        };
+        if let Some(rest) = s.strip_prefix("lose:") {
+            let (platform, at) = rest.split_once('@').ok_or_else(|| err("no @T"))?;
+            let at: i64 = at.parse().map_err(|_| err("T is not an integer"))?;
+            if platform.is_empty() || !(0..=rade_constraints::limits::MAX_TIME).contains(&at) {
+                return Err(err("an empty platform, or T outside 0..2^40"));
+            }
+            return Ok(Fault::Lose {
+                platform: platform.to_string(),
+                at,
+            });
+        }
+        if let Some(rest) = s.strip_prefix("slow:") {
+            let (action, f) = rest.rsplit_once(':').ok_or_else(|| err("no :F"))?;
+            let factor: f64 = f.parse().map_err(|_| err("F is not a number"))?;
+            if action.is_empty() || !factor.is_finite() || !(1.0..=1000.0).contains(&factor) {
+                return Err(err("an empty action, or F outside 1..1000"));
+            }
+            return Ok(Fault::Slow {
+                action: action.to_string(),
+                factor,
+            });
+        }
+        Err(err("unknown kind"))
+    }
+}
+
+/// How a simulated UAV's durations come from its model.
+enum Durations {
+    /// A scenario: durations at any speed within the platform's range.
+    Scenario(Arc<Loaded>),
+    /// Any other model: the duration at the platform's one speed profile.
+    Fixed(Arc<dyn PlatformModel + Send + Sync>),
+}
+
+/// A simulated UAV: its legacy system in virtual time.
+pub struct SimulatedUav {
+    durations: Durations,
+    p: usize,
+    slow: Vec<(String, f64)>,
+    lost: Option<i64>,
+    position: Point2<f64>,
+    path: Vec<Point2<f64>>,
+}
+
+impl std::fmt::Debug for SimulatedUav {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SimulatedUav")
+            .field("p", &self.p)
+            .field("position", &self.position)
+            .finish()
+    }
+}
+
+impl SimulatedUav {
+    /// Platform `p` of a scenario, with the faults that concern it.
+    pub fn of_scenario(loaded: Arc<Loaded>, p: usize, faults: &[Fault]) -> SimulatedUav {
+        let start = loaded.scenario.platforms[p].start;
+        let name = loaded.scenario.platforms[p].id.clone();
+        let mut u = SimulatedUav::new(Durations::Scenario(loaded), p, &name, faults);
+        u.position = Point2::new(start[0], start[1]);
+        u.path = vec![u.position];
+        u
+    }
+
+    /// Platform `p` of any model (the carrier benchmark's), with the faults that concern it.
+    pub fn of_model(
+        model: Arc<dyn PlatformModel + Send + Sync>,
+        p: usize,
+        faults: &[Fault],
+    ) -> SimulatedUav {
+        let name = model.name(p).to_string();
+        SimulatedUav::new(Durations::Fixed(model), p, &name, faults)
+    }
+
+    fn new(durations: Durations, p: usize, name: &str, faults: &[Fault]) -> SimulatedUav {
+        let mut slow = Vec::new();
+        let mut lost = None;
+        for f in faults {
+            match f {
+                Fault::Slow { action, factor } => slow.push((action.clone(), *factor)),
+                Fault::Lose { platform, at } if platform == name => {
+                    lost = Some(lost.map_or(*at, |l: i64| l.min(*at)))
+                }
+                Fault::Lose { .. } => {}
+            }
+        }
+        SimulatedUav {
+            durations,
+            p,
+            slow,
+            lost,
+            position: Point2::origin(),
+            path: Vec::new(),
+        }
+    }
+
+    /// Where the UAV is.
+    pub fn position(&self) -> Point2<f64> {
+        self.position
+    }
+
+    /// The points it flew through, from its start (scenario UAVs).
+    pub fn path(&self) -> &[Point2<f64>] {
+        &self.path
+    }
+
+    fn factor(&self, action: &str) -> f64 {
+        self.slow
+            .iter()
+            .filter(|(a, _)| a == action)
+            .map(|(_, f)| *f)
+            .product()
+    }
+}
+
+/// `d` time steps slowed by `f`, rounded up.
+fn slowed(d: i64, f: f64) -> i64 {
+    if f == 1.0 {
+        d
+    } else {
+        ((d as f64) * f).ceil() as i64
+    }
+}
+
+impl LegacySystem for SimulatedUav {
+    fn run(
+        &mut self,
+        node: &Node,
+        history: &[Node],
+        start: i64,
+        window: i64,
+        planned: i64,
+        booked: &[(String, String)],
+    ) -> LeafRun {
+        let f = self.factor(node.kind());
+        let hist: Vec<&Node> = history.iter().collect();
+        let fail = |reason: String| LeafRun::Failed {
+            at: start + window.max(0),
+            reason,
+        };
+        let (took, parameters) = match &self.durations {
+            Durations::Fixed(model) => {
+                let d = slowed(model.duration(self.p, &hist, node).max(0), f);
+                (d, booked.to_vec())
+            }
+            Durations::Scenario(loaded) => {
+                let spec = &loaded.scenario.platforms[self.p];
+                let max = spec.attributes.get("max_speed").copied();
+                let var = booked.first().map(|(v, _)| v.clone());
+                let booked_speed = booked
+                    .first()
+                    .and_then(|(_, v)| v.parse::<f64>().ok())
+                    .or(max);
+                let at = |v: Option<f64>| -> Option<i64> {
+                    match v {
+                        Some(v) => loaded.duration_at(self.p, &hist, node, v).ok(),
+                        None => Some(loaded.duration(self.p, &hist, node)),
+                    }
+                    .map(|d| slowed(d, f))
+                };
+                let Some(d) = at(booked_speed) else {
+                    return fail("its duration model cannot be evaluated".into());
+                };
+                match (var, max, booked_speed) {
+                    (Some(var), Some(max), Some(v)) if d > window => {
+                        // Fly faster, within range: the lowest whole speed that fits.
+                        let faster = ((v.floor() as i64) + 1..=max.floor() as i64)
+                            .find(|&s| at(Some(s as f64)).is_some_and(|d| d <= window));
+                        match faster {
+                            Some(s) => {
+                                (at(Some(s as f64)).unwrap_or(d), vec![(var, s.to_string())])
+                            }
+                            // Not even at its fastest: say how long that takes.
+                            None => (at(Some(max)).unwrap_or(d), booked.to_vec()),
+                        }
+                    }
+                    _ => (d, booked.to_vec()),
+                }
+            }
+        };
+        if took > window {
+            return fail(format!(
+                "it takes {took} at best (booked {planned}{}), {window} are left until its booked end",
+                if f != 1.0 {
+                    format!(", slowed {f}x")
+                } else {
+                    String::new()
+                }
+            ));
+        }
+        if let Durations::Scenario(loaded) = &self.durations {
+            let mut h = hist.clone();
+            h.push(node);
+            let [x, y] = loaded.position_after(self.p, &h);
+            let next = Point2::new(x, y);
+            if nalgebra::distance(&self.position, &next) > 0.0 {
+                self.path.push(next);
+            }
+            self.position = next;
+        }
+        LeafRun::Done {
+            end: start + took,
+            parameters,
+        }
+    }
+
+    fn lost_at(&self) -> Option<i64> {
+        self.lost
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn faults_read_or_say_what_is_wrong() {
+        assert_eq!(
+            "lose:P1@50".parse::<Fault>(),
+            Ok(Fault::Lose {
+                platform: "P1".into(),
+                at: 50
+            })
+        );
+        assert_eq!(
+            "slow:flyto:1.5".parse::<Fault>(),
+            Ok(Fault::Slow {
+                action: "flyto".into(),
+                factor: 1.5
+            })
+        );
+        for bad in [
+            "lose:P1",
+            "lose:@3",
+            "slow:flyto:0.5",
+            "slow:x:nan",
+            "fast:x:2",
+            "lose:P@1e300",
+        ] {
+            let e = bad.parse::<Fault>().expect_err(bad);
+            assert!(e.to_string().contains(bad), "{e}");
+        }
+    }
+}

@@ -1,0 +1,166 @@
+//! Missions executed end to end by agents, in virtual time (issue 14, execution): the
+//! operator allocates, delegates and starts the mission; each platform's execution agent
+//! runs its part by the node semantics, its actions by its simulated legacy system; the
+//! operator's answer reports every elementary node, planned beside actual.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use rade_acl::protocol::monitor::check_trace;
+use rade_acl::AclMessage;
+use rade_agents::allocate::AuctionStrategy;
+use rade_agents::delegation::{AllocateRequest, AllocationResult};
+use rade_agents::interface::approve_all;
+use rade_agents::resource::Publish;
+use rade_agents::team::spawn_team_with;
+use rade_platforms::legacy::{Fault, SimulatedUav};
+use rade_platforms::scenario::{Loaded, Scenario};
+use rade_runtime::{Platform, PlatformConfig};
+
+mod common;
+
+fn load(path: &str) -> Loaded {
+    let text =
+        std::fs::read_to_string(format!("{}/{path}", env!("CARGO_MANIFEST_DIR"))).expect("fixture");
+    Scenario::load(&text).expect("loads")
+}
+
+/// Executes `loaded`'s mission with `faults`: the operator's answer and every message.
+async fn execute(loaded: &Loaded, faults: &[&str]) -> (AllocationResult, Vec<AclMessage>) {
+    let faults: Vec<Fault> = faults.iter().map(|f| f.parse().expect("a fault")).collect();
+    let p = Platform::start(PlatformConfig::named("exec").sniffing());
+    rade_df::start(&p).expect("df");
+    let shared = Arc::new(loaded.clone());
+    let op = spawn_team_with(
+        &p,
+        shared.clone(),
+        Arc::new(rade_platforms::told::ScenarioKnowledge::new(loaded)),
+        |_| approve_all(),
+        |_| Publish::Specification,
+        |i| Box::new(SimulatedUav::of_scenario(shared.clone(), i, &faults)),
+        "OP",
+    )
+    .expect("the agents start");
+    actix::clock::sleep(Duration::from_millis(50)).await;
+    let mut req = AllocateRequest::new(rade_tst::print(&loaded.tst));
+    req.strategy = Some(AuctionStrategy::MarginalCost);
+    req.steer = false;
+    req.bound = loaded.scenario.bound;
+    req.execute = true;
+    let (r, _) = common::ask(&p, &op, &req, Duration::from_secs(30)).await;
+    let trace = p.trace().into_iter().map(|e| e.msg).collect();
+    p.shutdown();
+    (r, trace)
+}
+
+/// (node, platform, actual start, actual end, status) of a record.
+type Record = (String, String, Option<i64>, Option<i64>, String);
+
+/// Every record, sorted by node.
+fn records(r: &AllocationResult) -> Vec<Record> {
+    let mut v: Vec<_> = r
+        .mission
+        .as_ref()
+        .expect("a mission report")
+        .executed
+        .iter()
+        .map(|e| {
+            (
+                e.node.clone(),
+                e.platform.clone(),
+                e.actual_start,
+                e.actual_end,
+                e.status.clone(),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+#[actix::test]
+async fn a_mission_executes_as_planned_deterministically_and_every_conversation_conforms() {
+    let loaded = load("data/scenarios/victim_search_6_2.json");
+    let (r, trace) = execute(&loaded, &[]).await;
+    let m = r.mission.as_ref().expect("executed");
+    assert!(m.completed, "{m:?}");
+    assert_eq!(m.end, r.makespan, "no fault: it ends when planned");
+    // Every elementary node ran on its platform, in its planned interval.
+    let leaves: Vec<&str> = loaded
+        .tst
+        .walk()
+        .into_iter()
+        .filter(|n| n.is_leaf())
+        .map(|n| n.name.as_str())
+        .collect();
+    assert_eq!(m.executed.len(), leaves.len());
+    for e in &m.executed {
+        let planned = r
+            .nodes
+            .iter()
+            .find(|n| n.node == e.node)
+            .expect("allocated");
+        assert_eq!(e.platform, planned.platform);
+        assert_eq!(
+            (e.actual_start, e.actual_end),
+            (Some(planned.start), Some(planned.end))
+        );
+        assert_eq!(e.status, "done");
+    }
+    for c in check_trace(&trace) {
+        assert!(c.is_ok(), "{c}");
+    }
+    // The root was started through its platform's interface, and the sub-TSTs handed
+    // over by the delegation agents.
+    assert!(trace.iter().any(|m| m
+        .content
+        .as_deref()
+        .is_some_and(|c| c.contains("(start-node"))));
+    assert!(trace.iter().any(|m| m
+        .content
+        .as_deref()
+        .is_some_and(|c| c.contains("(execute-tst"))));
+    // Virtual time: the same run again executes alike (another mission id).
+    let (again, _) = execute(&loaded, &[]).await;
+    assert_eq!(records(&again), records(&r));
+    assert_ne!(again.mission.as_ref().map(|m| &m.id), Some(&m.id));
+}
+
+#[actix::test]
+async fn a_slow_action_is_absorbed_by_flying_faster_until_it_cannot_be() {
+    let loaded = load("../tests/data/scenarios/execute_slack.json");
+    // Booked at speed 5 for 100 steps; a 1.5x head wind: at 8 it takes 94.
+    let (r, _) = execute(&loaded, &["slow:flyto:1.5"]).await;
+    let m = r.mission.as_ref().expect("executed");
+    assert!(m.completed, "{m:?}");
+    let e = &m.executed[0];
+    assert_eq!((e.actual_start, e.actual_end), (Some(0), Some(95)));
+    assert_eq!(e.parameters, vec![("Speed0".to_string(), "8".to_string())]);
+    // 2.5x: even at 10 it takes 125 of the 100 it agreed to.
+    let (r, _) = execute(&loaded, &["slow:flyto:2.5"]).await;
+    let m = r.mission.as_ref().expect("executed");
+    assert!(!m.completed);
+    let why = m.reason.as_deref().unwrap_or("");
+    assert!(why.contains("tau0") && why.contains("125"), "{why}");
+    assert_eq!(m.executed[0].status, "failed");
+}
+
+#[actix::test]
+async fn a_lost_platform_is_noticed_by_deadline_and_the_mission_fails_cleanly() {
+    let loaded = load("data/scenarios/victim_search_6_2.json");
+    let (r, trace) = execute(&loaded, &["lose:P1@10"]).await;
+    let m = r.mission.as_ref().expect("a report, not a hang");
+    assert!(!m.completed);
+    let why = m.reason.as_deref().unwrap_or("");
+    assert!(why.contains("P1 stopped answering"), "{why}");
+    // P1 holds the root here (N0, N1, N3 on P1, as section 6.2.2 has it), so what P2 did
+    // went down with it: no record of P1 says done, and the allocation is still reported.
+    assert!(!m
+        .executed
+        .iter()
+        .any(|e| e.platform == "P1" && e.status == "done"));
+    assert!(r.allocated && !r.nodes.is_empty());
+    for c in check_trace(&trace) {
+        assert!(c.is_ok(), "{c}");
+    }
+}

@@ -1,0 +1,240 @@
+//! `rade execute`: a mission end to end in one process. Every platform's agents and the
+//! operator station start; the operator's delegation agent allocates the TST (by agents,
+//! in charge), delegates it, and, once accepted, executes it in virtual time
+//! (`AllocateRequest::execute`), each platform's actions run by its simulated legacy system
+//! (`rade_platforms::legacy`, with the faults asked for). The report says how the mission
+//! went, node by node, planned beside actual.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use rade_acl::protocol::Timeouts;
+use rade_agents::allocate::Settings;
+use rade_agents::delegation::{AllocateRequest, AllocationResult};
+use rade_agents::execution::LegacySystem;
+use rade_runtime::{Platform, PlatformConfig};
+use rade_tst::{Node, PlatformModel, TeamKnowledge};
+
+/// What `rade execute` ran: the agents' answer (allocation and mission report) and, if
+/// asked, every ACL message of the run.
+#[derive(Debug)]
+pub struct Executed {
+    pub result: AllocationResult,
+    pub trace: Option<String>,
+}
+
+/// Runs the mission of `tst` on the team of `model` (each platform's actions run by
+/// `legacy(p)`), allocated with `settings` by agents.
+pub fn execute<M: PlatformModel + 'static>(
+    model: Arc<M>,
+    knowledge: Arc<dyn TeamKnowledge>,
+    legacy: impl Fn(usize) -> Box<dyn LegacySystem>,
+    tst: &Node,
+    settings: Settings,
+    trace: bool,
+) -> anyhow::Result<Executed> {
+    let mut req = AllocateRequest::new(rade_tst::print(tst));
+    req.strategy = Some(settings.strategy);
+    req.backtracking = settings.backtracking;
+    req.bound = settings.bound;
+    req.time_limit = settings.time_limit;
+    req.steer = settings.steer;
+    req.execute = true;
+    let system = actix::System::new();
+    system.block_on(async move {
+        // Allocation, then execution: the answer comes when the mission is over.
+        let height = rade_agents::execution::levels(tst);
+        let timeouts = Timeouts {
+            result: settings.time_limit
+                + rade_agents::execution::WAIT_STEP * height
+                + Duration::from_secs(60),
+            ..Timeouts::default()
+        };
+        let mut config = PlatformConfig::named("rade").with_timeouts(timeouts);
+        if trace {
+            config = config.sniffing();
+        }
+        let p = Platform::start(config);
+        let run = async {
+            rade_df::start(&p).map_err(|e| anyhow::anyhow!("starting the DF: {e}"))?;
+            let op = rade_agents::team::spawn_team_with(
+                &p,
+                model.clone(),
+                knowledge,
+                |_| rade_agents::interface::approve_all(),
+                |_| rade_agents::resource::Publish::Specification,
+                legacy,
+                "OP",
+            )
+            .map_err(|e| anyhow::anyhow!("starting the agents: {e}"))?;
+            crate::allocate::wait_for_registrations(&p, model.platforms()).await?;
+            let msg = rade_agents::resource::request(&op, req.to_act());
+            let answer = p
+                .request(msg, timeouts.result + Duration::from_secs(5))
+                .await
+                .map_err(|e| anyhow::anyhow!("the operator's delegation agent: {e}"))?;
+            if answer.performative != rade_acl::Performative::Inform {
+                anyhow::bail!(
+                    "the operator's delegation agent answered {}: {}",
+                    answer.performative,
+                    answer.content.unwrap_or_default()
+                );
+            }
+            let result = AllocationResult::read(answer.content.as_deref().unwrap_or(""))
+                .map_err(|e| anyhow::anyhow!("the result: {e}"))?;
+            Ok(Executed {
+                result,
+                trace: trace.then(|| p.trace_json()),
+            })
+        }
+        .await;
+        p.shutdown();
+        run
+    })
+}
+
+/// The JSON report: `"mission"` (`completed`, `failed`, or `not-allocated`), `"executed"`
+/// (one object per elementary node, planned beside actual; nodes that never started have
+/// status `not-started`), `"repairs"` (none are made yet), and the allocation's fields.
+pub fn report(
+    r: &AllocationResult,
+    tst: &Node,
+    carrier: Option<&rade_platforms::carrier::Instance>,
+) -> serde_json::Value {
+    let mission = r.mission.as_ref();
+    let state = match mission {
+        None => "not-allocated",
+        Some(m) if m.completed => "completed",
+        Some(_) => "failed",
+    };
+    let leaves: Vec<&str> = tst
+        .walk()
+        .into_iter()
+        .filter(|n| n.is_leaf())
+        .map(|n| n.name.as_str())
+        .collect();
+    let executed: Vec<serde_json::Value> = r
+        .nodes
+        .iter()
+        .filter_map(|e| {
+            let done = mission.and_then(|m| m.executed.iter().find(|x| x.node == e.node));
+            // Elementary nodes only.
+            if !leaves.contains(&e.node.as_str()) {
+                return None;
+            }
+            let mut o = serde_json::json!({
+                "node": e.node,
+                "action": done.map(|d| d.action.clone()).or_else(|| {
+                    tst.walk().into_iter().find(|n| n.name == e.node).map(|n| n.kind().to_string())
+                }),
+                "platform": e.platform,
+                "planned_start": e.start,
+                "planned_end": e.end,
+                "actual_start": done.and_then(|d| d.actual_start),
+                "actual_end": done.and_then(|d| d.actual_end),
+                "status": done.map(|d| d.status.clone()).unwrap_or_else(|| "not-started".into()),
+                "reason": done.and_then(|d| d.reason.clone()),
+                "parameters": done
+                    .map(|d| d.parameters.iter().map(|(k, v)| (k.clone(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>()),
+            });
+            if let Some(inst) = carrier {
+                if let Some((k, i)) = crate::allocate::pattern_index(inst, &e.node) {
+                    o["pattern"] = serde_json::json!(k);
+                    o["index"] = serde_json::json!(i);
+                }
+            }
+            Some(o)
+        })
+        .collect();
+    serde_json::json!({
+        "mission": state,
+        "mission_id": mission.map(|m| m.id.clone()),
+        "reason": mission.and_then(|m| m.reason.clone()),
+        "planned_makespan": r.makespan,
+        "actual_makespan": mission.and_then(|m| m.end),
+        "executed": executed,
+        "repairs": [],
+        "allocated": r.allocated,
+        "complete": r.complete,
+        "delegations": r.delegations,
+    })
+}
+
+/// The text report: who did what, planned beside actual.
+pub fn text(r: &AllocationResult) -> String {
+    let mut out = String::new();
+    match &r.mission {
+        None => {
+            out.push_str(if r.complete {
+                "no allocation meets the constraints: nothing executed\n"
+            } else {
+                "no allocation found in time: nothing executed\n"
+            });
+            return out;
+        }
+        Some(m) => {
+            if m.completed {
+                out.push_str(&format!(
+                    "mission {} completed at {} (planned {})\n",
+                    m.id,
+                    m.end.unwrap_or(0),
+                    r.makespan.unwrap_or(0)
+                ));
+            } else {
+                out.push_str(&format!(
+                    "mission {} failed: {}\n",
+                    m.id,
+                    m.reason.as_deref().unwrap_or("no reason given")
+                ));
+            }
+            out.push_str(
+                "  node       action         platform   planned          actual           status\n",
+            );
+            let mut rows = m.executed.clone();
+            rows.sort_by_key(|e| (e.actual_start.unwrap_or(i64::MAX), e.planned_start));
+            for e in &rows {
+                let actual = match (e.actual_start, e.actual_end) {
+                    (Some(s), Some(t)) => format!("{s} .. {t}"),
+                    (Some(s), None) => format!("{s} .. -"),
+                    _ => "-".into(),
+                };
+                let params: Vec<String> = e
+                    .parameters
+                    .iter()
+                    .map(|(k, v)| format!("{k} = {v}"))
+                    .collect();
+                out.push_str(&format!(
+                    "  {:<10} {:<14} {:<10} {:<16} {:<16} {}{}{}\n",
+                    e.node,
+                    e.action,
+                    e.platform,
+                    format!("{} .. {}", e.planned_start, e.planned_end),
+                    actual,
+                    e.status,
+                    e.reason
+                        .as_ref()
+                        .map(|r| format!(": {r}"))
+                        .unwrap_or_default(),
+                    if params.is_empty() {
+                        String::new()
+                    } else {
+                        format!("  [{}]", params.join(", "))
+                    }
+                ));
+            }
+            let not_started: Vec<&str> = r
+                .nodes
+                .iter()
+                .filter(|n| !m.executed.iter().any(|x| x.node == n.node))
+                .map(|n| n.node.as_str())
+                .collect();
+            if !m.completed && !not_started.is_empty() {
+                out.push_str(&format!(
+                    "  not done (never started, or composite): {}\n",
+                    not_started.join(" ")
+                ));
+            }
+        }
+    }
+    out
+}
