@@ -51,6 +51,9 @@ pub struct AllocateRequest {
     /// answer then comes when the mission is over, with its report
     /// ([`AllocationResult::mission`]).
     pub execute: bool,
+    /// With `execute`: run the actions against the wall clock, this many time steps a
+    /// second (`:realtime F`); `None`: virtual time only.
+    pub realtime: Option<f64>,
 }
 
 impl AllocateRequest {
@@ -71,6 +74,7 @@ impl AllocateRequest {
             in_charge: true,
             steer: true,
             execute: false,
+            realtime: None,
         }
     }
 
@@ -117,6 +121,9 @@ impl AllocateRequest {
         }
         if self.execute {
             v.extend([Expr::word(":execute"), Expr::word("true")]);
+        }
+        if let Some(f) = self.realtime {
+            v.extend([Expr::word(":realtime"), Expr::Num(f.to_string())]);
         }
         Expr::List(v)
     }
@@ -170,6 +177,14 @@ impl AllocateRequest {
             .slot("execute")
             .and_then(Expr::as_text)
             .is_some_and(|t| t == "true");
+        if let Some(t) = f.slot("realtime").and_then(Expr::as_text) {
+            r.realtime = Some(
+                t.parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite() && *x > 0.0 && *x <= 1e9)
+                    .ok_or_else(|| format!(":realtime {t:?} is not a positive number"))?,
+            );
+        }
         if let Some(ms) = num("time-limit")? {
             r.time_limit = Duration::from_millis(ms.max(0) as u64);
         }

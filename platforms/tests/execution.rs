@@ -164,3 +164,58 @@ async fn a_lost_platform_is_noticed_by_deadline_and_the_mission_fails_cleanly() 
         assert!(c.is_ok(), "{c}");
     }
 }
+
+#[actix::test]
+async fn execution_requests_that_cannot_be_served_are_refused_with_the_reason() {
+    let loaded = load("data/scenarios/victim_search_6_2.json");
+    let p = Platform::start(PlatformConfig::named("exec-bad"));
+    rade_df::start(&p).expect("df");
+    let shared = Arc::new(loaded.clone());
+    spawn_team_with(
+        &p,
+        shared.clone(),
+        Arc::new(rade_platforms::told::ScenarioKnowledge::new(&loaded)),
+        |_| approve_all(),
+        |_| Publish::Specification,
+        |i| Box::new(SimulatedUav::of_scenario(shared.clone(), i, &[])),
+        "OP",
+    )
+    .expect("the agents start");
+    let to = rade_acl::AgentId::new(p.full_name("P1-interface"));
+    for (text, why) in [
+        (
+            "(start-node :mission \"nope\" :node tau0 :at 0 :within 100)",
+            "no mission nope",
+        ),
+        ("(start-node :mission \"m\" :node tau0)", ":at"),
+        (
+            "(start-node :mission \"m\" :node tau0 :at 0 :realtime -2)",
+            ":realtime",
+        ),
+        ("(execute-tst :mission \"m\" :tst \"t0(\")", "the sub-TST"),
+        ("(fly-away)", "fly-away"),
+    ] {
+        let act = rade_acl::content::terms(text).expect("parses").remove(0);
+        let msg = rade_acl::AclMessage::new(rade_acl::Performative::Request)
+            .with_receiver(to.clone())
+            .with_protocol("fipa-request")
+            .with_language(rade_acl::content::SL0)
+            .with_ontology(rade_agents::execution::EXECUTION_ONTOLOGY)
+            .with_content(rade_acl::content::content_of([rade_acl::content::action(
+                &to, act,
+            )]));
+        let a = p
+            .request(msg, Duration::from_secs(5))
+            .await
+            .expect("an answer");
+        assert_eq!(
+            a.performative,
+            rade_acl::Performative::Refuse,
+            "{text}: {}",
+            a.to_fipa_string()
+        );
+        let reason = a.content.unwrap_or_default();
+        assert!(reason.contains(why), "{text}: {reason}");
+    }
+    p.shutdown();
+}

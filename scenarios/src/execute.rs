@@ -31,6 +31,7 @@ pub fn execute<M: PlatformModel + 'static>(
     legacy: impl Fn(usize) -> Box<dyn LegacySystem>,
     tst: &Node,
     settings: Settings,
+    realtime: Option<f64>,
     trace: bool,
 ) -> anyhow::Result<Executed> {
     let mut req = AllocateRequest::new(rade_tst::print(tst));
@@ -40,6 +41,7 @@ pub fn execute<M: PlatformModel + 'static>(
     req.time_limit = settings.time_limit;
     req.steer = settings.steer;
     req.execute = true;
+    req.realtime = realtime;
     let system = actix::System::new();
     system.block_on(async move {
         // Allocation, then execution: the answer comes when the mission is over.
@@ -47,7 +49,13 @@ pub fn execute<M: PlatformModel + 'static>(
         let timeouts = Timeouts {
             result: settings.time_limit
                 + rade_agents::execution::WAIT_STEP * height
-                + Duration::from_secs(60),
+                + Duration::from_secs(60)
+                // Against the wall clock the mission takes its own time (at most a day).
+                + if realtime.is_some() {
+                    Duration::from_secs(86_400)
+                } else {
+                    Duration::ZERO
+                },
             ..Timeouts::default()
         };
         let mut config = PlatformConfig::named("rade").with_timeouts(timeouts);
@@ -146,7 +154,38 @@ pub fn report(
             Some(o)
         })
         .collect();
+    // The carrier benchmark's allocation report fields: the elementary actions in the TST's
+    // depth-first order, as planned, and the same with the actual times.
+    let (mut planned, mut actual) = (Vec::new(), Vec::new());
+    if let Some(inst) = carrier {
+        for name in &leaves {
+            let (Some(e), Some((k, i))) = (
+                r.nodes.iter().find(|e| &e.node == name),
+                crate::allocate::pattern_index(inst, name),
+            ) else {
+                continue;
+            };
+            let action = tst
+                .walk()
+                .into_iter()
+                .find(|n| &n.name == name)
+                .map(|n| n.kind().to_string());
+            planned.push(serde_json::json!({
+                "action": action, "pattern": k, "index": i, "platform": e.platform,
+                "start": e.start, "end": e.end,
+            }));
+            let done = mission.and_then(|m| m.executed.iter().find(|x| &x.node == name));
+            actual.push(serde_json::json!({
+                "action": action, "pattern": k, "index": i, "platform": e.platform,
+                "start": done.and_then(|d| d.actual_start), "end": done.and_then(|d| d.actual_end),
+            }));
+        }
+    }
     serde_json::json!({
+        "instance": carrier.map(|i| i.name.clone()),
+        "expected_execution_time": r.makespan,
+        "elementary": planned,
+        "actual_elementary": actual,
         "mission": state,
         "mission_id": mission.map(|m| m.id.clone()),
         "reason": mission.and_then(|m| m.reason.clone()),

@@ -67,6 +67,10 @@ enum Command {
         /// Write every ACL message of the run to FILE (the form `rade trace check` reads).
         #[arg(long)]
         trace: Option<PathBuf>,
+        /// Run the actions against the wall clock, F time steps a second (a demonstration;
+        /// by default the mission runs in virtual time, as fast as its messages go).
+        #[arg(long)]
+        realtime: Option<f64>,
         /// Print the JSON report.
         #[arg(long)]
         json: bool,
@@ -397,8 +401,15 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             time_limit,
             fault,
             trace,
+            realtime,
             json,
         } => {
+            if realtime.is_some_and(|f| !f.is_finite() || f <= 0.0 || f > 1e9) {
+                return Err(usage_error(format!(
+                    "--realtime must be a positive number of time steps a second, not {}",
+                    realtime.unwrap_or_default()
+                )));
+            }
             let mut faults = Vec::new();
             for f in &fault {
                 match f.parse::<rade_platforms::legacy::Fault>() {
@@ -427,6 +438,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                         move |p| Box::new(SimulatedUav::of_scenario(l.clone(), p, &faults)),
                         &tst,
                         settings,
+                        realtime,
                         trace.is_some(),
                     );
                     (run, (shown, None))
@@ -446,6 +458,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                         move |p| Box::new(SimulatedUav::of_model(m.clone(), p, &faults)),
                         &inst.tst(),
                         settings,
+                        realtime,
                         trace.is_some(),
                     );
                     (run, (inst.tst(), Some(inst)))

@@ -511,3 +511,66 @@ fn allocate_gives_speeds_within_the_platforms_ranges_and_writes_them_into_the_ts
     }
     assert_eq!(seen[0], seen[1], "by agents and alone alike");
 }
+
+#[test]
+fn execute_completes_a_carrier_mission_whose_report_and_trace_check() {
+    let trace = TempFile::new("execute-trace.jsonl", "");
+    let out = succeeded(
+        rade()
+            .args(["execute", "--json", "--trace"])
+            .arg(&trace.0)
+            .arg("--instance")
+            .arg(carrier("C2-P3.json"))
+            .output()
+            .expect("runs"),
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(r["mission"], "completed", "{r}");
+    assert_eq!(r["repairs"], serde_json::json!([]));
+    let executed = r["executed"].as_array().expect("executed");
+    assert_eq!(executed.len(), 18);
+    for e in executed {
+        assert_eq!(e["status"], "done", "{e}");
+        assert_eq!(
+            e["actual_start"], e["planned_start"],
+            "no fault: as planned"
+        );
+        assert!(e["pattern"].is_number() && e["index"].is_number(), "{e}");
+    }
+    // The planned schedule and the executed one both keep the benchmark's rules.
+    check_report(&carrier("C2-P3.json"), &out.stdout);
+    let mut actual = r.clone();
+    actual["elementary"] = r["actual_elementary"].clone();
+    actual["expected_execution_time"] = r["actual_makespan"].clone();
+    check_report(&carrier("C2-P3.json"), actual.to_string().as_bytes());
+    // Every conversation of the run conforms.
+    succeeded(run(&["trace", "check"], &trace.0));
+}
+
+#[test]
+fn execute_reports_a_failed_mission_and_refuses_bad_faults() {
+    let scenario = repo("platforms/data/scenarios/victim_search_6_2.json");
+    let out = rade()
+        .args(["execute", "--json", "--fault", "slow:flyto:1.3"])
+        .arg(&scenario)
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(4), "a failed mission exits 4");
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(r["mission"], "failed");
+    assert!(
+        r["reason"].as_str().is_some_and(|w| w.contains("tau4")),
+        "{r}"
+    );
+    let out = rade()
+        .args(["execute", "--fault", "slow:flyto:fast"])
+        .arg(&scenario)
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("slow:flyto:fast") && err.contains("F is not a number"),
+        "{err}"
+    );
+}

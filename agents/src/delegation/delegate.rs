@@ -143,10 +143,15 @@ impl DelegationAgent {
             return;
         };
         // Each level waits one step less than the one above it.
-        let within = crate::execution::WAIT_STEP * crate::execution::levels(&job.tst);
+        let mut within = crate::execution::WAIT_STEP * crate::execution::levels(&job.tst);
+        let realtime = job.request.realtime;
+        if let (Some(f), Some(m)) = (realtime, result.makespan) {
+            // Against the wall clock, the whole mission's time too.
+            within += Duration::from_secs_f64((m.max(0) as f64 / f).min(86_400.0));
+        }
         job.phase = Phase::Executing;
         let to = Self::aid(ctx, &names::interface(&root.platform));
-        let msg = crate::execution::start_request(&to, &mission, &root.node, 0, within);
+        let msg = crate::execution::start_request(&to, &mission, &root.node, 0, within, realtime);
         let handler = MissionRun {
             job: id,
             result: Some(result),

@@ -66,8 +66,14 @@ pub fn read_execute_tst(
 }
 
 /// `(start-node ...)`.
-pub fn start_node_act(mission: &str, node: &str, at: i64, within_ms: u64) -> Expr {
-    Expr::list([
+pub fn start_node_act(
+    mission: &str,
+    node: &str,
+    at: i64,
+    within_ms: u64,
+    realtime: Option<f64>,
+) -> Expr {
+    let mut v = vec![
         Expr::word("start-node"),
         Expr::word(":mission"),
         Expr::string(mission.to_string()),
@@ -77,16 +83,31 @@ pub fn start_node_act(mission: &str, node: &str, at: i64, within_ms: u64) -> Exp
         Expr::Num(at.to_string()),
         Expr::word(":within"),
         Expr::Num(within_ms.to_string()),
-    ])
+    ];
+    if let Some(f) = realtime {
+        v.extend([Expr::word(":realtime"), Expr::Num(f.to_string())]);
+    }
+    Expr::List(v)
 }
 
-/// Reads `(start-node ...)`: mission, node, virtual time, how long the asker waits.
-pub fn read_start_node(
-    f: &rade_acl::expr::Frame<'_>,
-) -> Result<(String, String, i64, u64), String> {
+/// What a `start-node` asks: mission, node, virtual time, how long the asker waits
+/// (milliseconds), the real-time factor if any.
+pub type StartNode = (String, String, i64, u64, Option<f64>);
+
+/// Reads `(start-node ...)`.
+pub fn read_start_node(f: &rade_acl::expr::Frame<'_>) -> Result<StartNode, String> {
     let at = num(f.slot("at")).ok_or(":at is missing or not an integer")?;
-    let within = num(f.slot("within")).unwrap_or(0).max(0) as u64;
-    Ok((text(f, "mission")?, text(f, "node")?, at, within))
+    let within = num(f.slot("within")).unwrap_or(0).clamp(0, 86_400_000) as u64;
+    let realtime = match f.slot("realtime").and_then(Expr::as_text) {
+        None => None,
+        Some(t) => Some(
+            t.parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite() && *x > 0.0)
+                .ok_or_else(|| format!(":realtime {t:?} is not a positive number"))?,
+        ),
+    };
+    Ok((text(f, "mission")?, text(f, "node")?, at, within, realtime))
 }
 
 fn executed_expr(e: &Executed) -> Expr {
@@ -226,7 +247,7 @@ mod tests {
         }];
         let action = content::action(
             &AgentId::new("P0-execution@x"),
-            start_node_act("m", "tau0", 0, 5),
+            start_node_act("m", "tau0", 0, 5, None),
         );
         for o in [Ok((0, 12)), Err("P1 stopped answering".to_string())] {
             let v = outcome_expr("tau0", &o, &ex);

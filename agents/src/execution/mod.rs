@@ -22,7 +22,7 @@ pub mod acts;
 mod mission;
 
 use std::collections::HashMap;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use rade_acl::{content, AclMessage, AgentId, Expr, Performative, Protocol};
 use rade_runtime::{Agent, AgentContext, InitiatorHandler, Reply, ResponderHandler};
@@ -82,8 +82,8 @@ struct Starter {
     cid: String,
     initiator: String,
     act: Expr,
-    /// How long the starter waits: children are given less.
-    within: Duration,
+    /// When the starter stops waiting: children are given until a step before.
+    deadline: Instant,
 }
 
 #[derive(Debug)]
@@ -92,6 +92,9 @@ struct MissionState {
     starters: HashMap<String, Starter>,
     /// The platform is lost for this mission: it answers nothing more.
     silent: bool,
+    /// `--realtime F` (carried by `start-node`): an action of `d` time steps takes `d / F`
+    /// seconds of wall time; `None`: virtual time only.
+    realtime: Option<f64>,
 }
 
 /// A platform's execution agent.
@@ -101,6 +104,10 @@ pub struct ExecutionAgent {
     me: Option<String>,
     /// Commands to carry out once the request that caused them is answered `Later`.
     pending: Vec<(String, Vec<Command>)>,
+    /// Actions running against the wall clock, by timer tag: (mission, node, what the
+    /// legacy system did).
+    running: HashMap<u64, (String, String, LeafRun)>,
+    next_tag: u64,
 }
 
 impl std::fmt::Debug for ExecutionAgent {
@@ -130,6 +137,8 @@ impl ExecutionAgent {
             missions: HashMap::new(),
             me: None,
             pending: Vec::new(),
+            running: HashMap::new(),
+            next_tag: 1,
         }
     }
 
@@ -187,16 +196,26 @@ impl ExecutionAgent {
                         state.silent = true;
                         return;
                     }
+                    if let Some(f) = state.realtime {
+                        // The answer comes when the wall clock has caught up.
+                        let tag = self.next_tag;
+                        self.next_tag += 1;
+                        self.running.insert(tag, (mission.to_string(), node, run));
+                        let secs = ((end - start).max(0) as f64 / f).min(86_400.0);
+                        ctx.schedule(Duration::from_secs_f64(secs), tag);
+                        continue;
+                    }
                     match state.m.leaf_ran(&node, run) {
                         Ok(more) => cmds.extend(more),
                         Err(e) => tracing::warn!(agent = %ctx.aid(), "{e}"),
                     }
                 }
                 Command::StartRemote { node, platform, at } => {
+                    // Until a step before this platform's own asker gives up.
                     let within = state
                         .starters
                         .values()
-                        .map(|s| s.within)
+                        .map(|s| s.deadline.saturating_duration_since(Instant::now()))
                         .min()
                         .unwrap_or(WAIT_STEP * 4)
                         .saturating_sub(WAIT_STEP)
@@ -205,7 +224,13 @@ impl ExecutionAgent {
                         ctx.platform()
                             .full_name(&crate::delegation::names::interface(&platform)),
                     );
-                    let act = start_node_act(mission, &node, at, within.as_millis() as u64);
+                    let act = start_node_act(
+                        mission,
+                        &node,
+                        at,
+                        within.as_millis() as u64,
+                        state.realtime,
+                    );
                     let msg = request(&to, act, within);
                     let handler = Started {
                         mission: mission.to_string(),
@@ -277,7 +302,18 @@ impl Agent for ExecutionAgent {
         tracing::warn!(agent = %ctx.aid(), "unsolicited: {}", msg.to_fipa_string());
     }
 
-    fn handle_timer(&mut self, _: u64, ctx: &mut AgentContext<Self>) {
+    fn handle_timer(&mut self, tag: u64, ctx: &mut AgentContext<Self>) {
+        if let Some((mission, node, run)) = self.running.remove(&tag) {
+            let more = match self.missions.get_mut(&mission) {
+                Some(s) if !s.silent => s.m.leaf_ran(&node, run),
+                _ => return,
+            };
+            match more {
+                Ok(cmds) => self.obey(&mission, cmds, ctx),
+                Err(e) => tracing::warn!(agent = %ctx.aid(), "{e}"),
+            }
+            return;
+        }
         for (mission, cmds) in std::mem::take(&mut self.pending) {
             self.obey(&mission, cmds, ctx);
         }
@@ -314,17 +350,19 @@ pub fn hand_over(
 }
 
 /// `start-node` for held root `node` of `mission` at virtual time `at`, to `to` (a
-/// platform's interface), whose answer is awaited for `within`.
+/// platform's interface), whose answer is awaited for `within`; with `realtime`, actions
+/// run against the wall clock that many time steps a second.
 pub fn start_request(
     to: &AgentId,
     mission: &str,
     node: &str,
     at: i64,
     within: Duration,
+    realtime: Option<f64>,
 ) -> AclMessage {
     request(
         to,
-        start_node_act(mission, node, at, within.as_millis() as u64),
+        start_node_act(mission, node, at, within.as_millis() as u64, realtime),
         within,
     )
 }
@@ -421,6 +459,7 @@ impl ResponderHandler<ExecutionAgent> for Requests {
                         m: Mission::new(&me),
                         starters: HashMap::new(),
                         silent: false,
+                        realtime: None,
                     });
                 match state.m.hold(&tst, &entries) {
                     Ok(()) => Reply::Inform(content::done(&action)),
@@ -428,7 +467,7 @@ impl ResponderHandler<ExecutionAgent> for Requests {
                 }
             }
             "start-node" => {
-                let (mission, node, at, within) = match read_start_node(&f) {
+                let (mission, node, at, within, realtime) = match read_start_node(&f) {
                     Ok(x) => x,
                     Err(why) => return refuse(why),
                 };
@@ -441,6 +480,9 @@ impl ResponderHandler<ExecutionAgent> for Requests {
                     // Lost: no answer at all; the asker notices by its deadline.
                     return Reply::Later;
                 }
+                if realtime.is_some() {
+                    state.realtime = realtime;
+                }
                 let cmds = match state.m.start(&node, at) {
                     Ok(c) => c,
                     Err(e) => return refuse(e.to_string()),
@@ -451,7 +493,7 @@ impl ResponderHandler<ExecutionAgent> for Requests {
                         cid: request.conversation_id.clone().unwrap_or_default(),
                         initiator: request.sender_name().to_string(),
                         act: act.clone(),
-                        within: Duration::from_millis(within),
+                        deadline: Instant::now() + Duration::from_millis(within),
                     },
                 );
                 // Carried out after this answer (`Later`) is registered.
