@@ -650,6 +650,16 @@ impl rade_tst::PlatformModel for Model<'_> {
         v.push(("history-depth".into(), "1".into()));
         v
     }
+    fn published_after(&self, p: usize, history: &[&Node]) -> Vec<(String, String)> {
+        // Where the last job left it is its start for the next mission.
+        let mut pl = self.instance.platforms[p].clone();
+        if let Some(job) = history.iter().rev().find_map(|n| self.job(n)) {
+            pl.start = job.to;
+        }
+        let mut v = spec_properties(&pl);
+        v.push(("history-depth".into(), "1".into()));
+        v
+    }
     fn history_depth(&self, _p: usize) -> Option<usize> {
         // Where the platform is depends only on its last job.
         Some(1)

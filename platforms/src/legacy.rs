@@ -83,6 +83,9 @@ pub struct SimulatedUav {
     lost: Option<i64>,
     position: Point2<f64>,
     path: Vec<Point2<f64>>,
+    /// Every task it did, over all missions: where it is depends on them, not only on
+    /// the current mission's.
+    done: Vec<Node>,
 }
 
 impl std::fmt::Debug for SimulatedUav {
@@ -134,6 +137,7 @@ impl SimulatedUav {
             lost,
             position: Point2::origin(),
             path: Vec::new(),
+            done: Vec::new(),
         }
     }
 
@@ -169,14 +173,14 @@ impl LegacySystem for SimulatedUav {
     fn run(
         &mut self,
         node: &Node,
-        history: &[Node],
+        _history: &[Node],
         start: i64,
         window: i64,
         planned: i64,
         booked: &[(String, String)],
     ) -> LeafRun {
         let f = self.factor(node.kind());
-        let hist: Vec<&Node> = history.iter().collect();
+        let hist: Vec<&Node> = self.done.iter().collect();
         let fail = |reason: String| LeafRun::Failed {
             at: start + window.max(0),
             reason,
@@ -241,6 +245,7 @@ impl LegacySystem for SimulatedUav {
             }
             self.position = next;
         }
+        self.done.push(node.clone());
         LeafRun::Done {
             end: start + took,
             parameters,

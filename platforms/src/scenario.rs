@@ -565,7 +565,13 @@ impl rade_tst::PlatformModel for Loaded {
         Some(h.finish())
     }
     fn published(&self, p: usize) -> Vec<(String, String)> {
-        let mut v = spec_properties(&self.scenario.platforms[p]);
+        self.published_after(p, &[])
+    }
+    fn published_after(&self, p: usize, history: &[&Node]) -> Vec<(String, String)> {
+        // Where its booked tasks leave it is its start for the next mission.
+        let mut spec = self.scenario.platforms[p].clone();
+        spec.start = self.position_after(p, history);
+        let mut v = spec_properties(&spec);
         if let Some(d) = self.history_depth(p) {
             v.push(("history-depth".into(), d.to_string()));
         }

@@ -54,6 +54,8 @@ struct Known {
     speed_carrier: Option<f64>,
     /// The history depth it published (`history-depth`), if any.
     depth: Option<usize>,
+    /// When it is free (`free-from`; 0 if it did not say).
+    free: i64,
 }
 
 impl Known {
@@ -76,6 +78,7 @@ impl Known {
             depth: p
                 .property("history-depth")
                 .and_then(|v| v.trim().parse().ok()),
+            free: free_from(p),
         }
     }
 
@@ -94,6 +97,15 @@ pub struct Told {
     map: Instance,
     jobs: Vec<Job>,
     platforms: Vec<Known>,
+}
+
+/// When a platform said it is free (`free-from`, a time in `0..=MAX_TIME`; otherwise 0, the
+/// lower bound).
+fn free_from(p: &Published) -> i64 {
+    p.property("free-from")
+        .and_then(|v| v.trim().parse::<i64>().ok())
+        .filter(|t| (0..=MAX_TIME).contains(t))
+        .unwrap_or(0)
 }
 
 /// A leg's time, or 0 (a lower bound) when the speed is not known; never past
@@ -238,6 +250,9 @@ impl PlatformModel for Told {
     }
     fn exact(&self, p: usize) -> bool {
         self.platforms[p].exact()
+    }
+    fn release(&self, p: usize) -> i64 {
+        self.platforms[p].free
     }
     fn history_depth(&self, p: usize) -> Option<usize> {
         self.platforms[p].depth
@@ -386,6 +401,9 @@ impl PlatformModel for ToldScenario {
     }
     fn exact(&self, p: usize) -> bool {
         self.known(p).is_some()
+    }
+    fn release(&self, p: usize) -> i64 {
+        free_from(&self.published[p])
     }
     fn history_depth(&self, p: usize) -> Option<usize> {
         self.published[p]

@@ -219,3 +219,64 @@ async fn execution_requests_that_cannot_be_served_are_refused_with_the_reason() 
     }
     p.shutdown();
 }
+
+#[actix::test]
+async fn a_second_mission_on_the_same_team_is_allocated_around_the_first() {
+    let loaded = load("data/scenarios/victim_search_6_2.json");
+    let p = Platform::start(PlatformConfig::named("exec-two"));
+    rade_df::start(&p).expect("df");
+    let shared = Arc::new(loaded.clone());
+    let op = spawn_team_with(
+        &p,
+        shared.clone(),
+        Arc::new(rade_platforms::told::ScenarioKnowledge::new(&loaded)),
+        |_| approve_all(),
+        |_| Publish::Specification,
+        |i| Box::new(SimulatedUav::of_scenario(shared.clone(), i, &[])),
+        "OP",
+    )
+    .expect("the agents start");
+    actix::clock::sleep(Duration::from_millis(50)).await;
+    let mut req = AllocateRequest::new(rade_tst::print(&loaded.tst));
+    req.strategy = Some(AuctionStrategy::MarginalCost);
+    req.execute = true;
+    let (first, _) = common::ask(&p, &op, &req, Duration::from_secs(30)).await;
+    assert!(
+        first.mission.as_ref().is_some_and(|m| m.completed),
+        "{first:?}"
+    );
+    // The same TST again, a new mission: the platforms published where they are and
+    // when they are free, and the search plans around it.
+    let (second, _) = common::ask(&p, &op, &req, Duration::from_secs(30)).await;
+    let m = second.mission.as_ref().expect("executed");
+    assert!(m.completed, "{m:?}");
+    assert_ne!(Some(&m.id), first.mission.as_ref().map(|m| &m.id));
+    assert_eq!(
+        second.check_rejections, 0,
+        "the delegator knew the bookings"
+    );
+    for e in second.nodes.iter().filter(|e| {
+        loaded
+            .tst
+            .walk()
+            .iter()
+            .any(|n| n.name == e.node && n.is_leaf())
+    }) {
+        let busy = first
+            .nodes
+            .iter()
+            .filter(|f| f.platform == e.platform)
+            .map(|f| f.end)
+            .max()
+            .unwrap_or(0);
+        assert!(
+            e.start >= busy,
+            "{} on {} at {} before {busy}",
+            e.node,
+            e.platform,
+            e.start
+        );
+    }
+    assert!(second.makespan > first.makespan);
+    p.shutdown();
+}

@@ -81,6 +81,18 @@ pub trait PlatformModel {
     fn published(&self, _p: usize) -> Vec<(String, String)> {
         Vec::new()
     }
+    /// What platform `p` publishes once it has done `history` (its booked tasks, in
+    /// order): its specification with its state then (where it is, for a UAV). The
+    /// default: [`PlatformModel::published`], a state that tasks do not change.
+    fn published_after(&self, p: usize, _history: &[&Node]) -> Vec<(String, String)> {
+        self.published(p)
+    }
+    /// The time from which platform `p` is free (the end of its bookings in other
+    /// missions, as it published it): none of its tasks starts before. 0 (the default):
+    /// free from the start.
+    fn release(&self, _p: usize) -> i64 {
+        0
+    }
     /// The capability (the DF service type) a platform needs to take `node`: the action's
     /// name for a leaf, [`COORDINATE`] for a composite node.
     fn capability(&self, node: &Node) -> String {

@@ -58,6 +58,10 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                     if let Some(&q) = connected.last() {
                         edges.push((self.end[q], self.start[f], 0));
                     }
+                    let release = self.model.release(p);
+                    if release > 0 {
+                        edges.push((ORIGIN, self.start[f], release));
+                    }
                 }
             }
             let mut ids = Vec::new();

@@ -278,6 +278,11 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         if let Some(q) = prev {
             out.push((self.end[q], self.start[j], 0));
         }
+        let release = self.model.release(p);
+        if release > 0 && self.model.exclusive(node) {
+            // Busy until then with other missions.
+            out.push((ORIGIN, self.start[j], release));
+        }
         out
     }
 

@@ -142,13 +142,23 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
     }
 }
 
-impl<M: PlatformModel + 'static> Agent for ResourceAgent<M> {
-    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
-        let me = ctx.aid().clone();
+impl<M: PlatformModel + 'static> ResourceAgent<M> {
+    /// The DF description of this platform as it stands: its capabilities, and as service
+    /// properties its name, what it publishes of its specification in its state after its
+    /// bookings, and when it is free (`free-from`, once it has bookings).
+    fn description(&self, me: rade_acl::AgentId) -> DfAgentDescription {
         let id = self.model.name(self.platform).to_string();
         let mut properties = vec![("platform".to_string(), id.clone())];
         if self.publish == Publish::Specification {
-            properties.extend(self.model.published(self.platform));
+            let history: Vec<&Node> = self
+                .booked
+                .iter()
+                .filter(|n| self.model.exclusive(n))
+                .collect();
+            properties.extend(self.model.published_after(self.platform, &history));
+        }
+        if !self.bookings.is_empty() {
+            properties.push(("free-from".into(), self.free().to_string()));
         }
         let services = self
             .model
@@ -161,11 +171,81 @@ impl<M: PlatformModel + 'static> Agent for ResourceAgent<M> {
                 s
             })
             .collect();
+        DfAgentDescription::new(me, services)
+    }
+
+    /// `(publish-state)`: the DF description is brought up to date with the bookings (a
+    /// delegation was accepted: the next mission is allocated around them); answered
+    /// `inform` done once the DF has it, so that every delegator subscribed has been told.
+    fn publish_state(
+        &mut self,
+        request: &AclMessage,
+        action: &Expr,
+        ctx: &mut AgentContext<Self>,
+    ) -> Reply {
+        let df = df_aid(ctx.platform());
+        let msg = client::modify(&df, &self.description(ctx.aid().clone()));
+        let handler = Republished {
+            cid: request.conversation_id.clone().unwrap_or_default(),
+            initiator: request.sender_name().to_string(),
+            action: action.clone(),
+        };
+        match ctx.initiate(Protocol::Request, msg, handler) {
+            Ok(_) => Reply::Later,
+            Err(e) => Reply::Failure(content::reason(
+                Some(action),
+                "internal-error",
+                Some(&format!("the DF: {e}")),
+            )),
+        }
+    }
+}
+
+/// The DF's answer to a `publish-state`'s modification, passed on.
+struct Republished {
+    cid: String,
+    initiator: String,
+    action: Expr,
+}
+
+impl<M: PlatformModel + 'static> rade_runtime::InitiatorHandler<ResourceAgent<M>> for Republished {
+    fn handle_inform(
+        &mut self,
+        _: &mut ResourceAgent<M>,
+        _: &AclMessage,
+        ctx: &mut AgentContext<ResourceAgent<M>>,
+    ) {
+        let _ = ctx.respond(
+            &self.cid,
+            &self.initiator,
+            Reply::Inform(content::done(&self.action)),
+        );
+    }
+    fn handle_no_result(
+        &mut self,
+        _: &mut ResourceAgent<M>,
+        why: &str,
+        ctx: &mut AgentContext<ResourceAgent<M>>,
+    ) {
+        let reply = Reply::Failure(content::reason(
+            Some(&self.action),
+            "internal-error",
+            Some(why),
+        ));
+        let _ = ctx.respond(&self.cid, &self.initiator, reply);
+    }
+}
+
+impl<M: PlatformModel + 'static> Agent for ResourceAgent<M> {
+    fn setup(&mut self, ctx: &mut AgentContext<Self>) {
+        let me = ctx.aid().clone();
+        let id = self.model.name(self.platform).to_string();
+        let description = self.description(me);
         let df = df_aid(ctx.platform());
         ctx.register_responder(Protocol::Request, ResourceRequests);
         if let Err(e) = ctx.initiate(
             Protocol::Request,
-            client::register(&df, &DfAgentDescription::new(me, services)),
+            client::register(&df, &description),
             Registration,
         ) {
             tracing::error!("resource agent of {id}: cannot register with the DF: {e}");
@@ -237,7 +317,7 @@ impl<M: PlatformModel + 'static> ResponderHandler<ResourceAgent<M>> for Resource
         &mut self,
         r: &mut ResourceAgent<M>,
         request: &AclMessage,
-        _ctx: &mut AgentContext<ResourceAgent<M>>,
+        ctx: &mut AgentContext<ResourceAgent<M>>,
     ) -> Reply {
         let (action, act) = match content::read_request(request.content.as_deref().unwrap_or("")) {
             Ok(x) => x,
@@ -247,6 +327,9 @@ impl<M: PlatformModel + 'static> ResponderHandler<ResourceAgent<M>> for Resource
         let Some(f) = act.frame() else {
             return Reply::NotUnderstood(content::reason(Some(action), "unsupported-act", None));
         };
+        if f.is("publish-state") {
+            return r.publish_state(request, action, ctx);
+        }
         let node_name = f.slot("node").and_then(Expr::as_text).map(str::to_string);
         r.answer(action, &f, node_name)
     }
