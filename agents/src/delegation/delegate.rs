@@ -124,11 +124,48 @@ impl DelegationAgent {
         // The platforms' own schedule, if their constraints moved it.
         let makespan = job.rescheduled.or(planned);
         let result = job.result(true, makespan, job.offered.clone());
-        if job.request.execute {
-            self.start_mission(id, result, ctx);
+        // Every platform of the allocation brings its DF description up to date with its
+        // new bookings (where it will be, when it is free), so that the next mission is
+        // allocated around this one; the answer waits for them (at most a response time).
+        let mut platforms: Vec<String> = job.offered.iter().map(|e| e.platform.clone()).collect();
+        platforms.sort();
+        platforms.dedup();
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        job.phase = Phase::Publishing(platforms.len(), Box::new(result));
+        for p in platforms {
+            let to = Self::aid(ctx, &names::interface(&p));
+            let msg = crate::resource::request(&to, Expr::list([Expr::word("publish-state")]));
+            if let Err(e) = ctx.initiate(Protocol::Request, msg, Republish { job: id }) {
+                tracing::warn!(agent = %ctx.aid(), "publish-state to {p}: {e}");
+                self.republished(id, ctx);
+            }
+        }
+    }
+
+    /// One platform's DF description is up to date (or could not be): once all are, the
+    /// mission executes, or the job answers.
+    fn republished(&mut self, id: u64, ctx: &mut AgentContext<Self>) {
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        let Phase::Publishing(left, _) = &mut job.phase else {
+            return;
+        };
+        *left = left.saturating_sub(1);
+        if *left > 0 {
             return;
         }
-        self.finish_job(id, ctx, result);
+        let Phase::Publishing(_, result) = std::mem::replace(&mut job.phase, Phase::Delegating)
+        else {
+            return;
+        };
+        if job.request.execute {
+            self.start_mission(id, *result, ctx);
+            return;
+        }
+        self.finish_job(id, ctx, *result);
     }
 
     /// The accepted allocation executes: the root's platform is asked to start the root
@@ -176,6 +213,31 @@ pub(super) fn delegate_act(tst: &Node, entries: &[Entry], mission: &str) -> Expr
         Expr::word(":mission"),
         Expr::string(mission.to_string()),
     ])
+}
+
+/// A platform's `publish-state` after the delegation.
+struct Republish {
+    job: u64,
+}
+
+impl InitiatorHandler<DelegationAgent> for Republish {
+    fn handle_inform(
+        &mut self,
+        a: &mut DelegationAgent,
+        _: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.republished(self.job, ctx);
+    }
+    fn handle_no_result(
+        &mut self,
+        a: &mut DelegationAgent,
+        why: &str,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        tracing::warn!(agent = %ctx.aid(), "publish-state: {why}");
+        a.republished(self.job, ctx);
+    }
 }
 
 /// The operator's `start-node` of the mission's root.

@@ -242,10 +242,8 @@ impl DelegationAgent {
             ));
         };
         d.accepted = true;
-        // One hand-over: the sub-TST with its allocation, for the execution agent; and the
-        // platform's DF description brought up to date with its bookings, so that the next
-        // mission is allocated around them (done before this acceptance is answered).
-        d.outstanding = d.children.len() + 2;
+        // One hand-over: the sub-TST with its allocation, for the execution agent.
+        d.outstanding = d.children.len() + 1;
         let children = d.children.clone();
         for cid in &children {
             if let Err(e) = ctx.award(cid, |_| Decision::Accept(None)) {
@@ -263,11 +261,6 @@ impl DelegationAgent {
         let msg = crate::execution::hand_over(&to, &d.mission, &d.tst, &entries);
         if let Err(err) = ctx.initiate(Protocol::Request, msg, Handed { id }) {
             tracing::warn!(agent = %ctx.aid(), "hand-over: {err}");
-        }
-        let resource = Self::aid(ctx, &names::resource(&me));
-        let publish = request(&resource, Expr::list([Expr::word("publish-state")]));
-        if let Err(err) = ctx.initiate(Protocol::Request, publish, Handed { id }) {
-            tracing::warn!(agent = %ctx.aid(), "publish-state: {err}");
         }
         if self.delegated.get(&id).map_or(0, |d| d.outstanding) == 0 {
             self.delegated.remove(&id);

@@ -263,6 +263,9 @@ enum Phase {
     Subtree(usize),
     /// A subtree job that answered: its search waits for an activation or a release.
     Idle,
+    /// The allocation is accepted: its platforms bring their DF descriptions up to date
+    /// (how many are left, and the answer to give then).
+    Publishing(usize, Box<AllocationResult>),
     /// The accepted allocation executes; the answer comes when the mission is over.
     Executing,
     /// Section 5.4.9: waiting for the failure point allocator's answer, or for the
