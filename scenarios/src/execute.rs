@@ -101,6 +101,118 @@ pub fn execute<M: PlatformModel + 'static>(
     })
 }
 
+/// What `rade execute` runs: a scenario file's mission or a carrier instance's.
+#[derive(Debug)]
+pub enum Mission {
+    Scenario(Arc<rade_platforms::scenario::Loaded>),
+    Carrier(rade_platforms::carrier::Instance),
+}
+
+/// The flags every mission command shares.
+#[derive(Debug, Clone, Default)]
+pub struct Options {
+    pub faults: Vec<rade_platforms::legacy::Fault>,
+    pub trace: Option<std::path::PathBuf>,
+    pub realtime: Option<f64>,
+    pub json: bool,
+}
+
+impl Options {
+    /// The flags as given on the command line; the error says which is wrong.
+    pub fn parse(
+        faults: &[String],
+        trace: Option<std::path::PathBuf>,
+        realtime: Option<f64>,
+        json: bool,
+    ) -> Result<Options, String> {
+        if realtime.is_some_and(|f| !f.is_finite() || f <= 0.0 || f > 1e9) {
+            return Err(format!(
+                "--realtime must be a positive number of time steps a second, not {}",
+                realtime.unwrap_or_default()
+            ));
+        }
+        let faults = faults
+            .iter()
+            .map(|f| {
+                f.parse()
+                    .map_err(|e: rade_platforms::legacy::FaultError| e.to_string())
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(Options {
+            faults,
+            trace,
+            realtime,
+            json,
+        })
+    }
+}
+
+/// Runs `mission` by agents with `options`, prints the report (text, or JSON with
+/// `options.json`) and writes the trace; the exit status: 0 completed, 4 failed, 1 not
+/// allocated.
+pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::Result<u8> {
+    use rade_platforms::legacy::SimulatedUav;
+    let faults = options.faults.clone();
+    let trace = options.trace.is_some();
+    let (run, tst, carrier) = match mission {
+        Mission::Scenario(loaded) => {
+            let settings = Settings {
+                bound: settings.bound.or(loaded.scenario.bound),
+                ..settings
+            };
+            let knowledge = Arc::new(rade_platforms::told::ScenarioKnowledge::new(&loaded));
+            let l = loaded.clone();
+            let tst = loaded.tst.clone();
+            let run = execute(
+                loaded,
+                knowledge,
+                move |p| Box::new(SimulatedUav::of_scenario(l.clone(), p, &faults)),
+                &tst,
+                settings,
+                options.realtime,
+                trace,
+            )?;
+            (run, tst, None)
+        }
+        Mission::Carrier(inst) => {
+            let settings = Settings {
+                bound: settings.bound.or(inst.bound),
+                ..settings
+            };
+            let model = Arc::new(rade_platforms::carrier::Model::owned(inst.clone()));
+            let knowledge = Arc::new(rade_platforms::told::CarrierKnowledge::new(&inst));
+            let m = model.clone();
+            let tst = inst.tst();
+            let run = execute(
+                model,
+                knowledge,
+                move |p| Box::new(SimulatedUav::of_model(m.clone(), p, &faults)),
+                &tst,
+                settings,
+                options.realtime,
+                trace,
+            )?;
+            (run, tst, Some(inst))
+        }
+    };
+    if let (Some(file), Some(t)) = (&options.trace, &run.trace) {
+        std::fs::write(file, t).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+    }
+    let out = if options.json {
+        format!("{}\n", report(&run.result, &tst, carrier.as_ref()))
+    } else {
+        format!("{}{}", text(&run.result), gantt(&run.result, &tst))
+    };
+    // A closed pipe (`| head`) ends the output quietly.
+    use std::io::Write;
+    let _ = std::io::stdout().write_all(out.as_bytes());
+    Ok(match &run.result.mission {
+        Some(m) if m.completed => 0,
+        Some(_) => 4,
+        None => 1,
+    })
+}
+
 /// The JSON report: `"mission"` (`completed`, `failed`, or `not-allocated`), `"executed"`
 /// (one object per elementary node, planned beside actual; nodes that never started have
 /// status `not-started`), `"repairs"` (none are made yet), and the allocation's fields.
@@ -197,6 +309,85 @@ pub fn report(
         "complete": r.complete,
         "delegations": r.delegations,
     })
+}
+
+/// Who was delegated what, and the plan beside the execution as a text Gantt chart: per
+/// platform a row of its planned elementary actions and one of what it did (each action
+/// drawn with its node name's last character), time scaled to at most 80 columns.
+pub fn gantt(r: &AllocationResult, tst: &Node) -> String {
+    let leaves: Vec<&str> = tst
+        .walk()
+        .into_iter()
+        .filter(|n| n.is_leaf())
+        .map(|n| n.name.as_str())
+        .collect();
+    let mut platforms: Vec<&str> = Vec::new();
+    for e in &r.nodes {
+        if !platforms.contains(&e.platform.as_str()) {
+            platforms.push(&e.platform);
+        }
+    }
+    let executed = r
+        .mission
+        .as_ref()
+        .map(|m| m.executed.as_slice())
+        .unwrap_or(&[]);
+    let horizon = r
+        .nodes
+        .iter()
+        .map(|e| e.end)
+        .chain(executed.iter().filter_map(|e| e.actual_end))
+        .max()
+        .unwrap_or(0)
+        .max(1);
+    let width = 80usize;
+    let scale = (horizon as f64 / width as f64).max(1.0);
+    let draw = |spans: &[(i64, i64, char)]| {
+        let mut row = vec![' '; width + 1];
+        for &(s, e, c) in spans {
+            let a = ((s.max(0) as f64 / scale) as usize).min(width);
+            let b = ((e.max(0) as f64 / scale).ceil() as usize)
+                .max(a + 1)
+                .min(width + 1);
+            for cell in row.iter_mut().take(b).skip(a) {
+                *cell = c;
+            }
+        }
+        row.into_iter().collect::<String>()
+    };
+    let mut out = String::new();
+    for p in &platforms {
+        let mine: Vec<&str> = r
+            .nodes
+            .iter()
+            .filter(|e| &e.platform == p)
+            .map(|e| e.node.as_str())
+            .collect();
+        out.push_str(&format!("  {p} was delegated {}\n", mine.join(" ")));
+    }
+    for p in &platforms {
+        let mark = |n: &str| n.chars().last().unwrap_or('#');
+        let planned: Vec<(i64, i64, char)> = r
+            .nodes
+            .iter()
+            .filter(|e| &e.platform == p && leaves.contains(&e.node.as_str()))
+            .map(|e| (e.start, e.end, mark(&e.node)))
+            .collect();
+        let done: Vec<(i64, i64, char)> = executed
+            .iter()
+            .filter(|e| &e.platform == p)
+            .filter_map(|e| {
+                Some((
+                    e.actual_start?,
+                    e.actual_end.or(e.actual_start)?,
+                    mark(&e.node),
+                ))
+            })
+            .collect();
+        out.push_str(&format!("  {p:>6} plan |{}|\n", draw(&planned)));
+        out.push_str(&format!("  {p:>6} done |{}|\n", draw(&done)));
+    }
+    out
 }
 
 /// The text report: who did what, planned beside actual.

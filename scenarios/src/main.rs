@@ -404,90 +404,28 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             realtime,
             json,
         } => {
-            if realtime.is_some_and(|f| !f.is_finite() || f <= 0.0 || f > 1e9) {
-                return Err(usage_error(format!(
-                    "--realtime must be a positive number of time steps a second, not {}",
-                    realtime.unwrap_or_default()
-                )));
-            }
-            let mut faults = Vec::new();
-            for f in &fault {
-                match f.parse::<rade_platforms::legacy::Fault>() {
-                    Ok(x) => faults.push(x),
-                    Err(e) => return Err(usage_error(e)),
-                }
-            }
             let (settings, _) =
                 allocation_settings(&strategy, "backjumping", bound, time_limit, 8, "chains")?;
-            use rade_platforms::legacy::SimulatedUav;
-            use std::sync::Arc;
-            let (run, (tst, carrier)) = match (scenario, instance) {
-                (Some(file), None) => {
-                    let loaded = Arc::new(load(&file, rade_platforms::scenario::Scenario::load)?);
-                    let settings = rade_agents::allocate::Settings {
-                        bound: settings.bound.or(loaded.scenario.bound),
-                        ..settings
-                    };
-                    let knowledge = Arc::new(rade_platforms::told::ScenarioKnowledge::new(&loaded));
-                    let l = loaded.clone();
-                    let tst = loaded.tst.clone();
-                    let shown = tst.clone();
-                    let run = rade::execute::execute(
-                        loaded,
-                        knowledge,
-                        move |p| Box::new(SimulatedUav::of_scenario(l.clone(), p, &faults)),
-                        &tst,
-                        settings,
-                        realtime,
-                        trace.is_some(),
-                    );
-                    (run, (shown, None))
-                }
-                (None, Some(file)) => {
-                    let inst = load(&file, rade_platforms::carrier::Instance::from_json)?;
-                    let settings = rade_agents::allocate::Settings {
-                        bound: settings.bound.or(inst.bound),
-                        ..settings
-                    };
-                    let model = Arc::new(rade_platforms::carrier::Model::owned(inst.clone()));
-                    let knowledge = Arc::new(rade_platforms::told::CarrierKnowledge::new(&inst));
-                    let m = model.clone();
-                    let run = rade::execute::execute(
-                        model,
-                        knowledge,
-                        move |p| Box::new(SimulatedUav::of_model(m.clone(), p, &faults)),
-                        &inst.tst(),
-                        settings,
-                        realtime,
-                        trace.is_some(),
-                    );
-                    (run, (inst.tst(), Some(inst)))
-                }
+            let options = rade::execute::Options::parse(&fault, trace, realtime, json)
+                .map_err(usage_error)?;
+            let what = match (scenario, instance) {
+                (Some(file), None) => rade::execute::Mission::Scenario(std::sync::Arc::new(load(
+                    &file,
+                    rade_platforms::scenario::Scenario::load,
+                )?)),
+                (None, Some(file)) => rade::execute::Mission::Carrier(load(
+                    &file,
+                    rade_platforms::carrier::Instance::from_json,
+                )?),
                 _ => {
                     return Err(usage_error(
                         "give a scenario file, or --instance with a carrier benchmark instance",
                     ))
                 }
             };
-            let run = run.map_err(|e| usage_error(format!("{e:#}")))?;
-            if let (Some(file), Some(t)) = (&trace, &run.trace) {
-                if let Err(e) = std::fs::write(file, t) {
-                    return Err(usage_error(format!("{}: {e}", file.display())));
-                }
-            }
-            if json {
-                println!(
-                    "{}",
-                    rade::execute::report(&run.result, &tst, carrier.as_ref())
-                );
-            } else {
-                print!("{}", rade::execute::text(&run.result));
-            }
-            Ok(match &run.result.mission {
-                Some(m) if m.completed => ExitCode::SUCCESS,
-                Some(_) => ExitCode::from(4),
-                None => ExitCode::from(1),
-            })
+            let code = rade::execute::run(what, settings, &options)
+                .map_err(|e| usage_error(format!("{e:#}")))?;
+            Ok(ExitCode::from(code))
         }
         Command::Allocate {
             scenario,

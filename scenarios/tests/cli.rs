@@ -574,3 +574,35 @@ fn execute_reports_a_failed_mission_and_refuses_bad_faults() {
         "{err}"
     );
 }
+
+#[test]
+fn victim_search_runs_section_6_2s_mission_to_the_end() {
+    let bin = env!("CARGO_BIN_EXE_victim-search");
+    let out = std::process::Command::new(bin).output().expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).expect("utf-8");
+    assert!(text.contains("completed at 1275"), "{text}");
+    // Section 6.2.2's allocation, as the thesis narrates it.
+    assert!(text.contains("P1 was delegated tau0 tau1 tau3"), "{text}");
+    assert!(text.contains("P2 was delegated tau2 tau4"), "{text}");
+    assert!(
+        text.contains("P1 plan |") && text.contains("P1 done |"),
+        "{text}"
+    );
+    let out = std::process::Command::new(bin)
+        .args(["--json", "--fault", "slow:flyto:1.5"])
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(4));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(r["mission"], "failed");
+    let out = std::process::Command::new(bin)
+        .args(["--realtime", "0"])
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+}
