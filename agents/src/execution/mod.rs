@@ -20,6 +20,8 @@
 
 pub mod acts;
 mod mission;
+#[cfg(test)]
+mod props;
 
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
