@@ -203,9 +203,13 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
     } else {
         format!("{}{}", text(&run.result), gantt(&run.result, &tst))
     };
-    // A closed pipe (`| head`) ends the output quietly.
+    // A closed pipe (`| head`) ends the output quietly; another write error is said.
     use std::io::Write;
-    let _ = std::io::stdout().write_all(out.as_bytes());
+    if let Err(e) = std::io::stdout().lock().write_all(out.as_bytes()) {
+        if e.kind() != std::io::ErrorKind::BrokenPipe {
+            anyhow::bail!("cannot write the report: {e}");
+        }
+    }
     Ok(match &run.result.mission {
         Some(m) if m.completed => 0,
         Some(_) => 4,

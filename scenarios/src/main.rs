@@ -1,5 +1,38 @@
 //! The `rade` command.
 
+/// `println!` and `print!` that stop writing quietly on a closed pipe (`rade ... | head`)
+/// instead of panicking; another write error is said once on stderr. The exit status is
+/// the command's own.
+macro_rules! println {
+    () => {
+        $crate::out(format_args!("\n"))
+    };
+    ($($t:tt)*) => {
+        $crate::out(format_args!("{}\n", format_args!($($t)*)))
+    };
+}
+
+macro_rules! print {
+    ($($t:tt)*) => {
+        $crate::out(format_args!($($t)*))
+    };
+}
+
+fn out(args: std::fmt::Arguments<'_>) {
+    use std::io::Write;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    static CLOSED: AtomicBool = AtomicBool::new(false);
+    if CLOSED.load(Ordering::Relaxed) {
+        return;
+    }
+    if let Err(e) = std::io::stdout().lock().write_fmt(args) {
+        CLOSED.store(true, Ordering::Relaxed);
+        if e.kind() != std::io::ErrorKind::BrokenPipe {
+            eprintln!("rade: cannot write the output: {e}");
+        }
+    }
+}
+
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
