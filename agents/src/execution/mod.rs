@@ -22,6 +22,7 @@ pub mod acts;
 mod mission;
 #[cfg(test)]
 mod props;
+pub mod repair;
 
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
