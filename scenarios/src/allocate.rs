@@ -121,20 +121,7 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
             )
             .map_err(|e| anyhow::anyhow!("starting the agents: {e}"))?;
             wait_for_registrations(&p, model.platforms()).await?;
-            let msg = rade_agents::resource::request(&op, req.to_act());
-            let answer = p
-                .request(msg, timeouts.result + Duration::from_secs(5))
-                .await
-                .map_err(|e| anyhow::anyhow!("the operator's delegation agent: {e}"))?;
-            if answer.performative != rade_acl::Performative::Inform {
-                anyhow::bail!(
-                    "the operator's delegation agent answered {}: {}",
-                    answer.performative,
-                    answer.content.unwrap_or_default()
-                );
-            }
-            let r = AllocationResult::read(answer.content.as_deref().unwrap_or(""))
-                .map_err(|e| anyhow::anyhow!("the allocation result: {e}"))?;
+            let r = ask_operator(&p, &op, &req, timeouts.result + Duration::from_secs(5)).await?;
             let outcome = if r.allocated {
                 Outcome::Allocated {
                     nodes: allocated_of(&*model, &r.nodes),
@@ -172,6 +159,30 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
         p.shutdown();
         outcome
     })
+}
+
+/// Asks the operator's delegation agent `op` for `req` (waiting at most `wait`) and reads
+/// its answer.
+pub(crate) async fn ask_operator(
+    p: &rade_runtime::Platform,
+    op: &rade_acl::AgentId,
+    req: &AllocateRequest,
+    wait: Duration,
+) -> anyhow::Result<AllocationResult> {
+    let msg = rade_agents::resource::request(op, req.to_act());
+    let answer = p
+        .request(msg, wait)
+        .await
+        .map_err(|e| anyhow::anyhow!("the operator's delegation agent: {e}"))?;
+    if answer.performative != rade_acl::Performative::Inform {
+        anyhow::bail!(
+            "the operator's delegation agent answered {}: {}",
+            answer.performative,
+            answer.content.unwrap_or_default()
+        );
+    }
+    AllocationResult::read(answer.content.as_deref().unwrap_or(""))
+        .map_err(|e| anyhow::anyhow!("the allocation result: {e}"))
 }
 
 /// Waits (at most 5 s) until the DF lists a registration of every platform's resource agent.
@@ -350,18 +361,20 @@ fn agents_json(a: &Option<AgentStats>) -> (serde_json::Value, serde_json::Value)
     }
 }
 
-/// The pattern and box index of carrier leaf `node` (as the allocation report gives them).
-pub fn pattern_index(
+/// Each carrier leaf's pattern and box index (as the allocation report gives them), by node.
+pub fn pattern_indices(
     inst: &rade_platforms::carrier::Instance,
-    node: &str,
-) -> Option<(usize, usize)> {
-    let tst = inst.tst();
-    let leaf = tst
+) -> std::collections::HashMap<String, (usize, usize)> {
+    let jobs = inst.jobs();
+    inst.tst()
         .walk()
         .into_iter()
-        .find(|n| n.name == node && n.is_leaf())?;
-    let job = inst.jobs().get(job_index(leaf)?)?.clone();
-    Some((job.pattern, job.index))
+        .filter(|n| n.is_leaf())
+        .filter_map(|n| {
+            let job = jobs.get(job_index(n)?)?;
+            Some((n.name.clone(), (job.pattern, job.index)))
+        })
+        .collect()
 }
 
 /// The elementary actions of an allocation, in depth-first order.

@@ -5,6 +5,7 @@
 //! (`rade_platforms::legacy`, with the faults asked for). The report says how the mission
 //! went, node by node, planned beside actual.
 
+use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -76,20 +77,8 @@ pub fn execute<M: PlatformModel + 'static>(
             )
             .map_err(|e| anyhow::anyhow!("starting the agents: {e}"))?;
             crate::allocate::wait_for_registrations(&p, model.platforms()).await?;
-            let msg = rade_agents::resource::request(&op, req.to_act());
-            let answer = p
-                .request(msg, timeouts.result + Duration::from_secs(5))
-                .await
-                .map_err(|e| anyhow::anyhow!("the operator's delegation agent: {e}"))?;
-            if answer.performative != rade_acl::Performative::Inform {
-                anyhow::bail!(
-                    "the operator's delegation agent answered {}: {}",
-                    answer.performative,
-                    answer.content.unwrap_or_default()
-                );
-            }
-            let result = AllocationResult::read(answer.content.as_deref().unwrap_or(""))
-                .map_err(|e| anyhow::anyhow!("the result: {e}"))?;
+            let wait = timeouts.result + Duration::from_secs(5);
+            let result = crate::allocate::ask_operator(&p, &op, &req, wait).await?;
             Ok(Executed {
                 result,
                 trace: trace.then(|| p.trace_json()),
@@ -237,20 +226,31 @@ pub fn report(
         .filter(|n| n.is_leaf())
         .map(|n| n.name.as_str())
         .collect();
+    // Each looked up once: an action's kind, a node's plan and record, a carrier leaf's
+    // pattern and box.
+    let kind: HashMap<&str, &str> = tst
+        .walk()
+        .into_iter()
+        .map(|n| (n.name.as_str(), n.kind()))
+        .collect();
+    let done: HashMap<&str, &rade_agents::execution::Executed> = mission
+        .map(|m| m.executed.iter().map(|x| (x.node.as_str(), x)).collect())
+        .unwrap_or_default();
+    let indices = carrier
+        .map(crate::allocate::pattern_indices)
+        .unwrap_or_default();
     let executed: Vec<serde_json::Value> = r
         .nodes
         .iter()
-        .filter_map(|e| {
-            let done = mission.and_then(|m| m.executed.iter().find(|x| x.node == e.node));
-            // Elementary nodes only.
-            if !leaves.contains(&e.node.as_str()) {
-                return None;
-            }
+        // Elementary nodes only.
+        .filter(|e| leaves.contains(&e.node.as_str()))
+        .map(|e| {
+            let done = done.get(e.node.as_str());
             let mut o = serde_json::json!({
                 "node": e.node,
-                "action": done.map(|d| d.action.clone()).or_else(|| {
-                    tst.walk().into_iter().find(|n| n.name == e.node).map(|n| n.kind().to_string())
-                }),
+                "action": done
+                    .map(|d| d.action.clone())
+                    .or_else(|| kind.get(e.node.as_str()).map(|k| k.to_string())),
                 "platform": e.platform,
                 "planned_start": e.start,
                 "planned_end": e.end,
@@ -261,41 +261,32 @@ pub fn report(
                 "parameters": done
                     .map(|d| d.parameters.iter().map(|(k, v)| (k.clone(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>()),
             });
-            if let Some(inst) = carrier {
-                if let Some((k, i)) = crate::allocate::pattern_index(inst, &e.node) {
-                    o["pattern"] = serde_json::json!(k);
-                    o["index"] = serde_json::json!(i);
-                }
+            if let Some((k, i)) = indices.get(&e.node) {
+                o["pattern"] = serde_json::json!(k);
+                o["index"] = serde_json::json!(i);
             }
-            Some(o)
+            o
         })
         .collect();
     // The carrier benchmark's allocation report fields: the elementary actions in the TST's
     // depth-first order, as planned, and the same with the actual times.
+    let planned_of: HashMap<&str, &rade_agents::delegation::Entry> =
+        r.nodes.iter().map(|e| (e.node.as_str(), e)).collect();
     let (mut planned, mut actual) = (Vec::new(), Vec::new());
-    if let Some(inst) = carrier {
-        for name in &leaves {
-            let (Some(e), Some((k, i))) = (
-                r.nodes.iter().find(|e| &e.node == name),
-                crate::allocate::pattern_index(inst, name),
-            ) else {
-                continue;
-            };
-            let action = tst
-                .walk()
-                .into_iter()
-                .find(|n| &n.name == name)
-                .map(|n| n.kind().to_string());
-            planned.push(serde_json::json!({
-                "action": action, "pattern": k, "index": i, "platform": e.platform,
-                "start": e.start, "end": e.end,
-            }));
-            let done = mission.and_then(|m| m.executed.iter().find(|x| &x.node == name));
-            actual.push(serde_json::json!({
-                "action": action, "pattern": k, "index": i, "platform": e.platform,
-                "start": done.and_then(|d| d.actual_start), "end": done.and_then(|d| d.actual_end),
-            }));
-        }
+    for name in &leaves {
+        let (Some(e), Some((k, i))) = (planned_of.get(name), indices.get(*name)) else {
+            continue;
+        };
+        let action = kind.get(name);
+        planned.push(serde_json::json!({
+            "action": action, "pattern": k, "index": i, "platform": e.platform,
+            "start": e.start, "end": e.end,
+        }));
+        let done = done.get(name);
+        actual.push(serde_json::json!({
+            "action": action, "pattern": k, "index": i, "platform": e.platform,
+            "start": done.and_then(|d| d.actual_start), "end": done.and_then(|d| d.actual_end),
+        }));
     }
     serde_json::json!({
         "instance": carrier.map(|i| i.name.clone()),
