@@ -25,10 +25,19 @@ fn load(path: &str) -> Loaded {
     Scenario::load(&text).expect("loads")
 }
 
-/// Executes `loaded`'s mission with `faults`: the operator's answer and every message.
-async fn execute(loaded: &Loaded, faults: &[&str]) -> (AllocationResult, Vec<AclMessage>) {
-    let faults: Vec<Fault> = faults.iter().map(|f| f.parse().expect("a fault")).collect();
-    let p = Platform::start(PlatformConfig::named("exec").sniffing());
+/// An agent platform named `name` (sniffing, if asked) with the DF and `loaded`'s team,
+/// each platform a simulated UAV with `faults`; the operator's delegation agent.
+fn team(
+    name: &str,
+    loaded: &Loaded,
+    faults: Vec<Fault>,
+    sniffing: bool,
+) -> (Platform, rade_acl::AgentId) {
+    let mut config = PlatformConfig::named(name);
+    if sniffing {
+        config = config.sniffing();
+    }
+    let p = Platform::start(config);
     rade_df::start(&p).expect("df");
     let shared = Arc::new(loaded.clone());
     let op = spawn_team_with(
@@ -41,6 +50,13 @@ async fn execute(loaded: &Loaded, faults: &[&str]) -> (AllocationResult, Vec<Acl
         "OP",
     )
     .expect("the agents start");
+    (p, op)
+}
+
+/// Executes `loaded`'s mission with `faults`: the operator's answer and every message.
+async fn execute(loaded: &Loaded, faults: &[&str]) -> (AllocationResult, Vec<AclMessage>) {
+    let faults: Vec<Fault> = faults.iter().map(|f| f.parse().expect("a fault")).collect();
+    let (p, op) = team("exec", loaded, faults, true);
     actix::clock::sleep(Duration::from_millis(50)).await;
     let mut req = AllocateRequest::new(rade_tst::print(&loaded.tst));
     req.strategy = Some(AuctionStrategy::MarginalCost);
@@ -168,19 +184,7 @@ async fn a_lost_platform_is_noticed_by_deadline_and_the_mission_fails_cleanly() 
 #[actix::test]
 async fn execution_requests_that_cannot_be_served_are_refused_with_the_reason() {
     let loaded = load("data/scenarios/victim_search_6_2.json");
-    let p = Platform::start(PlatformConfig::named("exec-bad"));
-    rade_df::start(&p).expect("df");
-    let shared = Arc::new(loaded.clone());
-    spawn_team_with(
-        &p,
-        shared.clone(),
-        Arc::new(rade_platforms::told::ScenarioKnowledge::new(&loaded)),
-        |_| approve_all(),
-        |_| Publish::Specification,
-        |i| Box::new(SimulatedUav::of_scenario(shared.clone(), i, &[])),
-        "OP",
-    )
-    .expect("the agents start");
+    let (p, _) = team("exec-bad", &loaded, Vec::new(), false);
     let to = rade_acl::AgentId::new(p.full_name("P1-interface"));
     for (text, why) in [
         (
@@ -223,19 +227,7 @@ async fn execution_requests_that_cannot_be_served_are_refused_with_the_reason() 
 #[actix::test]
 async fn a_second_mission_on_the_same_team_is_allocated_around_the_first() {
     let loaded = load("data/scenarios/victim_search_6_2.json");
-    let p = Platform::start(PlatformConfig::named("exec-two"));
-    rade_df::start(&p).expect("df");
-    let shared = Arc::new(loaded.clone());
-    let op = spawn_team_with(
-        &p,
-        shared.clone(),
-        Arc::new(rade_platforms::told::ScenarioKnowledge::new(&loaded)),
-        |_| approve_all(),
-        |_| Publish::Specification,
-        |i| Box::new(SimulatedUav::of_scenario(shared.clone(), i, &[])),
-        "OP",
-    )
-    .expect("the agents start");
+    let (p, op) = team("exec-two", &loaded, Vec::new(), false);
     actix::clock::sleep(Duration::from_millis(50)).await;
     let mut req = AllocateRequest::new(rade_tst::print(&loaded.tst));
     req.strategy = Some(AuctionStrategy::MarginalCost);

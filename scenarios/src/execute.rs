@@ -106,14 +106,34 @@ pub struct Options {
     pub json: bool,
 }
 
+/// The command-line flags every mission command shares (`rade execute`, `victim-search`).
+#[derive(Debug, Clone, clap::Args)]
+pub struct MissionFlags {
+    /// A fault, repeatable: lose:PLATFORM@T (the platform stops answering at virtual time
+    /// T) or slow:ACTION:F (that action takes F times its model's duration).
+    #[arg(long)]
+    pub fault: Vec<String>,
+    /// Write every ACL message of the run to FILE (the form `rade trace check` reads).
+    #[arg(long)]
+    pub trace: Option<std::path::PathBuf>,
+    /// Run the actions against the wall clock, F time steps a second (a demonstration;
+    /// by default the mission runs in virtual time, as fast as its messages go).
+    #[arg(long)]
+    pub realtime: Option<f64>,
+    /// Print the JSON report.
+    #[arg(long)]
+    pub json: bool,
+}
+
 impl Options {
     /// The flags as given on the command line; the error says which is wrong.
-    pub fn parse(
-        faults: &[String],
-        trace: Option<std::path::PathBuf>,
-        realtime: Option<f64>,
-        json: bool,
-    ) -> Result<Options, String> {
+    pub fn parse(flags: MissionFlags) -> Result<Options, String> {
+        let MissionFlags {
+            fault: faults,
+            trace,
+            realtime,
+            json,
+        } = flags;
         if realtime.is_some_and(|f| !f.is_finite() || f <= 0.0 || f > 1e9) {
             return Err(format!(
                 "--realtime must be a positive number of time steps a second, not {}",

@@ -93,20 +93,8 @@ enum Command {
         /// Stop the allocation's search after this many seconds.
         #[arg(long, default_value_t = 60.0)]
         time_limit: f64,
-        /// A fault, repeatable: lose:PLATFORM@T (the platform stops answering at virtual
-        /// time T) or slow:ACTION:F (that action takes F times its model's duration).
-        #[arg(long)]
-        fault: Vec<String>,
-        /// Write every ACL message of the run to FILE (the form `rade trace check` reads).
-        #[arg(long)]
-        trace: Option<PathBuf>,
-        /// Run the actions against the wall clock, F time steps a second (a demonstration;
-        /// by default the mission runs in virtual time, as fast as its messages go).
-        #[arg(long)]
-        realtime: Option<f64>,
-        /// Print the JSON report.
-        #[arg(long)]
-        json: bool,
+        #[command(flatten)]
+        flags: rade::execute::MissionFlags,
     },
     /// Run AllocateTST on a scenario file, or on a carrier benchmark instance.
     Allocate {
@@ -432,15 +420,11 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             bound,
             strategy,
             time_limit,
-            fault,
-            trace,
-            realtime,
-            json,
+            flags,
         } => {
             let (settings, _) =
                 allocation_settings(&strategy, "backjumping", bound, time_limit, 8, "chains")?;
-            let options = rade::execute::Options::parse(&fault, trace, realtime, json)
-                .map_err(usage_error)?;
+            let options = rade::execute::Options::parse(flags).map_err(usage_error)?;
             let what = match (scenario, instance) {
                 (Some(file), None) => rade::execute::Mission::Scenario(std::sync::Arc::new(load(
                     &file,

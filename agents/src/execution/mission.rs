@@ -228,43 +228,28 @@ impl Mission {
         let info = self.info[&n].clone();
         self.history.push(info.task.clone());
         let mut out = Vec::new();
-        let (record, outcome) = match run {
+        let (actual_end, status, reason, parameters, outcome) = match run {
             LeafRun::Done { end, parameters } => {
                 self.free = end;
-                (
-                    Executed {
-                        node: n.clone(),
-                        action: info.action.clone(),
-                        platform: self.me.clone(),
-                        planned_start: e.start,
-                        planned_end: e.end,
-                        actual_start: Some(start),
-                        actual_end: Some(end),
-                        status: "done".into(),
-                        reason: None,
-                        parameters,
-                    },
-                    Ok((start, end)),
-                )
+                (Some(end), "done", None, parameters, Ok((start, end)))
             }
             LeafRun::Failed { at, reason } => {
                 self.free = at;
-                (
-                    Executed {
-                        node: n.clone(),
-                        action: info.action.clone(),
-                        platform: self.me.clone(),
-                        planned_start: e.start,
-                        planned_end: e.end,
-                        actual_start: Some(start),
-                        actual_end: None,
-                        status: "failed".into(),
-                        reason: Some(reason.clone()),
-                        parameters: e.parameters.clone(),
-                    },
-                    Err(format!("{n} on {}: {reason}", self.me)),
-                )
+                let why = format!("{n} on {}: {reason}", self.me);
+                (None, "failed", Some(reason), e.parameters.clone(), Err(why))
             }
+        };
+        let record = Executed {
+            node: n.clone(),
+            action: info.action.clone(),
+            platform: self.me.clone(),
+            planned_start: e.start,
+            planned_end: e.end,
+            actual_start: Some(start),
+            actual_end,
+            status: status.into(),
+            reason,
+            parameters,
         };
         self.records.entry(n.clone()).or_default().push(record);
         self.finished(&n, outcome, &mut out);

@@ -7,7 +7,6 @@
 //! executes in virtual time. Prints who was delegated what, the plan beside the execution
 //! as a text Gantt chart, and with `--json` the report of `rade execute`.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
 
@@ -22,31 +21,19 @@ const SCENARIO: &str = include_str!("../../../platforms/data/scenarios/victim_se
 #[derive(Debug, Parser)]
 #[command(name = "victim-search", version)]
 struct Args {
-    /// A fault, repeatable: lose:PLATFORM@T (the platform stops answering at virtual time
-    /// T) or slow:ACTION:F (that action takes F times its model's duration).
-    #[arg(long)]
-    fault: Vec<String>,
-    /// Write every ACL message of the run to FILE (the form `rade trace check` reads).
-    #[arg(long)]
-    trace: Option<PathBuf>,
-    /// Run the actions against the wall clock, F time steps a second.
-    #[arg(long)]
-    realtime: Option<f64>,
-    /// Print the JSON report.
-    #[arg(long)]
-    json: bool,
+    #[command(flatten)]
+    flags: rade::execute::MissionFlags,
 }
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    let options =
-        match rade::execute::Options::parse(&args.fault, args.trace, args.realtime, args.json) {
-            Ok(o) => o,
-            Err(e) => {
-                eprintln!("victim-search: {e}");
-                return ExitCode::from(2);
-            }
-        };
+    let options = match rade::execute::Options::parse(args.flags) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("victim-search: {e}");
+            return ExitCode::from(2);
+        }
+    };
     let loaded = match rade_platforms::scenario::Scenario::load(SCENARIO) {
         Ok(l) => Arc::new(l),
         Err(e) => {
