@@ -247,6 +247,9 @@ async fn a_second_mission_on_the_same_team_is_allocated_around_the_first() {
         second.check_rejections, 0,
         "the delegator knew the bookings"
     );
+    // Its nodes have the first mission's names: bookings are the mission's, so the
+    // first allocation offered is taken.
+    assert_eq!(second.delegations, 1, "{second:?}");
     for e in second.nodes.iter().filter(|e| {
         loaded
             .tst

@@ -133,7 +133,7 @@ impl DelegationAgent {
         match item {
             Item::Book(e, node) => {
                 let to = Self::aid(ctx, &names::resource(&me));
-                let msg = request(&to, book_act(node, e.start, e.end));
+                let msg = request(&to, book_for(&d.mission, node, e.start, e.end));
                 let e = e.clone();
                 if let Err(err) = ctx.initiate(Protocol::Request, msg, Booked { id, entry: e }) {
                     self.item_failed(id, ctx, &format!("booking: {err}"));
@@ -223,11 +223,7 @@ impl DelegationAgent {
         }
         let to = Self::aid(ctx, &names::resource(&me));
         for node in &d.booked {
-            let act = Expr::list([
-                Expr::word("unbook"),
-                Expr::word(":node"),
-                Expr::word(node.clone()),
-            ]);
+            let act = crate::resource::unbook_act(&d.mission, node);
             let _ = ctx.initiate(Protocol::Request, request(&to, act), Quiet);
         }
     }

@@ -154,7 +154,8 @@ pub fn what_if_bid_act(node: &Node, earliest: i64, free: i64, after: &[&Node]) -
     )
 }
 
-/// `(book :node N :task T :start S :end E)`.
+/// `(book :node N :task T :start S :end E)`: a booking outside any mission (the empty
+/// mission's).
 pub fn book_act(node: &Node, start: i64, end: i64) -> Expr {
     node_act(
         "book",
@@ -164,6 +165,32 @@ pub fn book_act(node: &Node, start: i64, end: i64) -> Expr {
             ("end", Expr::Num(end.to_string())),
         ],
     )
+}
+
+/// `(book :node N :task T :start S :end E :mission M)`: a booking of mission `M`'s node
+/// `N`. Node names are unique within a mission, not across missions: the same TST
+/// delegated twice books the same names under two missions.
+pub fn book_for(mission: &str, node: &Node, start: i64, end: i64) -> Expr {
+    node_act(
+        "book",
+        node,
+        &[
+            ("start", Expr::Num(start.to_string())),
+            ("end", Expr::Num(end.to_string())),
+            ("mission", Expr::string(mission.to_string())),
+        ],
+    )
+}
+
+/// `(unbook :node N :mission M)`: removes mission `M`'s booking of `N`.
+pub fn unbook_act(mission: &str, node: &str) -> Expr {
+    Expr::list([
+        Expr::word("unbook"),
+        Expr::word(":node"),
+        Expr::word(node.to_string()),
+        Expr::word(":mission"),
+        Expr::string(mission.to_string()),
+    ])
 }
 
 /// Reads `(bid :cost C :start S :end E)` out of an auction answer.

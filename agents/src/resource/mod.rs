@@ -26,7 +26,9 @@
 //!   [`PlatformModel::parameters`]); `failure` with `(booking-conflict ...)` if it overlaps
 //!   one, or `(too-short ...)` if it is shorter than the task's minimum duration;
 //!   `(unbook :node N)` removes one, `(bookings)` returns them as booking constraints
-//!   `(sequence (booking :node N :start S :end E) ...)`.
+//!   `(sequence (booking :node N :start S :end E) ...)`. Both `book` and `unbook` may name
+//!   the node's `:mission M`: node names are unique within a mission, not across missions
+//!   (the same TST delegated again is a new mission with the same names).
 //! * **Its own constraints** (for the DisCSP check, section 4.4): `(constraints :tasks
 //!   (sequence (task :node N :task T) ...))`, the tasks an allocation gives this platform in
 //!   the order it would do them → `inform` `((result <action> (constraints :free F :least
@@ -58,6 +60,8 @@ pub const ONTOLOGY: &str = "rade-delegation";
 /// One booked task.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Booking {
+    /// The mission the node is part of (empty: a booking outside any mission).
+    pub mission: String,
     pub node: String,
     pub start: i64,
     pub end: i64,
@@ -387,6 +391,14 @@ fn slot_after_list(list: &Expr) -> Result<Vec<Node>, String> {
     items.iter().map(read_named_task).collect()
 }
 
+/// The `:mission` slot of a request: the mission its node belongs to (empty if absent).
+fn mission_of(f: &rade_acl::expr::Frame<'_>) -> String {
+    f.slot("mission")
+        .and_then(Expr::as_text)
+        .unwrap_or_default()
+        .to_string()
+}
+
 /// At most how many tasks one request may describe (`:after`, `:tasks`).
 pub const MAX_TASKS: usize = 10_000;
 
@@ -474,7 +486,12 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
                         Some(node.kind()),
                     ));
                 }
-                if r.bookings.iter().any(|b| b.node == node.name) {
+                let mission = mission_of(f);
+                if r
+                    .bookings
+                    .iter()
+                    .any(|b| b.node == node.name && b.mission == mission)
+                {
                     return Reply::Failure(content::reason(
                         Some(action),
                         "already-booked",
@@ -513,6 +530,7 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
                     r.model.parameters(r.platform, &history, node, end - start)
                 };
                 r.bookings.push(Booking {
+                    mission,
                     node: node.name.clone(),
                     start,
                     end,
@@ -535,7 +553,12 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
                         Some(":node"),
                     ));
                 };
-                match r.bookings.iter().position(|b| b.node == name) {
+                let mission = mission_of(f);
+                match r
+                    .bookings
+                    .iter()
+                    .position(|b| b.node == name && b.mission == mission)
+                {
                     Some(i) => {
                         r.bookings.remove(i);
                         r.booked.remove(i);
