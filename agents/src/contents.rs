@@ -54,6 +54,13 @@ pub struct AllocateRequest {
     /// With `execute`: run the actions against the wall clock, this many time steps a
     /// second (`:realtime F`); `None`: virtual time only.
     pub realtime: Option<f64>,
+    /// Platforms not to allocate anything to (`:exclude (P1 P2)`), whatever the DF says of
+    /// them: a repair leaves out the platforms lost (and an operator may leave out any).
+    pub exclude: Vec<String>,
+    /// With `execute`: when the mission fails, re-allocate what is left to do among the
+    /// platforms still able and go on (`true`, the default; `:repair false`: the first
+    /// failure ends the mission).
+    pub repair: bool,
 }
 
 impl AllocateRequest {
@@ -75,6 +82,8 @@ impl AllocateRequest {
             steer: true,
             execute: false,
             realtime: None,
+            exclude: Vec::new(),
+            repair: true,
         }
     }
 
@@ -124,6 +133,13 @@ impl AllocateRequest {
         }
         if let Some(f) = self.realtime {
             v.extend([Expr::word(":realtime"), Expr::Num(f.to_string())]);
+        }
+        if !self.exclude.is_empty() {
+            v.push(Expr::word(":exclude"));
+            v.push(Expr::list(self.exclude.iter().map(|p| Expr::word(p.clone()))));
+        }
+        if !self.repair {
+            v.extend([Expr::word(":repair"), Expr::word("false")]);
         }
         Expr::List(v)
     }
@@ -184,6 +200,23 @@ impl AllocateRequest {
                     .filter(|x| x.is_finite() && *x > 0.0 && *x <= 1e9)
                     .ok_or_else(|| format!(":realtime {t:?} is not a positive number"))?,
             );
+        }
+        r.repair = !f
+            .slot("repair")
+            .and_then(Expr::as_text)
+            .is_some_and(|t| t == "false");
+        if let Some(list) = f.slot("exclude") {
+            let items = list
+                .as_list()
+                .ok_or(":exclude is not a list of platform names")?;
+            r.exclude = items
+                .iter()
+                .map(|e| {
+                    e.as_text()
+                        .map(str::to_string)
+                        .ok_or(":exclude holds something that is not a platform name")
+                })
+                .collect::<Result<_, _>>()?;
         }
         if let Some(ms) = num("time-limit")? {
             r.time_limit = Duration::from_millis(ms.max(0) as u64);
@@ -393,8 +426,12 @@ pub struct MissionReport {
     /// Why it failed.
     pub reason: Option<String>,
     /// Every elementary node executed or attempted (those that never started are in the
-    /// allocation but not here).
+    /// allocation but not here), one record each: after repairs, the attempt that counted
+    /// (a node done before the failure, or by its repair); a mission that failed for good
+    /// also has a `not-started` record, with the reason, for every node left undone.
     pub executed: Vec<crate::execution::Executed>,
+    /// The repairs, in order (empty if nothing failed, or with `:repair false`).
+    pub repairs: Vec<crate::execution::repair::Repair>,
 }
 
 impl AllocationResult {
@@ -459,6 +496,11 @@ impl AllocationResult {
                 Expr::word(":executed"),
                 crate::execution::acts::executed_list(&m.executed),
             ]);
+            if !m.repairs.is_empty() {
+                let mut l = vec![Expr::word("sequence")];
+                l.extend(m.repairs.iter().map(|r| r.to_expr()));
+                v.extend([Expr::word(":repairs"), Expr::List(l)]);
+            }
         }
         Expr::List(v)
     }
@@ -528,6 +570,14 @@ impl AllocationResult {
                         .and_then(Expr::as_text)
                         .map(str::to_string),
                     executed: crate::execution::acts::read_executed_list(f.slot("executed"))?,
+                    repairs: match f.slot("repairs").and_then(Expr::as_list) {
+                        None => Vec::new(),
+                        Some(l) => l
+                            .iter()
+                            .skip(1)
+                            .map(crate::execution::repair::Repair::read)
+                            .collect::<Result<_, _>>()?,
+                    },
                 }),
             },
         })
@@ -566,6 +616,8 @@ mod tests {
         r.awcs = true;
         r.improve = Duration::from_millis(250);
         r.steer = false;
+        r.exclude = vec!["P1".into(), "uav-7".into()];
+        r.repair = false;
         let text = r.to_act().to_string();
         let back = AllocateRequest::from_act(&Expr::parse(&text).expect("parses")).expect("reads");
         assert_eq!(back, r);
@@ -626,6 +678,17 @@ mod tests {
                     status: "done".into(),
                     reason: None,
                     parameters: vec![("Speed0".into(), "8".into())],
+                }],
+                repairs: vec![crate::execution::repair::Repair {
+                    mission: "6f1c/repair-1".into(),
+                    failure: "P1 stopped answering".into(),
+                    at: 40,
+                    lost: vec!["P1".into()],
+                    reallocated: vec!["tau1".into()],
+                    allocation: Vec::new(),
+                    outcome: "failed".into(),
+                    reason: None,
+                    took_ms: 3,
                 }],
             }),
         };

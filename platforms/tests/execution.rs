@@ -55,6 +55,15 @@ fn team(
 
 /// Executes `loaded`'s mission with `faults`: the operator's answer and every message.
 async fn execute(loaded: &Loaded, faults: &[&str]) -> (AllocationResult, Vec<AclMessage>) {
+    execute_with(loaded, faults, true).await
+}
+
+/// [`execute`], repairing a failure or not.
+async fn execute_with(
+    loaded: &Loaded,
+    faults: &[&str],
+    repair: bool,
+) -> (AllocationResult, Vec<AclMessage>) {
     let faults: Vec<Fault> = faults.iter().map(|f| f.parse().expect("a fault")).collect();
     let (p, op) = team("exec", loaded, faults, true);
     actix::clock::sleep(Duration::from_millis(50)).await;
@@ -63,6 +72,7 @@ async fn execute(loaded: &Loaded, faults: &[&str]) -> (AllocationResult, Vec<Acl
     req.steer = false;
     req.bound = loaded.scenario.bound;
     req.execute = true;
+    req.repair = repair;
     let (r, _) = common::ask(&p, &op, &req, Duration::from_secs(30)).await;
     let trace = p.trace().into_iter().map(|e| e.msg).collect();
     p.shutdown();
@@ -153,18 +163,98 @@ async fn a_slow_action_is_absorbed_by_flying_faster_until_it_cannot_be() {
     assert_eq!((e.actual_start, e.actual_end), (Some(0), Some(95)));
     assert_eq!(e.parameters, vec![("Speed0".to_string(), "8".to_string())]);
     // 2.5x: even at 10 it takes 125 of the 100 it agreed to.
-    let (r, _) = execute(&loaded, &["slow:flyto:2.5"]).await;
+    let (r, _) = execute_with(&loaded, &["slow:flyto:2.5"], false).await;
     let m = r.mission.as_ref().expect("executed");
     assert!(!m.completed);
     let why = m.reason.as_deref().unwrap_or("");
     assert!(why.contains("tau0") && why.contains("125"), "{why}");
     assert_eq!(m.executed[0].status, "failed");
+    assert!(m.repairs.is_empty(), ":repair false");
+    // Repaired, it is booked again on the only platform, which is as slow each time:
+    // the most repairs a mission gets, each reported, then a clean failure.
+    let (r, _) = execute(&loaded, &["slow:flyto:2.5"]).await;
+    let m = r.mission.as_ref().expect("executed");
+    assert!(!m.completed);
+    assert_eq!(m.repairs.len(), 3, "{:?}", m.repairs);
+    assert!(m.repairs.iter().all(|x| x.outcome == "failed" && x.reallocated == ["tau0"]));
+    // Each starts where the previous attempt gave up.
+    assert!(m.repairs.windows(2).all(|w| w[0].at < w[1].at), "{:?}", m.repairs);
+    let why = m.reason.as_deref().unwrap_or("");
+    assert!(why.contains("after 3 repairs"), "{why}");
+    assert_eq!(m.executed.len(), 1);
+    assert_eq!(m.executed[0].status, "failed");
+}
+
+#[actix::test]
+async fn a_lost_uav_is_repaired_and_the_rest_completes_the_mission() {
+    let loaded = load("data/scenarios/victim_search_6_2.json");
+    let (r, trace) = execute(&loaded, &["lose:P1@10"]).await;
+    let m = r.mission.as_ref().expect("a report");
+    assert!(m.completed, "{m:#?}");
+    // P1 held the root and scanned first; it was lost at 10, during its scan. P2 had
+    // scanned Section1 (tau2) by then: the repair re-allocates the rest to P2, from
+    // when P2 was done.
+    let [fix] = &m.repairs[..] else {
+        panic!("one repair: {:?}", m.repairs);
+    };
+    assert_eq!(fix.lost, ["P1"]);
+    assert_eq!(fix.reallocated, ["tau3", "tau4"]);
+    assert_eq!(fix.outcome, "completed");
+    assert!(fix.allocation.iter().all(|e| e.platform == "P2"));
+    assert!(fix.mission.starts_with(&m.id) && fix.mission.ends_with("/repair-1"));
+    let tau2 = m.executed.iter().find(|e| e.node == "tau2").expect("tau2");
+    assert_eq!(tau2.actual_end, Some(fix.at));
+    // One record per elementary node, all done, none by P1; the repaired ones from `at`.
+    assert_eq!(m.executed.len(), 3);
+    for e in &m.executed {
+        assert_eq!((e.status.as_str(), e.platform.as_str()), ("done", "P2"), "{e:?}");
+        if fix.reallocated.contains(&e.node) {
+            assert!(e.actual_start >= Some(fix.at), "{e:?}");
+        }
+    }
+    assert_eq!(m.end, m.executed.iter().filter_map(|e| e.actual_end).max());
+    // The first allocation is still the one reported.
+    assert!(r.nodes.iter().any(|e| e.platform == "P1"));
+    for c in check_trace(&trace) {
+        assert!(c.is_ok(), "{c}");
+    }
+    assert!(trace.iter().any(|m| m
+        .content
+        .as_deref()
+        .is_some_and(|c| c.contains("(abort-mission"))));
+}
+
+#[actix::test]
+async fn a_mission_no_repair_can_save_fails_with_every_undone_node_and_why() {
+    // Only P1 can scan: once it is lost, nothing can do the scans.
+    let loaded = load("../tests/data/scenarios/victim_one_scanner.json");
+    let (r, trace) = execute(&loaded, &["lose:P1@10"]).await;
+    let m = r.mission.as_ref().expect("a report");
+    assert!(!m.completed);
+    let why = m.reason.as_deref().unwrap_or("");
+    assert!(why.contains("P1 stopped answering") && why.contains("without P1"), "{why}");
+    let [fix] = &m.repairs[..] else {
+        panic!("one repair: {:?}", m.repairs);
+    };
+    assert_eq!(fix.outcome, "no-allocation");
+    assert!(fix.allocation.is_empty());
+    // Every elementary node has a record; the scans were never done, and say why.
+    let mut nodes: Vec<&str> = m.executed.iter().map(|e| e.node.as_str()).collect();
+    nodes.sort();
+    assert_eq!(nodes, ["tau2", "tau3", "tau4"]);
+    for e in m.executed.iter().filter(|e| e.action == "scan") {
+        assert_ne!(e.status, "done", "{e:?}");
+        assert!(e.reason.is_some(), "{e:?}");
+    }
+    for c in check_trace(&trace) {
+        assert!(c.is_ok(), "{c}");
+    }
 }
 
 #[actix::test]
 async fn a_lost_platform_is_noticed_by_deadline_and_the_mission_fails_cleanly() {
     let loaded = load("data/scenarios/victim_search_6_2.json");
-    let (r, trace) = execute(&loaded, &["lose:P1@10"]).await;
+    let (r, trace) = execute_with(&loaded, &["lose:P1@10"], false).await;
     let m = r.mission.as_ref().expect("a report, not a hang");
     assert!(!m.completed);
     let why = m.reason.as_deref().unwrap_or("");

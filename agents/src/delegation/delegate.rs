@@ -187,12 +187,13 @@ impl DelegationAgent {
             within += Duration::from_secs_f64((m.max(0) as f64 / f).min(86_400.0));
         }
         job.phase = Phase::Executing;
+        // A repair starts from the latest time its records know of.
+        let at = job.repair.as_ref().map_or(0, |c| c.at);
         let to = Self::aid(ctx, &names::interface(&root.platform));
-        let msg = crate::execution::start_request(&to, &mission, &root.node, 0, within, realtime);
+        let msg = crate::execution::start_request(&to, &mission, &root.node, at, within, realtime);
         let handler = MissionRun {
             job: id,
             result: Some(result),
-            mission,
             platform: root.platform,
         };
         if let Err(e) = ctx.initiate(Protocol::Request, msg, handler) {
@@ -244,7 +245,6 @@ impl InitiatorHandler<DelegationAgent> for Republish {
 struct MissionRun {
     job: u64,
     result: Option<AllocationResult>,
-    mission: String,
     platform: String,
 }
 
@@ -256,17 +256,10 @@ impl MissionRun {
         executed: Vec<crate::execution::Executed>,
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
-        let Some(mut result) = self.result.take() else {
+        let Some(result) = self.result.take() else {
             return;
         };
-        result.mission = Some(crate::contents::MissionReport {
-            id: self.mission.clone(),
-            completed: outcome.is_ok(),
-            end: outcome.as_ref().ok().map(|x| x.1),
-            reason: outcome.err(),
-            executed,
-        });
-        a.finish_job(self.job, ctx, result);
+        a.mission_over(self.job, result, outcome, executed, ctx);
     }
 }
 

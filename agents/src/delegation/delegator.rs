@@ -286,8 +286,11 @@ impl DelegationAgent {
                     Some(c) => c.borrow_owner().model.clone(),
                     None => self.team.clone(),
                 };
+                // A platform the request leaves out (lost, say) is no candidate either.
+                let exclude = &job.request.exclude;
                 let idx: Vec<usize> = (0..team.platforms())
                     .filter(|&p| platforms.iter().any(|n| n == team.name(p)))
+                    .filter(|&p| !exclude.iter().any(|n| n == team.name(p)))
                     .collect();
                 job.capabilities.insert(kind.to_string(), idx);
                 job.phase = Phase::Searching;
@@ -337,6 +340,21 @@ impl DelegationAgent {
         ctx: &mut AgentContext<Self>,
         result: AllocationResult,
     ) {
+        if result.mission.is_none() {
+            if let Some(carry) = self.jobs.get_mut(&id).and_then(|j| j.repair.take()) {
+                // A repair's job that ends without executing: nothing could be re-allocated.
+                let why = if result.capped {
+                    "the :attempts cap ran out".to_string()
+                } else if result.allocated {
+                    "its allocation was not executed".to_string()
+                } else {
+                    "no allocation of what is left exists among the platforms still able"
+                        .to_string()
+                };
+                self.repair_unallocated(id, carry, why, ctx);
+                return;
+            }
+        }
         let Some(job) = self.jobs.remove(&id) else {
             return;
         };
@@ -349,6 +367,10 @@ impl DelegationAgent {
     }
 
     pub(super) fn fail_job(&mut self, id: u64, ctx: &mut AgentContext<Self>, why: &str) {
+        if let Some(carry) = self.jobs.get_mut(&id).and_then(|j| j.repair.take()) {
+            self.repair_unallocated(id, carry, why.to_string(), ctx);
+            return;
+        }
         let Some(job) = self.jobs.remove(&id) else {
             return;
         };

@@ -118,6 +118,7 @@ mod delegatee;
 mod delegator;
 mod in_charge;
 mod portfolio;
+mod repair;
 mod view;
 
 use std::collections::HashMap;
@@ -268,6 +269,8 @@ enum Phase {
     Publishing(usize, Box<AllocationResult>),
     /// The accepted allocation executes; the answer comes when the mission is over.
     Executing,
+    /// The mission failed: its platforms are asked to abort, before the repair.
+    Aborting(Box<repair::Aborting>),
     /// Section 5.4.9: waiting for the failure point allocator's answer, or for the
     /// platform in charge of a branch to locate the backjump point in it.
     Backjumping,
@@ -336,6 +339,8 @@ struct Job {
     /// have.
     windows_until: Option<Instant>,
     windows_done: bool,
+    /// Set when the job re-allocates what a failed mission left undone.
+    repair: Option<Box<repair::Carry>>,
 }
 
 type Bids = HashMap<BidKey, (i64, i64, i64)>;
@@ -395,12 +400,30 @@ impl Job {
     }
 
     fn new(opening: &AclMessage, request: AllocateRequest, tst: Node, search: SearchCell) -> Job {
-        Job {
-            cid: opening.conversation_id.clone().unwrap_or_default(),
-            initiator: opening.sender_name().to_string(),
+        Job::answering(
+            opening.conversation_id.clone().unwrap_or_default(),
+            opening.sender_name().to_string(),
             request,
             tst,
-            search: Some(search),
+            Some(search),
+        )
+    }
+
+    /// A job answering conversation `cid` of `initiator` (a repair's job answers the
+    /// request of the mission it repairs).
+    fn answering(
+        cid: String,
+        initiator: String,
+        request: AllocateRequest,
+        tst: Node,
+        search: Option<SearchCell>,
+    ) -> Job {
+        Job {
+            cid,
+            initiator,
+            request,
+            tst,
+            search,
             strategies: Vec::new(),
             best: None,
             tightening: false,
@@ -429,6 +452,7 @@ impl Job {
             window_search: false,
             windows_until: None,
             windows_done: false,
+            repair: None,
         }
     }
 }

@@ -10,6 +10,12 @@
 //!     failure (node-failed :node N :reason "..." :executed (...))
 //! (tasks)
 //!     inform (sequence (task :node N :start S :end E) ...): every node held, as planned
+//! (abort-mission :mission "M")
+//!     the platform stops its part of M (the starts it serves fail "aborted"), releases
+//!     its bookings of M's nodes that did not run, from when it is free again (its
+//!     resource agent's `cancel-mission`, which publishes it in the DF), and answers
+//!     inform (mission-aborted :mission "M" :platform P :free-from F :executed (...))
+//!     with the records of its own elementary nodes; a lost platform answers nothing
 //! ```
 //!
 //! `:within` is how long the asker waits for the answer (milliseconds); the asked platform
@@ -174,6 +180,53 @@ pub(crate) fn read_executed_list(e: Option<&Expr>) -> Result<Vec<Executed>, Stri
     l[1..].iter().map(read_executed).collect()
 }
 
+/// `(abort-mission :mission "M")`.
+pub fn abort_act(mission: &str) -> Expr {
+    Expr::list([
+        Expr::word("abort-mission"),
+        Expr::word(":mission"),
+        Expr::string(mission.to_string()),
+    ])
+}
+
+/// `(mission-aborted ...)`: what an aborting platform answers.
+pub fn aborted_expr(mission: &str, platform: &str, free_from: i64, executed: &[Executed]) -> Expr {
+    Expr::list([
+        Expr::word("mission-aborted"),
+        Expr::word(":mission"),
+        Expr::string(mission.to_string()),
+        Expr::word(":platform"),
+        Expr::word(platform.to_string()),
+        Expr::word(":free-from"),
+        Expr::Num(free_from.to_string()),
+        Expr::word(":executed"),
+        executed_list(executed),
+    ])
+}
+
+/// What an aborting platform said: its name, when it is free again, its records.
+pub type Aborted = (String, i64, Vec<Executed>);
+
+/// Reads an `inform` `((result A (mission-aborted ...)))`.
+pub fn read_aborted(content_text: &str) -> Result<Aborted, String> {
+    let terms = content::terms(content_text).map_err(|e| e.to_string())?;
+    let value = terms
+        .first()
+        .and_then(Expr::as_list)
+        .and_then(|l| l.last())
+        .ok_or("not an answer of the execution protocol")?;
+    let f = value
+        .frame()
+        .filter(|f| f.is("mission-aborted"))
+        .ok_or("not (mission-aborted ...)")?;
+    let free = num(f.slot("free-from")).ok_or(":free-from is missing")?;
+    Ok((
+        text(&f, "platform")?,
+        free,
+        read_executed_list(f.slot("executed"))?,
+    ))
+}
+
 /// The value of a held root's answer: `(node-done ...)` or `(node-failed ...)`.
 pub fn outcome_expr(
     node: &str,
@@ -257,6 +310,10 @@ mod tests {
             };
             assert_eq!(read_outcome(&text), Ok(("tau0".to_string(), o, ex.clone())));
         }
+        let aborted = content::result(&action, aborted_expr("m", "P1", 40, &ex));
+        assert_eq!(read_aborted(&aborted), Ok(("P1".into(), 40, ex.clone())));
+        assert!(read_aborted("((result x (mission-aborted :platform P1)))")
+            .is_err_and(|e| e.contains(":free-from")));
         let e = read_outcome("((result x (node-done :node a)))").expect_err("no records");
         assert!(e.contains(":executed"), "{e}");
     }

@@ -123,6 +123,9 @@ pub struct Mission {
     /// Records of elementary nodes executed below each node (own and reported).
     records: HashMap<String, Vec<Executed>>,
     history: Vec<Node>,
+    /// The records of this platform's own elementary nodes, in the order they ran (kept
+    /// after they are reported: an abort answers with them).
+    ran: Vec<Executed>,
     /// Nodes started on other platforms whose answer is awaited.
     remote: HashSet<String>,
 }
@@ -143,6 +146,7 @@ impl Mission {
             running: HashMap::new(),
             records: HashMap::new(),
             history: Vec::new(),
+            ran: Vec::new(),
             remote: HashSet::new(),
         }
     }
@@ -251,6 +255,7 @@ impl Mission {
             reason,
             parameters,
         };
+        self.ran.push(record.clone());
         self.records.entry(n.clone()).or_default().push(record);
         self.finished(&n, outcome, &mut out);
         self.run_leaves(&mut out);
@@ -272,6 +277,16 @@ impl Mission {
         self.finished(node, outcome, &mut out);
         self.run_leaves(&mut out);
         Ok(out)
+    }
+
+    /// The records of this platform's own elementary nodes that ran, in order.
+    pub fn own_records(&self) -> &[Executed] {
+        &self.ran
+    }
+
+    /// When this platform's last task here ended (or failed), if one ran.
+    pub fn last_end(&self) -> Option<i64> {
+        (self.free != i64::MIN).then_some(self.free)
     }
 
     /// The history of this platform's tasks executed so far, in order.
@@ -516,6 +531,9 @@ mod tests {
             "own leaves, in the order they ended"
         );
         assert_eq!(m.history().len(), 3);
+        let own: Vec<&str> = m.own_records().iter().map(|e| e.node.as_str()).collect();
+        assert_eq!(own, ["t1", "t5", "t3"], "kept after the report");
+        assert_eq!(m.last_end(), Some(40));
         assert_eq!(m.start("t0", 0), Err(MissionError::Started("t0".into())));
         assert_eq!(m.start("t1", 0), Err(MissionError::NotHeld("t1".into())));
     }

@@ -95,6 +95,8 @@ struct MissionState {
     starters: HashMap<String, Starter>,
     /// The platform is lost for this mission: it answers nothing more.
     silent: bool,
+    /// The mission was aborted here (`abort-mission`): nothing more of it runs.
+    aborted: bool,
     /// `--realtime F` (carried by `start-node`): an action of `d` time steps takes `d / F`
     /// seconds of wall time; `None`: virtual time only.
     realtime: Option<f64>,
@@ -166,8 +168,16 @@ impl ExecutionAgent {
             let Some(state) = self.missions.get_mut(mission) else {
                 return;
             };
-            if state.silent {
+            if state.aborted {
                 return;
+            }
+            if state.silent {
+                // Lost from `lost_at` on: what it did before still happened (a child it
+                // started then, on another platform, runs).
+                let before = self.legacy.lost_at().unwrap_or(i64::MIN);
+                if !matches!(&c, Command::StartRemote { at, .. } if *at < before) {
+                    continue;
+                }
             }
             match c {
                 Command::RunLeaf {
@@ -197,7 +207,7 @@ impl ExecutionAgent {
                     if self.legacy.lost_at().is_some_and(|t| t <= end) {
                         tracing::info!(agent = %ctx.aid(), "lost at {:?} during {node}: silent from now on", self.legacy.lost_at());
                         state.silent = true;
-                        return;
+                        continue;
                     }
                     if let Some(f) = state.realtime {
                         // The answer comes when the wall clock has caught up.
@@ -281,7 +291,7 @@ impl ExecutionAgent {
         let Some(state) = self.missions.get_mut(mission) else {
             return;
         };
-        if state.silent {
+        if state.silent || state.aborted {
             return;
         }
         let (outcome, executed) = match answer {
@@ -292,6 +302,107 @@ impl ExecutionAgent {
             Ok(more) => self.obey(mission, more, ctx),
             Err(e) => tracing::info!(agent = %ctx.aid(), "late answer: {e}"),
         }
+    }
+}
+
+impl ExecutionAgent {
+    /// `abort-mission`: this platform's part of `mission` stops (the starts it serves are
+    /// answered `failure` "aborted"), the bookings of its nodes that did not run are
+    /// released from when it stopped, and the answer carries its own records. A platform
+    /// lost for the mission answers nothing (its asker notices by the deadline).
+    fn abort(
+        &mut self,
+        mission: String,
+        request: &AclMessage,
+        action: &Expr,
+        ctx: &mut AgentContext<Self>,
+    ) -> Reply {
+        let me = self.platform();
+        let Some(state) = self.missions.get_mut(&mission) else {
+            return Reply::Refuse(content::reason(
+                Some(action),
+                "unrecognised-value",
+                Some(&format!("no mission {mission} is held here")),
+            ));
+        };
+        if state.silent {
+            return Reply::Later;
+        }
+        state.aborted = true;
+        for (node, s) in std::mem::take(&mut state.starters) {
+            let asked = content::action(ctx.aid(), s.act.clone());
+            let value = outcome_expr(&node, &Err("the mission was aborted".into()), &[]);
+            let reply = Reply::Failure(content::content_of([asked, value]));
+            let _ = ctx.respond(&s.cid, &s.initiator, reply);
+        }
+        let records = state.m.own_records().to_vec();
+        let keep: Vec<String> = records
+            .iter()
+            .filter(|r| r.status == "done")
+            .map(|r| r.node.clone())
+            .collect();
+        let free = state.m.last_end().unwrap_or(0).max(0);
+        let to = AgentId::new(
+            ctx.platform()
+                .full_name(&crate::delegation::names::resource(&me)),
+        );
+        let msg = crate::resource::request(
+            &to,
+            crate::resource::cancel_mission_act(&mission, &keep, free),
+        );
+        let handler = Cancelled {
+            cid: request.conversation_id.clone().unwrap_or_default(),
+            initiator: request.sender_name().to_string(),
+            action: action.clone(),
+            answer: acts::aborted_expr(&mission, &me, free, &records),
+        };
+        match ctx.initiate(Protocol::Request, msg, handler) {
+            Ok(_) => Reply::Later,
+            Err(e) => Reply::Failure(content::reason(
+                Some(action),
+                "internal-error",
+                Some(&format!("the resource agent: {e}")),
+            )),
+        }
+    }
+}
+
+/// The resource agent's answer to an abort's `cancel-mission`: the abort is answered
+/// with the platform's records either way (a booking left behind only makes the
+/// platform look busier; the log says so).
+struct Cancelled {
+    cid: String,
+    initiator: String,
+    action: Expr,
+    answer: Expr,
+}
+
+impl Cancelled {
+    fn answer(&self, ctx: &mut AgentContext<ExecutionAgent>) {
+        let reply = Reply::Inform(content::result(&self.action, self.answer.clone()));
+        if let Err(e) = ctx.respond(&self.cid, &self.initiator, reply) {
+            tracing::warn!(agent = %ctx.aid(), "cannot answer the abort: {e}");
+        }
+    }
+}
+
+impl InitiatorHandler<ExecutionAgent> for Cancelled {
+    fn handle_inform(
+        &mut self,
+        _: &mut ExecutionAgent,
+        _: &AclMessage,
+        ctx: &mut AgentContext<ExecutionAgent>,
+    ) {
+        self.answer(ctx);
+    }
+    fn handle_no_result(
+        &mut self,
+        _: &mut ExecutionAgent,
+        why: &str,
+        ctx: &mut AgentContext<ExecutionAgent>,
+    ) {
+        tracing::warn!(agent = %ctx.aid(), "cancel-mission: {why}");
+        self.answer(ctx);
     }
 }
 
@@ -308,7 +419,7 @@ impl Agent for ExecutionAgent {
     fn handle_timer(&mut self, tag: u64, ctx: &mut AgentContext<Self>) {
         if let Some((mission, node, run)) = self.running.remove(&tag) {
             let more = match self.missions.get_mut(&mission) {
-                Some(s) if !s.silent => s.m.leaf_ran(&node, run),
+                Some(s) if !s.silent && !s.aborted => s.m.leaf_ran(&node, run),
                 _ => return,
             };
             match more {
@@ -335,6 +446,12 @@ fn request(to: &AgentId, act: Expr, within: Duration) -> AclMessage {
         rade_acl::Timestamp::now().after(within),
     ));
     m
+}
+
+/// An execution-protocol request `act` to `to` (a platform's interface), awaited for
+/// `within` (an `abort-mission`, say).
+pub fn abort_request(to: &AgentId, act: Expr, within: Duration) -> AclMessage {
+    request(to, act, within)
 }
 
 /// `execute-tst` for `mission` to the execution agent `to` (the delegation agent's
@@ -462,6 +579,7 @@ impl ResponderHandler<ExecutionAgent> for Requests {
                         m: Mission::new(&me),
                         starters: HashMap::new(),
                         silent: false,
+                        aborted: false,
                         realtime: None,
                     });
                 match state.m.hold(&tst, &entries) {
@@ -504,6 +622,10 @@ impl ResponderHandler<ExecutionAgent> for Requests {
                 ctx.schedule(Duration::ZERO, 0);
                 Reply::Later
             }
+            "abort-mission" => match f.slot("mission").and_then(Expr::as_text) {
+                None => refuse(":mission is missing or not a word".into()),
+                Some(mission) => agent.abort(mission.to_string(), request, &action, ctx),
+            },
             "tasks" => {
                 let mut seq = vec![Expr::word("sequence")];
                 for t in agent.held() {

@@ -1,11 +1,197 @@
-//! The first building block of repair (issue 14; section 4.2 steps 4-5): the part of a TST
-//! still to do once some elementary nodes are done, as a TST that AllocateTST can take
-//! again. Nothing calls it yet: re-allocating this part among the platforms still able,
-//! from the failure's time on, is the next step (see the issue's note).
+//! Repair as plain values (issue 14; thesis section 4.2 steps 4-5): what is known when a
+//! mission failed (the records of the failure and of every platform's answer to the
+//! abort, [`merge`]), the part of the TST still to do ([`remaining`]) from when
+//! ([`plan`]), and what a repair did ([`Repair`], as the allocation result carries it).
+//! The operator's delegation agent drives them (`delegation/repair.rs`): abort, plan,
+//! re-allocate by AllocateTST among the platforms still able, delegate, execute.
 
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 
+use rade_acl::Expr;
+use rade_constraints::expr::{Expr as CExpr, Relation};
+use rade_constraints::model::Cmp;
 use rade_tst::{Node, Task};
+
+use super::Executed;
+use crate::contents::{entries_expr, read_entries, Entry};
+
+/// One repair of a mission: why, from when, what it re-allocated, and how it went.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Repair {
+    /// The re-allocation's mission id (the failed one's, `/repair-K`).
+    pub mission: String,
+    /// Why the mission (or the previous repair) failed.
+    pub failure: String,
+    /// The re-allocated part starts no earlier than this: the latest time the records
+    /// know of (the failure, or the latest end of a node done).
+    pub at: i64,
+    /// Platforms that did not answer the abort: lost, left out of the re-allocation.
+    pub lost: Vec<String>,
+    /// The elementary nodes re-allocated: every one not done.
+    pub reallocated: Vec<String>,
+    /// Their new allocation (every node of the remaining TST); empty if none was found.
+    pub allocation: Vec<Entry>,
+    /// `completed`, `failed` (it failed in turn) or `no-allocation` (with the reason).
+    pub outcome: String,
+    pub reason: Option<String>,
+    /// Wall-clock milliseconds from the failure's arrival at the delegator to the
+    /// re-allocation accepted and started (or given up): the one figure here that is not
+    /// deterministic.
+    pub took_ms: u64,
+}
+
+impl Repair {
+    /// `(repair :mission "M" :failure "..." :at T :lost (P ...) :reallocated (N ...)
+    /// :allocation (sequence (node ...) ...) :outcome O [:reason "..."])`.
+    pub fn to_expr(&self) -> Expr {
+        let words = |v: &[String]| Expr::list(v.iter().map(|p| Expr::word(p.clone())));
+        let mut v = vec![
+            Expr::word("repair"),
+            Expr::word(":mission"),
+            Expr::string(self.mission.clone()),
+            Expr::word(":failure"),
+            Expr::string(self.failure.clone()),
+            Expr::word(":at"),
+            Expr::Num(self.at.to_string()),
+            Expr::word(":lost"),
+            words(&self.lost),
+            Expr::word(":reallocated"),
+            words(&self.reallocated),
+            Expr::word(":allocation"),
+            entries_expr(&self.allocation),
+            Expr::word(":outcome"),
+            Expr::word(self.outcome.clone()),
+            Expr::word(":took-ms"),
+            Expr::Num(self.took_ms.to_string()),
+        ];
+        if let Some(r) = &self.reason {
+            v.extend([Expr::word(":reason"), Expr::string(r.clone())]);
+        }
+        Expr::List(v)
+    }
+
+    /// Reads what [`Repair::to_expr`] wrote.
+    pub fn read(e: &Expr) -> Result<Repair, String> {
+        let f = e
+            .frame()
+            .filter(|f| f.is("repair"))
+            .ok_or("not a (repair ...)")?;
+        let text = |s: &str| {
+            f.slot(s)
+                .and_then(Expr::as_text)
+                .map(str::to_string)
+                .ok_or_else(|| format!("the repair's :{s} is missing"))
+        };
+        let words = |s: &str| -> Result<Vec<String>, String> {
+            f.slot(s)
+                .and_then(Expr::as_list)
+                .ok_or_else(|| format!("the repair's :{s} is not a list"))?
+                .iter()
+                .map(|w| {
+                    w.as_text()
+                        .map(str::to_string)
+                        .ok_or_else(|| format!("the repair's :{s} holds a non-word"))
+                })
+                .collect()
+        };
+        Ok(Repair {
+            mission: text("mission")?,
+            failure: text("failure")?,
+            at: text("at")?
+                .parse()
+                .map_err(|_| "the repair's :at is not an integer")?,
+            lost: words("lost")?,
+            reallocated: words("reallocated")?,
+            allocation: read_entries(f.slot("allocation").ok_or("the repair's :allocation")?)?,
+            outcome: text("outcome")?,
+            reason: f.slot("reason").and_then(Expr::as_text).map(str::to_string),
+            took_ms: text("took-ms")
+                .ok()
+                .and_then(|t| t.parse().ok())
+                .unwrap_or(0),
+        })
+    }
+}
+
+/// The records gathered after a failure, one per elementary node: a `done` record over
+/// any other (a node that ran in the end), then the latest attempt; in the order first
+/// seen.
+pub fn merge(records: impl IntoIterator<Item = Executed>) -> Vec<Executed> {
+    let mut out: Vec<Executed> = Vec::new();
+    let mut at: HashMap<String, usize> = HashMap::new();
+    for r in records {
+        match at.get(&r.node) {
+            None => {
+                at.insert(r.node.clone(), out.len());
+                out.push(r);
+            }
+            Some(&i) => {
+                if out[i].status != "done" {
+                    out[i] = r;
+                }
+            }
+        }
+    }
+    out
+}
+
+/// What a repair re-allocates.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// The elementary nodes done (their records say so).
+    pub done: HashSet<String>,
+    /// The re-allocated part starts no earlier than this.
+    pub at: i64,
+    /// The part of the TST still to do, its root constrained to start at `at` or later;
+    /// `None` if every elementary node is done.
+    pub tst: Option<Node>,
+    /// The elementary nodes of `tst`.
+    pub reallocated: Vec<String>,
+}
+
+/// The repair of `tst` given the records known (merged) and the earliest time it may
+/// start (`not_before`: the previous repair's start, say).
+pub fn plan(tst: &Node, records: &[Executed], not_before: i64) -> Plan {
+    let done: HashSet<String> = records
+        .iter()
+        .filter(|r| r.status == "done")
+        .map(|r| r.node.clone())
+        .collect();
+    let at = records
+        .iter()
+        .flat_map(|r| [r.actual_start, r.actual_end])
+        .flatten()
+        .chain([not_before])
+        .max()
+        .unwrap_or(0)
+        .max(0);
+    let tst = remaining(tst, &done).map(|mut left| {
+        if at > 0 {
+            left.constraints.push(Relation {
+                lhs: CExpr::name(left.start()),
+                cmp: Cmp::Ge,
+                rhs: CExpr::Num(at),
+            });
+        }
+        left
+    });
+    let reallocated = tst
+        .as_ref()
+        .map(|t| {
+            t.walk()
+                .into_iter()
+                .filter(|n| n.is_leaf())
+                .map(|n| n.name.clone())
+                .collect()
+        })
+        .unwrap_or_default();
+    Plan {
+        done,
+        at,
+        tst,
+        reallocated,
+    }
+}
 
 /// The part of `tst` still to do when the elementary nodes named in `done` are: done leaves
 /// are removed, and so are composite nodes left without children; the `where` constraints
@@ -124,6 +310,71 @@ mod tests {
         assert_eq!(left.constraints.len(), 2, "{:?}", left.constraints);
         rade_tst::parse(&rade_tst::print(&left)).expect("parses");
 
+        let all: HashSet<String> = ["tau2", "tau3", "tau4"].map(String::from).into();
+        assert_eq!(remaining(&tst, &all), None);
+        assert_eq!(remaining(&tst, &HashSet::new()).as_ref(), Some(&tst));
+    }
+
+    fn record(node: &str, status: &str, start: Option<i64>, end: Option<i64>) -> Executed {
+        Executed {
+            node: node.into(),
+            action: "scan".into(),
+            platform: "P2".into(),
+            planned_start: 0,
+            planned_end: 100,
+            actual_start: start,
+            actual_end: end,
+            status: status.into(),
+            reason: None,
+            parameters: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn a_repair_plans_what_is_not_done_from_the_latest_time_known() {
+        let tst = rade_tst::parse(FIGURE_3_1).expect("parses");
+        let records = merge([
+            record("tau3", "failed", Some(10), None),
+            record("tau2", "done", Some(0), Some(120)),
+            record("tau3", "done", Some(130), Some(300)),
+            record("tau2", "failed", Some(5), None),
+        ]);
+        assert_eq!(records.len(), 2, "one per node: {records:?}");
+        assert!(records.iter().all(|r| r.status == "done"));
+        let p = plan(&tst, &records, 0);
+        assert_eq!(p.at, 300);
+        assert_eq!(p.reallocated, ["tau4"]);
+        let left = p.tst.expect("tau4 is left");
+        let text = rade_tst::print(&left);
+        assert!(text.contains("TS0 >= 300"), "{text}");
+        assert_eq!(rade_tst::parse(&text).expect("parses"), left);
+
+        // Nothing done, a failure at 40: everything again, from 40.
+        let p = plan(&tst, &[record("tau2", "failed", Some(0), Some(40))], 7);
+        assert_eq!((p.at, p.reallocated.len()), (40, 3));
+        // Everything done: nothing to re-allocate.
+        let all = [record("tau2", "done", Some(0), Some(1)), record("tau3", "done", Some(0), Some(1)), record("tau4", "done", Some(1), Some(2))];
+        assert_eq!(plan(&tst, &all, 0).tst, None);
+
+        let r = Repair {
+            mission: "m/repair-1".into(),
+            failure: "P1 stopped answering".into(),
+            at: 300,
+            lost: vec!["P1".into()],
+            reallocated: p.reallocated.clone(),
+            allocation: Vec::new(),
+            outcome: "no-allocation".into(),
+            reason: Some("no platform can scan".into()),
+            took_ms: 12,
+        };
+        let back = Repair::read(&Expr::parse(&r.to_expr().to_string()).expect("parses"));
+        assert_eq!(back, Ok(r));
+        assert!(Repair::read(&Expr::parse("(repair :mission m)").expect("parses")).is_err());
+    }
+
+    #[test]
+    fn nothing_left_when_all_is_done() {
+        let tst = rade_tst::parse(FIGURE_3_1).expect("parses");
         let all: HashSet<String> = ["tau2", "tau3", "tau4"].map(String::from).into();
         assert_eq!(remaining(&tst, &all), None);
         assert_eq!(remaining(&tst, &HashSet::new()).as_ref(), Some(&tst));

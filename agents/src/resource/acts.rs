@@ -182,6 +182,21 @@ pub fn book_for(mission: &str, node: &Node, start: i64, end: i64) -> Expr {
     )
 }
 
+/// `(cancel-mission :mission M :keep (sequence N ...) :free-from F)`.
+pub fn cancel_mission_act(mission: &str, keep: &[String], free_from: i64) -> Expr {
+    let mut k = vec![Expr::word("sequence")];
+    k.extend(keep.iter().map(|n| Expr::word(n.clone())));
+    Expr::list([
+        Expr::word("cancel-mission"),
+        Expr::word(":mission"),
+        Expr::string(mission.to_string()),
+        Expr::word(":keep"),
+        Expr::List(k),
+        Expr::word(":free-from"),
+        Expr::Num(free_from.to_string()),
+    ])
+}
+
 /// `(unbook :node N :mission M)`: removes mission `M`'s booking of `N`.
 pub fn unbook_act(mission: &str, node: &str) -> Expr {
     Expr::list([

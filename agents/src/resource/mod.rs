@@ -29,6 +29,10 @@
 //!   `(sequence (booking :node N :start S :end E) ...)`. Both `book` and `unbook` may name
 //!   the node's `:mission M`: node names are unique within a mission, not across missions
 //!   (the same TST delegated again is a new mission with the same names).
+//! * **A cancelled mission** (repair, issue 14): `(cancel-mission :mission M :keep (sequence
+//!   N ...) :free-from F)` releases `M`'s bookings of the nodes not kept (those that did not
+//!   run), makes the platform free from `F` at the earliest, and publishes the new state in
+//!   the DF like `(publish-state)`; answered `inform` done once the DF has it.
 //! * **Its own constraints** (for the DisCSP check, section 4.4): `(constraints :tasks
 //!   (sequence (task :node N :task T) ...))`, the tasks an allocation gives this platform in
 //!   the order it would do them → `inform` `((result <action> (constraints :free F :least
@@ -87,6 +91,9 @@ pub struct ResourceAgent<M: PlatformModel + 'static> {
     bookings: Vec<Booking>,
     /// The booked tasks, as the booking requests described them (parallel to `bookings`).
     booked: Vec<Node>,
+    /// Free no earlier than this, whatever the bookings say: a cancelled mission's tasks
+    /// ran until then (`cancel-mission :free-from`).
+    floor: i64,
 }
 
 impl<M: PlatformModel + 'static> std::fmt::Debug for ResourceAgent<M> {
@@ -111,6 +118,7 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
             publish: Publish::default(),
             bookings: Vec::new(),
             booked: Vec::new(),
+            floor: 0,
         }
     }
 
@@ -126,7 +134,52 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
     }
 
     fn free(&self) -> i64 {
-        self.bookings.iter().map(|b| b.end).max().unwrap_or(0)
+        self.bookings
+            .iter()
+            .map(|b| b.end)
+            .max()
+            .unwrap_or(0)
+            .max(self.floor)
+    }
+
+    /// `(cancel-mission :mission M :keep (sequence N ...) :free-from F)`: mission `M`'s
+    /// bookings of nodes not in `keep` (those that did not run) are released, the
+    /// platform is free from `F` at the earliest (when its part of `M` stopped), and the
+    /// DF description is brought up to date, as after `publish-state`.
+    fn cancel_mission(
+        &mut self,
+        request: &AclMessage,
+        action: &Expr,
+        f: &rade_acl::expr::Frame<'_>,
+        ctx: &mut AgentContext<Self>,
+    ) -> Reply {
+        let mission = mission_of(f);
+        let keep: Vec<String> = match f.slot("keep").map(|k| names_of(k)) {
+            Some(Ok(k)) => k,
+            Some(Err(why)) => {
+                return Reply::Refuse(content::reason(
+                    Some(action),
+                    "unrecognised-value",
+                    Some(&why),
+                ))
+            }
+            None => Vec::new(),
+        };
+        if let Some(slot) = bad_time(f, &["free-from"]) {
+            return refuse_time(action, slot);
+        }
+        let mut i = 0;
+        while i < self.bookings.len() {
+            let b = &self.bookings[i];
+            if b.mission == mission && !keep.contains(&b.node) {
+                self.bookings.remove(i);
+                self.booked.remove(i);
+            } else {
+                i += 1;
+            }
+        }
+        self.floor = self.floor.max(number(f, "free-from").unwrap_or(0));
+        self.publish_state(request, action, ctx)
     }
 
     fn duration(&self, node: &Node) -> i64 {
@@ -161,7 +214,7 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
                 .collect();
             properties.extend(self.model.published_after(self.platform, &history));
         }
-        if !self.bookings.is_empty() {
+        if !self.bookings.is_empty() || self.floor > 0 {
             properties.push(("free-from".into(), self.free().to_string()));
         }
         let services = self
@@ -334,6 +387,9 @@ impl<M: PlatformModel + 'static> ResponderHandler<ResourceAgent<M>> for Resource
         if f.is("publish-state") {
             return r.publish_state(request, action, ctx);
         }
+        if f.is("cancel-mission") {
+            return r.cancel_mission(request, action, &f, ctx);
+        }
         let node_name = f.slot("node").and_then(Expr::as_text).map(str::to_string);
         r.answer(action, &f, node_name)
     }
@@ -389,6 +445,26 @@ fn slot_after_list(list: &Expr) -> Result<Vec<Node>, String> {
         ));
     }
     items.iter().map(read_named_task).collect()
+}
+
+/// A list of node names, bare or as `(sequence ...)`.
+fn names_of(list: &Expr) -> Result<Vec<String>, String> {
+    let items = list.as_list().ok_or(":keep is not a list of node names")?;
+    let items = match items.first() {
+        Some(Expr::Word(w)) if w == "sequence" || w == "set" => &items[1..],
+        _ => items,
+    };
+    if items.len() > MAX_TASKS {
+        return Err(format!("{} names in one request; at most {MAX_TASKS}", items.len()));
+    }
+    items
+        .iter()
+        .map(|e| {
+            e.as_text()
+                .map(str::to_string)
+                .ok_or_else(|| ":keep holds something that is not a node name".to_string())
+        })
+        .collect()
 }
 
 /// The `:mission` slot of a request: the mission its node belongs to (empty if absent).
