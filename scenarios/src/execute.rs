@@ -227,8 +227,11 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
 }
 
 /// The JSON report: `"mission"` (`completed`, `failed`, or `not-allocated`), `"executed"`
-/// (one object per elementary node, planned beside actual; nodes that never started have
-/// status `not-started`), `"repairs"` (none are made yet), and the allocation's fields.
+/// (one object per elementary node, planned beside actual, the plan being the one it ran
+/// under: `"repair"` 0 for the first allocation, K for the K-th repair's; nodes that never
+/// started have status `not-started`), `"repairs"` (one object per repair: what failed,
+/// from when, the platforms lost, the nodes re-allocated, their new allocation, how it
+/// went), and the allocation's fields.
 pub fn report(
     r: &AllocationResult,
     tst: &Node,
@@ -259,19 +262,30 @@ pub fn report(
     let indices = carrier
         .map(crate::allocate::pattern_indices)
         .unwrap_or_default();
+    // The plan each node ran under: the latest repair's that re-allocated it, or the first.
+    let repairs = mission.map(|m| m.repairs.as_slice()).unwrap_or(&[]);
+    let mut plan: HashMap<&str, (usize, &rade_agents::delegation::Entry)> =
+        r.nodes.iter().map(|e| (e.node.as_str(), (0, e))).collect();
+    for (k, fix) in repairs.iter().enumerate() {
+        for e in &fix.allocation {
+            plan.insert(e.node.as_str(), (k + 1, e));
+        }
+    }
     let executed: Vec<serde_json::Value> = r
         .nodes
         .iter()
         // Elementary nodes only.
         .filter(|e| leaves.contains(&e.node.as_str()))
-        .map(|e| {
+        .map(|first| {
+            let (k, e) = plan.get(first.node.as_str()).copied().unwrap_or((0, first));
             let done = done.get(e.node.as_str());
             let mut o = serde_json::json!({
                 "node": e.node,
                 "action": done
                     .map(|d| d.action.clone())
                     .or_else(|| kind.get(e.node.as_str()).map(|k| k.to_string())),
-                "platform": e.platform,
+                "platform": done.map(|d| d.platform.clone()).unwrap_or_else(|| e.platform.clone()),
+                "repair": k,
                 "planned_start": e.start,
                 "planned_end": e.end,
                 "actual_start": done.and_then(|d| d.actual_start),
@@ -303,8 +317,10 @@ pub fn report(
             "start": e.start, "end": e.end,
         }));
         let done = done.get(name);
+        // Who did it (after a repair, maybe another platform).
+        let by = done.map_or(e.platform.as_str(), |d| d.platform.as_str());
         actual.push(serde_json::json!({
-            "action": action, "pattern": k, "index": i, "platform": e.platform,
+            "action": action, "pattern": k, "index": i, "platform": by,
             "start": done.and_then(|d| d.actual_start), "end": done.and_then(|d| d.actual_end),
         }));
     }
@@ -319,7 +335,19 @@ pub fn report(
         "planned_makespan": r.makespan,
         "actual_makespan": mission.and_then(|m| m.end),
         "executed": executed,
-        "repairs": [],
+        "repairs": repairs.iter().map(|x| serde_json::json!({
+            "mission": x.mission,
+            "failure": x.failure,
+            "at": x.at,
+            "lost": x.lost,
+            "reallocated": x.reallocated,
+            "allocation": x.allocation.iter().map(|e| serde_json::json!({
+                "node": e.node, "platform": e.platform, "start": e.start, "end": e.end,
+            })).collect::<Vec<_>>(),
+            "outcome": x.outcome,
+            "reason": x.reason,
+            "took_ms": x.took_ms,
+        })).collect::<Vec<_>>(),
         "allocated": r.allocated,
         "complete": r.complete,
         "delegations": r.delegations,
@@ -464,6 +492,30 @@ pub fn text(r: &AllocationResult) -> String {
                         String::new()
                     } else {
                         format!("  [{}]", params.join(", "))
+                    }
+                ));
+            }
+            for (k, x) in m.repairs.iter().enumerate() {
+                let lost = if x.lost.is_empty() {
+                    String::new()
+                } else {
+                    format!(", {} lost", x.lost.join(" "))
+                };
+                out.push_str(&format!(
+                    "  repair {}: after \"{}\"{lost}: {} re-allocated from {} ({}){}\n",
+                    k + 1,
+                    x.failure,
+                    x.reallocated.join(" "),
+                    x.at,
+                    x.allocation
+                        .iter()
+                        .filter(|e| x.reallocated.contains(&e.node))
+                        .map(|e| format!("{} to {}", e.node, e.platform))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    match (&x.outcome[..], &x.reason) {
+                        (o, Some(r)) => format!(": {o}, {r}"),
+                        (o, None) => format!(": {o}"),
                     }
                 ));
             }

@@ -548,6 +548,64 @@ fn execute_completes_a_carrier_mission_whose_report_and_trace_check() {
 }
 
 #[test]
+fn execute_repairs_a_lost_uav_and_reports_a_mission_no_repair_can_save() {
+    let trace = TempFile::new("rade-repair-trace.json", "");
+    let lose = |fault: &str, trace: Option<&Path>| {
+        let mut cmd = rade();
+        cmd.args(["execute", "--json", "--fault", fault, "--instance"])
+            .arg(carrier("C2-P3.json"));
+        if let Some(t) = trace {
+            cmd.arg("--trace").arg(t);
+        }
+        cmd.output().expect("runs")
+    };
+    // P2 lost at 100: what it had not done (and what it held) goes to P0 and P1.
+    let out = lose("lose:P2@100", Some(&trace.0));
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(r["mission"], "completed", "{r}");
+    let repairs = r["repairs"].as_array().expect("repairs");
+    assert_eq!(repairs.len(), 1, "{r}");
+    let fix = &repairs[0];
+    assert_eq!(fix["lost"], serde_json::json!(["P2"]));
+    assert_eq!(fix["outcome"], "completed");
+    let at = fix["at"].as_i64().expect("at");
+    let executed = r["executed"].as_array().expect("executed");
+    assert_eq!(executed.len(), 18);
+    for e in executed {
+        assert_eq!(e["status"], "done", "{e}");
+        if e["repair"] == 1 {
+            assert_ne!(e["platform"], "P2", "{e}");
+            assert!(e["actual_start"].as_i64() >= Some(at), "{e}");
+        }
+    }
+    assert!(r["actual_makespan"].as_i64() > r["planned_makespan"].as_i64());
+    // The first allocation is reported, and keeps the benchmark's rules.
+    check_report(&carrier("C2-P3.json"), &out.stdout);
+    succeeded(run(&["trace", "check"], &trace.0));
+
+    // P0 lost: the only platform that can coordinate. No repair exists; the report says
+    // which nodes were not done and why.
+    let out = lose("lose:P0@100", None);
+    assert_eq!(out.status.code(), Some(4));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(r["mission"], "failed");
+    let why = r["reason"].as_str().unwrap_or("");
+    assert!(why.contains("no repair without P0"), "{why}");
+    assert_eq!(r["repairs"][0]["outcome"], "no-allocation");
+    let undone: Vec<&serde_json::Value> = r["executed"]
+        .as_array()
+        .expect("executed")
+        .iter()
+        .filter(|e| e["status"] != "done")
+        .collect();
+    assert!(!undone.is_empty());
+    for e in undone {
+        assert!(e["reason"].as_str().is_some_and(|w| w.contains("no repair")), "{e}");
+    }
+}
+
+#[test]
 fn execute_reports_a_failed_mission_and_refuses_bad_faults() {
     let scenario = repo("platforms/data/scenarios/victim_search_6_2.json");
     let out = rade()

@@ -240,6 +240,9 @@ impl DelegationAgent {
                 }
                 job.mission = Some(mission);
                 job.repair = Some(carry);
+                // A new job number: what platforms learnt for the failed job (bids, the
+                // capability lookups, its subtree searches) is not this one's.
+                let id = self.id();
                 self.jobs.insert(id, job);
                 ctx.schedule(Duration::ZERO, id);
             }
@@ -368,8 +371,9 @@ impl DelegationAgent {
     }
 }
 
-/// How long the delegator waits for a platform's answer to an abort.
-const ABORT_WAIT: Duration = Duration::from_millis(1_000);
+/// How long the delegator waits for a platform's answer to an abort (one hop, and the
+/// platform's resource agent and the DF behind it).
+const ABORT_WAIT: Duration = crate::execution::WAIT_STEP;
 
 /// A platform's answer to `abort-mission`.
 struct AbortAnswer {

@@ -329,7 +329,12 @@ impl ExecutionAgent {
             return Reply::Later;
         }
         state.aborted = true;
+        let now = Instant::now();
         for (node, s) in std::mem::take(&mut state.starters) {
+            if s.deadline <= now {
+                // Its asker stopped waiting: an answer now would only be late.
+                continue;
+            }
             let asked = content::action(ctx.aid(), s.act.clone());
             let value = outcome_expr(&node, &Err("the mission was aborted".into()), &[]);
             let reply = Reply::Failure(content::content_of([asked, value]));
