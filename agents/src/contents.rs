@@ -136,7 +136,9 @@ impl AllocateRequest {
         }
         if !self.exclude.is_empty() {
             v.push(Expr::word(":exclude"));
-            v.push(Expr::list(self.exclude.iter().map(|p| Expr::word(p.clone()))));
+            v.push(Expr::list(
+                self.exclude.iter().map(|p| Expr::word(p.clone())),
+            ));
         }
         if !self.repair {
             v.extend([Expr::word(":repair"), Expr::word("false")]);
@@ -201,10 +203,10 @@ impl AllocateRequest {
                     .ok_or_else(|| format!(":realtime {t:?} is not a positive number"))?,
             );
         }
-        r.repair = !f
+        r.repair = f
             .slot("repair")
             .and_then(Expr::as_text)
-            .is_some_and(|t| t == "false");
+            .is_none_or(|t| t != "false");
         if let Some(list) = f.slot("exclude") {
             let items = list
                 .as_list()

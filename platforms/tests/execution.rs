@@ -176,9 +176,16 @@ async fn a_slow_action_is_absorbed_by_flying_faster_until_it_cannot_be() {
     let m = r.mission.as_ref().expect("executed");
     assert!(!m.completed);
     assert_eq!(m.repairs.len(), 3, "{:?}", m.repairs);
-    assert!(m.repairs.iter().all(|x| x.outcome == "failed" && x.reallocated == ["tau0"]));
+    assert!(m
+        .repairs
+        .iter()
+        .all(|x| x.outcome == "failed" && x.reallocated == ["tau0"]));
     // Each starts where the previous attempt gave up.
-    assert!(m.repairs.windows(2).all(|w| w[0].at < w[1].at), "{:?}", m.repairs);
+    assert!(
+        m.repairs.windows(2).all(|w| w[0].at < w[1].at),
+        "{:?}",
+        m.repairs
+    );
     let why = m.reason.as_deref().unwrap_or("");
     assert!(why.contains("after 3 repairs"), "{why}");
     assert_eq!(m.executed.len(), 1);
@@ -207,7 +214,11 @@ async fn a_lost_uav_is_repaired_and_the_rest_completes_the_mission() {
     // One record per elementary node, all done, none by P1; the repaired ones from `at`.
     assert_eq!(m.executed.len(), 3);
     for e in &m.executed {
-        assert_eq!((e.status.as_str(), e.platform.as_str()), ("done", "P2"), "{e:?}");
+        assert_eq!(
+            (e.status.as_str(), e.platform.as_str()),
+            ("done", "P2"),
+            "{e:?}"
+        );
         if fix.reallocated.contains(&e.node) {
             assert!(e.actual_start >= Some(fix.at), "{e:?}");
         }
@@ -232,7 +243,10 @@ async fn a_mission_no_repair_can_save_fails_with_every_undone_node_and_why() {
     let m = r.mission.as_ref().expect("a report");
     assert!(!m.completed);
     let why = m.reason.as_deref().unwrap_or("");
-    assert!(why.contains("P1 stopped answering") && why.contains("without P1"), "{why}");
+    assert!(
+        why.contains("P1 stopped answering") && why.contains("without P1"),
+        "{why}"
+    );
     let [fix] = &m.repairs[..] else {
         panic!("one repair: {:?}", m.repairs);
     };

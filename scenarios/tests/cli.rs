@@ -561,7 +561,12 @@ fn execute_repairs_a_lost_uav_and_reports_a_mission_no_repair_can_save() {
     };
     // P2 lost at 100: what it had not done (and what it held) goes to P0 and P1.
     let out = lose("lose:P2@100", Some(&trace.0));
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(r["mission"], "completed", "{r}");
     let repairs = r["repairs"].as_array().expect("repairs");
@@ -601,7 +606,12 @@ fn execute_repairs_a_lost_uav_and_reports_a_mission_no_repair_can_save() {
         .collect();
     assert!(!undone.is_empty());
     for e in undone {
-        assert!(e["reason"].as_str().is_some_and(|w| w.contains("no repair")), "{e}");
+        assert!(
+            e["reason"]
+                .as_str()
+                .is_some_and(|w| w.contains("no repair")),
+            "{e}"
+        );
     }
 }
 

@@ -189,6 +189,9 @@ impl DelegationAgent {
         job.phase = Phase::Executing;
         // A repair starts from the latest time its records know of.
         let at = job.repair.as_ref().map_or(0, |c| c.at);
+        if let Some(c) = job.repair.as_mut() {
+            c.accepted();
+        }
         let to = Self::aid(ctx, &names::interface(&root.platform));
         let msg = crate::execution::start_request(&to, &mission, &root.node, at, within, realtime);
         let handler = MissionRun {

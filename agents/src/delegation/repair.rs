@@ -45,6 +45,17 @@ pub(super) struct Aborting {
     lost: Vec<String>,
 }
 
+impl Carry {
+    /// The current repair's allocation was accepted: how long it took since the failure
+    /// arrived.
+    pub(super) fn accepted(&mut self) {
+        let took = self.began.elapsed().as_millis() as u64;
+        if let Some(r) = self.repairs.last_mut() {
+            r.took_ms = took;
+        }
+    }
+}
+
 impl DelegationAgent {
     /// The mission of job `id` is over (`outcome`, with the records its root reported):
     /// answered, or repaired.
@@ -62,11 +73,14 @@ impl DelegationAgent {
         let mission = job.mission.clone().unwrap_or_default();
         let mut carry = job.repair.take();
         if let Some(c) = carry.as_mut() {
-            let took = c.began.elapsed();
             if let Some(r) = c.repairs.last_mut() {
                 r.allocation = job.offered.clone();
-                r.outcome = if outcome.is_ok() { "completed" } else { "failed" }.into();
-                r.took_ms = took.as_millis() as u64;
+                r.outcome = if outcome.is_ok() {
+                    "completed"
+                } else {
+                    "failed"
+                }
+                .into();
             }
         }
         let why = match outcome {
@@ -280,12 +294,7 @@ impl DelegationAgent {
         } else {
             format!(" without {}", carry.lost.join(", "))
         };
-        self.mission_failed(
-            id,
-            carry,
-            format!("{failure}; no repair{lost}: {why}"),
-            ctx,
-        );
+        self.mission_failed(id, carry, format!("{failure}; no repair{lost}: {why}"), ctx);
     }
 
     /// The mission failed for good: the report says which nodes were not done, and why.

@@ -35,8 +35,8 @@ pub struct Repair {
     pub outcome: String,
     pub reason: Option<String>,
     /// Wall-clock milliseconds from the failure's arrival at the delegator to the
-    /// re-allocation accepted and started (or given up): the one figure here that is not
-    /// deterministic.
+    /// re-allocation accepted (the abort, the allocation, its delegation and the platforms'
+    /// DF updates; 0 if none was): the one figure here that is not deterministic.
     pub took_ms: u64,
 }
 
@@ -353,7 +353,11 @@ mod tests {
         let p = plan(&tst, &[record("tau2", "failed", Some(0), Some(40))], 7);
         assert_eq!((p.at, p.reallocated.len()), (40, 3));
         // Everything done: nothing to re-allocate.
-        let all = [record("tau2", "done", Some(0), Some(1)), record("tau3", "done", Some(0), Some(1)), record("tau4", "done", Some(1), Some(2))];
+        let all = [
+            record("tau2", "done", Some(0), Some(1)),
+            record("tau3", "done", Some(0), Some(1)),
+            record("tau4", "done", Some(1), Some(2)),
+        ];
         assert_eq!(plan(&tst, &all, 0).tst, None);
 
         let r = Repair {

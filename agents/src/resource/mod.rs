@@ -154,7 +154,7 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
         ctx: &mut AgentContext<Self>,
     ) -> Reply {
         let mission = mission_of(f);
-        let keep: Vec<String> = match f.slot("keep").map(|k| names_of(k)) {
+        let keep: Vec<String> = match f.slot("keep").map(names_of) {
             Some(Ok(k)) => k,
             Some(Err(why)) => {
                 return Reply::Refuse(content::reason(
@@ -455,7 +455,10 @@ fn names_of(list: &Expr) -> Result<Vec<String>, String> {
         _ => items,
     };
     if items.len() > MAX_TASKS {
-        return Err(format!("{} names in one request; at most {MAX_TASKS}", items.len()));
+        return Err(format!(
+            "{} names in one request; at most {MAX_TASKS}",
+            items.len()
+        ));
     }
     items
         .iter()
@@ -563,8 +566,7 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
                     ));
                 }
                 let mission = mission_of(f);
-                if r
-                    .bookings
+                if r.bookings
                     .iter()
                     .any(|b| b.node == node.name && b.mission == mission)
                 {
