@@ -434,9 +434,33 @@ pub struct MissionReport {
     pub executed: Vec<crate::execution::Executed>,
     /// The repairs, in order (empty if nothing failed, or with `:repair false`).
     pub repairs: Vec<crate::execution::repair::Repair>,
+    /// The loop and select nodes expanded at run time, in order.
+    pub expansions: Vec<crate::execution::expand::Expansion>,
 }
 
 impl AllocationResult {
+    /// Nothing allocated, nothing counted.
+    pub fn nothing() -> AllocationResult {
+        AllocationResult {
+            allocated: false,
+            complete: false,
+            makespan: None,
+            tightest_proven: None,
+            nodes: Vec::new(),
+            counters: Counters::default(),
+            lookups: 0,
+            delegations: 0,
+            refused: 0,
+            capped: false,
+            discsp_checks: 0,
+            check_rejections: 0,
+            rescheduled: false,
+            awcs_invocations: 0,
+            cached_bids: 0,
+            mission: None,
+        }
+    }
+
     pub(crate) fn to_expr(&self) -> Expr {
         let c = &self.counters;
         let mut v = vec![
@@ -502,6 +526,11 @@ impl AllocationResult {
                 let mut l = vec![Expr::word("sequence")];
                 l.extend(m.repairs.iter().map(|r| r.to_expr()));
                 v.extend([Expr::word(":repairs"), Expr::List(l)]);
+            }
+            if !m.expansions.is_empty() {
+                let mut l = vec![Expr::word("sequence")];
+                l.extend(m.expansions.iter().map(|r| r.to_expr()));
+                v.extend([Expr::word(":expansions"), Expr::List(l)]);
             }
         }
         Expr::List(v)
@@ -578,6 +607,14 @@ impl AllocationResult {
                             .iter()
                             .skip(1)
                             .map(crate::execution::repair::Repair::read)
+                            .collect::<Result<_, _>>()?,
+                    },
+                    expansions: match f.slot("expansions").and_then(Expr::as_list) {
+                        None => Vec::new(),
+                        Some(l) => l
+                            .iter()
+                            .skip(1)
+                            .map(crate::execution::expand::Expansion::read)
                             .collect::<Result<_, _>>()?,
                     },
                 }),
@@ -691,6 +728,13 @@ mod tests {
                     outcome: "failed".into(),
                     reason: None,
                     took_ms: 3,
+                }],
+                expansions: vec![crate::execution::expand::Expansion {
+                    node: "patrol_more".into(),
+                    holds: false,
+                    iteration: Some(4),
+                    at: 120,
+                    asked: "cond".into(),
                 }],
             }),
         };

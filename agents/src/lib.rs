@@ -19,6 +19,7 @@
 pub mod allocate;
 pub mod backjumping;
 pub mod chains;
+pub mod conditions;
 pub mod contents;
 pub mod delegation;
 pub mod discsp;

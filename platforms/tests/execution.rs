@@ -53,6 +53,30 @@ fn team(
     (p, op)
 }
 
+/// Executes `loaded`'s mission with a condition agent `cond` answering `(P)` with each of
+/// `answers` in turn: the answer, every message, and what the agent was asked.
+async fn execute_asking(
+    loaded: &Loaded,
+    proposition: &str,
+    answers: &[bool],
+) -> (AllocationResult, Vec<AclMessage>) {
+    let (p, op) = team("exec-cond", loaded, Vec::new(), true);
+    p.spawn(
+        "cond",
+        rade_agents::conditions::ScriptedConditions::new()
+            .answering(proposition, answers.iter().copied()),
+    )
+    .expect("the condition agent starts");
+    actix::clock::sleep(Duration::from_millis(50)).await;
+    let mut req = AllocateRequest::new(rade_tst::print(&loaded.tst));
+    req.strategy = Some(AuctionStrategy::MarginalCost);
+    req.execute = true;
+    let (r, _) = common::ask(&p, &op, &req, Duration::from_secs(30)).await;
+    let trace = p.trace().into_iter().map(|e| e.msg).collect();
+    p.shutdown();
+    (r, trace)
+}
+
 /// Executes `loaded`'s mission with `faults`: the operator's answer and every message.
 async fn execute(loaded: &Loaded, faults: &[&str]) -> (AllocationResult, Vec<AclMessage>) {
     execute_with(loaded, faults, true).await
@@ -377,5 +401,98 @@ async fn a_second_mission_on_the_same_team_is_allocated_around_the_first() {
         );
     }
     assert!(second.makespan > first.makespan);
+    p.shutdown();
+}
+
+#[actix::test]
+async fn a_loop_runs_three_iterations_decided_by_query_if_answers() {
+    let loaded = load("../tests/data/scenarios/victim_loop.json");
+    let (r, trace) = execute_asking(&loaded, "(more-areas)", &[true, true, true, false]).await;
+    let m = r.mission.as_ref().expect("a report");
+    assert!(m.completed, "{m:#?}");
+    // Four questions: three yes (one iteration each), then no.
+    let answers: Vec<(bool, Option<u32>)> =
+        m.expansions.iter().map(|e| (e.holds, e.iteration)).collect();
+    assert_eq!(
+        answers,
+        [(true, Some(1)), (true, Some(2)), (true, Some(3)), (false, Some(4))]
+    );
+    assert_eq!(m.expansions[0].node, "tau1");
+    assert!(m.expansions[1..].iter().all(|e| e.node == "tau1_more"));
+    // Each iteration is asked for after the one before it ended, and runs after it.
+    let mut rows: Vec<_> = m.executed.iter().collect();
+    rows.sort_by_key(|e| e.actual_start);
+    let names: Vec<&str> = rows.iter().map(|e| e.node.as_str()).collect();
+    assert_eq!(names, ["sweep_1", "sweep_2", "sweep_3", "tau4"]);
+    for w in rows.windows(2) {
+        assert!(w[0].actual_end <= w[1].actual_start, "{w:?}");
+    }
+    for (e, x) in rows.iter().zip(&m.expansions[1..]) {
+        assert_eq!(e.actual_end, Some(x.at), "asked once {} ended", e.node);
+    }
+    assert!(m.executed.iter().all(|e| e.status == "done"));
+    // The allocation reported holds every stage's nodes.
+    for n in ["sweep_1", "sweep_2", "sweep_3", "tau4"] {
+        assert!(r.nodes.iter().any(|e| e.node == n), "{n}: {:?}", r.nodes);
+    }
+    // The questions were FIPA query-ifs, every conversation conforms.
+    let asked = trace
+        .iter()
+        .filter(|m| m.performative == rade_acl::Performative::QueryIf)
+        .count();
+    assert_eq!(asked, 4);
+    for c in check_trace(&trace) {
+        assert!(c.is_ok(), "{c}");
+    }
+}
+
+#[actix::test]
+async fn a_select_takes_the_branch_its_condition_chooses() {
+    let loaded = load("../tests/data/scenarios/victim_select.json");
+    for (holds, branch, action) in [(true, "help", "flyto"), (false, "more", "scan")] {
+        let (r, trace) = execute_asking(&loaded, "(victim-found)", &[holds]).await;
+        let m = r.mission.as_ref().expect("a report");
+        assert!(m.completed, "{m:#?}");
+        let mut names: Vec<&str> = m.executed.iter().map(|e| e.node.as_str()).collect();
+        names.sort();
+        let mut want = ["tau1", branch];
+        want.sort();
+        assert_eq!(names, want);
+        let e = m.executed.iter().find(|e| e.node == branch).expect("ran");
+        assert_eq!(e.action, action);
+        let tau1 = m.executed.iter().find(|e| e.node == "tau1").expect("ran");
+        assert!(tau1.actual_end <= e.actual_start, "the branch follows the scan");
+        assert_eq!(m.expansions.len(), 1);
+        assert_eq!((m.expansions[0].holds, m.expansions[0].iteration), (holds, None));
+        for c in check_trace(&trace) {
+            assert!(c.is_ok(), "{c}");
+        }
+    }
+}
+
+#[actix::test]
+async fn a_condition_nobody_answers_fails_the_mission_with_the_reason() {
+    let loaded = load("../tests/data/scenarios/victim_loop.json");
+    // Two answers scripted, a third question: the agent fails it.
+    let (r, _) = execute_asking(&loaded, "(more-areas)", &[true, true]).await;
+    let m = r.mission.as_ref().expect("a report");
+    assert!(!m.completed);
+    let why = m.reason.as_deref().unwrap_or("");
+    assert!(why.contains("tau1_more") && why.contains("no answer is scripted"), "{why}");
+    let done: Vec<&str> = m
+        .executed
+        .iter()
+        .filter(|e| e.status == "done")
+        .map(|e| e.node.as_str())
+        .collect();
+    assert_eq!(done, ["sweep_1", "sweep_2"]);
+    // Without :execute the loop cannot be expanded: refused with the reason.
+    let (p, op) = team("exec-noexec", &loaded, Vec::new(), false);
+    actix::clock::sleep(Duration::from_millis(50)).await;
+    let req = AllocateRequest::new(rade_tst::print(&loaded.tst));
+    let msg = rade_agents::resource::request(&op, req.to_act());
+    let a = p.request(msg, Duration::from_secs(5)).await.expect("an answer");
+    assert_eq!(a.performative, rade_acl::Performative::Refuse);
+    assert!(a.content.unwrap_or_default().contains(":execute true"));
     p.shutdown();
 }

@@ -21,6 +21,9 @@ impl DelegationAgent {
                 ))
             }
         };
+        if crate::execution::expand::first_unexpanded(&tst).is_some() {
+            return self.start_staged(opening, request, tst, ctx);
+        }
         let mut strategies: Vec<AuctionStrategy> = match request.strategy {
             Some(s) => vec![s],
             None => AuctionStrategy::ALL.to_vec(),
@@ -342,7 +345,7 @@ impl DelegationAgent {
     ) {
         if result.mission.is_none() {
             if let Some(carry) = self.jobs.get_mut(&id).and_then(|j| j.repair.take()) {
-                // A repair's job that ends without executing: nothing could be re-allocated.
+                // A repair's or a stage's job that ends without executing: no allocation.
                 let why = if result.capped {
                     "the :attempts cap ran out".to_string()
                 } else if result.allocated {
@@ -351,7 +354,7 @@ impl DelegationAgent {
                     "no allocation of what is left exists among the platforms still able"
                         .to_string()
                 };
-                self.repair_unallocated(id, carry, why, ctx);
+                self.part_unallocated(id, carry, Some(result), why, ctx);
                 return;
             }
         }
@@ -368,7 +371,7 @@ impl DelegationAgent {
 
     pub(super) fn fail_job(&mut self, id: u64, ctx: &mut AgentContext<Self>, why: &str) {
         if let Some(carry) = self.jobs.get_mut(&id).and_then(|j| j.repair.take()) {
-            self.repair_unallocated(id, carry, why.to_string(), ctx);
+            self.part_unallocated(id, carry, None, why.to_string(), ctx);
             return;
         }
         let Some(job) = self.jobs.remove(&id) else {

@@ -119,6 +119,7 @@ mod delegator;
 mod in_charge;
 mod portfolio;
 mod repair;
+mod stages;
 mod view;
 
 use std::collections::HashMap;
@@ -271,6 +272,8 @@ enum Phase {
     Executing,
     /// The mission failed: its platforms are asked to abort, before the repair.
     Aborting(Box<repair::Aborting>),
+    /// A staged mission waits for a loop or select node's condition (`stages.rs`).
+    Expanding,
     /// Section 5.4.9: waiting for the failure point allocator's answer, or for the
     /// platform in charge of a branch to locate the backjump point in it.
     Backjumping,
@@ -406,6 +409,23 @@ impl Job {
             request,
             tst,
             Some(search),
+        )
+    }
+
+    /// A job with no search yet (a staged mission's, before its first stage).
+    fn new_waiting(opening: &AclMessage, request: AllocateRequest, tst: Node) -> Job {
+        let mut job = Job::new_parts(opening, request, tst);
+        job.phase = Phase::Expanding;
+        job
+    }
+
+    fn new_parts(opening: &AclMessage, request: AllocateRequest, tst: Node) -> Job {
+        Job::answering(
+            opening.conversation_id.clone().unwrap_or_default(),
+            opening.sender_name().to_string(),
+            request,
+            tst,
+            None,
         )
     }
 

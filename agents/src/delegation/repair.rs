@@ -12,29 +12,41 @@
 
 use super::*;
 use crate::contents::MissionReport;
+use crate::execution::expand::{self, Expansion};
 use crate::execution::repair::{self, Repair};
 use crate::execution::Executed;
 
 /// At most this many repairs of one mission (each one a new allocation and execution).
 pub const MAX_REPAIRS: usize = 3;
 
-/// What carries over from one allocation of a mission to its repair.
+/// What carries over from one allocation of a mission to the next: its repair, or its
+/// next stage (see `stages.rs`).
 pub(super) struct Carry {
-    /// The first allocation's result: the report's allocation and counters.
-    original: AllocationResult,
+    /// The first allocation's result, with every later stage's nodes merged in: the
+    /// report's allocation and counters (`None` until the first stage is allocated).
+    pub(super) original: Option<AllocationResult>,
     /// The mission's id as the operator knows it (the first allocation's).
-    mission: String,
-    /// The whole TST.
-    tst: Node,
+    pub(super) mission: String,
+    /// The whole TST, as expanded so far.
+    pub(super) tst: Node,
     /// Every record so far, merged (one per elementary node).
     records: Vec<Executed>,
     repairs: Vec<Repair>,
+    pub(super) expansions: Vec<Expansion>,
+    /// Iterations of each loop so far.
+    pub(super) iterations: HashMap<String, u32>,
     /// The current allocation starts no earlier than this (0 for the first).
     pub(super) at: i64,
-    /// Platforms lost so far: left out of every later allocation.
+    /// Platforms lost so far: left out from now on.
     lost: Vec<String>,
     /// When the current repair began (the failure's arrival).
     began: Instant,
+    /// The current job re-allocates after a failure (its [`Repair`] is the last).
+    repairing: bool,
+    /// A failure (and the platforms it lost) whose re-allocation is the next job.
+    failure: Option<(String, Vec<String>)>,
+    /// Stages allocated so far.
+    stages: u32,
 }
 
 /// Waiting for the platforms' answers to the abort.
@@ -46,19 +58,90 @@ pub(super) struct Aborting {
 }
 
 impl Carry {
-    /// The current repair's allocation was accepted: how long it took since the failure
-    /// arrived.
+    /// A mission of `tst` about to run its first allocation.
+    pub(super) fn new(mission: String, tst: Node, original: Option<AllocationResult>) -> Carry {
+        Carry {
+            original,
+            mission,
+            tst,
+            records: Vec::new(),
+            repairs: Vec::new(),
+            expansions: Vec::new(),
+            iterations: HashMap::new(),
+            at: 0,
+            lost: Vec::new(),
+            began: Instant::now(),
+            repairing: false,
+            failure: None,
+            stages: 0,
+        }
+    }
+
+    /// The current job's allocation was accepted: for a repair, how long it took since
+    /// the failure arrived.
     pub(super) fn accepted(&mut self) {
         let took = self.began.elapsed().as_millis() as u64;
-        if let Some(r) = self.repairs.last_mut() {
+        if let (true, Some(r)) = (self.repairing, self.repairs.last_mut()) {
             r.took_ms = took;
         }
+    }
+
+    /// The current job's allocation (`result`, `offered`) went `ok` or not.
+    fn job_over(&mut self, result: AllocationResult, offered: &[Entry], ok: bool) {
+        if self.repairing {
+            if let Some(r) = self.repairs.last_mut() {
+                r.allocation = offered.to_vec();
+                r.outcome = if ok { "completed" } else { "failed" }.into();
+            }
+            self.repairing = false;
+            return;
+        }
+        match self.original.as_mut() {
+            None => self.original = Some(result),
+            // A later stage: its nodes join the report's allocation (a composite node
+            // allocated again, the root say, with its latest plan).
+            Some(o) => {
+                for e in &result.nodes {
+                    match o.nodes.iter_mut().find(|x| x.node == e.node) {
+                        Some(x) => *x = e.clone(),
+                        None => o.nodes.push(e.clone()),
+                    }
+                }
+                o.makespan = o.nodes.iter().map(|e| e.end).max();
+                o.delegations += result.delegations;
+            }
+        }
+    }
+
+    /// The report of the mission as it ended.
+    fn report(self, completed: bool, reason: Option<String>) -> AllocationResult {
+        let Carry {
+            original,
+            mission,
+            records,
+            repairs,
+            expansions,
+            ..
+        } = self;
+        let mut original = original.unwrap_or_else(AllocationResult::nothing);
+        original.mission = Some(MissionReport {
+            id: mission,
+            completed,
+            end: completed
+                .then(|| records.iter().filter_map(|r| r.actual_end).max())
+                .flatten(),
+            reason,
+            executed: records,
+            repairs,
+            expansions,
+        });
+        original
     }
 }
 
 impl DelegationAgent {
     /// The mission of job `id` is over (`outcome`, with the records its root reported):
-    /// answered, or repaired.
+    /// answered, repaired, or on to its next stage.
     pub(super) fn mission_over(
         &mut self,
         id: u64,
@@ -71,61 +154,47 @@ impl DelegationAgent {
             return;
         };
         let mission = job.mission.clone().unwrap_or_default();
-        let mut carry = job.repair.take();
-        if let Some(c) = carry.as_mut() {
-            if let Some(r) = c.repairs.last_mut() {
-                r.allocation = job.offered.clone();
-                r.outcome = if outcome.is_ok() {
-                    "completed"
-                } else {
-                    "failed"
-                }
-                .into();
+        let carry = match (job.repair.take(), &outcome) {
+            (None, Ok((_, end))) => {
+                // One allocation, executed: the plain answer.
+                result.mission = Some(MissionReport {
+                    id: mission,
+                    completed: true,
+                    end: Some(*end),
+                    reason: None,
+                    executed,
+                    repairs: Vec::new(),
+                    expansions: Vec::new(),
+                });
+                self.finish_job(id, ctx, result);
+                return;
             }
-        }
+            (Some(mut c), _) => {
+                c.records = repair::merge(c.records.drain(..).chain(executed));
+                c.job_over(result, &job.offered, outcome.is_ok());
+                c
+            }
+            (None, Err(_)) => {
+                result.mission = None;
+                let mut c = Carry::new(mission.clone(), job.tst.clone(), Some(result));
+                c.records = repair::merge(executed);
+                c.stages = 1;
+                Box::new(c)
+            }
+        };
         let why = match outcome {
             Ok((_, end)) => {
-                let (mut original, records, repairs, id_) = match carry {
-                    Some(c) => {
-                        let records = repair::merge(c.records.into_iter().chain(executed));
-                        (c.original, records, c.repairs, c.mission)
-                    }
-                    None => (result, executed, Vec::new(), mission),
-                };
-                original.mission = Some(MissionReport {
-                    id: id_,
-                    completed: true,
-                    end: Some(end),
-                    reason: None,
-                    executed: records,
-                    repairs,
-                });
-                self.finish_job(id, ctx, original);
+                let mut carry = carry;
+                carry.at = carry.at.max(end);
+                job.repair = Some(carry);
+                self.next_stage(id, ctx);
                 return;
             }
             Err(why) => why,
         };
-        let repaired = carry.as_ref().map_or(0, |c| c.repairs.len());
-        let carry = match carry {
-            Some(mut c) => {
-                c.records = repair::merge(c.records.drain(..).chain(executed));
-                c.began = Instant::now();
-                c
-            }
-            None => {
-                result.mission = None;
-                Box::new(Carry {
-                    original: result,
-                    mission: mission.clone(),
-                    tst: job.tst.clone(),
-                    records: repair::merge(executed),
-                    repairs: Vec::new(),
-                    at: 0,
-                    lost: Vec::new(),
-                    began: Instant::now(),
-                })
-            }
-        };
+        let mut carry = carry;
+        let repaired = carry.repairs.len();
+        carry.began = Instant::now();
         if !job.request.repair || repaired >= MAX_REPAIRS {
             let why = if job.request.repair {
                 format!("{why} (after {repaired} repairs, the most one mission gets)")
@@ -190,65 +259,119 @@ impl DelegationAgent {
             let Phase::Aborting(a) = std::mem::replace(&mut job.phase, Phase::Delegating) else {
                 return;
             };
-            self.reallocate(id, *a, ctx);
+            let Aborting {
+                mut carry,
+                failure,
+                lost,
+                ..
+            } = *a;
+            for p in &lost {
+                if !carry.lost.contains(p) {
+                    carry.lost.push(p.clone());
+                }
+            }
+            carry.failure = Some((failure, lost));
+            job.repair = Some(carry);
+            self.next_stage(id, ctx);
         }
     }
 
-    /// Every platform answered the abort (or is lost): what is not done is allocated again,
-    /// as a new job answering the same request.
-    fn reallocate(&mut self, id: u64, a: Aborting, ctx: &mut AgentContext<Self>) {
-        let Aborting {
-            mut carry,
-            failure,
-            lost,
-            ..
-        } = a;
-        for p in &lost {
-            if !carry.lost.contains(p) {
-                carry.lost.push(p.clone());
-            }
-        }
-        let plan = repair::plan(&carry.tst, &carry.records, carry.at);
-        let Some(left) = plan.tst else {
-            // Everything ran after all (the failure was of a node that counted elsewhere).
-            let end = carry.records.iter().filter_map(|r| r.actual_end).max();
-            self.mission_completed_late(id, carry, end, ctx);
+    /// What job `id`'s mission has left to do is allocated next (as a repair if a failure
+    /// waits for one): the part before its first loop or select node, once that node's
+    /// condition is asked if nothing comes before it. Nothing left: the mission completed.
+    pub(super) fn next_stage(&mut self, id: u64, ctx: &mut AgentContext<Self>) {
+        let Some(job) = self.jobs.get_mut(&id) else {
             return;
         };
+        let Some(mut carry) = job.repair.take() else {
+            return;
+        };
+        let plan = repair::plan(&carry.tst, &carry.records, carry.at);
+        let Some(left) = plan.tst else {
+            let result = carry.report(true, None);
+            self.finish_job(id, ctx, result);
+            return;
+        };
+        carry.at = plan.at;
+        let part = match expand::first_unexpanded(&left) {
+            None => left,
+            Some(u) => match expand::prefix(&left) {
+                Some(part) => part,
+                None => {
+                    // The node runs first: its condition decides.
+                    let node = u.clone();
+                    job.repair = Some(carry);
+                    self.ask_condition(id, &node, ctx);
+                    return;
+                }
+            },
+        };
+        self.allocate_part(id, carry, part, ctx);
+    }
+
+    /// `part` of the mission is allocated by a new job answering the same request: a
+    /// repair's (a failure waits), or the next stage's.
+    fn allocate_part(
+        &mut self,
+        id: u64,
+        mut carry: Box<Carry>,
+        part: Node,
+        ctx: &mut AgentContext<Self>,
+    ) {
         let Some(old) = self.jobs.remove(&id) else {
             return;
         };
         retire_job(ctx, &self.team, &old);
-        let k = carry.repairs.len() + 1;
-        let mission = format!("{}/repair-{k}", carry.mission);
-        carry.at = plan.at;
-        carry.repairs.push(Repair {
-            mission: mission.clone(),
-            failure: failure.clone(),
-            at: plan.at,
-            lost: lost.clone(),
-            reallocated: plan.reallocated.clone(),
-            allocation: Vec::new(),
-            outcome: "no-allocation".into(),
-            reason: None,
-            took_ms: 0,
-        });
-        tracing::info!(agent = %ctx.aid(), "repair {k} of {}: {:?} from {} without {:?}", carry.mission, plan.reallocated, plan.at, carry.lost);
-        // The same request for what is left: the bound was the first allocation's target,
-        // not a constraint of the mission (the TST's own constraints stay).
+        let leaves: Vec<String> = part
+            .walk()
+            .into_iter()
+            .filter(|n| n.is_leaf())
+            .map(|n| n.name.clone())
+            .collect();
+        let mission = match carry.failure.take() {
+            Some((failure, lost)) => {
+                let k = carry.repairs.len() + 1;
+                let mission = format!("{}/repair-{k}", carry.mission);
+                tracing::info!(agent = %ctx.aid(), "repair {k} of {}: {leaves:?} from {} without {:?}", carry.mission, carry.at, carry.lost);
+                carry.repairs.push(Repair {
+                    mission: mission.clone(),
+                    failure,
+                    at: carry.at,
+                    lost,
+                    reallocated: leaves,
+                    allocation: Vec::new(),
+                    outcome: "no-allocation".into(),
+                    reason: None,
+                    took_ms: 0,
+                });
+                carry.repairing = true;
+                mission
+            }
+            None => {
+                carry.stages += 1;
+                match carry.stages {
+                    1 => carry.mission.clone(),
+                    k => format!("{}/stage-{k}", carry.mission),
+                }
+            }
+        };
+        // The same request for this part: a bound was the whole mission's target in one
+        // allocation, not a constraint of a part (the TST's own constraints stay).
         let mut request = old.request.clone();
-        request.tst = rade_tst::print(&left);
+        request.tst = rade_tst::print(&part);
         request.exclude.extend(carry.lost.iter().cloned());
         request.exclude.sort();
         request.exclude.dedup();
-        request.bound = None;
-        request.tightest = false;
+        if carry.stages > 1 || !carry.repairs.is_empty() {
+            request.bound = None;
+            request.tightest = false;
+        }
         let strategy = request.strategy.unwrap_or(AuctionStrategy::ALL[0]);
         let settings = settings_of(&request, strategy, request.time_limit);
         let dist = self.distribution(&request);
-        match new_search(&self.team, &left, settings, dist) {
+        match new_search(&self.team, &part, settings, dist) {
             Ok(search) => {
-                let mut job = Job::answering(old.cid, old.initiator, request, left, Some(search));
+                let mut job = Job::answering(old.cid, old.initiator, request, part, Some(search));
                 if old.request.strategy.is_none() {
                     job.strategies = AuctionStrategy::ALL[1..].to_vec();
                 }
@@ -263,70 +386,69 @@ impl DelegationAgent {
             Err(e) => {
                 let job = Job::answering(old.cid, old.initiator, old.request, old.tst, None);
                 self.jobs.insert(id, job);
-                let why = format!("no repair: {e}");
-                if let Some(r) = carry.repairs.last_mut() {
-                    r.reason = Some(why.clone());
-                }
-                self.mission_failed(id, carry, format!("{failure}; {why}"), ctx);
+                self.part_unallocated(id, carry, None, e.to_string(), ctx);
             }
         }
     }
 
-    /// A repair job found no allocation (or could not delegate one): the mission fails.
-    pub(super) fn repair_unallocated(
+    /// A part's job found no allocation (or could not delegate one): the mission fails.
+    pub(super) fn part_unallocated(
+        &mut self,
+        id: u64,
+        mut carry: Box<Carry>,
+        result: Option<AllocationResult>,
+        why: String,
+        ctx: &mut AgentContext<Self>,
+    ) {
+        if carry.original.is_none() {
+            carry.original = result;
+        }
+        let why = if carry.repairing {
+            let failure = carry
+                .repairs
+                .last()
+                .map(|r| r.failure.clone())
+                .unwrap_or_default();
+            let took = carry.began.elapsed().as_millis() as u64;
+            if let Some(r) = carry.repairs.last_mut() {
+                r.reason = Some(why.clone());
+                r.took_ms = took;
+            }
+            let lost = if carry.lost.is_empty() {
+                String::new()
+            } else {
+                format!(" without {}", carry.lost.join(", "))
+            };
+            format!("{failure}; no repair{lost}: {why}")
+        } else {
+            format!("stage {} of the mission: {why}", carry.stages)
+        };
+        self.mission_failed(id, carry, why, ctx);
+    }
+
+    /// The mission failed for good: the report says which nodes were not done, and why.
+    pub(super) fn mission_failed(
         &mut self,
         id: u64,
         mut carry: Box<Carry>,
         why: String,
         ctx: &mut AgentContext<Self>,
     ) {
-        let failure = carry
-            .repairs
-            .last()
-            .map(|r| r.failure.clone())
-            .unwrap_or_default();
-        if let Some(r) = carry.repairs.last_mut() {
-            r.reason = Some(why.clone());
-            r.took_ms = carry.began.elapsed().as_millis() as u64;
-        }
-        let lost = if carry.lost.is_empty() {
-            String::new()
-        } else {
-            format!(" without {}", carry.lost.join(", "))
-        };
-        self.mission_failed(id, carry, format!("{failure}; no repair{lost}: {why}"), ctx);
-    }
-
-    /// The mission failed for good: the report says which nodes were not done, and why.
-    fn mission_failed(
-        &mut self,
-        id: u64,
-        carry: Box<Carry>,
-        why: String,
-        ctx: &mut AgentContext<Self>,
-    ) {
-        let Carry {
-            mut original,
-            mission,
-            tst,
-            records,
-            repairs,
-            ..
-        } = *carry;
-        let planned: HashMap<&str, &Entry> = original
-            .nodes
+        let planned: HashMap<String, Entry> = carry
+            .original
             .iter()
-            .chain(repairs.iter().flat_map(|r| r.allocation.iter()))
-            .map(|e| (e.node.as_str(), e))
+            .flat_map(|o| o.nodes.iter())
+            .chain(carry.repairs.iter().flat_map(|r| r.allocation.iter()))
+            .map(|e| (e.node.clone(), e.clone()))
             .collect();
-        let seen: std::collections::HashSet<&str> =
-            records.iter().map(|r| r.node.as_str()).collect();
+        let seen: std::collections::HashSet<String> =
+            carry.records.iter().map(|r| r.node.clone()).collect();
         let mut left = Vec::new();
-        for n in tst.walk().into_iter().filter(|n| n.is_leaf()) {
-            if seen.contains(n.name.as_str()) {
+        for n in carry.tst.walk().into_iter().filter(|n| n.is_leaf()) {
+            if seen.contains(&n.name) {
                 continue;
             }
-            let e = planned.get(n.name.as_str());
+            let e = planned.get(&n.name);
             left.push(Executed {
                 node: n.name.clone(),
                 action: n.kind().to_string(),
@@ -340,43 +462,9 @@ impl DelegationAgent {
                 parameters: Vec::new(),
             });
         }
-        let mut executed = records;
-        executed.extend(left);
-        original.mission = Some(MissionReport {
-            id: mission,
-            completed: false,
-            end: None,
-            reason: Some(why),
-            executed,
-            repairs,
-        });
-        self.finish_job(id, ctx, original);
-    }
-
-    /// Every node turned out done when the abort's records came in.
-    fn mission_completed_late(
-        &mut self,
-        id: u64,
-        carry: Box<Carry>,
-        end: Option<i64>,
-        ctx: &mut AgentContext<Self>,
-    ) {
-        let Carry {
-            mut original,
-            mission,
-            records,
-            repairs,
-            ..
-        } = *carry;
-        original.mission = Some(MissionReport {
-            id: mission,
-            completed: true,
-            end,
-            reason: None,
-            executed: records,
-            repairs,
-        });
-        self.finish_job(id, ctx, original);
+        carry.records.extend(left);
+        let result = carry.report(false, Some(why));
+        self.finish_job(id, ctx, result);
     }
 }
 

@@ -19,6 +19,7 @@
 //! lost (`--fault lose:P@T`) stops answering from virtual time `T` on.
 
 pub mod acts;
+pub mod expand;
 mod mission;
 #[cfg(test)]
 mod props;

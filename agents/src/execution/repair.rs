@@ -208,7 +208,7 @@ pub fn remaining(tst: &Node, done: &HashSet<String>) -> Option<Node> {
 }
 
 /// Every variable of `n` and its subtree.
-fn variables(n: &Node, out: &mut HashSet<String>) {
+pub(crate) fn variables(n: &Node, out: &mut HashSet<String>) {
     out.extend(n.params.iter().cloned());
     out.extend(n.with.iter().cloned());
     out.insert(n.start());
@@ -247,7 +247,7 @@ fn prune(n: &Node, done: &HashSet<String>, removed: &mut HashSet<String>) -> Opt
 }
 
 /// `n` without the constraints and `with` variables that name a removed variable.
-fn drop_names(mut n: Node, removed: &HashSet<String>) -> Node {
+pub(crate) fn drop_names(mut n: Node, removed: &HashSet<String>) -> Node {
     n.with.retain(|v| !removed.contains(v));
     n.constraints.retain(|r| {
         let mut names = Vec::new();
