@@ -96,6 +96,11 @@ pub struct Scenario {
     pub tst: String,
     #[serde(default)]
     pub bound: Option<i64>,
+    /// The answers to the conditions of the TST's loop and select nodes, for missions
+    /// run in one process (`rade execute`): by agent name (the `query-if`'s receiver),
+    /// each proposition (SL, e.g. `"(more-areas)"`) with its answers in the order asked.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub conditions: BTreeMap<String, BTreeMap<String, Vec<bool>>>,
 }
 
 /// Why a scenario was rejected.

@@ -411,11 +411,19 @@ async fn a_loop_runs_three_iterations_decided_by_query_if_answers() {
     let m = r.mission.as_ref().expect("a report");
     assert!(m.completed, "{m:#?}");
     // Four questions: three yes (one iteration each), then no.
-    let answers: Vec<(bool, Option<u32>)> =
-        m.expansions.iter().map(|e| (e.holds, e.iteration)).collect();
+    let answers: Vec<(bool, Option<u32>)> = m
+        .expansions
+        .iter()
+        .map(|e| (e.holds, e.iteration))
+        .collect();
     assert_eq!(
         answers,
-        [(true, Some(1)), (true, Some(2)), (true, Some(3)), (false, Some(4))]
+        [
+            (true, Some(1)),
+            (true, Some(2)),
+            (true, Some(3)),
+            (false, Some(4))
+        ]
     );
     assert_eq!(m.expansions[0].node, "tau1");
     assert!(m.expansions[1..].iter().all(|e| e.node == "tau1_more"));
@@ -461,9 +469,15 @@ async fn a_select_takes_the_branch_its_condition_chooses() {
         let e = m.executed.iter().find(|e| e.node == branch).expect("ran");
         assert_eq!(e.action, action);
         let tau1 = m.executed.iter().find(|e| e.node == "tau1").expect("ran");
-        assert!(tau1.actual_end <= e.actual_start, "the branch follows the scan");
+        assert!(
+            tau1.actual_end <= e.actual_start,
+            "the branch follows the scan"
+        );
         assert_eq!(m.expansions.len(), 1);
-        assert_eq!((m.expansions[0].holds, m.expansions[0].iteration), (holds, None));
+        assert_eq!(
+            (m.expansions[0].holds, m.expansions[0].iteration),
+            (holds, None)
+        );
         for c in check_trace(&trace) {
             assert!(c.is_ok(), "{c}");
         }
@@ -478,7 +492,10 @@ async fn a_condition_nobody_answers_fails_the_mission_with_the_reason() {
     let m = r.mission.as_ref().expect("a report");
     assert!(!m.completed);
     let why = m.reason.as_deref().unwrap_or("");
-    assert!(why.contains("tau1_more") && why.contains("no answer is scripted"), "{why}");
+    assert!(
+        why.contains("tau1_more") && why.contains("no answer is scripted"),
+        "{why}"
+    );
     let done: Vec<&str> = m
         .executed
         .iter()
@@ -491,7 +508,10 @@ async fn a_condition_nobody_answers_fails_the_mission_with_the_reason() {
     actix::clock::sleep(Duration::from_millis(50)).await;
     let req = AllocateRequest::new(rade_tst::print(&loaded.tst));
     let msg = rade_agents::resource::request(&op, req.to_act());
-    let a = p.request(msg, Duration::from_secs(5)).await.expect("an answer");
+    let a = p
+        .request(msg, Duration::from_secs(5))
+        .await
+        .expect("an answer");
     assert_eq!(a.performative, rade_acl::Performative::Refuse);
     assert!(a.content.unwrap_or_default().contains(":execute true"));
     p.shutdown();

@@ -24,17 +24,24 @@ pub struct Executed {
     pub trace: Option<String>,
 }
 
+/// The answers condition agents give, by agent name, then proposition (see
+/// `rade_platforms::scenario::Scenario::conditions`).
+pub type Conditions =
+    std::collections::BTreeMap<String, std::collections::BTreeMap<String, Vec<bool>>>;
+
 /// Runs the mission of `tst` on the team of `model` (each platform's actions run by
-/// `legacy(p)`), allocated with `settings` by agents.
+/// `legacy(p)`), allocated with `settings` by agents, with a scripted condition agent for
+/// each entry of `conditions` (the loop and select nodes' `query-if`s).
 pub fn execute<M: PlatformModel + 'static>(
     model: Arc<M>,
     knowledge: Arc<dyn TeamKnowledge>,
     legacy: impl Fn(usize) -> Box<dyn LegacySystem>,
     tst: &Node,
     settings: Settings,
-    realtime: Option<f64>,
-    trace: bool,
+    conditions: &Conditions,
+    options: &Options,
 ) -> anyhow::Result<Executed> {
+    let (realtime, trace) = (options.realtime, options.trace.is_some());
     let mut req = AllocateRequest::new(rade_tst::print(tst));
     req.strategy = Some(settings.strategy);
     req.backtracking = settings.backtracking;
@@ -76,6 +83,14 @@ pub fn execute<M: PlatformModel + 'static>(
                 "OP",
             )
             .map_err(|e| anyhow::anyhow!("starting the agents: {e}"))?;
+            for (name, answers) in conditions {
+                let mut agent = rade_agents::conditions::ScriptedConditions::new();
+                for (proposition, a) in answers {
+                    agent = agent.answering(proposition, a.iter().copied());
+                }
+                p.spawn(name, agent)
+                    .map_err(|e| anyhow::anyhow!("starting the condition agent {name}: {e}"))?;
+            }
             crate::allocate::wait_for_registrations(&p, model.platforms()).await?;
             let wait = timeouts.result + Duration::from_secs(5);
             let result = crate::allocate::ask_operator(&p, &op, &req, wait).await?;
@@ -162,7 +177,6 @@ impl Options {
 pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::Result<u8> {
     use rade_platforms::legacy::SimulatedUav;
     let faults = options.faults.clone();
-    let trace = options.trace.is_some();
     let (run, tst, carrier) = match mission {
         Mission::Scenario(loaded) => {
             let settings = Settings {
@@ -172,14 +186,15 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
             let knowledge = Arc::new(rade_platforms::told::ScenarioKnowledge::new(&loaded));
             let l = loaded.clone();
             let tst = loaded.tst.clone();
+            let conditions = loaded.scenario.conditions.clone();
             let run = execute(
                 loaded,
                 knowledge,
                 move |p| Box::new(SimulatedUav::of_scenario(l.clone(), p, &faults)),
                 &tst,
                 settings,
-                options.realtime,
-                trace,
+                &conditions,
+                options,
             )?;
             (run, tst, None)
         }
@@ -198,8 +213,8 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
                 move |p| Box::new(SimulatedUav::of_model(m.clone(), p, &faults)),
                 &tst,
                 settings,
-                options.realtime,
-                trace,
+                &Conditions::new(),
+                options,
             )?;
             (run, tst, Some(inst))
         }
@@ -226,6 +241,23 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
     })
 }
 
+/// The elementary nodes of the mission: the TST's leaves, and those its run-time
+/// expansions added (a loop's iterations), in depth-first order then as executed.
+fn elementary<'a>(r: &'a AllocationResult, tst: &'a Node) -> Vec<&'a str> {
+    let mut leaves: Vec<&str> = tst
+        .walk()
+        .into_iter()
+        .filter(|n| n.is_leaf())
+        .map(|n| n.name.as_str())
+        .collect();
+    for e in r.mission.iter().flat_map(|m| m.executed.iter()) {
+        if !leaves.contains(&e.node.as_str()) {
+            leaves.push(&e.node);
+        }
+    }
+    leaves
+}
+
 /// The JSON report: `"mission"` (`completed`, `failed`, or `not-allocated`), `"executed"`
 /// (one object per elementary node, planned beside actual, the plan being the one it ran
 /// under: `"repair"` 0 for the first allocation, K for the K-th repair's; nodes that never
@@ -243,12 +275,7 @@ pub fn report(
         Some(m) if m.completed => "completed",
         Some(_) => "failed",
     };
-    let leaves: Vec<&str> = tst
-        .walk()
-        .into_iter()
-        .filter(|n| n.is_leaf())
-        .map(|n| n.name.as_str())
-        .collect();
+    let leaves = elementary(r, tst);
     // Each looked up once: an action's kind, a node's plan and record, a carrier leaf's
     // pattern and box.
     let kind: HashMap<&str, &str> = tst
@@ -348,6 +375,10 @@ pub fn report(
             "reason": x.reason,
             "took_ms": x.took_ms,
         })).collect::<Vec<_>>(),
+        "expansions": mission.map(|m| m.expansions.iter().map(|x| serde_json::json!({
+            "node": x.node, "holds": x.holds, "iteration": x.iteration, "at": x.at,
+            "asked": x.asked,
+        })).collect::<Vec<_>>()).unwrap_or_default(),
         "allocated": r.allocated,
         "complete": r.complete,
         "delegations": r.delegations,
@@ -358,12 +389,7 @@ pub fn report(
 /// platform a row of its planned elementary actions and one of what it did (each action
 /// drawn with its node name's last character), time scaled to at most 80 columns.
 pub fn gantt(r: &AllocationResult, tst: &Node) -> String {
-    let leaves: Vec<&str> = tst
-        .walk()
-        .into_iter()
-        .filter(|n| n.is_leaf())
-        .map(|n| n.name.as_str())
-        .collect();
+    let leaves = elementary(r, tst);
     let mut platforms: Vec<&str> = Vec::new();
     for e in &r.nodes {
         if !platforms.contains(&e.platform.as_str()) {
@@ -493,6 +519,18 @@ pub fn text(r: &AllocationResult) -> String {
                     } else {
                         format!("  [{}]", params.join(", "))
                     }
+                ));
+            }
+            for x in &m.expansions {
+                let which = match x.iteration {
+                    Some(k) if x.holds => format!("iteration {k} runs"),
+                    Some(_) => "the loop ends".to_string(),
+                    None if x.holds => "then-branch".to_string(),
+                    None => "else-branch".to_string(),
+                };
+                out.push_str(&format!(
+                    "  at {}: {}'s condition, asked of {}: {} ({which})\n",
+                    x.at, x.node, x.asked, x.holds
                 ));
             }
             for (k, x) in m.repairs.iter().enumerate() {

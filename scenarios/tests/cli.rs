@@ -361,7 +361,7 @@ fn a_scenario_that_cannot_be_searched_is_an_error_not_a_refusal() {
         String::from_utf8_lossy(&out.stdout)
     );
     assert!(
-        String::from_utf8_lossy(&out.stderr).contains("must be expanded"),
+        String::from_utf8_lossy(&out.stderr).contains("expanded at run time: execute"),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
@@ -613,6 +613,49 @@ fn execute_repairs_a_lost_uav_and_reports_a_mission_no_repair_can_save() {
             "{e}"
         );
     }
+}
+
+#[test]
+fn execute_runs_a_loop_whose_conditions_the_scenario_answers() {
+    let out = rade()
+        .args(["execute", "--json"])
+        .arg(repo("tests/data/scenarios/victim_loop.json"))
+        .output()
+        .expect("runs");
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(r["mission"], "completed", "{r}");
+    let nodes: Vec<&str> = r["executed"]
+        .as_array()
+        .expect("executed")
+        .iter()
+        .filter_map(|e| e["node"].as_str())
+        .collect();
+    for n in ["sweep_1", "sweep_2", "sweep_3", "tau4"] {
+        assert!(nodes.contains(&n), "{n}: {r}");
+    }
+    let holds: Vec<bool> = r["expansions"]
+        .as_array()
+        .expect("expansions")
+        .iter()
+        .filter_map(|e| e["holds"].as_bool())
+        .collect();
+    assert_eq!(holds, [true, true, true, false]);
+    let text = rade()
+        .arg("execute")
+        .arg(repo("tests/data/scenarios/victim_loop.json"))
+        .output()
+        .expect("runs");
+    let text = String::from_utf8_lossy(&text.stdout);
+    assert!(
+        text.contains("tau1_more's condition, asked of cond@rade: false (the loop ends)"),
+        "{text}"
+    );
 }
 
 #[test]

@@ -28,7 +28,7 @@ impl DelegationAgent {
                 "unrecognised-value",
                 Some(
                     "the TST has loop or select nodes, which are expanded at run time: \
-                     ask with :execute true",
+                     execute the mission (ask with :execute true; rade execute)",
                 ),
             ));
         }
@@ -59,7 +59,10 @@ impl DelegationAgent {
                 id,
                 &node.name,
                 "",
-                Err(format!("the condition of {} names no agent to ask", node.name)),
+                Err(format!(
+                    "the condition of {} names no agent to ask",
+                    node.name
+                )),
                 ctx,
             );
             return;
@@ -151,8 +154,12 @@ impl InitiatorHandler<DelegationAgent> for ConditionAnswer {
         m: &AclMessage,
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
-        let answer = expand::read_answer(m.content.as_deref().unwrap_or(""))
-            .map_err(|e| format!("{} answered {}'s condition unreadably: {e}", self.asked, self.node));
+        let answer = expand::read_answer(m.content.as_deref().unwrap_or("")).map_err(|e| {
+            format!(
+                "{} answered {}'s condition unreadably: {e}",
+                self.asked, self.node
+            )
+        });
         a.condition_answered(self.job, &self.node, &self.asked, answer, ctx);
     }
     fn handle_no_result(

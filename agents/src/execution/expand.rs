@@ -100,15 +100,12 @@ pub enum ExpandError {
 
 /// Expands loop or select node `name` of `tst` by its condition's answer `holds`; a loop's
 /// new iteration is number `iteration` (its copies are named `_<iteration>`).
-pub fn expand(
-    tst: &mut Node,
-    name: &str,
-    holds: bool,
-    iteration: u32,
-) -> Result<(), ExpandError> {
+pub fn expand(tst: &mut Node, name: &str, holds: bool, iteration: u32) -> Result<(), ExpandError> {
     let mut dropped = HashSet::new();
     {
-        let n = tst.find_mut(name).ok_or_else(|| ExpandError::NoNode(name.to_string()))?;
+        let n = tst
+            .find_mut(name)
+            .ok_or_else(|| ExpandError::NoNode(name.to_string()))?;
         match std::mem::replace(&mut n.task, Task::Sequence(Vec::new())) {
             Task::Select {
                 then, otherwise, ..
@@ -219,9 +216,7 @@ fn renamed(body: &Node, suffix: &str) -> Node {
             .collect();
         out.task = match &n.task {
             Task::Sequence(c) => Task::Sequence(c.iter().map(|c| go(c, suffix, map)).collect()),
-            Task::Concurrent(c) => {
-                Task::Concurrent(c.iter().map(|c| go(c, suffix, map)).collect())
-            }
+            Task::Concurrent(c) => Task::Concurrent(c.iter().map(|c| go(c, suffix, map)).collect()),
             Task::Action { name, args } => Task::Action {
                 name: name.clone(),
                 args: rename_args(args, map),
@@ -264,7 +259,10 @@ fn rename_expr(e: &CExpr, map: &dyn Fn(&str) -> String) -> CExpr {
         CExpr::Name(n) => CExpr::Name(map(n)),
         CExpr::Neg(x) => CExpr::Neg(Box::new(rename_expr(x, map))),
         CExpr::Bin(op, a, b) => CExpr::bin(*op, rename_expr(a, map), rename_expr(b, map)),
-        CExpr::Call(f, args) => CExpr::Call(f.clone(), args.iter().map(|a| rename_expr(a, map)).collect()),
+        CExpr::Call(f, args) => CExpr::Call(
+            f.clone(),
+            args.iter().map(|a| rename_expr(a, map)).collect(),
+        ),
     }
 }
 
@@ -376,7 +374,11 @@ mod tests {
         rade_tst::parse(&rade_tst::print(&before)).expect("a TST again");
 
         for k in 1..=3 {
-            let at = if k == 1 { "p".to_string() } else { "p_more".to_string() };
+            let at = if k == 1 {
+                "p".to_string()
+            } else {
+                "p_more".to_string()
+            };
             expand(&mut t, &at, true, k).expect("expands");
             rade_tst::parse(&rade_tst::print(&t)).expect("a TST again");
         }
@@ -386,7 +388,10 @@ mod tests {
         let leg2 = t.find("leg_2").expect("leg_2");
         assert_eq!(leg2.params, ["T1_2", "T2_2"]);
         let text = rade_tst::print(leg2);
-        assert!(text.contains("l1_2(T3_2, T4_2)") && text.contains("T1_2 <= T3_2"), "{text}");
+        assert!(
+            text.contains("l1_2(T3_2, T4_2)") && text.contains("T1_2 <= T3_2"),
+            "{text}"
+        );
         // The fourth answer is no: the loop ends, z follows.
         expand(&mut t, "p_more", false, 4).expect("ends");
         assert_eq!(first_unexpanded(&t), None);
@@ -424,7 +429,10 @@ mod tests {
             expand(&mut t, "a", true, 1),
             Err(ExpandError::NotExpandable("a".into()))
         );
-        assert_eq!(expand(&mut t, "q", true, 1), Err(ExpandError::NoNode("q".into())));
+        assert_eq!(
+            expand(&mut t, "q", true, 1),
+            Err(ExpandError::NoNode("q".into()))
+        );
     }
 
     #[test]
