@@ -149,6 +149,23 @@ pub fn spawn_operator(
     name: &str,
     knowledge: Arc<dyn TeamKnowledge>,
 ) -> Result<AgentId, AmsError> {
+    spawn_operator_with(
+        agent_platform,
+        name,
+        knowledge,
+        crate::delegation::operator::approve_everything(),
+    )
+}
+
+/// [`spawn_operator`] whose delegator asks `judge` about every proposal before it is
+/// executed (approve, reject, or reject and add a deadline:
+/// [`crate::delegation::Verdict`]).
+pub fn spawn_operator_with(
+    agent_platform: &Platform,
+    name: &str,
+    knowledge: Arc<dyn TeamKnowledge>,
+    judge: crate::delegation::Judge,
+) -> Result<AgentId, AmsError> {
     agent_platform.spawn(
         &names::interface(name),
         InterfaceAgent::new(
@@ -158,7 +175,7 @@ pub fn spawn_operator(
     )?;
     agent_platform.spawn(
         &names::delegation(name),
-        DelegationAgent::new(knowledge, None),
+        DelegationAgent::new(knowledge, None).with_judge(judge),
     )
 }
 

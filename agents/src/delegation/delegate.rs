@@ -323,15 +323,28 @@ impl InitiatorHandler<DelegationAgent> for TopDelegation {
         };
         let proposed = read_proposal(p.content.as_deref().unwrap_or(""));
         let verdict = match (&proposed, a.jobs.get(&self.job)) {
-            (Err(e), _) => Err(format!("an unreadable proposal: {e}")),
-            (_, None) => Err("the job is over".to_string()),
+            (Err(e), _) => Verdict::Reject(format!("an unreadable proposal: {e}")),
+            (_, None) => Verdict::Reject("the job is over".to_string()),
             (Ok(entries), Some(job)) => {
                 if !same_allocation(entries, &job.offered) {
-                    Err("the proposal is not the allocation offered".to_string())
+                    Verdict::Reject("the proposal is not the allocation offered".to_string())
                 } else {
-                    (a.approval)(entries)
+                    let proposal = Proposal {
+                        entries,
+                        makespan: job.rescheduled.unwrap_or_else(|| {
+                            entries.iter().map(|e| e.end).max().unwrap_or(0)
+                        }),
+                        offered: job.delegations,
+                        bound: job.request.bound,
+                    };
+                    (a.judge)(&proposal)
                 }
             }
+        };
+        let verdict = match verdict {
+            Verdict::Approve => Ok(()),
+            Verdict::Reject(why) => Err((why, None)),
+            Verdict::Deadline { deadline, reason } => Err((reason, Some(deadline))),
         };
         match verdict {
             Ok(()) => {
@@ -345,8 +358,11 @@ impl InitiatorHandler<DelegationAgent> for TopDelegation {
                 }
                 vec![Decision::Accept(None)]
             }
-            Err(why) => {
-                a.delegation_failed(self.job, &format!("not approved: {why}"), ctx);
+            Err((why, deadline)) => {
+                match deadline {
+                    None => a.delegation_failed(self.job, &format!("not approved: {why}"), ctx),
+                    Some(d) => a.constrained(self.job, d, ctx),
+                }
                 vec![Decision::Reject(Some(content::reason(
                     None,
                     "not-approved",

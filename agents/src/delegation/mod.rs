@@ -117,6 +117,7 @@ mod delegate;
 mod delegatee;
 mod delegator;
 mod in_charge;
+pub mod operator;
 mod portfolio;
 mod repair;
 mod stages;
@@ -155,6 +156,7 @@ use in_charge::send_release;
 pub type Team = dyn PlatformModel;
 
 pub use rade_tst::{Published, TeamKnowledge};
+pub use operator::{Judge, Proposal, Verdict};
 pub use view::TEAM_WAIT;
 
 /// How the agents of a platform are named: `{platform}-{role}`.
@@ -540,7 +542,7 @@ pub struct DelegationAgent {
     view: view::TeamView,
     /// This platform's name (`None`: the operator, who only delegates).
     platform: Option<String>,
-    approval: Approval,
+    judge: Judge,
     jobs: HashMap<u64, Job>,
     delegated: HashMap<u64, Delegated>,
     memories: HashMap<String, Memory>,
@@ -566,7 +568,7 @@ impl DelegationAgent {
             team: knowledge.team(&[]),
             view: view::TeamView::new(knowledge),
             platform,
-            approval: accept_all(),
+            judge: operator::approve_everything(),
             jobs: HashMap::new(),
             delegated: HashMap::new(),
             memories: HashMap::new(),
@@ -574,9 +576,13 @@ impl DelegationAgent {
         }
     }
 
-    /// With this approval policy for allocations it delegates.
+    /// With this approval policy for allocations it delegates (a [`Judge`] that
+    /// approves or rejects with the reason).
     pub fn with_approval(mut self, approval: Approval) -> Self {
-        self.approval = approval;
+        self.judge = Box::new(move |p: &Proposal<'_>| match approval(p.entries) {
+            Ok(()) => Verdict::Approve,
+            Err(why) => Verdict::Reject(why),
+        });
         self
     }
 
