@@ -61,6 +61,9 @@ pub struct AllocateRequest {
     /// platforms still able and go on (`true`, the default; `:repair false`: the first
     /// failure ends the mission).
     pub repair: bool,
+    /// The mission's id (`:mission "M"`), chosen by the asker so that it can abort it
+    /// while it runs; `None`: a new UUID.
+    pub mission: Option<String>,
 }
 
 impl AllocateRequest {
@@ -84,6 +87,7 @@ impl AllocateRequest {
             realtime: None,
             exclude: Vec::new(),
             repair: true,
+            mission: None,
         }
     }
 
@@ -142,6 +146,9 @@ impl AllocateRequest {
         }
         if !self.repair {
             v.extend([Expr::word(":repair"), Expr::word("false")]);
+        }
+        if let Some(m) = &self.mission {
+            v.extend([Expr::word(":mission"), Expr::string(m.clone())]);
         }
         Expr::List(v)
     }
@@ -207,6 +214,10 @@ impl AllocateRequest {
             .slot("repair")
             .and_then(Expr::as_text)
             .is_none_or(|t| t != "false");
+        r.mission = f
+            .slot("mission")
+            .and_then(Expr::as_text)
+            .map(str::to_string);
         if let Some(list) = f.slot("exclude") {
             let items = list
                 .as_list()
@@ -657,6 +668,7 @@ mod tests {
         r.steer = false;
         r.exclude = vec!["P1".into(), "uav-7".into()];
         r.repair = false;
+        r.mission = Some("a mission".into());
         let text = r.to_act().to_string();
         let back = AllocateRequest::from_act(&Expr::parse(&text).expect("parses")).expect("reads");
         assert_eq!(back, r);

@@ -516,3 +516,66 @@ async fn a_condition_nobody_answers_fails_the_mission_with_the_reason() {
     assert!(a.content.unwrap_or_default().contains(":execute true"));
     p.shutdown();
 }
+
+#[actix::test]
+async fn the_operator_aborts_a_running_mission_and_the_report_says_what_was_done() {
+    let loaded = load("data/scenarios/victim_search_6_2.json");
+    let (p, op) = team("exec-abort", &loaded, Vec::new(), true);
+    actix::clock::sleep(Duration::from_millis(50)).await;
+    let mut req = AllocateRequest::new(rade_tst::print(&loaded.tst));
+    req.strategy = Some(AuctionStrategy::MarginalCost);
+    req.steer = false;
+    req.execute = true;
+    // Against the wall clock: 1275 time steps at 500 a second, about 2.5 s.
+    req.realtime = Some(500.0);
+    req.mission = Some("victims-1".into());
+    let running = {
+        let p = p.clone();
+        let op = op.clone();
+        let req = req.clone();
+        actix::spawn(async move { common::ask(&p, &op, &req, Duration::from_secs(30)).await })
+    };
+    actix::clock::sleep(Duration::from_millis(1200)).await;
+    let abort = |mission: &str| {
+        rade_agents::resource::request(
+            &op,
+            rade_agents::delegation::operator::abort_act(mission, "weather"),
+        )
+    };
+    let a = p
+        .request(abort("victims-1"), Duration::from_secs(5))
+        .await
+        .expect("an answer");
+    assert_eq!(a.performative, rade_acl::Performative::Inform, "{a:?}");
+    let (r, _) = running.await.expect("the request ends");
+    let m = r.mission.as_ref().expect("a report");
+    assert_eq!(m.id, "victims-1");
+    assert!(!m.completed);
+    let why = m.reason.as_deref().unwrap_or("");
+    assert!(why.contains("aborted by the operator: weather"), "{why}");
+    assert!(m.repairs.is_empty(), "an abort is not repaired");
+    // Half way through: some scans done, the flight home not.
+    let status = |n: &str| {
+        m.executed
+            .iter()
+            .find(|e| e.node == n)
+            .map(|e| e.status.clone())
+    };
+    assert_eq!(status("tau4").as_deref(), Some("not-started"), "{m:#?}");
+    assert_eq!(m.executed.len(), 3, "{m:#?}");
+    // A mission that is not running is refused with the reason.
+    let a = p
+        .request(abort("victims-2"), Duration::from_secs(5))
+        .await
+        .expect("an answer");
+    assert_eq!(a.performative, rade_acl::Performative::Refuse);
+    assert!(a
+        .content
+        .unwrap_or_default()
+        .contains("no mission victims-2"));
+    let trace: Vec<AclMessage> = p.trace().into_iter().map(|e| e.msg).collect();
+    for c in check_trace(&trace) {
+        assert!(c.is_ok(), "{c}");
+    }
+    p.shutdown();
+}

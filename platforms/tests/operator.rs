@@ -108,8 +108,7 @@ async fn a_deadline_added_on_rejection_is_met_by_allocating_again() {
 }
 
 #[actix::test]
-async fn a_rejection_takes_the_next_consistent_allocation_and_an_impossible_deadline_says_so(
-) {
+async fn a_rejection_takes_the_next_consistent_allocation_and_an_impossible_deadline_says_so() {
     let inst = instance("C2-P3.json");
     let seen = Arc::new(Mutex::new(Vec::new()));
     let judge = scripted([Verdict::Reject("not this one".into())]);

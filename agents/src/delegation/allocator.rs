@@ -386,6 +386,7 @@ impl ResponderHandler<DelegationAgent> for Allocations {
                 | Some("release")
                 | Some("activate-failure-point")
                 | Some("search-downwards")
+                | Some("abort-mission")
         );
         if let (false, false, Some(why)) = (a.view.heard, control, &a.view.failed) {
             return Reply::Refuse(content::reason(None, "unavailable", Some(why)));
@@ -418,6 +419,30 @@ impl ResponderHandler<DelegationAgent> for Allocations {
             Some("search-downwards") => {
                 match crate::backjumping::DownwardsRequest::from_act(&act) {
                     Ok(r) => a.serve_downwards(ctx, opening, r),
+                    Err(why) => bad(why),
+                }
+            }
+            Some("abort-mission") => {
+                let f = act.frame();
+                let slot = |s: &str| {
+                    f.as_ref()
+                        .and_then(|f| f.slot(s))
+                        .and_then(Expr::as_text)
+                        .map(str::to_string)
+                };
+                let Some(mission) = slot("mission") else {
+                    return bad(":mission is missing".into());
+                };
+                let reason = slot("reason").unwrap_or_else(|| "no reason given".into());
+                match a.operator_abort(&mission, &reason) {
+                    Ok(()) => {
+                        // A running mission is stopped after this answer.
+                        let ids: Vec<u64> = a.jobs.keys().copied().collect();
+                        for id in ids {
+                            a.abort_running(id, ctx);
+                        }
+                        Reply::Inform(content::done(&content::action(ctx.aid(), act.clone())))
+                    }
                     Err(why) => bad(why),
                 }
             }

@@ -58,9 +58,10 @@ impl DelegationAgent {
         job.delegations += 1;
         job.phase = Phase::Delegating;
         let to = Self::aid(ctx, &names::interface(&root.platform));
+        let asked = job.request.mission.clone();
         let mission = job
             .mission
-            .get_or_insert_with(|| uuid::Uuid::new_v4().to_string())
+            .get_or_insert_with(|| asked.unwrap_or_else(|| uuid::Uuid::new_v4().to_string()))
             .clone();
         let act = delegate_act(&job.tst, &entries, &mission);
         let cfp = AclMessage::new(Performative::Cfp)
@@ -179,6 +180,19 @@ impl DelegationAgent {
             self.finish_job(id, ctx, result);
             return;
         };
+        if let Some(why) = job.aborted.clone() {
+            // Aborted by the operator before it started: nothing runs.
+            let carry = job.repair.take().unwrap_or_else(|| {
+                Box::new(super::repair::Carry::new(
+                    mission.clone(),
+                    job.tst.clone(),
+                    Some(result.clone()),
+                ))
+            });
+            self.mission_failed(id, carry, why, ctx);
+            return;
+        }
+        job.running = Some(result.clone());
         // Each level waits one step less than the one above it.
         let mut within = crate::execution::WAIT_STEP * crate::execution::levels(&job.tst);
         let realtime = job.request.realtime;
@@ -331,9 +345,9 @@ impl InitiatorHandler<DelegationAgent> for TopDelegation {
                 } else {
                     let proposal = Proposal {
                         entries,
-                        makespan: job.rescheduled.unwrap_or_else(|| {
-                            entries.iter().map(|e| e.end).max().unwrap_or(0)
-                        }),
+                        makespan: job
+                            .rescheduled
+                            .unwrap_or_else(|| entries.iter().map(|e| e.end).max().unwrap_or(0)),
                         offered: job.delegations,
                         bound: job.request.bound,
                     };

@@ -155,8 +155,8 @@ use in_charge::send_release;
 /// the platforms' DF descriptions (see `view.rs`).
 pub type Team = dyn PlatformModel;
 
-pub use rade_tst::{Published, TeamKnowledge};
 pub use operator::{Judge, Proposal, Verdict};
+pub use rade_tst::{Published, TeamKnowledge};
 pub use view::TEAM_WAIT;
 
 /// How the agents of a platform are named: `{platform}-{role}`.
@@ -346,6 +346,10 @@ struct Job {
     windows_done: bool,
     /// Set when the job re-allocates what a failed mission left undone.
     repair: Option<Box<repair::Carry>>,
+    /// The operator aborted the job's mission (why).
+    aborted: Option<String>,
+    /// The accepted allocation's result while its mission executes.
+    running: Option<AllocationResult>,
 }
 
 type Bids = HashMap<BidKey, (i64, i64, i64)>;
@@ -475,6 +479,8 @@ impl Job {
             windows_until: None,
             windows_done: false,
             repair: None,
+            aborted: None,
+            running: None,
         }
     }
 }

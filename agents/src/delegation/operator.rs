@@ -34,7 +34,10 @@ pub enum Verdict {
     Reject(String),
     /// Reject with a reason and add the deadline `root.TE <= deadline`: the delegator
     /// allocates again under it.
-    Deadline { deadline: i64, reason: String },
+    Deadline {
+        deadline: i64,
+        reason: String,
+    },
 }
 
 /// The operator's judgement of proposals (it may keep state: a script, a person's

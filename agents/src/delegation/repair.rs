@@ -55,6 +55,8 @@ pub(super) struct Aborting {
     failure: String,
     waiting: Vec<String>,
     lost: Vec<String>,
+    /// The operator aborted the mission: it fails once every platform answered.
+    operator: bool,
 }
 
 impl Carry {
@@ -153,6 +155,12 @@ impl DelegationAgent {
         let Some(job) = self.jobs.get_mut(&id) else {
             return;
         };
+        if let Phase::Aborting(a) = &mut job.phase {
+            // The operator's abort stopped the root: its records join the others'.
+            let c = &mut a.carry;
+            c.records = repair::merge(c.records.drain(..).chain(executed));
+            return;
+        }
         let mission = job.mission.clone().unwrap_or_default();
         let carry = match (job.repair.take(), &outcome) {
             (None, Ok((_, end))) => {
@@ -214,10 +222,23 @@ impl DelegationAgent {
             failure: why,
             waiting: platforms.clone(),
             lost: Vec::new(),
+            operator: false,
         }));
+        self.send_aborts(id, &mission, platforms, ctx);
+    }
+
+    /// `abort-mission` for `mission` to each of `platforms`; their answers come to
+    /// [`Self::abort_answered`].
+    fn send_aborts(
+        &mut self,
+        id: u64,
+        mission: &str,
+        platforms: Vec<String>,
+        ctx: &mut AgentContext<Self>,
+    ) {
         for p in platforms {
             let to = Self::aid(ctx, &names::interface(&p));
-            let act = crate::execution::acts::abort_act(&mission);
+            let act = crate::execution::acts::abort_act(mission);
             let msg = crate::execution::abort_request(&to, act, ABORT_WAIT);
             let handler = AbortAnswer {
                 job: id,
@@ -263,8 +284,13 @@ impl DelegationAgent {
                 mut carry,
                 failure,
                 lost,
+                operator,
                 ..
             } = *a;
+            if operator {
+                self.mission_failed(id, carry, failure, ctx);
+                return;
+            }
             for p in &lost {
                 if !carry.lost.contains(p) {
                     carry.lost.push(p.clone());
@@ -274,6 +300,56 @@ impl DelegationAgent {
             job.repair = Some(carry);
             self.next_stage(id, ctx);
         }
+    }
+
+    /// The operator's `abort-mission`: the job executing `mission` (or any of its
+    /// continuations) stops it on every platform of its allocation and fails with
+    /// `reason` once they answered; one not executing yet is stopped before it starts.
+    pub(super) fn operator_abort(&mut self, mission: &str, reason: &str) -> Result<(), String> {
+        let id = self
+            .jobs
+            .iter()
+            .find(|(_, j)| {
+                j.sub.is_none()
+                    && (j.mission.as_deref() == Some(mission)
+                        || j.repair.as_ref().is_some_and(|c| c.mission == mission))
+            })
+            .map(|(id, _)| *id)
+            .ok_or_else(|| format!("no mission {mission} is running here"))?;
+        let why = format!("aborted by the operator: {reason}");
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return Err("the job is over".into());
+        };
+        job.aborted = Some(why);
+        Ok(())
+    }
+
+    /// Job `id` was asked to abort while executing: its platforms are told now.
+    pub(super) fn abort_running(&mut self, id: u64, ctx: &mut AgentContext<Self>) {
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        let (Phase::Executing, Some(why)) = (&job.phase, job.aborted.clone()) else {
+            return;
+        };
+        let mission = job.mission.clone().unwrap_or_default();
+        let carry = job.repair.take().unwrap_or_else(|| {
+            let mut c = Carry::new(mission.clone(), job.tst.clone(), job.running.clone());
+            c.stages = 1;
+            Box::new(c)
+        });
+        let mut platforms: Vec<String> = job.offered.iter().map(|e| e.platform.clone()).collect();
+        platforms.sort();
+        platforms.dedup();
+        tracing::info!(agent = %ctx.aid(), "mission {mission}: {why}");
+        job.phase = Phase::Aborting(Box::new(Aborting {
+            carry,
+            failure: why,
+            waiting: platforms.clone(),
+            lost: Vec::new(),
+            operator: true,
+        }));
+        self.send_aborts(id, &mission, platforms, ctx);
     }
 
     /// What job `id`'s mission has left to do is allocated next (as a repair if a failure
@@ -286,6 +362,10 @@ impl DelegationAgent {
         let Some(mut carry) = job.repair.take() else {
             return;
         };
+        if let Some(why) = job.aborted.clone() {
+            self.mission_failed(id, carry, why, ctx);
+            return;
+        }
         let plan = repair::plan(&carry.tst, &carry.records, carry.at);
         let Some(left) = plan.tst else {
             let result = carry.report(true, None);
@@ -377,6 +457,7 @@ impl DelegationAgent {
                 }
                 job.mission = Some(mission);
                 job.repair = Some(carry);
+                job.aborted = old.aborted;
                 // A new job number: what platforms learnt for the failed job (bids, the
                 // capability lookups, its subtree searches) is not this one's.
                 let id = self.id();

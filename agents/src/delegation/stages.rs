@@ -32,7 +32,10 @@ impl DelegationAgent {
                 ),
             ));
         }
-        let mission = uuid::Uuid::new_v4().to_string();
+        let mission = request
+            .mission
+            .clone()
+            .unwrap_or_else(|| uuid::Uuid::new_v4().to_string());
         let mut job = Job::new_waiting(opening, request, tst.clone());
         job.mission = Some(mission.clone());
         job.repair = Some(Box::new(Carry::new(mission, tst, None)));

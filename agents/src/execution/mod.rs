@@ -337,7 +337,11 @@ impl ExecutionAgent {
                 continue;
             }
             let asked = content::action(ctx.aid(), s.act.clone());
-            let value = outcome_expr(&node, &Err("the mission was aborted".into()), &[]);
+            let value = outcome_expr(
+                &node,
+                &Err("the mission was aborted".into()),
+                state.m.own_records(),
+            );
             let reply = Reply::Failure(content::content_of([asked, value]));
             let _ = ctx.respond(&s.cid, &s.initiator, reply);
         }
