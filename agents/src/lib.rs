@@ -25,6 +25,7 @@ pub mod delegation;
 pub mod discsp;
 pub mod execution;
 pub mod interface;
+pub mod lending;
 pub mod resource;
 pub mod subtree;
 pub mod team;

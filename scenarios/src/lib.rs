@@ -9,3 +9,4 @@ pub mod bench;
 pub mod bench_constraints;
 pub mod cnet;
 pub mod execute;
+pub mod supply;

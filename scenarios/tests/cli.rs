@@ -687,6 +687,76 @@ fn execute_reports_a_failed_mission_and_refuses_bad_faults() {
 }
 
 #[test]
+fn supply_delivery_borrows_p3_rejects_adding_the_deadline_and_meets_it() {
+    let bin = env!("CARGO_BIN_EXE_supply-delivery");
+    let trace = TempFile::new("rade-supply-trace.json", "");
+    let out = std::process::Command::new(bin)
+        .args(["--json", "--trace"])
+        .arg(&trace.0)
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(r["mission"], "completed", "{r}");
+    assert_eq!(r["borrowed"]["platform"], "P3");
+    assert_eq!(r["borrowed"]["answer"], "inform");
+    let proposals = r["proposals"].as_array().expect("proposals");
+    assert_eq!(proposals.len(), 2, "{r}");
+    assert!(proposals[0]["makespan"].as_i64() > Some(1800));
+    assert!(proposals[0]["verdict"]
+        .as_str()
+        .is_some_and(|v| v.contains("deadline 1800 added")));
+    assert_eq!(proposals[1]["verdict"], "approved");
+    let makespan = r["expected_execution_time"].as_i64().expect("a makespan");
+    assert!(makespan <= 1800, "{makespan}");
+    assert_eq!(r["actual_makespan"].as_i64(), Some(makespan));
+    // The deadline needs the borrowed platform.
+    assert!(
+        r["executed"]
+            .as_array()
+            .expect("executed")
+            .iter()
+            .any(|e| e["platform"] == "P3"),
+        "{r}"
+    );
+    check_report(
+        &repo("platforms/data/carrier/supply_delivery_6_3.json"),
+        &out.stdout,
+    );
+    succeeded(run(&["trace", "check"], &trace.0));
+
+    // Any carrier instance, a deadline of one's own; a bad deadline is refused.
+    let out = std::process::Command::new(bin)
+        .args(["--json", "--deadline", "200", "--instance"])
+        .arg(carrier("C2-P3.json"))
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert!(r["expected_execution_time"].as_i64() <= Some(200), "{r}");
+    assert_eq!(r["borrowed"], serde_json::Value::Null);
+    let out = std::process::Command::new(bin)
+        .args(["--deadline", "-5"])
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    let out = std::process::Command::new(bin)
+        .args(["--borrow", "P9"])
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no platform P9"));
+}
+
+#[test]
 fn victim_search_runs_section_6_2s_mission_to_the_end() {
     let bin = env!("CARGO_BIN_EXE_victim-search");
     let out = std::process::Command::new(bin).output().expect("runs");
