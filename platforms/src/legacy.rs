@@ -235,6 +235,19 @@ impl LegacySystem for SimulatedUav {
                 }
             ));
         }
+        // An action that holds (a relay keeping its position) lasts until its booked end.
+        let took = match &self.durations {
+            Durations::Scenario(loaded)
+                if loaded
+                    .scenario
+                    .capabilities
+                    .get(node.kind())
+                    .is_some_and(|c| c.holds) =>
+            {
+                took.max(window)
+            }
+            _ => took,
+        };
         if let Durations::Scenario(loaded) = &self.durations {
             let mut h = hist.clone();
             h.push(node);

@@ -10,5 +10,6 @@
 
 pub mod carrier;
 pub mod legacy;
+pub mod relay;
 pub mod scenario;
 pub mod told;

@@ -78,6 +78,10 @@ pub struct CapabilityModel {
     pub ends_at: Option<String>,
     #[serde(default = "yes")]
     pub exclusive: bool,
+    /// The action lasts until its booked end, however early its work is done (a relay
+    /// holds its position while the data goes through).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub holds: bool,
 }
 
 fn yes() -> bool {
@@ -101,6 +105,16 @@ pub struct Scenario {
     /// each proposition (SL, e.g. `"(more-areas)"`) with its answers in the order asked.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub conditions: BTreeMap<String, BTreeMap<String, Vec<bool>>>,
+    /// The buildings that block line of sight, for goal nodes planned on the map
+    /// (`goal relay-chain(From, To, Size)`, [`crate::relay`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub map: Option<crate::relay::Map>,
+    /// How far two platforms communicate (for the relay-chain planner).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub communication_range: Option<f64>,
+    /// At most how many platforms a planned goal may use (default: all of them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_platforms: Option<usize>,
 }
 
 /// Why a scenario was rejected.
@@ -123,6 +137,8 @@ pub enum ScenarioError {
     Model { context: String, reason: String },
     #[error("{0}")]
     Limits(String),
+    #[error("planning: {0}")]
+    Plan(String),
 }
 
 /// A loaded scenario: its TST and compiled duration models.
@@ -158,6 +174,10 @@ impl Scenario {
         let ids: Vec<&str> = scenario.platforms.iter().map(|p| p.id.as_str()).collect();
         for n in tst.walk() {
             let ctx = || format!("node {}", n.name);
+            if matches!(n.task, Task::Goal { .. }) {
+                // A goal is checked once planned ([`Scenario::load_planned`]).
+                continue;
+            }
             if n.is_leaf() {
                 let kind = n.kind();
                 if !scenario.capabilities.contains_key(kind) {
@@ -299,6 +319,48 @@ impl Env for StateEnv<'_> {
                 args.len()
             )),
         }
+    }
+}
+
+impl Scenario {
+    /// [`Scenario::load`], then every goal node expanded by its planner (a
+    /// `relay-chain` by [`crate::relay::RelayPlanner`] on the scenario's map and
+    /// communication range), the places the plans introduce added, and the result checked
+    /// as a file would be.
+    pub fn load_planned(text: &str) -> Result<Loaded, ScenarioError> {
+        let loaded = Scenario::load(text)?;
+        if !rade_tst::goal::has_goals(&loaded.tst) {
+            return Ok(loaded);
+        }
+        let s = &loaded.scenario;
+        let range = s.communication_range.ok_or_else(|| {
+            ScenarioError::Plan(
+                "the TST has goal nodes: the scenario needs `communication_range` (and a `map`)"
+                    .into(),
+            )
+        })?;
+        if !(range.is_finite() && range > 0.0) {
+            return Err(ScenarioError::Plan(format!(
+                "communication_range {range} is not a positive distance"
+            )));
+        }
+        let planner = crate::relay::RelayPlanner {
+            map: s.map.clone().unwrap_or_default(),
+            places: s.places.iter().map(|(k, p)| (k.clone(), p.at)).collect(),
+            range,
+            max_platforms: s.max_platforms.unwrap_or(s.platforms.len()),
+        };
+        let mut tst = loaded.tst.clone();
+        let places = rade_tst::goal::expand_goals(&mut tst, &[&planner])
+            .map_err(|e| ScenarioError::Plan(e.to_string()))?;
+        let mut scenario = loaded.scenario.clone();
+        for (name, at) in places {
+            scenario.places.insert(name, Place { at, size: 0.0 });
+        }
+        scenario.tst = rade_tst::print(&tst);
+        let text =
+            serde_json::to_string(&scenario).map_err(|e| ScenarioError::Json(e.to_string()))?;
+        Scenario::load(&text)
     }
 }
 

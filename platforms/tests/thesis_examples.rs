@@ -50,7 +50,8 @@ fn load(file: &str) -> Loaded {
         env!("CARGO_MANIFEST_DIR")
     ))
     .expect("fixture");
-    Scenario::load(&text).expect("loads")
+    // Goal nodes (the relay-chain scenario) are planned first, as `rade` does.
+    Scenario::load_planned(&text).expect("loads")
 }
 
 /// The steps one search takes, as `rade allocate --explain` prints them.

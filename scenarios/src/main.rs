@@ -428,7 +428,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             let what = match (scenario, instance) {
                 (Some(file), None) => rade::execute::Mission::Scenario(std::sync::Arc::new(load(
                     &file,
-                    rade_platforms::scenario::Scenario::load,
+                    rade_platforms::scenario::Scenario::load_planned,
                 )?)),
                 (None, Some(file)) => rade::execute::Mission::Carrier(load(
                     &file,
@@ -485,32 +485,33 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 &order,
             )?;
             if explain {
-                let steps =
-                    match (&scenario, &instance) {
-                        (Some(file), None) => {
-                            let loaded = load(file, rade_platforms::scenario::Scenario::load)?;
-                            let settings = rade_agents::allocate::Settings {
-                                bound: settings.bound.or(loaded.scenario.bound),
-                                ..settings
-                            };
-                            rade::allocate::explain(&loaded, &loaded.tst, settings)
-                        }
-                        (None, Some(file)) => {
-                            let inst = load(file, rade_platforms::carrier::Instance::from_json)?;
-                            let settings = rade_agents::allocate::Settings {
-                                bound: settings.bound.or(inst.bound),
-                                ..settings
-                            };
-                            rade::allocate::explain(
-                                &rade_platforms::carrier::Model::new(&inst),
-                                &inst.tst(),
-                                settings,
-                            )
-                        }
-                        _ => return Err(usage_error(
+                let steps = match (&scenario, &instance) {
+                    (Some(file), None) => {
+                        let loaded = load(file, rade_platforms::scenario::Scenario::load_planned)?;
+                        let settings = rade_agents::allocate::Settings {
+                            bound: settings.bound.or(loaded.scenario.bound),
+                            ..settings
+                        };
+                        rade::allocate::explain(&loaded, &loaded.tst, settings)
+                    }
+                    (None, Some(file)) => {
+                        let inst = load(file, rade_platforms::carrier::Instance::from_json)?;
+                        let settings = rade_agents::allocate::Settings {
+                            bound: settings.bound.or(inst.bound),
+                            ..settings
+                        };
+                        rade::allocate::explain(
+                            &rade_platforms::carrier::Model::new(&inst),
+                            &inst.tst(),
+                            settings,
+                        )
+                    }
+                    _ => {
+                        return Err(usage_error(
                             "give a scenario file, or --instance with a carrier benchmark instance",
-                        )),
-                    };
+                        ))
+                    }
+                };
                 let (outcome, events) = steps.map_err(|e| usage_error(format!("{e:#}")))?;
                 for e in &events {
                     println!("{e}");
@@ -532,7 +533,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             }
             let outcome = match (scenario, instance) {
                 (Some(file), None) => {
-                    let loaded = load(&file, rade_platforms::scenario::Scenario::load)?;
+                    let loaded = load(&file, rade_platforms::scenario::Scenario::load_planned)?;
                     let settings = rade_agents::allocate::Settings {
                         bound: settings.bound.or(loaded.scenario.bound),
                         ..settings

@@ -757,6 +757,76 @@ fn supply_delivery_borrows_p3_rejects_adding_the_deadline_and_meets_it() {
 }
 
 #[test]
+fn comm_relay_plans_a_chain_around_the_building_and_holds_it_while_the_data_goes() {
+    let bin = env!("CARGO_BIN_EXE_comm-relay");
+    let trace = TempFile::new("rade-relay-trace.json", "");
+    let out = std::process::Command::new(bin)
+        .args(["--json", "--trace"])
+        .arg(&trace.0)
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(r["mission"], "completed", "{r}");
+    let executed = r["executed"].as_array().expect("executed");
+    let of = |action: &str| -> Vec<&serde_json::Value> {
+        executed.iter().filter(|e| e["action"] == action).collect()
+    };
+    let send = of("send-data");
+    let [send] = send.as_slice() else {
+        panic!("one send: {r}")
+    };
+    let holds = of("relay");
+    assert_eq!(holds.len(), 3, "three relays around the building: {r}");
+    assert_eq!(of("flyto").len(), 3);
+    let mut platforms: Vec<&str> = holds
+        .iter()
+        .filter_map(|h| h["platform"].as_str())
+        .collect();
+    platforms.sort();
+    platforms.dedup();
+    assert_eq!(platforms.len(), 3, "one platform per point: {r}");
+    for h in &holds {
+        assert!(
+            h["actual_start"].as_i64() <= send["actual_start"].as_i64(),
+            "{h}"
+        );
+        assert!(
+            h["actual_end"].as_i64() >= send["actual_end"].as_i64(),
+            "{h}"
+        );
+        // Each relay flew to its point itself.
+        let k = h["node"]
+            .as_str()
+            .unwrap_or("")
+            .trim_start_matches("tau1_hold");
+        let fly = executed
+            .iter()
+            .find(|e| e["node"] == format!("tau1_fly{k}"))
+            .expect("its flight");
+        assert_eq!(fly["platform"], h["platform"]);
+    }
+    succeeded(run(&["trace", "check"], &trace.0));
+    let text = std::process::Command::new(bin).output().expect("runs");
+    let text = String::from_utf8_lossy(&text.stdout);
+    assert!(
+        text.starts_with("relay chain: Station -> tau1_point1"),
+        "{text}"
+    );
+    // Too few platforms for the chain: said before anything runs.
+    let out = std::process::Command::new(bin)
+        .args(["--max-platforms", "3"])
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("needs 3 relays and a surveyor"));
+}
+
+#[test]
 fn victim_search_runs_section_6_2s_mission_to_the_end() {
     let bin = env!("CARGO_BIN_EXE_victim-search");
     let out = std::process::Command::new(bin).output().expect("runs");

@@ -10,6 +10,7 @@
 //! `rade-acl` (conditions are FIPA `query-if` messages) and `rade-constraints`, never on
 //! actix or on the agents.
 
+pub mod goal;
 pub mod legacy;
 pub mod model;
 pub mod platform;

@@ -1,0 +1,371 @@
+//! The relay-chain planner of the thesis's section 6.4 (after its reference [9]): a goal
+//! `goal relay-chain(From, To, Size)` becomes a chain of relay points from the operator's
+//! station `From` to the survey area `To`, each within communication range and in line of
+//! sight of the next around the buildings of the map, and the sub-TST that flies a
+//! platform to each point and holds it there while the surveyor surveys `To` and sends its
+//! `Size` of data home. The chain has the fewest relays (a breadth-first search over a
+//! grid of candidate points, half a range apart, outside every building); more relays
+//! than the platforms allowed is an error that says how many it needs.
+//!
+//! Geometry with `nalgebra` points; line of sight is the segment missing every building
+//! (a rectangle), by Liang-Barsky clipping.
+
+use std::collections::{BTreeMap, VecDeque};
+
+use nalgebra::{Point2, Vector2};
+use rade_tst::goal::{Plan, PlanError, Planner};
+use rade_tst::{Arg, Node, Task};
+use serde::{Deserialize, Serialize};
+
+/// A building: an axis-aligned rectangle that blocks line of sight.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Building {
+    pub min: [f64; 2],
+    pub max: [f64; 2],
+}
+
+impl Building {
+    fn contains(&self, p: &Point2<f64>) -> bool {
+        p.x > self.min[0] && p.x < self.max[0] && p.y > self.min[1] && p.y < self.max[1]
+    }
+
+    /// Does segment `a`-`b` pass through the building's interior (touching an edge or a
+    /// corner does not block)?
+    fn blocks(&self, a: &Point2<f64>, b: &Point2<f64>) -> bool {
+        let d: Vector2<f64> = b - a;
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        for (p, q) in [
+            (-d.x, a.x - self.min[0]),
+            (d.x, self.max[0] - a.x),
+            (-d.y, a.y - self.min[1]),
+            (d.y, self.max[1] - a.y),
+        ] {
+            if p == 0.0 {
+                if q <= 0.0 {
+                    return false;
+                }
+                continue;
+            }
+            let r = q / p;
+            if p < 0.0 {
+                t0 = t0.max(r);
+            } else {
+                t1 = t1.min(r);
+            }
+            if t0 >= t1 {
+                return false;
+            }
+        }
+        // A proper overlap, not a graze.
+        t1 - t0 > 1e-9
+    }
+}
+
+/// The map the relay chain is planned on.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Map {
+    #[serde(default)]
+    pub buildings: Vec<Building>,
+}
+
+impl Map {
+    /// Can `a` see `b`?
+    pub fn line_of_sight(&self, a: Point2<f64>, b: Point2<f64>) -> bool {
+        !self.buildings.iter().any(|w| w.blocks(&a, &b))
+    }
+
+    fn free(&self, p: &Point2<f64>) -> bool {
+        !self.buildings.iter().any(|w| w.contains(p))
+    }
+}
+
+/// The relay-chain planner: the map, the named places, the communication range and how
+/// many platforms the mission may use (relays and the surveyor).
+#[derive(Debug, Clone)]
+pub struct RelayPlanner {
+    pub map: Map,
+    pub places: BTreeMap<String, [f64; 2]>,
+    pub range: f64,
+    pub max_platforms: usize,
+}
+
+/// At most this many candidate points along each axis.
+const GRID: usize = 80;
+
+impl RelayPlanner {
+    /// The relay points between `from` and `to`, fewest first; `None` if no chain exists
+    /// on the grid.
+    pub fn chain(&self, from: Point2<f64>, to: Point2<f64>) -> Option<Vec<Point2<f64>>> {
+        let linked = |a: &Point2<f64>, b: &Point2<f64>| {
+            (b - a).norm() <= self.range && self.map.line_of_sight(*a, *b)
+        };
+        if linked(&from, &to) {
+            return Some(Vec::new());
+        }
+        // Candidates: a grid over the box around both ends and the buildings, widened by a
+        // range, half a range apart (finer if the box allows), outside every building.
+        let mut lo = from.coords.inf(&to.coords);
+        let mut hi = from.coords.sup(&to.coords);
+        for b in &self.map.buildings {
+            lo = lo.inf(&Vector2::new(b.min[0], b.min[1]));
+            hi = hi.sup(&Vector2::new(b.max[0], b.max[1]));
+        }
+        lo -= Vector2::repeat(self.range);
+        hi += Vector2::repeat(self.range);
+        let span = hi - lo;
+        let step = (self.range / 2.0)
+            .max(span.x / GRID as f64)
+            .max(span.y / GRID as f64);
+        if !(step.is_finite() && step > 0.0) {
+            return None;
+        }
+        let (nx, ny) = (
+            (span.x / step).ceil() as usize + 1,
+            (span.y / step).ceil() as usize + 1,
+        );
+        let mut points = vec![from];
+        for i in 0..nx {
+            for j in 0..ny {
+                let p = Point2::new(lo.x + i as f64 * step, lo.y + j as f64 * step);
+                if self.map.free(&p) {
+                    points.push(p);
+                }
+            }
+        }
+        points.push(to);
+        let goal = points.len() - 1;
+        // Breadth first: the fewest hops.
+        let mut before = vec![usize::MAX; points.len()];
+        before[0] = 0;
+        let mut queue = VecDeque::from([0usize]);
+        while let Some(k) = queue.pop_front() {
+            if k == goal {
+                break;
+            }
+            for n in 1..points.len() {
+                if before[n] == usize::MAX && linked(&points[k], &points[n]) {
+                    before[n] = k;
+                    queue.push_back(n);
+                }
+            }
+        }
+        if before[goal] == usize::MAX {
+            return None;
+        }
+        let mut chain = Vec::new();
+        let mut k = before[goal];
+        while k != 0 {
+            chain.push(points[k]);
+            k = before[k];
+        }
+        chain.reverse();
+        Some(chain)
+    }
+
+    fn place(&self, node: &Node, a: &Arg) -> Result<(String, Point2<f64>), PlanError> {
+        let err = |reason: String| PlanError {
+            node: node.name.clone(),
+            goal: "relay-chain".into(),
+            reason,
+        };
+        let Arg::Name(n) = a else {
+            return Err(err(format!("{a:?} is not a place name")));
+        };
+        let at = self
+            .places
+            .get(n)
+            .ok_or_else(|| err(format!("no place {n} on the map")))?;
+        Ok((n.clone(), Point2::new(at[0], at[1])))
+    }
+}
+
+impl Planner for RelayPlanner {
+    fn goal(&self) -> &str {
+        "relay-chain"
+    }
+
+    fn expand(&self, node: &Node) -> Result<Plan, PlanError> {
+        let err = |reason: String| PlanError {
+            node: node.name.clone(),
+            goal: "relay-chain".into(),
+            reason,
+        };
+        let Task::Goal { args, .. } = &node.task else {
+            return Err(err("not a goal node".into()));
+        };
+        let [from, to, size] = args.as_slice() else {
+            return Err(err(
+                "relay-chain takes (From, To, Size): the station, the area, the data".into(),
+            ));
+        };
+        let (_, a) = self.place(node, from)?;
+        let (area, b) = self.place(node, to)?;
+        let size = match size {
+            Arg::Num(v) if *v >= 0 => *v,
+            other => return Err(err(format!("the data size {other:?} is not a number"))),
+        };
+        let chain = self.chain(a, b).ok_or_else(|| {
+            err(format!(
+                "no chain of points within {} of each other in line of sight links {:?} to {:?}",
+                self.range, from, to
+            ))
+        })?;
+        if chain.len() + 1 > self.max_platforms {
+            return Err(err(format!(
+                "the chain needs {} relays and a surveyor, {} platforms; at most {} may be used",
+                chain.len(),
+                chain.len() + 1,
+                self.max_platforms
+            )));
+        }
+        let g = &node.name;
+        let mut places = Vec::new();
+        let mut children = Vec::new();
+        let mut with = Vec::new();
+        let mut cover = Vec::new();
+        for (k, p) in chain.iter().enumerate() {
+            let k = k + 1;
+            let point = format!("{g}_point{k}");
+            places.push((point.clone(), [p.x.round(), p.y.round()]));
+            // One platform flies to the point and holds it (a compound task) while the
+            // data is sent: the hold covers the send.
+            children.push(format!(
+                "{g}_relay{k}(RS{k}, RE{k}) = sequence {{ \
+                   {g}_fly{k}(FS{k}, FE{k}) = flyto(FS{k}, FE{k}, V{k}, {point}); \
+                   {g}_hold{k}(HS{k}, HE{k}) = relay(HS{k}, HE{k}, {point}, 0) }}"
+            ));
+            with.push(format!("RS{k}, RE{k}, FS{k}, FE{k}, HS{k}, HE{k}"));
+            cover.push(format!(
+                "GS <= RS{k} and RE{k} <= GE and RS{k} <= FS{k} and FE{k} <= HS{k} \
+                 and HE{k} <= RE{k} and HS{k} <= YS and YE <= HE{k}"
+            ));
+        }
+        children.push(format!(
+            "{g}_survey(SS, SE) = sequence {{ \
+               {g}_scan(XS, XE) = survey(XS, XE, {area}); \
+               {g}_send(YS, YE) = send-data(YS, YE, {size}) }}"
+        ));
+        with.push("SS, SE, XS, XE, YS, YE".into());
+        cover.push("GS <= SS and SE <= GE and SS <= XS and XE <= YS and YE <= SE".into());
+        let text = format!(
+            "{g}(GS, GE) = with {} concurrent {{ {} }} where {}",
+            with.join(", "),
+            children.join("; "),
+            cover.join(" and ")
+        );
+        let mut tst = rade_tst::parse(&text).map_err(|e| err(format!("the plan: {e}")))?;
+        for k in 1..=chain.len() {
+            // A compound task is named after its first node.
+            let group = format!("{g}_fly{k}");
+            for n in [format!("{g}_fly{k}"), format!("{g}_hold{k}")] {
+                if let Some(n) = tst.find_mut(&n) {
+                    n.compound = Some(group.clone());
+                }
+            }
+        }
+        Ok(Plan { tst, places })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn planner(buildings: Vec<Building>, range: f64, max: usize) -> RelayPlanner {
+        RelayPlanner {
+            map: Map { buildings },
+            places: [
+                ("Station".into(), [0.0, 0.0]),
+                ("Area".into(), [3000.0, 0.0]),
+            ]
+            .into(),
+            range,
+            max_platforms: max,
+        }
+    }
+
+    #[test]
+    fn line_of_sight_is_blocked_by_a_building_and_not_by_its_edge() {
+        let m = Map {
+            buildings: vec![Building {
+                min: [10.0, -5.0],
+                max: [20.0, 5.0],
+            }],
+        };
+        assert!(!m.line_of_sight(Point2::new(0.0, 0.0), Point2::new(30.0, 0.0)));
+        assert!(m.line_of_sight(Point2::new(0.0, 10.0), Point2::new(30.0, 10.0)));
+        assert!(
+            m.line_of_sight(Point2::new(0.0, 5.0), Point2::new(30.0, 5.0)),
+            "along an edge"
+        );
+        assert!(!m.line_of_sight(Point2::new(15.0, -20.0), Point2::new(15.0, 20.0)));
+    }
+
+    #[test]
+    fn a_chain_has_the_fewest_relays_in_range_and_sight_around_buildings() {
+        let p = planner(Vec::new(), 1100.0, 5);
+        let open = p
+            .chain(Point2::origin(), Point2::new(3000.0, 0.0))
+            .expect("a chain");
+        assert_eq!(open.len(), 2, "3000 in hops of 1100: {open:?}");
+        let tower = Building {
+            min: [1200.0, -800.0],
+            max: [1800.0, 800.0],
+        };
+        let p = planner(vec![tower], 1100.0, 5);
+        let around = p
+            .chain(Point2::origin(), Point2::new(3000.0, 0.0))
+            .expect("a chain");
+        assert!(around.len() >= 3, "{around:?}");
+        let mut hops = vec![Point2::origin()];
+        hops.extend(around.iter().copied());
+        hops.push(Point2::new(3000.0, 0.0));
+        for w in hops.windows(2) {
+            assert!((w[1] - w[0]).norm() <= 1100.0, "{w:?}");
+            assert!(p.map.line_of_sight(w[0], w[1]), "{w:?}");
+        }
+    }
+
+    #[test]
+    fn the_plan_is_a_tst_of_relays_holding_while_the_surveyor_sends() {
+        let p = planner(Vec::new(), 1100.0, 5);
+        let goal =
+            rade_tst::parse("g(TS, TE) = goal relay-chain(Station, Area, 20)").expect("parses");
+        let plan = p.expand(&goal).expect("a plan");
+        assert_eq!(plan.places.len(), 2);
+        let names: Vec<&str> = plan
+            .tst
+            .walk()
+            .into_iter()
+            .map(|n| n.name.as_str())
+            .collect();
+        assert_eq!(
+            names,
+            [
+                "g", "g_relay1", "g_fly1", "g_hold1", "g_relay2", "g_fly2", "g_hold2", "g_survey",
+                "g_scan", "g_send"
+            ]
+        );
+        let text = rade_tst::print(&plan.tst);
+        assert!(
+            text.contains("HS1 <= YS and YE <= HE1") && text.contains("YE <= HE2"),
+            "{text}"
+        );
+        let fly = plan.tst.find("g_fly1").expect("fly");
+        assert!(fly.compound.is_some(), "flight and hold on one platform");
+        // Too few platforms: the error says how many the chain needs.
+        let p = planner(Vec::new(), 1100.0, 2);
+        let e = p.expand(&goal).expect_err("three needed");
+        assert!(
+            e.to_string()
+                .contains("needs 2 relays and a surveyor, 3 platforms"),
+            "{e}"
+        );
+        let p = planner(Vec::new(), 10.0, 50);
+        let far =
+            rade_tst::parse("g(TS, TE) = goal relay-chain(Station, Nowhere, 20)").expect("parses");
+        assert!(p
+            .expand(&far)
+            .is_err_and(|e| e.to_string().contains("no place Nowhere")));
+    }
+}
