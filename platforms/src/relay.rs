@@ -9,6 +9,11 @@
 //!
 //! Geometry with `nalgebra` points; line of sight is the segment missing every building
 //! (a rectangle), by Liang-Barsky clipping.
+//!
+//! A second planner, [`DeliveryPlanner`], turns `goal deliver(Carrier, Dest, B1.., S1..)`
+//! ("deliver these boxes to these survivors") into Figure 6.8's carrier pattern: load every
+//! box onto the carrier concurrently, fly the carrier to `Dest`, unload a box to every
+//! survivor concurrently.
 
 use std::collections::{BTreeMap, VecDeque};
 
@@ -267,6 +272,76 @@ impl Planner for RelayPlanner {
     }
 }
 
+/// The delivery planner: `goal deliver(Carrier, Dest, B1, ..., Bn, S1, ..., Sn)` becomes
+/// `sequence { concurrent { load-box(Bi, Carrier) }; fly-carrier(Carrier, Dest);
+/// concurrent { unload-box(Dest, Si) } }` (thesis Figure 6.8, N1-N12); the actions'
+/// durations are the scenario's resource models for `load-box`, `fly-carrier` and
+/// `unload-box`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct DeliveryPlanner;
+
+impl Planner for DeliveryPlanner {
+    fn goal(&self) -> &str {
+        "deliver"
+    }
+
+    fn expand(&self, node: &Node) -> Result<Plan, PlanError> {
+        let err = |reason: String| PlanError {
+            node: node.name.clone(),
+            goal: "deliver".into(),
+            reason,
+        };
+        let Task::Goal { args, .. } = &node.task else {
+            return Err(err("not a goal node".into()));
+        };
+        let names: Vec<&str> = args
+            .iter()
+            .map(|a| match a {
+                Arg::Name(n) => Ok(n.as_str()),
+                other => Err(err(format!("{other:?} is not a place name"))),
+            })
+            .collect::<Result<_, _>>()?;
+        let (carrier, dest, rest) = match names.as_slice() {
+            [c, d, rest @ ..] if !rest.is_empty() && rest.len() % 2 == 0 => (*c, *d, rest),
+            _ => {
+                return Err(err(
+                    "deliver takes (Carrier, Dest, B1, ..., Bn, S1, ..., Sn): as many boxes as survivors"
+                        .into(),
+                ))
+            }
+        };
+        let (boxes, survivors) = rest.split_at(rest.len() / 2);
+        let g = &node.name;
+        let loads: Vec<String> = boxes
+            .iter()
+            .enumerate()
+            .map(|(i, b)| {
+                format!("{g}_load{i}(LS{i}, LE{i}) = load-box(LS{i}, LE{i}, {b}, {carrier})")
+            })
+            .collect();
+        let unloads: Vec<String> = survivors
+            .iter()
+            .enumerate()
+            .map(|(i, v)| {
+                format!("{g}_unload{i}(US{i}, UE{i}) = unload-box(US{i}, UE{i}, {dest}, {v})")
+            })
+            .collect();
+        let text = format!(
+            "{g}(GS, GE) = sequence {{ \
+               {g}_loads = concurrent {{ {} }}; \
+               {g}_fly(FS, FE) = fly-carrier(FS, FE, {carrier}, {dest}); \
+               {g}_unloads = concurrent {{ {} }} }}",
+            loads.join("; "),
+            unloads.join("; ")
+        );
+        let tst = rade_tst::parse(&text).map_err(|e| err(format!("the plan: {e}")))?;
+        Ok(Plan {
+            tst,
+            places: Vec::new(),
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -282,6 +357,38 @@ mod tests {
             range,
             max_platforms: max,
         }
+    }
+
+    #[test]
+    fn a_delivery_goal_is_figure_6_8s_carrier_pattern() {
+        let goal = rade_tst::parse(
+            "g(TS, TE) = goal deliver(Carrier, Dest, B0, B1, B2, B3, S0, S1, S2, S3)",
+        )
+        .expect("parses");
+        let plan = DeliveryPlanner.expand(&goal).expect("a plan");
+        let kinds: Vec<&str> = plan.tst.walk().into_iter().map(|n| n.kind()).collect();
+        assert_eq!(
+            kinds,
+            [
+                "sequence",
+                "concurrent",
+                "load-box",
+                "load-box",
+                "load-box",
+                "load-box",
+                "fly-carrier",
+                "concurrent",
+                "unload-box",
+                "unload-box",
+                "unload-box",
+                "unload-box"
+            ]
+        );
+        assert_eq!(plan.tst.walk().len(), 12, "N1-N12");
+        let odd = rade_tst::parse("g(TS, TE) = goal deliver(Carrier, Dest, B0)").expect("parses");
+        assert!(DeliveryPlanner
+            .expand(&odd)
+            .is_err_and(|e| e.to_string().contains("as many boxes as survivors")));
     }
 
     #[test]

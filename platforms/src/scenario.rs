@@ -313,9 +313,14 @@ impl Env for StateEnv<'_> {
             ("distance", [a]) => {
                 time_from_f64("distance", (dist(self.place(a)?) - 1e-9).ceil().max(0.0))
             }
+            ("distance", [a, b]) => {
+                let (p, q) = (self.place(a)?, self.place(b)?);
+                let d = (p.at[0] - q.at[0]).hypot(p.at[1] - q.at[1]);
+                time_from_f64("distance", (d - 1e-9).ceil().max(0.0))
+            }
             ("size", [a]) => time_from_f64("size", self.place(a)?.size.round()),
             _ => Err(format!(
-                "no state function {name}/{} (travel, distance and size take one place)",
+                "no state function {name}/{} (travel, distance and size take one place; distance also two)",
                 args.len()
             )),
         }
@@ -333,12 +338,8 @@ impl Scenario {
             return Ok(loaded);
         }
         let s = &loaded.scenario;
-        let range = s.communication_range.ok_or_else(|| {
-            ScenarioError::Plan(
-                "the TST has goal nodes: the scenario needs `communication_range` (and a `map`)"
-                    .into(),
-            )
-        })?;
+        // The relay planner needs a range; a scenario without one plans only deliveries.
+        let range = s.communication_range.unwrap_or(f64::MAX);
         if !(range.is_finite() && range > 0.0) {
             return Err(ScenarioError::Plan(format!(
                 "communication_range {range} is not a positive distance"
@@ -350,8 +351,9 @@ impl Scenario {
             range,
             max_platforms: s.max_platforms.unwrap_or(s.platforms.len()),
         };
+        let deliveries = crate::relay::DeliveryPlanner;
         let mut tst = loaded.tst.clone();
-        let places = rade_tst::goal::expand_goals(&mut tst, &[&planner])
+        let places = rade_tst::goal::expand_goals(&mut tst, &[&planner, &deliveries])
             .map_err(|e| ScenarioError::Plan(e.to_string()))?;
         let mut scenario = loaded.scenario.clone();
         for (name, at) in places {
