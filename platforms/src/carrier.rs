@@ -712,7 +712,7 @@ pub struct Elementary {
 /// [`Instance::duration`] so that a bug in the model's duration code cannot hide from the
 /// tests that compare against the recomputation: the empty leg to where the job starts,
 /// the fixed time, the loaded leg, each `ceil(hypot(dx, dy) / v - 1e-9)`.
-fn readme_duration(instance: &Instance, platform: usize, at: Pos, job: &Job) -> i64 {
+pub(crate) fn readme_duration(instance: &Instance, platform: usize, at: Pos, job: &Job) -> i64 {
     let p = &instance.platforms[platform];
     let c = &instance.constants;
     let (fixed, loaded_speed) = match job.action {

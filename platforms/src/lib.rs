@@ -9,6 +9,7 @@
 //! carrier benchmark and of scenarios built from DF descriptions, not from the files.
 
 pub mod carrier;
+pub mod checks;
 pub mod legacy;
 pub mod relay;
 pub mod scenario;

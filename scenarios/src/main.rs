@@ -69,6 +69,11 @@ enum Command {
         #[command(subcommand)]
         command: TraceCommand,
     },
+    /// Mission reports.
+    Report {
+        #[command(subcommand)]
+        command: ReportCommand,
+    },
     /// Task Specification Trees.
     Tst {
         #[command(subcommand)]
@@ -206,6 +211,23 @@ enum TraceCommand {
     /// Check every conversation of FILE (messages in sending order, FIPA string form or
     /// JSON lines) against its protocol.
     Check { file: PathBuf },
+}
+
+#[derive(Subcommand)]
+enum ReportCommand {
+    /// Re-validate an executed carrier mission's JSON report (`rade execute --json`,
+    /// `supply-delivery --json`): every action done took at least its minimum duration from
+    /// where its platform was (times the run's slowdowns), one at a time per platform, and
+    /// each pattern's phases in order. Exit 0 if consistent, 1 with each broken rule.
+    Check {
+        /// The carrier-benchmark instance the mission ran.
+        #[arg(long)]
+        instance: PathBuf,
+        /// The run's faults (slow:ACTION:F matters; lose:P@T is accepted and ignored).
+        #[arg(long)]
+        fault: Vec<String>,
+        report: PathBuf,
+    },
 }
 
 #[derive(Subcommand)]
@@ -609,6 +631,35 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 Err(e) => println!("# {e}"),
             }
             Ok(ExitCode::SUCCESS)
+        }
+        Command::Report {
+            command:
+                ReportCommand::Check {
+                    instance,
+                    fault,
+                    report,
+                },
+        } => {
+            let inst = load(&instance, rade_platforms::carrier::Instance::from_json)?;
+            let report: serde_json::Value = load(&report, |t| serde_json::from_str(t))?;
+            let faults: Vec<rade_platforms::legacy::Fault> = fault
+                .iter()
+                .map(|f| f.parse())
+                .collect::<Result<_, _>>()
+                .map_err(usage_error)?;
+            match rade::execute::check_executed(&inst, &report, &faults) {
+                Err(e) => Err(usage_error(e)),
+                Ok(errors) if errors.is_empty() => {
+                    println!("ok: every action done keeps the rules and the faults");
+                    Ok(ExitCode::SUCCESS)
+                }
+                Ok(errors) => {
+                    for e in &errors {
+                        println!("{e}");
+                    }
+                    Ok(ExitCode::FAILURE)
+                }
+            }
         }
         Command::Trace {
             command: TraceCommand::Check { file },

@@ -11,6 +11,26 @@ pub fn rade() -> Command {
     Command::new(env!("CARGO_BIN_EXE_rade"))
 }
 
+/// `rade` with `args` then `file`, run to completion.
+pub fn run(args: &[&str], file: &Path) -> std::process::Output {
+    rade().args(args).arg(file).output().expect("runs")
+}
+
+/// Asserts the run succeeded, showing its stderr if not.
+pub fn succeeded(out: std::process::Output) -> std::process::Output {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// A shipped carrier-benchmark instance.
+pub fn carrier(name: &str) -> PathBuf {
+    repo("platforms/data/carrier").join(name)
+}
+
 /// A path relative to the workspace root.
 pub fn repo(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(rel)
