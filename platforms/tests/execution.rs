@@ -253,10 +253,18 @@ async fn a_lost_uav_is_repaired_and_the_rest_completes_the_mission() {
     for c in check_trace(&trace) {
         assert!(c.is_ok(), "{c}");
     }
-    assert!(trace.iter().any(|m| m
-        .content
-        .as_deref()
-        .is_some_and(|c| c.contains("(abort-mission"))));
+    let aborts: Vec<&str> = trace
+        .iter()
+        .filter(|m| {
+            m.content
+                .as_deref()
+                .is_some_and(|c| c.contains("(abort-mission"))
+        })
+        .flat_map(|m| m.receivers.iter().map(|r| r.name.as_str()))
+        .collect();
+    // P2 is asked to abort; P1, which the failure named silent, is not waited for again.
+    assert!(aborts.iter().any(|r| r.starts_with("P2-")), "{aborts:?}");
+    assert!(!aborts.iter().any(|r| r.starts_with("P1-")), "{aborts:?}");
 }
 
 #[actix::test]

@@ -212,6 +212,7 @@ impl DelegationAgent {
             job: id,
             result: Some(result),
             platform: root.platform,
+            silent: Vec::new(),
         };
         if let Err(e) = ctx.initiate(Protocol::Request, msg, handler) {
             self.fail_job(id, ctx, &format!("cannot start the mission: {e}"));
@@ -263,6 +264,8 @@ struct MissionRun {
     job: u64,
     result: Option<AllocationResult>,
     platform: String,
+    /// Platforms the failure found silent.
+    silent: Vec<String>,
 }
 
 impl MissionRun {
@@ -276,7 +279,8 @@ impl MissionRun {
         let Some(result) = self.result.take() else {
             return;
         };
-        a.mission_over(self.job, result, outcome, executed, ctx);
+        let silent = std::mem::take(&mut self.silent);
+        a.mission_over(self.job, result, outcome, executed, silent, ctx);
     }
 }
 
@@ -299,6 +303,7 @@ impl InitiatorHandler<DelegationAgent> for MissionRun {
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
         let text = m.content.as_deref().unwrap_or("");
+        self.silent = crate::execution::acts::silent_of(text);
         match crate::execution::acts::read_outcome(text) {
             Ok((_, o, ex)) => self.over(a, o, ex, ctx),
             Err(_) => self.over(
@@ -316,6 +321,7 @@ impl InitiatorHandler<DelegationAgent> for MissionRun {
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
         let why = format!("{} stopped answering ({why})", self.platform);
+        self.silent = vec![self.platform.clone()];
         self.over(a, Err(why), Vec::new(), ctx);
     }
 }

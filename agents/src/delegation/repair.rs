@@ -150,6 +150,7 @@ impl DelegationAgent {
         mut result: AllocationResult,
         outcome: Result<(i64, i64), String>,
         executed: Vec<Executed>,
+        silent: Vec<String>,
         ctx: &mut AgentContext<Self>,
     ) {
         let Some(job) = self.jobs.get_mut(&id) else {
@@ -217,14 +218,29 @@ impl DelegationAgent {
         platforms.sort();
         platforms.dedup();
         tracing::info!(agent = %ctx.aid(), "mission {mission} failed ({why}): aborting it on {platforms:?} to repair it");
+        // A platform the failure found silent is lost already: not waited for again.
+        let (lost, asked): (Vec<String>, Vec<String>) =
+            platforms.into_iter().partition(|p| silent.contains(p));
+        if asked.is_empty() {
+            let failure = why;
+            carry.failure = Some((failure, lost.clone()));
+            for p in lost {
+                if !carry.lost.contains(&p) {
+                    carry.lost.push(p);
+                }
+            }
+            job.repair = Some(carry);
+            self.next_stage(id, ctx);
+            return;
+        }
         job.phase = Phase::Aborting(Box::new(Aborting {
             carry,
             failure: why,
-            waiting: platforms.clone(),
-            lost: Vec::new(),
+            waiting: asked.clone(),
+            lost,
             operator: false,
         }));
-        self.send_aborts(id, &mission, platforms, ctx);
+        self.send_aborts(id, &mission, asked, ctx);
     }
 
     /// `abort-mission` for `mission` to each of `platforms`; their answers come to

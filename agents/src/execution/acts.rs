@@ -255,6 +255,42 @@ pub fn outcome_expr(
     Expr::List(v)
 }
 
+/// `value` (a `(node-failed ...)`) with `:silent (P ...)`: the platforms found silent below
+/// the node, so that whoever repairs the mission need not wait for them again.
+pub fn with_silent(value: Expr, silent: &[String]) -> Expr {
+    if silent.is_empty() {
+        return value;
+    }
+    let mut v = value.as_list().map(<[Expr]>::to_vec).unwrap_or_default();
+    v.push(Expr::word(":silent"));
+    v.push(Expr::list(silent.iter().map(|p| Expr::word(p.clone()))));
+    Expr::List(v)
+}
+
+/// The `:silent` platforms of an answer's `(node-failed ...)` value (none if absent).
+pub fn silent_of(content_text: &str) -> Vec<String> {
+    let Ok(terms) = content::terms(content_text) else {
+        return Vec::new();
+    };
+    let value = match terms.as_slice() {
+        [one] => one.as_list().and_then(|l| l.last()).cloned(),
+        [_, v] => Some(v.clone()),
+        _ => None,
+    };
+    value
+        .as_ref()
+        .and_then(Expr::frame)
+        .and_then(|f| {
+            f.slot("silent")
+                .and_then(Expr::as_list)
+                .map(<[Expr]>::to_vec)
+        })
+        .unwrap_or_default()
+        .iter()
+        .filter_map(|e| e.as_text().map(str::to_string))
+        .collect()
+}
+
 /// Reads an answer's content (`inform` `((result A V))` or `failure` `(A V)`): the node's
 /// outcome and the records, if the value is `(node-done ...)` or `(node-failed ...)`.
 pub fn read_outcome(content_text: &str) -> Result<(String, NodeOutcome, Vec<Executed>), String> {
@@ -310,6 +346,13 @@ mod tests {
             };
             assert_eq!(read_outcome(&text), Ok(("tau0".to_string(), o, ex.clone())));
         }
+        let failed = outcome_expr("tau0", &Err("P1 stopped answering".into()), &ex);
+        let failed = content::content_of([action.clone(), with_silent(failed, &["P1".into()])]);
+        assert_eq!(silent_of(&failed), ["P1"]);
+        assert!(
+            read_outcome(&failed).is_ok(),
+            "the slot does not disturb the reader"
+        );
         let aborted = content::result(&action, aborted_expr("m", "P1", 40, &ex));
         assert_eq!(read_aborted(&aborted), Ok(("P1".into(), 40, ex.clone())));
         assert!(read_aborted("((result x (mission-aborted :platform P1)))")

@@ -98,6 +98,9 @@ struct MissionState {
     silent: bool,
     /// The mission was aborted here (`abort-mission`): nothing more of it runs.
     aborted: bool,
+    /// Platforms found silent below this platform's nodes (its own waits, and what its
+    /// children reported): carried up with a failure.
+    silent_seen: Vec<String>,
     /// `--realtime F` (carried by `start-node`): an action of `d` time steps takes `d / F`
     /// seconds of wall time; `None`: virtual time only.
     realtime: Option<f64>,
@@ -268,7 +271,10 @@ impl ExecutionAgent {
                         continue;
                     };
                     let action = content::action(ctx.aid(), s.act.clone());
-                    let value = outcome_expr(&node, &outcome, &executed);
+                    let mut value = outcome_expr(&node, &outcome, &executed);
+                    if outcome.is_err() {
+                        value = acts::with_silent(value, &state.silent_seen);
+                    }
                     let reply = match outcome {
                         Ok(_) => Reply::Inform(content::result(&action, value)),
                         Err(_) => Reply::Failure(content::content_of([action, value])),
@@ -307,6 +313,17 @@ impl ExecutionAgent {
 }
 
 impl ExecutionAgent {
+    /// Platforms found silent below this platform's part of `mission`.
+    fn saw_silent(&mut self, mission: &str, silent: Vec<String>) {
+        if let Some(s) = self.missions.get_mut(mission) {
+            for p in silent {
+                if !s.silent_seen.contains(&p) {
+                    s.silent_seen.push(p);
+                }
+            }
+        }
+    }
+
     /// `abort-mission`: this platform's part of `mission` stops (the starts it serves are
     /// answered `failure` "aborted"), the bookings of its nodes that did not run are
     /// released from when it stopped, and the answer carries its own records. A platform
@@ -524,6 +541,8 @@ impl InitiatorHandler<ExecutionAgent> for Started {
     ) {
         // A node's failure carries its records; any other failure (the interface's, for
         // one) means the platform could not execute it.
+        let silent = acts::silent_of(m.content.as_deref().unwrap_or(""));
+        a.saw_silent(&self.mission, silent);
         let answer = match read_outcome(m.content.as_deref().unwrap_or("")) {
             Ok((_, o, ex)) => Ok((o, ex)),
             Err(_) => Err(format!(
@@ -542,6 +561,7 @@ impl InitiatorHandler<ExecutionAgent> for Started {
         ctx: &mut AgentContext<ExecutionAgent>,
     ) {
         tracing::info!(agent = %ctx.aid(), "start-node {}: {why}", self.node);
+        a.saw_silent(&self.mission, vec![self.platform.clone()]);
         let why = format!(
             "{} stopped answering: no end of {} within {:.1} s",
             self.platform,
@@ -590,6 +610,7 @@ impl ResponderHandler<ExecutionAgent> for Requests {
                         starters: HashMap::new(),
                         silent: false,
                         aborted: false,
+                        silent_seen: Vec::new(),
                         realtime: None,
                     });
                 match state.m.hold(&tst, &entries) {
