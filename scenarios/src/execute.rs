@@ -71,6 +71,9 @@ pub fn execute<M: PlatformModel + 'static>(
             config = config.sniffing();
         }
         let p = Platform::start(config);
+        if !options.json {
+            follow(&p);
+        }
         let run = async {
             rade_df::start(&p).map_err(|e| anyhow::anyhow!("starting the DF: {e}"))?;
             let op = rade_agents::team::spawn_team_with(
@@ -634,4 +637,97 @@ pub fn check_executed(
             .product::<f64>()
     };
     Ok(rade_platforms::checks::check_execution(inst, &done, &slow))
+}
+
+/// Prints the execution as it unfolds on `p`: each `start-node` (who starts which node on
+/// which platform, at which virtual time) and, as each sub-TST's end or failure comes back,
+/// every elementary node it reports for the first time, planned beside actual. Read from
+/// the messages as they are routed (an observer: nothing is kept); against the wall clock
+/// (`--realtime`) the lines come as the actions end. A closed pipe is ignored.
+pub fn follow(p: &Platform) {
+    use std::io::Write;
+    let seen = std::sync::Mutex::new(std::collections::HashSet::<String>::new());
+    let started = std::sync::atomic::AtomicBool::new(false);
+    p.observe(move |m| {
+        let Some(text) = m.content.as_deref() else {
+            return;
+        };
+        let mut lines = Vec::new();
+        if m.ontology.as_deref() != Some(rade_agents::execution::EXECUTION_ONTOLOGY) {
+            return;
+        }
+        // Each start travels to the platform's interface and on to its execution agent:
+        // the first hop is the one to print.
+        let to_interface = m.receivers.first().is_some_and(|r| {
+            r.name
+                .split('@')
+                .next()
+                .is_some_and(|n| n.ends_with("-interface"))
+        });
+        if m.performative == rade_acl::Performative::Request && text.contains("(start-node") {
+            if !to_interface {
+                return;
+            }
+            let Ok(terms) = rade_acl::content::terms(text) else {
+                return;
+            };
+            let act = terms
+                .first()
+                .and_then(|t| t.as_list())
+                .and_then(|l| l.last())
+                .and_then(|a| {
+                    a.frame().map(|f| {
+                        (
+                            f.slot("node").and_then(|x| x.as_text()).map(str::to_string),
+                            f.slot("at").and_then(|x| x.as_text()).map(str::to_string),
+                        )
+                    })
+                });
+            if let Some((Some(node), Some(at))) = act {
+                let to = m
+                    .receivers
+                    .first()
+                    .and_then(|r| rade_agents::delegation::names::platform_of(&r.name))
+                    .unwrap_or("?");
+                let from = rade_agents::delegation::names::platform_of(m.sender_name())
+                    .unwrap_or("the operator");
+                lines.push(format!("  at {at}: {from} starts {node} on {to}"));
+            }
+        } else if let Ok((node, outcome, executed)) =
+            rade_agents::execution::acts::read_outcome(text)
+        {
+            let Ok(mut seen) = seen.lock() else {
+                return;
+            };
+            for e in executed {
+                if !seen.insert(format!("{}:{}:{:?}", e.node, e.status, e.actual_start)) {
+                    continue;
+                }
+                let actual = match (e.actual_start, e.actual_end) {
+                    (Some(s), Some(t)) => format!("{s} .. {t}"),
+                    (Some(s), None) => format!("{s} .. -"),
+                    _ => "-".into(),
+                };
+                lines.push(format!(
+                    "  {} ({}) on {}: {actual}, planned {} .. {}, {}",
+                    e.node, e.action, e.platform, e.planned_start, e.planned_end, e.status
+                ));
+            }
+            if let Err(why) = outcome {
+                if seen.insert(format!("{node} failed: {why}")) {
+                    lines.push(format!("  {node} failed: {why}"));
+                }
+            }
+        }
+        if lines.is_empty() {
+            return;
+        }
+        let mut out = std::io::stdout().lock();
+        if !started.swap(true, std::sync::atomic::Ordering::Relaxed) {
+            let _ = writeln!(out, "execution as it unfolds:");
+        }
+        for l in lines {
+            let _ = writeln!(out, "{l}");
+        }
+    });
 }

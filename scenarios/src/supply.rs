@@ -83,6 +83,9 @@ pub fn deliver(
             config = config.sniffing();
         }
         let p = Platform::start(config);
+        if !options.json {
+            crate::execute::follow(&p);
+        }
         let run = async {
             rade_df::start(&p).map_err(|e| anyhow::anyhow!("starting the DF: {e}"))?;
             let model = Arc::new(rade_platforms::carrier::Model::owned(inst.clone()));

@@ -365,6 +365,18 @@ fn victim_search_runs_section_6_2s_mission_to_the_end() {
     );
     let text = String::from_utf8(out.stdout).expect("utf-8");
     assert!(text.contains("completed at 1275"), "{text}");
+    // The execution as it unfolds, before the report: each start, then each node as its
+    // sub-TST's end comes back, planned beside actual.
+    let unfold = text
+        .find("execution as it unfolds:")
+        .expect("the unfolding");
+    let report = text.find("completed at 1275").expect("the report");
+    assert!(unfold < report, "{text}");
+    assert!(text.contains("at 0: OP starts tau0 on P1"), "{text}");
+    assert!(
+        text.contains("tau2 (scan) on P2: 0 .. 1030, planned 0 .. 1030, done"),
+        "{text}"
+    );
     // Section 6.2.2's allocation, as the thesis narrates it.
     assert!(text.contains("P1 was delegated tau0 tau1 tau3"), "{text}");
     assert!(text.contains("P2 was delegated tau2 tau4"), "{text}");
