@@ -80,6 +80,25 @@ impl Expr {
         }
     }
 
+    /// Renames every name `n` for which `f(n)` gives a new one (a plan's variables made the
+    /// goal's, a loop body's made an iteration's).
+    pub fn rename(&mut self, f: &dyn Fn(&str) -> Option<String>) {
+        match self {
+            Expr::Num(_) => {}
+            Expr::Name(n) => {
+                if let Some(m) = f(n) {
+                    *n = m;
+                }
+            }
+            Expr::Neg(e) => e.rename(f),
+            Expr::Bin(_, a, b) => {
+                a.rename(f);
+                b.rename(f);
+            }
+            Expr::Call(_, args) => args.iter_mut().for_each(|a| a.rename(f)),
+        }
+    }
+
     /// Does it contain a function call (is it abstract)?
     pub fn is_abstract(&self) -> bool {
         match self {

@@ -52,28 +52,7 @@ pub fn execute<M: PlatformModel + 'static>(
     req.realtime = realtime;
     let system = actix::System::new();
     system.block_on(async move {
-        // Allocation, then execution: the answer comes when the mission is over.
-        let height = rade_agents::execution::levels(tst);
-        let timeouts = Timeouts {
-            result: settings.time_limit
-                + rade_agents::execution::WAIT_STEP * height
-                + Duration::from_secs(60)
-                // Against the wall clock the mission takes its own time (at most a day).
-                + if realtime.is_some() {
-                    Duration::from_secs(86_400)
-                } else {
-                    Duration::ZERO
-                },
-            ..Timeouts::default()
-        };
-        let mut config = PlatformConfig::named("rade").with_timeouts(timeouts);
-        if trace {
-            config = config.sniffing();
-        }
-        let p = Platform::start(config);
-        if !options.json {
-            follow(&p);
-        }
+        let (p, timeouts) = mission_platform(tst, settings.time_limit, options);
         let run = async {
             rade_df::start(&p).map_err(|e| anyhow::anyhow!("starting the DF: {e}"))?;
             let op = rade_agents::team::spawn_team_with(
@@ -106,6 +85,47 @@ pub fn execute<M: PlatformModel + 'static>(
         p.shutdown();
         run
     })
+}
+
+/// The agent platform a mission of `tst` runs on (sniffing with `--trace`, printing the
+/// execution as it unfolds unless `--json`), with the time its operator's answer may take:
+/// the allocation's `allocating` and every level's execution wait, plus a minute, plus a
+/// day against the wall clock (`--realtime`). Inside an actix system.
+pub fn mission_platform(
+    tst: &Node,
+    allocating: Duration,
+    options: &Options,
+) -> (Platform, Timeouts) {
+    let timeouts = Timeouts {
+        result: allocating
+            + rade_agents::execution::WAIT_STEP * rade_agents::execution::levels(tst)
+            + Duration::from_secs(60)
+            + if options.realtime.is_some() {
+                Duration::from_secs(86_400)
+            } else {
+                Duration::ZERO
+            },
+        ..Timeouts::default()
+    };
+    let mut config = PlatformConfig::named("rade").with_timeouts(timeouts);
+    if options.trace.is_some() {
+        config = config.sniffing();
+    }
+    let p = Platform::start(config);
+    if !options.json {
+        follow(&p);
+    }
+    (p, timeouts)
+}
+
+/// The thesis's auctions, as chapter 6 narrates its missions: marginal cost, candidates
+/// tried in bid order.
+pub fn thesis_settings() -> Settings {
+    Settings {
+        strategy: rade_agents::allocate::AuctionStrategy::MarginalCost,
+        steer: false,
+        ..Default::default()
+    }
 }
 
 /// What `rade execute` runs: a scenario file's mission or a carrier instance's.

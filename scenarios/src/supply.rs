@@ -11,11 +11,9 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use rade_acl::protocol::Timeouts;
 use rade_agents::delegation::{AllocateRequest, AllocationResult, Judge, Verdict};
 use rade_agents::lending::Admitted;
 use rade_platforms::carrier::Instance;
-use rade_runtime::{Platform, PlatformConfig};
 
 use crate::execute::Options;
 
@@ -66,26 +64,8 @@ pub fn deliver(
     let faults = options.faults.clone();
     let system = actix::System::new();
     system.block_on(async move {
-        let height = rade_agents::execution::levels(&tst);
-        let timeouts = Timeouts {
-            result: req.time_limit * 2
-                + rade_agents::execution::WAIT_STEP * height
-                + Duration::from_secs(60)
-                + if options.realtime.is_some() {
-                    Duration::from_secs(86_400)
-                } else {
-                    Duration::ZERO
-                },
-            ..Timeouts::default()
-        };
-        let mut config = PlatformConfig::named("rade").with_timeouts(timeouts);
-        if trace {
-            config = config.sniffing();
-        }
-        let p = Platform::start(config);
-        if !options.json {
-            crate::execute::follow(&p);
-        }
+        // Two allocations at most: the first, and the one under the deadline.
+        let (p, timeouts) = crate::execute::mission_platform(&tst, req.time_limit * 2, options);
         let run = async {
             rade_df::start(&p).map_err(|e| anyhow::anyhow!("starting the DF: {e}"))?;
             let model = Arc::new(rade_platforms::carrier::Model::owned(inst.clone()));

@@ -103,23 +103,6 @@ fn expand_in(
 /// Renames variables by `map` in `n` and below: parameters, `with` lists, `where`
 /// constraints and action or goal arguments.
 fn rename_vars(n: &mut Node, map: &std::collections::HashMap<String, String>) {
-    use rade_constraints::expr::Expr;
-    fn expr(e: &mut Expr, map: &std::collections::HashMap<String, String>) {
-        match e {
-            Expr::Num(_) => {}
-            Expr::Name(x) => {
-                if let Some(y) = map.get(x) {
-                    *x = y.clone();
-                }
-            }
-            Expr::Neg(a) => expr(a, map),
-            Expr::Bin(_, a, b) => {
-                expr(a, map);
-                expr(b, map);
-            }
-            Expr::Call(_, args) => args.iter_mut().for_each(|a| expr(a, map)),
-        }
-    }
     let swap = |v: &mut String| {
         if let Some(y) = map.get(v) {
             *v = y.clone();
@@ -127,9 +110,10 @@ fn rename_vars(n: &mut Node, map: &std::collections::HashMap<String, String>) {
     };
     n.params.iter_mut().for_each(swap);
     n.with.iter_mut().for_each(swap);
+    let renamed = |x: &str| map.get(x).cloned();
     for r in &mut n.constraints {
-        expr(&mut r.lhs, map);
-        expr(&mut r.rhs, map);
+        r.lhs.rename(&renamed);
+        r.rhs.rename(&renamed);
     }
     if let Task::Action { args, .. } | Task::Goal { args, .. } = &mut n.task {
         for a in args {

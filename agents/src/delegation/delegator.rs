@@ -36,22 +36,9 @@ impl DelegationAgent {
             Err(SearchError::Structure(why)) => {
                 // Refuted before any search: nothing can be allocated.
                 let result = AllocationResult {
-                    allocated: false,
                     complete: true,
-                    makespan: None,
                     tightest_proven: request.tightest.then_some(true),
-                    nodes: Vec::new(),
-                    counters: Counters::default(),
-                    lookups: 0,
-                    delegations: 0,
-                    refused: 0,
-                    capped: false,
-                    discsp_checks: 0,
-                    check_rejections: 0,
-                    rescheduled: false,
-                    awcs_invocations: 0,
-                    cached_bids: 0,
-                    mission: None,
+                    ..AllocationResult::nothing()
                 };
                 tracing::info!(agent = %ctx.aid(), "the TST is refuted by its structure: {why}");
                 return Reply::Inform(content::result(

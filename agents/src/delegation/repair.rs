@@ -79,6 +79,17 @@ impl Carry {
         }
     }
 
+    /// The mission failed (`why`), losing `lost`: the next job re-allocates what is left
+    /// without them, from now on.
+    fn failed(&mut self, why: String, lost: Vec<String>) {
+        for p in &lost {
+            if !self.lost.contains(p) {
+                self.lost.push(p.clone());
+            }
+        }
+        self.failure = Some((why, lost));
+    }
+
     /// The current job's allocation was accepted: for a repair, how long it took since
     /// the failure arrived.
     pub(super) fn accepted(&mut self) {
@@ -222,13 +233,7 @@ impl DelegationAgent {
         let (lost, asked): (Vec<String>, Vec<String>) =
             platforms.into_iter().partition(|p| silent.contains(p));
         if asked.is_empty() {
-            let failure = why;
-            carry.failure = Some((failure, lost.clone()));
-            for p in lost {
-                if !carry.lost.contains(&p) {
-                    carry.lost.push(p);
-                }
-            }
+            carry.failed(why, lost);
             job.repair = Some(carry);
             self.next_stage(id, ctx);
             return;
@@ -307,12 +312,7 @@ impl DelegationAgent {
                 self.mission_failed(id, carry, failure, ctx);
                 return;
             }
-            for p in &lost {
-                if !carry.lost.contains(p) {
-                    carry.lost.push(p.clone());
-                }
-            }
-            carry.failure = Some((failure, lost));
+            carry.failed(failure, lost);
             job.repair = Some(carry);
             self.next_stage(id, ctx);
         }

@@ -15,7 +15,6 @@
 use std::collections::HashSet;
 
 use rade_acl::{AclMessage, Expr};
-use rade_constraints::expr::{Expr as CExpr, Relation};
 use rade_tst::{Arg, Node, Task};
 
 /// The first loop or select node of `tst` in depth-first order, if any.
@@ -205,15 +204,11 @@ fn renamed(body: &Node, suffix: &str) -> Node {
         out.name = format!("{}{suffix}", n.name);
         out.params = n.params.iter().map(|p| map(p)).collect();
         out.with = n.with.iter().map(|p| map(p)).collect();
-        out.constraints = n
-            .constraints
-            .iter()
-            .map(|r| Relation {
-                lhs: rename_expr(&r.lhs, map),
-                cmp: r.cmp,
-                rhs: rename_expr(&r.rhs, map),
-            })
-            .collect();
+        let renamed = |x: &str| Some(map(x));
+        for r in &mut out.constraints {
+            r.lhs.rename(&renamed);
+            r.rhs.rename(&renamed);
+        }
         out.task = match &n.task {
             Task::Sequence(c) => Task::Sequence(c.iter().map(|c| go(c, suffix, map)).collect()),
             Task::Concurrent(c) => Task::Concurrent(c.iter().map(|c| go(c, suffix, map)).collect()),
@@ -251,19 +246,6 @@ fn rename_args(args: &[Arg], map: &dyn Fn(&str) -> String) -> Vec<Arg> {
             other => other.clone(),
         })
         .collect()
-}
-
-fn rename_expr(e: &CExpr, map: &dyn Fn(&str) -> String) -> CExpr {
-    match e {
-        CExpr::Num(v) => CExpr::Num(*v),
-        CExpr::Name(n) => CExpr::Name(map(n)),
-        CExpr::Neg(x) => CExpr::Neg(Box::new(rename_expr(x, map))),
-        CExpr::Bin(op, a, b) => CExpr::bin(*op, rename_expr(a, map), rename_expr(b, map)),
-        CExpr::Call(f, args) => CExpr::Call(
-            f.clone(),
-            args.iter().map(|a| rename_expr(a, map)).collect(),
-        ),
-    }
 }
 
 /// One expansion at run time: which node, what its condition's answer was, who was asked.

@@ -76,11 +76,7 @@ fn main() -> ExitCode {
         chain.push("SurveyArea".into());
         println!("relay chain: {}", chain.join(" -> "));
     }
-    let settings = rade_agents::allocate::Settings {
-        strategy: rade_agents::allocate::AuctionStrategy::MarginalCost,
-        steer: false,
-        ..Default::default()
-    };
+    let settings = rade::execute::thesis_settings();
     match rade::execute::run(rade::execute::Mission::Scenario(loaded), settings, &options) {
         Ok(code) => ExitCode::from(code),
         Err(e) => fail(format!("{e:#}")),

@@ -41,12 +41,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    // The thesis's auctions: marginal cost, candidates tried in bid order.
-    let settings = rade_agents::allocate::Settings {
-        strategy: rade_agents::allocate::AuctionStrategy::MarginalCost,
-        steer: false,
-        ..Default::default()
-    };
+    let settings = rade::execute::thesis_settings();
     match rade::execute::run(rade::execute::Mission::Scenario(loaded), settings, &options) {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
