@@ -5,8 +5,10 @@
 //! `anyhow` is allowed here and nowhere below.
 
 pub mod allocate;
+pub mod baseline;
 pub mod bench;
 pub mod bench_constraints;
 pub mod cnet;
 pub mod execute;
+pub mod study;
 pub mod supply;
