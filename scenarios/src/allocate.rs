@@ -122,6 +122,7 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
             .map_err(|e| anyhow::anyhow!("starting the agents: {e}"))?;
             wait_for_registrations(&p, model.platforms()).await?;
             let r = ask_operator(&p, &op, &req, timeouts.result + Duration::from_secs(5)).await?;
+            settle(&p).await;
             let outcome = if r.allocated {
                 Outcome::Allocated {
                     nodes: allocated_of(&*model, &r.nodes),
@@ -159,6 +160,27 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
         p.shutdown();
         outcome
     })
+}
+
+/// Waits (at most 2 s) until no message has been routed for 10 polls in a row, so that
+/// the messages still travelling when the operator answered (the last `inform`s of the
+/// Delegation Protocol down the tree, the hand-overs to the execution agents) are counted
+/// in every run alike: the counts of a run do not depend on how fast the machine was.
+pub(crate) async fn settle(p: &rade_runtime::Platform) {
+    use std::sync::atomic::Ordering;
+    let deadline = std::time::Instant::now() + Duration::from_secs(2);
+    let mut quiet = 0;
+    let mut last = p.stats().routed.load(Ordering::Relaxed);
+    while quiet < 10 && std::time::Instant::now() < deadline {
+        actix::clock::sleep(Duration::from_millis(1)).await;
+        let now = p.stats().routed.load(Ordering::Relaxed);
+        if now == last {
+            quiet += 1;
+        } else {
+            quiet = 0;
+            last = now;
+        }
+    }
 }
 
 /// Asks the operator's delegation agent `op` for `req` (waiting at most `wait`) and reads
@@ -426,7 +448,21 @@ pub fn report(run: &Run) -> serde_json::Value {
     if let Some(p) = run.tightest_proven {
         v["tightest_proven"] = json!(p);
     }
+    if let Some(kb) = peak_rss_kb() {
+        // The whole process's, so one run per process measures one run (`rade study`).
+        v["peak_rss_kb"] = json!(kb);
+    }
     v
+}
+
+/// This process's peak resident memory in KiB (Linux: `VmHWM` of /proc/self/status; `None`
+/// elsewhere).
+pub fn peak_rss_kb() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
 }
 
 /// The lines under a Gantt chart's title that say what the agents exchanged, and how the
