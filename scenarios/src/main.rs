@@ -171,6 +171,16 @@ enum Command {
         #[command(subcommand)]
         command: CarrierCommand,
     },
+    /// The baselines of the thesis's chapter 7: a centralized constraint model solved by
+    /// pumpkin-solver (section 7.5) and the one-variable-per-agent DisCSP solved by AWCS
+    /// (section 7.6).
+    Baseline {
+        #[command(subcommand)]
+        command: BaselineCommand,
+    },
+    /// The chapter 7 study: unbounded scalability, bounded sweeps, auction strategies and
+    /// both baselines, written as CSV, JSON, plots and a Markdown summary under --out.
+    Study(rade::study::StudyArgs),
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -227,6 +237,43 @@ enum ReportCommand {
         #[arg(long)]
         fault: Vec<String>,
         report: PathBuf,
+    },
+}
+
+#[derive(Subcommand)]
+enum BaselineCommand {
+    /// The instance as one centralized model (task selectors, structural, booking and
+    /// distance constraints) minimised by pumpkin-solver: each improving allocation and
+    /// the proof of the tightest, within the time limit.
+    Csp {
+        /// A carrier-benchmark/1 instance file.
+        #[arg(long)]
+        instance: PathBuf,
+        /// The user constraint root.TE <= N (overrides the instance's bound).
+        #[arg(long)]
+        bound: Option<i64>,
+        #[arg(long, default_value_t = 60.0)]
+        time_limit: f64,
+        /// Print the allocation report as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Section 7.6's simplified case Bx-Py (x boxes of the C1 pattern, y platforms,
+    /// distances /5, speeds /2) as a DisCSP with one variable per virtual agent, solved by
+    /// AWCS.
+    Discsp {
+        #[arg(long)]
+        boxes: usize,
+        #[arg(long)]
+        platforms: usize,
+        /// none, tightest (found by enumeration), or a number.
+        #[arg(long, default_value = "tightest")]
+        bound: String,
+        /// Give up after this many message deliveries.
+        #[arg(long, default_value_t = 2_000_000)]
+        budget: u64,
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -675,6 +722,81 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 ExitCode::FAILURE
             })
         }
+        Command::Baseline {
+            command:
+                BaselineCommand::Csp {
+                    instance,
+                    bound,
+                    time_limit,
+                    json,
+                },
+        } => {
+            let mut inst = load(&instance, rade_platforms::carrier::Instance::from_json)?;
+            if bound.is_some() {
+                inst.bound = bound;
+            }
+            let limit = std::time::Duration::from_secs_f64(time_limit.clamp(0.0, 1e6));
+            let outcome = rade::baseline::csp::solve(&inst, limit)
+                .map_err(|e| usage_error(format!("{}: {e}", instance.display())))?;
+            if json {
+                println!("{}", rade::baseline::csp_report(&inst, &outcome));
+            } else {
+                print!("{}", rade::baseline::csp_text(&inst, &outcome));
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Baseline {
+            command:
+                BaselineCommand::Discsp {
+                    boxes,
+                    platforms,
+                    bound,
+                    budget,
+                    json,
+                },
+        } => {
+            if !(1..=4).contains(&boxes) || !(1..=4).contains(&platforms) {
+                return Err(usage_error(
+                    "--boxes and --platforms must be 1 to 4 (section 7.6's cases)",
+                ));
+            }
+            let inst = rade::baseline::discsp::case(boxes, platforms);
+            let tightest = rade::baseline::discsp::tightest_by_enumeration(&inst);
+            let bound = match bound.as_str() {
+                "none" => None,
+                "tightest" => tightest,
+                n => Some(n.parse::<i64>().map_err(|_| {
+                    usage_error(format!(
+                        "--bound {n:?}: expected none, tightest or a number"
+                    ))
+                })?),
+            };
+            let r = rade::baseline::discsp::run(&inst, bound, budget);
+            if json {
+                let mut v = serde_json::to_value(&r).unwrap_or_default();
+                v["tightest"] = serde_json::json!(tightest);
+                println!("{v}");
+            } else {
+                println!(
+                    "{}: {} variables (one per virtual agent), {} constraints, bound {}: {} \
+                     after {} messages in {:.3} s{}",
+                    r.case,
+                    r.variables,
+                    r.constraints,
+                    bound.map_or("none".to_string(), |b| b.to_string()),
+                    r.verdict,
+                    r.messages,
+                    r.seconds,
+                    r.expected_execution_time
+                        .map_or(String::new(), |mk| format!(
+                            " (expected execution time {mk}, tightest {})",
+                            tightest.unwrap_or_default()
+                        ))
+                );
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Study(args) => Ok(rade::study::run(args)),
         Command::Bench {
             command: BenchCommand::Constraints { ops, rounds },
         } => {

@@ -1,0 +1,284 @@
+//! One run of the study: this same `rade` binary started as a child process with the run's
+//! arguments (so every run has its own memory peak, a crash or a hang stays in its child,
+//! and a run is exactly what a user would type), its JSON report read back, re-validated
+//! against the benchmark's rules, and flattened into a [`Row`].
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use rade_platforms::carrier::{recompute, Action, Instance};
+use serde_json::{json, Map, Value};
+
+/// A run to do: which experiment it belongs to, a key unique within the experiment (what
+/// resuming matches on), the `rade` arguments, the instance file it runs (if any), and the
+/// columns it contributes before its report is read.
+#[derive(Debug, Clone)]
+pub struct Job {
+    pub experiment: &'static str,
+    pub key: String,
+    pub args: Vec<String>,
+    pub instance: Option<PathBuf>,
+    pub meta: Map<String, Value>,
+    /// The child is killed after this long (its own time limit comes first).
+    pub deadline: Duration,
+}
+
+/// A finished run: the job's columns and what its report said.
+pub type Row = Map<String, Value>;
+
+/// The binary to start: this one.
+pub fn rade_binary() -> PathBuf {
+    std::env::current_exe().unwrap_or_else(|_| PathBuf::from("rade"))
+}
+
+/// Runs `job` and returns its row. Never panics: a child that fails, hangs or prints
+/// something that is not a report gives a row with `status` saying so.
+pub fn run(binary: &Path, job: &Job) -> Row {
+    let mut row = job.meta.clone();
+    row.insert("key".into(), json!(job.key));
+    let started = Instant::now();
+    let child = Command::new(binary)
+        .args(&job.args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn();
+    let mut child = match child {
+        Ok(c) => c,
+        Err(e) => {
+            row.insert("status".into(), json!(format!("error: cannot start: {e}")));
+            return row;
+        }
+    };
+    // Read the pipes on threads so that a child writing a lot never blocks on a full pipe.
+    let mut stdout = child.stdout.take();
+    let mut stderr = child.stderr.take();
+    let out = std::thread::spawn(move || {
+        let mut s = String::new();
+        if let Some(o) = stdout.as_mut() {
+            let _ = o.read_to_string(&mut s);
+        }
+        s
+    });
+    let err = std::thread::spawn(move || {
+        let mut s = String::new();
+        if let Some(e) = stderr.as_mut() {
+            let _ = e.read_to_string(&mut s);
+        }
+        s
+    });
+    let mut killed = false;
+    let status = loop {
+        match child.try_wait() {
+            Ok(Some(status)) => break Some(status),
+            Ok(None) if started.elapsed() > job.deadline => {
+                let _ = child.kill();
+                killed = true;
+                break child.wait().ok();
+            }
+            Ok(None) => std::thread::sleep(Duration::from_millis(5)),
+            Err(_) => break None,
+        }
+    };
+    let wall = started.elapsed().as_secs_f64();
+    let stdout = out.join().unwrap_or_default();
+    let stderr = err.join().unwrap_or_default();
+    row.insert("wall_seconds".into(), json!(round3(wall)));
+    if killed {
+        row.insert(
+            "status".into(),
+            json!(format!("killed after {:.0} s", job.deadline.as_secs_f64())),
+        );
+        return row;
+    }
+    let report: Option<Value> = stdout
+        .lines()
+        .rev()
+        .find(|l| l.trim_start().starts_with('{'))
+        .and_then(|l| serde_json::from_str(l).ok());
+    let Some(report) = report else {
+        let code = status.and_then(|s| s.code()).unwrap_or(-1);
+        let why = stderr.lines().last().unwrap_or("no output").to_string();
+        row.insert("status".into(), json!(format!("error: exit {code}: {why}")));
+        return row;
+    };
+    flatten_report(&report, &mut row);
+    let instance = job
+        .instance
+        .as_ref()
+        .and_then(|p| std::fs::read_to_string(p).ok())
+        .and_then(|t| Instance::from_json(&t).ok());
+    let valid = match (&instance, report.get("elementary")) {
+        (Some(inst), Some(Value::Array(_))) if report["allocated"] == json!(true) => {
+            match validate(inst, &report, bound_of(&job.args).or(inst.bound)) {
+                Ok(()) => json!(true),
+                Err(e) => {
+                    row.insert("invalid".into(), json!(e));
+                    json!(false)
+                }
+            }
+        }
+        _ => Value::Null,
+    };
+    row.insert("valid".into(), valid);
+    let status = if row.get("valid") == Some(&json!(false)) {
+        "invalid allocation"
+    } else if report.get("complete_search") == Some(&json!(false)) {
+        "time limit"
+    } else {
+        "ok"
+    };
+    row.insert("status".into(), json!(status));
+    row
+}
+
+fn bound_of(args: &[String]) -> Option<i64> {
+    args.iter()
+        .position(|a| a == "--bound")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|b| b.parse().ok())
+}
+
+fn round3(x: f64) -> f64 {
+    (x * 1000.0).round() / 1000.0
+}
+
+/// The columns the study keeps of an allocation report (`rade allocate --json`), of the
+/// centralized baseline's (`rade baseline csp --json`) or of the DisCSP baseline's.
+pub fn flatten_report(report: &Value, row: &mut Row) {
+    let copy = |row: &mut Row, key: &str, v: Option<&Value>| {
+        if let Some(v) = v {
+            if !v.is_null() {
+                row.insert(key.into(), v.clone());
+            }
+        }
+    };
+    for k in [
+        "allocated",
+        "expected_execution_time",
+        "tightest_proven",
+        "infeasible_proven",
+        "complete_search",
+        "awcs_invocations",
+        "local_csp_invocations",
+        "peak_rss_kb",
+        "improvements",
+        "verdict",
+        "variables",
+        "constraints",
+        "messages_total",
+        "tightest",
+    ] {
+        copy(row, k, report.get(k));
+    }
+    if let Some(s) = report.get("seconds") {
+        copy(row, "search_seconds", Some(s));
+    }
+    if let Some(search) = report.get("search") {
+        copy(row, "search_seconds", search.get("seconds"));
+        for k in ["auctions", "tries", "undos", "backjumps", "activations"] {
+            copy(row, k, search.get(k));
+        }
+    }
+    if let Some(model) = report.get("model") {
+        copy(row, "variables", model.get("variables"));
+        copy(row, "constraints", model.get("constraints"));
+    }
+    if let Some(Value::Number(n)) = report.get("messages") {
+        // The DisCSP baseline's count is one number.
+        row.insert("messages_total".into(), Value::Number(n.clone()));
+    }
+    if let Some(Value::Object(m)) = report.get("messages") {
+        let mut between = 0u64;
+        for (kind, n) in m {
+            row.insert(format!("messages_{kind}"), n.clone());
+            if matches!(kind.as_str(), "auction" | "delegation" | "constraint") {
+                between += n.as_u64().unwrap_or(0);
+            }
+        }
+        // Section 7.1's total: auction, delegation and constraint messages between
+        // platforms (lookups with the DF and messages inside a platform apart).
+        row.insert("messages_total".into(), json!(between));
+    }
+}
+
+/// Re-validates an allocation report against the instance with the benchmark's rules:
+/// every job once, by a capable platform; the reported times equal the earliest schedule
+/// of that assignment ([`recompute`]); the expected execution time is its makespan and
+/// within `bound`.
+pub fn validate(inst: &Instance, report: &Value, bound: Option<i64>) -> Result<(), String> {
+    let jobs = inst.jobs();
+    let Some(Value::Array(elems)) = report.get("elementary") else {
+        return Err("no elementary list".into());
+    };
+    let mut assignment = vec![usize::MAX; jobs.len()];
+    let mut times = vec![(0i64, 0i64); jobs.len()];
+    for e in elems {
+        let action: Action = serde_json::from_value(e["action"].clone())
+            .map_err(|_| format!("unknown action {}", e["action"]))?;
+        let pattern = e["pattern"].as_u64().unwrap_or(u64::MAX) as usize;
+        let index = e["index"].as_u64().unwrap_or(u64::MAX) as usize;
+        let j = jobs
+            .iter()
+            .position(|job| job.action == action && job.pattern == pattern && job.index == index)
+            .ok_or_else(|| format!("no job {action:?} {pattern} {index}"))?;
+        let platform = e["platform"].as_str().unwrap_or("");
+        let p = inst
+            .platforms
+            .iter()
+            .position(|q| q.id == platform)
+            .ok_or_else(|| format!("unknown platform {platform:?}"))?;
+        if assignment[j] != usize::MAX {
+            return Err(format!("job {j} listed twice"));
+        }
+        assignment[j] = p;
+        times[j] = (
+            e["start"].as_i64().unwrap_or(-1),
+            e["end"].as_i64().unwrap_or(-1),
+        );
+    }
+    if let Some(j) = assignment.iter().position(|&p| p == usize::MAX) {
+        return Err(format!("job {j} not allocated"));
+    }
+    let (makespan, earliest) = recompute(inst, &assignment)?;
+    if report["expected_execution_time"].as_i64() != Some(makespan) {
+        return Err(format!(
+            "expected execution time {} but the schedule's makespan is {makespan}",
+            report["expected_execution_time"]
+        ));
+    }
+    // The reported times: each at least its earliest (a platform free, the previous
+    // phase done) and at least its minimum duration long; one platform at a time.
+    let mut free = vec![0i64; inst.platforms.len()];
+    let mut phase_end = std::collections::HashMap::new();
+    for (j, job) in jobs.iter().enumerate() {
+        let (s, e) = times[j];
+        let p = assignment[j];
+        let ready = if job.action.phase() > 0 {
+            phase_end
+                .get(&(job.pattern, job.action.phase() - 1))
+                .copied()
+                .unwrap_or(0)
+        } else {
+            0
+        };
+        let min = earliest[j].1 - earliest[j].0;
+        if s < free[p].max(ready) || e - s < min {
+            return Err(format!(
+                "job {j}: reported {:?} is not consistent (platform free at {}, ready at {ready}, earliest {:?})",
+                times[j], free[p], earliest[j]
+            ));
+        }
+        free[p] = e;
+        let k = phase_end
+            .entry((job.pattern, job.action.phase()))
+            .or_insert(0);
+        *k = (*k).max(e);
+    }
+    if bound.is_some_and(|b| makespan > b) {
+        return Err(format!("makespan {makespan} breaks the bound"));
+    }
+    Ok(())
+}

@@ -1,0 +1,386 @@
+//! `rade study`: the thesis's chapter 7 as one command (issue 15).
+//!
+//! Experiments (`plan.rs` says what each runs): `scalability` (section 7.3, unbounded,
+//! by agents in charge, by one delegator and alone), `tightest` (the proven tightest of
+//! each small instance, the reference of every ratio), `bounded` (section 7.4, sweeps of
+//! the bound with each backtracking method), `strategies` (every auction strategy),
+//! `central` (section 7.5, the centralized model solved by pumpkin-solver beside rade's
+//! tightest search) and `discsp` (section 7.6, one variable per virtual agent, AWCS).
+//!
+//! Every run is this binary started as a child (`exec.rs`); its row is appended to
+//! `OUT/<experiment>.jsonl` as soon as it ends, so an interrupted study started again with
+//! the same settings skips what is done (`OUT/study.json` records the settings; other
+//! settings need `--fresh` or another `--out`). At the end, and with `--report-only` without
+//! running anything, each experiment is written as CSV and JSON, the plots as SVG and PNG
+//! (`plots.rs`) and a Markdown summary beside the thesis's reported results
+//! (`summary.rs`).
+
+pub mod exec;
+pub mod plan;
+pub mod plots;
+pub mod summary;
+
+use std::collections::{BTreeSet, HashSet};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::{json, Value};
+
+use exec::{Job, Row};
+use plan::{Scope, EXPERIMENTS};
+
+/// `rade study`'s arguments.
+#[derive(clap::Args, Debug)]
+pub struct StudyArgs {
+    /// Experiments to run (default: all): scalability, tightest, bounded, strategies,
+    /// central, discsp. `bounded` runs `tightest` first when it is not done.
+    #[arg(value_parser = EXPERIMENTS)]
+    pub experiments: Vec<String>,
+    /// A representative subset in a few minutes.
+    #[arg(long)]
+    pub quick: bool,
+    /// The results folder.
+    #[arg(long, default_value = "results")]
+    pub out: PathBuf,
+    /// Carrier-benchmark instance files or folders to study instead of the generated Cx-Py.
+    #[arg(long)]
+    pub instances: Vec<PathBuf>,
+    /// The time limit of one search, rade's and the centralized solver's alike (default 60
+    /// seconds, 10 with --quick).
+    #[arg(long)]
+    pub time_limit: Option<f64>,
+    /// Forget the results under --out and start afresh.
+    #[arg(long)]
+    pub fresh: bool,
+    /// Run nothing: write the CSV, JSON, plots and summary from the results under --out.
+    #[arg(long)]
+    pub report_only: bool,
+}
+
+/// Runs the study; the exit status is 0 when every run's allocation re-validated, 1 when
+/// some did not, 2 when the study could not run.
+pub fn run(args: StudyArgs) -> ExitCode {
+    match study(args) {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::FAILURE,
+        Err(e) => {
+            eprintln!("rade study: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn study(args: StudyArgs) -> Result<bool, String> {
+    let out = args.out.clone();
+    let time_limit = args
+        .time_limit
+        .unwrap_or(if args.quick { 10.0 } else { 60.0 });
+    if !(time_limit.is_finite() && time_limit > 0.0 && time_limit <= 86_400.0) {
+        return Err(format!(
+            "--time-limit {time_limit}: expected seconds in (0, 86400]"
+        ));
+    }
+    let given = if args.instances.is_empty() {
+        None
+    } else {
+        Some(plan::load_given(&args.instances)?)
+    };
+    if args.fresh && out.exists() {
+        for e in EXPERIMENTS {
+            let _ = std::fs::remove_file(out.join(format!("{e}.jsonl")));
+        }
+        let _ = std::fs::remove_file(out.join("repeat.jsonl"));
+        let _ = std::fs::remove_file(out.join("study.json"));
+    }
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let settings = json!({
+        "quick": args.quick,
+        "time_limit": time_limit,
+        "instances": given.as_ref().map(|g| g.iter().map(|i| i.file.display().to_string()).collect::<Vec<_>>()),
+    });
+    let manifest = out.join("study.json");
+    match std::fs::read_to_string(&manifest) {
+        Ok(text) => {
+            let old: Value = serde_json::from_str(&text).unwrap_or(Value::Null);
+            if old != settings && !args.report_only {
+                return Err(format!(
+                    "{} holds results made with other settings ({old}); now {settings}: \
+                     add --fresh to start again, or choose another --out",
+                    out.display()
+                ));
+            }
+        }
+        Err(_) => std::fs::write(&manifest, format!("{settings:#}\n"))
+            .map_err(|e| format!("{}: {e}", manifest.display()))?,
+    }
+    let scope = Scope {
+        quick: args.quick,
+        time_limit,
+        given,
+        instances_dir: out.join("instances"),
+    };
+    let mut wanted: BTreeSet<&str> = if args.experiments.is_empty() {
+        EXPERIMENTS.iter().copied().collect()
+    } else {
+        args.experiments.iter().map(String::as_str).collect()
+    };
+    if wanted.contains("bounded") {
+        wanted.insert("tightest");
+    }
+    if !args.report_only {
+        let binary = exec::rade_binary();
+        let mut sample: Vec<Job> = Vec::new();
+        for e in EXPERIMENTS.iter().filter(|e| wanted.contains(*e)) {
+            let jobs = match *e {
+                "scalability" => scope.scalability()?,
+                "tightest" => scope.tightest()?,
+                "bounded" => scope.bounded(&read_rows(&out, "tightest"))?,
+                "strategies" => scope.strategies()?,
+                "central" => scope.central()?,
+                _ => scope.discsp(),
+            };
+            run_jobs(&binary, &out, e, &jobs)?;
+            // Some runs of each allocating experiment are run again for the determinism
+            // check: spread over the experiment, so small and large instances alike.
+            if matches!(*e, "scalability" | "bounded" | "strategies") {
+                let step = (jobs.len() / 4).max(1);
+                sample.extend(jobs.iter().step_by(step).take(4).cloned());
+            }
+        }
+        repeat(&binary, &out, &sample)?;
+    }
+    let mut all_valid = true;
+    let mut results = summary::Results::default();
+    let repeats = read_rows(&out, "repeat");
+    all_valid &= repeats.iter().all(|r| r.get("same") == Some(&json!(true)));
+    results.insert("repeat", repeats);
+    for e in EXPERIMENTS {
+        let rows = read_rows(&out, e);
+        if rows.is_empty() {
+            continue;
+        }
+        all_valid &= rows.iter().all(|r| r.get("valid") != Some(&json!(false)));
+        write_tables(&out, e, &rows)?;
+        results.insert(e, rows);
+    }
+    let contradictions = results.contradictions();
+    for c in &contradictions {
+        eprintln!("rade study: {c}");
+    }
+    all_valid &= contradictions.is_empty();
+    let plots = plots::draw_all(&out.join("plots"), &results)?;
+    let text = summary::markdown(&results, &plots, &settings);
+    let path = out.join("summary.md");
+    std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+    eprintln!(
+        "rade study: {} and {} plots under {}",
+        path.display(),
+        plots.len(),
+        out.join("plots").display()
+    );
+    if !all_valid {
+        eprintln!("rade study: the results fail their checks (see the summary)");
+    }
+    Ok(all_valid)
+}
+
+/// The rows of an experiment already under `out` (a line cut short by an interruption is
+/// skipped).
+pub fn read_rows(out: &Path, experiment: &str) -> Vec<Row> {
+    let Ok(text) = std::fs::read_to_string(out.join(format!("{experiment}.jsonl"))) else {
+        return Vec::new();
+    };
+    text.lines()
+        .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+        .filter_map(|v| match v {
+            Value::Object(m) => Some(m),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Runs the jobs of one experiment not done yet, appending each row as it ends.
+fn run_jobs(binary: &Path, out: &Path, experiment: &str, jobs: &[Job]) -> Result<(), String> {
+    let done: HashSet<String> = read_rows(out, experiment)
+        .iter()
+        .filter(|r| {
+            !r.get("status")
+                .and_then(Value::as_str)
+                .is_some_and(|s| s.starts_with("error"))
+        })
+        .filter_map(|r| r.get("key").and_then(Value::as_str).map(str::to_string))
+        .collect();
+    let todo: Vec<&Job> = jobs.iter().filter(|j| !done.contains(&j.key)).collect();
+    let path = out.join(format!("{experiment}.jsonl"));
+    eprintln!(
+        "rade study: {experiment}: {} runs, {} done before, {} to run",
+        jobs.len(),
+        jobs.len() - todo.len(),
+        todo.len()
+    );
+    if todo.is_empty() {
+        return Ok(());
+    }
+    let mut file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&path)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let bar = ProgressBar::new(todo.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{prefix:>12} [{bar:30}] {pos}/{len} {elapsed}<{eta} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(experiment.to_string());
+    for job in todo {
+        bar.set_message(job.key.clone());
+        let row = exec::run(binary, job);
+        if row.get("valid") == Some(&json!(false)) {
+            bar.println(format!(
+                "{experiment} {}: the allocation does not re-validate: {}",
+                job.key,
+                row.get("invalid").cloned().unwrap_or_default()
+            ));
+        }
+        writeln!(file, "{}", Value::Object(row)).map_err(|e| format!("{}: {e}", path.display()))?;
+        file.flush()
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    Ok(())
+}
+
+/// The fields a repeated run must reproduce exactly.
+const REPRODUCED: [&str; 12] = [
+    "allocated",
+    "expected_execution_time",
+    "messages_total",
+    "messages_auction",
+    "messages_delegation",
+    "messages_constraint",
+    "messages_lookup",
+    "messages_local",
+    "local_csp_invocations",
+    "awcs_invocations",
+    "tries",
+    "auctions",
+];
+
+/// Runs each sampled job again and records, in `repeat.jsonl`, whether its counts are the
+/// same as the first time.
+fn repeat(binary: &Path, out: &Path, sample: &[Job]) -> Result<(), String> {
+    let done: HashSet<String> = read_rows(out, "repeat")
+        .iter()
+        .filter_map(|r| r.get("key").and_then(Value::as_str).map(str::to_string))
+        .collect();
+    let path = out.join("repeat.jsonl");
+    let mut file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&path)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let todo: Vec<&Job> = sample
+        .iter()
+        .filter(|j| !done.contains(&format!("{}/{}", j.experiment, j.key)))
+        .collect();
+    eprintln!("rade study: repeat: {} runs again", todo.len());
+    for job in todo {
+        let first = read_rows(out, job.experiment)
+            .into_iter()
+            .find(|r| r.get("key").and_then(Value::as_str) == Some(job.key.as_str()));
+        let Some(first) = first else { continue };
+        if first.get("status").and_then(Value::as_str) != Some("ok") {
+            continue; // a run stopped by its time limit is not expected to repeat
+        }
+        let again = exec::run(binary, job);
+        let differences: Vec<String> = REPRODUCED
+            .iter()
+            .filter(|k| first.get(**k) != again.get(**k))
+            .map(|k| {
+                format!(
+                    "{k}: {} then {}",
+                    first.get(*k).cloned().unwrap_or_default(),
+                    again.get(*k).cloned().unwrap_or_default()
+                )
+            })
+            .collect();
+        if !differences.is_empty() {
+            eprintln!(
+                "rade study: {} {} run again differs: {}",
+                job.experiment,
+                job.key,
+                differences.join("; ")
+            );
+        }
+        let row = json!({
+            "key": format!("{}/{}", job.experiment, job.key),
+            "experiment": job.experiment,
+            "same": differences.is_empty(),
+            "differences": differences.join("; "),
+        });
+        writeln!(file, "{row}").map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    Ok(())
+}
+
+/// Columns first in every table, in this order; the rest follow alphabetically.
+const FIRST: [&str; 12] = [
+    "key",
+    "instance",
+    "x",
+    "y",
+    "mode",
+    "solver",
+    "strategy",
+    "backtracking",
+    "bound",
+    "compactness",
+    "status",
+    "expected_execution_time",
+];
+
+/// Writes `<experiment>.csv` and `<experiment>.json`.
+fn write_tables(out: &Path, experiment: &str, rows: &[Row]) -> Result<(), String> {
+    let mut columns: Vec<String> = FIRST
+        .iter()
+        .filter(|c| rows.iter().any(|r| r.contains_key(**c)))
+        .map(|c| c.to_string())
+        .collect();
+    let rest: BTreeSet<&String> = rows
+        .iter()
+        .flat_map(|r| r.keys())
+        .filter(|k| !FIRST.contains(&k.as_str()))
+        .collect();
+    columns.extend(rest.into_iter().cloned());
+    let mut csv = columns.join(",") + "\n";
+    for r in rows {
+        let cells: Vec<String> = columns
+            .iter()
+            .map(|c| match r.get(c) {
+                None | Some(Value::Null) => String::new(),
+                Some(Value::String(s)) => csv_cell(s),
+                Some(v) => csv_cell(&v.to_string()),
+            })
+            .collect();
+        csv += &cells.join(",");
+        csv += "\n";
+    }
+    let p = out.join(format!("{experiment}.csv"));
+    std::fs::write(&p, csv).map_err(|e| format!("{}: {e}", p.display()))?;
+    let p = out.join(format!("{experiment}.json"));
+    let v = Value::Array(rows.iter().cloned().map(Value::Object).collect());
+    std::fs::write(&p, format!("{v:#}\n")).map_err(|e| format!("{}: {e}", p.display()))?;
+    Ok(())
+}
+
+fn csv_cell(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}

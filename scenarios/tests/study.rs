@@ -1,0 +1,228 @@
+//! `rade study` as a researcher runs it (issue 15): the experiments on their own instances
+//! (`--instances`), every output written (CSV, JSON, plots as SVG and PNG, the summary),
+//! the results checked against each other (every allocation re-validated, the centralized
+//! solver's proven optimum equal to rade's, repeated runs giving the same counts),
+//! resuming where a study stopped, and located errors for bad input.
+
+use std::path::{Path, PathBuf};
+
+mod common;
+
+use common::{carrier, check_report, rade};
+
+/// A results folder of its own, removed when dropped.
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new(name: &str) -> TempDir {
+        let p = std::env::temp_dir().join(format!("rade-study-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).expect("mkdir");
+        TempDir(p)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn rows(out: &Path, experiment: &str) -> Vec<serde_json::Value> {
+    let text = std::fs::read_to_string(out.join(format!("{experiment}.json"))).expect("json");
+    serde_json::from_str::<Vec<serde_json::Value>>(&text).expect("an array of rows")
+}
+
+fn study(out: &Path, instances: &Path, extra: &[&str]) -> std::process::Output {
+    rade()
+        .args(["study", "--quick", "--time-limit", "10", "--out"])
+        .arg(out)
+        .arg("--instances")
+        .arg(instances)
+        .args(extra)
+        .output()
+        .expect("runs")
+}
+
+#[test]
+fn a_study_of_given_instances_writes_every_output_and_its_results_agree() {
+    let dir = TempDir::new("given");
+    let inst = dir.0.join("inst");
+    std::fs::create_dir_all(&inst).expect("mkdir");
+    for name in ["C1-P2.json", "C2-P2.json"] {
+        std::fs::copy(carrier(name), inst.join(name)).expect("copy");
+    }
+    let out = dir.0.join("results");
+    let o = study(
+        &out,
+        &inst,
+        &["scalability", "bounded", "strategies", "central"],
+    );
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    for f in [
+        "scalability.csv",
+        "scalability.json",
+        "tightest.csv",
+        "bounded.csv",
+        "bounded.json",
+        "strategies.csv",
+        "central.csv",
+        "summary.md",
+        "plots/fig7_2_messages.png",
+        "plots/fig7_2_messages.svg",
+        "plots/fig7_11_messages.png",
+        "plots/fig7_16_central.svg",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing; {stderr}");
+    }
+    // Every allocation re-validated; each tightest proven; the bounded sweep allocates at
+    // and above the tightest and nowhere below it.
+    let tightest = rows(&out, "tightest");
+    assert_eq!(tightest.len(), 2);
+    for t in &tightest {
+        assert_eq!(t["tightest_proven"], true, "{t}");
+        let name = t["instance"].as_str().expect("instance");
+        let bound = t["expected_execution_time"].as_i64().expect("tightest");
+        for r in rows(&out, "bounded")
+            .iter()
+            .filter(|r| r["instance"] == name)
+        {
+            assert_eq!(r["status"], "ok", "{r}");
+            let b = r["bound"].as_i64().expect("bound");
+            assert_eq!(r["allocated"] == true, b >= bound, "{r}");
+            if r["allocated"] == true {
+                assert_eq!(r["valid"], true, "{r}");
+            }
+        }
+        // The centralized solver proves the same optimum as rade, by agents too.
+        for c in rows(&out, "central")
+            .iter()
+            .filter(|r| r["instance"] == name)
+        {
+            assert_eq!(c["tightest_proven"], true, "{c}");
+            assert_eq!(c["expected_execution_time"], bound, "{c}");
+            assert_eq!(c["valid"], true, "{c}");
+        }
+    }
+    // Section 7.1's counts, by kind, for every run by agents.
+    for r in rows(&out, "scalability")
+        .iter()
+        .filter(|r| r["mode"] != "alone")
+    {
+        for k in [
+            "messages_auction",
+            "messages_delegation",
+            "messages_constraint",
+            "peak_rss_kb",
+        ] {
+            assert!(r[k].as_u64().is_some(), "{k} in {r}");
+        }
+    }
+    // Runs repeated give the same counts.
+    let repeat: Vec<serde_json::Value> = std::fs::read_to_string(out.join("repeat.jsonl"))
+        .expect("repeat.jsonl")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("row"))
+        .collect();
+    assert!(!repeat.is_empty());
+    assert!(repeat.iter().all(|r| r["same"] == true), "{repeat:?}");
+    let summary = std::fs::read_to_string(out.join("summary.md")).expect("summary");
+    assert!(
+        summary.contains("**Checks:** every allocation re-validated"),
+        "{summary}"
+    );
+    assert!(
+        summary.contains("![Messages between platforms"),
+        "{summary}"
+    );
+    assert!(summary.contains("| C2-P2 |"), "{summary}");
+
+    // Started again with the same settings, nothing runs again.
+    let again = study(
+        &out,
+        &inst,
+        &["scalability", "bounded", "strategies", "central"],
+    );
+    let stderr = String::from_utf8_lossy(&again.stderr);
+    assert!(again.status.success(), "{stderr}");
+    assert_eq!(stderr.matches(" 0 to run").count(), 5, "{stderr}");
+    // A study cut short (its last row lost) resumes with that one run.
+    let path = out.join("bounded.jsonl");
+    let text = std::fs::read_to_string(&path).expect("rows");
+    let kept: Vec<&str> = text.lines().collect();
+    std::fs::write(
+        &path,
+        kept[..kept.len() - 1].join("\n") + "\n{\"key\": \"cut sh",
+    )
+    .expect("write");
+    let resumed = study(&out, &inst, &["bounded"]);
+    let stderr = String::from_utf8_lossy(&resumed.stderr);
+    assert!(resumed.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("bounded: 42 runs, 41 done before, 1 to run"),
+        "{stderr}"
+    );
+    // Other settings on the same folder are refused, not mixed in.
+    let other = rade()
+        .args(["study", "--quick", "--time-limit", "3", "--out"])
+        .arg(&out)
+        .arg("--instances")
+        .arg(&inst)
+        .arg("bounded")
+        .output()
+        .expect("runs");
+    assert_eq!(other.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&other.stderr).contains("other settings"));
+}
+
+#[test]
+fn the_centralized_baseline_reports_an_allocation_the_benchmark_checker_accepts() {
+    let o = rade()
+        .args([
+            "baseline",
+            "csp",
+            "--json",
+            "--time-limit",
+            "20",
+            "--instance",
+        ])
+        .arg(carrier("C2-P3.json"))
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(r["expected_execution_time"], 181, "{r}");
+    assert_eq!(r["tightest_proven"], true, "{r}");
+    assert!(r["improvements"].as_array().is_some_and(|v| !v.is_empty()));
+    check_report(&carrier("C2-P3.json"), &o.stdout);
+}
+
+#[test]
+fn bad_study_input_is_refused_with_the_file_and_the_reason() {
+    let dir = TempDir::new("bad");
+    let bad = dir.0.join("broken.json");
+    std::fs::write(&bad, "{\"format\": \"carrier-benchmark/1\", \"name\": ").expect("write");
+    let o = rade()
+        .args(["study", "--quick", "--out"])
+        .arg(dir.0.join("out"))
+        .arg("--instances")
+        .arg(&bad)
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("broken.json") && e.contains("JSON"), "{e}");
+    let o = rade()
+        .args(["study", "--quick", "--time-limit=0", "--out"])
+        .arg(dir.0.join("out"))
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--time-limit"));
+    let o = rade()
+        .args(["baseline", "discsp", "--boxes", "9", "--platforms", "2"])
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+}
