@@ -33,31 +33,16 @@ fn rows(out: &Path, experiment: &str) -> Vec<serde_json::Value> {
     serde_json::from_str::<Vec<serde_json::Value>>(&text).expect("an array of rows")
 }
 
-fn study(out: &Path, instances: &Path, extra: &[&str]) -> std::process::Output {
-    rade()
-        .args(["study", "--quick", "--time-limit", "10", "--out"])
-        .arg(out)
-        .arg("--instances")
-        .arg(instances)
-        .args(extra)
-        .output()
-        .expect("runs")
-}
-
 #[test]
-fn a_study_of_given_instances_writes_every_output_and_its_results_agree() {
-    let dir = TempDir::new("given");
-    let inst = dir.0.join("inst");
-    std::fs::create_dir_all(&inst).expect("mkdir");
-    for name in ["C1-P2.json", "C2-P2.json"] {
-        std::fs::copy(carrier(name), inst.join(name)).expect("copy");
-    }
+fn the_quick_study_runs_every_experiment_and_its_results_agree() {
+    let dir = TempDir::new("quick");
     let out = dir.0.join("results");
-    let o = study(
-        &out,
-        &inst,
-        &["scalability", "bounded", "strategies", "central"],
-    );
+    // The README's command with --quick, as CI runs it.
+    let o = rade()
+        .args(["study", "--quick", "--out"])
+        .arg(&out)
+        .output()
+        .expect("runs");
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{stderr}");
     for f in [
@@ -68,40 +53,44 @@ fn a_study_of_given_instances_writes_every_output_and_its_results_agree() {
         "bounded.json",
         "strategies.csv",
         "central.csv",
+        "discsp.csv",
         "summary.md",
         "plots/fig7_2_messages.png",
         "plots/fig7_2_messages.svg",
+        "plots/fig7_3_ratio.png",
+        "plots/fig7_4_time_p1.png",
         "plots/fig7_11_messages.png",
         "plots/fig7_16_central.svg",
+        "plots/fig7_19_central_C1.png",
     ] {
         assert!(out.join(f).exists(), "{f} missing; {stderr}");
     }
-    // Every allocation re-validated; each tightest proven; the bounded sweep allocates at
-    // and above the tightest and nowhere below it.
+    // Every tightest proven; the bounded sweep allocates at and above it and nowhere
+    // below, every allocation re-validated.
     let tightest = rows(&out, "tightest");
-    assert_eq!(tightest.len(), 2);
+    assert_eq!(tightest.len(), 6);
+    let bounded = rows(&out, "bounded");
     for t in &tightest {
         assert_eq!(t["tightest_proven"], true, "{t}");
         let name = t["instance"].as_str().expect("instance");
-        let bound = t["expected_execution_time"].as_i64().expect("tightest");
-        for r in rows(&out, "bounded")
-            .iter()
-            .filter(|r| r["instance"] == name)
-        {
+        let optimum = t["expected_execution_time"].as_i64().expect("tightest");
+        for r in bounded.iter().filter(|r| r["instance"] == name) {
             assert_eq!(r["status"], "ok", "{r}");
             let b = r["bound"].as_i64().expect("bound");
-            assert_eq!(r["allocated"] == true, b >= bound, "{r}");
+            assert_eq!(r["allocated"] == true, b >= optimum, "{r}");
             if r["allocated"] == true {
                 assert_eq!(r["valid"], true, "{r}");
             }
         }
         // The centralized solver proves the same optimum as rade, by agents too.
-        for c in rows(&out, "central")
-            .iter()
+        let central: Vec<_> = rows(&out, "central")
+            .into_iter()
             .filter(|r| r["instance"] == name)
-        {
+            .collect();
+        assert_eq!(central.len(), 2);
+        for c in central {
             assert_eq!(c["tightest_proven"], true, "{c}");
-            assert_eq!(c["expected_execution_time"], bound, "{c}");
+            assert_eq!(c["expected_execution_time"], optimum, "{c}");
             assert_eq!(c["valid"], true, "{c}");
         }
     }
@@ -110,6 +99,7 @@ fn a_study_of_given_instances_writes_every_output_and_its_results_agree() {
         .iter()
         .filter(|r| r["mode"] != "alone")
     {
+        assert_eq!(r["status"], "ok", "{r}");
         for k in [
             "messages_auction",
             "messages_delegation",
@@ -119,35 +109,40 @@ fn a_study_of_given_instances_writes_every_output_and_its_results_agree() {
             assert!(r[k].as_u64().is_some(), "{k} in {r}");
         }
     }
+    // AWCS on one variable per agent solves the one-box cases at their tightest.
+    for r in rows(&out, "discsp").iter().filter(|r| r["boxes"] == 1) {
+        assert_eq!(r["verdict"], "solved", "{r}");
+        assert_eq!(r["expected_execution_time"], r["tightest"], "{r}");
+    }
     // Runs repeated give the same counts.
     let repeat: Vec<serde_json::Value> = std::fs::read_to_string(out.join("repeat.jsonl"))
         .expect("repeat.jsonl")
         .lines()
         .map(|l| serde_json::from_str(l).expect("row"))
         .collect();
-    assert!(!repeat.is_empty());
+    assert!(repeat.len() >= 8, "{repeat:?}");
     assert!(repeat.iter().all(|r| r["same"] == true), "{repeat:?}");
     let summary = std::fs::read_to_string(out.join("summary.md")).expect("summary");
-    assert!(
-        summary.contains("**Checks:** every allocation re-validated"),
-        "{summary}"
-    );
-    assert!(
-        summary.contains("![Messages between platforms"),
-        "{summary}"
-    );
-    assert!(summary.contains("| C2-P2 |"), "{summary}");
+    for text in [
+        "**Checks:** every allocation re-validated",
+        "**Determinism:**",
+        "![Messages between platforms",
+        "| C2-P3 | 181 | yes |",
+        "| B1-P2 |",
+    ] {
+        assert!(summary.contains(text), "{text} missing from {summary}");
+    }
 
     // Started again with the same settings, nothing runs again.
-    let again = study(
-        &out,
-        &inst,
-        &["scalability", "bounded", "strategies", "central"],
-    );
+    let again = rade()
+        .args(["study", "--quick", "--out"])
+        .arg(&out)
+        .output()
+        .expect("runs");
     let stderr = String::from_utf8_lossy(&again.stderr);
     assert!(again.status.success(), "{stderr}");
-    assert_eq!(stderr.matches(" 0 to run").count(), 5, "{stderr}");
-    // A study cut short (its last row lost) resumes with that one run.
+    assert_eq!(stderr.matches(" 0 to run").count(), 6, "{stderr}");
+    // A study cut short (its last row lost, a line half written) resumes with that run.
     let path = out.join("bounded.jsonl");
     let text = std::fs::read_to_string(&path).expect("rows");
     let kept: Vec<&str> = text.lines().collect();
@@ -156,24 +151,69 @@ fn a_study_of_given_instances_writes_every_output_and_its_results_agree() {
         kept[..kept.len() - 1].join("\n") + "\n{\"key\": \"cut sh",
     )
     .expect("write");
-    let resumed = study(&out, &inst, &["bounded"]);
+    let resumed = rade()
+        .args(["study", "--quick", "--out"])
+        .arg(&out)
+        .arg("bounded")
+        .output()
+        .expect("runs");
     let stderr = String::from_utf8_lossy(&resumed.stderr);
     assert!(resumed.status.success(), "{stderr}");
+    let n = bounded.len();
     assert!(
-        stderr.contains("bounded: 42 runs, 41 done before, 1 to run"),
+        stderr.contains(&format!(
+            "bounded: {n} runs, {} done before, 1 to run",
+            n - 1
+        )),
         "{stderr}"
     );
     // Other settings on the same folder are refused, not mixed in.
     let other = rade()
         .args(["study", "--quick", "--time-limit", "3", "--out"])
         .arg(&out)
-        .arg("--instances")
-        .arg(&inst)
         .arg("bounded")
         .output()
         .expect("runs");
     assert_eq!(other.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&other.stderr).contains("other settings"));
+}
+
+#[test]
+fn a_study_of_given_instances_sweeps_their_bounds() {
+    let dir = TempDir::new("given");
+    let inst = dir.0.join("inst");
+    std::fs::create_dir_all(&inst).expect("mkdir");
+    // Any instance in the format, not only the canonical ones: C1-P3 with P2 slower.
+    let mut c = serde_json::from_str::<serde_json::Value>(
+        &std::fs::read_to_string(carrier("C1-P3.json")).expect("read"),
+    )
+    .expect("json");
+    c["name"] = "slow-P2".into();
+    c["platforms"][2]["speed_empty"] = 3.into();
+    std::fs::write(inst.join("slow.json"), c.to_string()).expect("write");
+    let out = dir.0.join("results");
+    let o = rade()
+        .args(["study", "--quick", "--out"])
+        .arg(&out)
+        .arg("--instances")
+        .arg(&inst)
+        .arg("bounded")
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let t = &rows(&out, "tightest")[0];
+    assert_eq!(t["instance"], "slow-P2");
+    assert_eq!(t["tightest_proven"], true, "{t}");
+    let optimum = t["expected_execution_time"].as_i64().expect("tightest");
+    let bounded = rows(&out, "bounded");
+    assert_eq!(bounded.len(), 21);
+    for r in &bounded {
+        assert_eq!(
+            r["allocated"] == true,
+            r["bound"].as_i64() >= Some(optimum),
+            "{r}"
+        );
+    }
 }
 
 #[test]

@@ -444,40 +444,45 @@ impl Scope {
     /// Section 7.6: B1..B3 x P1..P4 as one variable per virtual agent, solved by AWCS at
     /// the tightest bound.
     pub fn discsp(&self) -> Vec<Job> {
-        let (boxes, budget) = if self.quick {
-            (1..=2, 300_000u64)
+        // --quick: the cases that finish in seconds even in a debug build.
+        let (cases, budget): (Vec<(usize, usize)>, u64) = if self.quick {
+            (
+                vec![(1, 1), (1, 2), (1, 3), (1, 4), (2, 1), (2, 2)],
+                300_000,
+            )
         } else {
-            (1..=3, 2_000_000u64)
+            (
+                (1..=3).flat_map(|b| (1..=4).map(move |p| (b, p))).collect(),
+                2_000_000,
+            )
         };
         let mut jobs = Vec::new();
-        for b in boxes {
-            for p in 1..=4 {
-                jobs.push(Job {
-                    experiment: "discsp",
-                    key: format!("B{b}-P{p}"),
-                    args: vec![
-                        s("baseline"),
-                        s("discsp"),
-                        s("--json"),
-                        s("--boxes"),
-                        s(b),
-                        s("--platforms"),
-                        s(p),
-                        s("--bound"),
-                        s("tightest"),
-                        s("--budget"),
-                        s(budget),
-                    ],
-                    instance: None,
-                    meta: meta(&[
-                        ("instance", json!(format!("B{b}-P{p}"))),
-                        ("boxes", json!(b)),
-                        ("y", json!(p)),
-                        ("budget", json!(budget)),
-                    ]),
-                    deadline: Duration::from_secs(if self.quick { 120 } else { 600 }),
-                });
-            }
+        for (b, p) in cases {
+            jobs.push(Job {
+                experiment: "discsp",
+                key: format!("B{b}-P{p}"),
+                args: vec![
+                    s("baseline"),
+                    s("discsp"),
+                    s("--json"),
+                    s("--boxes"),
+                    s(b),
+                    s("--platforms"),
+                    s(p),
+                    s("--bound"),
+                    s("tightest"),
+                    s("--budget"),
+                    s(budget),
+                ],
+                instance: None,
+                meta: meta(&[
+                    ("instance", json!(format!("B{b}-P{p}"))),
+                    ("boxes", json!(b)),
+                    ("y", json!(p)),
+                    ("budget", json!(budget)),
+                ]),
+                deadline: Duration::from_secs(if self.quick { 120 } else { 600 }),
+            });
         }
         jobs
     }
