@@ -24,6 +24,9 @@ pub struct Run {
     pub elapsed: Duration,
     /// With agents: what they exchanged.
     pub agents: Option<AgentStats>,
+    /// A tightest search alone: seconds from the start to each improving allocation, and
+    /// its makespan.
+    pub improvements: Vec<(f64, i64)>,
 }
 
 /// What the agents of a run exchanged and did.
@@ -70,9 +73,16 @@ pub struct Plan {
     pub in_charge: bool,
 }
 
-/// The outcome of a search, whether the tightest was proven, the counters, and (with
-/// agents) what they exchanged.
-pub type Found = (Outcome, Option<bool>, Counters, Option<AgentStats>);
+/// The outcome of a search, whether the tightest was proven, the counters, (with agents)
+/// what they exchanged, and (a tightest search alone) when each improving allocation was
+/// found and its makespan.
+pub type Found = (
+    Outcome,
+    Option<bool>,
+    Counters,
+    Option<AgentStats>,
+    Vec<(Instant, i64)>,
+);
 
 /// AllocateTST run by agents, every platform's four and an operator station, on one agent
 /// platform: the operator's delegation agent is asked by ACL and allocates with DF lookups,
@@ -154,7 +164,13 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
                     .map(|e| (e.node.clone(), e.parameters.clone()))
                     .collect(),
             };
-            Ok((outcome, r.tightest_proven, r.counters, Some(stats)))
+            Ok((
+                outcome,
+                r.tightest_proven,
+                r.counters,
+                Some(stats),
+                Vec::new(),
+            ))
         }
         .await;
         p.shutdown();
@@ -251,6 +267,7 @@ pub fn search<M: rade_agents::allocate::PlatformModel>(
             if find_tightest { Some(true) } else { None },
             Counters::default(),
             None,
+            Vec::new(),
         )),
         other => Err(anyhow::anyhow!("{other}")),
     };
@@ -270,7 +287,7 @@ pub fn search<M: rade_agents::allocate::PlatformModel>(
             tightest(model, tst, settings)
         };
         return match t {
-            Ok(t) => Ok((t.best, Some(t.proven), t.counters, None)),
+            Ok(t) => Ok((t.best, Some(t.proven), t.counters, None, t.improvements)),
             Err(e) => refuted(e),
         };
     }
@@ -280,7 +297,7 @@ pub fn search<M: rade_agents::allocate::PlatformModel>(
             Err(e) => return refuted(e),
         };
         if settings.bound.is_some() || plan.improve.is_zero() {
-            return Ok((o, None, c, None));
+            return Ok((o, None, c, None, Vec::new()));
         }
         // Anytime improvement: search neighbourhoods of the portfolio's allocation, briefly.
         let mut c = c;
@@ -293,14 +310,14 @@ pub fn search<M: rade_agents::allocate::PlatformModel>(
             Windows::default(),
             &mut c,
         ) {
-            Ok(o) => Ok((o, None, c, None)),
+            Ok(o) => Ok((o, None, c, None, Vec::new())),
             Err(e) => refuted(e),
         };
     }
     match Search::new(model, tst, settings) {
         Ok(mut s) => {
             let o = s.run();
-            Ok((o, None, s.counters, None))
+            Ok((o, None, s.counters, None, Vec::new()))
         }
         Err(e) => refuted(e),
     }
@@ -335,7 +352,7 @@ pub fn run(
     let started = Instant::now();
     settings.bound = settings.bound.or(instance.bound);
     let tst = instance.tst();
-    let (outcome, tightest_proven, counters, agents) = if central {
+    let (outcome, tightest_proven, counters, agents, improvements) = if central {
         search(&Model::new(&instance), &tst, settings, plan)?
     } else {
         search_with_agents(
@@ -353,6 +370,10 @@ pub fn run(
         counters,
         elapsed: started.elapsed(),
         agents,
+        improvements: improvements
+            .into_iter()
+            .map(|(at, mk)| (at.saturating_duration_since(started).as_secs_f64(), mk))
+            .collect(),
     })
 }
 
@@ -447,6 +468,13 @@ pub fn report(run: &Run) -> serde_json::Value {
     }
     if let Some(p) = run.tightest_proven {
         v["tightest_proven"] = json!(p);
+    }
+    if !run.improvements.is_empty() {
+        v["improvements"] = run
+            .improvements
+            .iter()
+            .map(|(s, mk)| json!({"seconds": s, "expected_execution_time": mk}))
+            .collect();
     }
     if let Some(kb) = peak_rss_kb() {
         // The whole process's, so one run per process measures one run (`rade study`).
@@ -572,7 +600,7 @@ pub fn run_scenario(
     central: bool,
 ) -> anyhow::Result<ScenarioRun> {
     let started = Instant::now();
-    let (o, proven, c, a) = if central {
+    let (o, proven, c, a, _) = if central {
         search(loaded, &loaded.tst, settings, plan)?
     } else {
         search_with_agents(

@@ -252,6 +252,7 @@ enum BaselineCommand {
         /// The user constraint root.TE <= N (overrides the instance's bound).
         #[arg(long)]
         bound: Option<i64>,
+        /// Stop after this many seconds (the report then says whether the best is proven).
         #[arg(long, default_value_t = 60.0)]
         time_limit: f64,
         /// Print the allocation report as JSON.
@@ -732,17 +733,10 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 },
         } => {
             let mut inst = load(&instance, rade_platforms::carrier::Instance::from_json)?;
-            if bound.is_some() {
-                inst.bound = bound;
-            }
-            let limit = std::time::Duration::from_secs_f64(time_limit.clamp(0.0, 1e6));
-            let outcome = rade::baseline::csp::solve(&inst, limit)
+            inst.bound = bound.or(inst.bound);
+            let text = rade::baseline::csp_command(&inst, time_limit, json)
                 .map_err(|e| usage_error(format!("{}: {e}", instance.display())))?;
-            if json {
-                println!("{}", rade::baseline::csp_report(&inst, &outcome));
-            } else {
-                print!("{}", rade::baseline::csp_text(&inst, &outcome));
-            }
+            print!("{text}");
             Ok(ExitCode::SUCCESS)
         }
         Command::Baseline {
@@ -755,45 +749,9 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                     json,
                 },
         } => {
-            if !(1..=4).contains(&boxes) || !(1..=4).contains(&platforms) {
-                return Err(usage_error(
-                    "--boxes and --platforms must be 1 to 4 (section 7.6's cases)",
-                ));
-            }
-            let inst = rade::baseline::discsp::case(boxes, platforms);
-            let tightest = rade::baseline::discsp::tightest_by_enumeration(&inst);
-            let bound = match bound.as_str() {
-                "none" => None,
-                "tightest" => tightest,
-                n => Some(n.parse::<i64>().map_err(|_| {
-                    usage_error(format!(
-                        "--bound {n:?}: expected none, tightest or a number"
-                    ))
-                })?),
-            };
-            let r = rade::baseline::discsp::run(&inst, bound, budget);
-            if json {
-                let mut v = serde_json::to_value(&r).unwrap_or_default();
-                v["tightest"] = serde_json::json!(tightest);
-                println!("{v}");
-            } else {
-                println!(
-                    "{}: {} variables (one per virtual agent), {} constraints, bound {}: {} \
-                     after {} messages in {:.3} s{}",
-                    r.case,
-                    r.variables,
-                    r.constraints,
-                    bound.map_or("none".to_string(), |b| b.to_string()),
-                    r.verdict,
-                    r.messages,
-                    r.seconds,
-                    r.expected_execution_time
-                        .map_or(String::new(), |mk| format!(
-                            " (expected execution time {mk}, tightest {})",
-                            tightest.unwrap_or_default()
-                        ))
-                );
-            }
+            let text = rade::baseline::discsp_command(boxes, platforms, &bound, budget, json)
+                .map_err(usage_error)?;
+            print!("{text}");
             Ok(ExitCode::SUCCESS)
         }
         Command::Study(args) => Ok(rade::study::run(args)),

@@ -10,6 +10,9 @@ pub struct Tightest {
     /// The search below the best makespan was exhaustive.
     pub proven: bool,
     pub counters: Counters,
+    /// When each improving allocation was found (the first: when the tightening started,
+    /// from the initial allocation) and its makespan.
+    pub improvements: Vec<(Instant, i64)>,
 }
 
 /// Finds the tightest allocation by tightening the bound below each allocation found, until
@@ -130,6 +133,10 @@ pub fn tightest_with<M: PlatformModel>(
             &mut counters,
         )?;
     }
+    let mut improvements = Vec::new();
+    if let Outcome::Allocated { makespan, .. } = best {
+        improvements.push((Instant::now(), makespan));
+    }
     let mut proven = matches!(best, Outcome::Infeasible);
     // Every bound up to `floor` is proven to admit no allocation.
     let mut floor = match Search::new(
@@ -180,7 +187,10 @@ pub fn tightest_with<M: PlatformModel>(
         };
         tracing::debug!(bound, last, ?next, "tightening");
         match next {
-            Outcome::Allocated { .. } => best = next,
+            Outcome::Allocated { makespan, .. } => {
+                improvements.push((Instant::now(), makespan));
+                best = next;
+            }
             Outcome::Infeasible => {
                 floor = bound;
                 // The optimum is in (bound, hi]: halve the distance.
@@ -197,6 +207,7 @@ pub fn tightest_with<M: PlatformModel>(
         best,
         proven,
         counters,
+        improvements,
     })
 }
 

@@ -40,7 +40,7 @@ pub struct Chart {
     pub x_names: Option<Vec<String>>,
 }
 
-const COLORS: [RGBColor; 8] = [
+const COLORS: [RGBColor; 12] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
@@ -49,6 +49,10 @@ const COLORS: [RGBColor; 8] = [
     RGBColor(140, 86, 75),
     RGBColor(227, 119, 194),
     RGBColor(23, 190, 207),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(0, 0, 128),
+    RGBColor(255, 215, 0),
 ];
 
 const W: u32 = 1100;
@@ -137,7 +141,14 @@ where
 {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let mut chart = ChartBuilder::on(area)
-        .caption(&c.title, ("sans-serif", 22))
+        // A long title in a smaller font, so that it stays within the chart.
+        .caption(
+            &c.title,
+            (
+                "sans-serif",
+                if c.title.chars().count() > 62 { 18 } else { 22 },
+            ),
+        )
         .margin(14)
         .x_label_area_size(48)
         .y_label_area_size(78)
@@ -173,13 +184,29 @@ where
     };
     for (i, s) in c.series.iter().enumerate() {
         let color = COLORS[i % COLORS.len()];
-        let pts: Vec<(f64, f64)> = s.points.iter().filter(usable).copied().collect();
-        chart
-            .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-            .map_err(e)?;
+        // On a categorical axis, each series a little to the side, so that equal values
+        // of different series stay visible.
+        let shift = if c.x_names.is_some() && c.series.len() > 1 {
+            (i as f64 - (c.series.len() - 1) as f64 / 2.0) * 0.5 / c.series.len() as f64
+        } else {
+            0.0
+        };
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .filter(usable)
+            .map(|&(x, y)| (x + shift, y))
+            .collect();
+        // On a categorical axis the points are not a curve: markers only.
+        if c.x_names.is_none() {
+            chart
+                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+                .map_err(e)?;
+        }
+        let r = if c.x_names.is_some() { 6 } else { 3 };
         match i / COLORS.len() % 2 {
             0 => chart
-                .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
+                .draw_series(pts.iter().map(|&p| Circle::new(p, r, color.filled())))
                 .map(|_| ())
                 .map_err(e)?,
             _ => chart
@@ -469,7 +496,7 @@ pub fn draw_all(dir: &Path, results: &Results) -> Result<Vec<(String, String)>, 
             ] {
                 charts.push(Chart {
                     file: format!("bounded_{inst}_{what}"),
-                    title: format!("{inst}: {label} against the bound (cf. Figures 7.5-7.10)"),
+                    title: format!("{inst}: {label} vs the bound (cf. Figures 7.5-7.10)"),
                     x_label: "bound on the expected execution time".into(),
                     y_label: format!("{label} (0 drawn as 1)"),
                     log_x: false,
@@ -507,7 +534,7 @@ pub fn draw_all(dir: &Path, results: &Results) -> Result<Vec<(String, String)>, 
             charts.push(Chart {
                 file: fig.into(),
                 title: format!(
-                    "{}{} against compactness, backjumping (cf. Figures 7.11-7.13)",
+                    "{}{} vs compactness, backjumping (cf. Figures 7.11-7.13)",
                     label[..1].to_uppercase(),
                     &label[1..]
                 ),
@@ -552,8 +579,7 @@ pub fn draw_all(dir: &Path, results: &Results) -> Result<Vec<(String, String)>, 
         ));
         charts.push(Chart {
             file: "fig7_16_central".into(),
-            title: "Time to prove the tightest: centralized solver and rade (cf. Figure 7.16)"
-                .into(),
+            title: "Time to prove the tightest (cf. Figure 7.16)".into(),
             x_label: "instance (a missing point: not proven within the limit)".into(),
             y_label: "seconds".into(),
             log_x: false,
@@ -564,20 +590,24 @@ pub fn draw_all(dir: &Path, results: &Results) -> Result<Vec<(String, String)>, 
         });
         let tightest = results.tightest_by_instance();
         for x in 1..=4 {
-            let mine: Vec<&Row> = rows
+            let of_x =
+                |r: &&Row| num(r, "x") == Some(x as f64) && num(r, "y").is_some_and(|y| y >= 2.0);
+            let mine: Vec<(&Row, &str)> = rows
                 .iter()
                 .filter(|r| str_of(r, "solver") == "pumpkin")
-                .filter(|r| num(r, "x") == Some(x as f64) && num(r, "y").is_some_and(|y| y >= 2.0))
+                .filter(of_x)
+                .map(|r| (r, "pumpkin"))
+                .chain(tightest_rows.iter().filter(of_x).map(|r| (r, "rade alone")))
                 .collect();
             let mut series = Vec::new();
-            for r in mine {
+            for (r, who) in mine {
                 let (Some(Value::Array(imps)), Some(t)) =
                     (r.get("improvements"), tightest.get(str_of(r, "instance")))
                 else {
                     continue;
                 };
                 series.push(Series {
-                    name: str_of(r, "instance").to_string(),
+                    name: format!("{} {who}", str_of(r, "instance")),
                     points: imps
                         .iter()
                         .filter_map(|i| {
@@ -592,9 +622,7 @@ pub fn draw_all(dir: &Path, results: &Results) -> Result<Vec<(String, String)>, 
             if !series.is_empty() {
                 charts.push(Chart {
                     file: format!("fig7_19_central_C{x}"),
-                    title: format!(
-                        "C{x}: each allocation the centralized solver finds (cf. Figure 7.19)"
-                    ),
+                    title: format!("C{x}: each improving allocation found (cf. Figure 7.19)"),
                     x_label: "seconds".into(),
                     y_label: "tightest / expected execution time, %".into(),
                     log_x: true,

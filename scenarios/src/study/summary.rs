@@ -132,8 +132,11 @@ pub fn markdown(results: &Results, plots: &[(String, String)], settings: &Value)
     let _ = writeln!(s, "# The chapter 7 study, rerun by rade\n");
     let _ = writeln!(
         s,
-        "Made by `rade study` with settings `{settings}`. Counts are deterministic for an \
-         instance and its settings; times are this machine's. Every allocation below was \
+        "Made by `rade study` with settings `{settings}`. The counts of a run that ends \
+         by itself (every run but those marked `time limit`) are deterministic for its \
+         instance and settings; the tightest searches' counts are not, because their \
+         probes run in time slices (their results, the tightest and its proof, are); times \
+         are this machine's, one run each, on 2 noisy cores. Every allocation below was \
          re-validated against the benchmark's rules (shared/benchmarks/carrier/README.md) \
          from the platforms it chose.\n"
     );
@@ -500,7 +503,7 @@ pub fn markdown(results: &Results, plots: &[(String, String)], settings: &Value)
         );
         let _ = writeln!(
             s,
-            "| instance | model vars / constraints | pumpkin: first allocation | best | proven in s | rade alone: tightest | proven in s | rade by agents: tightest | proven in s |\n|---|---|---|---|---|---|---|---|---|"
+            "| instance | model vars / constraints | pumpkin: first allocation | best | proven in s | rade alone: first allocation | tightest | proven in s | rade by agents: tightest | proven in s |\n|---|---|---|---|---|---|---|---|---|---|"
         );
         let mut insts: Vec<String> = Vec::new();
         for r in rows {
@@ -518,17 +521,19 @@ pub fn markdown(results: &Results, plots: &[(String, String)], settings: &Value)
                 str_of(r, "instance") == inst && str_of(r, "solver") == "rade by agents"
             });
             let a = find(&tight_rows, |r| str_of(r, "instance") == inst);
-            let first = p
-                .and_then(|r| r.get("improvements"))
-                .and_then(Value::as_array)
-                .and_then(|v| v.first())
-                .map_or("–".into(), |i| {
-                    format!(
-                        "{} at {:.3} s",
-                        i["expected_execution_time"],
-                        i["seconds"].as_f64().unwrap_or(0.0)
-                    )
-                });
+            let first_of = |r: Option<&Row>| {
+                r.and_then(|r| r.get("improvements"))
+                    .and_then(Value::as_array)
+                    .and_then(|v| v.first())
+                    .map_or("–".into(), |i| {
+                        format!(
+                            "{} at {:.3} s",
+                            i["expected_execution_time"],
+                            i["seconds"].as_f64().unwrap_or(0.0)
+                        )
+                    })
+            };
+            let first = first_of(p);
             let proof = |r: Option<&Row>| match r {
                 Some(r) if r.get("tightest_proven") == Some(&Value::Bool(true)) => {
                     cell(Some(r), "search_seconds")
@@ -538,11 +543,12 @@ pub fn markdown(results: &Results, plots: &[(String, String)], settings: &Value)
             };
             let _ = writeln!(
                 s,
-                "| {inst} | {} / {} | {first} | {} | {} | {} | {} | {} | {} |",
+                "| {inst} | {} / {} | {first} | {} | {} | {} | {} | {} | {} | {} |",
                 cell(p, "variables"),
                 cell(p, "constraints"),
                 cell(p, "expected_execution_time"),
                 proof(p),
+                first_of(a),
                 cell(a, "expected_execution_time"),
                 proof(a),
                 cell(g, "expected_execution_time"),
@@ -579,10 +585,13 @@ pub fn markdown(results: &Results, plots: &[(String, String)], settings: &Value)
                 cell(Some(r), "variables"),
                 cell(Some(r), "constraints"),
                 cell(Some(r), "tightest"),
-                cell(Some(r), "verdict"),
+                match r.get("verdict") {
+                    Some(_) => cell(Some(r), "verdict"),
+                    None => format!("no verdict: {}", str_of(r, "status")),
+                },
                 cell(Some(r), "expected_execution_time"),
                 cell(Some(r), "messages_total"),
-                cell(Some(r), "search_seconds"),
+                cell(Some(r), "search_seconds").replace('–', &cell(Some(r), "wall_seconds")),
             );
         }
         s.push('\n');
