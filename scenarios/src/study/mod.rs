@@ -145,8 +145,25 @@ fn study(args: StudyArgs) -> Result<bool, String> {
             // Some runs of each allocating experiment are run again for the determinism
             // check: spread over the experiment, so small and large instances alike.
             if matches!(*e, "scalability" | "bounded" | "strategies") {
-                let step = (jobs.len() / 4).max(1);
-                sample.extend(jobs.iter().step_by(step).take(4).cloned());
+                // Of the bounded sweeps, the hardest points: at and just below the tightest.
+                let pool: Vec<&Job> = jobs
+                    .iter()
+                    .filter(|j| {
+                        *e != "bounded"
+                            || j.meta
+                                .get("compactness")
+                                .and_then(Value::as_f64)
+                                .is_some_and(|c| (99.0..=100.0).contains(&c))
+                    })
+                    .collect();
+                let step = (pool.len() / 4).max(1);
+                sample.extend(
+                    pool.iter()
+                        .skip(step / 2)
+                        .step_by(step)
+                        .take(4)
+                        .map(|j| (*j).clone()),
+                );
             }
         }
         repeat(&binary, &out, &sample)?;
