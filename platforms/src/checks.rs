@@ -1,12 +1,15 @@
-//! An executed carrier mission re-validated (issue 14): the actual times of a `rade
-//! execute --json` report (or a mission binary's) against the benchmark's rules and the
-//! faults of the run, independent of the agents that produced them. Each platform did its
-//! actions one at a time, in the order they started, each from where its previous one
-//! ended (from its start position at first); every action took at least its minimum
-//! duration from that position (the README's table, as [`crate::carrier::recompute`]
-//! writes it out), times the slowdown of its action if the run had one; a pattern's loads
-//! ended before its carrier flew and the flight before its unloads. A repaired run is
-//! checked the same way: who did an action is whoever the record says.
+//! An executed mission re-validated (issue 14), independent of the agents that ran it:
+//! the actual times of a `rade execute --json` report (or a mission binary's) against the
+//! rules and the faults of the run. [`check_execution`], a carrier mission by the
+//! benchmark's rules: each platform did its actions one at a time, in the order they
+//! started, each from where its previous one ended (from its start position at first);
+//! every action took at least its minimum duration from that position (the README's
+//! table, as [`crate::carrier::recompute`] writes it out), times the slowdown of its
+//! action if the run had one; a pattern's loads ended before its carrier flew and the
+//! flight before its unloads. [`check_nodes_executed`], a scenario mission by its platform
+//! models: the same per platform with the model's durations after what the platform did
+//! before, and every sequence's children in order. A repaired run is checked the same way:
+//! who did an action is whoever the record says.
 
 use std::collections::HashMap;
 
@@ -119,6 +122,139 @@ pub fn check_execution(
                     "pattern {k}: phase {ph} starts at {first}, before phase {} ended at {last}",
                     ph - 1
                 ));
+            }
+        }
+    }
+    errors.sort();
+    errors
+}
+
+/// One elementary node as executed in a scenario mission: its name in the (planned) TST,
+/// the platform that did it (its index in the model), its actual start and end.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DoneNode {
+    pub node: String,
+    pub platform: usize,
+    pub start: i64,
+    pub end: i64,
+}
+
+/// Every rule an executed scenario mission breaks (empty: consistent), for any platform
+/// model: each elementary node of `tst` done at most once, by a platform capable of it;
+/// per platform, its exclusive actions one at a time in the order they started, each at
+/// least its model's minimum duration after what that platform did before (times the
+/// slowdown of its action); and a sequence's children one after the other (every action
+/// under a child ends before any under the next starts). Nodes not in `done` are not
+/// checked (a failed mission's undone ones).
+pub fn check_nodes_executed(
+    model: &dyn rade_tst::PlatformModel,
+    tst: &rade_tst::Node,
+    done: &[DoneNode],
+    slow: &dyn Fn(&str) -> f64,
+) -> Vec<String> {
+    use rade_tst::Task;
+    let mut errors = Vec::new();
+    let mut seen: HashMap<&str, usize> = HashMap::new();
+    let mut nodes = Vec::with_capacity(done.len());
+    for (k, d) in done.iter().enumerate() {
+        let Some(node) = tst.find(&d.node) else {
+            errors.push(format!("record {k}: no node {:?} in the TST", d.node));
+            continue;
+        };
+        if !matches!(node.task, Task::Action { .. }) {
+            errors.push(format!("record {k}: {} is not an elementary node", d.node));
+            continue;
+        }
+        if d.platform >= model.platforms() {
+            errors.push(format!(
+                "record {k}: platform {} is not in the model",
+                d.platform
+            ));
+            continue;
+        }
+        if let Some(other) = seen.insert(d.node.as_str(), k) {
+            errors.push(format!(
+                "{} is done twice (records {other} and {k})",
+                d.node
+            ));
+        }
+        if !model.capable(d.platform, node) {
+            errors.push(format!(
+                "{} was done by {}, which cannot",
+                d.node,
+                model.name(d.platform)
+            ));
+        }
+        nodes.push((d, node));
+    }
+    if !errors.is_empty() {
+        return errors;
+    }
+    for p in 0..model.platforms() {
+        let mut mine: Vec<&(&DoneNode, &rade_tst::Node)> =
+            nodes.iter().filter(|(d, _)| d.platform == p).collect();
+        mine.sort_by_key(|(d, _)| (d.start, d.end));
+        let mut history: Vec<&rade_tst::Node> = Vec::new();
+        let mut free = i64::MIN;
+        for (d, node) in mine {
+            let exclusive = model.exclusive(node);
+            if exclusive && d.start < free {
+                errors.push(format!(
+                    "{}: {} starts at {} before its previous action ended at {free}",
+                    model.name(p),
+                    d.node,
+                    d.start
+                ));
+            }
+            let least = model.duration(p, &history, node);
+            let f = slow(&model.capability(node));
+            let least = if f == 1.0 {
+                least
+            } else {
+                ((least as f64) * f).ceil() as i64
+            };
+            if d.end - d.start < least {
+                errors.push(format!(
+                    "{}: {} took {}; it takes at least {least}",
+                    model.name(p),
+                    d.node,
+                    d.end - d.start
+                ));
+            }
+            if exclusive {
+                free = free.max(d.end);
+            }
+            history.push(node);
+        }
+    }
+    // Sequences: the actions under each child before those under the next.
+    let times: HashMap<&str, (i64, i64)> = done
+        .iter()
+        .map(|d| (d.node.as_str(), (d.start, d.end)))
+        .collect();
+    let span = |n: &rade_tst::Node| -> Option<(i64, i64)> {
+        n.walk()
+            .iter()
+            .filter_map(|m| times.get(m.name.as_str()))
+            .fold(None, |acc, &(s, e)| match acc {
+                None => Some((s, e)),
+                Some((a, b)) => Some((a.min(s), b.max(e))),
+            })
+    };
+    for n in tst.walk() {
+        if let Task::Sequence(children) = &n.task {
+            let spans: Vec<(&str, (i64, i64))> = children
+                .iter()
+                .filter_map(|c| span(c).map(|s| (c.name.as_str(), s)))
+                .collect();
+            for w in spans.windows(2) {
+                let ((a, (_, a_end)), (b, (b_start, _))) = (w[0], w[1]);
+                if b_start < a_end {
+                    errors.push(format!(
+                        "{}: {b} starts at {b_start}, before {a} ended at {a_end}",
+                        n.name
+                    ));
+                }
             }
         }
     }

@@ -597,68 +597,6 @@ pub fn text(r: &AllocationResult) -> String {
     out
 }
 
-/// Re-validates an executed carrier mission's JSON report (`rade execute --json`, a
-/// mission binary's) against `inst` and the run's `faults`
-/// ([`rade_platforms::checks::check_execution`]): the broken rules, empty if none. The
-/// report's elementary nodes that were done are checked; `Err` if it is not such a report.
-pub fn check_executed(
-    inst: &rade_platforms::carrier::Instance,
-    report: &serde_json::Value,
-    faults: &[rade_platforms::legacy::Fault],
-) -> Result<Vec<String>, String> {
-    use rade_platforms::checks::Done;
-    let executed = report["executed"]
-        .as_array()
-        .ok_or("the report has no \"executed\" list")?;
-    let jobs = inst.jobs();
-    let mut done = Vec::new();
-    for (k, e) in executed.iter().enumerate() {
-        if e["status"] != "done" {
-            continue;
-        }
-        let field = |f: &str| {
-            e[f].as_i64()
-                .ok_or_else(|| format!("executed[{k}]: no integer \"{f}\""))
-        };
-        let (pattern, index) = (field("pattern")?, field("index")?);
-        let action = e["action"]
-            .as_str()
-            .ok_or_else(|| format!("executed[{k}]: no \"action\""))?;
-        let job = jobs
-            .iter()
-            .position(|j| {
-                j.action.name() == action && j.pattern as i64 == pattern && j.index as i64 == index
-            })
-            .ok_or_else(|| {
-                format!("executed[{k}]: {action} {pattern} {index} is not in the instance")
-            })?;
-        let platform = e["platform"].as_str().unwrap_or("");
-        let platform = inst
-            .platforms
-            .iter()
-            .position(|p| p.id == platform)
-            .ok_or_else(|| format!("executed[{k}]: no platform {platform:?} in the instance"))?;
-        done.push(Done {
-            job,
-            platform,
-            start: field("actual_start")?,
-            end: field("actual_end")?,
-        });
-    }
-    let slow = |action: &str| {
-        faults
-            .iter()
-            .filter_map(|f| match f {
-                rade_platforms::legacy::Fault::Slow { action: a, factor } if a == action => {
-                    Some(*factor)
-                }
-                _ => None,
-            })
-            .product::<f64>()
-    };
-    Ok(rade_platforms::checks::check_execution(inst, &done, &slow))
-}
-
 /// Prints the execution as it unfolds on `p`: each `start-node` (who starts which node on
 /// which platform, at which virtual time) and, as each sub-TST's end or failure comes back,
 /// every elementary node it reports for the first time, planned beside actual. Read from

@@ -10,5 +10,6 @@ pub mod bench;
 pub mod bench_constraints;
 pub mod cnet;
 pub mod execute;
+pub mod report_check;
 pub mod study;
 pub mod supply;

@@ -225,14 +225,23 @@ enum TraceCommand {
 
 #[derive(Subcommand)]
 enum ReportCommand {
-    /// Re-validate an executed carrier mission's JSON report (`rade execute --json`,
-    /// `supply-delivery --json`): every action done took at least its minimum duration from
-    /// where its platform was (times the run's slowdowns), one at a time per platform, and
-    /// each pattern's phases in order. Exit 0 if consistent, 1 with each broken rule.
+    /// Re-validate an executed mission's JSON report (`rade execute --json`, the mission
+    /// binaries'): every action done took at least its minimum duration from where its
+    /// platform was (times the run's slowdowns), one at a time per platform, and a
+    /// sequence's (a pattern's) parts in order. Exit 0 if consistent, 1 with each broken
+    /// rule.
     Check {
         /// The carrier-benchmark instance the mission ran.
+        #[arg(
+            long,
+            required_unless_present = "scenario",
+            conflicts_with = "scenario"
+        )]
+        instance: Option<PathBuf>,
+        /// The scenario file the mission ran (goal nodes planned as `rade execute` plans
+        /// them).
         #[arg(long)]
-        instance: PathBuf,
+        scenario: Option<PathBuf>,
         /// The run's faults (slow:ACTION:F matters; lose:P@T is accepted and ignored).
         #[arg(long)]
         fault: Vec<String>,
@@ -684,18 +693,18 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             command:
                 ReportCommand::Check {
                     instance,
+                    scenario,
                     fault,
                     report,
                 },
         } => {
-            let inst = load(&instance, rade_platforms::carrier::Instance::from_json)?;
-            let report: serde_json::Value = load(&report, |t| serde_json::from_str(t))?;
-            let faults: Vec<rade_platforms::legacy::Fault> = fault
-                .iter()
-                .map(|f| f.parse())
-                .collect::<Result<_, _>>()
-                .map_err(usage_error)?;
-            match rade::execute::check_executed(&inst, &report, &faults) {
+            let checked = rade::report_check::check_files(
+                instance.as_deref(),
+                scenario.as_deref(),
+                &report,
+                &fault,
+            );
+            match checked {
                 Err(e) => Err(usage_error(e)),
                 Ok(errors) if errors.is_empty() => {
                     println!("ok: every action done keeps the rules and the faults");
