@@ -118,10 +118,17 @@ where
             (lo - pad, hi + pad)
         }
     };
-    let (x0, x1) = range(&xs, c.log_x);
-    let (y0, y1) = range(&ys, c.log_y);
+    // A log axis over less than a decade has no labelled ticks: draw it linear.
+    let spread = |v: &[f64]| {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        lo.is_finite() && hi / lo >= 10.0
+    };
+    let (log_x, log_y) = (c.log_x && spread(&xs), c.log_y && spread(&ys));
+    let (x0, x1) = range(&xs, log_x);
+    let (y0, y1) = range(&ys, log_y);
     let (plot, legend) = root.split_horizontally(W - LEGEND);
-    match (c.log_x, c.log_y) {
+    match (log_x, log_y) {
         (false, false) => body(&plot, c, x0..x1, y0..y1)?,
         (false, true) => body(&plot, c, x0..x1, (y0..y1).log_scale())?,
         (true, false) => body(&plot, c, (x0..x1).log_scale(), y0..y1)?,
@@ -286,11 +293,11 @@ fn short(v: f64) -> String {
         format!("{}k", trim(v / 1e3))
     } else if a >= 100.0 || a == 0.0 {
         format!("{v:.0}")
-    } else if a >= 0.01 {
+    } else if a >= 1.0 {
         trim(v)
     } else {
-        // Enough decimals for the first significant digit.
-        let d = (-a.log10()).ceil() as usize;
+        // Three significant digits at most, so that close ticks stay apart (0.025, 0.03).
+        let d = (2 - a.log10().floor() as i32).max(2) as usize;
         let s = format!("{v:.d$}");
         s.trim_end_matches('0').trim_end_matches('.').to_string()
     }
