@@ -250,7 +250,9 @@ fn neighbourhood_improvement_keeps_allocations_valid_and_never_worse() {
             &tst,
             settings,
             start,
-            Duration::from_millis(500),
+            // Long enough that a loaded machine (CI beside a build) still gets through
+            // C4-P4's first windows in a debug build; 500 ms failed once so.
+            Duration::from_millis(if (x, y) == (4, 4) { 3000 } else { 500 }),
             Windows::default(),
             &mut counters,
         )
