@@ -82,13 +82,10 @@ pub fn check_execution(
                     d.start
                 ));
             }
-            let least = readme_duration(instance, p, pos, job);
-            let f = slow(job.action.name());
-            let least = if f == 1.0 {
-                least
-            } else {
-                ((least as f64) * f).ceil() as i64
-            };
+            let least = slowed(
+                readme_duration(instance, p, pos, job),
+                slow(job.action.name()),
+            );
             if d.end - d.start < least {
                 errors.push(format!(
                     "{id}: job {} ({}) took {} from {:?}; it takes at least {least}",
@@ -127,6 +124,15 @@ pub fn check_execution(
     }
     errors.sort();
     errors
+}
+
+/// A minimum duration under a slowdown factor (1.0: none), rounded up.
+fn slowed(least: i64, factor: f64) -> i64 {
+    if factor == 1.0 {
+        least
+    } else {
+        ((least as f64) * factor).ceil() as i64
+    }
 }
 
 /// One elementary node as executed in a scenario mission: its name in the (planned) TST,
@@ -206,13 +212,10 @@ pub fn check_nodes_executed(
                     d.start
                 ));
             }
-            let least = model.duration(p, &history, node);
-            let f = slow(&model.capability(node));
-            let least = if f == 1.0 {
-                least
-            } else {
-                ((least as f64) * f).ceil() as i64
-            };
+            let least = slowed(
+                model.duration(p, &history, node),
+                slow(&model.capability(node)),
+            );
             if d.end - d.start < least {
                 errors.push(format!(
                     "{}: {} took {}; it takes at least {least}",

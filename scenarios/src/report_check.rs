@@ -13,19 +13,10 @@ pub fn check_executed(
     faults: &[rade_platforms::legacy::Fault],
 ) -> Result<Vec<String>, String> {
     use rade_platforms::checks::Done;
-    let executed = report["executed"]
-        .as_array()
-        .ok_or("the report has no \"executed\" list")?;
     let jobs = inst.jobs();
     let mut done = Vec::new();
-    for (k, e) in executed.iter().enumerate() {
-        if e["status"] != "done" {
-            continue;
-        }
-        let field = |f: &str| {
-            e[f].as_i64()
-                .ok_or_else(|| format!("executed[{k}]: no integer \"{f}\""))
-        };
+    for (k, e) in done_records(report)? {
+        let field = |f: &str| int_field(k, e, f);
         let (pattern, index) = (field("pattern")?, field("index")?);
         let action = e["action"]
             .as_str()
@@ -53,6 +44,24 @@ pub fn check_executed(
     }
     let slow = |action: &str| slowdown(faults, action);
     Ok(rade_platforms::checks::check_execution(inst, &done, &slow))
+}
+
+/// The records of a report's `"executed"` list whose status is done, with their index.
+fn done_records(report: &serde_json::Value) -> Result<Vec<(usize, &serde_json::Value)>, String> {
+    let executed = report["executed"]
+        .as_array()
+        .ok_or("the report has no \"executed\" list")?;
+    Ok(executed
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| e["status"] == "done")
+        .collect())
+}
+
+/// Record `k`'s integer field `f`, or which one is missing.
+fn int_field(k: usize, e: &serde_json::Value, f: &str) -> Result<i64, String> {
+    e[f].as_i64()
+        .ok_or_else(|| format!("executed[{k}]: no integer \"{f}\""))
 }
 
 /// The product of the slowdowns `faults` give `action`.
@@ -92,18 +101,9 @@ pub fn check_scenario_executed(
             n.name
         ));
     }
-    let executed = report["executed"]
-        .as_array()
-        .ok_or("the report has no \"executed\" list")?;
     let mut done = Vec::new();
-    for (k, e) in executed.iter().enumerate() {
-        if e["status"] != "done" {
-            continue;
-        }
-        let field = |f: &str| {
-            e[f].as_i64()
-                .ok_or_else(|| format!("executed[{k}]: no integer \"{f}\""))
-        };
+    for (k, e) in done_records(report)? {
+        let field = |f: &str| int_field(k, e, f);
         let node = e["node"]
             .as_str()
             .ok_or_else(|| format!("executed[{k}]: no \"node\""))?;

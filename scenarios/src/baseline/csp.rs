@@ -96,25 +96,12 @@ pub fn solve(instance: &Instance, limit: Duration) -> Result<CspOutcome, CspErro
         .platforms
         .iter()
         .any(|p| p.capabilities.iter().any(|c| c == COORDINATE));
-    // Places a platform can be at: its start (0) or where job j ended (j + 1).
-    let place = |p: usize, k: usize| {
-        if k == 0 {
-            instance.platforms[p].start
-        } else {
-            jobs[k - 1].to
-        }
+    let durations = super::Durations {
+        inst: instance,
+        jobs: &jobs,
     };
-    let duration = |i: usize, p: usize, k: usize| instance.duration(p, place(p, k), &jobs[i]);
-    let mut horizon: i64 = 0;
-    for (i, job) in jobs.iter().enumerate() {
-        let worst = (0..m)
-            .filter(|&p| instance.capable(p, job))
-            .flat_map(|p| (0..=i).map(move |k| (p, k)))
-            .map(|(p, k)| duration(i, p, k))
-            .max()
-            .unwrap_or(0);
-        horizon = horizon.saturating_add(worst);
-    }
+    let duration = |i: usize, p: usize, k: usize| durations.of(i, p, k);
+    let horizon = durations.horizon();
     if horizon > i64::from(i32::MAX / 4) {
         return Err(CspError::TooLarge(horizon));
     }

@@ -95,23 +95,9 @@ pub fn formulate(inst: &Instance, bound: Option<i64>) -> Formulation {
     let jobs = inst.jobs();
     let m = inst.platforms.len();
     let n = jobs.len();
-    let place = |p: usize, k: usize| {
-        if k == 0 {
-            inst.platforms[p].start
-        } else {
-            jobs[k - 1].to
-        }
-    };
-    let dur = |i: usize, p: usize, k: usize| inst.duration(p, place(p, k), &jobs[i]);
-    let horizon: i64 = (0..n)
-        .map(|i| {
-            (0..m)
-                .flat_map(|p| (0..=i).map(move |k| (p, k)))
-                .map(|(p, k)| dur(i, p, k))
-                .max()
-                .unwrap_or(0)
-        })
-        .sum();
+    let durations = super::Durations { inst, jobs: &jobs };
+    let dur = |i: usize, p: usize, k: usize| durations.of(i, p, k);
+    let horizon = durations.horizon();
     let hi = bound.unwrap_or(horizon).min(horizon);
     let mut problem = Problem::default();
     let mut agent = 0usize;

@@ -6,8 +6,42 @@
 pub mod csp;
 pub mod discsp;
 
-use rade_platforms::carrier::{recompute, Instance};
+use rade_platforms::carrier::{recompute, Instance, Job};
 use serde_json::{json, Value};
+
+/// The durations both formulations enumerate: job `i` on platform `p` coming from place
+/// `k` (0: `p`'s start; `j + 1`: where job `j` ended, as a platform does its jobs in
+/// depth-first order), and a horizon no earliest schedule exceeds.
+pub(crate) struct Durations<'a> {
+    pub inst: &'a Instance,
+    pub jobs: &'a [Job],
+}
+
+impl Durations<'_> {
+    /// The minimum duration of job `i` on `p` from place `k` (`k <= i`).
+    pub fn of(&self, i: usize, p: usize, k: usize) -> i64 {
+        let from = if k == 0 {
+            self.inst.platforms[p].start
+        } else {
+            self.jobs[k - 1].to
+        };
+        self.inst.duration(p, from, &self.jobs[i])
+    }
+
+    /// The sum over jobs of their longest duration on a capable platform from any place.
+    pub fn horizon(&self) -> i64 {
+        let m = self.inst.platforms.len();
+        self.jobs.iter().enumerate().fold(0i64, |sum, (i, job)| {
+            let worst = (0..m)
+                .filter(|&p| self.inst.capable(p, job))
+                .flat_map(|p| (0..=i).map(move |k| (p, k)))
+                .map(|(p, k)| self.of(i, p, k))
+                .max()
+                .unwrap_or(0);
+            sum.saturating_add(worst)
+        })
+    }
+}
 
 /// The centralized baseline's outcome as an allocation report (the benchmark README's
 /// format, so `check_report.py` reads it), with the solver's own fields beside.

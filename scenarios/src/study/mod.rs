@@ -305,10 +305,15 @@ fn repeat(binary: &Path, out: &Path, sample: &[Job]) -> Result<(), String> {
         .filter(|j| !done.contains(&format!("{}/{}", j.experiment, j.key)))
         .collect();
     eprintln!("rade study: repeat: {} runs again", todo.len());
+    // Each experiment's first rows, read once.
+    let mut firsts: std::collections::HashMap<&str, Vec<Row>> = std::collections::HashMap::new();
     for job in todo {
-        let first = read_rows(out, job.experiment)
-            .into_iter()
-            .find(|r| r.get("key").and_then(Value::as_str) == Some(job.key.as_str()));
+        let first = firsts
+            .entry(job.experiment)
+            .or_insert_with(|| read_rows(out, job.experiment))
+            .iter()
+            .find(|r| r.get("key").and_then(Value::as_str) == Some(job.key.as_str()))
+            .cloned();
         let Some(first) = first else { continue };
         if first.get("status").and_then(Value::as_str) != Some("ok") {
             continue; // a run stopped by its time limit is not expected to repeat
