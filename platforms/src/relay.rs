@@ -5,7 +5,11 @@
 //! platform to each point and holds it there while the surveyor surveys `To` and sends its
 //! `Size` of data home. The chain has the fewest relays (a breadth-first search over a
 //! grid of candidate points, half a range apart, outside every building); more relays
-//! than the platforms allowed is an error that says how many it needs.
+//! than the platforms allowed is an error that says how many it needs. Each relay (its
+//! sequence, the flight and the hold) is one compound task, so the platforms that relay
+//! need the capability `coordinate` as well as `flyto` and `relay`: the platform a relay
+//! is allocated to is in charge of that subtree, and one already holding another point
+//! refuses it (Figure 6.22).
 //!
 //! Geometry with `nalgebra` points; line of sight is the segment missing every building
 //! (a rectangle), by Liang-Barsky clipping.
@@ -232,8 +236,10 @@ impl Planner for RelayPlanner {
             let k = k + 1;
             let point = format!("{g}_point{k}");
             places.push((point.clone(), [p.x.round(), p.y.round()]));
-            // One platform flies to the point and holds it (a compound task) while the
-            // data is sent: the hold covers the send.
+            // One platform flies to the point and holds it while the data is sent (the hold
+            // covers the send): the relay's sequence, flight and hold are one compound
+            // task, so the platform the relay is allocated to is in charge of its subtree
+            // (section 6.4: "each sub-tree is grouped together in a compound task").
             children.push(format!(
                 "{g}_relay{k}(RS{k}, RE{k}) = sequence {{ \
                    {g}_fly{k}(FS{k}, FE{k}) = flyto(FS{k}, FE{k}, V{k}, {point}); \
@@ -260,9 +266,9 @@ impl Planner for RelayPlanner {
         );
         let mut tst = rade_tst::parse(&text).map_err(|e| err(format!("the plan: {e}")))?;
         for k in 1..=chain.len() {
-            // A compound task is named after its first node.
-            let group = format!("{g}_fly{k}");
-            for n in [format!("{g}_fly{k}"), format!("{g}_hold{k}")] {
+            // A compound task is named after its first node, the relay's sequence.
+            let group = format!("{g}_relay{k}");
+            for n in [group.clone(), format!("{g}_fly{k}"), format!("{g}_hold{k}")] {
                 if let Some(n) = tst.find_mut(&n) {
                     n.compound = Some(group.clone());
                 }
@@ -458,8 +464,12 @@ mod tests {
             text.contains("HS1 <= YS and YE <= HE1") && text.contains("YE <= HE2"),
             "{text}"
         );
-        let fly = plan.tst.find("g_fly1").expect("fly");
-        assert!(fly.compound.is_some(), "flight and hold on one platform");
+        // Each relay's sequence, flight and hold are one compound task: the platform that
+        // takes the relay is in charge of its subtree and does both itself.
+        for n in ["g_relay1", "g_fly1", "g_hold1"] {
+            let group = plan.tst.find(n).and_then(|n| n.compound.clone());
+            assert_eq!(group.as_deref(), Some("g_relay1"), "{n}");
+        }
         // Too few platforms: the error says how many the chain needs.
         let p = planner(Vec::new(), 1100.0, 2);
         let e = p.expand(&goal).expect_err("three needed");

@@ -243,6 +243,44 @@ async fn resource_agents_price_any_tst_and_state_their_own_constraints() {
         read_bid(r.content.as_deref().unwrap_or("")),
         Some((du, df, df + du))
     );
+    // The head of a compound task, priced by the compound's work: both, one after the
+    // other, after its tentative flight (`:compound`, the relay scenario's way).
+    let compound = rade_tst::parse(
+        "c(TS, TE) = sequence { g(TS1, TE1) = fly-carrier(1, 0) where g.P = c.P ; v(TS2, TE2) = unload-box(1, 2) where v.P = c.P }",
+    )
+    .expect("a TST");
+    let work = compound.compound_leaves();
+    assert_eq!(work.len(), 2);
+    let df_again = instance.duration(0, jf.to, jf);
+    let r = ask(
+        &p,
+        &agent,
+        rade_agents::resource::compound_bid_act(&compound, 0, df, &[f], &work),
+    )
+    .await;
+    assert_eq!(
+        read_bid(r.content.as_deref().unwrap_or("")),
+        Some((df_again + du, df, df + df_again + du)),
+        "{:?}",
+        r.content
+    );
+    // A compound with work the platform cannot do is refused, naming what.
+    let stray = rade_tst::parse(
+        "c(TS, TE) = sequence { g(TS1, TE1) = fly-carrier(1, 0) where g.P = c.P ; x(TS2, TE2) = scan(A) where x.P = c.P }",
+    )
+    .expect("a TST");
+    let r = ask(
+        &p,
+        &agent,
+        rade_agents::resource::compound_bid_act(&stray, 0, 0, &[], &stray.compound_leaves()),
+    )
+    .await;
+    assert_eq!(r.performative, P::Refuse);
+    let why = r.content.expect("c");
+    assert!(
+        why.contains("unsupported-capability") && why.contains("scan"),
+        "{why}"
+    );
     // Its own constraints on an allocation giving it both, in order, after a booking.
     let other = rade_tst::parse("o(TS, TE) = load-box(0, 0)").expect("a TST");
     let dl = instance.duration(0, instance.platforms[0].start, &jobs[0]);

@@ -16,11 +16,13 @@ use rade_agents::execution::LegacySystem;
 use rade_runtime::{Platform, PlatformConfig};
 use rade_tst::{Node, PlatformModel, TeamKnowledge};
 
-/// What `rade execute` ran: the agents' answer (allocation and mission report) and, if
-/// asked, every ACL message of the run.
+/// What `rade execute` ran: the agents' answer (allocation and mission report), the
+/// subtrees offered to platforms in charge and their answers (refusals included), and,
+/// if asked, every ACL message of the run.
 #[derive(Debug)]
 pub struct Executed {
     pub result: AllocationResult,
+    pub offers: Vec<crate::offers::Offer>,
     pub trace: Option<String>,
 }
 
@@ -53,6 +55,7 @@ pub fn execute<M: PlatformModel + 'static>(
     let system = actix::System::new();
     system.block_on(async move {
         let (p, timeouts) = mission_platform(tst, settings.time_limit, options);
+        let offers = crate::offers::watch(&p);
         let run = async {
             rade_df::start(&p).map_err(|e| anyhow::anyhow!("starting the DF: {e}"))?;
             let op = rade_agents::team::spawn_team_with(
@@ -76,8 +79,13 @@ pub fn execute<M: PlatformModel + 'static>(
             crate::allocate::wait_for_registrations(&p, model.platforms()).await?;
             let wait = timeouts.result + Duration::from_secs(5);
             let result = crate::allocate::ask_operator(&p, &op, &req, wait).await?;
+            let offers = offers
+                .lock()
+                .map(|o| o.offers().to_vec())
+                .unwrap_or_default();
             Ok(Executed {
                 result,
+                offers,
                 trace: trace.then(|| p.trace_json()),
             })
         }
@@ -246,9 +254,12 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
         std::fs::write(file, t).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
     }
     let out = if options.json {
-        format!("{}\n", report(&run.result, &tst, carrier.as_ref()))
+        let mut v = report(&run.result, &tst, carrier.as_ref());
+        v["subtree_offers"] = serde_json::json!(run.offers);
+        format!("{v}\n")
     } else {
-        format!("{}{}", text(&run.result), gantt(&run.result, &tst))
+        let offers = crate::offers::Offers::text_of(&run.offers);
+        format!("{offers}{}{}", text(&run.result), gantt(&run.result, &tst))
     };
     // A closed pipe (`| head`) ends the output quietly; another write error is said.
     use std::io::Write;

@@ -10,6 +10,7 @@ pub mod bench;
 pub mod bench_constraints;
 pub mod cnet;
 pub mod execute;
+pub mod offers;
 pub mod report_check;
 pub mod study;
 pub mod supply;

@@ -338,11 +338,57 @@ fn comm_relay_plans_a_chain_around_the_building_and_holds_it_while_the_data_goes
             .expect("its flight");
         assert_eq!(fly["platform"], h["platform"]);
     }
+    // Figure 6.22: the platform in the area wins the next relay's auction, but its flight
+    // there would overlap its hold of the point it already relays: it refuses the subtree,
+    // and the relay goes to the next candidate.
+    let offers = r["subtree_offers"].as_array().expect("subtree_offers");
+    let platform_of = |node: &str| {
+        executed
+            .iter()
+            .find(|e| e["node"] == node)
+            .and_then(|e| e["platform"].as_str())
+            .unwrap_or("?")
+    };
+    let refused: Vec<&serde_json::Value> =
+        offers.iter().filter(|o| o["answer"] == "refused").collect();
+    assert!(!refused.is_empty(), "no refusal: {r}");
+    for o in &refused {
+        let (node, to) = (
+            o["node"].as_str().unwrap_or(""),
+            o["to"].as_str().unwrap_or(""),
+        );
+        let k: u32 = node
+            .trim_start_matches("tau1_relay")
+            .parse()
+            .expect("a relay");
+        // The refusing platform holds an earlier point, and its conflict names that hold.
+        let held = (1..k).find(|j| platform_of(&format!("tau1_hold{j}")) == to);
+        let j = held.unwrap_or_else(|| panic!("{to} refused {node} holding nothing: {r}"));
+        let conflict = o["conflict"].as_array().expect("a conflict");
+        assert!(
+            conflict.iter().any(|c| c == &format!("tau1_hold{j}")),
+            "{o}"
+        );
+    }
+    for k in 1..=3 {
+        let node = format!("tau1_relay{k}");
+        let mine: Vec<&serde_json::Value> = offers.iter().filter(|o| o["node"] == node).collect();
+        // Every candidate but the last refused; the last took it and flew and held.
+        let (last, before) = mine.split_last().expect("offered");
+        assert!(before.iter().all(|o| o["answer"] == "refused"), "{r}");
+        assert_eq!(last["answer"], "allocated", "{r}");
+        assert_eq!(last["to"], platform_of(&format!("tau1_hold{k}")), "{r}");
+        assert_eq!(last["by"], "OBS");
+    }
     succeeded(run(&["trace", "check"], &trace.0));
     let text = std::process::Command::new(bin).output().expect("runs");
     let text = String::from_utf8_lossy(&text.stdout);
     assert!(
         text.starts_with("relay chain: Station -> tau1_point1"),
+        "{text}"
+    );
+    assert!(
+        text.contains("OBS offered tau1_relay2 to R3: refused (conflict tau1_hold1"),
         "{text}"
     );
     // Too few platforms for the chain: said before anything runs.

@@ -172,6 +172,20 @@ impl Node {
             .find_map(|c| c.find_mut(name))
     }
 
+    /// The leaves below this composite node in its own compound task, depth first: the
+    /// work the platform allocated the node does itself (a relay's flight and hold under
+    /// the relay's sequence). Empty for a leaf or a node in no compound task.
+    pub fn compound_leaves(&self) -> Vec<&Node> {
+        let Some(group) = self.compound.as_ref().filter(|_| !self.is_leaf()) else {
+            return Vec::new();
+        };
+        self.walk()
+            .into_iter()
+            .skip(1)
+            .filter(|n| n.is_leaf() && n.compound.as_ref() == Some(group))
+            .collect()
+    }
+
     /// True for elementary actions and goals.
     pub fn is_leaf(&self) -> bool {
         matches!(self.task, Task::Action { .. } | Task::Goal { .. })

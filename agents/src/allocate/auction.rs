@@ -51,13 +51,34 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         mk
     }
 
+    /// What a composite node at the head of a compound task costs platform `p` in its own
+    /// auction: the compound's leaves after `p`'s tasks so far, the exclusive ones one after
+    /// another (as a resource agent prices `compound_bid_act`); 0 for another composite.
+    fn compound_work(&self, p: usize, j: usize) -> i64 {
+        let mut history = self.task_nodes[p].clone();
+        let (mut total, mut alongside) = (0i64, 0i64);
+        for leaf in self.order[j].compound_leaves() {
+            let d = self.model.duration(p, &history, leaf);
+            if self.model.exclusive(leaf) {
+                total = total.saturating_add(d);
+                history.push(leaf);
+            } else {
+                alongside = alongside.max(d);
+            }
+        }
+        total.max(alongside)
+    }
+
     pub(super) fn bid(&mut self, p: usize, j: usize) -> (i64, i64) {
         let node = self.order[j];
         let edges = self.edges_for(p, j);
         let est = |s: &Self| s.stn.earliest(s.start[j]);
         let task_end = || -> i64 {
             let prev_end = self.free_before(p, j);
-            let d = edges.first().map(|e| e.2).unwrap_or(0);
+            let d = edges
+                .first()
+                .map(|e| e.2)
+                .unwrap_or_else(|| self.compound_work(p, j));
             est(self).max(prev_end) + d
         };
         match self.settings.strategy {

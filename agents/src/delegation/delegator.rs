@@ -169,13 +169,14 @@ impl DelegationAgent {
                             let skip = b.tasks.len().saturating_sub(keep);
                             let after: Vec<&Node> =
                                 b.tasks[skip..].iter().map(|&t| order[t]).collect();
-                            out.push((
-                                p,
-                                request(
-                                    &to,
-                                    what_if_bid_act(order[node], b.earliest, b.free, &after),
-                                ),
-                            ));
+                            // A compound task's head is priced by the compound's work.
+                            let work = order[node].compound_leaves();
+                            let act = if work.is_empty() {
+                                what_if_bid_act(order[node], b.earliest, b.free, &after)
+                            } else {
+                                compound_bid_act(order[node], b.earliest, b.free, &after, &work)
+                            };
+                            out.push((p, request(&to, act)));
                         }
                     });
                     job.cached_bids += known.len() as u64;

@@ -137,7 +137,7 @@ use crate::allocate::{
     Allocated, AuctionStrategy, Counters, Outcome, PlatformModel, Search, SearchError, Settings,
     Step, WindowWalk, Windows,
 };
-use crate::resource::{book_for, read_bid, request, what_if_bid_act, ONTOLOGY};
+use crate::resource::{book_for, compound_bid_act, read_bid, request, what_if_bid_act, ONTOLOGY};
 use crate::subtree::{
     activate_act, release_act, Control, Extra, NodeAllocation, SubtreeReply, SubtreeRequest,
     ALLOCATION_ONTOLOGY,

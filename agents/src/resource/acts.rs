@@ -154,6 +154,29 @@ pub fn what_if_bid_act(node: &Node, earliest: i64, free: i64, after: &[&Node]) -
     )
 }
 
+/// [`what_if_bid_act`] for a composite node at the head of a compound task, with
+/// `:compound (sequence (task :node A :task TA) ...)`: the compound's leaves below it
+/// ([`Node::compound_leaves`]), the work the platform in charge of the subtree would do
+/// itself. The bidder prices them after its tentative tasks, one after another (its
+/// marginal cost for the compound), so a platform near the work bids low; it does not see
+/// the subtree's timing, which its allocation of the subtree then checks (Figure 6.22).
+pub fn compound_bid_act(
+    node: &Node,
+    earliest: i64,
+    free: i64,
+    after: &[&Node],
+    work: &[&Node],
+) -> Expr {
+    let mut act = what_if_bid_act(node, earliest, free, after);
+    if let Expr::List(v) = &mut act {
+        let mut seq = vec![Expr::word("sequence")];
+        seq.extend(work.iter().map(|n| named_task_expr(n)));
+        v.push(Expr::word(":compound"));
+        v.push(Expr::List(seq));
+    }
+    act
+}
+
 /// `(book :node N :task T :start S :end E)`: a booking outside any mission (the empty
 /// mission's).
 pub fn book_act(node: &Node, start: i64, end: i64) -> Expr {

@@ -18,7 +18,11 @@
 //!   from `S = max(E, free)` to `E = S + duration` given the platform's bookings (and, in an
 //!   auction within an allocation in progress, the auctioneer's tentative tasks `A ...` for
 //!   this platform, free from `F`), and the cost is the thesis's marginal cost `E - free`;
-//!   or `refuse` with `(unsupported-capability ...)` when the platform cannot do N.
+//!   or `refuse` with `(unsupported-capability ...)` when the platform cannot do N. A bid
+//!   for a composite node at the head of a compound task may add `:compound (sequence
+//!   (task :node A :task TA) ...)`, the compound's leaves ([`compound_bid_act`]): the
+//!   duration is then theirs, the exclusive ones one after another after the tentative
+//!   tasks, and a leaf the platform cannot do refuses the bid.
 //! * **Resource database** (section 5.4.8): `(book :node N :task T :start S :end E)` adds a
 //!   booking and answers `((result <action> (booked :node N :parameters (sequence
 //!   (parameter :name V :value X) ...))))`, the values the platform gives the node's free
@@ -196,6 +200,23 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
             .filter(|n| self.model.exclusive(n))
             .collect();
         self.model.duration(self.platform, &history, node)
+    }
+
+    /// How long a compound task's leaves `work` take after the tentative tasks `after`:
+    /// the exclusive ones one after another, each from where the one before leaves the
+    /// platform; a non-exclusive one alongside. `None` if the sum does not fit in 64 bits.
+    fn compound_duration(&self, work: &[Node], mut after: Vec<Node>) -> Option<i64> {
+        let (mut total, mut alongside) = (0i64, 0i64);
+        for leaf in work {
+            let d = self.duration_after(leaf, &after);
+            if self.model.exclusive(leaf) {
+                total = total.checked_add(d)?;
+                after.push(leaf.clone());
+            } else {
+                alongside = alongside.max(d);
+            }
+        }
+        Some(total.max(alongside))
     }
 }
 
@@ -518,11 +539,34 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
                         ))
                     }
                 };
+                let work = match f.slot("compound").map(slot_after_list) {
+                    None => Vec::new(),
+                    Some(Ok(w)) => w,
+                    Some(Err(why)) => {
+                        return Reply::Refuse(content::reason(
+                            Some(action),
+                            "unrecognised-value",
+                            Some(&why),
+                        ))
+                    }
+                };
+                if let Some(leaf) = work.iter().find(|n| !r.model.capable(r.platform, n)) {
+                    return Reply::Refuse(content::reason(
+                        Some(action),
+                        "unsupported-capability",
+                        Some(leaf.kind()),
+                    ));
+                }
                 let free = r.free().max(number(f, "free").unwrap_or(0));
                 let start = earliest.max(free);
+                let duration = if work.is_empty() {
+                    Some(r.duration_after(node, &after))
+                } else {
+                    r.compound_duration(&work, after)
+                };
                 // Both within MAX_TIME, and so is any duration a validated model gives; a
                 // model that gives more is refused rather than wrapped.
-                let Some(end) = start.checked_add(r.duration_after(node, &after)) else {
+                let Some(end) = duration.and_then(|d| start.checked_add(d)) else {
                     return Reply::Failure(content::reason(
                         Some(action),
                         "internal-error",

@@ -5,9 +5,13 @@
 //! and the area; communication range 1100) into relay points in range and line of sight
 //! of each other, and a sub-TST that flies a relay to each point and holds it while the
 //! observer surveys the area and sends its data. The platforms allocate it by auctions
-//! (each relay is an exclusive task: one platform holds one point) and the mission
-//! executes. Prints the chain, who was delegated what, the plan beside the execution;
-//! `--json` the report of `rade execute`.
+//! and the mission executes. Each relay (its sequence, flight and hold) is a compound
+//! task: the platform it is allocated to is in charge of that subtree. The platform
+//! relaying nearest bids lowest for the next relay (its flight from its point is the
+//! shortest), but its flight would overlap its hold: it refuses the subtree and the next
+//! candidate takes it, as in Figure 6.22. Prints the chain, the subtrees offered and their
+//! answers, who was delegated what, the plan beside the execution; `--json` the report of
+//! `rade execute` (with `"subtree_offers"`).
 
 use std::process::ExitCode;
 use std::sync::Arc;
