@@ -149,9 +149,10 @@ pub struct DoneNode {
 /// model: each elementary node of `tst` done at most once, by a platform capable of it;
 /// per platform, its exclusive actions one at a time in the order they started, each at
 /// least its model's minimum duration after what that platform did before (times the
-/// slowdown of its action); and a sequence's children one after the other (every action
-/// under a child ends before any under the next starts). Nodes not in `done` are not
-/// checked (a failed mission's undone ones).
+/// slowdown of its action); a sequence's children one after the other (every action
+/// under a child ends before any under the next starts); and the TST's `where` relations
+/// between node starts and ends on the actual times (see [`relations`]). Nodes not in
+/// `done` are not checked (a failed mission's undone ones).
 pub fn check_nodes_executed(
     model: &dyn rade_tst::PlatformModel,
     tst: &rade_tst::Node,
@@ -261,8 +262,78 @@ pub fn check_nodes_executed(
             }
         }
     }
+    relations(tst, &span, &mut errors);
     errors.sort();
     errors
+}
+
+/// The TST's own `where` relations between its nodes' starts and ends, on the actual
+/// times (Figure 6.11's relays: each hold covers the surveyor's send): a node's interval is
+/// its action's, or a composite's the span of the actions done under it. A relation is
+/// checked on the nodes of its own node's subtree; one naming anything else (a platform,
+/// a parameter), a node nothing under which was done, or a name two nodes there share is
+/// skipped.
+fn relations(
+    tst: &rade_tst::Node,
+    span: &dyn Fn(&rade_tst::Node) -> Option<(i64, i64)>,
+    errors: &mut Vec<String>,
+) {
+    use rade_constraints::expr::{evaluate, Env, Expr, Op};
+    struct Actual<'a>(&'a HashMap<String, Option<i64>>);
+    impl Env for Actual<'_> {
+        fn var(&self, _: &str) -> Option<rade_constraints::Var> {
+            None
+        }
+        fn constant(&self, name: &str) -> Option<i64> {
+            self.0.get(name).copied().flatten()
+        }
+    }
+    for n in tst.walk() {
+        if n.constraints.is_empty() {
+            continue;
+        }
+        // Each start and end name of the subtree: its actual time (None: two nodes share it).
+        let mut at: HashMap<String, Option<i64>> = HashMap::new();
+        for m in n.walk() {
+            let Some((s, e)) = span(m) else {
+                continue;
+            };
+            for (name, t) in [(m.start(), s), (m.end(), e)] {
+                at.entry(name)
+                    .and_modify(|v| {
+                        if *v != Some(t) {
+                            *v = None
+                        }
+                    })
+                    .or_insert(Some(t));
+            }
+        }
+        for r in &n.constraints {
+            let mut names = Vec::new();
+            r.lhs.names(&mut names);
+            r.rhs.names(&mut names);
+            if names.iter().any(|x| at.get(x).copied().flatten().is_none()) {
+                continue;
+            }
+            let diff = Expr::bin(Op::Sub, r.lhs.clone(), r.rhs.clone());
+            let Ok(v) = evaluate(&diff, &Actual(&at)) else {
+                continue;
+            };
+            if !r.cmp.holds(v) {
+                names.sort();
+                names.dedup();
+                let values: Vec<String> = names
+                    .iter()
+                    .map(|x| format!("{x} = {}", at[x].unwrap_or_default()))
+                    .collect();
+                errors.push(format!(
+                    "{}: {r} does not hold on the actual times ({})",
+                    n.name,
+                    values.join(", ")
+                ));
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -309,5 +380,40 @@ mod tests {
         early[fly].start = 0;
         let e = check_execution(&inst, &early, &plain);
         assert!(e.iter().any(|x| x.contains("phase 1 starts")), "{e:?}");
+    }
+
+    /// The TST's `where` relations on the actual times: a hold that must cover a send.
+    #[test]
+    fn a_relation_the_actual_times_break_is_named() {
+        let s = crate::scenario::Scenario::load(include_str!(
+            "../data/scenarios/comm_relay_goal_6_4.json"
+        ))
+        .expect("loads");
+        let tst = rade_tst::parse(
+            "root(TS0, TE0) = with YS, YE, HS, HE concurrent { \
+               send(YS, YE) = send-data(YS, YE, 20) where send.P = OBS; \
+               hold(HS, HE) = relay(HS, HE, SurveyArea, 0) } \
+             where TS0 <= YS and TS0 <= HS and HS <= YS and YE <= HE",
+        )
+        .expect("parses");
+        let plain = |_: &str| 1.0;
+        let node = |n: &str, platform, start, end| DoneNode {
+            node: n.into(),
+            platform,
+            start,
+            end,
+        };
+        let covered = [node("send", 0, 500, 520), node("hold", 1, 300, 600)];
+        assert_eq!(
+            check_nodes_executed(&s, &tst, &covered, &plain),
+            Vec::<String>::new()
+        );
+        let late = [node("send", 0, 500, 520), node("hold", 1, 630, 630)];
+        let e = check_nodes_executed(&s, &tst, &late, &plain);
+        assert!(
+            e.iter()
+                .any(|x| x.contains("HS <= YS does not hold") && x.contains("HS = 630")),
+            "{e:?}"
+        );
     }
 }

@@ -391,6 +391,37 @@ fn comm_relay_plans_a_chain_around_the_building_and_holds_it_while_the_data_goes
         text.contains("OBS offered tau1_relay2 to R3: refused (conflict tau1_hold1"),
         "{text}"
     );
+    // A relay lost on its way: the surveyor's send (at 500) went through without it, and
+    // no repair from when the loss is known can hold the point by then (the send's actual
+    // start still bounds the hold's): the mission fails and says why, and its report
+    // re-validates (what was done keeps the rules).
+    let lost = std::process::Command::new(bin)
+        .args(["--json", "--fault", "lose:R2@100"])
+        .output()
+        .expect("runs");
+    assert_eq!(
+        lost.status.code(),
+        Some(4),
+        "{}",
+        String::from_utf8_lossy(&lost.stderr)
+    );
+    let f: serde_json::Value = serde_json::from_slice(&lost.stdout).expect("json");
+    assert_eq!(f["mission"], "failed", "{f}");
+    let repair = &f["repairs"][0];
+    assert_eq!(repair["outcome"], "no-allocation", "{f}");
+    assert_eq!(repair["lost"][0], "R2", "{f}");
+    let why = repair["reason"].as_str().unwrap_or("");
+    assert!(why.contains("HS3 <= 500"), "{why}");
+    let report = TempFile::new("rade-relay-lost.json", &lost.stdout);
+    let scenario = repo("platforms/data/scenarios/comm_relay_goal_6_4.json");
+    succeeded(
+        rade()
+            .args(["report", "check", "--fault", "lose:R2@100", "--scenario"])
+            .arg(&scenario)
+            .arg(&report.0)
+            .output()
+            .expect("runs"),
+    );
     // Too few platforms for the chain: said before anything runs.
     let out = std::process::Command::new(bin)
         .args(["--max-platforms", "3"])

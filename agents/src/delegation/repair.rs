@@ -481,9 +481,18 @@ impl DelegationAgent {
                 ctx.schedule(Duration::ZERO, id);
             }
             Err(e) => {
+                let why = match (&e, carry.repairing) {
+                    // The part keeps what the TST says of the nodes done, on their times.
+                    (crate::allocate::SearchError::Structure(why), true) => format!(
+                        "what is left cannot keep the TST's constraints with what was done \
+                         (on its actual times) from {}: {why}",
+                        carry.at
+                    ),
+                    _ => e.to_string(),
+                };
                 let job = Job::answering(old.cid, old.initiator, old.request, old.tst, None);
                 self.jobs.insert(id, job);
-                self.part_unallocated(id, carry, None, e.to_string(), ctx);
+                self.part_unallocated(id, carry, None, why, ctx);
             }
         }
     }

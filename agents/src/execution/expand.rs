@@ -41,7 +41,11 @@ pub fn prefix(tst: &Node) -> Option<Node> {
             removed.extend([n.start(), n.end(), n.platform_var()]);
         }
     }
-    Some(super::repair::drop_names(kept, &removed))
+    Some(super::repair::drop_names(
+        kept,
+        &removed,
+        &super::repair::Known::default(),
+    ))
 }
 
 /// `n` up to its first loop or select, and whether one was met.
@@ -141,7 +145,7 @@ pub fn expand(tst: &mut Node, name: &str, holds: bool, iteration: u32) -> Result
     }
     if !dropped.is_empty() {
         let t = std::mem::replace(tst, Node::new("", Task::Sequence(Vec::new())));
-        *tst = super::repair::drop_names(t, &dropped);
+        *tst = super::repair::drop_names(t, &dropped, &super::repair::Known::default());
     }
     Ok(())
 }

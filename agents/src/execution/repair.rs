@@ -1,7 +1,8 @@
 //! Repair as plain values (issue 14; thesis section 4.2 steps 4-5): what is known when a
 //! mission failed (the records of the failure and of every platform's answer to the
 //! abort, [`merge`]), the part of the TST still to do ([`remaining`]) from when
-//! ([`plan`]), and what a repair did ([`Repair`], as the allocation result carries it).
+//! ([`plan`]), with what its constraints say about the nodes done restated on their actual
+//! times ([`remaining_at`]), and what a repair did ([`Repair`], as the allocation result carries it).
 //! The operator's delegation agent drives them (`delegation/repair.rs`): abort, plan,
 //! re-allocate by AllocateTST among the platforms still able, delegate, execute.
 
@@ -165,7 +166,9 @@ pub fn plan(tst: &Node, records: &[Executed], not_before: i64) -> Plan {
         .max()
         .unwrap_or(0)
         .max(0);
-    let tst = remaining(tst, &done).map(|mut left| {
+    // What is done keeps its times: the constraints between it and what is left still hold.
+    let times = done_times(tst, records);
+    let tst = remaining_at(tst, &done, &times).map(|mut left| {
         if at > 0 {
             left.constraints.push(Relation {
                 lhs: CExpr::name(left.start()),
@@ -202,9 +205,92 @@ pub fn plan(tst: &Node, records: &[Executed], not_before: i64) -> Plan {
 /// after a done child, say) is the caller's to restate as "not before the failure", since
 /// the done nodes ended before it.
 pub fn remaining(tst: &Node, done: &HashSet<String>) -> Option<Node> {
+    remaining_at(tst, done, &HashMap::new())
+}
+
+/// [`remaining`], keeping what the dropped constraints said between the removed nodes and
+/// those left where `times` knows the removed nodes' starts and ends (variable name to
+/// actual time): those variables become their values (Figure 6.11's relays: a hold left to
+/// do must still have started by the send's actual start, `HS3 <= 500`). A constraint left
+/// naming no variable at all (it is about the past only) is dropped.
+pub fn remaining_at(
+    tst: &Node,
+    done: &HashSet<String>,
+    times: &HashMap<String, i64>,
+) -> Option<Node> {
     let mut removed = HashSet::new();
     let kept = prune(tst, done, &mut removed)?;
-    Some(drop_names(kept, &removed))
+    // A composite that lost some of its nodes starts again when the rest does: what its
+    // start said about the nodes done (it began before them) is not restated.
+    let leaves = |n: &Node| n.walk().iter().filter(|m| m.is_leaf()).count();
+    let restarted: HashSet<String> = kept
+        .walk()
+        .into_iter()
+        .filter(|n| !n.is_leaf())
+        .filter(|n| tst.find(&n.name).is_some_and(|o| leaves(o) != leaves(n)))
+        .map(|n| n.start())
+        .collect();
+    let known = Known {
+        times: times.clone(),
+        restarted,
+    };
+    Some(drop_names(kept, &removed, &known))
+}
+
+/// What [`drop_names`] may restate: the removed nodes' actual times, and the starts of
+/// the composites that start again (constraints between those and removed nodes go).
+#[derive(Debug, Default)]
+pub(crate) struct Known {
+    pub times: HashMap<String, i64>,
+    pub restarted: HashSet<String>,
+}
+
+/// The actual start and end of every node whose elementary nodes are all done, by its
+/// start and end variables: an action's from its record, a composite's the span of its
+/// actions.
+pub fn done_times(tst: &Node, records: &[Executed]) -> HashMap<String, i64> {
+    let leaf: HashMap<&str, (i64, i64)> = records
+        .iter()
+        .filter(|r| r.status == "done")
+        .filter_map(|r| Some((r.node.as_str(), (r.actual_start?, r.actual_end?))))
+        .collect();
+    let mut out = HashMap::new();
+    for n in tst.walk() {
+        let leaves: Vec<Option<&(i64, i64)>> = n
+            .walk()
+            .into_iter()
+            .filter(|m| m.is_leaf())
+            .map(|m| leaf.get(m.name.as_str()))
+            .collect();
+        if leaves.is_empty() || leaves.iter().any(Option::is_none) {
+            continue;
+        }
+        let start = leaves.iter().flatten().map(|t| t.0).min();
+        let end = leaves.iter().flatten().map(|t| t.1).max();
+        if let (Some(s), Some(e)) = (start, end) {
+            out.insert(n.start(), s);
+            out.insert(n.end(), e);
+        }
+    }
+    out
+}
+
+/// `e` with the names `times` has replaced by their values.
+fn substitute(e: &mut CExpr, times: &HashMap<String, i64>) {
+    match e {
+        CExpr::Num(_) => {}
+        CExpr::Name(n) => {
+            if let Some(&v) = times.get(n.as_str()) {
+                *e = CExpr::Num(v);
+            }
+        }
+        CExpr::Neg(a) => substitute(a, times),
+        CExpr::Bin(_, a, b) => {
+            substitute(a, times);
+            substitute(b, times);
+        }
+        CExpr::Call(_, args) => args.iter_mut().for_each(|a| substitute(a, times)),
+    }
 }
 
 /// Every variable of `n` and its subtree.
@@ -246,22 +332,43 @@ fn prune(n: &Node, done: &HashSet<String>, removed: &mut HashSet<String>) -> Opt
     Some(out)
 }
 
-/// `n` without the constraints and `with` variables that name a removed variable.
-pub(crate) fn drop_names(mut n: Node, removed: &HashSet<String>) -> Node {
+/// `n` without the `with` variables that name a removed variable, and without the
+/// constraints that do, except those whose removed variables `known.times` all knows and
+/// that name no restarted composite's start: those variables become their values.
+pub(crate) fn drop_names(mut n: Node, removed: &HashSet<String>, known: &Known) -> Node {
+    let times = &known.times;
     n.with.retain(|v| !removed.contains(v));
-    n.constraints.retain(|r| {
+    let constraints = std::mem::take(&mut n.constraints);
+    for mut r in constraints {
         let mut names = Vec::new();
         r.lhs.names(&mut names);
         r.rhs.names(&mut names);
-        !names.iter().any(|x| removed.contains(x))
-    });
+        let gone: Vec<&String> = names.iter().filter(|x| removed.contains(*x)).collect();
+        if gone.is_empty() {
+            n.constraints.push(r);
+            continue;
+        }
+        if gone.len() == names.len()
+            || gone.iter().any(|x| !times.contains_key(x.as_str()))
+            || names.iter().any(|x| known.restarted.contains(x))
+        {
+            continue;
+        }
+        substitute(&mut r.lhs, times);
+        substitute(&mut r.rhs, times);
+        n.constraints.push(r);
+    }
     n.task = match std::mem::replace(&mut n.task, Task::Sequence(Vec::new())) {
-        Task::Sequence(c) => {
-            Task::Sequence(c.into_iter().map(|c| drop_names(c, removed)).collect())
-        }
-        Task::Concurrent(c) => {
-            Task::Concurrent(c.into_iter().map(|c| drop_names(c, removed)).collect())
-        }
+        Task::Sequence(c) => Task::Sequence(
+            c.into_iter()
+                .map(|c| drop_names(c, removed, known))
+                .collect(),
+        ),
+        Task::Concurrent(c) => Task::Concurrent(
+            c.into_iter()
+                .map(|c| drop_names(c, removed, known))
+                .collect(),
+        ),
         other => other,
     };
     n
@@ -374,6 +481,50 @@ mod tests {
         let back = Repair::read(&Expr::parse(&r.to_expr().to_string()).expect("parses"));
         assert_eq!(back, Ok(r));
         assert!(Repair::read(&Expr::parse("(repair :mission m)").expect("parses")).is_err());
+    }
+
+    /// Figure 6.11's relays in small: a hold that must cover a send. The send is done at
+    /// 500..520 and the hold is not: what is left must still hold from 500 at the latest
+    /// and past 520, which no repair from 520 can do; the root's start, which starts again,
+    /// says nothing of the send.
+    #[test]
+    fn what_the_done_nodes_fixed_still_holds_in_a_repair() {
+        let tst = rade_tst::parse(
+            "root(TS0, TE0) = with YS, YE, HS, HE concurrent { \
+               send(YS, YE) = scan(YS, YE, Speed1, AreaA); \
+               hold(HS, HE) = scan(HS, HE, Speed2, AreaB) } \
+             where TS0 <= YS and TS0 <= HS and HS <= YS and YE <= HE and YE <= TE0 and HE <= TE0",
+        )
+        .expect("parses");
+        let records = [
+            record("send", "done", Some(500), Some(520)),
+            record("hold", "failed", Some(0), None),
+        ];
+        let p = plan(&tst, &records, 0);
+        assert_eq!(
+            (p.at, p.reallocated.clone()),
+            (520, vec!["hold".to_string()])
+        );
+        let left = p.tst.expect("the hold is left");
+        let text = rade_tst::print(&left);
+        for kept in [
+            "HS <= 500",
+            "520 <= HE",
+            "520 <= TE0",
+            "TS0 <= HS",
+            "TS0 >= 520",
+        ] {
+            assert!(text.contains(kept), "{kept}: {text}");
+        }
+        assert!(!text.contains("TS0 <= 500"), "{text}");
+        assert_eq!(rade_tst::parse(&text).expect("parses"), left);
+        // Without the times, the constraints on the send go, as before.
+        let done: HashSet<String> = ["send".to_string()].into();
+        let bare = rade_tst::print(&remaining(&tst, &done).expect("left"));
+        assert!(
+            !bare.contains("HS <= 500") && !bare.contains("YS"),
+            "{bare}"
+        );
     }
 
     #[test]
