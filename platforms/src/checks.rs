@@ -236,15 +236,26 @@ pub fn check_nodes_executed(
         .iter()
         .map(|d| (d.node.as_str(), (d.start, d.end)))
         .collect();
-    let span = |n: &rade_tst::Node| -> Option<(i64, i64)> {
-        n.walk()
-            .iter()
-            .filter_map(|m| times.get(m.name.as_str()))
-            .fold(None, |acc, &(s, e)| match acc {
-                None => Some((s, e)),
-                Some((a, b)) => Some((a.min(s), b.max(e))),
-            })
-    };
+    // Every node's span (of the actions done under it), bottom up once.
+    fn spans<'t>(
+        n: &'t rade_tst::Node,
+        times: &HashMap<&str, (i64, i64)>,
+        out: &mut HashMap<&'t str, (i64, i64)>,
+    ) -> Option<(i64, i64)> {
+        let mut t = times.get(n.name.as_str()).copied();
+        for c in n.children() {
+            if let Some((a, b)) = spans(c, times, out) {
+                t = Some(t.map_or((a, b), |(x, y)| (x.min(a), y.max(b))));
+            }
+        }
+        if let Some(t) = t {
+            out.insert(n.name.as_str(), t);
+        }
+        t
+    }
+    let mut spanned = HashMap::new();
+    spans(tst, &times, &mut spanned);
+    let span = |n: &rade_tst::Node| spanned.get(n.name.as_str()).copied();
     for n in tst.walk() {
         if let Task::Sequence(children) = &n.task {
             let spans: Vec<(&str, (i64, i64))> = children

@@ -19,7 +19,7 @@ pub mod syntax;
 
 pub use legacy::{LeafRun, LegacySystem};
 pub use model::{Arg, Node, Status, Task};
-pub use platform::{PlatformModel, Published, TeamKnowledge};
+pub use platform::{compound_work, PlatformModel, Published, TeamKnowledge};
 pub use semantics::{
     derive, derive_with, platform_relation, Network, Origin, PlatformRelation, PlatformTerm,
 };

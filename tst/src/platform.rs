@@ -8,6 +8,31 @@
 
 use crate::model::Node;
 
+/// How long platform `p` takes for a compound task's leaves `work` after `history` (its
+/// exclusive tasks before them, in order): the exclusive leaves one after another, each
+/// after the ones before it; a non-exclusive one alongside. What a bid for a compound
+/// task's head prices (`rade_agents::resource::compound_bid_act`, and the search's own
+/// auction alike). `None` if the sum does not fit in 64 bits.
+pub fn compound_work<M: PlatformModel + ?Sized>(
+    model: &M,
+    p: usize,
+    history: &[&Node],
+    work: &[&Node],
+) -> Option<i64> {
+    let mut history = history.to_vec();
+    let (mut total, mut alongside) = (0i64, 0i64);
+    for &leaf in work {
+        let d = model.duration(p, &history, leaf);
+        if model.exclusive(leaf) {
+            total = total.checked_add(d)?;
+            history.push(leaf);
+        } else {
+            alongside = alongside.max(d);
+        }
+    }
+    Some(total.max(alongside))
+}
+
 /// What AllocateTST needs to know about the platforms.
 pub trait PlatformModel {
     /// How many platforms.

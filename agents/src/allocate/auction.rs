@@ -52,21 +52,11 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
     }
 
     /// What a composite node at the head of a compound task costs platform `p` in its own
-    /// auction: the compound's leaves after `p`'s tasks so far, the exclusive ones one after
-    /// another (as a resource agent prices `compound_bid_act`); 0 for another composite.
+    /// auction: the compound's leaves after `p`'s tasks so far ([`rade_tst::compound_work`],
+    /// as a resource agent prices `compound_bid_act`); 0 for another composite.
     fn compound_work(&self, p: usize, j: usize) -> i64 {
-        let mut history = self.task_nodes[p].clone();
-        let (mut total, mut alongside) = (0i64, 0i64);
-        for leaf in self.order[j].compound_leaves() {
-            let d = self.model.duration(p, &history, leaf);
-            if self.model.exclusive(leaf) {
-                total = total.saturating_add(d);
-                history.push(leaf);
-            } else {
-                alongside = alongside.max(d);
-            }
-        }
-        total.max(alongside)
+        let work = self.order[j].compound_leaves();
+        rade_tst::compound_work(self.model, p, &self.task_nodes[p], &work).unwrap_or(i64::MAX / 4)
     }
 
     pub(super) fn bid(&mut self, p: usize, j: usize) -> (i64, i64) {

@@ -254,24 +254,33 @@ pub fn done_times(tst: &Node, records: &[Executed]) -> HashMap<String, i64> {
         .filter(|r| r.status == "done")
         .filter_map(|r| Some((r.node.as_str(), (r.actual_start?, r.actual_end?))))
         .collect();
-    let mut out = HashMap::new();
-    for n in tst.walk() {
-        let leaves: Vec<Option<&(i64, i64)>> = n
-            .walk()
-            .into_iter()
-            .filter(|m| m.is_leaf())
-            .map(|m| leaf.get(m.name.as_str()))
-            .collect();
-        if leaves.is_empty() || leaves.iter().any(Option::is_none) {
-            continue;
-        }
-        let start = leaves.iter().flatten().map(|t| t.0).min();
-        let end = leaves.iter().flatten().map(|t| t.1).max();
-        if let (Some(s), Some(e)) = (start, end) {
-            out.insert(n.start(), s);
-            out.insert(n.end(), e);
-        }
+    // Bottom up, once: a node's span if every action under it is done.
+    fn span(
+        n: &Node,
+        leaf: &HashMap<&str, (i64, i64)>,
+        out: &mut HashMap<String, i64>,
+    ) -> Option<(i64, i64)> {
+        let t = if n.is_leaf() {
+            leaf.get(n.name.as_str()).copied()
+        } else {
+            // Every child is visited, so that done subtrees get their spans.
+            let (mut t, mut all) = (None, true);
+            for c in n.children() {
+                match span(c, leaf, out) {
+                    Some((a, b)) => {
+                        t = Some(t.map_or((a, b), |(x, y): (i64, i64)| (x.min(a), y.max(b))))
+                    }
+                    None => all = false,
+                }
+            }
+            t.filter(|_| all)
+        }?;
+        out.insert(n.start(), t.0);
+        out.insert(n.end(), t.1);
+        Some(t)
     }
+    let mut out = HashMap::new();
+    span(tst, &leaf, &mut out);
     out
 }
 

@@ -160,13 +160,7 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
         let mission = mission_of(f);
         let keep: Vec<String> = match f.slot("keep").map(names_of) {
             Some(Ok(k)) => k,
-            Some(Err(why)) => {
-                return Reply::Refuse(content::reason(
-                    Some(action),
-                    "unrecognised-value",
-                    Some(&why),
-                ))
-            }
+            Some(Err(why)) => return unrecognised(action, &why),
             None => Vec::new(),
         };
         if let Some(slot) = bad_time(f, &["free-from"]) {
@@ -193,30 +187,24 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
     /// The duration of `node` after the booked tasks and then the tentative ones in
     /// `after` (an auctioneer's allocation in progress), in order.
     fn duration_after(&self, node: &Node, after: &[Node]) -> i64 {
-        let history: Vec<&Node> = self
-            .booked
+        self.model
+            .duration(self.platform, &self.history(after), node)
+    }
+
+    /// The exclusive tasks before whatever comes next: the bookings, then `after`.
+    fn history<'a>(&'a self, after: &'a [Node]) -> Vec<&'a Node> {
+        self.booked
             .iter()
             .chain(after)
             .filter(|n| self.model.exclusive(n))
-            .collect();
-        self.model.duration(self.platform, &history, node)
+            .collect()
     }
 
-    /// How long a compound task's leaves `work` take after the tentative tasks `after`:
-    /// the exclusive ones one after another, each from where the one before leaves the
-    /// platform; a non-exclusive one alongside. `None` if the sum does not fit in 64 bits.
-    fn compound_duration(&self, work: &[Node], mut after: Vec<Node>) -> Option<i64> {
-        let (mut total, mut alongside) = (0i64, 0i64);
-        for leaf in work {
-            let d = self.duration_after(leaf, &after);
-            if self.model.exclusive(leaf) {
-                total = total.checked_add(d)?;
-                after.push(leaf.clone());
-            } else {
-                alongside = alongside.max(d);
-            }
-        }
-        Some(total.max(alongside))
+    /// How long a compound task's leaves `work` take after the bookings and the tentative
+    /// tasks `after` ([`rade_tst::compound_work`]).
+    fn compound_duration(&self, work: &[Node], after: &[Node]) -> Option<i64> {
+        let work: Vec<&Node> = work.iter().collect();
+        rade_tst::compound_work(&*self.model, self.platform, &self.history(after), &work)
     }
 }
 
@@ -228,12 +216,10 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
         let id = self.model.name(self.platform).to_string();
         let mut properties = vec![("platform".to_string(), id.clone())];
         if self.publish == Publish::Specification {
-            let history: Vec<&Node> = self
-                .booked
-                .iter()
-                .filter(|n| self.model.exclusive(n))
-                .collect();
-            properties.extend(self.model.published_after(self.platform, &history));
+            properties.extend(
+                self.model
+                    .published_after(self.platform, &self.history(&[])),
+            );
         }
         if !self.bookings.is_empty() || self.floor > 0 {
             properties.push(("free-from".into(), self.free().to_string()));
@@ -379,6 +365,15 @@ fn bad_time<'a>(f: &rade_acl::expr::Frame<'_>, slots: &[&'a str]) -> Option<&'a 
 }
 
 /// The refusal of a request whose slot `slot` is not a usable time.
+/// `refuse` with `(unrecognised-value why)`.
+fn unrecognised(action: &Expr, why: &str) -> Reply {
+    Reply::Refuse(content::reason(
+        Some(action),
+        "unrecognised-value",
+        Some(why),
+    ))
+}
+
 fn refuse_time(action: &Expr, slot: &str) -> Reply {
     Reply::Refuse(content::reason(
         Some(action),
@@ -531,24 +526,12 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
                 // What-if bids: the auctioneer's tentative tasks for this platform.
                 let after = match slot_after(f) {
                     Ok(a) => a,
-                    Err(why) => {
-                        return Reply::Refuse(content::reason(
-                            Some(action),
-                            "unrecognised-value",
-                            Some(&why),
-                        ))
-                    }
+                    Err(why) => return unrecognised(action, &why),
                 };
                 let work = match f.slot("compound").map(slot_after_list) {
                     None => Vec::new(),
                     Some(Ok(w)) => w,
-                    Some(Err(why)) => {
-                        return Reply::Refuse(content::reason(
-                            Some(action),
-                            "unrecognised-value",
-                            Some(&why),
-                        ))
-                    }
+                    Some(Err(why)) => return unrecognised(action, &why),
                 };
                 if let Some(leaf) = work.iter().find(|n| !r.model.capable(r.platform, n)) {
                     return Reply::Refuse(content::reason(
@@ -562,7 +545,7 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
                 let duration = if work.is_empty() {
                     Some(r.duration_after(node, &after))
                 } else {
-                    r.compound_duration(&work, after)
+                    r.compound_duration(&work, &after)
                 };
                 // Both within MAX_TIME, and so is any duration a validated model gives; a
                 // model that gives more is refused rather than wrapped.
@@ -698,13 +681,7 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
                     .unwrap_or_else(|| Err(":tasks is missing".into()))
                 {
                     Ok(t) => t,
-                    Err(why) => {
-                        return Reply::Refuse(content::reason(
-                            Some(action),
-                            "unrecognised-value",
-                            Some(&why),
-                        ))
-                    }
+                    Err(why) => return unrecognised(action, &why),
                 };
                 if let Some(n) = tasks.iter().find(|n| !r.model.capable(r.platform, n)) {
                     return Reply::Refuse(content::reason(
