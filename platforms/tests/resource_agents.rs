@@ -264,6 +264,18 @@ async fn resource_agents_price_any_tst_and_state_their_own_constraints() {
         "{:?}",
         r.content
     );
+    // A `:compound` that is not a list of tasks is refused, saying what it expected.
+    let mut garbled = rade_agents::resource::what_if_bid_act(&compound, 0, 0, &[]);
+    if let Expr::List(v) = &mut garbled {
+        v.extend([Expr::word(":compound"), Expr::Num("5".into())]);
+    }
+    let r = ask(&p, &agent, garbled).await;
+    assert_eq!(r.performative, P::Refuse);
+    let why = r.content.expect("c");
+    assert!(
+        why.contains("unrecognised-value") && why.contains("expected a list"),
+        "{why}"
+    );
     // A compound with work the platform cannot do is refused, naming what.
     let stray = rade_tst::parse(
         "c(TS, TE) = sequence { g(TS1, TE1) = fly-carrier(1, 0) where g.P = c.P ; x(TS2, TE2) = scan(A) where x.P = c.P }",
