@@ -16,28 +16,9 @@ use rade_constraints::discsp::{
     collect, verify, Counts, DisCspNode, NodeId, NodeResult, Problem, Report, Strategy,
     Terminating, Wrapped,
 };
+use rade_ontology::discsp::{Envelope, ReportMessage, ONTOLOGY};
 use rade_runtime::{Agent, AgentContext, Platform};
-use serde::{Deserialize, Serialize};
 use tokio::sync::oneshot;
-
-/// The ontology of DisCSP messages.
-pub const ONTOLOGY: &str = "rade-discsp";
-
-/// What travels in the content of a DisCSP message.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-enum Envelope<M> {
-    /// A message of the algorithm or of termination detection.
-    Node(Wrapped<M>),
-    /// Node 0 asks for results after termination.
-    ResultRequest,
-    /// A node's result and the messages it sent.
-    Result {
-        result: NodeResult,
-        sent: BTreeMap<String, u64>,
-        detection: u64,
-    },
-}
 
 /// Why a distributed check gave no verdict.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -92,24 +73,6 @@ impl std::fmt::Debug for Reporter {
             Reporter::Message(a) => write!(f, "Message({a})"),
         }
     }
-}
-
-/// The verdict as a report message carries it.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct ReportMessage {
-    pub strategy: String,
-    /// The solution, if consistent (the earliest schedule for bounds propagation).
-    pub consistent: Option<Vec<i64>>,
-    /// The strategy's messages, and termination detection's.
-    pub messages: u64,
-    pub detection: u64,
-    /// Why there is no verdict.
-    pub error: Option<String>,
-}
-
-/// Reads a report message's content.
-pub fn read_report(content: &str) -> Result<ReportMessage, String> {
-    serde_json::from_str(content).map_err(|e| format!("an unreadable DisCSP report: {e}"))
 }
 
 impl<S: Strategy + 'static> DisCspAgent<S>

@@ -2,8 +2,9 @@
 //! and OP1 is therefore allowed to borrow it"). A platform's interface admits the
 //! platforms and stations of an [`Admitted`] list, which its owner can extend while the
 //! platform runs; the owner's station answers requests to lend through its interface agent
-//! ([`spawn_lender`]: the interface routes ontology [`LENDING_ONTOLOGY`] to the station's
-//! [`LendingAgent`]).
+//! (`rade_agents::team::spawn_lender`: the interface routes ontology
+//! [`rade_ontology::lending::LENDING_ONTOLOGY`] to the station's [`LendingAgent`]; the
+//! contents are in [`rade_ontology::lending`]).
 //!
 //! ```text
 //! (lend :platform P3 :to (sequence OP1 P1 P2))
@@ -14,14 +15,10 @@
 use std::collections::{BTreeSet, HashMap};
 use std::sync::{Arc, Mutex};
 
-use rade_acl::{content, AclMessage, AgentId, Expr, Protocol};
-use rade_runtime::{Agent, AgentContext, AmsError, Platform, Reply, ResponderHandler};
-
-use crate::delegation::names;
-use crate::interface::{Approval, InterfaceAgent, Routes};
-
-/// The ontology of lending requests.
-pub const LENDING_ONTOLOGY: &str = "rade-lending";
+use rade_acl::{content, AclMessage, Protocol};
+use rade_ontology::lending::LendAct;
+use rade_ontology::names;
+use rade_runtime::{Agent, AgentContext, Reply, ResponderHandler};
 
 /// Who may use a platform: platform and station names (`P1`, `OP1`), each admitting every
 /// agent of that platform or station. Shared between the platform's interface (which
@@ -62,8 +59,10 @@ impl Admitted {
             .unwrap_or_default()
     }
 
-    /// The interface approval policy that reads this list.
-    pub fn policy(&self) -> Approval {
+    /// The interface approval policy that reads this list (an interface agent's
+    /// `Approval`).
+    #[allow(clippy::type_complexity)]
+    pub fn policy(&self) -> Box<dyn Fn(&AclMessage) -> Result<(), String>> {
         let me = self.clone();
         Box::new(move |m: &AclMessage| {
             if me.admits(m.sender_name()) {
@@ -123,23 +122,19 @@ impl ResponderHandler<LendingAgent> for Lend {
                 Some(&why),
             ))
         };
-        let Some(f) = act.frame().filter(|f| f.is("lend")) else {
-            return Reply::NotUnderstood(content::reason(Some(&action), "unsupported-act", None));
+        let lend = match LendAct::from_act(&act) {
+            None => {
+                return Reply::NotUnderstood(content::reason(
+                    Some(&action),
+                    "unsupported-act",
+                    None,
+                ))
+            }
+            Some(Err(why)) => return refuse(why),
+            Some(Ok(lend)) => lend,
         };
-        let Some(platform) = f.slot("platform").and_then(Expr::as_text) else {
-            return refuse(":platform is missing".into());
-        };
-        let to: Vec<String> = match f.slot("to").and_then(Expr::as_list) {
-            Some(l) => l
-                .iter()
-                .filter(|e| !e.is_word("sequence") && !e.is_word("set"))
-                .filter_map(|e| e.as_text().map(str::to_string))
-                .collect(),
-            None => return refuse(":to (the borrower's station and platforms) is missing".into()),
-        };
-        let Some(borrower) = to.first().cloned() else {
-            return refuse(":to names nobody".into());
-        };
+        let (platform, to) = (lend.platform.as_str(), &lend.to);
+        let borrower = to[0].clone();
         let Some(admitted) = a.platforms.get(platform) else {
             return refuse(format!("{platform} is not a platform of this station"));
         };
@@ -152,45 +147,10 @@ impl ResponderHandler<LendingAgent> for Lend {
     }
 }
 
-/// Starts operator station `name`'s lender and an interface that routes lending requests
-/// to it (and refuses everything else): other operators borrow `platforms` through it.
-pub fn spawn_lender(
-    agent_platform: &Platform,
-    name: &str,
-    platforms: HashMap<String, Admitted>,
-) -> Result<AgentId, AmsError> {
-    let lender = agent_platform.spawn(&format!("{name}-lending"), LendingAgent::new(platforms))?;
-    agent_platform.spawn(
-        &names::interface(name),
-        InterfaceAgent::new(
-            Box::new(|_| Ok(())),
-            Routes::default().route(LENDING_ONTOLOGY, None, lender.clone()),
-        ),
-    )
-}
-
-/// `(lend :platform P :to (sequence BORROWER ...))` to station `to`'s interface.
-pub fn lend_request(to: &AgentId, platform: &str, borrowers: &[&str]) -> AclMessage {
-    let mut l = vec![Expr::word("sequence")];
-    l.extend(borrowers.iter().map(|b| Expr::word(b.to_string())));
-    let act = Expr::list([
-        Expr::word("lend"),
-        Expr::word(":platform"),
-        Expr::word(platform.to_string()),
-        Expr::word(":to"),
-        Expr::List(l),
-    ]);
-    AclMessage::new(rade_acl::Performative::Request)
-        .with_receiver(to.clone())
-        .with_protocol("fipa-request")
-        .with_language(content::SL0)
-        .with_ontology(LENDING_ONTOLOGY)
-        .with_content(content::content_of([content::action(to, act)]))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rade_acl::AgentId;
 
     #[test]
     fn an_admitted_list_admits_whole_platforms_and_grows() {

@@ -9,6 +9,11 @@
 //! model is only where the platforms' own agents read their specifications from: every
 //! delegation agent knows the other platforms from their DF descriptions alone.
 //!
+//! This module is the one composition root that knows every agent: the agents themselves
+//! know each other only through the messages of `rade-ontology`. It gives each delegation
+//! agent the way to start DisCSP node agents ([`discsp_checks`]) and each operator station
+//! that lends platforms its lender ([`spawn_lender`]).
+//!
 //! [`MessageCounts::of`] counts a sniffed trace as section 7.1 does: only messages between
 //! agents of different platforms, by kind (auction, delegation, constraint), plus the
 //! capability lookups (with the DF, which belongs to no platform) and the resource-database
@@ -21,11 +26,17 @@ use rade_acl::{content, AclMessage, AgentId, Expr, Performative};
 use rade_runtime::{AmsError, Platform};
 use serde::Serialize;
 
-use crate::allocate::PlatformModel;
-use crate::delegation::{names, DelegationAgent, TeamKnowledge};
+use rade_allocate::PlatformModel;
+use rade_ontology::lending::LENDING_ONTOLOGY;
+use rade_ontology::names;
+use rade_ontology::resource::ONTOLOGY;
+
+use crate::delegation::{CheckStart, DelegationAgent, StartChecks, TeamKnowledge};
+use crate::discsp::{start_check, Reporter};
 use crate::execution::{AsPlanned, ExecutionAgent, LegacySystem};
 use crate::interface::{Approval, InterfaceAgent, Routes};
-use crate::resource::{Publish, ResourceAgent, ONTOLOGY};
+use crate::lending::{Admitted, LendingAgent};
+use crate::resource::{Publish, ResourceAgent};
 
 /// Starts the agents of platform `p` of `model` on `agent_platform`; `approval` is its
 /// owner's policy for requests from other platforms, `publish` what its resource agent
@@ -50,7 +61,7 @@ pub fn spawn_platform<M: PlatformModel + 'static>(
         agent_platform.spawn(&names::execution(&id), ExecutionAgent::with_legacy(legacy))?;
     let delegation = agent_platform.spawn(
         &names::delegation(&id),
-        DelegationAgent::new(knowledge, Some(id.clone())),
+        DelegationAgent::new(knowledge, Some(id.clone()), discsp_checks()),
     )?;
     agent_platform.spawn(
         &names::interface(&id),
@@ -59,13 +70,13 @@ pub fn spawn_platform<M: PlatformModel + 'static>(
             Routes::default()
                 .route(ONTOLOGY, Some(Performative::Cfp), delegation.clone())
                 .route(
-                    crate::subtree::ALLOCATION_ONTOLOGY,
+                    rade_ontology::subtree::ALLOCATION_ONTOLOGY,
                     Some(Performative::Request),
                     delegation,
                 )
                 .route(ONTOLOGY, Some(Performative::Request), resource)
                 .route(
-                    crate::execution::EXECUTION_ONTOLOGY,
+                    rade_ontology::execution::EXECUTION_ONTOLOGY,
                     Some(Performative::Request),
                     execution,
                 ),
@@ -175,7 +186,50 @@ pub fn spawn_operator_with(
     )?;
     agent_platform.spawn(
         &names::delegation(name),
-        DelegationAgent::new(knowledge, None).with_judge(judge),
+        DelegationAgent::new(knowledge, None, discsp_checks()).with_judge(judge),
+    )
+}
+
+/// How a delegation agent starts a distributed check: one [`DisCspAgent`] per node on the
+/// delegator's agent platform, node 0 reporting to the delegator.
+pub fn discsp_checks() -> StartChecks {
+    Arc::new(|agent_platform: &Platform, start: CheckStart| {
+        let report = Reporter::Message(start.report_to);
+        let started = if start.awcs {
+            start_check::<rade_constraints::discsp::Awcs>(
+                agent_platform,
+                start.problem,
+                &start.names,
+                start.deadline,
+                report,
+            )
+        } else {
+            start_check::<rade_constraints::discsp::Bounds>(
+                agent_platform,
+                start.problem,
+                &start.names,
+                start.deadline,
+                report,
+            )
+        };
+        started.map_err(|e| e.to_string())
+    })
+}
+
+/// Starts operator station `name`'s lender and an interface that routes lending requests
+/// to it (and refuses everything else): other operators borrow `platforms` through it.
+pub fn spawn_lender(
+    agent_platform: &Platform,
+    name: &str,
+    platforms: HashMap<String, Admitted>,
+) -> Result<AgentId, AmsError> {
+    let lender = agent_platform.spawn(&format!("{name}-lending"), LendingAgent::new(platforms))?;
+    agent_platform.spawn(
+        &names::interface(name),
+        InterfaceAgent::new(
+            Box::new(|_| Ok(())),
+            Routes::default().route(LENDING_ONTOLOGY, None, lender.clone()),
+        ),
     )
 }
 
@@ -289,7 +343,7 @@ impl Kind {
     fn of(m: &AclMessage) -> Kind {
         // (The content is scanned, not parsed: see `act_head`.)
         match m.ontology.as_deref() {
-            Some(crate::discsp::ONTOLOGY) => return Kind::Constraint,
+            Some(rade_ontology::discsp::ONTOLOGY) => return Kind::Constraint,
             Some(o) if o.eq_ignore_ascii_case(content::AGENT_MANAGEMENT) => {
                 let to_df = m.receivers.iter().any(|r| r.name.starts_with("df@"));
                 let search = act_head(m.content.as_deref().unwrap_or("")) == Some("search")
@@ -303,7 +357,7 @@ impl Kind {
                 };
             }
             // Allocating a delegated subtree is part of delegating it.
-            Some(crate::subtree::ALLOCATION_ONTOLOGY) => return Kind::Delegation,
+            Some(rade_ontology::subtree::ALLOCATION_ONTOLOGY) => return Kind::Delegation,
             Some(ONTOLOGY) => {}
             _ => return Kind::Other,
         }
@@ -421,7 +475,7 @@ mod tests {
             )
         };
         let (a, b) = (leaf("a"), leaf("b"));
-        let act = crate::resource::what_if_bid_act(&leaf("load0_0"), 3, 4, &[&a, &b]);
+        let act = rade_ontology::resource::what_if_bid_act(&leaf("load0_0"), 3, 4, &[&a, &b]);
         let text = content::content_of([content::action(&aid, act)]);
         assert_eq!(act_head(&text), Some("bid"));
         let tricky =

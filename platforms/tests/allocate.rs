@@ -8,7 +8,7 @@ use std::time::Duration;
 mod common;
 
 use common::brute_force;
-use rade_agents::allocate::{
+use rade_allocate::{
     improve_by_windows, portfolio, tightest, AuctionStrategy, Backtracking, Counters, Outcome,
     Search, Settings, WindowWalk, Windows,
 };
@@ -165,8 +165,8 @@ fn the_portfolio_is_never_worse_than_any_single_strategy() {
         let inst = canonical(x, y);
         let tst = inst.tst();
         let model = Model::new(&inst);
-        let (best, _, _) = rade_agents::allocate::portfolio(&model, &tst, Settings::default())
-            .expect("searchable");
+        let (best, _, _) =
+            rade_allocate::portfolio(&model, &tst, Settings::default()).expect("searchable");
         let mk = check(&inst, &best);
         for strategy in AuctionStrategy::ALL {
             let Outcome::Allocated { makespan, .. } = run(
@@ -217,7 +217,7 @@ fn where_constraints_of_the_tst_bind_the_search() {
     // Refuted by the lower bounds of the loads alone, before any search.
     assert!(matches!(
         Search::new(&model, &tst, Settings::default()),
-        Err(rade_agents::allocate::SearchError::Structure(_))
+        Err(rade_allocate::SearchError::Structure(_))
     ));
     let mut bad = inst.tst();
     bad.find_mut("fly0").expect("fly0").constraints.push(
@@ -228,7 +228,7 @@ fn where_constraints_of_the_tst_bind_the_search() {
     );
     assert!(matches!(
         Search::new(&model, &bad, Settings::default()),
-        Err(rade_agents::allocate::SearchError::Constraint { .. })
+        Err(rade_allocate::SearchError::Constraint { .. })
     ));
 }
 

@@ -10,7 +10,7 @@ mod common;
 
 use common::brute_force;
 use proptest::prelude::*;
-use rade_agents::allocate::{
+use rade_allocate::{
     improve_by_windows, portfolio, tightest, Backtracking, Counters, Outcome, PlatformModel,
     Settings, Windows,
 };
@@ -123,7 +123,7 @@ fn no_chain_costs(model: Model<'_>) -> Withhold<'_> {
     }
 }
 
-impl rade_agents::allocate::PlatformModel for Withhold<'_> {
+impl rade_allocate::PlatformModel for Withhold<'_> {
     fn platforms(&self) -> usize {
         self.model.platforms()
     }
@@ -325,7 +325,7 @@ proptest! {
         for steer in [true, false] {
             for (bound, meets) in [(best, true), (best - 1, false)] {
                 let settings = Settings { bound: Some(bound), steer, ..base };
-                let o = match rade_agents::allocate::Search::new(&model, &tst, settings) {
+                let o = match rade_allocate::Search::new(&model, &tst, settings) {
                     Ok(mut s) => s.run(),
                     Err(_) => Outcome::Infeasible,
                 };
@@ -371,7 +371,7 @@ fn chain_costs_cut_the_proof_of_c2_p4() {
         ..Default::default()
     };
     let run = |model: &dyn PlatformModel| {
-        let mut s = rade_agents::allocate::Search::new(model, &tst, settings).expect("searchable");
+        let mut s = rade_allocate::Search::new(model, &tst, settings).expect("searchable");
         let o = s.run();
         (o, s.counters)
     };

@@ -31,10 +31,10 @@ use std::time::Duration;
 
 use rade_acl::protocol::monitor::check_trace;
 use rade_acl::{content, AclMessage, Performative as P};
-use rade_agents::allocate::{AuctionStrategy, Backtracking, Outcome, Search, Settings, Step};
-use rade_agents::delegation::{names, AllocateRequest, AllocationResult};
 use rade_agents::interface::approve_all;
 use rade_agents::team::spawn_team;
+use rade_allocate::{AuctionStrategy, Backtracking, Outcome, Search, Settings, Step};
+use rade_ontology::{names, AllocateRequest, AllocationResult};
 use rade_platforms::scenario::{Loaded, Scenario};
 use rade_runtime::{Platform, PlatformConfig};
 
@@ -338,7 +338,7 @@ async fn questions_a_platform_cannot_answer_are_refused_with_the_reason() {
             .with_receiver(to.clone())
             .with_protocol("fipa-request")
             .with_language(content::SL0)
-            .with_ontology(rade_agents::subtree::ALLOCATION_ONTOLOGY)
+            .with_ontology(rade_ontology::subtree::ALLOCATION_ONTOLOGY)
             .with_content(content::content_of([content::action(&to, act)]))
     };
     for (text, why) in [

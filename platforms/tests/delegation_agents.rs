@@ -7,11 +7,11 @@
 use std::time::Duration;
 
 use rade_acl::{AclMessage, AgentId, Performative as P};
-use rade_agents::allocate::{AuctionStrategy, Backtracking, Outcome, Search, Settings};
-use rade_agents::delegation::{names, AllocateRequest, AllocationResult};
 use rade_agents::interface::{approve_all, only_from};
-use rade_agents::resource::request;
 use rade_agents::team::{tasks_act, MessageCounts};
+use rade_allocate::{AuctionStrategy, Backtracking, Outcome, Search, Settings};
+use rade_ontology::resource::request;
+use rade_ontology::{names, AllocateRequest, AllocationResult};
 use rade_platforms::carrier::{canonical, recompute, Instance, Model};
 use rade_runtime::Platform;
 
@@ -262,7 +262,7 @@ async fn every_canonical_instance_allocates_by_agents_with_a_valid_schedule() {
             let assignment = assignment_of(&instance, &r.nodes);
             let (mk, schedule) = recompute(&instance, &assignment).expect("valid");
             assert_eq!(Some(mk), r.makespan, "{}", instance.name);
-            let leaves: Vec<&rade_agents::delegation::Entry> = tst
+            let leaves: Vec<&rade_allocate::Entry> = tst
                 .walk()
                 .into_iter()
                 .filter(|n| n.is_leaf())
@@ -281,12 +281,9 @@ async fn every_canonical_instance_allocates_by_agents_with_a_valid_schedule() {
 async fn with_a_bound_the_agents_allocate_at_the_tightest_and_prove_none_below() {
     for (x, y) in [(1, 1), (1, 2), (1, 3), (1, 4), (2, 2)] {
         let instance = canonical(x, y);
-        let t = rade_agents::allocate::tightest(
-            &Model::new(&instance),
-            &instance.tst(),
-            Settings::default(),
-        )
-        .expect("searchable");
+        let t =
+            rade_allocate::tightest(&Model::new(&instance), &instance.tst(), Settings::default())
+                .expect("searchable");
         assert!(t.proven);
         let Outcome::Allocated { makespan, .. } = t.best else {
             panic!("allocates");
@@ -318,7 +315,7 @@ async fn the_platforms_discsp_nodes_can_check_every_allocation_step() {
     let instance = canonical(2, 3);
     let mut req = AllocateRequest::new(rade_tst::print(&instance.tst()));
     req.strategy = Some(AuctionStrategy::MarginalCost);
-    req.discsp = rade_agents::delegation::DisCspMode::EachStep;
+    req.discsp = rade_ontology::DisCspMode::EachStep;
     let run = allocate(&instance, req, |_| approve_all()).await;
     let r = &run.result;
     let Outcome::Allocated { makespan, .. } =
@@ -395,7 +392,7 @@ async fn bad_requests_get_clear_answers_and_the_agents_keep_working() {
     let cfp = AclMessage::new(P::Cfp)
         .with_receiver(p0.clone())
         .with_protocol("fipa-contract-net")
-        .with_ontology(rade_agents::resource::ONTOLOGY)
+        .with_ontology(rade_ontology::resource::ONTOLOGY)
         .with_content(rade_acl::content::content_of([rade_acl::content::action(
             &p0, act,
         )]));

@@ -9,9 +9,10 @@ mod common;
 use std::time::Duration;
 
 use rade_acl::Performative as P;
-use rade_agents::allocate::AuctionStrategy;
-use rade_agents::delegation::{AllocateRequest, AllocationResult, DisCspMode, Entry};
-use rade_agents::resource::{book_act, request};
+use rade_allocate::AuctionStrategy;
+use rade_allocate::Entry;
+use rade_ontology::resource::{book_act, request};
+use rade_ontology::{AllocateRequest, AllocationResult, DisCspMode};
 use rade_platforms::carrier::{canonical, Instance};
 
 const WAIT: Duration = Duration::from_secs(20);

@@ -8,11 +8,11 @@ use std::time::Duration;
 
 use rade_acl::protocol::monitor::check_trace;
 use rade_acl::AclMessage;
-use rade_agents::allocate::AuctionStrategy;
-use rade_agents::delegation::{AllocateRequest, AllocationResult};
 use rade_agents::interface::approve_all;
 use rade_agents::resource::Publish;
 use rade_agents::team::spawn_team_with;
+use rade_allocate::AuctionStrategy;
+use rade_ontology::{AllocateRequest, AllocationResult};
 use rade_platforms::legacy::{Fault, SimulatedUav};
 use rade_platforms::scenario::{Loaded, Scenario};
 use rade_runtime::{Platform, PlatformConfig};
@@ -340,7 +340,7 @@ async fn execution_requests_that_cannot_be_served_are_refused_with_the_reason() 
             .with_receiver(to.clone())
             .with_protocol("fipa-request")
             .with_language(rade_acl::content::SL0)
-            .with_ontology(rade_agents::execution::EXECUTION_ONTOLOGY)
+            .with_ontology(rade_ontology::execution::EXECUTION_ONTOLOGY)
             .with_content(rade_acl::content::content_of([rade_acl::content::action(
                 &to, act,
             )]));
@@ -515,7 +515,7 @@ async fn a_condition_nobody_answers_fails_the_mission_with_the_reason() {
     let (p, op) = team("exec-noexec", &loaded, Vec::new(), false);
     actix::clock::sleep(Duration::from_millis(50)).await;
     let req = AllocateRequest::new(rade_tst::print(&loaded.tst));
-    let msg = rade_agents::resource::request(&op, req.to_act());
+    let msg = rade_ontology::resource::request(&op, req.to_act());
     let a = p
         .request(msg, Duration::from_secs(5))
         .await
@@ -545,7 +545,7 @@ async fn the_operator_aborts_a_running_mission_and_the_report_says_what_was_done
     };
     actix::clock::sleep(Duration::from_millis(1200)).await;
     let abort = |mission: &str| {
-        rade_agents::resource::request(
+        rade_ontology::resource::request(
             &op,
             rade_agents::delegation::operator::abort_act(mission, "weather"),
         )

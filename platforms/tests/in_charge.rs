@@ -10,7 +10,7 @@ use std::collections::BTreeSet;
 use std::time::Duration;
 
 use proptest::prelude::*;
-use rade_agents::allocate::{Backtracking, Outcome, Search, Settings, Step};
+use rade_allocate::{Backtracking, Outcome, Search, Settings, Step};
 use rade_platforms::carrier::{canonical, Instance, Model};
 
 mod common;
@@ -39,7 +39,7 @@ fn distributed(
     inst: &Instance,
     s: Settings,
     delegator: Option<usize>,
-) -> (Outcome, rade_agents::allocate::Counters) {
+) -> (Outcome, rade_allocate::Counters) {
     let model = Model::new(inst);
     let tst = inst.tst();
     let mut search = Search::new(&model, &tst, s).expect("searchable");
@@ -76,7 +76,7 @@ fn an_operator_delegates_the_root_and_gets_the_same_allocation() {
 #[test]
 fn subtrees_on_several_platforms_reach_the_same_verdicts_with_bounds() {
     let inst = all_coordinate(canonical(2, 2));
-    let tight = rade_agents::allocate::tightest(
+    let tight = rade_allocate::tightest(
         &Model::new(&inst),
         &inst.tst(),
         settings(Backtracking::Backjumping, None),
@@ -245,7 +245,7 @@ proptest! {
     fn distributed_verdicts_equal_the_search_alone(inst in instance(), mode in 0usize..3) {
         inst.validate().expect("a valid instance");
         let backtracking = Backtracking::ALL[mode];
-        let best = rade_agents::allocate::tightest(&Model::new(&inst), &inst.tst(), settings(backtracking, None)).expect("searchable");
+        let best = rade_allocate::tightest(&Model::new(&inst), &inst.tst(), settings(backtracking, None)).expect("searchable");
         prop_assert!(best.proven);
         let tight = makespan(&best.best).expect("allocates");
         for bound in [tight, tight - 1] {

@@ -10,11 +10,11 @@
 use std::time::Duration;
 
 use rade_acl::{content, AclMessage, AgentId, Performative as P};
-use rade_agents::allocate::{tightest, AuctionStrategy, Backtracking, Outcome, Search, Settings};
-use rade_agents::delegation::{names, AllocateRequest, AllocationResult};
 use rade_agents::interface::approve_all;
-use rade_agents::subtree::{activate_act, ALLOCATION_ONTOLOGY};
 use rade_agents::team::MessageCounts;
+use rade_allocate::{tightest, AuctionStrategy, Backtracking, Outcome, Search, Settings};
+use rade_ontology::subtree::{activate_act, ALLOCATION_ONTOLOGY};
+use rade_ontology::{names, AllocateRequest, AllocationResult};
 use rade_platforms::carrier::{canonical, recompute, Instance, Model};
 use rade_runtime::Platform;
 
@@ -174,7 +174,7 @@ async fn bad_subtree_protocol_messages_are_refused_and_the_agents_keep_working()
     // A subtree request whose allocation does not match the TST.
     let mut req = AllocateRequest::new(rade_tst::print(&instance.tst()));
     req.strategy = Some(AuctionStrategy::Lookahead);
-    let wrong = rade_agents::subtree::SubtreeRequest {
+    let wrong = rade_ontology::subtree::SubtreeRequest {
         request: req.clone(),
         root: "no-such-node".into(),
         given: Vec::new(),

@@ -8,7 +8,8 @@ use std::time::Duration;
 use rade_acl::protocol::monitor::check_trace;
 use rade_acl::{AclMessage, Performative as P};
 use rade_agents::interface::{approve_all, InterfaceAgent, Routes};
-use rade_agents::resource::{bid_act, read_bid, request, ResourceAgent, ONTOLOGY};
+use rade_agents::resource::ResourceAgent;
+use rade_ontology::resource::{bid_act, read_bid, request, ONTOLOGY};
 use rade_platforms::carrier::{canonical, Instance, Model};
 use rade_runtime::{Platform, PlatformConfig};
 

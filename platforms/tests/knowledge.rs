@@ -10,9 +10,9 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use rade_acl::Performative as P;
-use rade_agents::delegation::{AllocateRequest, AllocationResult};
 use rade_agents::interface::approve_all;
 use rade_agents::resource::Publish;
+use rade_ontology::{AllocateRequest, AllocationResult};
 use rade_platforms::carrier::{canonical, recompute, Instance, Model};
 use rade_platforms::told::CarrierKnowledge;
 use rade_runtime::{Platform, PlatformConfig};
@@ -22,7 +22,7 @@ const WAIT: Duration = Duration::from_secs(120);
 /// The tightest makespan by the search alone over the instance file (every platform's
 /// exact model): lower the bound until no allocation meets it.
 fn tightest_alone(instance: &Instance) -> i64 {
-    use rade_agents::allocate::{Outcome, Search, Settings};
+    use rade_allocate::{Outcome, Search, Settings};
     let model = Model::new(instance);
     let tst = instance.tst();
     let mut bound = None;
@@ -152,7 +152,7 @@ async fn a_delegator_that_cannot_hear_from_the_df_refuses() {
     let req = AllocateRequest::new(rade_tst::print(&instance.tst()));
     let answer = p
         .request(
-            rade_agents::resource::request(&op, req.to_act()),
+            rade_ontology::resource::request(&op, req.to_act()),
             Duration::from_secs(10),
         )
         .await

@@ -8,10 +8,11 @@ use std::time::Duration;
 
 use rade_acl::protocol::monitor::check_trace;
 use rade_acl::Performative;
-use rade_agents::allocate::AuctionStrategy;
 use rade_agents::delegation::operator::scripted;
-use rade_agents::delegation::{AllocateRequest, Judge, Verdict};
+use rade_agents::delegation::{Judge, Verdict};
 use rade_agents::interface::approve_all;
+use rade_allocate::AuctionStrategy;
+use rade_ontology::AllocateRequest;
 use rade_platforms::carrier::Instance;
 use rade_runtime::{Platform, PlatformConfig};
 

@@ -8,8 +8,9 @@ use std::time::Duration;
 
 use rade_acl::protocol::monitor::check_trace;
 use rade_acl::{AclMessage, AgentId, Expr, Performative as P};
-use rade_agents::resource::{bid_act, book_act, read_bid, request, ResourceAgent};
+use rade_agents::resource::ResourceAgent;
 use rade_df::{client, df_aid, DfAgentDescription, ServiceDescription};
+use rade_ontology::resource::{bid_act, book_act, read_bid, request};
 use rade_platforms::carrier::{canonical, Instance, Model};
 use rade_runtime::{Platform, PlatformConfig};
 
@@ -236,7 +237,7 @@ async fn resource_agents_price_any_tst_and_state_their_own_constraints() {
     let r = ask(
         &p,
         &agent,
-        rade_agents::resource::what_if_bid_act(u, 0, df, &[f]),
+        rade_ontology::resource::what_if_bid_act(u, 0, df, &[f]),
     )
     .await;
     assert_eq!(
@@ -255,7 +256,7 @@ async fn resource_agents_price_any_tst_and_state_their_own_constraints() {
     let r = ask(
         &p,
         &agent,
-        rade_agents::resource::compound_bid_act(&compound, 0, df, &[f], &work),
+        rade_ontology::resource::compound_bid_act(&compound, 0, df, &[f], &work),
     )
     .await;
     assert_eq!(
@@ -265,7 +266,7 @@ async fn resource_agents_price_any_tst_and_state_their_own_constraints() {
         r.content
     );
     // A `:compound` that is not a list of tasks is refused, saying what it expected.
-    let mut garbled = rade_agents::resource::what_if_bid_act(&compound, 0, 0, &[]);
+    let mut garbled = rade_ontology::resource::what_if_bid_act(&compound, 0, 0, &[]);
     if let Expr::List(v) = &mut garbled {
         v.extend([Expr::word(":compound"), Expr::Num("5".into())]);
     }
@@ -284,7 +285,7 @@ async fn resource_agents_price_any_tst_and_state_their_own_constraints() {
     let r = ask(
         &p,
         &agent,
-        rade_agents::resource::compound_bid_act(&stray, 0, 0, &[], &stray.compound_leaves()),
+        rade_ontology::resource::compound_bid_act(&stray, 0, 0, &[], &stray.compound_leaves()),
     )
     .await;
     assert_eq!(r.performative, P::Refuse);
@@ -300,9 +301,14 @@ async fn resource_agents_price_any_tst_and_state_their_own_constraints() {
         ask(&p, &agent, book_act(&other, 0, dl)).await.performative,
         P::Inform
     );
-    let r = ask(&p, &agent, rade_agents::resource::constraints_act(&[f, u])).await;
+    let r = ask(
+        &p,
+        &agent,
+        rade_ontology::resource::constraints_act(&[f, u]),
+    )
+    .await;
     assert_eq!(r.performative, P::Inform, "{:?}", r.content);
-    let own = rade_agents::resource::read_constraints(r.content.as_deref().unwrap_or(""))
+    let own = rade_ontology::resource::read_constraints(r.content.as_deref().unwrap_or(""))
         .expect("an answer");
     let df_after = instance.duration(0, jobs[0].to, jf);
     assert_eq!(own.free, dl);
@@ -335,13 +341,13 @@ async fn an_overlong_task_list_is_refused() {
     let tst = instance.tst();
     let leaf = node(&tst, "load0_0");
     let many: Vec<&rade_tst::Node> = vec![leaf; rade_agents::resource::MAX_TASKS + 1];
-    let r = ask(&p, &agent, rade_agents::resource::constraints_act(&many)).await;
+    let r = ask(&p, &agent, rade_ontology::resource::constraints_act(&many)).await;
     assert_eq!(r.performative, P::Refuse);
     assert!(r.content.expect("c").contains("at most 10000"));
     let r = ask(
         &p,
         &agent,
-        rade_agents::resource::what_if_bid_act(leaf, 0, 0, &many),
+        rade_ontology::resource::what_if_bid_act(leaf, 0, 0, &many),
     )
     .await;
     assert_eq!(r.performative, P::Refuse);

@@ -1,7 +1,7 @@
 //! Scenario files: the Figure 3.1 mission with two UAVs, pre-assigned platforms, compound
 //! tasks, bounds, and clear errors for bad files.
 
-use rade_agents::allocate::{Outcome, Search, Settings};
+use rade_allocate::{Outcome, Search, Settings};
 use rade_platforms::scenario::Scenario;
 
 fn fixture() -> String {
@@ -149,7 +149,7 @@ fn victim_search_with(clauses: &str) -> Vec<Outcome> {
     s["bound"] = serde_json::Value::Null;
     let loaded = Scenario::load(&s.to_string()).expect("loads");
     let tst = loaded.tst.clone();
-    rade_agents::allocate::Backtracking::ALL
+    rade_allocate::Backtracking::ALL
         .iter()
         .map(|&backtracking| {
             Search::new(
@@ -157,7 +157,7 @@ fn victim_search_with(clauses: &str) -> Vec<Outcome> {
                 &tst,
                 Settings {
                     backtracking,
-                    strategy: rade_agents::allocate::AuctionStrategy::MarginalCost,
+                    strategy: rade_allocate::AuctionStrategy::MarginalCost,
                     ..Default::default()
                 },
             )

@@ -35,10 +35,10 @@ use std::time::Duration;
 
 use rade_acl::protocol::monitor::check_trace;
 use rade_acl::{content, AclMessage, Performative as P};
-use rade_agents::allocate::{AuctionStrategy, Backtracking, Outcome, Search, Settings};
-use rade_agents::delegation::{names, AllocateRequest, AllocationResult};
 use rade_agents::interface::approve_all;
 use rade_agents::team::spawn_team;
+use rade_allocate::{AuctionStrategy, Backtracking, Outcome, Search, Settings};
+use rade_ontology::{names, AllocateRequest, AllocationResult};
 use rade_platforms::scenario::{Loaded, Scenario};
 use rade_runtime::{Platform, PlatformConfig};
 
@@ -76,10 +76,7 @@ fn steps(loaded: &Loaded, backtracking: Backtracking) -> (Vec<String>, Outcome) 
 }
 
 /// Each node with the id of its platform in the scenario file.
-fn on_platforms(
-    loaded: &Loaded,
-    nodes: &[rade_agents::allocate::Allocated],
-) -> Vec<(String, String)> {
+fn on_platforms(loaded: &Loaded, nodes: &[rade_allocate::Allocated]) -> Vec<(String, String)> {
     nodes
         .iter()
         .map(|n| {

@@ -6,11 +6,12 @@ use std::time::{Duration, Instant};
 
 use std::sync::Arc;
 
-use rade_agents::allocate::{
+use rade_agents::delegation::allocated_of;
+use rade_agents::team::MessageCounts;
+use rade_allocate::{
     improve_by_windows, tightest, Counters, Outcome, PlatformModel, Search, Settings, Windows,
 };
-use rade_agents::delegation::{allocated_of, AllocateRequest, AllocationResult};
-use rade_agents::team::MessageCounts;
+use rade_ontology::{AllocateRequest, AllocationResult};
 use rade_platforms::carrier::{job_index, Elementary, Instance, Model};
 use serde_json::json;
 
@@ -65,7 +66,7 @@ pub struct Plan {
     /// zero: none).
     pub improve: Duration,
     /// By agents: when the platforms' DisCSP nodes check the network.
-    pub discsp: rade_agents::delegation::DisCspMode,
+    pub discsp: rade_ontology::DisCspMode,
     /// By agents: the DisCSP nodes run AWCS instead of bounds propagation.
     pub awcs: bool,
     /// By agents: distribute the search by who is in charge of each subtree (the default),
@@ -207,7 +208,7 @@ pub(crate) async fn ask_operator(
     req: &AllocateRequest,
     wait: Duration,
 ) -> anyhow::Result<AllocationResult> {
-    let msg = rade_agents::resource::request(op, req.to_act());
+    let msg = rade_ontology::resource::request(op, req.to_act());
     let answer = p
         .request(msg, wait)
         .await
@@ -253,14 +254,14 @@ pub(crate) async fn wait_for_registrations(
 /// (starting from the portfolio's allocation when `use_portfolio`). A TST refuted by its
 /// structure and constraints before any search is `Infeasible`. Returns the outcome,
 /// whether the tightest was proven (with `find_tightest`), and the work counters.
-pub fn search<M: rade_agents::allocate::PlatformModel>(
+pub fn search<M: rade_allocate::PlatformModel>(
     model: &M,
     tst: &rade_tst::Node,
     settings: Settings,
     plan: Plan,
 ) -> anyhow::Result<Found> {
     let (find_tightest, use_portfolio) = (plan.tightest, plan.portfolio);
-    use rade_agents::allocate::{portfolio, tightest_from, AuctionStrategy, SearchError};
+    use rade_allocate::{portfolio, tightest_from, AuctionStrategy, SearchError};
     let refuted = |e: SearchError| match e {
         SearchError::Structure(_) => Ok((
             Outcome::Infeasible,
@@ -328,8 +329,8 @@ pub fn explain<M: PlatformModel>(
     model: &M,
     tst: &rade_tst::Node,
     settings: Settings,
-) -> anyhow::Result<(Outcome, Vec<rade_agents::allocate::Event>)> {
-    use rade_agents::allocate::SearchError;
+) -> anyhow::Result<(Outcome, Vec<rade_allocate::Event>)> {
+    use rade_allocate::SearchError;
     match Search::new(model, tst, settings) {
         Ok(mut s) => {
             s.record();
@@ -665,7 +666,7 @@ pub fn scenario_report(
 /// them for the allocated intervals (alone), which is the same computation.
 pub fn scenario_parameters(
     loaded: &rade_platforms::scenario::Loaded,
-    nodes: &[rade_agents::allocate::Allocated],
+    nodes: &[rade_allocate::Allocated],
     agents: &Option<AgentStats>,
 ) -> HashMap<String, Vec<(String, String)>> {
     if let Some(a) = agents {
@@ -679,7 +680,7 @@ pub fn scenario_parameters(
         .collect();
     let mut out = HashMap::new();
     for p in 0..loaded.scenario.platforms.len() {
-        let mut mine: Vec<&rade_agents::allocate::Allocated> = nodes
+        let mut mine: Vec<&rade_allocate::Allocated> = nodes
             .iter()
             .filter(|n| {
                 n.platform == p && by_name.get(n.node.as_str()).is_some_and(|x| x.is_leaf())
@@ -706,7 +707,7 @@ pub fn scenario_parameters(
 /// the text syntax.
 pub fn allocated_tst(
     loaded: &rade_platforms::scenario::Loaded,
-    nodes: &[rade_agents::allocate::Allocated],
+    nodes: &[rade_allocate::Allocated],
     parameters: &HashMap<String, Vec<(String, String)>>,
 ) -> String {
     let mut tst = loaded.tst.clone();
@@ -748,7 +749,7 @@ pub fn scenario_gantt(loaded: &rade_platforms::scenario::Loaded, run: &ScenarioR
     };
     let width = 80usize;
     let scale = (*makespan as f64 / width as f64).max(1.0);
-    let leaves: Vec<&rade_agents::allocate::Allocated> = nodes
+    let leaves: Vec<&rade_allocate::Allocated> = nodes
         .iter()
         .filter(|n| loaded.tst.find(&n.node).is_some_and(|x| x.is_leaf()))
         .collect();

@@ -10,9 +10,9 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use rade_acl::protocol::Timeouts;
-use rade_agents::allocate::Settings;
-use rade_agents::delegation::{AllocateRequest, AllocationResult};
 use rade_agents::execution::LegacySystem;
+use rade_allocate::Settings;
+use rade_ontology::{AllocateRequest, AllocationResult};
 use rade_runtime::{Platform, PlatformConfig};
 use rade_tst::{Node, PlatformModel, TeamKnowledge};
 
@@ -106,7 +106,7 @@ pub fn mission_platform(
 ) -> (Platform, Timeouts) {
     let timeouts = Timeouts {
         result: allocating
-            + rade_agents::execution::WAIT_STEP * rade_agents::execution::levels(tst)
+            + rade_ontology::execution::WAIT_STEP * rade_ontology::execution::levels(tst)
             + Duration::from_secs(60)
             + if options.realtime.is_some() {
                 Duration::from_secs(86_400)
@@ -130,7 +130,7 @@ pub fn mission_platform(
 /// tried in bid order.
 pub fn thesis_settings() -> Settings {
     Settings {
-        strategy: rade_agents::allocate::AuctionStrategy::MarginalCost,
+        strategy: rade_allocate::AuctionStrategy::MarginalCost,
         steer: false,
         ..Default::default()
     }
@@ -317,7 +317,7 @@ pub fn report(
         .into_iter()
         .map(|n| (n.name.as_str(), n.kind()))
         .collect();
-    let done: HashMap<&str, &rade_agents::execution::Executed> = mission
+    let done: HashMap<&str, &rade_allocate::Executed> = mission
         .map(|m| m.executed.iter().map(|x| (x.node.as_str(), x)).collect())
         .unwrap_or_default();
     let indices = carrier
@@ -325,7 +325,7 @@ pub fn report(
         .unwrap_or_default();
     // The plan each node ran under: the latest repair's that re-allocated it, or the first.
     let repairs = mission.map(|m| m.repairs.as_slice()).unwrap_or(&[]);
-    let mut plan: HashMap<&str, (usize, &rade_agents::delegation::Entry)> =
+    let mut plan: HashMap<&str, (usize, &rade_allocate::Entry)> =
         r.nodes.iter().map(|e| (e.node.as_str(), (0, e))).collect();
     for (k, fix) in repairs.iter().enumerate() {
         for e in &fix.allocation {
@@ -365,7 +365,7 @@ pub fn report(
         .collect();
     // The carrier benchmark's allocation report fields: the elementary actions in the TST's
     // depth-first order, as planned, and the same with the actual times.
-    let planned_of: HashMap<&str, &rade_agents::delegation::Entry> =
+    let planned_of: HashMap<&str, &rade_allocate::Entry> =
         r.nodes.iter().map(|e| (e.node.as_str(), e)).collect();
     let (mut planned, mut actual) = (Vec::new(), Vec::new());
     for name in &leaves {
@@ -622,7 +622,7 @@ pub fn follow(p: &Platform) {
             return;
         };
         let mut lines = Vec::new();
-        if m.ontology.as_deref() != Some(rade_agents::execution::EXECUTION_ONTOLOGY) {
+        if m.ontology.as_deref() != Some(rade_ontology::execution::EXECUTION_ONTOLOGY) {
             return;
         }
         // Each start travels to the platform's interface and on to its execution agent:
@@ -656,15 +656,13 @@ pub fn follow(p: &Platform) {
                 let to = m
                     .receivers
                     .first()
-                    .and_then(|r| rade_agents::delegation::names::platform_of(&r.name))
+                    .and_then(|r| rade_ontology::names::platform_of(&r.name))
                     .unwrap_or("?");
-                let from = rade_agents::delegation::names::platform_of(m.sender_name())
-                    .unwrap_or("the operator");
+                let from =
+                    rade_ontology::names::platform_of(m.sender_name()).unwrap_or("the operator");
                 lines.push(format!("  at {at}: {from} starts {node} on {to}"));
             }
-        } else if let Ok((node, outcome, executed)) =
-            rade_agents::execution::acts::read_outcome(text)
-        {
+        } else if let Ok((node, outcome, executed)) = rade_ontology::execution::read_outcome(text) {
             let Ok(mut seen) = seen.lock() else {
                 return;
             };

@@ -121,7 +121,7 @@ enum Command {
         #[arg(long, default_value = "portfolio")]
         strategy: String,
         /// Leaves the lookahead strategy rolls out per bid.
-        #[arg(long, default_value_t = rade_agents::allocate::LOOKAHEAD)]
+        #[arg(long, default_value_t = rade_allocate::LOOKAHEAD)]
         lookahead: usize,
         /// With a bound, the order candidates are tried in: chains (the candidate heading
         /// the node's chain in the chain bound's least-work assignment first, then bid
@@ -384,7 +384,7 @@ fn allocation_settings(
     time_limit: f64,
     lookahead: usize,
     order: &str,
-) -> Result<(rade_agents::allocate::Settings, bool), ExitCode> {
+) -> Result<(rade_allocate::Settings, bool), ExitCode> {
     if !time_limit.is_finite() || time_limit < 0.0 {
         eprintln!("--time-limit must be a non-negative number of seconds, not {time_limit}");
         return Err(ExitCode::from(2));
@@ -395,12 +395,12 @@ fn allocation_settings(
         return Err(ExitCode::from(2));
     }
     let use_portfolio = strategy == "portfolio";
-    let Some(strategy) = rade_agents::allocate::AuctionStrategy::from_name(if use_portfolio {
+    let Some(strategy) = rade_allocate::AuctionStrategy::from_name(if use_portfolio {
         "lookahead"
     } else {
         strategy
     }) else {
-        let names: Vec<&str> = rade_agents::allocate::AuctionStrategy::ALL
+        let names: Vec<&str> = rade_allocate::AuctionStrategy::ALL
             .iter()
             .map(|s| s.name())
             .collect();
@@ -410,11 +410,11 @@ fn allocation_settings(
         );
         return Err(ExitCode::from(2));
     };
-    let backtracking = rade_agents::allocate::Backtracking::from_name(backtracking)
-        .unwrap_or(rade_agents::allocate::Backtracking::Backjumping);
+    let backtracking = rade_allocate::Backtracking::from_name(backtracking)
+        .unwrap_or(rade_allocate::Backtracking::Backjumping);
     let time_limit = std::time::Duration::from_secs_f64(time_limit.min(86_400.0));
     Ok((
-        rade_agents::allocate::Settings {
+        rade_allocate::Settings {
             strategy,
             backtracking,
             bound,
@@ -550,8 +550,8 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 tightest,
                 portfolio: false,
                 improve: std::time::Duration::from_secs_f64(improve.min(86_400.0)),
-                discsp: rade_agents::delegation::DisCspMode::from_name(&discsp)
-                    .unwrap_or(rade_agents::delegation::DisCspMode::Final),
+                discsp: rade_ontology::DisCspMode::from_name(&discsp)
+                    .unwrap_or(rade_ontology::DisCspMode::Final),
                 awcs: discsp_strategy == "awcs",
                 in_charge: search == "in-charge",
             };
@@ -567,7 +567,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 let steps = match (&scenario, &instance) {
                     (Some(file), None) => {
                         let loaded = load(file, rade_platforms::scenario::Scenario::load_planned)?;
-                        let settings = rade_agents::allocate::Settings {
+                        let settings = rade_allocate::Settings {
                             bound: settings.bound.or(loaded.scenario.bound),
                             ..settings
                         };
@@ -575,7 +575,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                     }
                     (None, Some(file)) => {
                         let inst = load(file, rade_platforms::carrier::Instance::from_json)?;
-                        let settings = rade_agents::allocate::Settings {
+                        let settings = rade_allocate::Settings {
                             bound: settings.bound.or(inst.bound),
                             ..settings
                         };
@@ -596,15 +596,15 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                     println!("{e}");
                 }
                 return Ok(match outcome {
-                    rade_agents::allocate::Outcome::Allocated { makespan, .. } => {
+                    rade_allocate::Outcome::Allocated { makespan, .. } => {
                         println!("allocated: expected execution time {makespan}");
                         ExitCode::SUCCESS
                     }
-                    rade_agents::allocate::Outcome::Infeasible => {
+                    rade_allocate::Outcome::Infeasible => {
                         println!("no allocation meets the constraints (complete search)");
                         ExitCode::from(1)
                     }
-                    rade_agents::allocate::Outcome::Stopped => {
+                    rade_allocate::Outcome::Stopped => {
                         println!("the time limit stopped the search");
                         ExitCode::from(3)
                     }
@@ -613,7 +613,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             let outcome = match (scenario, instance) {
                 (Some(file), None) => {
                     let loaded = load(&file, rade_platforms::scenario::Scenario::load_planned)?;
-                    let settings = rade_agents::allocate::Settings {
+                    let settings = rade_allocate::Settings {
                         bound: settings.bound.or(loaded.scenario.bound),
                         ..settings
                     };
@@ -652,9 +652,9 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 }
             };
             Ok(match outcome {
-                rade_agents::allocate::Outcome::Allocated { .. } => ExitCode::SUCCESS,
-                rade_agents::allocate::Outcome::Infeasible => ExitCode::from(1),
-                rade_agents::allocate::Outcome::Stopped => ExitCode::from(3),
+                rade_allocate::Outcome::Allocated { .. } => ExitCode::SUCCESS,
+                rade_allocate::Outcome::Infeasible => ExitCode::from(1),
+                rade_allocate::Outcome::Stopped => ExitCode::from(3),
             })
         }
         Command::Tst {

@@ -1,5 +1,5 @@
 //! Who was offered which subtree during the allocation, and what they answered: the
-//! subtree allocation protocol's `allocate-subtree` requests (`rade_agents::subtree`) and
+//! subtree allocation protocol's `allocate-subtree` requests (`rade_ontology::subtree`) and
 //! their answers, read from the messages as they are routed. This is how a mission shows
 //! the thesis's Figure 6.22: a platform in charge of a subtree finds that the subtree does
 //! not fit with what it already does in the mission (its flight to a second relay point
@@ -17,8 +17,8 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
 use rade_acl::{content, AclMessage, Performative};
-use rade_agents::delegation::names;
-use rade_agents::subtree::SubtreeReply;
+use rade_ontology::names;
+use rade_ontology::subtree::SubtreeReply;
 use rade_runtime::Platform;
 use serde::Serialize;
 
@@ -56,7 +56,7 @@ impl Offers {
     /// Reads one routed message: an `allocate-subtree` request from a delegation agent
     /// opens an offer; the answer to it (to that agent, in that conversation) settles it.
     pub fn observe(&mut self, m: &AclMessage) {
-        if m.ontology.as_deref() != Some(rade_agents::subtree::ALLOCATION_ONTOLOGY) {
+        if m.ontology.as_deref() != Some(rade_ontology::subtree::ALLOCATION_ONTOLOGY) {
             return;
         }
         let (Some(text), Some(conv)) = (m.content.as_deref(), m.conversation_id.as_deref()) else {
@@ -198,7 +198,7 @@ mod tests {
         AclMessage::new(Performative::Request)
             .with_sender(AgentId::new(from))
             .with_receiver(to.clone())
-            .with_ontology(rade_agents::subtree::ALLOCATION_ONTOLOGY)
+            .with_ontology(rade_ontology::subtree::ALLOCATION_ONTOLOGY)
             .with_conversation_id(conv)
             .with_content(content::content_of([content::action(&to, act)]))
     }
@@ -209,7 +209,7 @@ mod tests {
         AclMessage::new(Performative::Inform)
             .with_sender(AgentId::new(from))
             .with_receiver(AgentId::new(to))
-            .with_ontology(rade_agents::subtree::ALLOCATION_ONTOLOGY)
+            .with_ontology(rade_ontology::subtree::ALLOCATION_ONTOLOGY)
             .with_conversation_id(conv)
             .with_content(content::result(&action, value))
     }

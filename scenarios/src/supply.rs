@@ -11,8 +11,9 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use rade_agents::delegation::{AllocateRequest, AllocationResult, Judge, Verdict};
+use rade_agents::delegation::{Judge, Verdict};
 use rade_agents::lending::Admitted;
+use rade_ontology::{AllocateRequest, AllocationResult};
 use rade_platforms::carrier::Instance;
 
 use crate::execute::Options;
@@ -55,7 +56,7 @@ pub fn deliver(
     let tst = inst.tst();
     let mut req = AllocateRequest::new(rade_tst::print(&tst));
     // The thesis's auctions: marginal cost, candidates in bid order.
-    req.strategy = Some(rade_agents::allocate::AuctionStrategy::MarginalCost);
+    req.strategy = Some(rade_allocate::AuctionStrategy::MarginalCost);
     req.steer = false;
     req.improve = Duration::ZERO;
     req.execute = true;
@@ -99,7 +100,7 @@ pub fn deliver(
                 None
             } else {
                 Some(
-                    rade_agents::lending::spawn_lender(&p, "OP2", lent)
+                    rade_agents::team::spawn_lender(&p, "OP2", lent)
                         .map_err(|e| anyhow::anyhow!("starting OP2: {e}"))?,
                 )
             };
@@ -125,7 +126,7 @@ pub fn deliver(
                 );
                 let answer = p
                     .request(
-                        rade_agents::lending::lend_request(to, b, &who),
+                        rade_ontology::lending::lend_request(to, b, &who),
                         Duration::from_secs(5),
                     )
                     .await

@@ -1,5 +1,5 @@
 //! What a platform can do with the nodes of a TST: [`PlatformModel`], the resource models
-//! of a team as the allocation search (`rade_agents::allocate`) sees them: capabilities,
+//! of a team as the allocation search (`rade_allocate`) sees them: capabilities,
 //! durations after a history, exclusivity, state keys for dominance, interchangeable
 //! platforms. It lives here, beside the TST model, so that the crates that describe
 //! platforms (`rade-platforms`) implement it without depending on the agents, and the
@@ -11,7 +11,7 @@ use crate::model::Node;
 /// How long platform `p` takes for a compound task's leaves `work` after `history` (its
 /// exclusive tasks before them, in order): the exclusive leaves one after another, each
 /// after the ones before it; a non-exclusive one alongside. What a bid for a compound
-/// task's head prices (`rade_agents::resource::compound_bid_act`, and the search's own
+/// task's head prices (`rade_ontology::resource::compound_bid_act`, and the search's own
 /// auction alike). `None` if the sum does not fit in 64 bits.
 pub fn compound_work<M: PlatformModel + ?Sized>(
     model: &M,
@@ -53,7 +53,7 @@ pub trait PlatformModel {
     /// A lower bound on leaf `node`'s duration on `p` when `prev` is the exclusive task `p`
     /// does just before it, whatever `p` did before that. `None` (the default): the model
     /// cannot say, and the search assumes [`PlatformModel::min_duration`]. The search's
-    /// chain bound (see `rade_agents::chains`) is as strong as these are tight.
+    /// chain bound (see `rade_allocate::chains`) is as strong as these are tight.
     fn duration_after(&self, _p: usize, _prev: &Node, _node: &Node) -> Option<i64> {
         None
     }

@@ -411,13 +411,13 @@ impl ResponderHandler<DelegationAgent> for Allocations {
                 Err(why) => bad(why),
             },
             Some("activate-failure-point") => {
-                match crate::backjumping::FitsQuestion::from_act(&act) {
+                match rade_ontology::backjumping::FitsQuestion::from_act(&act) {
                     Ok(q) => a.serve_fits(ctx, q),
                     Err(why) => bad(why),
                 }
             }
             Some("search-downwards") => {
-                match crate::backjumping::DownwardsRequest::from_act(&act) {
+                match rade_ontology::backjumping::DownwardsRequest::from_act(&act) {
                     Ok(r) => a.serve_downwards(ctx, opening, r),
                     Err(why) => bad(why),
                 }

@@ -1,14 +1,14 @@
-//! Section 5.4.9's backjumping protocol by ACL ([`crate::backjumping`]): a delegator asks
+//! Section 5.4.9's backjumping protocol by ACL ([`rade_ontology::backjumping`]): a delegator asks
 //! the failure point allocator whether the failure point fits with parts of the network
 //! disconnected (`activate-failure-point`) and asks the platform in charge of a branch to
 //! search downwards in it (`search-downwards`); the allocator answers from its paused
 //! search, and the asked platform runs Search Downwards over its own part, asking the
-//! allocator itself. The search's side is `crate::allocate::FailurePoint`.
+//! allocator itself. The search's side is `rade_allocate::FailurePoint`.
 
 use super::in_charge::allocation_request;
 use super::*;
-use crate::allocate::{UpDown, UpDownStep};
-use crate::backjumping::{
+use rade_allocate::{UpDown, UpDownStep};
+use rade_ontology::backjumping::{
     backjump_point_answer, fits_answer, read_backjump_point, read_fits_answer, DownwardsRequest,
     FitsQuestion,
 };

@@ -24,13 +24,32 @@
 
 use super::*;
 
-use crate::resource::{constraints_act, read_constraints, OwnConstraints};
+use rade_ontology::resource::{constraints_act, read_constraints, OwnConstraints};
+use rade_runtime::Platform;
+
+/// What a delegator asks of [`StartChecks`]: a distributed check of `problem`, node `i` an
+/// agent named `names[i]`, giving its verdict within `deadline` (by AWCS if `awcs`, else by
+/// bounds propagation) as an `inform` in ontology [`rade_ontology::discsp::ONTOLOGY`] to
+/// `report_to` (content [`rade_ontology::discsp::ReportMessage`]).
+#[derive(Debug, Clone)]
+pub struct CheckStart {
+    pub problem: rade_constraints::discsp::Problem,
+    pub names: Vec<String>,
+    pub deadline: Duration,
+    pub awcs: bool,
+    pub report_to: AgentId,
+}
+
+/// Starts the node agents of a check on the agent platform and returns the check's
+/// conversation id (or why they could not be started). The delegation agent does not
+/// know the node agents' code: the composition root gives it this function.
+pub type StartChecks = Arc<dyn Fn(&Platform, CheckStart) -> Result<String, String> + Send + Sync>;
 
 /// A check gathering the platforms' own constraints.
 pub(super) struct Gathering {
     /// Per point, its owner's platform.
     owner: Vec<usize>,
-    net: crate::allocate::Network,
+    net: rade_allocate::Network,
     /// The platforms asked, and their answers so far.
     asked: Vec<usize>,
     answers: HashMap<usize, OwnConstraints>,
@@ -43,7 +62,7 @@ pub(super) struct Gathering {
 pub(super) struct Checking {
     pub(super) conversation: String,
     problem: rade_constraints::discsp::Problem,
-    net: crate::allocate::Network,
+    net: rade_allocate::Network,
     after: AfterCheck,
 }
 
@@ -219,25 +238,15 @@ impl DelegationAgent {
         let agent_names: Vec<String> = (0..team.platforms())
             .map(|p| names::discsp(team.name(p), k))
             .collect();
-        let report = crate::discsp::Reporter::Message(ctx.aid().clone());
         let deadline = ctx.platform().timeouts().result;
-        let started = if job.request.awcs {
-            crate::discsp::start_check::<rade_constraints::discsp::Awcs>(
-                ctx.platform(),
-                problem.clone(),
-                &agent_names,
-                deadline,
-                report,
-            )
-        } else {
-            crate::discsp::start_check::<rade_constraints::discsp::Bounds>(
-                ctx.platform(),
-                problem.clone(),
-                &agent_names,
-                deadline,
-                report,
-            )
+        let start = CheckStart {
+            problem: problem.clone(),
+            names: agent_names,
+            deadline,
+            awcs: job.request.awcs,
+            report_to: ctx.aid().clone(),
         };
+        let started = (self.checks)(ctx.platform(), start);
         match started {
             Ok(conversation) => {
                 job.discsp_checks += 1;
@@ -301,7 +310,7 @@ impl DelegationAgent {
         let Phase::Checking(c) = std::mem::replace(&mut job.phase, Phase::Delegating) else {
             return;
         };
-        let verdict = crate::discsp::read_report(msg.content.as_deref().unwrap_or(""));
+        let verdict = rade_ontology::discsp::read_report(msg.content.as_deref().unwrap_or(""));
         let solution = match verdict {
             Err(e) => Err(e),
             Ok(r) => match (r.error, r.consistent) {

@@ -137,7 +137,8 @@ impl DelegationAgent {
         job.phase = Phase::Publishing(platforms.len(), Box::new(result));
         for p in platforms {
             let to = Self::aid(ctx, &names::interface(&p));
-            let msg = crate::resource::request(&to, Expr::list([Expr::word("publish-state")]));
+            let msg =
+                rade_ontology::resource::request(&to, Expr::list([Expr::word("publish-state")]));
             if let Err(e) = ctx.initiate(Protocol::Request, msg, Republish { job: id }) {
                 tracing::warn!(agent = %ctx.aid(), "publish-state to {p}: {e}");
                 self.republished(id, ctx);
@@ -194,7 +195,8 @@ impl DelegationAgent {
         }
         job.running = Some(result.clone());
         // Each level waits one step less than the one above it.
-        let mut within = crate::execution::WAIT_STEP * crate::execution::levels(&job.tst);
+        let mut within =
+            rade_ontology::execution::WAIT_STEP * rade_ontology::execution::levels(&job.tst);
         let realtime = job.request.realtime;
         if let (Some(f), Some(m)) = (realtime, result.makespan) {
             // Against the wall clock, the whole mission's time too.
@@ -207,7 +209,9 @@ impl DelegationAgent {
             c.accepted();
         }
         let to = Self::aid(ctx, &names::interface(&root.platform));
-        let msg = crate::execution::start_request(&to, &mission, &root.node, at, within, realtime);
+        let msg = rade_ontology::execution::start_request(
+            &to, &mission, &root.node, at, within, realtime,
+        );
         let handler = MissionRun {
             job: id,
             result: Some(result),
@@ -273,7 +277,7 @@ impl MissionRun {
         &mut self,
         a: &mut DelegationAgent,
         outcome: Result<(i64, i64), String>,
-        executed: Vec<crate::execution::Executed>,
+        executed: Vec<rade_allocate::Executed>,
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
         let Some(result) = self.result.take() else {
@@ -291,7 +295,7 @@ impl InitiatorHandler<DelegationAgent> for MissionRun {
         m: &AclMessage,
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
-        match crate::execution::acts::read_outcome(m.content.as_deref().unwrap_or("")) {
+        match rade_ontology::execution::read_outcome(m.content.as_deref().unwrap_or("")) {
             Ok((_, o, ex)) => self.over(a, o, ex, ctx),
             Err(e) => self.over(a, Err(format!("an unreadable end: {e}")), Vec::new(), ctx),
         }
@@ -303,8 +307,8 @@ impl InitiatorHandler<DelegationAgent> for MissionRun {
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
         let text = m.content.as_deref().unwrap_or("");
-        self.silent = crate::execution::acts::silent_of(text);
-        match crate::execution::acts::read_outcome(text) {
+        self.silent = rade_ontology::execution::silent_of(text);
+        match rade_ontology::execution::read_outcome(text) {
             Ok((_, o, ex)) => self.over(a, o, ex, ctx),
             Err(_) => self.over(
                 a,

@@ -80,8 +80,9 @@ impl DelegationAgent {
                 continue;
             }
             // The node without its children: what the booking request describes.
-            let described = crate::resource::read_task(&n.name, &crate::resource::task_expr(n))
-                .unwrap_or_else(|_| Node::new(n.name.clone(), n.task.clone()));
+            let described =
+                rade_ontology::resource::read_task(&n.name, &rade_ontology::resource::task_expr(n))
+                    .unwrap_or_else(|_| Node::new(n.name.clone(), n.task.clone()));
             items.push(Item::Book((*e).clone(), Box::new(described)));
             for c in n.children().into_iter().rev() {
                 stack.push(c);
@@ -223,7 +224,7 @@ impl DelegationAgent {
         }
         let to = Self::aid(ctx, &names::resource(&me));
         for node in &d.booked {
-            let act = crate::resource::unbook_act(&d.mission, node);
+            let act = rade_ontology::resource::unbook_act(&d.mission, node);
             let _ = ctx.initiate(Protocol::Request, request(&to, act), Quiet);
         }
     }
@@ -254,7 +255,7 @@ impl DelegationAgent {
                 e.parameters = p.parameters.clone();
             }
         }
-        let msg = crate::execution::hand_over(&to, &d.mission, &d.tst, &entries);
+        let msg = rade_ontology::execution::hand_over(&to, &d.mission, &d.tst, &entries);
         if let Err(err) = ctx.initiate(Protocol::Request, msg, Handed { id }) {
             tracing::warn!(agent = %ctx.aid(), "hand-over: {err}");
         }
@@ -305,7 +306,7 @@ impl InitiatorHandler<DelegationAgent> for Booked {
     ) {
         // The values the platform gave the node's parameters go into the proposal.
         let mut entry = self.entry.clone();
-        match crate::resource::read_booked(m.content.as_deref().unwrap_or("")) {
+        match rade_ontology::resource::read_booked(m.content.as_deref().unwrap_or("")) {
             Ok(p) => entry.parameters = p,
             Err(why) => {
                 tracing::warn!(agent = %ctx.aid(), "booking {}: {why}", entry.node);

@@ -21,7 +21,7 @@ impl DelegationAgent {
                 ))
             }
         };
-        if crate::execution::expand::first_unexpanded(&tst).is_some() {
+        if rade_allocate::expand::first_unexpanded(&tst).is_some() {
             return self.start_staged(opening, request, tst, ctx);
         }
         let mut strategies: Vec<AuctionStrategy> = match request.strategy {

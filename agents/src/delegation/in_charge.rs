@@ -1,4 +1,4 @@
-//! Distribution by who is in charge, the delegator's side ([`crate::subtree`]): a composite
+//! Distribution by who is in charge, the delegator's side ([`rade_ontology::subtree`]): a composite
 //! node allocated to another platform is asked of that platform (`allocate-subtree`),
 //! activated for its next allocation, and released.
 

@@ -5,7 +5,7 @@
 //!
 //! **Delegator.** Asked to allocate a TST (a `fipa-request` in ontology [`ONTOLOGY`] with
 //! `(allocate :tst "<TST text>" ...)`, see [`AllocateRequest`]), it answers `agree` and runs
-//! AllocateTST ([`crate::allocate::Search`]) with every step that involves another platform
+//! AllocateTST ([`rade_allocate::Search`]) with every step that involves another platform
 //! done as a real conversation:
 //!
 //! * **What it knows of the team**: only what the platforms publish in the DF. At setup it
@@ -34,7 +34,7 @@
 //!   node it has been allocated"): with [`AllocateRequest::in_charge`] (the default), a
 //!   composite node allocated to another platform is not searched here: the delegator asks
 //!   that platform's interface, by a `fipa-request` in ontology
-//!   [`crate::subtree::ALLOCATION_ONTOLOGY`] `(allocate-subtree ...)` with the allocation so
+//!   [`rade_ontology::subtree::ALLOCATION_ONTOLOGY`] `(allocate-subtree ...)` with the allocation so
 //!   far, to allocate the subtree. That platform's delegation agent runs
 //!   [`Search::within`] the given allocation, itself in charge (its composite children on
 //!   others are asked of them the same way), with its own lookups and auctions, and answers
@@ -43,10 +43,10 @@
 //!   `allocation-stopped`; answers carry the work done, which the delegator adds to its
 //!   report. When a later failure depends on decisions inside the subtree, the delegator
 //!   sends `(activate :handle H :conflict (...))` (a subtree activation, rade's: see
-//!   [`crate::subtree`]): the allocator resumes its kept search with the conflict
+//!   [`rade_ontology::subtree`]): the allocator resumes its kept search with the conflict
 //!   ([`Search::resume`]) and answers with its next allocation of the subtree or a failure.
 //! * **Section 5.4.9's backjumping protocol** (with `:backtracking search-up-down`,
-//!   `backjump.rs`, contents in [`crate::backjumping`]): a subtree allocator whose Search
+//!   `backjump.rs`, contents in [`rade_ontology::backjumping`]): a subtree allocator whose Search
 //!   Upwards leaves its part answers `allocation-failed` with the failure point; each
 //!   delegator above runs its levels of Search Upwards/Downwards, every question an
 //!   `activate-failure-point` to the failure point allocator (answered
@@ -80,8 +80,8 @@
 //!   delegator's.
 //! * **Portfolio, tightening and the anytime improvement**: the job runs the strategies of
 //!   the portfolio one search after the other, then with `:tightest` the probes of
-//!   [`crate::allocate::TighteningPlan`], or, for `:improve` milliseconds without a bound,
-//!   the neighbourhood searches of [`crate::allocate::Windows`]; every auction of every
+//!   [`rade_allocate::TighteningPlan`], or, for `:improve` milliseconds without a bound,
+//!   the neighbourhood searches of [`rade_allocate::Windows`]; every auction of every
 //!   search is an ACL conversation.
 //!
 //! It answers with `inform` `(allocation ...)` (see [`AllocationResult`]): the allocation, or
@@ -99,7 +99,7 @@
 //! allocator's search keeps the temporal network of the whole TST (the nodes outside its
 //! part at their least durations) and decides consistency itself; the DisCSP nodes confirm
 //! allocations rather than decide them (they can reject one, or move its schedule). The
-//! thesis's Search Upwards/Downwards is [`crate::allocate::Backtracking::SearchUpDown`],
+//! thesis's Search Upwards/Downwards is [`rade_allocate::Backtracking::SearchUpDown`],
 //! across allocators by section 5.4.9's protocol; with conflict-directed backjumping (the
 //! default) a failure's conflict set picks the subtree to activate.
 
@@ -108,11 +108,12 @@
 //! (`portfolio.rs`), the DisCSP check (`check.rs`), the Delegation Protocol's two sides
 //! (`delegate.rs`, `delegatee.rs`), and the search distributed by who is in charge
 //! (`in_charge.rs` asks, `allocator.rs` serves, `backjump.rs` section 5.4.9's protocol). The message contents are in
-//! [`crate::contents`].
+//! [`rade_ontology::allocation`].
 
 mod allocator;
 mod backjump;
 mod check;
+pub use check::{CheckStart, StartChecks};
 mod delegate;
 mod delegatee;
 mod delegator;
@@ -133,23 +134,28 @@ use rade_df::{client, df_aid, DfAgentDescription, ServiceDescription};
 use rade_runtime::{Agent, AgentContext, InitiatorHandler, Reply, ResponderHandler};
 use rade_tst::Node;
 
-use crate::allocate::{
+use rade_allocate::{
     Allocated, AuctionStrategy, Counters, Outcome, PlatformModel, Search, SearchError, Settings,
     Step, WindowWalk, Windows,
 };
-use crate::resource::{book_for, compound_bid_act, read_bid, request, what_if_bid_act, ONTOLOGY};
-use crate::subtree::{
+use rade_ontology::resource::{
+    book_for, compound_bid_act, read_bid, request, what_if_bid_act, ONTOLOGY,
+};
+use rade_ontology::subtree::{
     activate_act, release_act, Control, Extra, NodeAllocation, SubtreeReply, SubtreeRequest,
     ALLOCATION_ONTOLOGY,
 };
 
-pub use crate::contents::{AllocateRequest, AllocationResult, DisCspMode, Entry};
+use rade_allocate::Entry;
+use rade_ontology::allocation::{AllocateRequest, AllocationResult, DisCspMode};
+use rade_ontology::names;
 
-use crate::contents::{entries_expr, proposal_content, read_entries, read_proposal};
 use allocator::{retire, retire_job, Allocations};
 use delegate::{delegate_act, same_allocation};
 use delegatee::{Delegations, Quiet};
 use in_charge::send_release;
+use rade_ontology::allocation::{proposal_content, read_proposal};
+use rade_ontology::records::{entries_expr, read_entries};
 
 /// A delegator's knowledge of the team, for its search: what [`TeamKnowledge`] made of
 /// the platforms' DF descriptions (see `view.rs`).
@@ -158,41 +164,6 @@ pub type Team = dyn PlatformModel;
 pub use operator::{Judge, Proposal, Verdict};
 pub use rade_tst::{Published, TeamKnowledge};
 pub use view::TEAM_WAIT;
-
-/// How the agents of a platform are named: `{platform}-{role}`.
-pub mod names {
-    /// The roles of a platform's agents.
-    pub const ROLES: [&str; 4] = ["interface", "resource", "delegation", "execution"];
-
-    /// The agent of `platform`'s DisCSP node in check number `k`.
-    pub fn discsp(platform: &str, k: u64) -> String {
-        format!("{platform}-discsp{k}")
-    }
-
-    pub fn interface(platform: &str) -> String {
-        format!("{platform}-interface")
-    }
-    pub fn resource(platform: &str) -> String {
-        format!("{platform}-resource")
-    }
-    pub fn delegation(platform: &str) -> String {
-        format!("{platform}-delegation")
-    }
-    pub fn execution(platform: &str) -> String {
-        format!("{platform}-execution")
-    }
-
-    /// The platform an agent belongs to, from its name (`None` for the agent platform's own
-    /// agents, the DF, the AMS and gateways).
-    pub fn platform_of(agent: &str) -> Option<&str> {
-        let local = agent.split('@').next().unwrap_or(agent);
-        let (platform, role) = local.rsplit_once('-')?;
-        let discsp = role
-            .strip_prefix("discsp")
-            .is_some_and(|k| k.bytes().all(|b| b.is_ascii_digit()));
-        (ROLES.contains(&role) || discsp).then_some(platform)
-    }
-}
 
 /// What follows a DisCSP check.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -365,7 +336,7 @@ struct Memory {
 }
 
 /// A job that allocates the subtree of `root` for the delegator that allocated `root` to
-/// this platform (see [`crate::subtree`]).
+/// this platform (see [`rade_ontology::subtree`]).
 struct SubJob {
     root: usize,
     /// The delegation job it is part of.
@@ -485,7 +456,7 @@ impl Job {
     }
 }
 
-/// What the tightening plan knows (see [`crate::allocate::TighteningPlan`]).
+/// What the tightening plan knows (see [`rade_allocate::TighteningPlan`]).
 struct Tighten {
     /// Every bound up to it is proven to admit no allocation.
     floor: i64,
@@ -497,7 +468,7 @@ struct Tighten {
 
 /// One probe of the tightening plan: a bound, tried with discrepancy limits 0..3 and then
 /// completely, until `until`; `last`: a complete search with the time left (see
-/// [`crate::allocate::next_bound`]).
+/// [`rade_allocate::next_bound`]).
 #[derive(Clone, Copy)]
 struct Probe {
     bound: i64,
@@ -553,6 +524,8 @@ pub struct DelegationAgent {
     delegated: HashMap<u64, Delegated>,
     memories: HashMap<String, Memory>,
     next_id: u64,
+    /// Starts the DisCSP node agents of a check (given by whoever sets up the team).
+    checks: StartChecks,
 }
 
 impl std::fmt::Debug for DelegationAgent {
@@ -569,8 +542,17 @@ impl DelegationAgent {
     /// The delegation agent of `platform` (`None` for an operator station). It knows the
     /// other platforms only from their DF descriptions, which `knowledge` turns into the
     /// model its searches use.
-    pub fn new(knowledge: Arc<dyn TeamKnowledge>, platform: Option<String>) -> Self {
+    ///
+    /// `checks` starts the DisCSP node agents of a distributed check ([`StartChecks`]): the
+    /// node agents are not this agent's code, so whoever sets up the team gives it the way
+    /// to start them (`rade_agents::team` starts `rade_agents::discsp`'s).
+    pub fn new(
+        knowledge: Arc<dyn TeamKnowledge>,
+        platform: Option<String>,
+        checks: StartChecks,
+    ) -> Self {
         DelegationAgent {
+            checks,
             team: knowledge.team(&[]),
             view: view::TeamView::new(knowledge),
             platform,
@@ -683,7 +665,7 @@ impl Agent for DelegationAgent {
     }
 
     fn handle_message(&mut self, msg: AclMessage, ctx: &mut AgentContext<Self>) {
-        if msg.ontology.as_deref() == Some(crate::discsp::ONTOLOGY)
+        if msg.ontology.as_deref() == Some(rade_ontology::discsp::ONTOLOGY)
             && msg.performative == Performative::Inform
         {
             self.checked(&msg, ctx);
@@ -707,7 +689,7 @@ impl Agent for DelegationAgent {
     }
 }
 
-// The search distributed by who is in charge ([`crate::subtree`]): the delegator's side
+// The search distributed by who is in charge ([`rade_ontology::subtree`]): the delegator's side
 // asks for subtrees, activates and releases them; the allocator's side serves them.
 
 /// The allocation a search found, with platform indices (for callers that hold the model).

@@ -1,6 +1,6 @@
 //! What a job does when a search is over: the next strategy of the portfolio, the next probe
-//! of the tightening plan ([`crate::allocate::TighteningPlan`]), the next neighbourhood of
-//! the anytime improvement ([`crate::allocate::Windows`]), or the allocation's check and
+//! of the tightening plan ([`rade_allocate::TighteningPlan`]), the next neighbourhood of
+//! the anytime improvement ([`rade_allocate::Windows`]), or the allocation's check and
 //! delegation.
 
 use super::*;
@@ -77,7 +77,7 @@ impl DelegationAgent {
                 } else if job.windows_done {
                     None
                 } else {
-                    let budget = crate::allocate::TighteningPlan::default()
+                    let budget = rade_allocate::TighteningPlan::default()
                         .windows
                         .min(job.request.time_limit / 4);
                     Some(
@@ -121,7 +121,7 @@ impl DelegationAgent {
         }
     }
 
-    /// The tightening plan of [`crate::allocate::TighteningPlan`], by agents: learns from the
+    /// The tightening plan of [`rade_allocate::TighteningPlan`], by agents: learns from the
     /// search that just ended (if it was a probe) and starts the next probe. False when the
     /// plan is over (proven, out of time, or the last search gave up).
     pub(super) fn next_probe(
@@ -133,7 +133,7 @@ impl DelegationAgent {
     ) -> bool {
         const KS: [Option<u32>; 5] = [Some(0), Some(1), Some(2), Some(3), None];
         let team = self.team.clone();
-        let mut plan = crate::allocate::TighteningPlan::default();
+        let mut plan = rade_allocate::TighteningPlan::default();
         // Every auction here is a conversation, several times the cost of one computed
         // alone: give each probe correspondingly longer.
         plan.slice *= 4;
@@ -200,7 +200,7 @@ impl DelegationAgent {
                     if t.step == 0 {
                         t.step = (hi / 16).max(1);
                     }
-                    let (bound, last) = crate::allocate::next_bound(hi, t.floor, t.stuck, t.step);
+                    let (bound, last) = rade_allocate::next_bound(hi, t.floor, t.stuck, t.step);
                     Probe {
                         bound,
                         last,

@@ -1,6 +1,6 @@
 //! Repair (issue 14; thesis section 4.2 steps 4 and 5), driven by the delegator that
 //! started the mission: when the mission fails, every platform of its allocation is asked
-//! to abort its part (`abort-mission`, [`crate::execution::acts`]): each stops, releases
+//! to abort its part (`abort-mission`, [`rade_ontology::execution`]): each stops, releases
 //! the bookings of what did not run and answers with its records; one that does not answer
 //! by the deadline is lost. What is not done ([`repair::plan`]) is then allocated again by
 //! the same job machinery (lookups, auctions, search, DisCSP check, Delegation Protocol)
@@ -11,10 +11,10 @@
 //! `not-started` record, and the reason, for every node left undone.
 
 use super::*;
-use crate::contents::MissionReport;
-use crate::execution::expand::{self, Expansion};
-use crate::execution::repair::{self, Repair};
-use crate::execution::Executed;
+use rade_allocate::expand::{self, Expansion};
+use rade_allocate::repair::{self, Repair};
+use rade_allocate::Executed;
+use rade_ontology::allocation::MissionReport;
 
 /// At most this many repairs of one mission (each one a new allocation and execution).
 pub const MAX_REPAIRS: usize = 3;
@@ -259,8 +259,8 @@ impl DelegationAgent {
     ) {
         for p in platforms {
             let to = Self::aid(ctx, &names::interface(&p));
-            let act = crate::execution::acts::abort_act(mission);
-            let msg = crate::execution::abort_request(&to, act, ABORT_WAIT);
+            let act = rade_ontology::execution::abort_act(mission);
+            let msg = rade_ontology::execution::abort_request(&to, act, ABORT_WAIT);
             let handler = AbortAnswer {
                 job: id,
                 platform: p.clone(),
@@ -483,7 +483,7 @@ impl DelegationAgent {
             Err(e) => {
                 let why = match (&e, carry.repairing) {
                     // The part keeps what the TST says of the nodes done, on their times.
-                    (crate::allocate::SearchError::Structure(why), true) => format!(
+                    (rade_allocate::SearchError::Structure(why), true) => format!(
                         "what is left cannot keep the TST's constraints with what was done \
                          (on its actual times) from {}: {why}",
                         carry.at
@@ -576,7 +576,7 @@ impl DelegationAgent {
 
 /// How long the delegator waits for a platform's answer to an abort (one hop, and the
 /// platform's resource agent and the DF behind it).
-const ABORT_WAIT: Duration = crate::execution::WAIT_STEP;
+const ABORT_WAIT: Duration = rade_ontology::execution::WAIT_STEP;
 
 /// A platform's answer to `abort-mission`.
 struct AbortAnswer {
@@ -591,7 +591,7 @@ impl InitiatorHandler<DelegationAgent> for AbortAnswer {
         m: &AclMessage,
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
-        match crate::execution::acts::read_aborted(m.content.as_deref().unwrap_or("")) {
+        match rade_ontology::execution::read_aborted(m.content.as_deref().unwrap_or("")) {
             Ok((_, _, records)) => a.abort_answered(self.job, &self.platform, Some(records), ctx),
             Err(e) => {
                 tracing::warn!(agent = %ctx.aid(), "{}'s abort answer: {e}", self.platform);

@@ -3,11 +3,11 @@
 //! executed like any mission (`repair.rs`'s [`Carry`] carries the mission from one
 //! allocation to the next), then that node's condition, a FIPA `query-if`, is sent to the
 //! agent it names (`fipa-query`, with a deadline), the node is expanded by the answer
-//! ([`crate::execution::expand`]) and the next stage follows, from when the last ended.
+//! ([`rade_allocate::expand`]) and the next stage follows, from when the last ended.
 
 use super::repair::Carry;
 use super::*;
-use crate::execution::expand::{self, Expansion};
+use rade_allocate::expand::{self, Expansion};
 
 /// How long the delegator waits for a condition's answer.
 const CONDITION_WAIT: Duration = Duration::from_secs(5);
@@ -157,12 +157,13 @@ impl InitiatorHandler<DelegationAgent> for ConditionAnswer {
         m: &AclMessage,
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
-        let answer = expand::read_answer(m.content.as_deref().unwrap_or("")).map_err(|e| {
-            format!(
-                "{} answered {}'s condition unreadably: {e}",
-                self.asked, self.node
-            )
-        });
+        let answer = rade_ontology::conditions::read_answer(m.content.as_deref().unwrap_or(""))
+            .map_err(|e| {
+                format!(
+                    "{} answered {}'s condition unreadably: {e}",
+                    self.asked, self.node
+                )
+            });
         a.condition_answered(self.job, &self.node, &self.asked, answer, ctx);
     }
     fn handle_no_result(

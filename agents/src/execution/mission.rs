@@ -24,29 +24,7 @@ use std::collections::{HashMap, HashSet};
 pub use rade_tst::LeafRun;
 use rade_tst::{Node, Task};
 
-use crate::contents::Entry;
-
-/// What became of an elementary node.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Executed {
-    pub node: String,
-    pub action: String,
-    pub platform: String,
-    pub planned_start: i64,
-    pub planned_end: i64,
-    /// `None` if it never started.
-    pub actual_start: Option<i64>,
-    pub actual_end: Option<i64>,
-    /// `done`, `failed` or `not-started`.
-    pub status: String,
-    /// Why it failed.
-    pub reason: Option<String>,
-    /// The parameters it ran with (its speed), as (variable, value).
-    pub parameters: Vec<(String, String)>,
-}
-
-/// How a node went: `Ok((actual start, actual end))`, or why it failed.
-pub type NodeOutcome = Result<(i64, i64), String>;
+use rade_allocate::{Entry, Executed};
 
 /// What the machine wants done.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -431,6 +409,7 @@ impl Mission {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rade_allocate::NodeOutcome;
 
     fn entry(node: &str, platform: &str, start: i64, end: i64) -> Entry {
         Entry {

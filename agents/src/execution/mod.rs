@@ -18,39 +18,26 @@
 //! mission executes in the time its messages take. A platform the legacy system says is
 //! lost (`--fault lose:P@T`) stops answering from virtual time `T` on.
 
-pub mod acts;
-pub mod expand;
 mod mission;
 #[cfg(test)]
 mod props;
-pub mod repair;
 
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
-use rade_acl::{content, AclMessage, AgentId, Expr, Performative, Protocol};
+use rade_acl::{content, AclMessage, AgentId, Expr, Protocol};
 use rade_runtime::{Agent, AgentContext, InitiatorHandler, Reply, ResponderHandler};
 use rade_tst::Node;
 
-pub use mission::{Command, Executed, Mission, MissionError, NodeOutcome};
+pub use mission::{Command, Mission, MissionError};
 pub use rade_tst::{LeafRun, LegacySystem};
 
-use acts::{outcome_expr, read_execute_tst, read_outcome, read_start_node, start_node_act};
-
-/// The ontology of the execution protocol.
-pub const EXECUTION_ONTOLOGY: &str = "rade-execution";
-
-/// How much less a platform waits for its children than its asker waits for it.
-pub const WAIT_STEP: Duration = Duration::from_millis(500);
-
-/// How many [`WAIT_STEP`]s the operator waits for a mission of `tst`: one per level, and
-/// two more (the deepest platform's own work, and the answer's way up).
-pub fn levels(tst: &Node) -> u32 {
-    fn depth(n: &Node) -> u32 {
-        1 + n.children().into_iter().map(depth).max().unwrap_or(0)
-    }
-    depth(tst).min(1_000) + 2
-}
+use rade_allocate::{Executed, NodeOutcome};
+use rade_ontology::execution::{
+    outcome_expr, read_execute_tst, read_outcome, read_start_node, request, start_node_act,
+    WAIT_STEP,
+};
+use rade_ontology::names;
 
 /// A legacy system whose every action takes exactly its booked time: what the allocation
 /// planned, executed.
@@ -152,7 +139,7 @@ impl ExecutionAgent {
     }
 
     /// Every node held, with its planned times, by mission.
-    pub fn held(&self) -> Vec<crate::contents::Entry> {
+    pub fn held(&self) -> Vec<rade_allocate::Entry> {
         let mut v: Vec<_> = self
             .missions
             .values()
@@ -237,10 +224,7 @@ impl ExecutionAgent {
                         .unwrap_or(WAIT_STEP * 4)
                         .saturating_sub(WAIT_STEP)
                         .max(WAIT_STEP);
-                    let to = AgentId::new(
-                        ctx.platform()
-                            .full_name(&crate::delegation::names::interface(&platform)),
-                    );
+                    let to = AgentId::new(ctx.platform().full_name(&names::interface(&platform)));
                     let act = start_node_act(
                         mission,
                         &node,
@@ -273,7 +257,7 @@ impl ExecutionAgent {
                     let action = content::action(ctx.aid(), s.act.clone());
                     let mut value = outcome_expr(&node, &outcome, &executed);
                     if outcome.is_err() {
-                        value = acts::with_silent(value, &state.silent_seen);
+                        value = rade_ontology::execution::with_silent(value, &state.silent_seen);
                     }
                     let reply = match outcome {
                         Ok(_) => Reply::Inform(content::result(&action, value)),
@@ -369,19 +353,16 @@ impl ExecutionAgent {
             .map(|r| r.node.clone())
             .collect();
         let free = state.m.last_end().unwrap_or(0).max(0);
-        let to = AgentId::new(
-            ctx.platform()
-                .full_name(&crate::delegation::names::resource(&me)),
-        );
-        let msg = crate::resource::request(
+        let to = AgentId::new(ctx.platform().full_name(&names::resource(&me)));
+        let msg = rade_ontology::resource::request(
             &to,
-            crate::resource::cancel_mission_act(&mission, &keep, free),
+            rade_ontology::resource::cancel_mission_act(&mission, &keep, free),
         );
         let handler = Cancelled {
             cid: request.conversation_id.clone().unwrap_or_default(),
             initiator: request.sender_name().to_string(),
             action: action.clone(),
-            answer: acts::aborted_expr(&mission, &me, free, &records),
+            answer: rade_ontology::execution::aborted_expr(&mission, &me, free, &records),
         };
         match ctx.initiate(Protocol::Request, msg, handler) {
             Ok(_) => Reply::Later,
@@ -435,7 +416,7 @@ impl InitiatorHandler<ExecutionAgent> for Cancelled {
 
 impl Agent for ExecutionAgent {
     fn setup(&mut self, ctx: &mut AgentContext<Self>) {
-        self.me = crate::delegation::names::platform_of(&ctx.aid().name).map(str::to_string);
+        self.me = names::platform_of(&ctx.aid().name).map(str::to_string);
         ctx.register_responder(Protocol::Request, Requests);
     }
 
@@ -459,59 +440,6 @@ impl Agent for ExecutionAgent {
             self.obey(&mission, cmds, ctx);
         }
     }
-}
-
-/// A `fipa-request` of the execution protocol to `to`, answered within `within`.
-fn request(to: &AgentId, act: Expr, within: Duration) -> AclMessage {
-    let mut m = AclMessage::new(Performative::Request)
-        .with_receiver(to.clone())
-        .with_protocol("fipa-request")
-        .with_language(content::SL0)
-        .with_ontology(EXECUTION_ONTOLOGY)
-        .with_content(content::content_of([content::action(to, act)]));
-    m.reply_by = Some(rade_acl::AclDateTime::from_timestamp(
-        rade_acl::Timestamp::now().after(within),
-    ));
-    m
-}
-
-/// An execution-protocol request `act` to `to` (a platform's interface), awaited for
-/// `within` (an `abort-mission`, say).
-pub fn abort_request(to: &AgentId, act: Expr, within: Duration) -> AclMessage {
-    request(to, act, within)
-}
-
-/// `execute-tst` for `mission` to the execution agent `to` (the delegation agent's
-/// hand-over).
-pub fn hand_over(
-    to: &AgentId,
-    mission: &str,
-    tst: &Node,
-    entries: &[crate::contents::Entry],
-) -> AclMessage {
-    request(
-        to,
-        acts::execute_tst_act(mission, tst, entries),
-        Duration::from_secs(30),
-    )
-}
-
-/// `start-node` for held root `node` of `mission` at virtual time `at`, to `to` (a
-/// platform's interface), whose answer is awaited for `within`; with `realtime`, actions
-/// run against the wall clock that many time steps a second.
-pub fn start_request(
-    to: &AgentId,
-    mission: &str,
-    node: &str,
-    at: i64,
-    within: Duration,
-    realtime: Option<f64>,
-) -> AclMessage {
-    request(
-        to,
-        start_node_act(mission, node, at, within.as_millis() as u64, realtime),
-        within,
-    )
 }
 
 struct Started {
@@ -541,7 +469,7 @@ impl InitiatorHandler<ExecutionAgent> for Started {
     ) {
         // A node's failure carries its records; any other failure (the interface's, for
         // one) means the platform could not execute it.
-        let silent = acts::silent_of(m.content.as_deref().unwrap_or(""));
+        let silent = rade_ontology::execution::silent_of(m.content.as_deref().unwrap_or(""));
         a.saw_silent(&self.mission, silent);
         let answer = match read_outcome(m.content.as_deref().unwrap_or("")) {
             Ok((_, o, ex)) => Ok((o, ex)),

@@ -9,7 +9,7 @@ use proptest::prelude::*;
 use rade_tst::{Arg, Node, Task};
 
 use super::mission::{Command, LeafRun, Mission};
-use crate::contents::Entry;
+use rade_allocate::Entry;
 
 /// A tree shape: a leaf (platform, duration, how much faster it runs) or a composite
 /// (sequence?, platform, children).

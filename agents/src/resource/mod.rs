@@ -57,13 +57,8 @@ use rade_df::{client, df_aid, DfAgentDescription, ServiceDescription};
 use rade_runtime::{Agent, AgentContext, Reply, ResponderHandler};
 use rade_tst::Node;
 
-use crate::allocate::PlatformModel;
-
-mod acts;
-pub use acts::*;
-
-/// The ontology of the delegation framework's messages.
-pub const ONTOLOGY: &str = "rade-delegation";
+use rade_ontology::resource::{number, parameters_expr, read_named_task, read_task, ONTOLOGY};
+use rade_tst::PlatformModel;
 
 /// One booked task.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -346,13 +341,6 @@ impl<M: PlatformModel + 'static> rade_runtime::InitiatorHandler<ResourceAgent<M>
 }
 
 struct ResourceRequests;
-
-/// A frame slot's integer value.
-pub(crate) fn number(f: &rade_acl::expr::Frame<'_>, slot: &str) -> Option<i64> {
-    f.slot(slot)
-        .and_then(Expr::as_text)
-        .and_then(|t| t.parse().ok())
-}
 
 /// The time slots of a request that are present but not a time in `0..=MAX_TIME`
 /// ([`rade_constraints::limits`]): a peer's number that rade could not add to exactly.

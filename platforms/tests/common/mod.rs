@@ -73,14 +73,11 @@ pub async fn team(
 pub async fn ask(
     p: &rade_runtime::Platform,
     op: &rade_acl::AgentId,
-    req: &rade_agents::delegation::AllocateRequest,
+    req: &rade_ontology::AllocateRequest,
     wait: std::time::Duration,
-) -> (
-    rade_agents::delegation::AllocationResult,
-    rade_acl::AclMessage,
-) {
+) -> (rade_ontology::AllocationResult, rade_acl::AclMessage) {
     let answer = p
-        .request(rade_agents::resource::request(op, req.to_act()), wait)
+        .request(rade_ontology::resource::request(op, req.to_act()), wait)
         .await
         .expect("an answer");
     assert_eq!(
@@ -89,16 +86,15 @@ pub async fn ask(
         "{}",
         answer.to_fipa_string()
     );
-    let result =
-        rade_agents::delegation::AllocationResult::read(answer.content.as_deref().unwrap_or(""))
-            .expect("a result");
+    let result = rade_ontology::AllocationResult::read(answer.content.as_deref().unwrap_or(""))
+        .expect("a result");
     (result, answer)
 }
 
 /// The platform index of every leaf, in depth-first order, as the benchmark's
 /// recomputation takes it.
 #[allow(dead_code)]
-pub fn assignment_of(instance: &Instance, nodes: &[rade_agents::delegation::Entry]) -> Vec<usize> {
+pub fn assignment_of(instance: &Instance, nodes: &[rade_allocate::Entry]) -> Vec<usize> {
     instance
         .tst()
         .walk()

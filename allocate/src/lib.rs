@@ -57,11 +57,15 @@
 
 mod auction;
 mod backtrack;
+pub mod chains;
+pub mod expand;
 mod failure_point;
 mod in_charge;
 mod model;
 mod network;
 mod prune;
+mod records;
+pub mod repair;
 mod settings;
 mod step;
 mod tighten;
@@ -74,8 +78,9 @@ use rade_constraints::temporal::{Conflict, EdgeId, Point, Stn, ORIGIN};
 use rade_tst::{Node, Task};
 
 use crate::chains::Chains;
+pub use records::{Entry, Executed, NodeOutcome};
 
-pub(crate) use backtrack::{UpDown, UpDownStep};
+pub use backtrack::{UpDown, UpDownStep};
 pub use failure_point::FailurePoint;
 pub use model::{PlatformModel, COORDINATE};
 pub use settings::{

@@ -274,7 +274,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
     /// of an allocation it holds, for failure point `failure` elsewhere, with `kept`
     /// disconnected: the machine and its first step, whose questions the caller asks the
     /// failure point allocator. `None`: the branch is not one this search can search.
-    pub(crate) fn downwards(
+    pub fn downwards(
         &self,
         failure: usize,
         branch: usize,

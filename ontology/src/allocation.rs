@@ -1,6 +1,7 @@
 //! The contents of the `allocate` request and the Delegation Protocol (ontology
 //! [`crate::resource::ONTOLOGY`]): what a delegation agent is asked ([`AllocateRequest`]),
-//! what it answers ([`AllocationResult`]), and the allocated nodes they carry ([`Entry`]).
+//! what it answers ([`AllocationResult`]), and the allocated nodes they carry ([`Entry`], whose
+//! SL form is in [`crate::records`]).
 //! Plain types that read and write SL expressions, beside [`crate::subtree`]'s, so that the
 //! two protocols' contents import neither agent's code.
 
@@ -8,7 +9,9 @@ use std::time::Duration;
 
 use rade_acl::{content, Expr};
 
-use crate::allocate::{AuctionStrategy, Backtracking, Counters, LOOKAHEAD};
+use rade_allocate::{AuctionStrategy, Backtracking, Counters, Entry, LOOKAHEAD};
+
+use crate::records::{entries_expr, read_entries};
 
 /// What a delegator is asked to do.
 #[derive(Debug, Clone, PartialEq)]
@@ -35,7 +38,7 @@ pub struct AllocateRequest {
     /// so only for small networks).
     pub awcs: bool,
     /// Without a bound or `tightest`: after the portfolio, search neighbourhoods of the best
-    /// allocation for at most this long ([`crate::allocate::Windows`]) and keep the best
+    /// allocation for at most this long ([`rade_allocate::Windows`]) and keep the best
     /// allocation found (zero: none).
     pub improve: Duration,
     /// Distribute the search by who is in charge (`true`, the default; thesis section
@@ -44,7 +47,7 @@ pub struct AllocateRequest {
     /// `false`: this delegator searches the whole TST itself, with auctions by ACL.
     pub in_charge: bool,
     /// With a bound, try first the candidate the chain bound's assignment suggests
-    /// ([`crate::allocate::Settings::steer`]; `:order chains`, the default) or strictly in bid order
+    /// ([`rade_allocate::Settings::steer`]; `:order chains`, the default) or strictly in bid order
     /// (`:order bids`, the thesis's).
     pub steer: bool,
     /// Once the allocation is delegated and accepted, execute it (`:execute true`): the
@@ -300,95 +303,6 @@ impl DisCspMode {
     }
 }
 
-/// Appends `:parameters (sequence ...)` to an entry's list when there are any.
-trait WithParameters {
-    fn with_parameters(self, parameters: &[(String, String)]) -> Expr;
-}
-
-impl WithParameters for Expr {
-    fn with_parameters(self, parameters: &[(String, String)]) -> Expr {
-        match self {
-            Expr::List(mut v) if !parameters.is_empty() => {
-                v.push(Expr::word(":parameters"));
-                v.push(crate::resource::parameters_expr(parameters));
-                Expr::List(v)
-            }
-            other => other,
-        }
-    }
-}
-
-/// One node of an allocation, as the messages carry it.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Entry {
-    pub node: String,
-    pub platform: String,
-    pub start: i64,
-    pub end: i64,
-    /// The values the platform gave the node's free parameters when it booked it (its
-    /// speed, say), as (variable, value); empty until booked, or if it has none.
-    pub parameters: Vec<(String, String)>,
-}
-
-impl Entry {
-    pub(crate) fn to_expr(&self) -> Expr {
-        Expr::list([
-            Expr::word("node"),
-            Expr::word(":name"),
-            Expr::word(self.node.clone()),
-            Expr::word(":platform"),
-            Expr::word(self.platform.clone()),
-            Expr::word(":start"),
-            Expr::Num(self.start.to_string()),
-            Expr::word(":end"),
-            Expr::Num(self.end.to_string()),
-        ])
-        .with_parameters(&self.parameters)
-    }
-
-    fn from_expr(e: &Expr) -> Result<Entry, String> {
-        let f = e
-            .frame()
-            .filter(|f| f.is("node"))
-            .ok_or("an allocation entry is not (node ...)")?;
-        let text = |s: &str| {
-            f.slot(s)
-                .and_then(Expr::as_text)
-                .map(str::to_string)
-                .ok_or_else(|| format!("an allocation entry lacks :{s}"))
-        };
-        let num = |s: &str| -> Result<i64, String> {
-            text(s)?
-                .parse()
-                .map_err(|_| format!("an allocation entry's :{s} is not an integer"))
-        };
-        Ok(Entry {
-            node: text("name")?,
-            platform: text("platform")?,
-            start: num("start")?,
-            end: num("end")?,
-            parameters: match f.slot("parameters") {
-                Some(p) => crate::resource::read_parameters(p)?,
-                None => Vec::new(),
-            },
-        })
-    }
-}
-
-pub(crate) fn entries_expr(entries: &[Entry]) -> Expr {
-    let mut v = vec![Expr::word("sequence")];
-    v.extend(entries.iter().map(Entry::to_expr));
-    Expr::List(v)
-}
-
-pub(crate) fn read_entries(e: &Expr) -> Result<Vec<Entry>, String> {
-    let l = e
-        .as_list()
-        .filter(|l| l.first().is_some_and(|h| h.is_word("sequence")))
-        .ok_or("an allocation is not (sequence ...)")?;
-    l.iter().skip(1).map(Entry::from_expr).collect()
-}
-
 /// What a delegator reports.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct AllocationResult {
@@ -442,11 +356,11 @@ pub struct MissionReport {
     /// allocation but not here), one record each: after repairs, the attempt that counted
     /// (a node done before the failure, or by its repair); a mission that failed for good
     /// also has a `not-started` record, with the reason, for every node left undone.
-    pub executed: Vec<crate::execution::Executed>,
+    pub executed: Vec<rade_allocate::Executed>,
     /// The repairs, in order (empty if nothing failed, or with `:repair false`).
-    pub repairs: Vec<crate::execution::repair::Repair>,
+    pub repairs: Vec<rade_allocate::repair::Repair>,
     /// The loop and select nodes expanded at run time, in order.
-    pub expansions: Vec<crate::execution::expand::Expansion>,
+    pub expansions: Vec<rade_allocate::expand::Expansion>,
 }
 
 impl AllocationResult {
@@ -472,7 +386,7 @@ impl AllocationResult {
         }
     }
 
-    pub(crate) fn to_expr(&self) -> Expr {
+    pub fn to_expr(&self) -> Expr {
         let c = &self.counters;
         let mut v = vec![
             Expr::word("allocation"),
@@ -531,16 +445,16 @@ impl AllocationResult {
             }
             v.extend([
                 Expr::word(":executed"),
-                crate::execution::acts::executed_list(&m.executed),
+                crate::execution::executed_list(&m.executed),
             ]);
             if !m.repairs.is_empty() {
                 let mut l = vec![Expr::word("sequence")];
-                l.extend(m.repairs.iter().map(|r| r.to_expr()));
+                l.extend(m.repairs.iter().map(crate::records::repair_expr));
                 v.extend([Expr::word(":repairs"), Expr::List(l)]);
             }
             if !m.expansions.is_empty() {
                 let mut l = vec![Expr::word("sequence")];
-                l.extend(m.expansions.iter().map(|r| r.to_expr()));
+                l.extend(m.expansions.iter().map(crate::records::expansion_expr));
                 v.extend([Expr::word(":expansions"), Expr::List(l)]);
             }
         }
@@ -611,13 +525,13 @@ impl AllocationResult {
                         .slot("mission-reason")
                         .and_then(Expr::as_text)
                         .map(str::to_string),
-                    executed: crate::execution::acts::read_executed_list(f.slot("executed"))?,
+                    executed: crate::execution::read_executed_list(f.slot("executed"))?,
                     repairs: match f.slot("repairs").and_then(Expr::as_list) {
                         None => Vec::new(),
                         Some(l) => l
                             .iter()
                             .skip(1)
-                            .map(crate::execution::repair::Repair::read)
+                            .map(crate::records::read_repair)
                             .collect::<Result<_, _>>()?,
                     },
                     expansions: match f.slot("expansions").and_then(Expr::as_list) {
@@ -625,7 +539,7 @@ impl AllocationResult {
                         Some(l) => l
                             .iter()
                             .skip(1)
-                            .map(crate::execution::expand::Expansion::read)
+                            .map(crate::records::read_expansion)
                             .collect::<Result<_, _>>()?,
                     },
                 }),
@@ -635,11 +549,11 @@ impl AllocationResult {
 }
 
 /// `((allocated (sequence (node ...) ...)))`.
-pub(crate) fn proposal_content(entries: &[Entry]) -> String {
+pub fn proposal_content(entries: &[Entry]) -> String {
     content::content_of([Expr::list([Expr::word("allocated"), entries_expr(entries)])])
 }
 
-pub(crate) fn read_proposal(text: &str) -> Result<Vec<Entry>, String> {
+pub fn read_proposal(text: &str) -> Result<Vec<Entry>, String> {
     let terms = content::terms(text).map_err(|e| e.to_string())?;
     let l = terms
         .first()
@@ -718,7 +632,7 @@ mod tests {
                 completed: false,
                 end: None,
                 reason: Some("P1 stopped answering".into()),
-                executed: vec![crate::execution::Executed {
+                executed: vec![rade_allocate::Executed {
                     node: "tau0".into(),
                     action: "flyto".into(),
                     platform: "P0".into(),
@@ -730,7 +644,7 @@ mod tests {
                     reason: None,
                     parameters: vec![("Speed0".into(), "8".into())],
                 }],
-                repairs: vec![crate::execution::repair::Repair {
+                repairs: vec![rade_allocate::repair::Repair {
                     mission: "6f1c/repair-1".into(),
                     failure: "P1 stopped answering".into(),
                     at: 40,
@@ -741,7 +655,7 @@ mod tests {
                     reason: None,
                     took_ms: 3,
                 }],
-                expansions: vec![crate::execution::expand::Expansion {
+                expansions: vec![rade_allocate::expand::Expansion {
                     node: "patrol_more".into(),
                     holds: false,
                     iteration: Some(4),

@@ -1,7 +1,7 @@
 //! The contents of section 5.4.9's backjumping protocol (ontology
 //! [`crate::subtree::ALLOCATION_ONTOLOGY`], beside the subtree allocation protocol): plain
 //! types that read and write SL expressions. The delegation agent sends and serves them
-//! (`delegation/backjump.rs`); the search's side is `crate::allocate::FailurePoint`.
+//! (`delegation/backjump.rs`); the search's side is `rade_allocate::FailurePoint`.
 //!
 //! "The protocol is based on the FIPA-request protocol. The *request* message contains an
 //! activation message, sent to the *failure point allocator*, an *inform* message containing
@@ -35,8 +35,8 @@
 
 use rade_acl::{content, Expr};
 
-use crate::allocate::Counters;
 use crate::subtree::{number, read_names, read_work, word_list, work_expr, Extra};
+use rade_allocate::Counters;
 
 /// `(activate-failure-point ...)`: can the failure point be allocated with these nodes'
 /// allocations disconnected?

@@ -6,7 +6,15 @@ use rade_acl::content;
 use rade_acl::{AclMessage, Expr};
 use rade_tst::Node;
 
-use super::{number, ONTOLOGY};
+/// The ontology of the delegation framework's messages.
+pub const ONTOLOGY: &str = "rade-delegation";
+
+/// A frame slot's integer value.
+pub fn number(f: &rade_acl::expr::Frame<'_>, slot: &str) -> Option<i64> {
+    f.slot(slot)
+        .and_then(Expr::as_text)
+        .and_then(|t| t.parse().ok())
+}
 
 /// Reads `(task :node N :task T)`.
 pub fn read_named_task(e: &Expr) -> Result<Node, String> {

@@ -8,13 +8,11 @@
 
 use std::collections::{HashMap, HashSet};
 
-use rade_acl::Expr;
 use rade_constraints::expr::{Expr as CExpr, Relation};
 use rade_constraints::model::Cmp;
 use rade_tst::{Node, Task};
 
-use super::Executed;
-use crate::contents::{entries_expr, read_entries, Entry};
+use crate::{Entry, Executed};
 
 /// One repair of a mission: why, from when, what it re-allocated, and how it went.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -39,79 +37,6 @@ pub struct Repair {
     /// re-allocation accepted (the abort, the allocation, its delegation and the platforms'
     /// DF updates; 0 if none was): the one figure here that is not deterministic.
     pub took_ms: u64,
-}
-
-impl Repair {
-    /// `(repair :mission "M" :failure "..." :at T :lost (P ...) :reallocated (N ...)
-    /// :allocation (sequence (node ...) ...) :outcome O [:reason "..."])`.
-    pub fn to_expr(&self) -> Expr {
-        let words = |v: &[String]| Expr::list(v.iter().map(|p| Expr::word(p.clone())));
-        let mut v = vec![
-            Expr::word("repair"),
-            Expr::word(":mission"),
-            Expr::string(self.mission.clone()),
-            Expr::word(":failure"),
-            Expr::string(self.failure.clone()),
-            Expr::word(":at"),
-            Expr::Num(self.at.to_string()),
-            Expr::word(":lost"),
-            words(&self.lost),
-            Expr::word(":reallocated"),
-            words(&self.reallocated),
-            Expr::word(":allocation"),
-            entries_expr(&self.allocation),
-            Expr::word(":outcome"),
-            Expr::word(self.outcome.clone()),
-            Expr::word(":took-ms"),
-            Expr::Num(self.took_ms.to_string()),
-        ];
-        if let Some(r) = &self.reason {
-            v.extend([Expr::word(":reason"), Expr::string(r.clone())]);
-        }
-        Expr::List(v)
-    }
-
-    /// Reads what [`Repair::to_expr`] wrote.
-    pub fn read(e: &Expr) -> Result<Repair, String> {
-        let f = e
-            .frame()
-            .filter(|f| f.is("repair"))
-            .ok_or("not a (repair ...)")?;
-        let text = |s: &str| {
-            f.slot(s)
-                .and_then(Expr::as_text)
-                .map(str::to_string)
-                .ok_or_else(|| format!("the repair's :{s} is missing"))
-        };
-        let words = |s: &str| -> Result<Vec<String>, String> {
-            f.slot(s)
-                .and_then(Expr::as_list)
-                .ok_or_else(|| format!("the repair's :{s} is not a list"))?
-                .iter()
-                .map(|w| {
-                    w.as_text()
-                        .map(str::to_string)
-                        .ok_or_else(|| format!("the repair's :{s} holds a non-word"))
-                })
-                .collect()
-        };
-        Ok(Repair {
-            mission: text("mission")?,
-            failure: text("failure")?,
-            at: text("at")?
-                .parse()
-                .map_err(|_| "the repair's :at is not an integer")?,
-            lost: words("lost")?,
-            reallocated: words("reallocated")?,
-            allocation: read_entries(f.slot("allocation").ok_or("the repair's :allocation")?)?,
-            outcome: text("outcome")?,
-            reason: f.slot("reason").and_then(Expr::as_text).map(str::to_string),
-            took_ms: text("took-ms")
-                .ok()
-                .and_then(|t| t.parse().ok())
-                .unwrap_or(0),
-        })
-    }
 }
 
 /// The records gathered after a failure, one per elementary node: a `done` record over
@@ -475,21 +400,6 @@ mod tests {
             record("tau4", "done", Some(1), Some(2)),
         ];
         assert_eq!(plan(&tst, &all, 0).tst, None);
-
-        let r = Repair {
-            mission: "m/repair-1".into(),
-            failure: "P1 stopped answering".into(),
-            at: 300,
-            lost: vec!["P1".into()],
-            reallocated: p.reallocated.clone(),
-            allocation: Vec::new(),
-            outcome: "no-allocation".into(),
-            reason: Some("no platform can scan".into()),
-            took_ms: 12,
-        };
-        let back = Repair::read(&Expr::parse(&r.to_expr().to_string()).expect("parses"));
-        assert_eq!(back, Ok(r));
-        assert!(Repair::read(&Expr::parse("(repair :mission m)").expect("parses")).is_err());
     }
 
     /// Figure 6.11's relays in small: a hold that must cover a send. The send is done at

@@ -14,7 +14,7 @@
 
 use std::collections::HashSet;
 
-use rade_acl::{AclMessage, Expr};
+use rade_acl::AclMessage;
 use rade_tst::{Arg, Node, Task};
 
 /// The first loop or select node of `tst` in depth-first order, if any.
@@ -266,72 +266,12 @@ pub struct Expansion {
     pub asked: String,
 }
 
-impl Expansion {
-    /// `(expansion :node N :holds true|false [:iteration K] :at T :asked A)`.
-    pub fn to_expr(&self) -> Expr {
-        let mut v = vec![
-            Expr::word("expansion"),
-            Expr::word(":node"),
-            Expr::word(self.node.clone()),
-            Expr::word(":holds"),
-            Expr::word(self.holds.to_string()),
-        ];
-        if let Some(k) = self.iteration {
-            v.extend([Expr::word(":iteration"), Expr::Num(k.to_string())]);
-        }
-        v.extend([
-            Expr::word(":at"),
-            Expr::Num(self.at.to_string()),
-            Expr::word(":asked"),
-            Expr::string(self.asked.clone()),
-        ]);
-        Expr::List(v)
-    }
-
-    /// Reads what [`Expansion::to_expr`] wrote.
-    pub fn read(e: &Expr) -> Result<Expansion, String> {
-        let f = e
-            .frame()
-            .filter(|f| f.is("expansion"))
-            .ok_or("not an (expansion ...)")?;
-        let text = |s: &str| {
-            f.slot(s)
-                .and_then(Expr::as_text)
-                .map(str::to_string)
-                .ok_or_else(|| format!("the expansion's :{s} is missing"))
-        };
-        Ok(Expansion {
-            node: text("node")?,
-            holds: text("holds")? == "true",
-            iteration: f
-                .slot("iteration")
-                .and_then(Expr::as_text)
-                .and_then(|t| t.parse().ok()),
-            at: text("at")?
-                .parse()
-                .map_err(|_| "the expansion's :at is not an integer")?,
-            asked: text("asked")?,
-        })
-    }
-}
-
 /// The condition of loop or select node `n`: the `query-if` to send.
 pub fn condition(n: &Node) -> Option<&AclMessage> {
     match &n.task {
         Task::Loop { condition, .. } | Task::Select { condition, .. } => Some(condition),
         _ => None,
     }
-}
-
-/// Reads a `query-if`'s `inform`: `((P))` holds, `((not P))` does not.
-pub fn read_answer(content_text: &str) -> Result<bool, String> {
-    let terms = rade_acl::content::terms(content_text).map_err(|e| e.to_string())?;
-    let [t] = terms.as_slice() else {
-        return Err(format!(
-            "a query-if is answered with one proposition, not {content_text:?}"
-        ));
-    };
-    Ok(!matches!(t.as_list(), Some([Expr::Word(w), _]) if w == "not"))
 }
 
 #[cfg(test)]
@@ -419,13 +359,5 @@ mod tests {
             expand(&mut t, "q", true, 1),
             Err(ExpandError::NoNode("q".into()))
         );
-    }
-
-    #[test]
-    fn answers_read_as_the_proposition_or_its_negation() {
-        assert_eq!(read_answer("((more))"), Ok(true));
-        assert_eq!(read_answer("((fuel-above 20))"), Ok(true));
-        assert_eq!(read_answer("((not (more)))"), Ok(false));
-        assert!(read_answer("").is_err());
     }
 }

@@ -139,7 +139,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
 /// platform stops there ([`UpDownStep::Delegated`]: that platform searches downwards in
 /// it).
 #[derive(Debug, Clone)]
-pub(crate) struct UpDown {
+pub struct UpDown {
     f: usize,
     /// Disconnected in every question: what the levels below disconnected (Search Upwards
     /// found no allocation with them out, so the point is not among them).
@@ -170,7 +170,7 @@ enum UpDownState {
 
 /// What [`UpDown`] needs next.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub(crate) enum UpDownStep {
+pub enum UpDownStep {
     /// Does the failure point fit with these decisions disconnected?
     Ask(Vec<usize>),
     /// The backjump point (`None`: no allocation exists).
@@ -189,7 +189,7 @@ pub(crate) enum UpDownStep {
 }
 
 impl UpDown {
-    pub(crate) fn new(f: usize) -> UpDown {
+    pub fn new(f: usize) -> UpDown {
         UpDown {
             f,
             base: Vec::new(),
@@ -198,7 +198,7 @@ impl UpDown {
     }
 
     /// The first question: does the failure point fit as things stand?
-    pub(crate) fn start(&mut self) -> UpDownStep {
+    pub fn start(&mut self) -> UpDownStep {
         self.state = UpDownState::Start;
         UpDownStep::Ask(self.base.clone())
     }
@@ -206,7 +206,7 @@ impl UpDown {
     /// Search Upwards from `root`, a delegated subtree's root, for failure point `f` inside
     /// it, whose allocator found no allocation with `base` disconnected
     /// ([`UpDownStep::Above`]).
-    pub(crate) fn above<M: PlatformModel + ?Sized>(
+    pub fn above<M: PlatformModel + ?Sized>(
         s: &Search<'_, M>,
         f: usize,
         root: usize,
@@ -223,7 +223,7 @@ impl UpDown {
 
     /// Search Downwards in `branch`, a composite node this search is in charge of, for
     /// failure point `f`, with `kept` disconnected ([`UpDownStep::Delegated`]).
-    pub(crate) fn inside<M: PlatformModel + ?Sized>(
+    pub fn inside<M: PlatformModel + ?Sized>(
         s: &Search<'_, M>,
         f: usize,
         branch: usize,
@@ -239,12 +239,12 @@ impl UpDown {
     }
 
     /// The failure point.
-    pub(crate) fn failure(&self) -> usize {
+    pub fn failure(&self) -> usize {
         self.f
     }
 
     /// The answer to the last question; the next one, or the backjump point.
-    pub(crate) fn answer<M: PlatformModel + ?Sized>(
+    pub fn answer<M: PlatformModel + ?Sized>(
         &mut self,
         s: &Search<'_, M>,
         fits: bool,

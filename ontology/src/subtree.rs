@@ -8,7 +8,7 @@
 //! Upwards/Downwards to the *failure point allocator*, asking whether the failure point can
 //! be allocated with parts of the network disconnected ([`crate::backjumping`], used with
 //! `search-up-down`). Plain types that read and write SL expressions; the delegation agent
-//! ([`crate::delegation`]) sends and serves them.
+//! (`rade_agents::delegation`) sends and serves them.
 //!
 //! All three are `fipa-request`s answered by `inform`, as section 5.4.9's protocol "is based
 //! on the FIPA-request protocol":
@@ -33,8 +33,8 @@ use std::time::Duration;
 
 use rade_acl::{content, Expr};
 
-use crate::allocate::Counters;
-use crate::contents::AllocateRequest;
+use crate::allocation::AllocateRequest;
+use rade_allocate::Counters;
 
 /// The ontology of the subtree allocation protocol.
 pub const ALLOCATION_ONTOLOGY: &str = "rade-allocation";
@@ -139,7 +139,7 @@ pub struct SubtreeRequest {
     /// platform shares what it learns about bids among the subtree searches of one job.
     pub job: String,
     /// Nodes of the subtree that must keep a platform (node, platform): the delegator
-    /// searches a neighbourhood of an allocation (see [`crate::allocate::Windows`]).
+    /// searches a neighbourhood of an allocation (see [`rade_allocate::Windows`]).
     pub fixed: Vec<(String, String)>,
 }
 

@@ -26,9 +26,77 @@
 
 use rade_acl::{content, Expr};
 
-use super::mission::{Executed, NodeOutcome};
-use crate::contents::{entries_expr, read_entries, Entry};
+use std::time::Duration;
+
+use rade_acl::{AclMessage, AgentId, Performative};
+use rade_allocate::{Entry, Executed, NodeOutcome};
+use rade_tst::Node;
+
+use crate::records::{entries_expr, read_entries};
 use crate::resource::{parameters_expr, read_parameters};
+
+/// The ontology of the execution protocol.
+pub const EXECUTION_ONTOLOGY: &str = "rade-execution";
+
+/// How much less a platform waits for its children than its asker waits for it.
+pub const WAIT_STEP: Duration = Duration::from_millis(500);
+
+/// How many [`WAIT_STEP`]s the operator waits for a mission of `tst`: one per level, and
+/// two more (the deepest platform's own work, and the answer's way up).
+pub fn levels(tst: &Node) -> u32 {
+    fn depth(n: &Node) -> u32 {
+        1 + n.children().into_iter().map(depth).max().unwrap_or(0)
+    }
+    depth(tst).min(1_000) + 2
+}
+
+/// A `fipa-request` of the execution protocol to `to`, answered within `within`.
+pub fn request(to: &AgentId, act: Expr, within: Duration) -> AclMessage {
+    let mut m = AclMessage::new(Performative::Request)
+        .with_receiver(to.clone())
+        .with_protocol("fipa-request")
+        .with_language(content::SL0)
+        .with_ontology(EXECUTION_ONTOLOGY)
+        .with_content(content::content_of([content::action(to, act)]));
+    m.reply_by = Some(rade_acl::AclDateTime::from_timestamp(
+        rade_acl::Timestamp::now().after(within),
+    ));
+    m
+}
+
+/// An execution-protocol request `act` to `to` (a platform's interface), awaited for
+/// `within` (an `abort-mission`, say).
+pub fn abort_request(to: &AgentId, act: Expr, within: Duration) -> AclMessage {
+    request(to, act, within)
+}
+
+/// `execute-tst` for `mission` to the execution agent `to` (the delegation agent's
+/// hand-over).
+pub fn hand_over(to: &AgentId, mission: &str, tst: &Node, entries: &[Entry]) -> AclMessage {
+    request(
+        to,
+        execute_tst_act(mission, tst, entries),
+        Duration::from_secs(30),
+    )
+}
+
+/// `start-node` for held root `node` of `mission` at virtual time `at`, to `to` (a
+/// platform's interface), whose answer is awaited for `within`; with `realtime`, actions
+/// run against the wall clock that many time steps a second.
+pub fn start_request(
+    to: &AgentId,
+    mission: &str,
+    node: &str,
+    at: i64,
+    within: Duration,
+    realtime: Option<f64>,
+) -> AclMessage {
+    request(
+        to,
+        start_node_act(mission, node, at, within.as_millis() as u64, realtime),
+        within,
+    )
+}
 
 fn num(e: Option<&Expr>) -> Option<i64> {
     e.and_then(Expr::as_text).and_then(|t| t.parse().ok())
@@ -166,13 +234,13 @@ fn read_executed(e: &Expr) -> Result<Executed, String> {
     })
 }
 
-pub(crate) fn executed_list(v: &[Executed]) -> Expr {
+pub fn executed_list(v: &[Executed]) -> Expr {
     let mut l = vec![Expr::word("sequence")];
     l.extend(v.iter().map(executed_expr));
     Expr::List(l)
 }
 
-pub(crate) fn read_executed_list(e: Option<&Expr>) -> Result<Vec<Executed>, String> {
+pub fn read_executed_list(e: Option<&Expr>) -> Result<Vec<Executed>, String> {
     let l = e
         .and_then(Expr::as_list)
         .filter(|l| l.first().is_some_and(|h| h.is_word("sequence")))
