@@ -7,7 +7,7 @@
 //! Duplicate parameters are rejected (SC00070: at most one of each).
 
 use crate::aid::{AgentId, UserParam};
-use crate::expr::{write_string, write_word_or_string, Expr};
+use crate::expr::{is_number, write_string, write_word_or_string, Expr};
 use crate::message::AclMessage;
 use crate::performative::Performative;
 use crate::time::AclDateTime;
@@ -563,49 +563,6 @@ impl Parser<'_> {
     }
 }
 
-/// SC00070 numbers: optional sign, decimal digits with an optional fraction and exponent,
-/// or `0x` hexadecimal.
-pub(crate) fn is_number(t: &str) -> bool {
-    let b = t.as_bytes();
-    let b = match b.first() {
-        Some(b'+') | Some(b'-') => &b[1..],
-        _ => b,
-    };
-    if b.len() > 2 && (b[..2] == *b"0x" || b[..2] == *b"0X") {
-        return b[2..].iter().all(u8::is_ascii_hexdigit);
-    }
-    let mut i = 0;
-    let mut digits = 0;
-    while i < b.len() && b[i].is_ascii_digit() {
-        i += 1;
-        digits += 1;
-    }
-    if i < b.len() && b[i] == b'.' {
-        i += 1;
-        while i < b.len() && b[i].is_ascii_digit() {
-            i += 1;
-            digits += 1;
-        }
-    }
-    if digits == 0 {
-        return false;
-    }
-    if i < b.len() && (b[i] == b'e' || b[i] == b'E') {
-        i += 1;
-        if i < b.len() && (b[i] == b'+' || b[i] == b'-') {
-            i += 1;
-        }
-        let s = i;
-        while i < b.len() && b[i].is_ascii_digit() {
-            i += 1;
-        }
-        if i == s {
-            return false;
-        }
-    }
-    i == b.len()
-}
-
 fn write_aid(out: &mut String, aid: &AgentId) {
     out.push_str("(agent-identifier :name ");
     write_word_or_string(out, &aid.name);
@@ -726,6 +683,13 @@ impl std::str::FromStr for AclMessage {
     type Err = ParseError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         parse_message(s)
+    }
+}
+
+impl Expr {
+    /// Parses one expression from text (the whole text must be one expression).
+    pub fn parse(text: &str) -> Result<Expr, ParseError> {
+        parse_expr(text)
     }
 }
 

@@ -59,11 +59,6 @@ impl Expr {
         matches!(self, Expr::Word(s) if s.eq_ignore_ascii_case(w))
     }
 
-    /// Parses one expression from text (the whole text must be one expression).
-    pub fn parse(text: &str) -> Result<Expr, crate::codec::ParseError> {
-        crate::codec::parse_expr(text)
-    }
-
     /// Reads a "frame" list `(head :key value :key value ...)` into its head and a key lookup.
     pub fn frame(&self) -> Option<Frame<'_>> {
         let items = self.as_list()?;
@@ -132,9 +127,7 @@ pub fn is_word(s: &str) -> bool {
     match bytes.next() {
         None => false,
         Some(b'+') | Some(b'.') => {
-            bytes.all(rest_ok)
-                && !crate::codec::is_number(s)
-                && crate::time::AclDateTime::parse(s).is_none()
+            bytes.all(rest_ok) && !is_number(s) && crate::time::AclDateTime::parse(s).is_none()
         }
         Some(b) if b <= 0x20 || b"()#-@\"".contains(&b) || b.is_ascii_digit() => false,
         Some(_) => bytes.all(rest_ok),
@@ -213,6 +206,49 @@ impl<'de> Deserialize<'de> for Expr {
         let text = String::deserialize(d)?;
         Expr::parse(&text).map_err(serde::de::Error::custom)
     }
+}
+
+/// SC00070 numbers: optional sign, decimal digits with an optional fraction and exponent,
+/// or `0x` hexadecimal.
+pub(crate) fn is_number(t: &str) -> bool {
+    let b = t.as_bytes();
+    let b = match b.first() {
+        Some(b'+') | Some(b'-') => &b[1..],
+        _ => b,
+    };
+    if b.len() > 2 && (b[..2] == *b"0x" || b[..2] == *b"0X") {
+        return b[2..].iter().all(u8::is_ascii_hexdigit);
+    }
+    let mut i = 0;
+    let mut digits = 0;
+    while i < b.len() && b[i].is_ascii_digit() {
+        i += 1;
+        digits += 1;
+    }
+    if i < b.len() && b[i] == b'.' {
+        i += 1;
+        while i < b.len() && b[i].is_ascii_digit() {
+            i += 1;
+            digits += 1;
+        }
+    }
+    if digits == 0 {
+        return false;
+    }
+    if i < b.len() && (b[i] == b'e' || b[i] == b'E') {
+        i += 1;
+        if i < b.len() && (b[i] == b'+' || b[i] == b'-') {
+            i += 1;
+        }
+        let s = i;
+        while i < b.len() && b[i].is_ascii_digit() {
+            i += 1;
+        }
+        if i == s {
+            return false;
+        }
+    }
+    i == b.len()
 }
 
 #[cfg(test)]

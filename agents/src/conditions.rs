@@ -9,7 +9,8 @@
 
 use std::collections::{HashMap, VecDeque};
 
-use rade_acl::{content, AclMessage, Expr, Performative, Protocol};
+use rade_acl::{content, AclMessage, Performative, Protocol};
+use rade_ontology::conditions::answer;
 use rade_runtime::{Agent, AgentContext, Reply, ResponderHandler};
 
 /// A condition agent answering from a script.
@@ -94,12 +95,7 @@ impl ResponderHandler<ScriptedConditions> for Questions {
         match a.script.get_mut(&key).and_then(VecDeque::pop_front) {
             Some(holds) => {
                 a.asked.push((key, holds));
-                let answer = if holds {
-                    p
-                } else {
-                    Expr::list([Expr::word("not"), p])
-                };
-                Reply::Inform(content::content_of([answer]))
+                Reply::Inform(answer(p, holds))
             }
             None => Reply::Failure(content::reason(
                 None,

@@ -4,6 +4,17 @@
 
 use rade_acl::Expr;
 
+/// The content of the `inform` answering a `query-if` of `proposition`: `((P))` if it
+/// holds, `((not P))` if not.
+pub fn answer(proposition: Expr, holds: bool) -> String {
+    let term = if holds {
+        proposition
+    } else {
+        Expr::list([Expr::word("not"), proposition])
+    };
+    rade_acl::content::content_of([term])
+}
+
 /// Reads a `query-if`'s `inform`: `((P))` holds, `((not P))` does not.
 pub fn read_answer(content_text: &str) -> Result<bool, String> {
     let terms = rade_acl::content::terms(content_text).map_err(|e| e.to_string())?;
@@ -25,5 +36,8 @@ mod tests {
         assert_eq!(read_answer("((fuel-above 20))"), Ok(true));
         assert_eq!(read_answer("((not (more)))"), Ok(false));
         assert!(read_answer("").is_err());
+        let p = || Expr::parse("(fuel-above 20)").expect("parses");
+        assert_eq!(read_answer(&answer(p(), true)), Ok(true));
+        assert_eq!(read_answer(&answer(p(), false)), Ok(false));
     }
 }

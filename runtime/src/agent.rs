@@ -64,7 +64,7 @@ use rade_acl::protocol::{
 };
 use rade_acl::{AclMessage, AgentId, Performative, Timestamp};
 
-use crate::ams::Transition;
+use crate::lifecycle::Transition;
 
 mod actor;
 

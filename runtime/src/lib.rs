@@ -54,6 +54,7 @@
 pub mod agent;
 pub mod ams;
 pub mod handle;
+pub mod lifecycle;
 pub mod platform;
 pub mod prelude;
 
@@ -63,8 +64,8 @@ pub use rade_acl as acl;
 pub use agent::{
     Agent, AgentContext, Deliver, InitiatorHandler, Reply, ResponderHandler, RestartPolicy, TimerId,
 };
-pub use ams::{AgentState, AmsError, Transition};
 pub use handle::{AgentHandle, HandleError};
+pub use lifecycle::{AgentState, AmsError, Transition};
 pub use platform::{
     AgentInfo, GatewayError, Platform, PlatformConfig, ShutdownError, Stats, TraceEntry,
 };

@@ -2,7 +2,23 @@
 //! platform's own [`Search::within`] the given allocation, kept under a lease for
 //! activations, resumed, and released.
 
-use super::*;
+use std::collections::HashMap;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use rade_acl::{content, AclMessage, Expr};
+use rade_allocate::{AuctionStrategy, Counters, Outcome, Search, SearchError, Settings};
+use rade_ontology::allocation::AllocateRequest;
+use rade_ontology::subtree::{
+    release_act, Control, Extra, NodeAllocation, SubtreeReply, SubtreeRequest,
+};
+use rade_runtime::{AgentContext, Reply, ResponderHandler};
+
+use super::in_charge::send_release;
+use super::{
+    names_of, nodes_named, platform_named, Bids, Capabilities, DelegationAgent, Job, Memory, Owner,
+    Phase, SearchCell, SubJob, Team, LEASE,
+};
 
 impl DelegationAgent {
     /// `(allocate-subtree ...)`: this platform was allocated a composite node and is in

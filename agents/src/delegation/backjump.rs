@@ -5,13 +5,20 @@
 //! search, and the asked platform runs Search Downwards over its own part, asking the
 //! allocator itself. The search's side is `rade_allocate::FailurePoint`.
 
-use super::in_charge::allocation_request;
-use super::*;
-use rade_allocate::{UpDown, UpDownStep};
+use std::time::{Duration, Instant};
+
+use rade_acl::{content, AclMessage, Protocol};
+use rade_allocate::{Counters, UpDown, UpDownStep};
 use rade_ontology::backjumping::{
     backjump_point_answer, fits_answer, read_backjump_point, read_fits_answer, DownwardsRequest,
     FitsQuestion,
 };
+use rade_ontology::names;
+use rade_ontology::subtree::Extra;
+use rade_runtime::{AgentContext, InitiatorHandler, Reply};
+
+use super::in_charge::allocation_request;
+use super::{DelegationAgent, Phase, LEASE};
 
 /// A Search Downwards this platform runs for another's delegator.
 pub(super) struct Downwards {

@@ -22,10 +22,17 @@
 //! claimed solution reads every constraint, the private ones included; no other node acts
 //! on a constraint that does not involve its own points.
 
-use super::*;
+use std::collections::HashMap;
+use std::sync::Arc;
+use std::time::Duration;
 
-use rade_ontology::resource::{constraints_act, read_constraints, OwnConstraints};
-use rade_runtime::Platform;
+use rade_acl::{AclMessage, AgentId, Protocol};
+use rade_ontology::names;
+use rade_ontology::resource::{constraints_act, read_constraints, request, OwnConstraints};
+use rade_runtime::{AgentContext, InitiatorHandler, Platform};
+use rade_tst::Node;
+
+use super::{AfterCheck, DelegationAgent, Phase};
 
 /// What a delegator asks of [`StartChecks`]: a distributed check of `problem`, node `i` an
 /// agent named `names[i]`, giving its verdict within `deadline` (by AWCS if `awcs`, else by

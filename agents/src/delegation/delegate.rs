@@ -2,7 +2,19 @@
 //! `fipa-contract-net`): the allocation offered to the root's platform, its proposal
 //! approved or rejected, and the next allocation taken after a refusal.
 
-use super::*;
+use std::time::Duration;
+
+use rade_acl::protocol::Decision;
+use rade_acl::{content, AclMessage, Expr, Performative, Protocol};
+use rade_allocate::{Entry, Outcome};
+use rade_ontology::allocation::{read_proposal, AllocationResult, DisCspMode};
+use rade_ontology::names;
+use rade_ontology::records::entries_expr;
+use rade_ontology::resource::ONTOLOGY;
+use rade_runtime::{AgentContext, InitiatorHandler};
+use rade_tst::Node;
+
+use super::{AfterCheck, DelegationAgent, Phase, Proposal, Verdict};
 
 impl DelegationAgent {
     /// Offers the current search's allocation to the platform allocated the root.

@@ -2,7 +2,20 @@
 //! booked with its resource agent, the sub-TSTs of children on other platforms delegated
 //! recursively, the proposal, and on acceptance the tasks handed to the execution agent.
 
-use super::*;
+use std::collections::HashMap;
+
+use rade_acl::protocol::Decision;
+use rade_acl::{content, AclMessage, Expr, Performative, Protocol};
+use rade_allocate::Entry;
+use rade_ontology::allocation::{proposal_content, read_proposal};
+use rade_ontology::names;
+use rade_ontology::records::read_entries;
+use rade_ontology::resource::{book_for, request, ONTOLOGY};
+use rade_runtime::{AgentContext, InitiatorHandler, Reply, ResponderHandler};
+use rade_tst::Node;
+
+use super::delegate::{delegate_act, same_allocation};
+use super::{Delegated, DelegationAgent, Item};
 
 impl DelegationAgent {
     /// A `cfp` `(delegate ...)`: plan the bookings and sub-delegations of the sub-TST.

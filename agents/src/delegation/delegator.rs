@@ -2,7 +2,24 @@
 //! search ([`Search::step`]) through capability lookups in the DF and auctions by ACL, and
 //! finishing it with its answer.
 
-use super::*;
+use std::collections::HashMap;
+use std::time::Duration;
+
+use rade_acl::{content, AclMessage, Protocol};
+use rade_allocate::{AuctionStrategy, SearchError, Step};
+use rade_df::{client, df_aid, DfAgentDescription, ServiceDescription};
+use rade_ontology::allocation::{AllocateRequest, AllocationResult, DisCspMode};
+use rade_ontology::names;
+use rade_ontology::resource::{compound_bid_act, read_bid, request, what_if_bid_act};
+use rade_runtime::{AgentContext, InitiatorHandler, Reply};
+use rade_tst::Node;
+
+use super::allocator::retire_job;
+use super::in_charge::send_release;
+use super::{
+    backjump, new_search, settings_of, AfterCheck, Auction, DelegationAgent, Job, Phase,
+    SearchCell, BID_CACHE,
+};
 
 impl DelegationAgent {
     pub(super) fn start_job(

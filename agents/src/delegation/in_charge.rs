@@ -2,7 +2,21 @@
 //! node allocated to another platform is asked of that platform (`allocate-subtree`),
 //! activated for its next allocation, and released.
 
-use super::*;
+use std::sync::Arc;
+use std::time::Duration;
+
+use rade_acl::{content, AclMessage, AgentId, Expr, Performative, Protocol};
+use rade_allocate::Counters;
+use rade_ontology::allocation::DisCspMode;
+use rade_ontology::names;
+use rade_ontology::subtree::{
+    activate_act, release_act, Extra, NodeAllocation, SubtreeReply, SubtreeRequest,
+    ALLOCATION_ONTOLOGY,
+};
+use rade_runtime::{AgentContext, InitiatorHandler};
+
+use super::delegatee::Quiet;
+use super::{names_of, nodes_named, platform_named, DelegationAgent, Phase, Team};
 
 impl DelegationAgent {
     /// Asks the platform in charge of node `node`'s subtree to allocate it (or, with an

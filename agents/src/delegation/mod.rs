@@ -128,34 +128,19 @@ use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use rade_acl::protocol::Decision;
-use rade_acl::{content, AclMessage, AgentId, Expr, Performative, Protocol};
-use rade_df::{client, df_aid, DfAgentDescription, ServiceDescription};
-use rade_runtime::{Agent, AgentContext, InitiatorHandler, Reply, ResponderHandler};
+use rade_acl::{AclMessage, AgentId, Performative, Protocol};
+use rade_runtime::{Agent, AgentContext};
 use rade_tst::Node;
 
 use rade_allocate::{
-    Allocated, AuctionStrategy, Counters, Outcome, PlatformModel, Search, SearchError, Settings,
-    Step, WindowWalk, Windows,
-};
-use rade_ontology::resource::{
-    book_for, compound_bid_act, read_bid, request, what_if_bid_act, ONTOLOGY,
-};
-use rade_ontology::subtree::{
-    activate_act, release_act, Control, Extra, NodeAllocation, SubtreeReply, SubtreeRequest,
-    ALLOCATION_ONTOLOGY,
+    Allocated, AuctionStrategy, Counters, PlatformModel, Search, SearchError, Settings, WindowWalk,
 };
 
 use rade_allocate::Entry;
-use rade_ontology::allocation::{AllocateRequest, AllocationResult, DisCspMode};
-use rade_ontology::names;
+use rade_ontology::allocation::{AllocateRequest, AllocationResult};
 
-use allocator::{retire, retire_job, Allocations};
-use delegate::{delegate_act, same_allocation};
-use delegatee::{Delegations, Quiet};
-use in_charge::send_release;
-use rade_ontology::allocation::{proposal_content, read_proposal};
-use rade_ontology::records::{entries_expr, read_entries};
+use allocator::Allocations;
+use delegatee::Delegations;
 
 /// A delegator's knowledge of the team, for its search: what [`TeamKnowledge`] made of
 /// the platforms' DF descriptions (see `view.rs`).

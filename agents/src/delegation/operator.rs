@@ -11,7 +11,14 @@
 //! `where` clauses); aborting a running mission is `abort-mission` to the delegator
 //! (see [`abort_act`]).
 
-use super::*;
+use std::time::Duration;
+
+use rade_acl::Expr;
+use rade_allocate::{AuctionStrategy, Entry};
+use rade_runtime::AgentContext;
+
+use super::allocator::retire_job;
+use super::{new_search, settings_of, DelegationAgent, Job};
 
 /// An allocation the platforms proposed, as the operator sees it.
 #[derive(Debug, Clone, Copy)]

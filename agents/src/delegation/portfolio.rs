@@ -3,7 +3,15 @@
 //! the anytime improvement ([`rade_allocate::Windows`]), or the allocation's check and
 //! delegation.
 
-use super::*;
+use std::time::{Duration, Instant};
+
+use rade_allocate::{
+    AuctionStrategy, Counters, Outcome, SearchError, Settings, WindowWalk, Windows,
+};
+use rade_runtime::AgentContext;
+
+use super::allocator::retire;
+use super::{me_of, new_search, settings_of, DelegationAgent, Job, Probe, Tighten};
 
 impl DelegationAgent {
     /// A search of job `id` ended: go on with the portfolio, tighten, or delegate.

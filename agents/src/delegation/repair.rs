@@ -10,11 +10,20 @@
 //! [`Repair`] per re-allocation. A mission that cannot be repaired fails with a
 //! `not-started` record, and the reason, for every node left undone.
 
-use super::*;
+use std::collections::HashMap;
+use std::time::{Duration, Instant};
+
+use rade_acl::{AclMessage, Protocol};
 use rade_allocate::expand::{self, Expansion};
 use rade_allocate::repair::{self, Repair};
-use rade_allocate::Executed;
-use rade_ontology::allocation::MissionReport;
+use rade_allocate::{AuctionStrategy, Entry, Executed};
+use rade_ontology::allocation::{AllocationResult, MissionReport};
+use rade_ontology::names;
+use rade_runtime::{AgentContext, InitiatorHandler};
+use rade_tst::Node;
+
+use super::allocator::retire_job;
+use super::{new_search, settings_of, DelegationAgent, Job, Phase};
 
 /// At most this many repairs of one mission (each one a new allocation and execution).
 pub const MAX_REPAIRS: usize = 3;

@@ -5,9 +5,16 @@
 //! agent it names (`fipa-query`, with a deadline), the node is expanded by the answer
 //! ([`rade_allocate::expand`]) and the next stage follows, from when the last ended.
 
-use super::repair::Carry;
-use super::*;
+use std::time::Duration;
+
+use rade_acl::{content, AclMessage, AgentId, Protocol};
 use rade_allocate::expand::{self, Expansion};
+use rade_ontology::allocation::AllocateRequest;
+use rade_runtime::{AgentContext, InitiatorHandler, Reply};
+use rade_tst::Node;
+
+use super::repair::Carry;
+use super::{DelegationAgent, Job, Phase};
 
 /// How long the delegator waits for a condition's answer.
 const CONDITION_WAIT: Duration = Duration::from_secs(5);

@@ -10,9 +10,19 @@
 //! capabilities), so a job's indices stay valid while the view grows. Requests that arrive
 //! before the DF's first answer wait for it, at most [`TEAM_WAIT`].
 
-use super::*;
+use std::collections::HashMap;
+use std::sync::Arc;
+use std::time::Duration;
 
+use rade_acl::{content, AclMessage, Protocol};
+use rade_df::{client, df_aid, DfAgentDescription, ServiceDescription};
+use rade_ontology::names;
+use rade_ontology::resource::ONTOLOGY;
+use rade_runtime::{AgentContext, InitiatorHandler, Reply, ResponderHandler};
 use rade_tst::{Published, TeamKnowledge};
+
+use super::allocator::Allocations;
+use super::{DelegationAgent, Team};
 
 /// How long a request waits for the DF's first answer about the team.
 pub const TEAM_WAIT: Duration = Duration::from_secs(5);
@@ -192,6 +202,9 @@ impl DelegationAgent {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rade_acl::AgentId;
+    use rade_allocate::PlatformModel;
+    use rade_tst::Node;
 
     /// A knowledge that models nothing (the view is what the test reads).
     struct Nothing;

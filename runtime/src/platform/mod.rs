@@ -19,7 +19,8 @@ use rade_acl::{content, AclMessage, AgentId, Expr, Performative, Timestamp};
 mod ending;
 
 use crate::agent::{Agent, AgentActor, Control, Deliver, RestartPolicy};
-use crate::ams::{AgentState, AmsAgent, AmsError, Transition};
+use crate::ams::AmsAgent;
+use crate::lifecycle::{AgentState, AmsError, Transition};
 
 /// How to build a platform.
 #[derive(Debug, Clone)]
