@@ -22,7 +22,7 @@
 //! the delegator's questions leave out those that cannot be answered yes: what a level
 //! below disconnected without an allocation stays disconnected ([`FailurePoint::disconnected`]),
 //! since disconnecting less can only constrain more. [`Search::run`] answers the questions
-//! in one thread; the delegation agents answer them by ACL (`crate::delegation`).
+//! in one thread; the delegation agents answer them by ACL (`rade_agents::delegation`).
 
 use super::backtrack::{UpDown, UpDownStep};
 use super::*;

@@ -41,16 +41,45 @@
 //! neighbourhoods of the best one ([`Windows`]); the tightest search tightens the bound
 //! ([`TighteningPlan`]).
 //!
-//! This module is what one allocator computes; [`crate::delegation`] runs it with the
-//! auctions as ACL conversations ([`Search::step`] asks for one, [`Search::supply_auction`]
-//! answers with the bidders' order and durations), the subtree requests and activations as
-//! ACL requests to the platforms in charge, and asks it for the next allocation
-//! ([`Search::next`]) when a delegation is refused. [`Search::record`] keeps a step log
-//! (`rade allocate --explain`).
+//! This crate is what one allocator computes; the delegation agents (`rade_agents::delegation`)
+//! run it with the auctions as ACL conversations ([`Search::step`] asks for one,
+//! [`Search::supply_auction`] answers with the bidders' order and durations), the subtree
+//! requests and activations as ACL requests to the platforms in charge, and ask it for the
+//! next allocation ([`Search::next`]) when a delegation is refused. [`Search::record`] keeps
+//! a step log (`rade allocate --explain`).
+//!
+//! # What it guarantees
+//!
+//! - **Completeness.** With a bound, a search that ends without an allocation has proved
+//!   there is none ([`Outcome::Infeasible`]); only its time limit or an answer it cannot use
+//!   stops it short, and then it says so ([`Outcome::Stopped`]), never claims infeasibility.
+//! - **Sound pruning.** Every pruning (least durations of the unallocated leaves, the
+//!   energy and chain bounds, dominance of failed states up to interchangeable platforms,
+//!   conflict-directed backjumping, Search Upwards/Downwards) removes only states with no
+//!   allocation under the bound, at every magnitude `rade_constraints::limits` admits;
+//!   steering only reorders candidates. Property-tested against brute force
+//!   (`platforms/tests/allocate_props.rs`).
+//! - **Three backtracking modes**, the same verdicts: [`Backtracking::Chronological`],
+//!   [`Backtracking::Backjumping`] (the default) and [`Backtracking::SearchUpDown`] (the
+//!   thesis's section 4.5.1, run across platforms by section 5.4.9's protocol).
+//! - **Distribution.** A search whose subtrees are allocated by the platforms in charge
+//!   ([`Search::in_charge`], [`Search::within`]) reaches the verdicts of the search alone.
+//!
+//! Beside the search are the other plain algorithms the agents share: what is left of a
+//! TST after some nodes are done and a repair's plan ([`repair`]), the run-time expansion
+//! of loop and select stages ([`expand`]), and the records a mission carries ([`Entry`],
+//! [`Executed`]), whose SL form is `rade-ontology`'s. No actix, no runtime, no agent: the
+//! crate depends on `rade-acl` (a TST's conditions are `query-if` messages),
+//! `rade-constraints` and `rade-tst` (checked by the tidy test).
+//!
+//! Hand-written, as rade's own contribution: AllocateTST with its auction strategies,
+//! pruning and backtracking, and the chain bound's assignment solver (it runs at every
+//! search node on buffers kept between calls).
 //!
 //! The code is split by concern: [`PlatformModel`] (`model.rs`), settings and reports
 //! (`settings.rs`), the temporal network (`network.rs`), auctions (`auction.rs`), pruning
-//! (`prune.rs`), backtracking (`backtrack.rs`), the search loop (`step.rs`), distribution by
+//! (`prune.rs`) with the chain bound ([`chains`]), backtracking (`backtrack.rs`), section
+//! 5.4.9's failure point (`failure_point.rs`), the search loop (`step.rs`), distribution by
 //! who is in charge (`in_charge.rs`), tightening and the portfolio (`tighten.rs`), and
 //! neighbourhood improvement (`windows.rs`); this file holds the [`Search`] type itself and
 //! its accessors.
