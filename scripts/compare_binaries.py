@@ -48,15 +48,29 @@ def main():
         ["--improve", "0", "--strategy", "marginal-cost", "--backtracking", "search-up-down", "--order", "bids"],
         ["--improve", "0", "--strategy", "marginal-cost", "--search", "delegator"],
     ]
+    tightest = {}
+    try:
+        import csv
+        for r in csv.DictReader(open("docs/study/tightest.csv")):
+            if r["status"] == "ok" and r["tightest_proven"] == "true":
+                tightest[r["instance"]] = int(r["expected_execution_time"])
+    except OSError:
+        pass
     failed = 0
     runs = 0
     for inst in instances:
-        for s in settings:
+        name = inst.rsplit("/", 1)[-1].removesuffix(".json")
+        bounded = []
+        if name in tightest:
+            # Bounded searches backtrack: 5% above the proven tightest, every mode.
+            bound = str(-(-tightest[name] * 105 // 100))
+            for mode in ["chronological", "backjumping", "search-up-down"]:
+                bounded.append(["--bound", bound, "--strategy", "marginal-cost", "--order", "bids", "--backtracking", mode])
+        for s in settings + bounded:
             args = ["--instance", inst, *s]
             a, b = run(old, args), run(new, args)
             runs += 1
             diff = differences(a, b)
-            name = inst.rsplit("/", 1)[-1]
             if diff:
                 failed += 1
                 print(f"DIFFERENT {name} {' '.join(s)}: {', '.join(diff[:12])}")
