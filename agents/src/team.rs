@@ -22,7 +22,7 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
-use rade_acl::{content, AclMessage, AgentId, Expr, Performative};
+use rade_acl::{content, AclMessage, AgentId, Performative};
 use rade_runtime::{AmsError, Platform};
 use serde::Serialize;
 
@@ -432,11 +432,6 @@ fn head_of(rest: &str) -> Option<&str> {
         .find(|c: char| c.is_whitespace() || c == '(' || c == ')')
         .unwrap_or(act.len());
     Some(&act[..end])
-}
-
-/// `(tasks)`: asks an execution agent for the tasks it received.
-pub fn tasks_act() -> Expr {
-    Expr::list([Expr::word("tasks")])
 }
 
 #[cfg(test)]

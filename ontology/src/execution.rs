@@ -98,6 +98,29 @@ pub fn start_request(
     )
 }
 
+/// `(tasks)`: asks an execution agent for the tasks it holds.
+pub fn tasks_act() -> Expr {
+    Expr::list([Expr::word("tasks")])
+}
+
+/// The answer to [`tasks_act`]: `(sequence (task :node N :start S :end E) ...)`, every node
+/// held as (node, start, end), as planned.
+pub fn tasks_answer(tasks: &[(String, i64, i64)]) -> Expr {
+    let mut seq = vec![Expr::word("sequence")];
+    seq.extend(tasks.iter().map(|(node, start, end)| {
+        Expr::list([
+            Expr::word("task"),
+            Expr::word(":node"),
+            Expr::word(node.clone()),
+            Expr::word(":start"),
+            Expr::Num(start.to_string()),
+            Expr::word(":end"),
+            Expr::Num(end.to_string()),
+        ])
+    }));
+    Expr::List(seq)
+}
+
 fn num(e: Option<&Expr>) -> Option<i64> {
     e.and_then(Expr::as_text).and_then(|t| t.parse().ok())
 }

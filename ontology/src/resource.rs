@@ -275,6 +275,79 @@ pub struct OwnConstraints {
     pub least: Vec<(String, i64)>,
 }
 
+/// The answer to [`constraints_act`]: `(constraints :free F :least (sequence (least :node N
+/// :duration D) ...))`, read by [`read_constraints`].
+pub fn constraints_answer(own: &OwnConstraints) -> Expr {
+    let mut least = vec![Expr::word("sequence")];
+    least.extend(own.least.iter().map(|(node, d)| {
+        Expr::list([
+            Expr::word("least"),
+            Expr::word(":node"),
+            Expr::word(node.clone()),
+            Expr::word(":duration"),
+            Expr::Num(d.to_string()),
+        ])
+    }));
+    Expr::list([
+        Expr::word("constraints"),
+        Expr::word(":free"),
+        Expr::Num(own.free.to_string()),
+        Expr::word(":least"),
+        Expr::List(least),
+    ])
+}
+
+/// The answer to a `bid`: `(bid :node N :cost C :start S :end E)`, read by [`read_bid`].
+pub fn bid_answer(node: &str, cost: i64, start: i64, end: i64) -> Expr {
+    Expr::list([
+        Expr::word("bid"),
+        Expr::word(":node"),
+        Expr::word(node.to_string()),
+        Expr::word(":cost"),
+        Expr::Num(cost.to_string()),
+        Expr::word(":start"),
+        Expr::Num(start.to_string()),
+        Expr::word(":end"),
+        Expr::Num(end.to_string()),
+    ])
+}
+
+/// The answer to a `book`: `(booked :node N :parameters (sequence ...))`, the values the
+/// platform gave the task's free parameters; read by [`read_booked`].
+pub fn booked_answer(node: &str, parameters: &[(String, String)]) -> Expr {
+    Expr::list([
+        Expr::word("booked"),
+        Expr::word(":node"),
+        Expr::word(node.to_string()),
+        Expr::word(":parameters"),
+        parameters_expr(parameters),
+    ])
+}
+
+/// The answer to `(bookings)`: `(sequence (booking :node N :start S :end E) ...)`, one per
+/// booking as (node, start, end), in booking order.
+pub fn bookings_answer(bookings: &[(String, i64, i64)]) -> Expr {
+    let mut seq = vec![Expr::word("sequence")];
+    seq.extend(bookings.iter().map(|(node, start, end)| {
+        Expr::list([
+            Expr::word("booking"),
+            Expr::word(":node"),
+            Expr::word(node.clone()),
+            Expr::word(":start"),
+            Expr::Num(start.to_string()),
+            Expr::word(":end"),
+            Expr::Num(end.to_string()),
+        ])
+    }));
+    Expr::List(seq)
+}
+
+/// `(publish-state)`: asks a resource agent to publish its state after its bookings in the
+/// DF (a delegator sends it once a mission is booked).
+pub fn publish_state_act() -> Expr {
+    Expr::list([Expr::word("publish-state")])
+}
+
 /// Reads the answer to [`constraints_act`].
 pub fn read_constraints(content_text: &str) -> Result<OwnConstraints, String> {
     in_result(content_text, "constraints", |f| read_own(&f))
@@ -366,6 +439,29 @@ fn in_result<T>(
 mod tests {
     use super::*;
     use rade_tst::{Arg, Task};
+
+    #[test]
+    fn the_answers_read_back_as_they_were_written() {
+        let aid = rade_acl::AgentId::new("P0-resource@rade");
+        let action = content::action(&aid, Expr::word("x"));
+        let answer = |e: Expr| content::result(&action, e);
+        assert_eq!(
+            read_bid(&answer(bid_answer("tau3", 12, 40, 52))),
+            Some((12, 40, 52))
+        );
+        let params = vec![("Speed3".to_string(), "7".to_string())];
+        assert_eq!(
+            read_booked(&answer(booked_answer("tau3", &params))),
+            Ok(params)
+        );
+        let own = OwnConstraints {
+            free: 30,
+            least: vec![("tau3".into(), 12), ("tau5".into(), 4)],
+        };
+        assert_eq!(read_constraints(&answer(constraints_answer(&own))), Ok(own));
+        // A bid answer that is another act's is not a bid.
+        assert_eq!(read_bid(&answer(booked_answer("tau3", &[]))), None);
+    }
 
     #[test]
     fn a_task_reads_back_as_it_was_described() {

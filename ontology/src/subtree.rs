@@ -375,6 +375,13 @@ pub(crate) fn read_work(e: Option<&Expr>) -> Result<(Counters, Extra), String> {
 }
 
 impl SubtreeReply {
+    /// The whole answer to `allocate-subtree` (or `activate`) sent by agent `by`:
+    /// `((result (action by (allocate-subtree)) <the reply>))`, read by [`SubtreeReply::read`].
+    pub fn to_content(&self, by: &rade_acl::AgentId, work: &Counters, extra: &Extra) -> String {
+        let action = content::action(by, Expr::list([Expr::word("allocate-subtree")]));
+        content::result(&action, self.to_expr(work, extra))
+    }
+
     /// The answer with the work done for it.
     pub fn to_expr(&self, work: &Counters, extra: &Extra) -> Expr {
         let mut v = match self {

@@ -8,8 +8,9 @@ use std::time::Duration;
 
 use rade_acl::{AclMessage, AgentId, Performative as P};
 use rade_agents::interface::{approve_all, only_from};
-use rade_agents::team::{tasks_act, MessageCounts};
+use rade_agents::team::MessageCounts;
 use rade_allocate::{AuctionStrategy, Backtracking, Outcome, Search, Settings};
+use rade_ontology::execution::tasks_act;
 use rade_ontology::resource::request;
 use rade_ontology::{names, AllocateRequest, AllocationResult};
 use rade_platforms::carrier::{canonical, recompute, Instance, Model};

@@ -6,9 +6,9 @@ use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use rade_acl::{content, AclMessage, Expr};
+use rade_acl::{content, AclMessage};
 use rade_allocate::{AuctionStrategy, Counters, Outcome, Search, SearchError, Settings};
-use rade_ontology::allocation::AllocateRequest;
+use rade_ontology::allocation::{read_operator_abort, AllocateRequest};
 use rade_ontology::subtree::{
     release_act, Control, Extra, NodeAllocation, SubtreeReply, SubtreeRequest,
 };
@@ -225,8 +225,7 @@ impl DelegationAgent {
         let Some(job) = self.jobs.get_mut(&id) else {
             return;
         };
-        let action = content::action(ctx.aid(), Expr::list([Expr::word("allocate-subtree")]));
-        let text = content::result(&action, reply.to_expr(&work, &extra));
+        let text = reply.to_content(ctx.aid(), &work, &extra);
         // A failure point stays: the delegators above ask its allocator, and release it.
         if matches!(
             reply,
@@ -439,17 +438,10 @@ impl ResponderHandler<DelegationAgent> for Allocations {
                 }
             }
             Some("abort-mission") => {
-                let f = act.frame();
-                let slot = |s: &str| {
-                    f.as_ref()
-                        .and_then(|f| f.slot(s))
-                        .and_then(Expr::as_text)
-                        .map(str::to_string)
+                let (mission, reason) = match read_operator_abort(&act) {
+                    Ok(x) => x,
+                    Err(why) => return bad(why),
                 };
-                let Some(mission) = slot("mission") else {
-                    return bad(":mission is missing".into());
-                };
-                let reason = slot("reason").unwrap_or_else(|| "no reason given".into());
                 match a.operator_abort(&mission, &reason) {
                     Ok(()) => {
                         // A running mission is stopped after this answer.

@@ -7,9 +7,8 @@ use std::time::Duration;
 use rade_acl::protocol::Decision;
 use rade_acl::{content, AclMessage, Expr, Performative, Protocol};
 use rade_allocate::{Entry, Outcome};
-use rade_ontology::allocation::{read_proposal, AllocationResult, DisCspMode};
+use rade_ontology::allocation::{read_proposal, AllocationResult, DelegateAct, DisCspMode};
 use rade_ontology::names;
-use rade_ontology::records::entries_expr;
 use rade_ontology::resource::ONTOLOGY;
 use rade_runtime::{AgentContext, InitiatorHandler};
 use rade_tst::Node;
@@ -150,7 +149,7 @@ impl DelegationAgent {
         for p in platforms {
             let to = Self::aid(ctx, &names::interface(&p));
             let msg =
-                rade_ontology::resource::request(&to, Expr::list([Expr::word("publish-state")]));
+                rade_ontology::resource::request(&to, rade_ontology::resource::publish_state_act());
             if let Err(e) = ctx.initiate(Protocol::Request, msg, Republish { job: id }) {
                 tracing::warn!(agent = %ctx.aid(), "publish-state to {p}: {e}");
                 self.republished(id, ctx);
@@ -236,18 +235,14 @@ impl DelegationAgent {
     }
 }
 
-/// `(delegate :tst "<sub-TST>" :allocation (sequence ...) :mission "M")`: the mission's
-/// id (unique across processes) names what the platforms execute.
+/// The Delegation Protocol's `cfp` act for `tst` with its allocation, in `mission`.
 pub(super) fn delegate_act(tst: &Node, entries: &[Entry], mission: &str) -> Expr {
-    Expr::list([
-        Expr::word("delegate"),
-        Expr::word(":tst"),
-        Expr::string(rade_tst::print(tst)),
-        Expr::word(":allocation"),
-        entries_expr(entries),
-        Expr::word(":mission"),
-        Expr::string(mission.to_string()),
-    ])
+    DelegateAct {
+        tst: tst.clone(),
+        entries: entries.to_vec(),
+        mission: Some(mission.to_string()),
+    }
+    .to_act()
 }
 
 /// A platform's `publish-state` after the delegation.

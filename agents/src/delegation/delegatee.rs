@@ -5,11 +5,10 @@
 use std::collections::HashMap;
 
 use rade_acl::protocol::Decision;
-use rade_acl::{content, AclMessage, Expr, Performative, Protocol};
+use rade_acl::{content, AclMessage, Performative, Protocol};
 use rade_allocate::Entry;
-use rade_ontology::allocation::{proposal_content, read_proposal};
+use rade_ontology::allocation::{delegated_content, proposal_content, read_proposal, DelegateAct};
 use rade_ontology::names;
-use rade_ontology::records::read_entries;
 use rade_ontology::resource::{book_for, request, ONTOLOGY};
 use rade_runtime::{AgentContext, InitiatorHandler, Reply, ResponderHandler};
 use rade_tst::Node;
@@ -31,27 +30,13 @@ impl DelegationAgent {
             Ok(x) => x,
             Err(why) => return Reply::NotUnderstood(why),
         };
-        let mission = act
-            .frame()
-            .and_then(|f| {
-                f.slot("mission")
-                    .and_then(Expr::as_text)
-                    .map(str::to_string)
-            })
+        let parsed = DelegateAct::from_act(&act);
+        let mission = parsed
+            .as_ref()
+            .ok()
+            .and_then(|d| d.mission.clone())
             .unwrap_or_else(|| cfp.conversation_id.clone().unwrap_or_default());
-        let parsed = (|| -> Result<(Node, Vec<Entry>), String> {
-            let f = act
-                .frame()
-                .filter(|f| f.is("delegate"))
-                .ok_or("not a (delegate ...) act")?;
-            let text = f
-                .slot("tst")
-                .and_then(Expr::as_text)
-                .ok_or(":tst is missing")?;
-            let tst = rade_tst::parse(text).map_err(|e| format!("the sub-TST: {e}"))?;
-            let entries = read_entries(f.slot("allocation").ok_or(":allocation is missing")?)?;
-            Ok((tst, entries))
-        })();
+        let parsed = parsed.map(|d| (d.tst, d.entries));
         let (tst, entries) = match parsed {
             Ok(x) => x,
             Err(why) => {
@@ -288,8 +273,7 @@ impl DelegationAgent {
         if d.outstanding == 0 {
             let (cid, initiator) = (d.cid.clone(), d.initiator.clone());
             self.delegated.remove(&id);
-            let done =
-                content::content_of([Expr::list([Expr::word("done"), Expr::word("delegate")])]);
+            let done = delegated_content();
             if let Err(e) = ctx.respond(&cid, &initiator, Reply::Inform(done)) {
                 tracing::warn!(agent = %ctx.aid(), "cannot inform: {e}");
             }

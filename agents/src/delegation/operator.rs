@@ -13,7 +13,6 @@
 
 use std::time::Duration;
 
-use rade_acl::Expr;
 use rade_allocate::{AuctionStrategy, Entry};
 use rade_runtime::AgentContext;
 
@@ -60,18 +59,6 @@ pub fn approve_everything() -> Judge {
 pub fn scripted(verdicts: impl IntoIterator<Item = Verdict>) -> Judge {
     let mut v: std::collections::VecDeque<Verdict> = verdicts.into_iter().collect();
     Box::new(move |_| v.pop_front().unwrap_or(Verdict::Approve))
-}
-
-/// `(abort-mission :mission "M" :reason "...")`: the operator's request to the delegator
-/// that started mission `M` to stop it.
-pub fn abort_act(mission: &str, reason: &str) -> Expr {
-    Expr::list([
-        Expr::word("abort-mission"),
-        Expr::word(":mission"),
-        Expr::string(mission.to_string()),
-        Expr::word(":reason"),
-        Expr::string(reason.to_string()),
-    ])
 }
 
 impl DelegationAgent {

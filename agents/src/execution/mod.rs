@@ -35,7 +35,7 @@ pub use rade_tst::{LeafRun, LegacySystem};
 use rade_allocate::{Executed, NodeOutcome};
 use rade_ontology::execution::{
     outcome_expr, read_execute_tst, read_outcome, read_start_node, request, start_node_act,
-    WAIT_STEP,
+    tasks_answer, WAIT_STEP,
 };
 use rade_ontology::names;
 
@@ -586,19 +586,12 @@ impl ResponderHandler<ExecutionAgent> for Requests {
                 Some(mission) => agent.abort(mission.to_string(), request, &action, ctx),
             },
             "tasks" => {
-                let mut seq = vec![Expr::word("sequence")];
-                for t in agent.held() {
-                    seq.push(Expr::list([
-                        Expr::word("task"),
-                        Expr::word(":node"),
-                        Expr::word(t.node.clone()),
-                        Expr::word(":start"),
-                        Expr::Num(t.start.to_string()),
-                        Expr::word(":end"),
-                        Expr::Num(t.end.to_string()),
-                    ]));
-                }
-                Reply::Inform(content::result(&action, Expr::List(seq)))
+                let held: Vec<(String, i64, i64)> = agent
+                    .held()
+                    .into_iter()
+                    .map(|t| (t.node, t.start, t.end))
+                    .collect();
+                Reply::Inform(content::result(&action, tasks_answer(&held)))
             }
             other => Reply::Refuse(content::reason(
                 Some(&action),

@@ -57,7 +57,10 @@ use rade_df::{client, df_aid, DfAgentDescription, ServiceDescription};
 use rade_runtime::{Agent, AgentContext, Reply, ResponderHandler};
 use rade_tst::Node;
 
-use rade_ontology::resource::{number, parameters_expr, read_named_task, read_task, ONTOLOGY};
+use rade_ontology::resource::{
+    bid_answer, booked_answer, bookings_answer, constraints_answer, number, read_named_task,
+    read_task, OwnConstraints, ONTOLOGY,
+};
 use rade_tst::PlatformModel;
 
 /// One booked task.
@@ -544,17 +547,7 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
                         Some("the duration does not fit in 64 bits"),
                     ));
                 };
-                let bid = Expr::list([
-                    Expr::word("bid"),
-                    Expr::word(":node"),
-                    Expr::word(node.name.clone()),
-                    Expr::word(":cost"),
-                    Expr::Num((end - free).to_string()),
-                    Expr::word(":start"),
-                    Expr::Num(start.to_string()),
-                    Expr::word(":end"),
-                    Expr::Num(end.to_string()),
-                ]);
+                let bid = bid_answer(&node.name, end - free, start, end);
                 Reply::Inform(content::result(action, bid))
             }
             "book" => {
@@ -629,13 +622,7 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
                     end,
                 });
                 r.booked.push(node.clone());
-                let answer = Expr::list([
-                    Expr::word("booked"),
-                    Expr::word(":node"),
-                    Expr::word(node.name.clone()),
-                    Expr::word(":parameters"),
-                    parameters_expr(&parameters),
-                ]);
+                let answer = booked_answer(&node.name, &parameters);
                 Reply::Inform(content::result(action, answer))
             }
             "unbook" => {
@@ -678,43 +665,27 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
                         Some(&format!("{} ({})", n.name, n.kind())),
                     ));
                 }
-                let mut least = vec![Expr::word("sequence")];
+                let mut least = Vec::new();
                 let mut before: Vec<Node> = Vec::new();
                 for n in &tasks {
                     if n.is_leaf() {
-                        least.push(Expr::list([
-                            Expr::word("least"),
-                            Expr::word(":node"),
-                            Expr::word(n.name.clone()),
-                            Expr::word(":duration"),
-                            Expr::Num(r.duration_after(n, &before).to_string()),
-                        ]));
+                        least.push((n.name.clone(), r.duration_after(n, &before)));
                         before.push(n.clone());
                     }
                 }
-                let answer = Expr::list([
-                    Expr::word("constraints"),
-                    Expr::word(":free"),
-                    Expr::Num(r.free().to_string()),
-                    Expr::word(":least"),
-                    Expr::List(least),
-                ]);
-                Reply::Inform(content::result(action, answer))
+                let own = OwnConstraints {
+                    free: r.free(),
+                    least,
+                };
+                Reply::Inform(content::result(action, constraints_answer(&own)))
             }
             "bookings" => {
-                let mut seq = vec![Expr::word("sequence")];
-                for b in &r.bookings {
-                    seq.push(Expr::list([
-                        Expr::word("booking"),
-                        Expr::word(":node"),
-                        Expr::word(b.node.clone()),
-                        Expr::word(":start"),
-                        Expr::Num(b.start.to_string()),
-                        Expr::word(":end"),
-                        Expr::Num(b.end.to_string()),
-                    ]));
-                }
-                Reply::Inform(content::result(action, Expr::List(seq)))
+                let bookings: Vec<(String, i64, i64)> = r
+                    .bookings
+                    .iter()
+                    .map(|b| (b.node.clone(), b.start, b.end))
+                    .collect();
+                Reply::Inform(content::result(action, bookings_answer(&bookings)))
             }
             other => Reply::Refuse(content::reason(
                 Some(action),
