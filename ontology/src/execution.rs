@@ -106,19 +106,7 @@ pub fn tasks_act() -> Expr {
 /// The answer to [`tasks_act`]: `(sequence (task :node N :start S :end E) ...)`, every node
 /// held as (node, start, end), as planned.
 pub fn tasks_answer(tasks: &[(String, i64, i64)]) -> Expr {
-    let mut seq = vec![Expr::word("sequence")];
-    seq.extend(tasks.iter().map(|(node, start, end)| {
-        Expr::list([
-            Expr::word("task"),
-            Expr::word(":node"),
-            Expr::word(node.clone()),
-            Expr::word(":start"),
-            Expr::Num(start.to_string()),
-            Expr::word(":end"),
-            Expr::Num(end.to_string()),
-        ])
-    }));
-    Expr::List(seq)
+    crate::resource::intervals_expr("task", tasks)
 }
 
 fn num(e: Option<&Expr>) -> Option<i64> {

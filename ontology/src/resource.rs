@@ -327,10 +327,15 @@ pub fn booked_answer(node: &str, parameters: &[(String, String)]) -> Expr {
 /// The answer to `(bookings)`: `(sequence (booking :node N :start S :end E) ...)`, one per
 /// booking as (node, start, end), in booking order.
 pub fn bookings_answer(bookings: &[(String, i64, i64)]) -> Expr {
+    intervals_expr("booking", bookings)
+}
+
+/// `(sequence (HEAD :node N :start S :end E) ...)`, one per (node, start, end).
+pub(crate) fn intervals_expr(head: &str, intervals: &[(String, i64, i64)]) -> Expr {
     let mut seq = vec![Expr::word("sequence")];
-    seq.extend(bookings.iter().map(|(node, start, end)| {
+    seq.extend(intervals.iter().map(|(node, start, end)| {
         Expr::list([
-            Expr::word("booking"),
+            Expr::word(head.to_string()),
             Expr::word(":node"),
             Expr::word(node.clone()),
             Expr::word(":start"),
