@@ -62,7 +62,7 @@ pub enum Reporter {
     /// To a waiting task ([`check`]).
     Channel(oneshot::Sender<Result<Report, CheckError>>),
     /// To an agent, as an `inform` in ontology [`ONTOLOGY`] and the check's conversation,
-    /// whose JSON content [`read_report`] reads. Node 0 then stops every node.
+    /// whose JSON content [`rade_ontology::discsp::read_report`] reads. Node 0 then stops every node.
     Message(AgentId),
 }
 

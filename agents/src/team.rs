@@ -190,7 +190,7 @@ pub fn spawn_operator_with(
     )
 }
 
-/// How a delegation agent starts a distributed check: one [`DisCspAgent`] per node on the
+/// How a delegation agent starts a distributed check: one [`crate::discsp::DisCspAgent`] per node on the
 /// delegator's agent platform, node 0 reporting to the delegator.
 pub fn discsp_checks() -> StartChecks {
     Arc::new(|agent_platform: &Platform, start: CheckStart| {

@@ -129,7 +129,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
 
 /// Section 4.5.1's Search Upwards / Search Downwards for a failed node, as a machine that
 /// asks whether the failure point fits with some decisions disconnected and is told the
-/// answer. The failure point allocator answers from its own network ([`Search::fits`]);
+/// answer. The failure point allocator answers from its own network (`Search::fits`);
 /// a search that runs the machine for a failure point elsewhere asks it by section 5.4.9's
 /// protocol (`failure_point.rs`), which is why the procedure is a machine and not a loop.
 ///

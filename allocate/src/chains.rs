@@ -10,7 +10,7 @@
 //! assignment problem (rows: the remaining leaves; columns: the platforms' current states
 //! and the remaining leaves), and its optimum is a lower bound on the remaining work that
 //! counts the empty legs the platforms must fly, not only the shortest one any history
-//! could give (which is what [`crate::allocate::PlatformModel::min_duration`] says).
+//! could give (which is what [`crate::PlatformModel::min_duration`] says).
 //! Platforms that can still take a remaining leaf have `bound - free` time left each; if the
 //! least work exceeds their sum, no completion meets the bound.
 //!

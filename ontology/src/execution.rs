@@ -1,4 +1,4 @@
-//! The contents of the execution protocol (ontology [`super::EXECUTION_ONTOLOGY`]), plain
+//! The contents of the execution protocol (ontology [`EXECUTION_ONTOLOGY`]), plain
 //! types that read and write SL expressions:
 //!
 //! ```text

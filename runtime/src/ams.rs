@@ -1,8 +1,8 @@
 //! The Agent Management System: white pages and the FIPA agent life cycle (SC00023K).
 //!
 //! The AMS's table lives in the platform's directory (so routing reads it without a hop);
-//! its vocabulary ([`AgentState`], the life-cycle [`Transition`]s and their table,
-//! [`AmsError`]) is in `lifecycle.rs`, which the agent actor uses too; this module holds the
+//! its vocabulary ([`AgentState`], the life-cycle [`crate::Transition`]s and their table,
+//! [`crate::AmsError`]) is in `lifecycle.rs`, which the agent actor uses too; this module holds the
 //! AMS agent that answers `fipa-request`s in the FIPA-Agent-Management ontology (`search`,
 //! `modify`, `deregister`, `get-description`).
 

@@ -3,7 +3,7 @@
 //!
 //! Every platform (and the operator station) runs one. It has two roles.
 //!
-//! **Delegator.** Asked to allocate a TST (a `fipa-request` in ontology [`ONTOLOGY`] with
+//! **Delegator.** Asked to allocate a TST (a `fipa-request` in ontology [`rade_ontology::resource::ONTOLOGY`] with
 //! `(allocate :tst "<TST text>" ...)`, see [`AllocateRequest`]), it answers `agree` and runs
 //! AllocateTST ([`rade_allocate::Search`]) with every step that involves another platform
 //! done as a real conversation:
@@ -70,7 +70,7 @@
 //!   search goes on to the next consistent allocation ([`Search::next`]).
 //!
 //! * **Distributed consistency** (section 4.4): before delegating an allocation, and with
-//!   [`DisCspMode::EachStep`] after every allocation step as the thesis does, the delegator
+//!   [`rade_ontology::DisCspMode::EachStep`] after every allocation step as the thesis does, the delegator
 //!   asks every platform with tasks for its own constraints on them and starts one DisCSP
 //!   node agent per platform (`{platform}-discsp{k}`, each owning the time points of the
 //!   nodes allocated to its platform and holding its platform's constraints), which check

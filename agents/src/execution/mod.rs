@@ -3,8 +3,8 @@
 //! elementary actions run by the platform's legacy system ([`LegacySystem`]; the simulated
 //! ones are in `rade_platforms::legacy`).
 //!
-//! It answers `fipa-request`s in ontology [`EXECUTION_ONTOLOGY`] (contents in [`acts`]):
-//! `execute-tst` from its own delegation agent when a delegation is accepted (the sub-TST
+//! It answers `fipa-request`s in ontology [`rade_ontology::execution::EXECUTION_ONTOLOGY`]
+//! (contents in [`rade_ontology::execution`]): `execute-tst` from its own delegation agent when a delegation is accepted (the sub-TST
 //! and its allocation, for a mission), `start-node` from whoever starts a sub-TST it holds
 //! (the operator's delegation agent for the root, the execution agent of the platform
 //! holding the parent otherwise, through this platform's interface), answered when the node

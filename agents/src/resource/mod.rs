@@ -8,7 +8,7 @@
 //! the ontology [`ONTOLOGY`]:
 //!
 //! Every request describes the tasks it is about: `:node N :task T`, where `T` is what the
-//! node does ([`task_expr`]: `(elementary load-box 0 1)`, or a composite node's kind). The
+//! node does ([`rade_ontology::resource::task_expr`]: `(elementary load-box 0 1)`, or a composite node's kind). The
 //! agent is given no TST and keeps no copy of one, so it prices and books the nodes of any
 //! mission, and it knows of its platform only its own model.
 //!
@@ -20,7 +20,7 @@
 //!   this platform, free from `F`), and the cost is the thesis's marginal cost `E - free`;
 //!   or `refuse` with `(unsupported-capability ...)` when the platform cannot do N. A bid
 //!   for a composite node at the head of a compound task may add `:compound (sequence
-//!   (task :node A :task TA) ...)`, the compound's leaves ([`compound_bid_act`]): the
+//!   (task :node A :task TA) ...)`, the compound's leaves ([`rade_ontology::resource::compound_bid_act`]): the
 //!   duration is then theirs, the exclusive ones one after another after the tentative
 //!   tasks, and a leaf the platform cannot do refuses the bid.
 //! * **Resource database** (section 5.4.8): `(book :node N :task T :start S :end E)` adds a
@@ -109,7 +109,7 @@ impl<M: PlatformModel + 'static> std::fmt::Debug for ResourceAgent<M> {
 
 impl<M: PlatformModel + 'static> ResourceAgent<M> {
     /// The resource agent of platform `platform` of `model`. It knows no TST: every request
-    /// describes the tasks it is about (see [`task_expr`]), so it prices and books the nodes
+    /// describes the tasks it is about (see [`rade_ontology::resource::task_expr`]), so it prices and books the nodes
     /// of any mission. Only platform `platform` of `model` is ever consulted; a model that
     /// holds that platform alone (e.g. `rade_platforms::carrier::Instance::only`) is all it
     /// needs.
@@ -402,7 +402,7 @@ impl<M: PlatformModel + 'static> ResponderHandler<ResourceAgent<M>> for Resource
     }
 }
 
-/// A request's `:task` slot read as the node `name` (see [`task_expr`]); `Err` is the
+/// A request's `:task` slot read as the node `name` (see [`rade_ontology::resource::task_expr`]); `Err` is the
 /// refusal to send.
 fn slot_task(
     action: &Expr,
