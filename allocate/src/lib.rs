@@ -48,6 +48,47 @@
 //! next allocation ([`Search::next`]) when a delegation is refused. [`Search::record`] keeps
 //! a step log (`rade allocate --explain`).
 //!
+//! # Using it
+//!
+//! A search alone over a team of two UAVs that scan (uav0 in 10 time steps, uav1 in 15)
+//! and a TST in the thesis's text syntax: two scans at once, done by 15. The search
+//! allocates within the bound, or proves that nothing does.
+//!
+//! ```
+//! use rade_allocate::{Outcome, PlatformModel, Search, Settings};
+//! use rade_tst::Node;
+//!
+//! struct Team;
+//! impl PlatformModel for Team {
+//!     fn platforms(&self) -> usize { 2 }
+//!     fn name(&self, p: usize) -> &str { ["uav0", "uav1"][p] }
+//!     fn capabilities(&self, _: usize) -> Vec<String> { vec!["scan".into()] }
+//!     fn capable(&self, _: usize, _: &Node) -> bool { true }
+//!     fn duration(&self, p: usize, _history: &[&Node], _: &Node) -> i64 { [10, 15][p] }
+//!     fn min_duration(&self, _: &Node) -> i64 { 10 }
+//!     fn exclusive(&self, node: &Node) -> bool { node.is_leaf() }
+//! }
+//!
+//! let tst = rade_tst::parse(
+//!     "tau0(TS0, TE0) = with TS1, TE1, TS2, TE2 concurrent \
+//!        tau1(TS1, TE1) = scan(TS1, TE1, A); tau2(TS2, TE2) = scan(TS2, TE2, B)",
+//! )?;
+//! let bounded = |bound| Settings { bound: Some(bound), ..Settings::default() };
+//! match Search::new(&Team, &tst, bounded(15))?.run() {
+//!     // Each node with its platform (an index into the model) and booked times.
+//!     Outcome::Allocated { makespan, nodes } => {
+//!         assert_eq!(makespan, 15);
+//!         let platform = |n: &str| nodes.iter().find(|a| a.node == n).map(|a| a.platform);
+//!         // uav0 alone would take 20: one scan each.
+//!         assert_ne!(platform("tau1"), platform("tau2"));
+//!     }
+//!     other => panic!("two UAVs scan both areas by 15: {other:?}"),
+//! }
+//! // By 12 uav1 cannot scan, and uav0 cannot do both: proved, not guessed.
+//! assert!(matches!(Search::new(&Team, &tst, bounded(12))?.run(), Outcome::Infeasible));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
 //! # What it guarantees
 //!
 //! - **Completeness.** With a bound, a search that ends without an allocation has proved

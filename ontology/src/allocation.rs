@@ -12,6 +12,7 @@ use rade_acl::{content, Expr};
 use rade_allocate::{AuctionStrategy, Backtracking, Counters, Entry, LOOKAHEAD};
 
 use crate::records::{entries_expr, read_entries};
+use crate::slot;
 
 /// What a delegator is asked to do.
 #[derive(Debug, Clone, PartialEq)]
@@ -168,7 +169,7 @@ impl AllocateRequest {
             .ok_or(":tst (the TST text) is missing")?
             .to_string();
         let mut r = AllocateRequest::new(tst);
-        if let Some(s) = f.slot("strategy").and_then(Expr::as_text) {
+        if let Some(s) = slot::text(&f, "strategy")? {
             r.strategy = match s {
                 "portfolio" => None,
                 other => Some(
@@ -177,7 +178,7 @@ impl AllocateRequest {
                 ),
             };
         }
-        if let Some(b) = f.slot("backtracking").and_then(Expr::as_text) {
+        if let Some(b) = slot::text(&f, "backtracking")? {
             r.backtracking = Backtracking::from_name(b)
                 .ok_or_else(|| format!(":backtracking {b:?} is not a mode"))?;
         }
@@ -197,15 +198,9 @@ impl AllocateRequest {
                 ":bound {b} is not from 0 to {limit} (2^40) time steps"
             ));
         }
-        r.tightest = f
-            .slot("tightest")
-            .and_then(Expr::as_text)
-            .is_some_and(|t| t == "true");
-        r.execute = f
-            .slot("execute")
-            .and_then(Expr::as_text)
-            .is_some_and(|t| t == "true");
-        if let Some(t) = f.slot("realtime").and_then(Expr::as_text) {
+        r.tightest = slot::flag(&f, "tightest")?.unwrap_or(false);
+        r.execute = slot::flag(&f, "execute")?.unwrap_or(false);
+        if let Some(t) = slot::text(&f, "realtime")? {
             r.realtime = Some(
                 t.parse::<f64>()
                     .ok()
@@ -213,14 +208,8 @@ impl AllocateRequest {
                     .ok_or_else(|| format!(":realtime {t:?} is not a positive number"))?,
             );
         }
-        r.repair = f
-            .slot("repair")
-            .and_then(Expr::as_text)
-            .is_none_or(|t| t != "false");
-        r.mission = f
-            .slot("mission")
-            .and_then(Expr::as_text)
-            .map(str::to_string);
+        r.repair = slot::flag(&f, "repair")?.unwrap_or(true);
+        r.mission = slot::text(&f, "mission")?.map(str::to_string);
         if let Some(list) = f.slot("exclude") {
             let items = list
                 .as_list()
@@ -234,37 +223,39 @@ impl AllocateRequest {
                 })
                 .collect::<Result<_, _>>()?;
         }
-        if let Some(ms) = num("time-limit")? {
-            r.time_limit = Duration::from_millis(ms.max(0) as u64);
+        // Milliseconds: at most a year of wall time.
+        const MAX_MS: i64 = 366 * 24 * 3600 * 1000;
+        if let Some(ms) = slot::integer(&f, "time-limit", 0, MAX_MS)? {
+            r.time_limit = Duration::from_millis(ms as u64);
         }
-        if let Some(k) = num("lookahead")? {
-            r.lookahead = k.max(0) as usize;
+        if let Some(k) = slot::integer(&f, "lookahead", 0, i64::from(u32::MAX))? {
+            r.lookahead = k as usize;
         }
-        if let Some(a) = num("attempts")? {
-            r.attempts = Some(a.clamp(1, i64::from(u32::MAX)) as u32);
+        if let Some(a) = slot::integer(&f, "attempts", 1, i64::from(u32::MAX))? {
+            r.attempts = Some(a as u32);
         }
-        if let Some(d) = f.slot("discsp").and_then(Expr::as_text) {
+        if let Some(d) = slot::text(&f, "discsp")? {
             r.discsp = DisCspMode::from_name(d)
                 .ok_or_else(|| format!(":discsp {d:?} is not off, final or each-step"))?;
         }
-        if let Some(d) = f.slot("discsp-strategy").and_then(Expr::as_text) {
+        if let Some(d) = slot::text(&f, "discsp-strategy")? {
             r.awcs = match d {
                 "awcs" => true,
                 "bounds" => false,
                 other => return Err(format!(":discsp-strategy {other:?} is not awcs or bounds")),
             };
         }
-        if let Some(ms) = num("improve")? {
-            r.improve = Duration::from_millis(ms.max(0) as u64);
+        if let Some(ms) = slot::integer(&f, "improve", 0, MAX_MS)? {
+            r.improve = Duration::from_millis(ms as u64);
         }
-        if let Some(d) = f.slot("search").and_then(Expr::as_text) {
+        if let Some(d) = slot::text(&f, "search")? {
             r.in_charge = match d {
                 "in-charge" => true,
                 "delegator" => false,
                 other => return Err(format!(":search {other:?} is not in-charge or delegator")),
             };
         }
-        if let Some(d) = f.slot("order").and_then(Expr::as_text) {
+        if let Some(d) = slot::text(&f, "order")? {
             r.steer = match d {
                 "chains" => true,
                 "bids" => false,
@@ -342,10 +333,7 @@ impl DelegateAct {
             .ok_or(":tst is missing")?;
         let tst = rade_tst::parse(text).map_err(|e| format!("the sub-TST: {e}"))?;
         let entries = read_entries(f.slot("allocation").ok_or(":allocation is missing")?)?;
-        let mission = f
-            .slot("mission")
-            .and_then(Expr::as_text)
-            .map(str::to_string);
+        let mission = slot::text(&f, "mission")?.map(str::to_string);
         Ok(DelegateAct {
             tst,
             entries,
@@ -551,64 +539,60 @@ impl AllocationResult {
         let items = terms
             .first()
             .and_then(Expr::as_list)
+            .filter(|l| l.first().is_some_and(|h| h.is_word("result")))
             .ok_or("no (result ...) term")?;
         let f = items
             .last()
             .and_then(Expr::frame)
             .filter(|f| f.is("allocation"))
             .ok_or("no (allocation ...) in the result")?;
-        let flag = |s: &str| f.slot(s).and_then(Expr::as_text).map(|t| t == "true");
-        let num = |s: &str| {
-            f.slot(s)
-                .and_then(Expr::as_text)
-                .and_then(|t| t.parse::<i64>().ok())
-        };
-        let count = |s: &str| num(s).unwrap_or(0).max(0) as u64;
+        let flag = |s: &str| slot::flag(&f, s);
+        let num = |s: &str| slot::time(&f, s);
+        let count = |s: &str| slot::count(&f, s);
         Ok(AllocationResult {
-            allocated: flag("allocated").ok_or(":allocated is missing")?,
-            complete: flag("complete").unwrap_or(false),
-            makespan: num("makespan"),
-            tightest_proven: flag("tightest-proven"),
+            allocated: flag("allocated")?.ok_or(":allocated is missing")?,
+            complete: flag("complete")?.unwrap_or(false),
+            makespan: num("makespan")?,
+            tightest_proven: flag("tightest-proven")?,
             nodes: match f.slot("nodes") {
                 Some(e) => read_entries(e)?,
                 None => Vec::new(),
             },
             counters: Counters {
-                auctions: count("auctions"),
-                tries: count("tries"),
-                checks: count("checks"),
-                undos: count("undos"),
-                backjumps: count("backjumps"),
-                energy_cuts: count("energy-cuts"),
-                dominance_cuts: count("dominance-cuts"),
-                subtree_delegations: count("subtree-delegations"),
-                activations: count("activations"),
-                failure_point_activations: count("failure-point-activations"),
-                downward_searches: count("downward-searches"),
+                auctions: count("auctions")?,
+                tries: count("tries")?,
+                checks: count("checks")?,
+                undos: count("undos")?,
+                backjumps: count("backjumps")?,
+                energy_cuts: count("energy-cuts")?,
+                dominance_cuts: count("dominance-cuts")?,
+                subtree_delegations: count("subtree-delegations")?,
+                activations: count("activations")?,
+                failure_point_activations: count("failure-point-activations")?,
+                downward_searches: count("downward-searches")?,
             },
-            lookups: count("lookups"),
-            delegations: count("delegations"),
-            refused: count("refused"),
-            capped: flag("capped").unwrap_or(false),
-            discsp_checks: count("discsp-checks"),
-            check_rejections: count("check-rejections"),
-            rescheduled: flag("rescheduled").unwrap_or(false),
-            awcs_invocations: count("awcs-invocations"),
-            cached_bids: count("cached-bids"),
-            mission: match f.slot("mission").and_then(Expr::as_text) {
+            lookups: count("lookups")?,
+            delegations: count("delegations")?,
+            refused: count("refused")?,
+            capped: flag("capped")?.unwrap_or(false),
+            discsp_checks: count("discsp-checks")?,
+            check_rejections: count("check-rejections")?,
+            rescheduled: flag("rescheduled")?.unwrap_or(false),
+            awcs_invocations: count("awcs-invocations")?,
+            cached_bids: count("cached-bids")?,
+            mission: match slot::text(&f, "mission")? {
                 None => None,
                 Some(state) => Some(MissionReport {
-                    id: f
-                        .slot("mission-id")
-                        .and_then(Expr::as_text)
-                        .unwrap_or("")
-                        .to_string(),
-                    completed: state == "completed",
-                    end: num("mission-end"),
-                    reason: f
-                        .slot("mission-reason")
-                        .and_then(Expr::as_text)
-                        .map(str::to_string),
+                    id: slot::text(&f, "mission-id")?.unwrap_or("").to_string(),
+                    completed: match state {
+                        "completed" => true,
+                        "failed" => false,
+                        other => {
+                            return Err(format!(":mission {other:?} is not completed or failed"))
+                        }
+                    },
+                    end: num("mission-end")?,
+                    reason: slot::text(&f, "mission-reason")?.map(str::to_string),
                     executed: crate::execution::read_executed_list(f.slot("executed"))?,
                     repairs: match f.slot("repairs").and_then(Expr::as_list) {
                         None => Vec::new(),
@@ -651,6 +635,65 @@ pub fn read_proposal(text: &str) -> Result<Vec<Entry>, String> {
 mod tests {
     use super::*;
     use rade_acl::AgentId;
+
+    /// A peer's content is never read into a different value: a present slot that holds
+    /// the wrong thing is refused, naming the slot (issue 23's stranger found these read
+    /// silently: a negative time limit as 0, `:tightest yes` as false, an oversized
+    /// makespan as none).
+    #[test]
+    fn odd_values_are_refused_not_read_into_others() {
+        let req = |slots: &str| {
+            AllocateRequest::from_act(
+                &Expr::parse(&format!("(allocate :tst \"t\" {slots})")).expect("parses"),
+            )
+        };
+        assert!(req(":bound 10 :tightest true :time-limit 500 :attempts 2").is_ok());
+        for (slots, named) in [
+            (":time-limit -5", ":time-limit"),
+            (":attempts 0", ":attempts"),
+            (":lookahead -3", ":lookahead"),
+            (":tightest yes", ":tightest"),
+            (":execute 1", ":execute"),
+            (":repair no", ":repair"),
+            (":strategy (a b)", ":strategy"),
+            (":mission (a b)", ":mission"),
+            (":improve 99999999999999999999", ":improve"),
+        ] {
+            let why = req(slots).expect_err(slots);
+            assert!(why.contains(named), "{slots}: {why}");
+        }
+        let aid = AgentId::new("OP-delegation@rade");
+        let action = content::action(&aid, Expr::word("allocate"));
+        let result = |slots: &str| {
+            let text = format!("((result {action} (allocation :allocated true {slots})))");
+            AllocationResult::read(&text)
+        };
+        assert!(result(":makespan 42 :tries 7").is_ok());
+        for (slots, named) in [
+            (":makespan 99999999999999999999", ":makespan"),
+            (":makespan -5", ":makespan"),
+            (":tries -1", ":tries"),
+            (":complete yes", ":complete"),
+            (":mission-id m :mission aborted", ":mission"),
+            (
+                ":nodes (sequence (node :name a :platform P :start 9 :end 3))",
+                "before it starts",
+            ),
+            (
+                ":nodes (sequence (node :name a :platform P :start 0 :end 9223372036854775807))",
+                ":end",
+            ),
+        ] {
+            let why = result(slots).expect_err(slots);
+            assert!(why.contains(named), "{slots}: {why}");
+        }
+        let not_a_result = format!("((resul {action} (allocation :allocated true)))");
+        assert!(AllocationResult::read(&not_a_result).is_err());
+        assert!(AllocationResult::read(&format!(
+            "((result {action} (allocation :allocated yes)))"
+        ))
+        .is_err());
+    }
 
     #[test]
     fn a_delegate_act_and_an_abort_read_back() {

@@ -23,6 +23,22 @@
 //! them, in `rade-allocate`; this crate gives them their SL form. Readers return
 //! `Err(why)` on malformed content, never panic: every content here may come from a peer.
 //!
+//! ```
+//! use rade_acl::Expr;
+//! use rade_ontology::AllocateRequest;
+//!
+//! // What an operator asks a delegation agent: allocate this TST by 300.
+//! let mut request = AllocateRequest::new("tau0(TS0, TE0) = scan(TS0, TE0, A)".into());
+//! request.bound = Some(300);
+//! let sl = request.to_act().to_string(); // (allocate :tst "..." :bound 300 ...)
+//! let back = AllocateRequest::from_act(&Expr::parse(&sl)?)?;
+//! assert_eq!(back, request);
+//! // A peer's odd value is refused, naming the slot, never read as something else.
+//! let odd = Expr::parse("(allocate :tst \"t\" :time-limit -5)")?;
+//! assert!(AllocateRequest::from_act(&odd).unwrap_err().contains(":time-limit"));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
 //! Depends on `rade-acl`, `rade-constraints`, `rade-tst` and `rade-allocate`; no actix, no
 //! runtime, no agent (checked by the tidy test).
 
@@ -35,7 +51,8 @@ pub mod lending;
 pub mod names;
 pub mod records;
 pub mod resource;
+mod slot;
 pub mod subtree;
 
-pub use allocation::{AllocateRequest, AllocationResult, DisCspMode, MissionReport};
+pub use allocation::{AllocateRequest, AllocationResult, DelegateAct, DisCspMode, MissionReport};
 pub use rade_allocate::{Entry, Executed};

@@ -55,16 +55,22 @@ pub fn read_entry(e: &Expr) -> Result<Entry, String> {
             .map(str::to_string)
             .ok_or_else(|| format!("an allocation entry lacks :{s}"))
     };
-    let num = |s: &str| -> Result<i64, String> {
-        text(s)?
-            .parse()
-            .map_err(|_| format!("an allocation entry's :{s} is not an integer"))
+    let time = |s: &str| -> Result<i64, String> {
+        crate::slot::time(&f, s)
+            .map_err(|why| format!("an allocation entry's {why}"))?
+            .ok_or_else(|| format!("an allocation entry lacks :{s}"))
     };
+    let (start, end) = (time("start")?, time("end")?);
+    if end < start {
+        return Err(format!(
+            "an allocation entry ends ({end}) before it starts ({start})"
+        ));
+    }
     Ok(Entry {
         node: text("name")?,
         platform: text("platform")?,
-        start: num("start")?,
-        end: num("end")?,
+        start,
+        end,
         parameters: match f.slot("parameters") {
             Some(p) => read_parameters(p)?,
             None => Vec::new(),

@@ -151,7 +151,7 @@ pub struct DoneNode {
 /// least its model's minimum duration after what that platform did before (times the
 /// slowdown of its action); a sequence's children one after the other (every action
 /// under a child ends before any under the next starts); and the TST's `where` relations
-/// between node starts and ends on the actual times (see [`relations`]). Nodes not in
+/// between node starts and ends on the actual times (see `relations`). Nodes not in
 /// `done` are not checked (a failed mission's undone ones).
 pub fn check_nodes_executed(
     model: &dyn rade_tst::PlatformModel,

@@ -1,5 +1,5 @@
 //! Simulated legacy systems: the platforms' own software that runs elementary actions
-//! ([`rade_agents::execution::LegacySystem`]), in virtual time, with faults.
+//! ([`rade_tst::LegacySystem`]), in virtual time, with faults.
 //!
 //! A simulated UAV ([`SimulatedUav`]) takes each action's duration from its own resource
 //! model (a scenario's duration expressions, the carrier benchmark's legs), at the speed it

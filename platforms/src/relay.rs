@@ -1,4 +1,4 @@
-//! The relay-chain planner of the thesis's section 6.4 (after its reference [9]): a goal
+//! The relay-chain planner of the thesis's section 6.4 (after its reference \[9\]): a goal
 //! `goal relay-chain(From, To, Size)` becomes a chain of relay points from the operator's
 //! station `From` to the survey area `To`, each within communication range and in line of
 //! sight of the next around the buildings of the map, and the sub-TST that flies a
