@@ -6,7 +6,8 @@
 //!
 //! | module | ontology | what it carries |
 //! |---|---|---|
-//! | [`allocation`] | `rade-delegation` | the `allocate` request and its result ([`AllocateRequest`], [`AllocationResult`], [`MissionReport`]), the Delegation Protocol's proposals |
+//! | [`allocation`] | `rade-delegation` | the `allocate` request and its result ([`AllocateRequest`], [`AllocationResult`], [`MissionReport`]) |
+//! | [`delegation`] | `rade-delegation` | the Delegation Protocol: the `delegate` cfp ([`DelegateAct`]), proposals, the final `done`; the operator's `abort-mission` |
 //! | [`subtree`] | `rade-allocation` | the subtree allocation protocol (`allocate-subtree`, `activate`, `release`) |
 //! | [`backjumping`] | `rade-allocation` | section 5.4.9's backjumping protocol (`activate-failure-point`, `search-downwards`, `backjump-point`) |
 //! | [`resource`] | `rade-delegation` | the resource agent's acts (`bid`, `book`, `constraints`, `publish-state`, `cancel-mission`, `unbook`) and their answers |
@@ -45,6 +46,7 @@
 pub mod allocation;
 pub mod backjumping;
 pub mod conditions;
+pub mod delegation;
 pub mod discsp;
 pub mod execution;
 pub mod lending;
@@ -54,5 +56,6 @@ pub mod resource;
 mod slot;
 pub mod subtree;
 
-pub use allocation::{AllocateRequest, AllocationResult, DelegateAct, DisCspMode, MissionReport};
+pub use allocation::{AllocateRequest, AllocationResult, DisCspMode, MissionReport};
+pub use delegation::DelegateAct;
 pub use rade_allocate::{Entry, Executed};

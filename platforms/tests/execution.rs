@@ -547,7 +547,7 @@ async fn the_operator_aborts_a_running_mission_and_the_report_says_what_was_done
     let abort = |mission: &str| {
         rade_ontology::resource::request(
             &op,
-            rade_ontology::allocation::operator_abort_act(mission, "weather"),
+            rade_ontology::delegation::operator_abort_act(mission, "weather"),
         )
     };
     let a = p

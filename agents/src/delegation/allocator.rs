@@ -8,7 +8,8 @@ use std::time::{Duration, Instant};
 
 use rade_acl::{content, AclMessage};
 use rade_allocate::{AuctionStrategy, Counters, Outcome, Search, SearchError, Settings};
-use rade_ontology::allocation::{read_operator_abort, AllocateRequest};
+use rade_ontology::allocation::AllocateRequest;
+use rade_ontology::delegation::read_operator_abort;
 use rade_ontology::subtree::{
     release_act, Control, Extra, NodeAllocation, SubtreeReply, SubtreeRequest,
 };

@@ -7,7 +7,7 @@ use std::collections::HashMap;
 use rade_acl::protocol::Decision;
 use rade_acl::{content, AclMessage, Performative, Protocol};
 use rade_allocate::Entry;
-use rade_ontology::allocation::{delegated_content, proposal_content, read_proposal, DelegateAct};
+use rade_ontology::delegation::{delegated_content, proposal_content, read_proposal, DelegateAct};
 use rade_ontology::names;
 use rade_ontology::resource::{book_for, request, ONTOLOGY};
 use rade_runtime::{AgentContext, InitiatorHandler, Reply, ResponderHandler};

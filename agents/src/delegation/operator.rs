@@ -9,7 +9,7 @@
 //!
 //! Pre-assigned platforms and other constraints are written in the TST (`N.P = P1`,
 //! `where` clauses); aborting a running mission is `abort-mission` to the delegator
-//! (see [`rade_ontology::allocation::operator_abort_act`]).
+//! (see [`rade_ontology::delegation::operator_abort_act`]).
 
 use std::time::Duration;
 
