@@ -2,7 +2,13 @@
 //! (`fipa-query`) that the TST carries as written, sent by whoever expands the node, and
 //! answered by an `inform` of the proposition or of its negation ([`read_answer`]).
 
+use std::time::Duration;
+
 use rade_acl::Expr;
+
+/// How long whoever expands a loop or select node waits for its condition's answer (the
+/// `query-if`'s `reply-by`).
+pub const CONDITION_WAIT: Duration = Duration::from_secs(5);
 
 /// The content of the `inform` answering a `query-if` of `proposition`: `((P))` if it
 /// holds, `((not P))` if not.

@@ -5,8 +5,6 @@
 //! agent it names (`fipa-query`, with a deadline), the node is expanded by the answer
 //! ([`rade_allocate::expand`]) and the next stage follows, from when the last ended.
 
-use std::time::Duration;
-
 use rade_acl::{content, AclMessage, AgentId, Protocol};
 use rade_allocate::expand::{self, Expansion};
 use rade_ontology::allocation::AllocateRequest;
@@ -15,9 +13,6 @@ use rade_tst::Node;
 
 use super::repair::Carry;
 use super::{DelegationAgent, Job, Phase};
-
-/// How long the delegator waits for a condition's answer.
-const CONDITION_WAIT: Duration = Duration::from_secs(5);
 
 impl DelegationAgent {
     /// An `allocate` request whose TST has loop or select nodes: with `:execute`, its
@@ -79,7 +74,7 @@ impl DelegationAgent {
         };
         q.protocol = Some("fipa-query".into());
         q.reply_by = Some(rade_acl::AclDateTime::from_timestamp(
-            rade_acl::Timestamp::now().after(CONDITION_WAIT),
+            rade_acl::Timestamp::now().after(rade_ontology::conditions::CONDITION_WAIT),
         ));
         if let Some(job) = self.jobs.get_mut(&id) {
             job.phase = Phase::Expanding;
