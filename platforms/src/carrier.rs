@@ -200,14 +200,8 @@ impl Instance {
         if self.platforms.is_empty() {
             return Err(InstanceError::Other("no platforms".into()));
         }
-        let mut ids: Vec<&str> = self.platforms.iter().map(|p| p.id.as_str()).collect();
-        ids.sort_unstable();
-        if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
-            return Err(InstanceError::Platform {
-                platform: w[0].into(),
-                what: "the id is used twice".into(),
-            });
-        }
+        crate::ids::check_ids(self.platforms.iter().map(|p| p.id.as_str()))
+            .map_err(|(platform, what)| InstanceError::Platform { platform, what })?;
         for p in &self.platforms {
             for (name, v) in [
                 ("speed_empty", p.speed_empty),
@@ -474,6 +468,13 @@ impl Instance {
         composite("root".into(), Task::Concurrent(patterns))
     }
 }
+
+/// The most carrier patterns `rade carrier generate` makes (Cx with x up to 100,000: 1.2
+/// million TST nodes, about 60 MB of JSON); more would only exhaust memory.
+pub const MAX_GENERATED_PATTERNS: usize = 100_000;
+
+/// The most platforms `rade carrier generate` makes.
+pub const MAX_GENERATED_PLATFORMS: usize = 10_000;
 
 /// The canonical instance `Cx-Py` of the benchmark README's generator.
 pub fn canonical(x: usize, y: usize) -> Instance {

@@ -10,6 +10,7 @@
 
 pub mod carrier;
 pub mod checks;
+pub mod ids;
 pub mod legacy;
 pub mod relay;
 pub mod scenario;

@@ -172,6 +172,12 @@ impl Scenario {
             durations.insert(name.clone(), expr);
         }
         let ids: Vec<&str> = scenario.platforms.iter().map(|p| p.id.as_str()).collect();
+        crate::ids::check_ids(ids.iter().copied()).map_err(|(id, reason)| {
+            ScenarioError::Model {
+                context: format!("platform {id:?}"),
+                reason,
+            }
+        })?;
         for n in tst.walk() {
             let ctx = || format!("node {}", n.name);
             if matches!(n.task, Task::Goal { .. }) {

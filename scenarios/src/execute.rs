@@ -202,11 +202,52 @@ impl Options {
     }
 }
 
+/// Every fault names something of `mission`: a `lose` fault one of its platforms, a `slow`
+/// fault an action of its TST. A fault naming nothing would be ignored silently and the
+/// mission reported as if it had been tried.
+fn check_faults(mission: &Mission, faults: &[rade_platforms::legacy::Fault]) -> Result<(), String> {
+    use rade_platforms::legacy::Fault;
+    let (platforms, tst): (Vec<&str>, rade_tst::Node) = match mission {
+        Mission::Scenario(l) => (
+            l.scenario.platforms.iter().map(|p| p.id.as_str()).collect(),
+            l.tst.clone(),
+        ),
+        Mission::Carrier(i) => (i.platforms.iter().map(|p| p.id.as_str()).collect(), i.tst()),
+    };
+    let mut actions: Vec<String> = tst
+        .walk()
+        .into_iter()
+        .filter(|n| n.is_leaf())
+        .map(|n| n.kind().to_string())
+        .collect();
+    actions.sort();
+    actions.dedup();
+    for f in faults {
+        match f {
+            Fault::Lose { platform, at } if !platforms.contains(&platform.as_str()) => {
+                return Err(format!(
+                    "--fault lose:{platform}@{at}: the mission has no platform {platform} (its platforms: {})",
+                    platforms.join(", ")
+                ))
+            }
+            Fault::Slow { action, factor } if !actions.contains(action) => {
+                return Err(format!(
+                    "--fault slow:{action}:{factor}: the mission's TST has no action {action} (its actions: {})",
+                    actions.join(", ")
+                ))
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
 /// Runs `mission` by agents with `options`, prints the report (text, or JSON with
 /// `options.json`) and writes the trace; the exit status: 0 completed, 4 failed, 1 not
 /// allocated.
 pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::Result<u8> {
     use rade_platforms::legacy::SimulatedUav;
+    check_faults(&mission, &options.faults).map_err(|e| anyhow::anyhow!(e))?;
     let faults = options.faults.clone();
     let (run, tst, carrier) = match mission {
         Mission::Scenario(loaded) => {

@@ -487,6 +487,17 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             if platforms == 0 {
                 return Err(usage_error("a benchmark needs at least one platform"));
             }
+            use rade_platforms::carrier::{MAX_GENERATED_PATTERNS, MAX_GENERATED_PLATFORMS};
+            if !(1..=MAX_GENERATED_PATTERNS).contains(&patterns) {
+                return Err(usage_error(format!(
+                    "carrier generate: x (the carrier patterns) must be from 1 to {MAX_GENERATED_PATTERNS}, not {patterns}"
+                )));
+            }
+            if platforms > MAX_GENERATED_PLATFORMS {
+                return Err(usage_error(format!(
+                    "carrier generate: y (the platforms) must be from 1 to {MAX_GENERATED_PLATFORMS}, not {platforms}"
+                )));
+            }
             println!(
                 "{}",
                 rade_platforms::carrier::canonical(patterns, platforms).to_json()

@@ -185,3 +185,117 @@ fn a_large_instance_within_the_limits_is_met_at_its_own_makespan_and_refuted_bel
     );
     check_report(&file, &text);
 }
+
+/// Issue 24's odd ids: a platform id that cannot name the platform's agents (`@`), the
+/// operator station's name, or an id used twice. Before, the agents "proved" there was no
+/// allocation (exit 1) for `P@1`, printed actix panics for `OP` and a duplicate, and
+/// `--central` scheduled one platform twice at once; now each is refused at load, naming
+/// the platform, by every mode.
+#[test]
+fn platform_ids_that_cannot_name_agents_are_refused_by_every_mode() {
+    for (file, says) in [
+        (
+            "victim-duplicate-id.json",
+            "platform \"P1\": the id is used twice",
+        ),
+        ("victim-id-at.json", "platform \"P@1\": the id holds '@'"),
+        ("victim-id-OP.json", "operator station"),
+    ] {
+        refused(&["allocate", "--json"], &hostile(file), says);
+        refused(&["allocate", "--central", "--json"], &hostile(file), says);
+        refused(&["execute", "--json"], &hostile(file), says);
+    }
+    let file = hostile("C1-P2-id-at.json");
+    for mode in [
+        &["allocate", "--json", "--instance"][..],
+        &["allocate", "--central", "--json", "--instance"],
+        &["execute", "--json", "--instance"],
+    ] {
+        refused(mode, &file, "platform P@1: the id holds '@'");
+    }
+}
+
+/// A fault naming no platform or action of the mission used to be ignored, and the
+/// mission "completed" as if it had been tried.
+#[test]
+fn faults_that_name_nothing_of_the_mission_are_refused() {
+    let victim = repo("platforms/data/scenarios/victim_search_6_2.json");
+    let carrier = repo("platforms/data/carrier/C1-P2.json");
+    for (args, says) in [
+        (
+            vec!["execute", "--fault", "lose:P9@10", "--instance"],
+            "--fault lose:P9@10: the mission has no platform P9 (its platforms: P0, P1)",
+        ),
+        (
+            vec!["execute", "--fault", "slow:teleport:2", "--instance"],
+            "--fault slow:teleport:2: the mission's TST has no action teleport",
+        ),
+    ] {
+        let out = rade().args(&args).arg(&carrier).output().expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(says) && !err.contains("panicked"), "{err}");
+    }
+    let out = rade()
+        .args(["execute", "--fault", "slow:teleport:2"])
+        .arg(&victim)
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("its actions: flyto, scan"), "{err}");
+    // A fault that names the mission's own platform and action is run, as before.
+    let out = rade()
+        .args([
+            "execute",
+            "--json",
+            "--fault",
+            "slow:scan:2",
+            "--fault",
+            "lose:P2@100",
+        ])
+        .arg(&victim)
+        .output()
+        .expect("runs");
+    assert!(matches!(out.status.code(), Some(0 | 4)), "{out:?}");
+}
+
+/// `rade carrier generate` with sizes no machine holds used to panic (capacity overflow)
+/// or abort; now the bound is said.
+#[test]
+fn the_generator_refuses_sizes_beyond_its_bounds() {
+    for (args, says) in [
+        (
+            ["18446744073709551615", "1"],
+            "x (the carrier patterns) must be from 1 to 100000",
+        ),
+        (
+            ["10000000000", "1"],
+            "x (the carrier patterns) must be from 1 to 100000",
+        ),
+        (
+            ["0", "2"],
+            "x (the carrier patterns) must be from 1 to 100000",
+        ),
+        (
+            ["2", "18446744073709551615"],
+            "y (the platforms) must be from 1 to 10000",
+        ),
+    ] {
+        let out = rade()
+            .args(["carrier", "generate"])
+            .args(args)
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(says) && !err.contains("panicked"), "{err}");
+        assert!(out.stdout.is_empty());
+    }
+    let out = rade()
+        .args(["carrier", "generate", "3", "2"])
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("carrier-benchmark/1"));
+}
