@@ -200,6 +200,11 @@ impl Instance {
         if self.platforms.is_empty() {
             return Err(InstanceError::Other("no platforms".into()));
         }
+        if self.patterns.is_empty() {
+            // Its TST would have nothing to do: every command would fail far from the cause
+            // (the agents on an empty TST text, pumpkin on an empty makespan).
+            return Err(InstanceError::Other("no carrier patterns".into()));
+        }
         crate::ids::check_ids(self.platforms.iter().map(|p| p.id.as_str()))
             .map_err(|(platform, what)| InstanceError::Platform { platform, what })?;
         for p in &self.platforms {

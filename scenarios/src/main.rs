@@ -376,6 +376,17 @@ fn load<T, E: std::fmt::Display>(
     })
 }
 
+/// A `--bound` from 0 to `MAX_TIME` time steps, or a usage error saying so.
+fn check_bound(bound: Option<i64>) -> Result<(), ExitCode> {
+    let limit = rade_constraints::limits::MAX_TIME;
+    if let Some(b) = bound.filter(|b| !(0..=limit).contains(b)) {
+        return Err(usage_error(format!(
+            "--bound {b}: a bound must be from 0 to {limit} (2^40) time steps"
+        )));
+    }
+    Ok(())
+}
+
 /// The search settings of `rade allocate`, and whether the strategy is the portfolio.
 fn allocation_settings(
     strategy: &str,
@@ -389,11 +400,7 @@ fn allocation_settings(
         eprintln!("--time-limit must be a non-negative number of seconds, not {time_limit}");
         return Err(ExitCode::from(2));
     }
-    let limit = rade_constraints::limits::MAX_TIME;
-    if let Some(b) = bound.filter(|b| !(0..=limit).contains(b)) {
-        eprintln!("--bound {b}: a bound must be from 0 to {limit} (2^40) time steps");
-        return Err(ExitCode::from(2));
-    }
+    check_bound(bound)?;
     let use_portfolio = strategy == "portfolio";
     let Some(strategy) = rade_allocate::AuctionStrategy::from_name(if use_portfolio {
         "lookahead"
@@ -752,6 +759,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                     json,
                 },
         } => {
+            check_bound(bound)?;
             let mut inst = load(&instance, rade_platforms::carrier::Instance::from_json)?;
             inst.bound = bound.or(inst.bound);
             let text = rade::baseline::csp_command(&inst, time_limit, json)
@@ -795,13 +803,29 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                     in_flight,
                     rounds,
                 },
-        } => bench_report(actix::System::new().block_on(rade::bench::messaging(
-            messages,
-            round_trips,
-            agents.max(1),
-            in_flight,
-            rounds.max(1),
-        ))),
+        } => {
+            // Each measure waits for its last message: a count of 0 would wait forever.
+            for (flag, n) in [
+                ("--messages", messages),
+                ("--round-trips", round_trips),
+                ("--agents", agents),
+                ("--in-flight", in_flight),
+                ("--rounds", rounds),
+            ] {
+                if n == 0 {
+                    return Err(usage_error(format!(
+                        "bench messaging: {flag} must be at least 1"
+                    )));
+                }
+            }
+            bench_report(actix::System::new().block_on(rade::bench::messaging(
+                messages,
+                round_trips,
+                agents,
+                in_flight,
+                rounds,
+            )))
+        }
     }
 }
 

@@ -299,3 +299,61 @@ fn the_generator_refuses_sizes_beyond_its_bounds() {
     assert_eq!(out.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&out.stdout).contains("carrier-benchmark/1"));
 }
+
+/// The baselines took a negative bound (exit 0, an answer to a question nobody can ask),
+/// and `baseline csp` on an instance with no carrier patterns panicked inside pumpkin.
+#[test]
+fn the_baselines_refuse_negative_bounds_and_empty_instances() {
+    let good = repo("platforms/data/carrier/C1-P2.json");
+    let out = rade()
+        .args(["baseline", "csp", "--bound=-1", "--instance"])
+        .arg(&good)
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("--bound -1: a bound must be from 0"), "{err}");
+    let out = rade()
+        .args([
+            "baseline",
+            "discsp",
+            "--boxes",
+            "1",
+            "--platforms",
+            "1",
+            "--bound=-1",
+        ])
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("--bound \"-1\""), "{err}");
+    let empty = hostile("C0-P2-no-patterns.json");
+    for mode in [
+        &["baseline", "csp", "--instance"][..],
+        &["allocate", "--central", "--instance"],
+        &["allocate", "--instance"],
+    ] {
+        refused(mode, &empty, "no carrier patterns");
+    }
+}
+
+/// `rade bench messaging` waited forever for the last of 0 messages.
+#[test]
+fn the_messaging_bench_refuses_counts_of_zero() {
+    for flag in [
+        "--messages",
+        "--round-trips",
+        "--in-flight",
+        "--agents",
+        "--rounds",
+    ] {
+        let out = rade()
+            .args(["bench", "messaging", flag, "0"])
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flag}: {err}");
+        assert!(err.contains(&format!("{flag} must be at least 1")), "{err}");
+    }
+}

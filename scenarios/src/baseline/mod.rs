@@ -168,7 +168,14 @@ pub fn discsp_command(
         "tightest" => tightest,
         n => Some(
             n.parse::<i64>()
-                .map_err(|_| format!("--bound {n:?}: expected none, tightest or a number"))?,
+                .ok()
+                .filter(|b| (0..=rade_constraints::limits::MAX_TIME).contains(b))
+                .ok_or_else(|| {
+                    format!(
+                        "--bound {n:?}: expected none, tightest or a number of time steps from 0 to {} (2^40)",
+                        rade_constraints::limits::MAX_TIME
+                    )
+                })?,
         ),
     };
     let r = discsp::run(&inst, bound, budget);
