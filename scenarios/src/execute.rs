@@ -193,6 +193,10 @@ impl Options {
                     .map_err(|e: rade_platforms::legacy::FaultError| e.to_string())
             })
             .collect::<Result<_, _>>()?;
+        // The trace is written after the mission: find out now that it cannot be.
+        if let Some(file) = &trace {
+            std::fs::File::create(file).map_err(|e| format!("--trace {}: {e}", file.display()))?;
+        }
         Ok(Options {
             faults,
             trace,
@@ -291,9 +295,6 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
             (run, tst, Some(inst))
         }
     };
-    if let (Some(file), Some(t)) = (&options.trace, &run.trace) {
-        std::fs::write(file, t).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
-    }
     let out = if options.json {
         let mut v = report(&run.result, &tst, carrier.as_ref());
         v["subtree_offers"] = serde_json::json!(run.offers);
@@ -308,6 +309,11 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
         if e.kind() != std::io::ErrorKind::BrokenPipe {
             anyhow::bail!("cannot write the report: {e}");
         }
+    }
+    // After the report: a trace that cannot be written (checked before the run, but the
+    // disk may fill) does not cost the user the mission's report.
+    if let (Some(file), Some(t)) = (&options.trace, &run.trace) {
+        std::fs::write(file, t).map_err(|e| anyhow::anyhow!("--trace {}: {e}", file.display()))?;
     }
     Ok(match &run.result.mission {
         Some(m) if m.completed => 0,

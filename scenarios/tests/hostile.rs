@@ -357,3 +357,45 @@ fn the_messaging_bench_refuses_counts_of_zero() {
         assert!(err.contains(&format!("{flag} must be at least 1")), "{err}");
     }
 }
+
+/// A trace file that cannot be written used to be found out after the whole mission ran,
+/// which then exited 2 without its report; now the command refuses at once.
+#[test]
+fn an_unwritable_trace_is_refused_before_the_mission_runs() {
+    let out = rade()
+        .args([
+            "execute",
+            "--json",
+            "--trace",
+            "/nonexistent-dir/t.acl",
+            "--instance",
+        ])
+        .arg(repo("platforms/data/carrier/C1-P2.json"))
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.starts_with("--trace /nonexistent-dir/t.acl: "), "{err}");
+    assert!(out.stdout.is_empty(), "nothing ran");
+}
+
+/// `rade study` printed its lines with `eprintln!`, which panics (exit 101) when stderr is a
+/// pipe whose reader has gone (`rade study 2>&1 | head -1`); now it says what it can and
+/// exits with its own status (here 2: the results folder holds an unreadable study.json).
+#[test]
+fn the_study_survives_a_closed_stderr() {
+    let dir = std::env::temp_dir().join(format!("rade-study-closed-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a folder");
+    std::fs::write(dir.join("study.json"), "{").expect("written");
+    let mut child = rade()
+        .args(["study", "--quick", "--out"])
+        .arg(&dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs");
+    drop(child.stderr.take());
+    let status = child.wait().expect("ends");
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(status.code(), Some(2), "{status:?}");
+}

@@ -59,19 +59,47 @@ impl ConversationReport {
     }
 }
 
+/// `s` with its control characters escaped (`\n`, `\u{1b}`): a conversation id or a
+/// protocol name comes from the trace, and a report line must not be able to forge other
+/// lines (or terminal commands) with it.
+fn printable(s: &str) -> std::borrow::Cow<'_, str> {
+    if s.chars().any(char::is_control) {
+        s.chars()
+            .map(|c| {
+                if c.is_control() {
+                    c.escape_default().to_string()
+                } else {
+                    c.to_string()
+                }
+            })
+            .collect::<String>()
+            .into()
+    } else {
+        s.into()
+    }
+}
+
 impl fmt::Display for ConversationReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let proto = self.protocol.as_deref().unwrap_or("no protocol");
         write!(
             f,
             "{} ({}, {} messages): ",
-            self.conversation_id, proto, self.messages
+            printable(&self.conversation_id),
+            printable(proto),
+            self.messages
         )?;
         match &self.verdict {
             Verdict::Conforms => f.write_str("ok"),
             Verdict::Unchecked => f.write_str("ok (unchecked: no protocol)"),
             Verdict::Violation { index, error } => {
-                write!(f, "violation at message {}: {error}", index + 1)
+                let error = error.to_string();
+                write!(
+                    f,
+                    "violation at message {}: {}",
+                    index + 1,
+                    printable(&error)
+                )
             }
         }
     }
@@ -316,4 +344,29 @@ fn advance(
             outcome,
         },
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Issue 24: a newline in a conversation id was printed raw by `rade trace check`, so
+    /// a trace could forge report lines of its own.
+    #[test]
+    fn a_report_line_cannot_forge_other_lines() {
+        let r = ConversationReport {
+            conversation_id: "c1\nc2 (fipa-request, 2 messages): ok\u{1b}[2J".into(),
+            protocol: Some("fipa-request\r".into()),
+            messages: 3,
+            verdict: Verdict::Conforms,
+        };
+        let line = r.to_string();
+        assert!(!line.chars().any(char::is_control), "{line:?}");
+        assert!(
+            line.starts_with("c1\\nc2 (fipa-request, 2 messages): ok\\u{1b}[2J"),
+            "{line}"
+        );
+        assert!(line.contains("(fipa-request\\r, 3 messages): ok"), "{line}");
+        assert_eq!(printable("plain id"), "plain id");
+    }
 }

@@ -15,6 +15,15 @@
 //! (`plots.rs`) and a Markdown summary beside the thesis's reported results
 //! (`summary.rs`).
 
+/// A line on stderr that may find it closed (`rade study 2>&1 | head`): the study goes on
+/// and writes its results; `eprintln!` would panic there.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
 pub mod exec;
 pub mod plan;
 pub mod plots;
@@ -66,7 +75,7 @@ pub fn run(args: StudyArgs) -> ExitCode {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::FAILURE,
         Err(e) => {
-            eprintln!("rade study: {e}");
+            say!("rade study: {e}");
             ExitCode::from(2)
         }
     }
@@ -184,21 +193,21 @@ fn study(args: StudyArgs) -> Result<bool, String> {
     }
     let contradictions = results.contradictions();
     for c in &contradictions {
-        eprintln!("rade study: {c}");
+        say!("rade study: {c}");
     }
     all_valid &= contradictions.is_empty();
     let plots = plots::draw_all(&out.join("plots"), &results)?;
     let text = summary::markdown(&results, &plots, &settings);
     let path = out.join("summary.md");
     std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
-    eprintln!(
+    say!(
         "rade study: {} and {} plots under {}",
         path.display(),
         plots.len(),
         out.join("plots").display()
     );
     if !all_valid {
-        eprintln!("rade study: the results fail their checks (see the summary)");
+        say!("rade study: the results fail their checks (see the summary)");
     }
     Ok(all_valid)
 }
@@ -231,7 +240,7 @@ fn run_jobs(binary: &Path, out: &Path, experiment: &str, jobs: &[Job]) -> Result
         .collect();
     let todo: Vec<&Job> = jobs.iter().filter(|j| !done.contains(&j.key)).collect();
     let path = out.join(format!("{experiment}.jsonl"));
-    eprintln!(
+    say!(
         "rade study: {experiment}: {} runs, {} done before, {} to run",
         jobs.len(),
         jobs.len() - todo.len(),
@@ -304,7 +313,7 @@ fn repeat(binary: &Path, out: &Path, sample: &[Job]) -> Result<(), String> {
         .iter()
         .filter(|j| !done.contains(&format!("{}/{}", j.experiment, j.key)))
         .collect();
-    eprintln!("rade study: repeat: {} runs again", todo.len());
+    say!("rade study: repeat: {} runs again", todo.len());
     // Each experiment's first rows, read once.
     let mut firsts: std::collections::HashMap<&str, Vec<Row>> = std::collections::HashMap::new();
     for job in todo {
@@ -331,7 +340,7 @@ fn repeat(binary: &Path, out: &Path, sample: &[Job]) -> Result<(), String> {
             })
             .collect();
         if !differences.is_empty() {
-            eprintln!(
+            say!(
                 "rade study: {} {} run again differs: {}",
                 job.experiment,
                 job.key,
