@@ -211,8 +211,25 @@ impl LegacySystem for SimulatedUav {
                 match (var, max, booked_speed) {
                     (Some(var), Some(max), Some(v)) if d > window => {
                         // Fly faster, within range: the lowest whole speed that fits.
-                        let faster = ((v.floor() as i64) + 1..=max.floor() as i64)
-                            .find(|&s| at(Some(s as f64)).is_some_and(|d| d <= window));
+                        // Durations fall as the speed rises, so bisect (as the booking's
+                        // `speed_for` does): a scan of every whole speed took seconds at a
+                        // `max_speed` of 1e7, and the platform looked lost meanwhile.
+                        let fits = |s: i64| at(Some(s as f64)).is_some_and(|d| d <= window);
+                        let (mut lo, mut hi) =
+                            ((v.floor() as i64).saturating_add(1), max.floor() as i64);
+                        let faster = if lo > hi || !fits(hi) {
+                            None
+                        } else {
+                            while lo < hi {
+                                let mid = lo + (hi - lo) / 2;
+                                if fits(mid) {
+                                    hi = mid;
+                                } else {
+                                    lo = mid + 1;
+                                }
+                            }
+                            Some(lo)
+                        };
                         match faster {
                             Some(s) => {
                                 (at(Some(s as f64)).unwrap_or(d), vec![(var, s.to_string())])

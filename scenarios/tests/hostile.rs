@@ -399,3 +399,25 @@ fn the_study_survives_a_closed_stderr() {
     let _ = std::fs::remove_dir_all(&dir);
     assert_eq!(status.code(), Some(2), "{status:?}");
 }
+
+/// A platform slowed by a fault flies faster within its range: the legacy system used to
+/// try every whole speed (seconds at a `max_speed` of 1e7), and meanwhile the platform was
+/// reported "stopped answering", which was false. Now the speed is bisected, and the
+/// mission fails for what is true: even at its fastest the slowed flight does not fit.
+#[test]
+fn a_wide_speed_range_is_searched_without_losing_the_platform() {
+    let out = rade()
+        .args(["execute", "--json", "--fault", "slow:flyto:2"])
+        .arg(hostile("victim-max-speed-1e7.json"))
+        .output()
+        .expect("runs");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(4), "{text}");
+    assert!(!text.contains("stopped answering"), "{text}");
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let reason = report["reason"].as_str().unwrap_or("");
+    assert!(
+        reason.contains("at best") && reason.contains("slowed 2x"),
+        "{reason}"
+    );
+}
