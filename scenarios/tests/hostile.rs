@@ -36,6 +36,18 @@ fn refused(args: &[&str], file: &Path, says: &str) -> Output {
     out
 }
 
+/// Runs `rade ARGS` (the arguments as they are, files included) and asserts it exits 2,
+/// saying `says` on stderr, without a panic and without printing a result.
+fn usage_refused<S: AsRef<std::ffi::OsStr>>(args: &[S], says: &str) {
+    let out = rade().args(args).output().expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    let shown: Vec<_> = args.iter().map(|a| a.as_ref().to_string_lossy()).collect();
+    assert_eq!(out.status.code(), Some(2), "rade {shown:?}: {err}");
+    assert!(err.contains(says), "rade {shown:?}: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(out.stdout.is_empty(), "rade {shown:?} printed a result");
+}
+
 #[test]
 fn deep_acl_is_refused_at_its_offset_by_every_acl_command() {
     let head = "(inform :sender (agent-identifier :name a) :X-deep ";
@@ -221,29 +233,25 @@ fn platform_ids_that_cannot_name_agents_are_refused_by_every_mode() {
 fn faults_that_name_nothing_of_the_mission_are_refused() {
     let victim = repo("platforms/data/scenarios/victim_search_6_2.json");
     let carrier = repo("platforms/data/carrier/C1-P2.json");
-    for (args, says) in [
-        (
-            vec!["execute", "--fault", "lose:P9@10", "--instance"],
-            "--fault lose:P9@10: the mission has no platform P9 (its platforms: P0, P1)",
-        ),
-        (
-            vec!["execute", "--fault", "slow:teleport:2", "--instance"],
-            "--fault slow:teleport:2: the mission's TST has no action teleport",
-        ),
-    ] {
-        let out = rade().args(&args).arg(&carrier).output().expect("runs");
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains(says) && !err.contains("panicked"), "{err}");
-    }
-    let out = rade()
-        .args(["execute", "--fault", "slow:teleport:2"])
-        .arg(&victim)
-        .output()
-        .expect("runs");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("its actions: flyto, scan"), "{err}");
+    let (carrier, victim) = (carrier.to_string_lossy(), victim.to_string_lossy());
+    usage_refused(
+        &["execute", "--fault", "lose:P9@10", "--instance", &carrier],
+        "--fault lose:P9@10: the mission has no platform P9 (its platforms: P0, P1)",
+    );
+    usage_refused(
+        &[
+            "execute",
+            "--fault",
+            "slow:teleport:2",
+            "--instance",
+            &carrier,
+        ],
+        "--fault slow:teleport:2: the mission's TST has no action teleport",
+    );
+    usage_refused(
+        &["execute", "--fault", "slow:teleport:2", &victim],
+        "its actions: flyto, scan",
+    );
     // A fault that names the mission's own platform and action is run, as before.
     let out = rade()
         .args([
@@ -253,8 +261,8 @@ fn faults_that_name_nothing_of_the_mission_are_refused() {
             "slow:scan:2",
             "--fault",
             "lose:P2@100",
+            &victim,
         ])
-        .arg(&victim)
         .output()
         .expect("runs");
     assert!(matches!(out.status.code(), Some(0 | 4)), "{out:?}");
@@ -282,15 +290,7 @@ fn the_generator_refuses_sizes_beyond_its_bounds() {
             "y (the platforms) must be from 1 to 10000",
         ),
     ] {
-        let out = rade()
-            .args(["carrier", "generate"])
-            .args(args)
-            .output()
-            .expect("runs");
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains(says) && !err.contains("panicked"), "{err}");
-        assert!(out.stdout.is_empty());
+        usage_refused(&[&["carrier", "generate"][..], &args].concat(), says);
     }
     let out = rade()
         .args(["carrier", "generate", "3", "2"])
@@ -305,16 +305,13 @@ fn the_generator_refuses_sizes_beyond_its_bounds() {
 #[test]
 fn the_baselines_refuse_negative_bounds_and_empty_instances() {
     let good = repo("platforms/data/carrier/C1-P2.json");
-    let out = rade()
-        .args(["baseline", "csp", "--bound=-1", "--instance"])
-        .arg(&good)
-        .output()
-        .expect("runs");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("--bound -1: a bound must be from 0"), "{err}");
-    let out = rade()
-        .args([
+    let good = good.to_string_lossy();
+    usage_refused(
+        &["baseline", "csp", "--bound=-1", "--instance", &good],
+        "--bound -1: a bound must be from 0",
+    );
+    usage_refused(
+        &[
             "baseline",
             "discsp",
             "--boxes",
@@ -322,12 +319,9 @@ fn the_baselines_refuse_negative_bounds_and_empty_instances() {
             "--platforms",
             "1",
             "--bound=-1",
-        ])
-        .output()
-        .expect("runs");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("--bound \"-1\""), "{err}");
+        ],
+        "--bound \"-1\"",
+    );
     let empty = hostile("C0-P2-no-patterns.json");
     for mode in [
         &["baseline", "csp", "--instance"][..],
@@ -348,13 +342,10 @@ fn the_messaging_bench_refuses_counts_of_zero() {
         "--agents",
         "--rounds",
     ] {
-        let out = rade()
-            .args(["bench", "messaging", flag, "0"])
-            .output()
-            .expect("runs");
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{flag}: {err}");
-        assert!(err.contains(&format!("{flag} must be at least 1")), "{err}");
+        usage_refused(
+            &["bench", "messaging", flag, "0"],
+            &format!("{flag} must be at least 1"),
+        );
     }
 }
 
