@@ -182,16 +182,7 @@ impl AllocateRequest {
             r.backtracking = Backtracking::from_name(b)
                 .ok_or_else(|| format!(":backtracking {b:?} is not a mode"))?;
         }
-        let num = |slot: &str| -> Result<Option<i64>, String> {
-            match f.slot(slot).and_then(Expr::as_text) {
-                None => Ok(None),
-                Some(t) => t
-                    .parse()
-                    .map(Some)
-                    .map_err(|_| format!(":{slot} {t:?} is not an integer")),
-            }
-        };
-        r.bound = num("bound")?;
+        r.bound = slot::number(&f, "bound")?;
         let limit = rade_constraints::limits::MAX_TIME;
         if let Some(b) = r.bound.filter(|b| !(0..=limit).contains(b)) {
             return Err(format!(

@@ -24,17 +24,7 @@ pub struct DelegateAct {
 
 impl DelegateAct {
     pub fn to_act(&self) -> Expr {
-        let mut v = vec![
-            Expr::word("delegate"),
-            Expr::word(":tst"),
-            Expr::string(rade_tst::print(&self.tst)),
-            Expr::word(":allocation"),
-            entries_expr(&self.entries),
-        ];
-        if let Some(m) = &self.mission {
-            v.extend([Expr::word(":mission"), Expr::string(m.clone())]);
-        }
-        Expr::List(v)
+        delegate_act(&self.tst, &self.entries, self.mission.as_deref())
     }
 
     /// Reads what [`DelegateAct::to_act`] wrote, saying what is wrong with anything else.
@@ -56,6 +46,22 @@ impl DelegateAct {
             mission,
         })
     }
+}
+
+/// [`DelegateAct::to_act`] from borrowed parts (what a delegator sends, without copying
+/// its sub-TST into a `DelegateAct` first).
+pub fn delegate_act(tst: &rade_tst::Node, entries: &[Entry], mission: Option<&str>) -> Expr {
+    let mut v = vec![
+        Expr::word("delegate"),
+        Expr::word(":tst"),
+        Expr::string(rade_tst::print(tst)),
+        Expr::word(":allocation"),
+        entries_expr(entries),
+    ];
+    if let Some(m) = mission {
+        v.extend([Expr::word(":mission"), Expr::string(m.to_string())]);
+    }
+    Expr::List(v)
 }
 
 /// The delegatee's final `inform` in the Delegation Protocol: `((done delegate))`, every

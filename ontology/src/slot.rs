@@ -30,6 +30,17 @@ pub(crate) fn flag(f: &Frame<'_>, slot: &str) -> Result<Option<bool>, String> {
     }
 }
 
+/// A whole number (any 64-bit one; its reader bounds it).
+pub(crate) fn number(f: &Frame<'_>, slot: &str) -> Result<Option<i64>, String> {
+    match f.slot(slot).and_then(rade_acl::Expr::as_text) {
+        None => Ok(None),
+        Some(t) => t
+            .parse()
+            .map(Some)
+            .map_err(|_| format!(":{slot} {t:?} is not an integer")),
+    }
+}
+
 /// A whole number from `min` to `max`.
 pub(crate) fn integer(
     f: &Frame<'_>,

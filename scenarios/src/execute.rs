@@ -211,12 +211,16 @@ impl Options {
 /// mission reported as if it had been tried.
 fn check_faults(mission: &Mission, faults: &[rade_platforms::legacy::Fault]) -> Result<(), String> {
     use rade_platforms::legacy::Fault;
-    let (platforms, tst): (Vec<&str>, rade_tst::Node) = match mission {
+    let built;
+    let (platforms, tst): (Vec<&str>, &rade_tst::Node) = match mission {
         Mission::Scenario(l) => (
             l.scenario.platforms.iter().map(|p| p.id.as_str()).collect(),
-            l.tst.clone(),
+            &l.tst,
         ),
-        Mission::Carrier(i) => (i.platforms.iter().map(|p| p.id.as_str()).collect(), i.tst()),
+        Mission::Carrier(i) => {
+            built = i.tst();
+            (i.platforms.iter().map(|p| p.id.as_str()).collect(), &built)
+        }
     };
     let mut actions: Vec<String> = tst
         .walk()

@@ -5,14 +5,13 @@
 use std::time::Duration;
 
 use rade_acl::protocol::Decision;
-use rade_acl::{content, AclMessage, Expr, Performative, Protocol};
+use rade_acl::{content, AclMessage, Performative, Protocol};
 use rade_allocate::{Entry, Outcome};
 use rade_ontology::allocation::{AllocationResult, DisCspMode};
-use rade_ontology::delegation::{read_proposal, DelegateAct};
+use rade_ontology::delegation::{delegate_act, read_proposal};
 use rade_ontology::names;
 use rade_ontology::resource::ONTOLOGY;
 use rade_runtime::{AgentContext, InitiatorHandler};
-use rade_tst::Node;
 
 use super::{AfterCheck, DelegationAgent, Phase, Proposal, Verdict};
 
@@ -75,7 +74,7 @@ impl DelegationAgent {
             .mission
             .get_or_insert_with(|| asked.unwrap_or_else(|| uuid::Uuid::new_v4().to_string()))
             .clone();
-        let act = delegate_act(&job.tst, &entries, &mission);
+        let act = delegate_act(&job.tst, &entries, Some(&mission));
         let cfp = AclMessage::new(Performative::Cfp)
             .with_receiver(to.clone())
             .with_protocol("fipa-contract-net")
@@ -234,16 +233,6 @@ impl DelegationAgent {
             self.fail_job(id, ctx, &format!("cannot start the mission: {e}"));
         }
     }
-}
-
-/// The Delegation Protocol's `cfp` act for `tst` with its allocation, in `mission`.
-pub(super) fn delegate_act(tst: &Node, entries: &[Entry], mission: &str) -> Expr {
-    DelegateAct {
-        tst: tst.clone(),
-        entries: entries.to_vec(),
-        mission: Some(mission.to_string()),
-    }
-    .to_act()
 }
 
 /// A platform's `publish-state` after the delegation.

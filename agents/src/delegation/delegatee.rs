@@ -7,13 +7,15 @@ use std::collections::HashMap;
 use rade_acl::protocol::Decision;
 use rade_acl::{content, AclMessage, Performative, Protocol};
 use rade_allocate::Entry;
-use rade_ontology::delegation::{delegated_content, proposal_content, read_proposal, DelegateAct};
+use rade_ontology::delegation::{
+    delegate_act, delegated_content, proposal_content, read_proposal, DelegateAct,
+};
 use rade_ontology::names;
 use rade_ontology::resource::{book_for, request, ONTOLOGY};
 use rade_runtime::{AgentContext, InitiatorHandler, Reply, ResponderHandler};
 use rade_tst::Node;
 
-use super::delegate::{delegate_act, same_allocation};
+use super::delegate::same_allocation;
 use super::{Delegated, DelegationAgent, Item};
 
 impl DelegationAgent {
@@ -172,7 +174,7 @@ impl DelegationAgent {
                     .with_ontology(ONTOLOGY)
                     .with_content(content::content_of([content::action(
                         &to,
-                        delegate_act(&sub, &entries, &d.mission),
+                        delegate_act(&sub, &entries, Some(&d.mission)),
                     )]));
                 match ctx.initiate(
                     Protocol::ContractNet,
