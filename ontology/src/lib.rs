@@ -23,6 +23,10 @@
 //! [`rade_allocate::expand::Expansion`]) are defined beside the algorithms that compute
 //! them, in `rade-allocate`; this crate gives them their SL form. Readers return
 //! `Err(why)` on malformed content, never panic: every content here may come from a peer.
+//! The request, result, delegation and subtree readers also refuse a present slot that
+//! holds the wrong thing (`:tightest yes`, a negative time), naming it (`slot.rs`); a
+//! repair's `:took-ms` and an expansion's `:iteration`, figures for the report, are still
+//! read leniently (an unreadable one as absent).
 //!
 //! ```
 //! use rade_acl::Expr;

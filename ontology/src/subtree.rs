@@ -34,6 +34,7 @@ use std::time::Duration;
 use rade_acl::{content, Expr};
 
 use crate::allocation::AllocateRequest;
+pub(crate) use crate::slot::number;
 use rade_allocate::Counters;
 
 /// The ontology of the subtree allocation protocol.
@@ -112,16 +113,6 @@ pub(crate) fn read_names(e: Option<&Expr>, slot: &str) -> Result<Vec<String>, St
         .collect()
 }
 
-pub(crate) fn number(f: &rade_acl::expr::Frame<'_>, slot: &str) -> Result<Option<i64>, String> {
-    match f.slot(slot).and_then(Expr::as_text) {
-        None => Ok(None),
-        Some(t) => t
-            .parse()
-            .map(Some)
-            .map_err(|_| format!(":{slot} {t:?} is not an integer")),
-    }
-}
-
 /// The allocation of a subtree, asked of the platform allocated its root.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SubtreeRequest {
@@ -184,8 +175,11 @@ impl SubtreeRequest {
             .ok_or(":root is missing")?
             .to_string();
         let given = read_list(f.slot("given"), "given")?;
-        let discrepancies = number(&f, "discrepancies")?.map(|k| k.clamp(0, 1_000) as u32);
-        let keep = Duration::from_millis(number(&f, "keep")?.unwrap_or(0).max(0) as u64);
+        let discrepancies =
+            crate::slot::integer(&f, "discrepancies", 0, i64::from(u32::MAX))?.map(|k| k as u32);
+        // Milliseconds: a request's time limit and improvement (each at most a year) and a margin.
+        let keep = crate::slot::integer(&f, "keep", 0, 3 * 366 * 24 * 3600 * 1000)?;
+        let keep = Duration::from_millis(keep.unwrap_or(0) as u64);
         let job = f
             .slot("job")
             .and_then(Expr::as_text)
@@ -350,7 +344,7 @@ pub(crate) fn read_work(e: Option<&Expr>) -> Result<(Counters, Extra), String> {
         .frame()
         .filter(|f| f.is("work"))
         .ok_or(":work is not (work ...)")?;
-    let n = |k: &str| -> Result<u64, String> { Ok(number(&f, k)?.unwrap_or(0).max(0) as u64) };
+    let n = |k: &str| crate::slot::count(&f, k);
     let c = Counters {
         auctions: n("auctions")?,
         tries: n("tries")?,
@@ -559,5 +553,19 @@ mod tests {
         assert!(e.contains(":conflict"), "{e}");
         let e = SubtreeReply::read("((result x (allocation-done)))").expect_err("an error");
         assert!(e.contains("not an allocation answer"), "{e}");
+        // Odd numbers are refused, naming the slot, not clamped into others.
+        let req = |slots: &str| {
+            let text = format!(
+                "(allocate-subtree :request (allocate :tst \"t\") :root x :given () :job j {slots})"
+            );
+            SubtreeRequest::from_act(&act(&text))
+        };
+        assert!(req(":keep 500").is_ok(), "{:?}", req(":keep 500"));
+        assert!(req(":keep -5").expect_err("negative").contains(":keep"));
+        assert!(req(":discrepancies -1")
+            .expect_err("negative")
+            .contains(":discrepancies"));
+        let e = read_work(Some(&act("(work :tries -3)"))).expect_err("negative");
+        assert!(e.contains(":tries"), "{e}");
     }
 }
