@@ -8,12 +8,33 @@
 //! action if the run had one; a pattern's loads ended before its carrier flew and the
 //! flight before its unloads. [`check_nodes_executed`], a scenario mission by its platform
 //! models: the same per platform with the model's durations after what the platform did
-//! before, and every sequence's children in order. A repaired run is checked the same way:
-//! who did an action is whoever the record says.
+//! before, every sequence's children in order, the TST's `where` relations on the actual
+//! times, and its platform constraints on who did what (`tau4.P = P2`, `tau2.P != tau3.P`,
+//! compound tasks). Both refuse a time outside 0..=2^40 or an end before its start before
+//! any arithmetic (no difference can wrap); [`missing_nodes`] and [`missing_jobs`] say
+//! what a completed mission left undone. A repaired run is checked the same way: who did
+//! an action is whoever the record says.
 
 use std::collections::HashMap;
 
+use rade_constraints::limits::MAX_TIME;
+
 use crate::carrier::{readme_duration, Instance};
+
+/// Why an actual interval is out of range, if it is: every time from 0 to
+/// [`MAX_TIME`] (2^40, the limit every allocation keeps), and the end not before the start.
+/// Checked before any arithmetic on the times, so that no difference can wrap.
+fn out_of_range(start: i64, end: i64) -> Option<String> {
+    if !(0..=MAX_TIME).contains(&start) || !(0..=MAX_TIME).contains(&end) {
+        Some(format!(
+            "runs from {start} to {end}; times must be from 0 to {MAX_TIME} (2^40)"
+        ))
+    } else if end < start {
+        Some(format!("ends at {end}, before it starts at {start}"))
+    } else {
+        None
+    }
+}
 
 /// One action as executed: the job (its index in [`Instance::jobs`]), the platform that
 /// did it, and its actual start and end.
@@ -42,6 +63,10 @@ pub fn check_execution(
                 "record {k}: job {} on platform {} is not in the instance",
                 d.job, d.platform
             ));
+            continue;
+        }
+        if let Some(why) = out_of_range(d.start, d.end) {
+            errors.push(format!("record {k}: job {} {why}", d.job));
             continue;
         }
         if let Some(other) = seen.insert(d.job, k) {
@@ -179,6 +204,10 @@ pub fn check_nodes_executed(
             ));
             continue;
         }
+        if let Some(why) = out_of_range(d.start, d.end) {
+            errors.push(format!("record {k}: {} {why}", d.node));
+            continue;
+        }
         if let Some(other) = seen.insert(d.node.as_str(), k) {
             errors.push(format!(
                 "{} is done twice (records {other} and {k})",
@@ -274,8 +303,104 @@ pub fn check_nodes_executed(
         }
     }
     relations(tst, &span, &mut errors);
+    platform_rules(model, tst, done, &mut errors);
     errors.sort();
     errors
+}
+
+/// The TST's platform constraints on who did its elementary nodes (thesis section 3.3): a
+/// node assigned in advance (`tau4.P = P2`) done by that platform, the nodes of one compound
+/// task (`N.P = M.P`) by one platform, and every `N.P = M.P`, `N.P != M.P`, `N.P = name`,
+/// `N.P != name` left in a `where` clause holding between the nodes done. A constraint on
+/// a composite node's platform (the one in charge of it, which a report does not name) or
+/// on a node not done is not checked here.
+fn platform_rules(
+    model: &dyn rade_tst::PlatformModel,
+    tst: &rade_tst::Node,
+    done: &[DoneNode],
+    errors: &mut Vec<String>,
+) {
+    use rade_tst::semantics::{platform_relation, PlatformTerm};
+    let by: HashMap<&str, &str> = done
+        .iter()
+        .map(|d| (d.node.as_str(), model.name(d.platform)))
+        .collect();
+    let mut compound: HashMap<&str, (&str, &str)> = HashMap::new();
+    for n in tst.walk() {
+        let Some(&who) = by.get(n.name.as_str()) else {
+            continue;
+        };
+        if let Some(p) = n.platform.as_deref().filter(|&p| p != who) {
+            errors.push(format!(
+                "{} was done by {who}; the TST assigns it to {p}",
+                n.name
+            ));
+        }
+        if let Some(group) = n.compound.as_deref() {
+            match compound.get(group) {
+                Some(&(first, other)) if other != who => errors.push(format!(
+                    "{} was done by {who} and {first}, of the same compound task {group}, by \
+                     {other}",
+                    n.name
+                )),
+                Some(_) => {}
+                None => {
+                    compound.insert(group, (n.name.as_str(), who));
+                }
+            }
+        }
+    }
+    for n in tst.walk() {
+        for r in &n.constraints {
+            let Some(rel) = platform_relation(r) else {
+                continue;
+            };
+            let Some(&who) = by.get(rel.node.as_str()) else {
+                continue;
+            };
+            let other = match &rel.other {
+                PlatformTerm::Node(m) => match by.get(m.as_str()) {
+                    Some(&o) => o,
+                    None => continue,
+                },
+                PlatformTerm::Named(p) => p.as_str(),
+            };
+            if (who == other) != rel.equal {
+                errors.push(format!(
+                    "{}: {r} does not hold: {} was done by {who}{}",
+                    n.name,
+                    rel.node,
+                    match &rel.other {
+                        PlatformTerm::Node(m) => format!(", {m} by {other}"),
+                        PlatformTerm::Named(_) => String::new(),
+                    }
+                ));
+            }
+        }
+    }
+}
+
+/// The elementary nodes of `tst` that `done` does not account for: a completed mission
+/// has done every one (checked with [`check_nodes_executed`], which refuses any done
+/// twice), in the TST's depth-first order.
+pub fn missing_nodes(tst: &rade_tst::Node, done: &[DoneNode]) -> Vec<String> {
+    let seen: std::collections::HashSet<&str> = done.iter().map(|d| d.node.as_str()).collect();
+    tst.walk()
+        .into_iter()
+        .filter(|n| {
+            matches!(n.task, rade_tst::Task::Action { .. }) && !seen.contains(n.name.as_str())
+        })
+        .map(|n| n.name.clone())
+        .collect()
+}
+
+/// The jobs of `instance` (their indices in [`Instance::jobs`]) that `done` does not
+/// account for: a completed carrier mission has done every one.
+pub fn missing_jobs(instance: &Instance, done: &[Done]) -> Vec<usize> {
+    let seen: std::collections::HashSet<usize> = done.iter().map(|d| d.job).collect();
+    (0..instance.jobs().len())
+        .filter(|j| !seen.contains(j))
+        .collect()
 }
 
 /// The TST's own `where` relations between its nodes' starts and ends, on the actual

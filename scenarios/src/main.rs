@@ -226,10 +226,13 @@ enum TraceCommand {
 #[derive(Subcommand)]
 enum ReportCommand {
     /// Re-validate an executed mission's JSON report (`rade execute --json`, the mission
-    /// binaries'): every action done took at least its minimum duration from where its
-    /// platform was (times the run's slowdowns), one at a time per platform, and a
-    /// sequence's (a pattern's) parts in order. Exit 0 if consistent, 1 with each broken
-    /// rule.
+    /// binaries'): every status and outcome one of rade's; a completed mission did every
+    /// elementary node exactly once and ended at its makespan; every time from 0 to 2^40,
+    /// within the bound for the first allocation; every action done took at least its
+    /// minimum duration from where its platform was (times the run's slowdowns), one at a
+    /// time per platform, by a platform the TST's platform constraints allow; a sequence's
+    /// (a pattern's) parts in order and the TST's relations on the actual times. Exit 0 if
+    /// consistent, 1 with each broken rule, 2 if a file cannot be read.
     Check {
         /// The carrier-benchmark instance the mission ran.
         #[arg(
@@ -242,9 +245,13 @@ enum ReportCommand {
         /// them).
         #[arg(long)]
         scenario: Option<PathBuf>,
-        /// The run's faults (slow:ACTION:F matters; lose:P@T is accepted and ignored).
+        /// The run's faults: slow:ACTION:F (the action's least duration times F) and
+        /// lose:P@T (P did nothing that ended after T).
         #[arg(long)]
         fault: Vec<String>,
+        /// The bound the mission ran with, if `rade execute --bound` overrode the file's.
+        #[arg(long)]
+        bound: Option<i64>,
         report: PathBuf,
     },
 }
@@ -713,6 +720,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                     instance,
                     scenario,
                     fault,
+                    bound,
                     report,
                 },
         } => {
@@ -720,12 +728,16 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 instance.as_deref(),
                 scenario.as_deref(),
                 &report,
+                bound,
                 &fault,
             );
             match checked {
                 Err(e) => Err(usage_error(e)),
                 Ok(errors) if errors.is_empty() => {
-                    println!("ok: every action done keeps the rules and the faults");
+                    println!(
+                        "ok: every action done keeps the rules, the TST's constraints and the \
+                         faults, and a completed mission did every elementary node"
+                    );
                     Ok(ExitCode::SUCCESS)
                 }
                 Ok(errors) => {

@@ -10,12 +10,14 @@
 pub fn check_executed(
     inst: &rade_platforms::carrier::Instance,
     report: &serde_json::Value,
+    bound: Option<i64>,
     faults: &[rade_platforms::legacy::Fault],
 ) -> Result<Vec<String>, String> {
     use rade_platforms::checks::Done;
     let jobs = inst.jobs();
+    let records = records(report)?;
     let mut done = Vec::new();
-    for (k, e) in done_records(report)? {
+    for &(k, e) in &records.done {
         let field = |f: &str| int_field(k, e, f);
         let (pattern, index) = (field("pattern")?, field("index")?);
         let action = e["action"]
@@ -43,19 +45,155 @@ pub fn check_executed(
         });
     }
     let slow = |action: &str| slowdown(faults, action);
-    Ok(rade_platforms::checks::check_execution(inst, &done, &slow))
+    let mut errors = records.errors;
+    errors.extend(rade_platforms::checks::check_execution(inst, &done, &slow));
+    let named: Vec<(usize, &str, &str, i64)> = records
+        .done
+        .iter()
+        .zip(&done)
+        .map(|(&(k, e), d)| {
+            (
+                k,
+                e["node"].as_str().unwrap_or("?"),
+                inst.platforms[d.platform].id.as_str(),
+                d.end,
+            )
+        })
+        .collect();
+    errors.extend(run_errors(report, &named, bound, faults));
+    if records.completed {
+        for j in rade_platforms::checks::missing_jobs(inst, &done) {
+            let job = &jobs[j];
+            errors.push(format!(
+                "the mission is reported completed, but {} {} {} was not done",
+                job.action.name(),
+                job.pattern,
+                job.index
+            ));
+        }
+        errors.extend(makespan_errors(report, done.iter().map(|d| d.end)));
+    }
+    Ok(errors)
 }
 
-/// The records of a report's `"executed"` list whose status is done, with their index.
-fn done_records(report: &serde_json::Value) -> Result<Vec<(usize, &serde_json::Value)>, String> {
+/// The statuses a report's records have: a node done, one that failed, one never started.
+const STATUSES: [&str; 3] = ["done", "failed", "not-started"];
+
+/// The outcomes a report's `"mission"` has.
+const MISSIONS: [&str; 3] = ["completed", "failed", "not-allocated"];
+
+/// What a report says as a whole: whether the mission completed, its records whose
+/// status is done (with their index in `"executed"`), and each rule its shape breaks
+/// (a status or outcome that is not exactly one of rade's, a record that is not an object).
+struct Records<'r> {
+    completed: bool,
+    done: Vec<(usize, &'r serde_json::Value)>,
+    errors: Vec<String>,
+}
+
+/// Reads a report's `"mission"` and `"executed"` list; `Err` if it has no such list or no
+/// outcome at all.
+fn records(report: &serde_json::Value) -> Result<Records<'_>, String> {
     let executed = report["executed"]
         .as_array()
         .ok_or("the report has no \"executed\" list")?;
-    Ok(executed
-        .iter()
-        .enumerate()
-        .filter(|(_, e)| e["status"] == "done")
-        .collect())
+    let mission = report["mission"]
+        .as_str()
+        .ok_or("the report has no \"mission\" outcome")?;
+    let mut errors = Vec::new();
+    if !MISSIONS.contains(&mission) {
+        errors.push(format!(
+            "mission {mission:?} is not one of {}",
+            MISSIONS.join(", ")
+        ));
+    }
+    let mut done = Vec::new();
+    for (k, e) in executed.iter().enumerate() {
+        match e["status"].as_str() {
+            Some("done") => done.push((k, e)),
+            Some(s) if STATUSES.contains(&s) => {}
+            Some(s) => errors.push(format!(
+                "executed[{k}]: status {s:?} is not one of {}",
+                STATUSES.join(", ")
+            )),
+            None => errors.push(format!("executed[{k}]: no \"status\"")),
+        }
+    }
+    Ok(Records {
+        completed: mission == "completed",
+        done,
+        errors,
+    })
+}
+
+/// The rules on a report's records that hold for any mission: a record's `"repair"` names
+/// one of the report's repairs whose allocation has its node (0: the first allocation);
+/// what the first allocation did ends within the mission's `bound` (a repair allocates what
+/// is left without it: the bound was the first allocation's target, see rade-agents'
+/// `delegation/repair.rs`); and a platform lost at `T` (`lose:P@T`) did nothing that ended
+/// after `T`. `done` gives each done record's index, node, platform and end.
+fn run_errors(
+    report: &serde_json::Value,
+    done: &[(usize, &str, &str, i64)],
+    bound: Option<i64>,
+    faults: &[rade_platforms::legacy::Fault],
+) -> Vec<String> {
+    let executed = report["executed"].as_array();
+    let repairs = report["repairs"].as_array();
+    let mut errors = Vec::new();
+    for &(k, node, platform, end) in done {
+        let repair = executed.and_then(|x| x[k]["repair"].as_u64());
+        match repair {
+            None => errors.push(format!("executed[{k}]: no \"repair\" index")),
+            Some(0) => {
+                if let Some(b) = bound.filter(|&b| end > b) {
+                    errors.push(format!(
+                        "{node} ended at {end}, after the mission's bound {b}"
+                    ));
+                }
+            }
+            Some(r) => {
+                let fix = usize::try_from(r - 1)
+                    .ok()
+                    .and_then(|i| repairs.and_then(|x| x.get(i)));
+                let listed = fix
+                    .and_then(|f| f["allocation"].as_array())
+                    .is_some_and(|a| a.iter().any(|e| e["node"] == node));
+                if !listed {
+                    errors.push(format!(
+                        "executed[{k}]: {node} is said to be done under repair {r}, which the \
+                         report's repairs do not allocate it in"
+                    ));
+                }
+            }
+        }
+        for f in faults {
+            if let rade_platforms::legacy::Fault::Lose { platform: p, at } = f {
+                if p == platform && end > *at {
+                    errors.push(format!(
+                        "{node} was done by {platform} until {end}, after {platform} was lost at {at}"
+                    ));
+                }
+            }
+        }
+    }
+    errors
+}
+
+/// A completed report's own figure for its end: `"actual_makespan"` must be the last
+/// actual end of what was done.
+fn makespan_errors(report: &serde_json::Value, ends: impl Iterator<Item = i64>) -> Vec<String> {
+    let last = ends.max();
+    let said = report["actual_makespan"].as_i64();
+    if said == last {
+        Vec::new()
+    } else {
+        vec![format!(
+            "actual_makespan is {}, but the last action done ended at {}",
+            said.map_or("missing".into(), |t| t.to_string()),
+            last.map_or("no time".into(), |t| t.to_string())
+        )]
+    }
 }
 
 /// Record `k`'s integer field `f`, or which one is missing.
@@ -85,6 +223,7 @@ fn slowdown(faults: &[rade_platforms::legacy::Fault], action: &str) -> f64 {
 pub fn check_scenario_executed(
     loaded: &rade_platforms::scenario::Loaded,
     report: &serde_json::Value,
+    bound: Option<i64>,
     faults: &[rade_platforms::legacy::Fault],
 ) -> Result<Vec<String>, String> {
     use rade_platforms::checks::DoneNode;
@@ -101,8 +240,9 @@ pub fn check_scenario_executed(
             n.name
         ));
     }
+    let records = records(report)?;
     let mut done = Vec::new();
-    for (k, e) in done_records(report)? {
+    for &(k, e) in &records.done {
         let field = |f: &str| int_field(k, e, f);
         let node = e["node"]
             .as_str()
@@ -119,12 +259,29 @@ pub fn check_scenario_executed(
         });
     }
     let slow = |action: &str| slowdown(faults, action);
-    Ok(rade_platforms::checks::check_nodes_executed(
+    let mut errors = records.errors;
+    errors.extend(rade_platforms::checks::check_nodes_executed(
         loaded,
         &loaded.tst,
         &done,
         &slow,
-    ))
+    ));
+    let named: Vec<(usize, &str, &str, i64)> = records
+        .done
+        .iter()
+        .zip(&done)
+        .map(|(&(k, _), d)| (k, d.node.as_str(), loaded.name(d.platform), d.end))
+        .collect();
+    errors.extend(run_errors(report, &named, bound, faults));
+    if records.completed {
+        for n in rade_platforms::checks::missing_nodes(&loaded.tst, &done) {
+            errors.push(format!(
+                "the mission is reported completed, but {n} was not done"
+            ));
+        }
+        errors.extend(makespan_errors(report, done.iter().map(|d| d.end)));
+    }
+    Ok(errors)
 }
 
 /// `rade report check`: reads the mission (a carrier instance or a scenario file), the
@@ -133,6 +290,7 @@ pub fn check_files(
     instance: Option<&std::path::Path>,
     scenario: Option<&std::path::Path>,
     report: &std::path::Path,
+    bound: Option<i64>,
     faults: &[String],
 ) -> Result<Vec<String>, String> {
     let read = |f: &std::path::Path| {
@@ -149,12 +307,14 @@ pub fn check_files(
         (Some(file), _) => {
             let loaded = rade_platforms::scenario::Scenario::load_planned(&read(file)?)
                 .map_err(|e| format!("{}: {e}", file.display()))?;
-            check_scenario_executed(&loaded, &report, &faults)
+            let bound = bound.or(loaded.scenario.bound);
+            check_scenario_executed(&loaded, &report, bound, &faults)
         }
         (None, Some(file)) => {
             let inst = rade_platforms::carrier::Instance::from_json(&read(file)?)
                 .map_err(|e| format!("{}: {e}", file.display()))?;
-            check_executed(&inst, &report, &faults)
+            let bound = bound.or(inst.bound);
+            check_executed(&inst, &report, bound, &faults)
         }
         (None, None) => Err("give the mission: --scenario FILE or --instance FILE".into()),
     }

@@ -117,3 +117,78 @@ fn a_mission_expanded_at_run_time_is_refused_with_the_reason() {
         "neither --scenario nor --instance"
     );
 }
+
+/// Issue 24's forged reports (`tests/data/hostile/reports/`, written from genuine ones by
+/// `scripts/forge_reports.py`): each was accepted with exit 0 before; each is refused with
+/// exit 1 and the rule it breaks.
+#[test]
+fn forged_reports_are_refused_with_the_rule_they_break() {
+    let victim = "platforms/data/scenarios/victim_search_6_2.json";
+    let assigned = "tests/data/scenarios/victim_assigned.json";
+    let cases: [(&str, &str, &str); 14] = [
+        (
+            "victim-missing-node.json",
+            victim,
+            "completed, but tau4 was not done",
+        ),
+        (
+            "victim-no-records.json",
+            victim,
+            "completed, but tau2 was not done",
+        ),
+        (
+            "victim-status-Done.json",
+            victim,
+            "status \"Done\" is not one of",
+        ),
+        (
+            "victim-status-skipped.json",
+            victim,
+            "status \"skipped\" is not one of",
+        ),
+        ("victim-wrapping.json", victim, "times must be from 0 to"),
+        ("victim-negative.json", victim, "tau2 runs from -10000"),
+        (
+            "victim-past-bound.json",
+            victim,
+            "after the mission's bound 1800",
+        ),
+        ("victim-makespan.json", victim, "actual_makespan is 100"),
+        ("victim-repair-index.json", victim, "under repair 1"),
+        (
+            "assigned-tau4-on-P1.json",
+            assigned,
+            "the TST assigns it to P2",
+        ),
+        (
+            "assigned-one-scanner.json",
+            assigned,
+            "tau2.P != tau3.P does not hold",
+        ),
+        (
+            "C2-P3-missing-job.json",
+            "",
+            "completed, but unload-box 1 3 was not done",
+        ),
+        (
+            "C2-P3-empty.json",
+            "",
+            "completed, but load-box 0 0 was not done",
+        ),
+        ("C2-P3-wrapping.json", "", "times must be from 0 to"),
+    ];
+    for (file, scenario, reason) in cases {
+        let report = repo("tests/data/hostile/reports").join(file);
+        let mut cmd = rade();
+        cmd.args(["report", "check"]);
+        if scenario.is_empty() {
+            cmd.arg("--instance")
+                .arg(repo("platforms/data/carrier/C2-P3.json"));
+        } else {
+            cmd.arg("--scenario").arg(repo(scenario));
+        }
+        let o = cmd.arg(&report).output().expect("runs");
+        assert_eq!(o.status.code(), Some(1), "{file}: {}", stdout(&o));
+        assert!(stdout(&o).contains(reason), "{file}: {}", stdout(&o));
+    }
+}
