@@ -135,16 +135,34 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                     [(a, b, e.from), (b, a, e.to)]
                 })
                 .collect();
+            // Frontier j: the points of links from a node before j to one at or after it,
+            // in point order, each once. A sweep over j adds a link (a, b) at j = a + 1
+            // and drops it at j = b + 1 (a multiset of points), instead of a scan of every
+            // link for each j, quadratic in the TST.
+            let mut enter: Vec<Vec<Point>> = vec![Vec::new(); order.len() + 2];
+            let mut leave: Vec<Vec<Point>> = vec![Vec::new(); order.len() + 2];
+            for &(a, b, p) in &links {
+                if a < b {
+                    enter[a + 1].push(p);
+                    leave[b + 1].push(p);
+                }
+            }
+            let mut active: std::collections::BTreeMap<_, (Point, usize)> =
+                std::collections::BTreeMap::new();
             (0..=order.len())
                 .map(|j| {
-                    let mut pts: Vec<Point> = links
-                        .iter()
-                        .filter(|(mine, other, _)| *mine < j && *other >= j)
-                        .map(|(_, _, p)| *p)
-                        .collect();
-                    pts.sort_by_key(|p| p.0);
-                    pts.dedup();
-                    pts
+                    for p in &enter[j] {
+                        active.entry(p.0).or_insert((*p, 0)).1 += 1;
+                    }
+                    for p in &leave[j] {
+                        if let Some(e) = active.get_mut(&p.0) {
+                            e.1 -= 1;
+                            if e.1 == 0 {
+                                active.remove(&p.0);
+                            }
+                        }
+                    }
+                    active.values().map(|&(p, _)| p).collect::<Vec<Point>>()
                 })
                 .collect()
         });

@@ -554,6 +554,9 @@ pub fn job_index(node: &Node) -> Option<usize> {
 pub struct Model<'a> {
     pub instance: std::borrow::Cow<'a, Instance>,
     jobs: Vec<Job>,
+    /// Each job's least duration ([`rade_tst::PlatformModel::min_duration`]), computed
+    /// once for all jobs on first use.
+    least: std::sync::OnceLock<Vec<i64>>,
 }
 
 impl<'a> Model<'a> {
@@ -562,6 +565,7 @@ impl<'a> Model<'a> {
         Model {
             instance: std::borrow::Cow::Borrowed(instance),
             jobs: instance.jobs(),
+            least: std::sync::OnceLock::new(),
         }
     }
 }
@@ -573,6 +577,7 @@ impl Model<'static> {
         Model {
             instance: std::borrow::Cow::Owned(instance),
             jobs,
+            least: std::sync::OnceLock::new(),
         }
     }
 }
@@ -580,6 +585,50 @@ impl Model<'static> {
 impl Model<'_> {
     fn job(&self, node: &Node) -> Option<&Job> {
         self.jobs.get(job_index(node)?)
+    }
+
+    /// Every job's least duration: before any job a platform is at its start or where some
+    /// job ends, so the empty leg is at least the shortest hop from one of those places to
+    /// where this job begins (for load-box that is never zero: no job ends at a box), plus
+    /// the job's work. The places where jobs end are in an R-tree: the nearest ones to a
+    /// job's beginning (every one within a hair of the nearest distance, so that the
+    /// rounding of `travel` is taken exactly as a scan over all would) give the shortest
+    /// hop for every speed, in time `O(J log J)` instead of the `O(J^2)` of a scan per job.
+    fn least(&self) -> &[i64] {
+        self.least.get_or_init(|| {
+            let mut ends: Vec<[f64; 2]> = self.jobs.iter().map(|q| q.to).collect();
+            ends.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+            ends.dedup();
+            let tree = rstar::RTree::bulk_load(ends);
+            self.jobs
+                .iter()
+                .map(|job| {
+                    let near: Vec<[f64; 2]> = match tree.nearest_neighbor(&job.go) {
+                        Some(q) => {
+                            let d2 = (q[0] - job.go[0]).powi(2) + (q[1] - job.go[1]).powi(2);
+                            tree.locate_within_distance(job.go, d2 * (1.0 + 1e-6) + 1e-6)
+                                .copied()
+                                .collect()
+                        }
+                        None => Vec::new(),
+                    };
+                    (0..self.instance.platforms.len())
+                        .filter(|&p| self.instance.capable(p, job))
+                        .map(|p| {
+                            let v = self.instance.platforms[p].speed_empty;
+                            let from_start = travel(self.instance.platforms[p].start, job.go, v);
+                            let from_jobs = near
+                                .iter()
+                                .map(|&q| travel(q, job.go, v))
+                                .min()
+                                .unwrap_or(from_start);
+                            from_start.min(from_jobs) + self.instance.work(p, job)
+                        })
+                        .min()
+                        .unwrap_or(0)
+                })
+                .collect()
+        })
     }
 }
 
@@ -615,25 +664,10 @@ impl rade_tst::PlatformModel for Model<'_> {
         self.instance.duration(p, pos, job)
     }
     fn min_duration(&self, node: &Node) -> i64 {
-        let Some(job) = self.job(node) else { return 0 };
-        // Before any job a platform is at its start or where some job ends, so the empty
-        // leg is at least the shortest hop from one of those places to where this job
-        // begins (for load-box that is never zero: no job ends at a box).
-        (0..self.instance.platforms.len())
-            .filter(|&p| self.instance.capable(p, job))
-            .map(|p| {
-                let v = self.instance.platforms[p].speed_empty;
-                let from_start = travel(self.instance.platforms[p].start, job.go, v);
-                let from_jobs = self
-                    .jobs
-                    .iter()
-                    .map(|q| travel(q.to, job.go, v))
-                    .min()
-                    .unwrap_or(from_start);
-                from_start.min(from_jobs) + self.instance.work(p, job)
-            })
-            .min()
-            .unwrap_or(0)
+        match job_index(node) {
+            Some(j) if j < self.jobs.len() => self.least()[j],
+            _ => 0,
+        }
     }
     fn exclusive(&self, node: &Node) -> bool {
         self.job(node).is_some()

@@ -188,8 +188,13 @@ pub fn check_nodes_executed(
     let mut errors = Vec::new();
     let mut seen: HashMap<&str, usize> = HashMap::new();
     let mut nodes = Vec::with_capacity(done.len());
+    let by_name: HashMap<&str, &rade_tst::Node> = tst
+        .walk()
+        .into_iter()
+        .map(|n| (n.name.as_str(), n))
+        .collect();
     for (k, d) in done.iter().enumerate() {
-        let Some(node) = tst.find(&d.node) else {
+        let Some(&node) = by_name.get(d.node.as_str()) else {
             errors.push(format!("record {k}: no node {:?} in the TST", d.node));
             continue;
         };
@@ -226,9 +231,12 @@ pub fn check_nodes_executed(
     if !errors.is_empty() {
         return errors;
     }
-    for p in 0..model.platforms() {
-        let mut mine: Vec<&(&DoneNode, &rade_tst::Node)> =
-            nodes.iter().filter(|(d, _)| d.platform == p).collect();
+    let mut by_platform: Vec<Vec<&(&DoneNode, &rade_tst::Node)>> =
+        vec![Vec::new(); model.platforms()];
+    for x in &nodes {
+        by_platform[x.0.platform].push(x);
+    }
+    for (p, mut mine) in by_platform.into_iter().enumerate() {
         mine.sort_by_key(|(d, _)| (d.start, d.end));
         let mut history: Vec<&rade_tst::Node> = Vec::new();
         let mut free = i64::MIN;
@@ -242,8 +250,13 @@ pub fn check_nodes_executed(
                     d.start
                 ));
             }
+            // After the previous action alone where the model can say exactly (linear in
+            // the records), else after the whole history.
+            let after = history
+                .last()
+                .and_then(|prev| model.exact_duration_after(p, prev, node));
             let least = slowed(
-                model.duration(p, &history, node),
+                after.unwrap_or_else(|| model.duration(p, &history, node)),
                 slow(&model.capability(node)),
             );
             if d.end - d.start < least {

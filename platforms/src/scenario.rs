@@ -44,6 +44,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::carrier::COORDINATE;
 
+mod durations;
+
 /// The format tag of scenario files.
 pub const FORMAT: &str = "rade-scenario/1";
 
@@ -146,7 +148,7 @@ pub enum ScenarioError {
 pub struct Loaded {
     pub scenario: Scenario,
     pub tst: Node,
-    durations: BTreeMap<String, Expr>,
+    pub(crate) durations: BTreeMap<String, Expr>,
 }
 
 impl Scenario {
@@ -227,7 +229,7 @@ impl Scenario {
             tst,
             durations,
         };
-        loaded.check_durations()?;
+        durations::check(&loaded)?;
         Ok(loaded)
     }
 }
@@ -269,12 +271,12 @@ fn check_numbers(s: &Scenario) -> Result<(), ScenarioError> {
     Ok(())
 }
 
-struct StateEnv<'a> {
-    loaded: &'a Loaded,
-    platform: &'a PlatformSpec,
-    pos: [f64; 2],
-    args: BTreeMap<String, String>,
-    numbers: BTreeMap<String, i64>,
+pub(crate) struct StateEnv<'a> {
+    pub(crate) loaded: &'a Loaded,
+    pub(crate) platform: &'a PlatformSpec,
+    pub(crate) pos: [f64; 2],
+    pub(crate) args: BTreeMap<String, String>,
+    pub(crate) numbers: BTreeMap<String, i64>,
 }
 
 impl StateEnv<'_> {
@@ -384,62 +386,11 @@ impl Loaded {
             tst: self.tst.clone(),
             durations: self.durations.clone(),
         };
-        loaded.check_durations()?;
+        durations::check(&loaded)?;
         Ok(loaded)
     }
 
-    /// Evaluates every leaf's duration on every capable platform from every place the
-    /// platform can be when the leaf starts (its start, or where any action ends), so that
-    /// a bad model is an error now rather than in the middle of a search, and refuses the
-    /// scenario if some allocation could have a time beyond [`MAX_TIME`]: in any
-    /// allocation a task ends no later than the sum of the durations of the tasks before
-    /// it and its own, so the sum over leaves of the longest duration bounds every time.
-    fn check_durations(&self) -> Result<(), ScenarioError> {
-        let leaves: Vec<&Node> = self
-            .tst
-            .walk()
-            .into_iter()
-            .filter(|n| n.is_leaf())
-            .collect();
-        let mut places: Vec<[f64; 2]> = self.scenario.platforms.iter().map(|p| p.start).collect();
-        places.extend(leaves.iter().filter_map(|n| self.end_place(n)));
-        places.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
-        places.dedup();
-        let mut total: i64 = 0;
-        for n in &leaves {
-            let mut worst = 0;
-            for p in 0..self.scenario.platforms.len() {
-                if !self.can(p, n) {
-                    continue;
-                }
-                let id = &self.scenario.platforms[p].id;
-                for &at in &places {
-                    let d =
-                        self.duration_from(p, at, n)
-                            .map_err(|reason| ScenarioError::Model {
-                                context: format!(
-                                    "node {} on {id}, starting at [{}, {}]",
-                                    n.name, at[0], at[1]
-                                ),
-                                reason,
-                            })?;
-                    worst = worst.max(d);
-                }
-            }
-            total = total.saturating_add(worst);
-            if total > MAX_TIME {
-                return Err(ScenarioError::Limits(format!(
-                    "the schedules of this scenario could reach {total} time steps (the sum \
-                     of each action's longest duration, up to node {}), beyond rade's limit \
-                     of {MAX_TIME} (2^40)",
-                    n.name
-                )));
-            }
-        }
-        Ok(())
-    }
-
-    fn can(&self, p: usize, n: &Node) -> bool {
+    pub(crate) fn can(&self, p: usize, n: &Node) -> bool {
         let kind = if n.is_leaf() { n.kind() } else { COORDINATE };
         self.scenario.platforms[p]
             .capabilities
@@ -447,7 +398,7 @@ impl Loaded {
             .any(|c| c == kind)
     }
 
-    fn bindings(&self, n: &Node) -> (BTreeMap<String, String>, BTreeMap<String, i64>) {
+    pub(crate) fn bindings(&self, n: &Node) -> (BTreeMap<String, String>, BTreeMap<String, i64>) {
         let mut names = BTreeMap::new();
         let mut numbers = BTreeMap::new();
         if let (Task::Action { args, .. }, Some(cap)) =
@@ -485,7 +436,7 @@ impl Loaded {
             .map(|p| p.at)
     }
 
-    fn duration_from(&self, p: usize, pos: [f64; 2], n: &Node) -> Result<i64, String> {
+    pub(crate) fn duration_from(&self, p: usize, pos: [f64; 2], n: &Node) -> Result<i64, String> {
         self.duration_with(&self.scenario.platforms[p], pos, n)
     }
 
@@ -612,6 +563,10 @@ impl rade_tst::PlatformModel for Loaded {
     fn duration_after(&self, p: usize, prev: &Node, node: &Node) -> Option<i64> {
         // Exact when `prev` ends at a named place; otherwise where it ends depends on where
         // the platform was before.
+        self.duration_from(p, self.end_place(prev)?, node).ok()
+    }
+    fn exact_duration_after(&self, p: usize, prev: &Node, node: &Node) -> Option<i64> {
+        // Where the platform is depends on the last action with an end place only.
         self.duration_from(p, self.end_place(prev)?, node).ok()
     }
     fn state_key(&self, p: usize, history: &[&Node]) -> Option<[u64; 2]> {

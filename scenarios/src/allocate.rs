@@ -352,6 +352,8 @@ pub fn run(
 ) -> anyhow::Result<Run> {
     let started = Instant::now();
     settings.bound = settings.bound.or(instance.bound);
+    // The limit covers the whole run: what reading the instance took is spent.
+    settings.time_limit = crate::time_left(settings.time_limit);
     let tst = instance.tst();
     let (outcome, tightest_proven, counters, agents, improvements) = if central {
         search(&Model::new(&instance), &tst, settings, plan)?
@@ -596,11 +598,13 @@ pub fn gantt(run: &Run) -> String {
 /// tightest was proven (with `find_tightest`), the counters and the time taken.
 pub fn run_scenario(
     loaded: &rade_platforms::scenario::Loaded,
-    settings: Settings,
+    mut settings: Settings,
     plan: Plan,
     central: bool,
 ) -> anyhow::Result<ScenarioRun> {
     let started = Instant::now();
+    // The limit covers the whole run: what reading the scenario took is spent.
+    settings.time_limit = crate::time_left(settings.time_limit);
     let (o, proven, c, a, _) = if central {
         search(loaded, &loaded.tst, settings, plan)?
     } else {

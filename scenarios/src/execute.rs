@@ -48,7 +48,8 @@ pub fn execute<M: PlatformModel + 'static>(
     req.strategy = Some(settings.strategy);
     req.backtracking = settings.backtracking;
     req.bound = settings.bound;
-    req.time_limit = settings.time_limit;
+    // The limit covers the whole run: what reading the mission took is spent.
+    req.time_limit = crate::time_left(settings.time_limit);
     req.steer = settings.steer;
     req.execute = true;
     req.realtime = realtime;

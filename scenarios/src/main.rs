@@ -53,6 +53,10 @@ use rade_acl::{codec, AclMessage};
     about = "rade: a FIPA agent platform and delegation framework"
 )]
 struct Cli {
+    /// Stop the run (exit 3, saying so) when its resident memory passes this many MB
+    /// (default: three quarters of the machine's memory; 0: no limit).
+    #[arg(long, global = true)]
+    memory_limit: Option<u64>,
     #[command(subcommand)]
     command: Command,
 }
@@ -306,6 +310,16 @@ enum BenchCommand {
         #[arg(long, default_value_t = 5)]
         rounds: usize,
     },
+    /// Loading a scenario and checking a report of it, at growing sizes (leaves and
+    /// platforms of synthetic victim searches).
+    Load {
+        /// The sizes, LEAVES:PLATFORMS each.
+        #[arg(long, value_delimiter = ',', default_values = ["1000:100", "5000:100", "20000:100", "1000:1000", "1000:3000"])]
+        sizes: Vec<String>,
+        /// Also write each size's scenario and report into this directory.
+        #[arg(long)]
+        write: Option<PathBuf>,
+    },
     /// Message transport throughput against raw actix, Request round trips, and scale.
     Messaging {
         #[arg(long, default_value_t = 200_000)]
@@ -458,6 +472,8 @@ fn read_tst(file: &Path) -> Result<rade_tst::Node, ExitCode> {
 }
 
 fn main() -> ExitCode {
+    // `--time-limit` counts from here.
+    rade::started();
     // Agents log what goes wrong with tracing: warnings to stderr by default, more with
     // RUST_LOG (for example RUST_LOG=rade_agents=debug shows the tightening steps).
     tracing_subscriber::fmt()
@@ -467,7 +483,27 @@ fn main() -> ExitCode {
         )
         .with_writer(std::io::stderr)
         .init();
-    run(Cli::parse().command).unwrap_or_else(|code| code)
+    let cli = Cli::parse();
+    // The whole run is bounded: memory always, wall time where the command has a
+    // `--time-limit` for its search (not `execute`, whose mission may run in real time).
+    let (time, what) = match &cli.command {
+        Command::Allocate { time_limit, .. } => (Some(*time_limit), "rade allocate"),
+        Command::Baseline {
+            command: BaselineCommand::Csp { time_limit, .. },
+        } => (Some(*time_limit), "rade baseline csp"),
+        _ => (None, "rade"),
+    };
+    let time = time
+        .filter(|t| t.is_finite() && *t >= 0.0)
+        .map(|t| rade::guard::time_bound(std::time::Duration::from_secs_f64(t.min(86_400.0))));
+    rade::guard::watch(
+        rade::guard::Limits {
+            memory: rade::guard::memory_limit(cli.memory_limit),
+            time,
+        },
+        what.to_string(),
+    );
+    run(cli.command).unwrap_or_else(|code| code)
 }
 
 /// Prints a failure of the `rade` command itself (not of what it checks) and gives exit
@@ -805,6 +841,37 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             bench_report(
                 actix::System::new().block_on(rade::bench_constraints::distributed(rounds.max(1))),
             )
+        }
+        Command::Bench {
+            command: BenchCommand::Load { sizes, write },
+        } => {
+            let mut parsed = Vec::new();
+            for s in &sizes {
+                let size = s
+                    .split_once(':')
+                    .and_then(|(l, p)| Some((l.parse::<usize>().ok()?, p.parse::<usize>().ok()?)))
+                    .filter(|&(l, p)| (1..=1_000_000).contains(&l) && (1..=100_000).contains(&p));
+                match size {
+                    Some(size) => parsed.push(size),
+                    None => {
+                        return Err(usage_error(format!(
+                            "--sizes {s:?}: expected LEAVES:PLATFORMS, 1 to 1,000,000 leaves and 1 to 100,000 platforms"
+                        )))
+                    }
+                }
+            }
+            if let Some(dir) = write {
+                if let Err(e) = rade::bench_load::write(&parsed, &dir) {
+                    return Err(usage_error(e));
+                }
+            }
+            match rade::bench_load::table(&parsed) {
+                Ok(t) => {
+                    println!("{t}");
+                    Ok(ExitCode::SUCCESS)
+                }
+                Err(e) => Err(usage_error(e)),
+            }
         }
         Command::Bench {
             command:

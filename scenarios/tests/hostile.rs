@@ -142,7 +142,11 @@ fn scenarios_beyond_the_limits_are_refused() {
     for (file, says) in [
         ("victim-bound-max.json", "bound is 9223372036854775807"),
         ("victim-overflow.json", "overflows 64-bit arithmetic"),
-        ("victim-place-1e300.json", "outside rade's limit"),
+        // A place 1e300 away: a flight there bounds the schedules beyond 2^40.
+        (
+            "victim-place-1e300.json",
+            "beyond rade's limit of 1099511627776 (2^40)",
+        ),
         ("victim-size-1e20.json", "place Section1: size"),
         ("victim-speed-1e-300.json", "outside rade's limit"),
     ] {
@@ -410,5 +414,34 @@ fn a_wide_speed_range_is_searched_without_losing_the_platform() {
     assert!(
         reason.contains("at best") && reason.contains("slowed 2x"),
         "{reason}"
+    );
+}
+
+/// A run that passes its memory limit, or its time limit and grace in a phase that does
+/// not look at the search's deadline (a team of 3,000 platforms still starting: before
+/// issue 24 it ran 200 s, grew to 18 GB and ended with a DF timeout), is stopped with exit
+/// 3 and says which limit it hit.
+#[test]
+fn a_run_past_its_memory_or_time_limit_is_stopped_and_says_so() {
+    let out = rade()
+        .args(["carrier", "generate", "10", "3000"])
+        .output()
+        .expect("runs");
+    assert!(out.status.success());
+    let big = TempFile::new("C10-P3000.json", &out.stdout);
+    let stopped = |args: &[&str], says: &str| {
+        let out = rade().args(args).arg(&big.0).output().expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(3), "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    };
+    stopped(
+        &["allocate", "--memory-limit", "1", "--instance"],
+        "stopped at the memory limit",
+    );
+    stopped(
+        &["allocate", "--time-limit", "0", "--instance"],
+        "stopped at the time limit",
     );
 }

@@ -57,6 +57,13 @@ pub trait PlatformModel {
     fn duration_after(&self, _p: usize, _prev: &Node, _node: &Node) -> Option<i64> {
         None
     }
+    /// Leaf `node`'s duration on `p` exactly, when `prev` is the last task `p` did before
+    /// it (of any kind), whatever it did before that: what [`PlatformModel::duration`]
+    /// gives after any history ending in `prev`. `None` (the default): the model needs the
+    /// whole history. Lets a checker walk a platform's record in time linear in its length.
+    fn exact_duration_after(&self, _p: usize, _prev: &Node, _node: &Node) -> Option<i64> {
+        None
+    }
     /// A key of platform `p`'s state after `history` such that equal keys give every later
     /// task the same duration on `p` (its position, for a UAV). `None` (the default): the
     /// model cannot say, and the search does not compare states (no dominance pruning).

@@ -144,6 +144,10 @@ pub fn derive_with(root: &Node, resources: &mut dyn FnMut(&Node) -> Vec<Relation
         );
     }
     walk(root, &mut net, resources);
+    // Every name was pushed as it came; the first appearance of each is kept (a set, not a
+    // scan of the list per name, which is quadratic in a wide TST).
+    let mut seen = std::collections::HashSet::new();
+    net.variables.retain(|v| seen.insert(v.clone()));
     net
 }
 
@@ -206,11 +210,9 @@ impl Network {
         relation.lhs.names(&mut names);
         relation.rhs.names(&mut names);
         let platform = names.iter().any(|n| n.ends_with(".P"));
-        for n in names {
-            if !self.variables.contains(&n) && !n.ends_with(".P") {
-                self.variables.push(n);
-            }
-        }
+        // Duplicates are dropped once the network is whole (`derive_with`).
+        self.variables
+            .extend(names.into_iter().filter(|n| !n.ends_with(".P")));
         let c = NetConstraint { relation, origin };
         if platform {
             self.platform_constraints.push(c);

@@ -728,7 +728,11 @@ impl<'a> Parser<'a> {
 /// Does every undotted name of the clauses lie in the node's own scope? Names that only
 /// appear as a platform value (`N.P = uav1`) do not count.
 fn fits(node: &Node, rels: &[Relation]) -> bool {
+    // A set: a node's scope and its clauses both grow with its children (a `with` list of
+    // every child's times and a clause on each), and a scan of the list per name is
+    // quadratic in them.
     let scope = node.scope();
+    let scope: std::collections::HashSet<&str> = scope.iter().map(String::as_str).collect();
     rels.iter().all(|r| {
         // A constraint on platform variables names nodes (dotted) and platforms, which
         // are in no node's scope: it fits anywhere.
@@ -738,7 +742,9 @@ fn fits(node: &Node, rels: &[Relation]) -> bool {
         let mut names = Vec::new();
         r.lhs.names(&mut names);
         r.rhs.names(&mut names);
-        names.iter().all(|n| n.contains('.') || scope.contains(n))
+        names
+            .iter()
+            .all(|n| n.contains('.') || scope.contains(n.as_str()))
     })
 }
 

@@ -38,6 +38,8 @@ struct Args {
 }
 
 fn main() -> ExitCode {
+    // `--time-limit` counts from here.
+    rade::started();
     let args = Args::parse();
     let fail = |e: String| {
         eprintln!("comm-relay: {e}");

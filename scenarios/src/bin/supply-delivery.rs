@@ -32,6 +32,8 @@ struct Args {
 }
 
 fn main() -> ExitCode {
+    // `--time-limit` counts from here.
+    rade::started();
     let args = Args::parse();
     let fail = |e: String| {
         eprintln!("supply-delivery: {e}");

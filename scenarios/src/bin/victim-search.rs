@@ -26,6 +26,8 @@ struct Args {
 }
 
 fn main() -> ExitCode {
+    // `--time-limit` counts from here.
+    rade::started();
     let args = Args::parse();
     let options = match rade::execute::Options::parse(args.flags) {
         Ok(o) => o,
