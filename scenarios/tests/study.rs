@@ -176,6 +176,54 @@ fn the_quick_study_runs_every_experiment_and_its_results_agree() {
         .expect("runs");
     assert_eq!(other.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&other.stderr).contains("other settings"));
+    // `--report-only` re-validates every stored row: a genuine folder reports, a row whose
+    // expected execution time was forged, a line that is not a row, or a missing manifest
+    // is refused with the file and the reason (issue 24).
+    let report_only = |what: &str| {
+        let o = rade()
+            .args(["study", "--quick", "--report-only", "--out"])
+            .arg(&out)
+            .output()
+            .expect("runs");
+        (
+            o.status.code(),
+            format!("{what}: {}", String::from_utf8_lossy(&o.stderr)),
+        )
+    };
+    let (code, err) = report_only("genuine");
+    assert_eq!(code, Some(0), "{err}");
+    let path = out.join("scalability.jsonl");
+    let genuine = std::fs::read_to_string(&path).expect("rows");
+    let mut lines: Vec<serde_json::Value> = genuine
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a row"))
+        .collect();
+    let forged = lines
+        .iter_mut()
+        .find(|r| r["valid"] == true)
+        .expect("a valid row");
+    forged["expected_execution_time"] = (forged["expected_execution_time"]
+        .as_i64()
+        .expect("a makespan")
+        - 1)
+    .into();
+    let text: Vec<String> = lines.iter().map(|r| r.to_string()).collect();
+    std::fs::write(&path, text.join("\n") + "\n").expect("write");
+    let (code, err) = report_only("forged makespan");
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("scalability.jsonl: row 1") && err.contains("but the schedule's makespan"),
+        "{err}"
+    );
+    std::fs::write(&path, genuine.clone() + "not a row\n").expect("write");
+    let (code, err) = report_only("garbage line");
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("not a row"), "{err}");
+    std::fs::write(&path, &genuine).expect("write");
+    std::fs::remove_file(out.join("study.json")).expect("remove");
+    let (code, err) = report_only("no manifest");
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("study.json"), "{err}");
 }
 
 #[test]

@@ -111,8 +111,16 @@ pub fn run(binary: &Path, job: &Job) -> Row {
         .and_then(|p| std::fs::read_to_string(p).ok())
         .and_then(|t| Instance::from_json(&t).ok());
     let valid = match (&instance, report.get("elementary")) {
-        (Some(inst), Some(Value::Array(_))) if report["allocated"] == json!(true) => {
-            match validate(inst, &report, bound_of(&job.args).or(inst.bound)) {
+        (Some(inst), Some(Value::Array(elems))) if report["allocated"] == json!(true) => {
+            let bound = bound_of(&job.args).or(inst.bound);
+            // What `--report-only` re-validates the row by: the allocation, the instance
+            // file and the bound it was checked against.
+            row.insert("schedule".into(), schedule_of(elems));
+            if let Some(file) = &job.instance {
+                row.insert("instance_file".into(), json!(file.display().to_string()));
+            }
+            row.insert("validated_bound".into(), json!(bound));
+            match validate(inst, &report, bound) {
                 Ok(()) => json!(true),
                 Err(e) => {
                     row.insert("invalid".into(), json!(e));
@@ -132,6 +140,76 @@ pub fn run(binary: &Path, job: &Job) -> Row {
     };
     row.insert("status".into(), json!(status));
     row
+}
+
+/// A report's elementary actions, compact: `[action, pattern, box, platform, start, end]`
+/// each.
+fn schedule_of(elems: &[Value]) -> Value {
+    Value::Array(
+        elems
+            .iter()
+            .map(|e| {
+                json!([
+                    e["action"],
+                    e["pattern"],
+                    e["index"],
+                    e["platform"],
+                    e["start"],
+                    e["end"]
+                ])
+            })
+            .collect(),
+    )
+}
+
+/// Re-validates a stored row (`rade study --report-only`): its schedule against its
+/// instance file and bound, by the same rules as when it was made, and its validity and
+/// expected execution time as the row states them. `Ok` if the row claims no allocation;
+/// `Err` says what does not hold.
+pub fn revalidate(
+    row: &Row,
+    instances: &mut std::collections::HashMap<String, Instance>,
+) -> Result<(), String> {
+    if row.get("allocated") != Some(&json!(true)) || row.get("valid").is_none_or(Value::is_null) {
+        return Ok(());
+    }
+    let (Some(Value::Array(schedule)), Some(file)) = (
+        row.get("schedule"),
+        row.get("instance_file").and_then(Value::as_str),
+    ) else {
+        return Err(
+            "it claims an allocation but holds no schedule to re-validate (made \
+                    before schedules were stored, or edited): run it again with --fresh"
+                .into(),
+        );
+    };
+    if !instances.contains_key(file) {
+        let text = std::fs::read_to_string(file).map_err(|e| format!("{file}: {e}"))?;
+        let inst = Instance::from_json(&text).map_err(|e| format!("{file}: {e}"))?;
+        instances.insert(file.to_string(), inst);
+    }
+    let inst = &instances[file];
+    let elementary: Vec<Value> = schedule
+        .iter()
+        .map(|e| {
+            json!({"action": e[0], "pattern": e[1], "index": e[2], "platform": e[3],
+                   "start": e[4], "end": e[5]})
+        })
+        .collect();
+    let report = json!({
+        "elementary": elementary,
+        "expected_execution_time": row.get("expected_execution_time"),
+    });
+    let bound = row.get("validated_bound").and_then(Value::as_i64);
+    let verdict = validate(inst, &report, bound);
+    match (verdict, row.get("valid")) {
+        (Ok(()), Some(Value::Bool(true))) | (Err(_), Some(Value::Bool(false))) => Ok(()),
+        (Err(e), _) => Err(format!("it says valid, but its schedule is not: {e}")),
+        (Ok(()), v) => Err(format!(
+            "it says valid = {}, but its schedule is valid",
+            v.cloned().unwrap_or(Value::Null)
+        )),
+    }
 }
 
 fn bound_of(args: &[String]) -> Option<i64> {

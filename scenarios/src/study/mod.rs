@@ -112,7 +112,8 @@ fn study(args: StudyArgs) -> Result<bool, String> {
     let manifest = out.join("study.json");
     match std::fs::read_to_string(&manifest) {
         Ok(text) => {
-            let old: Value = serde_json::from_str(&text).unwrap_or(Value::Null);
+            let old: Value = serde_json::from_str(&text)
+                .map_err(|e| format!("{}: not the study's settings: {e}", manifest.display()))?;
             if old != settings && !args.report_only {
                 return Err(format!(
                     "{} holds results made with other settings ({old}); now {settings}: \
@@ -121,8 +122,13 @@ fn study(args: StudyArgs) -> Result<bool, String> {
                 ));
             }
         }
-        Err(_) => std::fs::write(&manifest, format!("{settings:#}\n"))
-            .map_err(|e| format!("{}: {e}", manifest.display()))?,
+        // Only a missing manifest is written: an unreadable one is not silently replaced,
+        // and a report of results no manifest describes is refused.
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound && !args.report_only => {
+            std::fs::write(&manifest, format!("{settings:#}\n"))
+                .map_err(|e| format!("{}: {e}", manifest.display()))?
+        }
+        Err(e) => return Err(format!("{}: {e}", manifest.display())),
     }
     let scope = Scope {
         quick: args.quick,
@@ -182,10 +188,36 @@ fn study(args: StudyArgs) -> Result<bool, String> {
     let repeats = read_rows(&out, "repeat");
     all_valid &= repeats.iter().all(|r| r.get("same") == Some(&json!(true)));
     results.insert("repeat", repeats);
+    let mut instances = std::collections::HashMap::new();
     for e in EXPERIMENTS {
         let rows = read_rows(&out, e);
         if rows.is_empty() {
             continue;
+        }
+        if args.report_only {
+            // Rows read back are not trusted: every line must be one, and each is
+            // re-validated as it was made.
+            let file = out.join(format!("{e}.jsonl"));
+            let text = std::fs::read_to_string(&file).unwrap_or_default();
+            for (i, line) in text
+                .lines()
+                .enumerate()
+                .filter(|(_, l)| !l.trim().is_empty())
+            {
+                if !matches!(serde_json::from_str::<Value>(line), Ok(Value::Object(_))) {
+                    return Err(format!("{}: line {}: not a row", file.display(), i + 1));
+                }
+            }
+            for (i, r) in rows.iter().enumerate() {
+                exec::revalidate(r, &mut instances).map_err(|why| {
+                    format!(
+                        "{}: row {} ({}): {why}",
+                        out.join(format!("{e}.jsonl")).display(),
+                        i + 1,
+                        r.get("key").and_then(Value::as_str).unwrap_or("no key")
+                    )
+                })?;
+            }
         }
         all_valid &= rows.iter().all(|r| r.get("valid") != Some(&json!(false)));
         write_tables(&out, e, &rows)?;
@@ -227,6 +259,27 @@ pub fn read_rows(out: &Path, experiment: &str) -> Vec<Row> {
         .collect()
 }
 
+/// Rewrites a results file without its lines that are not rows (the last line of a run
+/// that was interrupted while writing it), saying how many, so that appended rows start on
+/// a line of their own and `--report-only` can refuse any line that is not a row.
+fn drop_broken_lines(path: &Path) -> Result<(), String> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(());
+    };
+    let row = |l: &str| matches!(serde_json::from_str::<Value>(l), Ok(Value::Object(_)));
+    let kept: Vec<&str> = text.lines().filter(|l| row(l)).collect();
+    let dropped = text.lines().filter(|l| !l.trim().is_empty()).count() - kept.len();
+    if dropped > 0 {
+        say!(
+            "rade study: {}: dropped {dropped} line(s) that are not rows (an interrupted run)",
+            path.display()
+        );
+        let body: String = kept.iter().map(|l| format!("{l}\n")).collect();
+        std::fs::write(path, body).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    Ok(())
+}
+
 /// Runs the jobs of one experiment not done yet, appending each row as it ends.
 fn run_jobs(binary: &Path, out: &Path, experiment: &str, jobs: &[Job]) -> Result<(), String> {
     let done: HashSet<String> = read_rows(out, experiment)
@@ -240,6 +293,7 @@ fn run_jobs(binary: &Path, out: &Path, experiment: &str, jobs: &[Job]) -> Result
         .collect();
     let todo: Vec<&Job> = jobs.iter().filter(|j| !done.contains(&j.key)).collect();
     let path = out.join(format!("{experiment}.jsonl"));
+    drop_broken_lines(&path)?;
     say!(
         "rade study: {experiment}: {} runs, {} done before, {} to run",
         jobs.len(),
