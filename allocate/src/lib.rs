@@ -313,6 +313,9 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     edge_support: HashMap<EdgeId, (usize, usize)>,
     settings: Settings,
     deadline: Instant,
+    /// A work budget besides the deadline: stop once this many tries were made
+    /// ([`Search::limit_tries`]).
+    max_tries: Option<u64>,
     stopped: bool,
     /// `remaining[j]`: the least work the exclusive leaves from `j` on need in all.
     remaining: Vec<i64>,
@@ -515,6 +518,13 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         for f in &mut self.stack {
             f.state = None;
         }
+    }
+
+    /// Stops the search, as its time limit does, once it has made `tries` tries in all
+    /// (each candidate tried for a node is one): a bound on its work that does not depend
+    /// on the machine's speed, so that a bounded search finds the same on any machine.
+    pub fn limit_tries(&mut self, tries: u64) {
+        self.max_tries = Some(tries);
     }
 
     /// How long the search may still run before its time limit stops it.

@@ -197,6 +197,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             edge_support: HashMap::new(),
             settings,
             deadline,
+            max_tries: None,
             stopped: false,
             remaining,
             chains: None,

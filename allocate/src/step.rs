@@ -75,7 +75,9 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                     self.succeed();
                     continue;
                 }
-                if Instant::now() > self.deadline {
+                if Instant::now() > self.deadline
+                    || self.max_tries.is_some_and(|m| self.counters.tries >= m)
+                {
                     self.stopped = true;
                     self.stack.pop();
                     self.fail_up(BTreeSet::new());

@@ -17,6 +17,11 @@ pub struct Windows {
     pub width: usize,
     pub slice: Duration,
     pub strategy: AuctionStrategy,
+    /// A work budget: each window's search stops after this many tries
+    /// ([`Search::limit_tries`]), and the walk after `windows` windows. With both set and
+    /// the time budget and slice out of reach, the improvement is the same on any machine.
+    pub tries: Option<u64>,
+    pub windows: Option<usize>,
 }
 
 impl Default for Windows {
@@ -25,6 +30,8 @@ impl Default for Windows {
             width: 8,
             slice: Duration::from_millis(50),
             strategy: AuctionStrategy::Lookahead,
+            tries: None,
+            windows: None,
         }
     }
 }
@@ -123,11 +130,13 @@ pub fn improve_by_windows<M: PlatformModel + ?Sized>(
 ) -> Result<Outcome, SearchError> {
     let started = Instant::now();
     let mut walk = WindowWalk::new(tst, plan.width);
+    let mut searched = 0;
     while let Outcome::Allocated { nodes, makespan } = &best {
         let left = budget.saturating_sub(started.elapsed());
-        if left.is_zero() {
+        if left.is_zero() || plan.windows.is_some_and(|w| searched >= w) {
             break;
         }
+        searched += 1;
         let Some(fixed) = walk.next(nodes) else {
             break;
         };
@@ -147,6 +156,9 @@ pub fn improve_by_windows<M: PlatformModel + ?Sized>(
             Err(e) => return Err(e),
         };
         s.fix(fixed);
+        if let Some(t) = plan.tries {
+            s.limit_tries(t);
+        }
         let o = s.run();
         counters.add(&s.total_counters());
         walk.found(&o);

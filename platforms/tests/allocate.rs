@@ -234,9 +234,13 @@ fn where_constraints_of_the_tst_bind_the_search() {
 
 /// The anytime improvement searches neighbourhoods of the best allocation: what it returns
 /// is a valid allocation (by the recomputation) never worse than where it started, and on
-/// C4-P4 a second of it beats the portfolio by far.
+/// C4-P4 a few windows of it beat the portfolio by far. Bounded by work (tries per window,
+/// windows in all), not time, so that a loaded machine finds the same (issue 24: a 3 s
+/// budget failed beside a build).
 #[test]
 fn neighbourhood_improvement_keeps_allocations_valid_and_never_worse() {
+    const TRIES: u64 = 2_000;
+    const WINDOWS: usize = 12;
     for (x, y) in [(2, 3), (3, 4), (4, 4)] {
         let inst = canonical(x, y);
         let model = Model::new(&inst);
@@ -245,18 +249,15 @@ fn neighbourhood_improvement_keeps_allocations_valid_and_never_worse() {
         let (start, _, _) = portfolio(&model, &tst, settings).expect("searchable");
         let from = check(&inst, &start);
         let mut counters = Counters::default();
-        let better = improve_by_windows(
-            &model,
-            &tst,
-            settings,
-            start,
-            // Long enough that a loaded machine (CI beside a build) still gets through
-            // C4-P4's first windows in a debug build; 500 ms failed once so.
-            Duration::from_millis(if (x, y) == (4, 4) { 3000 } else { 500 }),
-            Windows::default(),
-            &mut counters,
-        )
-        .expect("searchable");
+        let hour = Duration::from_secs(3600);
+        let plan = Windows {
+            slice: hour,
+            tries: Some(TRIES),
+            windows: Some(WINDOWS),
+            ..Windows::default()
+        };
+        let better = improve_by_windows(&model, &tst, settings, start, hour, plan, &mut counters)
+            .expect("searchable");
         let to = check(&inst, &better);
         assert!(to <= from, "{}: {to} after {from}", inst.name);
         assert!(counters.auctions > 0);

@@ -134,7 +134,7 @@ async fn by_agents(loaded: &Loaded) -> (Platform, AllocationResult) {
         "OP",
     )
     .expect("the agents start");
-    actix::clock::sleep(Duration::from_millis(50)).await;
+    common::registered(&p, rade_tst::PlatformModel::platforms(loaded)).await;
     let (r, _) = common::ask(&p, &op, &request_of(loaded), Duration::from_secs(10)).await;
     (p, r)
 }

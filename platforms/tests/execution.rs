@@ -90,7 +90,7 @@ async fn execute_with(
 ) -> (AllocationResult, Vec<AclMessage>) {
     let faults: Vec<Fault> = faults.iter().map(|f| f.parse().expect("a fault")).collect();
     let (p, op) = team("exec", loaded, faults, true);
-    actix::clock::sleep(Duration::from_millis(50)).await;
+    common::registered(&p, rade_tst::PlatformModel::platforms(loaded)).await;
     let mut req = AllocateRequest::new(rade_tst::print(&loaded.tst));
     req.strategy = Some(AuctionStrategy::MarginalCost);
     req.steer = false;
@@ -364,7 +364,7 @@ async fn execution_requests_that_cannot_be_served_are_refused_with_the_reason() 
 async fn a_second_mission_on_the_same_team_is_allocated_around_the_first() {
     let loaded = load("data/scenarios/victim_search_6_2.json");
     let (p, op) = team("exec-two", &loaded, Vec::new(), false);
-    actix::clock::sleep(Duration::from_millis(50)).await;
+    common::registered(&p, rade_tst::PlatformModel::platforms(&loaded)).await;
     let mut req = AllocateRequest::new(rade_tst::print(&loaded.tst));
     req.strategy = Some(AuctionStrategy::MarginalCost);
     req.execute = true;
@@ -513,7 +513,7 @@ async fn a_condition_nobody_answers_fails_the_mission_with_the_reason() {
     assert_eq!(done, ["sweep_1", "sweep_2"]);
     // Without :execute the loop cannot be expanded: refused with the reason.
     let (p, op) = team("exec-noexec", &loaded, Vec::new(), false);
-    actix::clock::sleep(Duration::from_millis(50)).await;
+    common::registered(&p, rade_tst::PlatformModel::platforms(&loaded)).await;
     let req = AllocateRequest::new(rade_tst::print(&loaded.tst));
     let msg = rade_ontology::resource::request(&op, req.to_act());
     let a = p
@@ -529,7 +529,7 @@ async fn a_condition_nobody_answers_fails_the_mission_with_the_reason() {
 async fn the_operator_aborts_a_running_mission_and_the_report_says_what_was_done() {
     let loaded = load("data/scenarios/victim_search_6_2.json");
     let (p, op) = team("exec-abort", &loaded, Vec::new(), true);
-    actix::clock::sleep(Duration::from_millis(50)).await;
+    common::registered(&p, rade_tst::PlatformModel::platforms(&loaded)).await;
     let mut req = AllocateRequest::new(rade_tst::print(&loaded.tst));
     req.strategy = Some(AuctionStrategy::MarginalCost);
     req.steer = false;

@@ -232,7 +232,7 @@ async fn by_agents(loaded: &Loaded, backtracking: Backtracking) -> (Platform, Al
         "OP",
     )
     .expect("the agents start");
-    actix::clock::sleep(Duration::from_millis(50)).await;
+    common::registered(&p, rade_tst::PlatformModel::platforms(loaded)).await;
     let mut req = AllocateRequest::new(rade_tst::print(&loaded.tst));
     req.strategy = Some(AuctionStrategy::MarginalCost);
     req.steer = false;

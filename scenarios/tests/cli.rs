@@ -274,14 +274,17 @@ fn allocate_says_when_its_time_limit_left_the_question_open() {
             "--json",
             "--tightest",
             "--time-limit",
-            "0.3",
+            // Ten times what the portfolio needs alone in a debug build (0.3 s left four
+            // runs side by side unallocated beside a build, issue 24); proving C4-P4 takes
+            // a release build more than 20 s.
+            "3",
             "--instance",
         ],
         &carrier("C4-P4.json"),
     );
     assert!(t.status.success(), "the best allocation so far is reported");
     let r: serde_json::Value = serde_json::from_slice(&t.stdout).expect("json");
-    assert_eq!(r["tightest_proven"], false, "0.3 s cannot prove C4-P4");
+    assert_eq!(r["tightest_proven"], false, "3 s cannot prove C4-P4");
 }
 
 #[test]

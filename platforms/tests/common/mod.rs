@@ -63,7 +63,7 @@ pub async fn team(
     )
     .expect("the agents start");
     // The resource agents register their capabilities with the DF first.
-    actix::clock::sleep(std::time::Duration::from_millis(50)).await;
+    registered(&p, instance.platforms.len()).await;
     (p, op)
 }
 
@@ -119,4 +119,31 @@ pub fn conforms(p: &rade_runtime::Platform) -> Vec<rade_acl::AclMessage> {
         assert!(r.is_ok(), "{r}");
     }
     trace
+}
+
+/// Waits until the DF of `p` lists at least `n` registrations (every platform's resource
+/// agent registers its capabilities when it starts): the event itself, not a sleep that a
+/// loaded machine outlasts. Panics after 10 s, saying how many there were.
+#[allow(dead_code)]
+pub async fn registered(p: &rade_runtime::Platform, n: usize) {
+    let df = rade_df::df_aid(p);
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    loop {
+        let msg = rade_df::client::search(&df, &Default::default(), None);
+        let answer = p
+            .request(msg, std::time::Duration::from_secs(10))
+            .await
+            .expect("the DF answers");
+        let found = rade_df::client::read_descriptions(answer.content.as_deref().unwrap_or(""))
+            .map(|d| d.len())
+            .unwrap_or(0);
+        if found >= n {
+            return;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "only {found} of {n} registrations with the DF within 10 s"
+        );
+        actix::clock::sleep(std::time::Duration::from_millis(2)).await;
+    }
 }
