@@ -3,8 +3,10 @@
 //! station `From` to the survey area `To`, each within communication range and in line of
 //! sight of the next around the buildings of the map, and the sub-TST that flies a
 //! platform to each point and holds it there while the surveyor surveys `To` and sends its
-//! `Size` of data home. The chain has the fewest relays (a breadth-first search over a
-//! grid of candidate points, half a range apart, outside every building); more relays
+//! `Size` of data home. The chain has the fewest relays, and of those the shortest (a
+//! breadth-first search over a grid of candidate points, half a range apart, outside every
+//! building, over the box around both ends and the buildings in the way, widened by a
+//! range or by the box's diagonal if that is shorter); more relays
 //! than the platforms allowed is an error that says how many it needs. Each relay (its
 //! sequence, the flight and the hold) is one compound task, so the platforms that relay
 //! need the capability `coordinate` as well as `flyto` and `relay`: the platform a relay
@@ -19,7 +21,7 @@
 //! box onto the carrier concurrently, fly the carrier to `Dest`, unload a box to every
 //! survivor concurrently.
 
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::BTreeMap;
 
 use nalgebra::{Point2, Vector2};
 use rade_tst::goal::{Plan, PlanError, Planner};
@@ -101,6 +103,10 @@ pub struct RelayPlanner {
 /// At most this many candidate points along each axis.
 const GRID: usize = 80;
 
+/// At least this many candidate points along the box's wider axis (when a range is long
+/// next to the map).
+const MIN_GRID: usize = 9;
+
 impl RelayPlanner {
     /// The relay points between `from` and `to`, fewest first; `None` if no chain exists
     /// on the grid.
@@ -111,20 +117,42 @@ impl RelayPlanner {
         if linked(&from, &to) {
             return Some(Vec::new());
         }
-        // Candidates: a grid over the box around both ends and the buildings, widened by a
-        // range, half a range apart (finer if the box allows), outside every building.
+        // Candidates: a grid over the box around both ends and the buildings in the way,
+        // widened by a margin, half a range apart (coarser if the box needs more than GRID
+        // points along an axis, finer if fewer than MIN_GRID), outside every building. The
+        // buildings in the way: those within the margin of the box, which then grows to
+        // hold them, until no more are; one far from both ends does not coarsen the grid.
+        // The margin is a range, or the box's diagonal if that is shorter: a range longer
+        // than the map does not spread the candidates (and the relays) over it.
         let mut lo = from.coords.inf(&to.coords);
         let mut hi = from.coords.sup(&to.coords);
-        for b in &self.map.buildings {
-            lo = lo.inf(&Vector2::new(b.min[0], b.min[1]));
-            hi = hi.sup(&Vector2::new(b.max[0], b.max[1]));
-        }
-        lo -= Vector2::repeat(self.range);
-        hi += Vector2::repeat(self.range);
+        let mut taken = vec![false; self.map.buildings.len()];
+        let margin = loop {
+            let margin = self.range.min((hi - lo).norm().max(1.0));
+            let mut grew = false;
+            for (k, b) in self.map.buildings.iter().enumerate() {
+                let near = b.max[0] >= lo.x - margin
+                    && b.min[0] <= hi.x + margin
+                    && b.max[1] >= lo.y - margin
+                    && b.min[1] <= hi.y + margin;
+                if near && !taken[k] {
+                    taken[k] = true;
+                    grew = true;
+                    lo = lo.inf(&Vector2::new(b.min[0], b.min[1]));
+                    hi = hi.sup(&Vector2::new(b.max[0], b.max[1]));
+                }
+            }
+            if !grew {
+                break margin;
+            }
+        };
+        lo -= Vector2::repeat(margin);
+        hi += Vector2::repeat(margin);
         let span = hi - lo;
+        let widest = span.x.max(span.y);
         let step = (self.range / 2.0)
-            .max(span.x / GRID as f64)
-            .max(span.y / GRID as f64);
+            .max(widest / GRID as f64)
+            .min(widest / MIN_GRID as f64);
         if !(step.is_finite() && step > 0.0) {
             return None;
         }
@@ -143,20 +171,39 @@ impl RelayPlanner {
         }
         points.push(to);
         let goal = points.len() - 1;
-        // Breadth first: the fewest hops.
+        // Breadth first, a layer at a time: the fewest hops, and of the chains with that
+        // many the shortest in all (each point's predecessor the one of the layer before
+        // that reaches it by the shortest path), so that a long range does not send the
+        // relays to a far corner of the grid that happens to come first.
         let mut before = vec![usize::MAX; points.len()];
+        let mut length = vec![f64::INFINITY; points.len()];
         before[0] = 0;
-        let mut queue = VecDeque::from([0usize]);
-        while let Some(k) = queue.pop_front() {
-            if k == goal {
-                break;
-            }
-            for n in 1..points.len() {
-                if before[n] == usize::MAX && linked(&points[k], &points[n]) {
-                    before[n] = k;
-                    queue.push_back(n);
+        length[0] = 0.0;
+        let mut layer = vec![0usize];
+        let mut in_next = vec![false; points.len()];
+        while !layer.is_empty() && before[goal] == usize::MAX {
+            let mut next: Vec<usize> = Vec::new();
+            for &k in &layer {
+                for n in 1..points.len() {
+                    let fresh = before[n] == usize::MAX || in_next[n];
+                    if !fresh || !linked(&points[k], &points[n]) {
+                        continue;
+                    }
+                    let via = length[k] + (points[n] - points[k]).norm();
+                    if via < length[n] {
+                        if before[n] == usize::MAX {
+                            next.push(n);
+                            in_next[n] = true;
+                        }
+                        before[n] = k;
+                        length[n] = via;
+                    }
                 }
             }
+            for &n in &next {
+                in_next[n] = false;
+            }
+            layer = next;
         }
         if before[goal] == usize::MAX {
             return None;
@@ -412,6 +459,48 @@ mod tests {
             "along an edge"
         );
         assert!(!m.line_of_sight(Point2::new(15.0, -20.0), Point2::new(15.0, 20.0)));
+    }
+
+    /// Issue 24: a building far from both ends does not coarsen the grid into a false "no
+    /// chain", and a range longer than the map does not send the relay to a far corner
+    /// (`comm-relay --range 1e6` completed at 70,795 against 520 at range 5000).
+    #[test]
+    fn a_far_building_and_a_long_range_do_not_spoil_the_chain() {
+        let tower = Building {
+            min: [1200.0, -800.0],
+            max: [1800.0, 800.0],
+        };
+        let (from, to) = (Point2::origin(), Point2::new(3000.0, 0.0));
+        let near = planner(vec![tower], 1100.0, 5)
+            .chain(from, to)
+            .expect("a chain");
+        let far = Building {
+            min: [1e7, 1e7],
+            max: [1e7 + 1.0, 1e7 + 1.0],
+        };
+        let with_far = planner(vec![tower, far], 1100.0, 5)
+            .chain(from, to)
+            .expect("still a chain with a 1x1 building 10,000 km away");
+        assert_eq!(with_far, near);
+        let length = |chain: &[Point2<f64>]| {
+            let mut hops = vec![from];
+            hops.extend(chain.iter().copied());
+            hops.push(to);
+            hops.windows(2).map(|w| (w[1] - w[0]).norm()).sum::<f64>()
+        };
+        let mid = planner(vec![tower], 5000.0, 5)
+            .chain(from, to)
+            .expect("a chain");
+        let long = planner(vec![tower], 1e6, 5)
+            .chain(from, to)
+            .expect("a chain");
+        assert_eq!((mid.len(), long.len()), (1, 1), "{mid:?} {long:?}");
+        assert!(
+            length(&long) <= length(&mid) + 1e-6,
+            "range 1e6: {long:?} ({}) is longer than range 5000's {mid:?} ({})",
+            length(&long),
+            length(&mid)
+        );
     }
 
     #[test]

@@ -445,3 +445,18 @@ fn a_run_past_its_memory_or_time_limit_is_stopped_and_says_so() {
         "stopped at the time limit",
     );
 }
+
+/// A 1x1 building 10,000 km away used to coarsen the relay planner's grid into a false "no
+/// chain"; the mission now plans and allocates as without it.
+#[test]
+fn a_far_building_does_not_make_the_relay_chain_impossible() {
+    let out = rade()
+        .args(["allocate", "--central", "--json"])
+        .arg(hostile("relay-far-building.json"))
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("a report");
+    assert_eq!(r["allocated"], true, "{r}");
+}
