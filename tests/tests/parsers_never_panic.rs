@@ -132,17 +132,53 @@ proptest! {
         at in 0usize..4_000,
         len in 0usize..8,
         with in prop::sample::select(TOKENS),
-        which in 0usize..4,
+        which in 0usize..6,
     ) {
         let (file, check): (&str, fn(&str)) = match which {
             0 => ("tst/data/figure_3_1.tst", check_tst),
             1 => ("platforms/data/carrier/C1-P2.json", check_instance),
             2 => ("platforms/data/scenarios/victim_search_6_2.json", check_scenario),
+            // Scenario files with execution fields: scripted condition answers, goals.
+            3 => ("tests/data/scenarios/victim_loop.json", check_scenario),
+            4 => ("platforms/data/scenarios/comm_relay_goal_6_4.json", |t| {
+                let _ = Scenario::load_planned(t);
+            }),
             _ => ("tests/data/acl/spec_example.acl", |t| {
                 let _ = rade_acl::codec::parse_messages(t);
             }),
         };
         let text = shipped(file);
         check(&splice(&text, at % (text.len() + 1), len, with));
+    }
+
+    /// Fault specifications (issue 24): any text is a fault or a typed error, never a
+    /// panic; a well-formed one reads back exactly; one out of range is refused.
+    #[test]
+    fn fault_specifications_parse_or_are_refused(
+        text in soup(),
+        id in "[A-Za-z][A-Za-z0-9_.-]{0,12}",
+        at in -10i64..(MAX_TIME + 10),
+        factor in -5.0f64..1_005.0,
+    ) {
+        use rade_platforms::legacy::Fault;
+        let _ = text.parse::<Fault>();
+        let lose = format!("lose:{id}@{at}");
+        match lose.parse::<Fault>() {
+            Ok(Fault::Lose { platform, at: t }) => {
+                prop_assert_eq!((platform.as_str(), t), (id.as_str(), at));
+                prop_assert!((0..=MAX_TIME).contains(&at));
+            }
+            Ok(other) => prop_assert!(false, "{lose} read as {other:?}"),
+            Err(e) => prop_assert!(!(0..=MAX_TIME).contains(&at), "{lose}: {e}"),
+        }
+        let slow = format!("slow:{id}:{factor}");
+        match slow.parse::<Fault>() {
+            Ok(Fault::Slow { action, factor: f }) => {
+                prop_assert_eq!((action.as_str(), f), (id.as_str(), factor));
+                prop_assert!((1.0..=1000.0).contains(&factor));
+            }
+            Ok(other) => prop_assert!(false, "{slow} read as {other:?}"),
+            Err(e) => prop_assert!(!(1.0..=1000.0).contains(&factor), "{slow}: {e}"),
+        }
     }
 }
