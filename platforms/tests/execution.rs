@@ -543,7 +543,22 @@ async fn the_operator_aborts_a_running_mission_and_the_report_says_what_was_done
         let req = req.clone();
         actix::spawn(async move { common::ask(&p, &op, &req, Duration::from_secs(30)).await })
     };
-    actix::clock::sleep(Duration::from_millis(1200)).await;
+    // The event itself, not a sleep that a loaded machine outlasts: the mission runs once
+    // the execution agents are handed their tasks (a loaded machine that allocates slowly
+    // then still aborts a running mission, and the flight home, 2 s of wall time later,
+    // has not begun).
+    let deadline = std::time::Instant::now() + Duration::from_secs(20);
+    while !p
+        .trace()
+        .iter()
+        .any(|e| e.msg.ontology.as_deref() == Some(rade_ontology::execution::EXECUTION_ONTOLOGY))
+    {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the mission did not start within 20 s"
+        );
+        actix::clock::sleep(Duration::from_millis(5)).await;
+    }
     let abort = |mission: &str| {
         rade_ontology::resource::request(
             &op,
