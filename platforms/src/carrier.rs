@@ -823,3 +823,53 @@ pub fn recompute(
     let makespan = out.iter().map(|x| x.1).max().unwrap_or(0);
     Ok((makespan, out))
 }
+
+#[cfg(test)]
+mod least_tests {
+    use super::*;
+    use rade_tst::PlatformModel;
+
+    /// The R-tree's least durations are the scan's: the nearest job ends taken exactly.
+    #[test]
+    fn least_durations_equal_a_scan_over_every_job_end() {
+        let text = r#"{"format": "carrier-benchmark/1", "name": "C1-P3",
+            "constants": {"load_time": 3, "attach_time": 5},
+            "platforms": [
+              {"id": "P0", "start": [0, 0], "speed_empty": 4, "speed_box": 2, "speed_carrier": 3,
+               "capabilities": ["load-box", "fly-carrier", "unload-box", "coordinate"]},
+              {"id": "P1", "start": [40, 20], "speed_empty": 13, "speed_box": 2, "speed_carrier": 9,
+               "capabilities": ["load-box", "fly-carrier", "unload-box"]},
+              {"id": "P2", "start": [11, 20], "speed_empty": 8, "speed_box": 2, "speed_carrier": 8,
+               "capabilities": ["load-box", "fly-carrier", "unload-box"]}],
+            "patterns": [{"carrier": [139, 132], "destination": [26, 65],
+              "boxes": [[178, 17], [21, 2], [46, 90], [152, 125]],
+              "survivors": [[54, 105], [67, 198], [37, 100], [186, 184]]}]}"#;
+        let mut instances = vec![Instance::from_json(text).expect("valid")];
+        instances.extend([(2, 3), (3, 4), (4, 4)].map(|(x, y)| canonical(x, y)));
+        for inst in &instances {
+            let model = Model::new(inst);
+            let tst = inst.tst();
+            let jobs = inst.jobs();
+            for n in tst.walk().into_iter().filter(|n| n.is_leaf()) {
+                let Some(job) = job_index(n).and_then(|j| jobs.get(j)) else {
+                    continue;
+                };
+                let scan = (0..inst.platforms.len())
+                    .filter(|&p| inst.capable(p, job))
+                    .map(|p| {
+                        let v = inst.platforms[p].speed_empty;
+                        let from_start = travel(inst.platforms[p].start, job.go, v);
+                        let from_jobs = jobs
+                            .iter()
+                            .map(|q| travel(q.to, job.go, v))
+                            .min()
+                            .unwrap_or(from_start);
+                        from_start.min(from_jobs) + inst.work(p, job)
+                    })
+                    .min()
+                    .unwrap_or(0);
+                assert_eq!(model.min_duration(n), scan, "{}: {}", inst.name, n.name);
+            }
+        }
+    }
+}

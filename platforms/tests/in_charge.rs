@@ -42,7 +42,15 @@ fn distributed(
 ) -> (Outcome, rade_allocate::Counters) {
     let model = Model::new(inst);
     let tst = inst.tst();
-    let mut search = Search::new(&model, &tst, s).expect("searchable");
+    // A bound below what the structure alone needs is refused before any search: that is
+    // the verdict "no allocation" (found by proptest, C1-P3 at its tightest less one).
+    let mut search = match Search::new(&model, &tst, s) {
+        Ok(search) => search,
+        Err(rade_allocate::SearchError::Structure(_)) => {
+            return (Outcome::Infeasible, rade_allocate::Counters::default())
+        }
+        Err(e) => panic!("searchable: {e}"),
+    };
     search.in_charge(delegator);
     let o = search.run();
     (o, search.total_counters())
