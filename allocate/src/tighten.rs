@@ -52,6 +52,13 @@ pub struct TighteningPlan {
     /// for at most this long: a far tighter start for the probes on large TSTs (C4-P4:
     /// from 325 to 233 in a second).
     pub windows: Duration,
+    /// The window searches' plan (a work budget there: [`Windows::tries`],
+    /// [`Windows::windows`]).
+    pub window_search: Windows,
+    /// A probe's work budget besides its slice: at most this many tries over its rounds
+    /// ([`Search::limit_tries`]). With it, window budgets, and slices and a time limit out
+    /// of reach, the tightening finds the same, with the same counts, on any machine.
+    pub probe_tries: Option<u64>,
 }
 
 impl Default for TighteningPlan {
@@ -61,6 +68,8 @@ impl Default for TighteningPlan {
             proof: AuctionStrategy::EarliestFinish,
             slice: Duration::from_millis(250),
             windows: Duration::from_secs(1),
+            window_search: Windows::default(),
+            probe_tries: None,
         }
     }
 }
@@ -129,7 +138,7 @@ pub fn tightest_with<M: PlatformModel>(
             settings,
             best,
             plan.windows.min(settings.time_limit / 4),
-            Windows::default(),
+            plan.window_search,
             &mut counters,
         )?;
     }
@@ -183,7 +192,7 @@ pub fn tightest_with<M: PlatformModel>(
                 Err(e) => return Err(e),
             }
         } else {
-            probe(model, tst, tighter, &mut counters)?
+            probe(model, tst, tighter, plan.probe_tries, &mut counters)?
         };
         tracing::debug!(bound, last, ?next, "tightening");
         match next {
@@ -218,12 +227,14 @@ fn probe<M: PlatformModel + ?Sized>(
     model: &M,
     tst: &Node,
     settings: Settings,
+    tries: Option<u64>,
     counters: &mut Counters,
 ) -> Result<Outcome, SearchError> {
     let started = Instant::now();
+    let mut used = 0;
     for k in (0..=3).map(Some).chain([None]) {
         let left = settings.time_limit.saturating_sub(started.elapsed());
-        if left.is_zero() {
+        if left.is_zero() || tries.is_some_and(|t| used >= t) {
             return Ok(Outcome::Stopped);
         }
         let run = Settings {
@@ -233,7 +244,11 @@ fn probe<M: PlatformModel + ?Sized>(
         };
         let o = match Search::new(model, tst, run) {
             Ok(mut s) => {
+                if let Some(t) = tries {
+                    s.limit_tries(t - used);
+                }
                 let o = s.run();
+                used += s.counters.tries;
                 counters.add(&s.counters);
                 o
             }

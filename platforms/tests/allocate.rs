@@ -312,3 +312,47 @@ fn the_window_walk_frees_consecutive_leaves_and_widens() {
         "an allocation of another TST"
     );
 }
+
+/// The tightening plan bounded by work (issue 24): with a try budget on its probes and its
+/// window searches, and slices and a time limit out of reach, two runs find the same
+/// allocation with the same counts (on any machine, loaded or not), and prove it.
+#[test]
+fn the_tightening_plan_bounded_by_work_finds_the_same_with_the_same_counts() {
+    let inst = canonical(2, 3);
+    let model = Model::new(&inst);
+    let tst = inst.tst();
+    let hour = Duration::from_secs(3600);
+    let plan = rade_allocate::TighteningPlan {
+        slice: hour,
+        windows: hour,
+        window_search: Windows {
+            slice: hour,
+            tries: Some(300),
+            windows: Some(6),
+            ..Windows::default()
+        },
+        probe_tries: Some(2_000),
+        ..rade_allocate::TighteningPlan::default()
+    };
+    let settings = Settings {
+        time_limit: hour,
+        ..Settings::default()
+    };
+    let run = || rade_allocate::tightest_with(&model, &tst, settings, None, plan).expect("runs");
+    let (a, b) = (run(), run());
+    let makespan = |o: &Outcome| match o {
+        Outcome::Allocated { makespan, .. } => *makespan,
+        other => panic!("C2-P3 allocates: {other:?}"),
+    };
+    assert!(a.proven, "C2-P3's tightest is proven");
+    assert_eq!(
+        check(&inst, &a.best),
+        makespan(&a.best),
+        "a valid allocation"
+    );
+    assert_eq!(
+        (makespan(&a.best), a.proven, a.counters),
+        (makespan(&b.best), b.proven, b.counters),
+        "the same allocation, proof and counts"
+    );
+}
