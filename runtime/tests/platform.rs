@@ -864,3 +864,24 @@ async fn a_full_mailbox_sends_the_sender_a_failure_and_is_counted() {
         "nothing more refused"
     );
 }
+
+/// `Platform::quiescent` (issue 24: counts read once the platform is quiet, not after a
+/// number of polls): a message routed and not yet handled keeps it false; once the
+/// receiver has handled it, true.
+#[actix::test]
+async fn the_platform_is_quiescent_once_every_delivered_message_is_handled() {
+    let p = Platform::start(PlatformConfig::named("q"));
+    let (tx, mut rx) = unbounded_channel();
+    p.spawn("sink", Sink(tx)).expect("spawn");
+    until(|| p.quiescent()).await;
+    assert!(p.quiescent(), "nothing delivered yet");
+    let msg = AclMessage::new(P::Inform)
+        .with_receiver(rade_acl::AgentId::new("sink@q"))
+        .with_content("hello");
+    p.route(msg);
+    // Routed and delivered to the mailbox, not handled: this task has not yielded.
+    assert!(!p.quiescent(), "a message waits in the sink's mailbox");
+    assert_eq!(next(&mut rx).await, "hello from ");
+    until(|| p.quiescent()).await;
+    assert!(p.quiescent(), "the sink has handled it");
+}

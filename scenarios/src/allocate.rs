@@ -179,22 +179,25 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
     })
 }
 
-/// Waits (at most 2 s) until no message has been routed for 10 polls in a row, so that
-/// the messages still travelling when the operator answered (the last `inform`s of the
-/// Delegation Protocol down the tree, the hand-overs to the execution agents) are counted
-/// in every run alike: the counts of a run do not depend on how fast the machine was.
+/// Waits (at most 2 s) until the agent platform is quiescent (every delivered message
+/// handled, [`rade_runtime::Platform::quiescent`]) twice in a row a millisecond apart with
+/// nothing routed in between, so that the messages still travelling when the operator
+/// answered (the last `inform`s of the Delegation Protocol down the tree, the hand-overs to
+/// the execution agents) are counted in every run alike: the counts of a run do not depend
+/// on how fast the machine was. (Before issue 24: ten polls without a routed message, which
+/// a loaded machine could pass with messages still waiting.)
 pub(crate) async fn settle(p: &rade_runtime::Platform) {
     use std::sync::atomic::Ordering;
     let deadline = std::time::Instant::now() + Duration::from_secs(2);
-    let mut quiet = 0;
-    let mut last = p.stats().routed.load(Ordering::Relaxed);
-    while quiet < 10 && std::time::Instant::now() < deadline {
+    let mut last = p.stats().routed.load(Ordering::SeqCst);
+    let mut calm = 0;
+    while calm < 2 && std::time::Instant::now() < deadline {
         actix::clock::sleep(Duration::from_millis(1)).await;
-        let now = p.stats().routed.load(Ordering::Relaxed);
-        if now == last {
-            quiet += 1;
+        let now = p.stats().routed.load(Ordering::SeqCst);
+        if now == last && p.quiescent() {
+            calm += 1;
         } else {
-            quiet = 0;
+            calm = 0;
             last = now;
         }
     }

@@ -574,9 +574,15 @@ impl<A: Agent> Handler<Deliver> for AgentActor<A> {
     fn handle(&mut self, Deliver(msg): Deliver, ctx: &mut Context<Self>) {
         if self.core.suspended {
             self.core.buffered.push_back(msg);
-            return;
+        } else {
+            self.guarded(ctx, |act, ctx| act.dispatch(msg, ctx));
         }
-        self.guarded(ctx, |act, ctx| act.dispatch(msg, ctx));
+        // After the handler's own sends were delivered (routing is one synchronous hop).
+        self.core
+            .platform
+            .stats()
+            .handled
+            .fetch_add(1, std::sync::atomic::Ordering::SeqCst);
     }
 }
 

@@ -122,6 +122,10 @@ pub struct Stats {
     pub full: AtomicU64,
     /// Agents restarted after a panic.
     pub restarts: AtomicU64,
+    /// Delivered copies an agent has taken from its mailbox and handled (or, suspended,
+    /// buffered): with `delivered`, whether any message is still waiting or being handled
+    /// ([`Platform::quiescent`]). A handler's own sends are delivered before it counts.
+    pub handled: AtomicU64,
 }
 
 /// One recorded message.
@@ -426,6 +430,16 @@ impl Platform {
         &self.inner.stats
     }
 
+    /// Whether no delivered message is waiting in a mailbox or being handled right now:
+    /// every copy delivered has been handled. (A timer may still send later; an agent that
+    /// stopped with messages in its mailbox keeps this false.)
+    pub fn quiescent(&self) -> bool {
+        let s = &self.inner.stats;
+        // Handled first: a copy handled after this read was delivered before the next one.
+        let handled = s.handled.load(Ordering::SeqCst);
+        s.delivered.load(Ordering::SeqCst) == handled
+    }
+
     /// Calls `f` with every message routed from now on, before it is delivered (a sniffer
     /// that keeps nothing: counters, filters, live displays). `f` must be quick: it runs in
     /// the sender's turn.
@@ -556,11 +570,11 @@ impl Platform {
                 };
                 match entry.mailbox.try_send(Deliver(copy)) {
                     Ok(()) => {
-                        inner.stats.delivered.fetch_add(1, Ordering::Relaxed);
+                        inner.stats.delivered.fetch_add(1, Ordering::SeqCst);
                     }
                     Err(SendError::Full(d)) if notice => {
                         entry.mailbox.do_send(d);
-                        inner.stats.delivered.fetch_add(1, Ordering::Relaxed);
+                        inner.stats.delivered.fetch_add(1, Ordering::SeqCst);
                     }
                     Err(SendError::Full(d)) => {
                         if i + 1 == n {
