@@ -5,7 +5,10 @@
 //! solvers keep their own deadline; this catches the phases that do not look at one:
 //! reading, starting a team of agents, a solver's setup), it prints what was hit and how
 //! far the run had got, and ends the process with exit status 3, the status of a run a
-//! limit stopped. Not a kernel limit: memory can grow past it by what 50 ms allocate.
+//! limit stopped. Under `ulimit -v` it also stops the run at two thirds of that limit, before
+//! an allocation past it aborts the process. Not a kernel limit: memory can grow past it by
+//! what 50 ms allocate (one allocation larger than a third of the address space still
+//! aborts).
 
 use std::time::Duration;
 
@@ -17,6 +20,20 @@ pub fn resident() -> Option<u64> {
     let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
     let pages: u64 = statm.split_whitespace().nth(1)?.parse().ok()?;
     Some(pages * 4096)
+}
+
+/// Virtual memory of this process in bytes (`/proc/self/statm`), if known.
+pub fn virtual_size() -> Option<u64> {
+    let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
+    let pages: u64 = statm.split_whitespace().next()?.parse().ok()?;
+    Some(pages * 4096)
+}
+
+/// The soft limit on this process's address space (`ulimit -v`), if one is set.
+pub fn address_space_limit() -> Option<u64> {
+    let limits = std::fs::read_to_string("/proc/self/limits").ok()?;
+    let line = limits.lines().find(|l| l.starts_with("Max address space"))?;
+    line.split_whitespace().nth(3)?.parse().ok()
 }
 
 /// The machine's memory in bytes (`/proc/meminfo`), if known.
@@ -51,13 +68,26 @@ pub fn grace(limit: Duration) -> Duration {
 /// Starts the guard thread for `limits` (nothing if neither is set); `what` names the
 /// run in the message.
 pub fn watch(limits: Limits, what: String) {
-    if limits.memory.is_none() && limits.time.is_none() {
+    let address_space = address_space_limit();
+    if limits.memory.is_none() && limits.time.is_none() && address_space.is_none() {
         return;
     }
     let spawned = std::thread::Builder::new()
         .name("rade-guard".into())
         .spawn(move || loop {
             std::thread::sleep(Duration::from_millis(50));
+            // Under `ulimit -v` an allocation past it aborts the process: stop first, at
+            // two thirds of it (a growing vector's next step is half of what it holds).
+            if let (Some(limit), Some(now)) = (address_space, virtual_size()) {
+                if now > limit / 3 * 2 {
+                    stop(&format!(
+                        "{what}: stopped near the address-space limit: {} MB of virtual \
+                         memory, the limit (ulimit -v) is {} MB",
+                        now >> 20,
+                        limit >> 20
+                    ));
+                }
+            }
             if let (Some(limit), Some(now)) = (limits.memory, resident()) {
                 if now > limit {
                     stop(&format!(
