@@ -2,6 +2,8 @@
 //! and its answers come back from the interface; others are refused with the reason; every
 //! conversation on both sides conforms.
 
+mod common;
+
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -45,7 +47,7 @@ async fn requests_pass_the_clearinghouse_or_are_refused() {
             ),
         )
         .expect("spawn");
-    actix::clock::sleep(Duration::from_millis(30)).await;
+    common::registered(&p, 1).await;
     let tst = instance.tst();
     let load = tst.find("load0_0").expect("a leaf");
 

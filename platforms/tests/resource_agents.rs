@@ -3,6 +3,8 @@
 //! bids equal the resource models' durations for the platform's state, bookings are
 //! checked against the booking constraints, and every conversation conforms.
 
+mod common;
+
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -32,7 +34,7 @@ async fn one_resource_agent(name: &str, instance: &'static Instance) -> (Platfor
             ResourceAgent::new(Arc::new(Model::new(instance)), 0),
         )
         .expect("spawn");
-    actix::clock::sleep(Duration::from_millis(30)).await;
+    common::registered(&p, 1).await;
     (p, agent)
 }
 
@@ -56,7 +58,7 @@ async fn capability_lookup_auction_and_bookings() {
             .expect("spawn")
         })
         .collect();
-    actix::clock::sleep(Duration::from_millis(50)).await;
+    common::registered(&p, 3).await;
 
     // Capability lookup: which platforms can load boxes, and which can coordinate.
     let of_type = |t: &str| DfAgentDescription {

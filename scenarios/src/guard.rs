@@ -32,7 +32,9 @@ pub fn virtual_size() -> Option<u64> {
 /// The soft limit on this process's address space (`ulimit -v`), if one is set.
 pub fn address_space_limit() -> Option<u64> {
     let limits = std::fs::read_to_string("/proc/self/limits").ok()?;
-    let line = limits.lines().find(|l| l.starts_with("Max address space"))?;
+    let line = limits
+        .lines()
+        .find(|l| l.starts_with("Max address space"))?;
     line.split_whitespace().nth(3)?.parse().ok()
 }
 
