@@ -67,7 +67,7 @@ async fn execute_asking(
             .answering(proposition, answers.iter().copied()),
     )
     .expect("the condition agent starts");
-    actix::clock::sleep(Duration::from_millis(50)).await;
+    common::registered(&p, rade_tst::PlatformModel::platforms(loaded)).await;
     let mut req = AllocateRequest::new(rade_tst::print(&loaded.tst));
     req.strategy = Some(AuctionStrategy::MarginalCost);
     req.execute = true;

@@ -62,7 +62,7 @@ async fn by_agents(
         "OP",
     )
     .expect("the agents start");
-    actix::clock::sleep(Duration::from_millis(50)).await;
+    common::registered(&p, instance.platforms.len()).await;
     let (r, _) = common::ask(&p, &op, &req, WAIT).await;
     (p, r)
 }

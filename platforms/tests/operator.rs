@@ -54,7 +54,7 @@ async fn team_judged(
     });
     let op = rade_agents::team::spawn_operator_with(&p, "OP", knowledge, watching)
         .expect("the operator");
-    actix::clock::sleep(Duration::from_millis(50)).await;
+    common::registered(&p, inst.platforms.len()).await;
     (p, op)
 }
 
