@@ -561,12 +561,12 @@ impl rade_tst::PlatformModel for Loaded {
         0
     }
     fn duration_after(&self, p: usize, prev: &Node, node: &Node) -> Option<i64> {
-        // Exact when `prev` ends at a named place; otherwise where it ends depends on where
-        // the platform was before.
-        self.duration_from(p, self.end_place(prev)?, node).ok()
+        // Exact, so a lower bound too.
+        self.exact_duration_after(p, prev, node)
     }
     fn exact_duration_after(&self, p: usize, prev: &Node, node: &Node) -> Option<i64> {
-        // Where the platform is depends on the last action with an end place only.
+        // Exact when `prev` ends at a named place; otherwise where it ends depends on where
+        // the platform was before.
         self.duration_from(p, self.end_place(prev)?, node).ok()
     }
     fn state_key(&self, p: usize, history: &[&Node]) -> Option<[u64; 2]> {

@@ -37,19 +37,7 @@ pub(crate) fn check(loaded: &Loaded) -> Result<(), ScenarioError> {
         .into_iter()
         .filter(|n| n.is_leaf())
         .collect();
-    // Every position a platform can be at.
-    let mut positions: Vec<[f64; 2]> = s.platforms.iter().map(|p| p.start).collect();
-    positions.extend(s.places.values().map(|p| p.at));
-    let (lo, hi) = positions.iter().fold(
-        ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
-        |(lo, hi), p| {
-            (
-                [lo[0].min(p[0]), lo[1].min(p[1])],
-                [hi[0].max(p[0]), hi[1].max(p[1])],
-            )
-        },
-    );
-    let corners = [lo, [lo[0], hi[1]], [hi[0], lo[1]], hi];
+    let (positions, corners) = map_box(loaded);
     // One platform of each kind (attributes and capabilities alike).
     let mut kinds: BTreeMap<String, usize> = BTreeMap::new();
     for (p, spec) in s.platforms.iter().enumerate() {
@@ -99,6 +87,24 @@ pub(crate) fn check(loaded: &Loaded) -> Result<(), ScenarioError> {
         }
     }
     Ok(())
+}
+
+/// Every position a platform can be at (each start and each place), and the corners of the
+/// box that holds them.
+fn map_box(loaded: &Loaded) -> (Vec<[f64; 2]>, [[f64; 2]; 4]) {
+    let s = &loaded.scenario;
+    let mut positions: Vec<[f64; 2]> = s.platforms.iter().map(|p| p.start).collect();
+    positions.extend(s.places.values().map(|p| p.at));
+    let (lo, hi) = positions.iter().fold(
+        ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
+        |(lo, hi), p| {
+            (
+                [lo[0].min(p[0]), lo[1].min(p[1])],
+                [hi[0].max(p[0]), hi[1].max(p[1])],
+            )
+        },
+    );
+    (positions, [lo, [lo[0], hi[1]], [hi[0], lo[1]], hi])
 }
 
 /// The longest `n` can take on platform `p` (or any platform of its kind) from anywhere
@@ -244,18 +250,7 @@ mod tests {
             let text = std::fs::read_to_string(f.expect("entry").path()).expect("reads");
             let loaded = Scenario::load_planned(&text).expect("loads");
             let s = &loaded.scenario;
-            let mut positions: Vec<[f64; 2]> = s.platforms.iter().map(|p| p.start).collect();
-            positions.extend(s.places.values().map(|p| p.at));
-            let (lo, hi) = positions.iter().fold(
-                ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
-                |(lo, hi), p| {
-                    (
-                        [lo[0].min(p[0]), lo[1].min(p[1])],
-                        [hi[0].max(p[0]), hi[1].max(p[1])],
-                    )
-                },
-            );
-            let corners = [lo, [lo[0], hi[1]], [hi[0], lo[1]], hi];
+            let (positions, corners) = map_box(&loaded);
             for n in loaded.tst.walk().into_iter().filter(|n| n.is_leaf()) {
                 for p in 0..s.platforms.len() {
                     if !loaded.can(p, n) {
