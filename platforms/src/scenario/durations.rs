@@ -18,7 +18,8 @@
 //! Platforms alike in attributes and capabilities give the same bound and the same errors
 //! (their starts are in the box), and leaves alike in action and arguments the same
 //! duration, so each pair is evaluated once: the cost is that of reading the file plus
-//! one evaluation per distinct (leaf, kind of platform).
+//! one evaluation per distinct (leaf, kind of platform), linear when leaves or platforms
+//! repeat (as in the benchmark and the shipped scenarios), leaves x kinds at worst.
 
 use std::collections::{BTreeMap, HashMap};
 
