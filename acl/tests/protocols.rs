@@ -5,7 +5,7 @@
 
 use std::time::Duration;
 
-use rade_acl::protocol::monitor::check_trace;
+use rade_acl::protocol::monitor::{check_trace, Verdict};
 use rade_acl::protocol::{
     Decision, Initiator, InitiatorEvent, Outcome, Performatives, Protocol, ProtocolError,
     Responder, ResponderEvent, SessionState, Timeouts, UNDELIVERABLE_PARAM,
@@ -282,6 +282,52 @@ fn ams_delivery_failure_ends_the_session() {
         perfs(&ev),
         ["undeliverable:ghost", "all-responses", "finished"]
     );
+}
+
+/// A node found lost (issue 25): the subscription's initiator is unreachable, so the
+/// responder's next notification comes back to it from the AMS. The conversation is over,
+/// not violated; a failure naming an agent that is no party still is.
+#[test]
+fn the_monitor_ends_a_conversation_whose_initiator_became_unreachable() {
+    let sub = AclMessage::new(P::Subscribe)
+        .with_sender("init")
+        .with_receiver("df")
+        .with_protocol("fipa-subscribe")
+        .with_conversation_id("s1");
+    let agree = sub.reply(P::Agree).with_sender("df");
+    let note = sub.reply(P::Inform).with_sender("df");
+    let back = |about: &str| {
+        AclMessage::new(P::Failure)
+            .with_sender("ams")
+            .with_receiver("df")
+            .with_conversation_id("s1")
+            .with_user_param(UNDELIVERABLE_PARAM, Expr::word(about))
+    };
+    let trace = vec![sub.clone(), agree.clone(), note.clone(), back("init")];
+    let r = check_trace(&trace);
+    assert!(r.iter().all(|c| c.verdict == Verdict::Conforms), "{r:?}");
+    // After it, nothing more may be said in that conversation.
+    let mut more = trace.clone();
+    more.push(note.clone());
+    assert!(check_trace(&more)
+        .iter()
+        .any(|c| c.verdict != Verdict::Conforms));
+    // A stranger named: still a violation.
+    let stranger = vec![sub, agree, note, back("nobody")];
+    assert!(check_trace(&stranger)
+        .iter()
+        .any(|c| c.verdict != Verdict::Conforms));
+}
+
+#[test]
+fn open_responders_are_the_sessions_still_waiting() {
+    let (mut ini, _, out) = start(Protocol::Request, P::Request, &["a", "b"]);
+    let names =
+        |i: &Initiator| -> Vec<String> { i.open_responders().map(|r| r.name.clone()).collect() };
+    assert_eq!(names(&ini), ["a", "b"]);
+    let refuse = out[0].reply(P::Refuse).with_sender("a");
+    ini.handle(&refuse, at(1)).expect("handled");
+    assert_eq!(names(&ini), ["b"]);
 }
 
 #[test]

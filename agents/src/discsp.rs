@@ -314,7 +314,13 @@ where
         .map(|i| format!("{prefix}{i}"))
         .collect();
     let (tx, rx) = oneshot::channel();
-    start_check::<S>(platform, problem, &names, deadline, Reporter::Channel(tx))?;
+    start_check::<S>(
+        &platform.for_agents(),
+        problem,
+        &names,
+        deadline,
+        Reporter::Channel(tx),
+    )?;
     let out = match tokio::time::timeout(deadline + Duration::from_millis(200), rx).await {
         Ok(Ok(r)) => r,
         _ => Err(CheckError::Timeout(deadline)),
@@ -329,7 +335,7 @@ where
 /// `names[i]`, on `platform`; node 0 gives the verdict to `report` (within `deadline`).
 /// Returns the check's conversation id.
 pub fn start_check<S: Strategy + 'static>(
-    platform: &Platform,
+    platform: &rade_runtime::AgentPlatform,
     problem: Problem,
     names: &[String],
     deadline: Duration,

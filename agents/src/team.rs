@@ -53,17 +53,23 @@ pub fn spawn_platform<M: PlatformModel + 'static>(
     legacy: Box<dyn LegacySystem>,
 ) -> Result<AgentId, AmsError> {
     let id = model.name(p).to_string();
-    let resource = agent_platform.spawn(
+    let resource = agent_platform.spawn_on(
+        &id,
         &names::resource(&id),
         ResourceAgent::new(model.clone(), p).publishing(publish),
     )?;
-    let execution =
-        agent_platform.spawn(&names::execution(&id), ExecutionAgent::with_legacy(legacy))?;
-    let delegation = agent_platform.spawn(
+    let execution = agent_platform.spawn_on(
+        &id,
+        &names::execution(&id),
+        ExecutionAgent::with_legacy(legacy),
+    )?;
+    let delegation = agent_platform.spawn_on(
+        &id,
         &names::delegation(&id),
         DelegationAgent::new(knowledge, Some(id.clone()), discsp_checks()),
     )?;
-    agent_platform.spawn(
+    agent_platform.spawn_on(
+        &id,
         &names::interface(&id),
         InterfaceAgent::new(
             approval,
@@ -177,14 +183,16 @@ pub fn spawn_operator_with(
     knowledge: Arc<dyn TeamKnowledge>,
     judge: crate::delegation::Judge,
 ) -> Result<AgentId, AmsError> {
-    agent_platform.spawn(
+    agent_platform.spawn_on(
+        name,
         &names::interface(name),
         InterfaceAgent::new(
             Box::new(|_| Err("an operator station takes no tasks".into())),
             Routes::default(),
         ),
     )?;
-    agent_platform.spawn(
+    agent_platform.spawn_on(
+        name,
         &names::delegation(name),
         DelegationAgent::new(knowledge, None, discsp_checks()).with_judge(judge),
     )
@@ -193,27 +201,29 @@ pub fn spawn_operator_with(
 /// How a delegation agent starts a distributed check: one [`crate::discsp::DisCspAgent`] per node on the
 /// delegator's agent platform, node 0 reporting to the delegator.
 pub fn discsp_checks() -> StartChecks {
-    Arc::new(|agent_platform: &Platform, start: CheckStart| {
-        let report = Reporter::Message(start.report_to);
-        let started = if start.awcs {
-            start_check::<rade_constraints::discsp::Awcs>(
-                agent_platform,
-                start.problem,
-                &start.names,
-                start.deadline,
-                report,
-            )
-        } else {
-            start_check::<rade_constraints::discsp::Bounds>(
-                agent_platform,
-                start.problem,
-                &start.names,
-                start.deadline,
-                report,
-            )
-        };
-        started.map_err(|e| e.to_string())
-    })
+    Arc::new(
+        |agent_platform: &rade_runtime::AgentPlatform, start: CheckStart| {
+            let report = Reporter::Message(start.report_to);
+            let started = if start.awcs {
+                start_check::<rade_constraints::discsp::Awcs>(
+                    agent_platform,
+                    start.problem,
+                    &start.names,
+                    start.deadline,
+                    report,
+                )
+            } else {
+                start_check::<rade_constraints::discsp::Bounds>(
+                    agent_platform,
+                    start.problem,
+                    &start.names,
+                    start.deadline,
+                    report,
+                )
+            };
+            started.map_err(|e| e.to_string())
+        },
+    )
 }
 
 /// Starts operator station `name`'s lender and an interface that routes lending requests
@@ -223,8 +233,13 @@ pub fn spawn_lender(
     name: &str,
     platforms: HashMap<String, Admitted>,
 ) -> Result<AgentId, AmsError> {
-    let lender = agent_platform.spawn(&format!("{name}-lending"), LendingAgent::new(platforms))?;
-    agent_platform.spawn(
+    let lender = agent_platform.spawn_on(
+        name,
+        &format!("{name}-lending"),
+        LendingAgent::new(platforms),
+    )?;
+    agent_platform.spawn_on(
+        name,
         &names::interface(name),
         InterfaceAgent::new(
             Box::new(|_| Ok(())),

@@ -39,8 +39,8 @@ pub use store::{Change, DfError, Directory, Subscription};
 pub const SWEEP_INTERVAL: Duration = Duration::from_millis(100);
 
 /// The DF's identifier on `platform`.
-pub fn df_aid(platform: &Platform) -> AgentId {
-    AgentId::new(platform.full_name("df"))
+pub fn df_aid(platform: &(impl rade_runtime::Names + ?Sized)) -> AgentId {
+    AgentId::new(rade_runtime::Names::full_name(platform, "df"))
 }
 
 /// Starts the DF on `platform` under the name `df`, one of the platform's services
@@ -72,6 +72,19 @@ impl Agent for DfAgent {
     }
 
     fn handle_message(&mut self, msg: AclMessage, ctx: &mut AgentContext<Self>) {
+        // A notification came back: the subscriber stopped, or its node was lost. Its
+        // subscription ends (as JADE's DF drops a dead agent's), so nothing more is sent.
+        if let Some(to) = rade_acl::protocol::undeliverable_to(&msg) {
+            if ctx.is_from(&msg, "ams") {
+                let to = ctx.platform().full_name(to);
+                if let Some(cid) = msg.conversation_id.as_deref() {
+                    if self.directory.unsubscribe(cid, &to) {
+                        tracing::info!("DF: {to} is unreachable, its subscription {cid} ends");
+                    }
+                }
+                return;
+            }
+        }
         if matches!(
             msg.performative,
             Performative::NotUnderstood | Performative::Failure

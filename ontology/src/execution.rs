@@ -38,8 +38,11 @@ use crate::resource::{parameters_expr, read_parameters};
 /// The ontology of the execution protocol.
 pub const EXECUTION_ONTOLOGY: &str = "rade-execution";
 
-/// How much less a platform waits for its children than its asker waits for it.
-pub const WAIT_STEP: Duration = Duration::from_millis(500);
+/// How much less a platform waits for its children than its asker waits for it. A
+/// backstop only, for a platform that is alive but never answers: a lost platform is found
+/// by its lease (`rade_runtime::liveness`, 1 s by default at every depth), so this is long
+/// enough that a loaded machine never reaches it.
+pub const WAIT_STEP: Duration = Duration::from_secs(20);
 
 /// How many [`WAIT_STEP`]s the operator waits for a mission of `tst`: one per level, and
 /// two more (the deepest platform's own work, and the answer's way up).

@@ -298,7 +298,7 @@ async fn a_mission_no_repair_can_save_fails_with_every_undone_node_and_why() {
 }
 
 #[actix::test]
-async fn a_lost_platform_is_noticed_by_deadline_and_the_mission_fails_cleanly() {
+async fn a_lost_platform_is_noticed_by_its_lease_and_the_mission_fails_cleanly() {
     let loaded = load("data/scenarios/victim_search_6_2.json");
     let (r, trace) = execute_with(&loaded, &["lose:P1@10"], false).await;
     let m = r.mission.as_ref().expect("a report, not a hang");

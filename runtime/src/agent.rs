@@ -159,6 +159,8 @@ pub(crate) enum Control {
     Suspend,
     Resume,
     Kill,
+    /// A node was found lost (its name, why): its open conversations end in `failure`s.
+    NodeLost(std::sync::Arc<str>, std::sync::Arc<str>),
 }
 
 /// What happens to an agent whose handler panics.
@@ -406,6 +408,8 @@ struct ResponderSlot {
 pub(crate) struct Core<A: Agent> {
     aid: AgentId,
     platform: Platform,
+    /// What [`AgentContext::platform`] hands out: the platform without `route`.
+    view: crate::platform::AgentPlatform,
     initiators: HashMap<String, InitiatorSlot<A>>,
     responders: HashMap<Key, ResponderSlot>,
     handlers: HashMap<Protocol, Box<dyn ResponderHandler<A>>>,
@@ -458,9 +462,27 @@ impl<'a, A: Agent> AgentContext<'a, A> {
         msg.sender.is_some() && self.core.platform.same_agent(msg.sender_name(), name)
     }
 
-    /// The platform.
-    pub fn platform(&self) -> &Platform {
-        &self.core.platform
+    /// The platform, as an agent may use it: names, deadlines, other agents' life cycle,
+    /// leases and counters, but no `route` (an agent sends through this context, where
+    /// the transport stamps its own name as `:sender`).
+    pub fn platform(&self) -> &crate::platform::AgentPlatform {
+        &self.core.view
+    }
+
+    /// The node (robotic platform or operator station) this agent belongs to, if it was
+    /// spawned on one ([`Platform::spawn_on`]).
+    pub fn node(&self) -> Option<std::sync::Arc<str>> {
+        self.core.platform.node_of(&self.core.aid.name)
+    }
+
+    /// Fault injection: this agent's node stops beating, as if its platform were gone. One
+    /// lease later it is found lost: every open conversation with its agents ends in the
+    /// AMS's `failure` and later messages to them are refused. Nothing if the agent
+    /// belongs to no node.
+    pub fn silence_node(&self) {
+        if let Some(n) = self.node() {
+            self.core.platform.liveness().silence(&n);
+        }
     }
 
     /// The current time.

@@ -55,6 +55,7 @@ pub mod agent;
 pub mod ams;
 pub mod handle;
 pub mod lifecycle;
+pub mod liveness;
 pub mod platform;
 pub mod prelude;
 
@@ -66,6 +67,8 @@ pub use agent::{
 };
 pub use handle::{AgentHandle, HandleError};
 pub use lifecycle::{AgentState, AmsError, Transition};
+pub use liveness::{Liveness, LivenessConfig};
 pub use platform::{
-    AgentInfo, GatewayError, Platform, PlatformConfig, ShutdownError, Stats, TraceEntry,
+    AgentInfo, AgentPlatform, GatewayError, Names, Platform, PlatformConfig, ShutdownError, Stats,
+    TraceEntry,
 };

@@ -39,6 +39,8 @@
 pub use crate::agent::{Agent, AgentContext, InitiatorHandler, Reply, ResponderHandler, TimerId};
 pub use crate::handle::{AgentHandle, HandleError};
 pub use crate::lifecycle::AgentState;
-pub use crate::platform::{GatewayError, Platform, PlatformConfig, ShutdownError};
+pub use crate::platform::{
+    AgentPlatform, GatewayError, Names, Platform, PlatformConfig, ShutdownError,
+};
 pub use rade_acl::protocol::{Decision, Performatives, ProtocolError, Timeouts};
 pub use rade_acl::{content, AclMessage, AgentId, Expr, Performative, Protocol};

@@ -57,6 +57,7 @@ impl ResponderHandler<Worker> for WorkerRequests {
         match req.content.as_deref() {
             Some("no") => Reply::Refuse("(busy)".into()),
             Some("boom") => panic!("worker exploded"),
+            Some("hang") => Reply::Agree,
             Some("later") => {
                 ctx.schedule(Duration::from_millis(20), 7);
                 Reply::Agree
@@ -71,7 +72,7 @@ impl ResponderHandler<Worker> for WorkerRequests {
         _: &mut AgentContext<Worker>,
     ) -> Reply {
         match req.content.as_deref() {
-            Some("later") => Reply::Later,
+            Some("later") | Some("hang") => Reply::Later,
             _ => Reply::Inform("(done)".into()),
         }
     }
@@ -884,4 +885,71 @@ async fn the_platform_is_quiescent_once_every_delivered_message_is_handled() {
     assert_eq!(next(&mut rx).await, "hello from ");
     until(|| p.quiescent()).await;
     assert!(p.quiescent(), "the sink has handled it");
+}
+
+/// Issue 25: a platform is found lost by its lease, not by how long an answer takes. A
+/// request its agent agreed to and never answers stays open while the node beats (past
+/// several leases); once the node stops beating, the conversation ends in the AMS's failure
+/// within about a lease, long before the result's deadline, and later messages to its agents
+/// are refused.
+#[actix::test]
+async fn a_conversation_with_a_lost_node_ends_within_the_lease_not_the_deadline() {
+    let timeouts = rade_acl::protocol::Timeouts {
+        result: Duration::from_secs(60),
+        ..Default::default()
+    };
+    let p = Platform::start(
+        PlatformConfig::named("live")
+            .with_lease(Duration::from_millis(200))
+            .with_timeouts(timeouts),
+    );
+    p.spawn_on("uav1", "uav1-worker", Worker).expect("worker");
+    assert_eq!(p.node_of("uav1-worker").as_deref(), Some("uav1"));
+    let (tx, mut rx) = unbounded_channel();
+    p.spawn(
+        "client",
+        Client {
+            to: "uav1-worker".into(),
+            content: "hang".into(),
+            tx,
+        },
+    )
+    .expect("client");
+    assert_eq!(next(&mut rx).await, "agree");
+    actix::clock::sleep(Duration::from_millis(700)).await;
+    assert!(
+        rx.try_recv().is_err(),
+        "a beating node's conversation stays open"
+    );
+    assert!(p.liveness().is_alive("uav1"));
+    let silenced = std::time::Instant::now();
+    p.liveness().silence("uav1");
+    let ev = next(&mut rx).await;
+    assert!(ev.starts_with("undeliverable uav1-worker@live"), "{ev}");
+    assert!(ev.contains("uav1 lost: no heartbeat"), "{ev}");
+    assert!(
+        silenced.elapsed() < Duration::from_secs(3),
+        "{:?}",
+        silenced.elapsed()
+    );
+    assert_eq!(next(&mut rx).await, "finished");
+    assert_eq!(
+        p.stats()
+            .nodes_lost
+            .load(std::sync::atomic::Ordering::Relaxed),
+        1
+    );
+    // Its agents are unreachable from now on.
+    let (tx, mut rx) = unbounded_channel();
+    p.spawn(
+        "client2",
+        Client {
+            to: "uav1-worker".into(),
+            content: "ok".into(),
+            tx,
+        },
+    )
+    .expect("client2");
+    let ev = next(&mut rx).await;
+    assert!(ev.contains("its node was found lost"), "{ev}");
 }

@@ -172,6 +172,14 @@ impl Initiator {
             .map(|s| &s.state)
     }
 
+    /// The responders whose sessions are not over yet.
+    pub fn open_responders(&self) -> impl Iterator<Item = &AgentId> {
+        self.sessions
+            .iter()
+            .filter(|s| !s.state.is_done())
+            .map(|s| &s.responder)
+    }
+
     /// True once every session is over.
     pub fn is_done(&self) -> bool {
         self.sessions.iter().all(|s| s.state.is_done())

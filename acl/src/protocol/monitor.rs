@@ -292,6 +292,19 @@ fn check(c: &mut Conv, msg: &AclMessage) -> Result<(), ProtocolError> {
                 s.state = SessionState::Done(Outcome::Undeliverable);
                 return Ok(());
             }
+            // The initiator itself is unreachable (stopped, or its node lost): a responder's
+            // message came back, and the conversation can go no further.
+            if to == c.initiator
+                && msg
+                    .receivers
+                    .iter()
+                    .any(|r| c.sessions.contains_key(&r.name))
+            {
+                for s in c.sessions.values_mut() {
+                    s.state = SessionState::Done(Outcome::Undeliverable);
+                }
+                return Ok(());
+            }
         }
     }
     Err(ProtocolError::NotAParty {

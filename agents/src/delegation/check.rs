@@ -29,7 +29,7 @@ use std::time::Duration;
 use rade_acl::{AclMessage, AgentId, Protocol};
 use rade_ontology::names;
 use rade_ontology::resource::{constraints_act, read_constraints, request, OwnConstraints};
-use rade_runtime::{AgentContext, InitiatorHandler, Platform};
+use rade_runtime::{AgentContext, InitiatorHandler};
 use rade_tst::Node;
 
 use super::{AfterCheck, DelegationAgent, Phase};
@@ -50,7 +50,8 @@ pub struct CheckStart {
 /// Starts the node agents of a check on the agent platform and returns the check's
 /// conversation id (or why they could not be started). The delegation agent does not
 /// know the node agents' code: the composition root gives it this function.
-pub type StartChecks = Arc<dyn Fn(&Platform, CheckStart) -> Result<String, String> + Send + Sync>;
+pub type StartChecks =
+    Arc<dyn Fn(&rade_runtime::AgentPlatform, CheckStart) -> Result<String, String> + Send + Sync>;
 
 /// A check gathering the platforms' own constraints.
 pub(super) struct Gathering {

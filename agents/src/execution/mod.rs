@@ -198,6 +198,7 @@ impl ExecutionAgent {
                     if self.legacy.lost_at().is_some_and(|t| t <= end) {
                         tracing::info!(agent = %ctx.aid(), "lost at {:?} during {node}: silent from now on", self.legacy.lost_at());
                         state.silent = true;
+                        ctx.silence_node();
                         continue;
                     }
                     if let Some(f) = state.realtime {
@@ -557,6 +558,7 @@ impl ResponderHandler<ExecutionAgent> for Requests {
                 };
                 if state.silent || lost {
                     state.silent = true;
+                    ctx.silence_node();
                     // Lost: no answer at all; the asker notices by its deadline.
                     return Reply::Later;
                 }

@@ -28,6 +28,7 @@ impl<A: Agent> AgentActor<A> {
             agent,
             core: Core {
                 aid,
+                view: platform.for_agents(),
                 platform,
                 initiators: HashMap::new(),
                 responders: HashMap::new(),
@@ -155,6 +156,24 @@ impl<A: Agent> AgentActor<A> {
                     .transition(&self.core.aid.name, Transition::Destroy);
                 ctx.stop();
             }
+        }
+    }
+
+    /// Every open initiator session with an agent of the lost `node` gets the AMS's
+    /// `failure` for that agent (as if it were undeliverable): the conversation ends
+    /// within the lease, and the handler hears it as it hears any unreachable responder.
+    fn node_lost(&mut self, node: &str, why: &str, ctx: &mut Context<Self>) {
+        let platform = self.core.platform.clone();
+        let mut notices = Vec::new();
+        for (cid, slot) in &self.core.initiators {
+            for r in slot.machine.open_responders() {
+                if platform.node_of(&r.name).as_deref() == Some(node) {
+                    notices.push(platform.lost_notice(cid, &self.core.aid, r, why));
+                }
+            }
+        }
+        for m in notices {
+            self.guarded(ctx, |act, ctx| act.dispatch(m, ctx));
         }
     }
 
@@ -602,6 +621,7 @@ impl<A: Agent> Handler<Control> for AgentActor<A> {
                 }
             }
             Control::Kill => self.finish(ctx, Transition::Destroy),
+            Control::NodeLost(node, why) => self.node_lost(&node, &why, ctx),
         }
     }
 }

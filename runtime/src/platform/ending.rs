@@ -11,13 +11,12 @@ impl Platform {
     /// [`Platform::shutdown`], then waits, for at most `deadline` in all, until every agent
     /// has ended with its takedown run. The error names the agents still running.
     pub async fn shutdown_and_wait(&self, deadline: Duration) -> Result<(), ShutdownError> {
-        let endings: Vec<(String, Arc<crate::handle::Ending>)> = match self.inner.directory.read() {
-            Ok(dir) => dir
-                .values()
-                .map(|e| (e.aid.name.clone(), e.ending.clone()))
-                .collect(),
-            Err(_) => Vec::new(),
-        };
+        let endings: Vec<(String, Arc<crate::handle::Ending>)> = self
+            .inner
+            .directory
+            .iter()
+            .map(|e| (e.aid.name.clone(), e.ending.clone()))
+            .collect();
         self.shutdown();
         let until = std::time::Instant::now() + deadline;
         let mut running = Vec::new();
@@ -58,14 +57,12 @@ impl Platform {
                     .read()
                     .map(|s| s.clone())
                     .unwrap_or_default();
-                match self.inner.directory.read() {
-                    Ok(dir) => dir
-                        .values()
-                        .filter(|e| !services.contains(e.aid.local_name()) && !e.ending.ended())
-                        .map(|e| (e.aid.name.clone(), e.ending.clone()))
-                        .collect(),
-                    Err(_) => Vec::new(),
-                }
+                self.inner
+                    .directory
+                    .iter()
+                    .filter(|e| !services.contains(e.aid.local_name()) && !e.ending.ended())
+                    .map(|e| (e.aid.name.clone(), e.ending.clone()))
+                    .collect()
             };
             let Some((_, first)) = waiting.first() else {
                 break;

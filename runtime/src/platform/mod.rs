@@ -7,20 +7,24 @@
 //! the receiver's name in the `X-rade-undeliverable` parameter; a failure that cannot be
 //! returned either is logged and counted, never dropped silently.
 
-use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Mutex, RwLock};
-use std::time::Duration;
+use std::sync::{Arc, Mutex, RwLock, Weak};
+use std::time::{Duration, Instant};
 
 use actix::prelude::*;
+use dashmap::DashMap;
 use rade_acl::protocol::{Timeouts, UNDELIVERABLE_PARAM};
 use rade_acl::{content, AclMessage, AgentId, Expr, Performative, Timestamp};
 
 mod ending;
+mod view;
+
+pub use view::{AgentPlatform, Names};
 
 use crate::agent::{Agent, AgentActor, Control, Deliver, RestartPolicy};
 use crate::ams::AmsAgent;
 use crate::lifecycle::{AgentState, AmsError, Transition};
+use crate::liveness::{Liveness, LivenessConfig, Lost};
 
 /// How to build a platform.
 #[derive(Debug, Clone)]
@@ -36,6 +40,10 @@ pub struct PlatformConfig {
     /// the AMS's `failure` `(MTS-error <receiver> "mailbox-full: ...")` and the platform
     /// counts it in [`Stats::full`] (and [`Stats::undeliverable`]).
     pub mailbox: usize,
+    /// Leases of the nodes (see [`crate::liveness`]): a node whose agents stop beating for
+    /// a lease (1 s by default) is lost, and every open conversation with its agents ends
+    /// with the AMS's `failure`.
+    pub liveness: LivenessConfig,
 }
 
 /// The default mailbox capacity: 2^20 messages, far above what rade's benchmarks queue
@@ -50,6 +58,7 @@ impl Default for PlatformConfig {
             timeouts: Timeouts::default(),
             sniff: false,
             mailbox: DEFAULT_MAILBOX,
+            liveness: LivenessConfig::default(),
         }
     }
 }
@@ -80,6 +89,12 @@ impl PlatformConfig {
         self.mailbox = capacity;
         self
     }
+
+    /// Sets the nodes' lease.
+    pub fn with_lease(mut self, lease: Duration) -> Self {
+        self.liveness = LivenessConfig::with_lease(lease);
+        self
+    }
 }
 
 /// What the AMS knows of one agent.
@@ -98,6 +113,8 @@ struct Entry {
     control: Recipient<Control>,
     /// Signals the agent's end, for [`Platform::shutdown_and_wait`].
     ending: Arc<crate::handle::Ending>,
+    /// The node (robotic platform or operator station) whose agent it is, if any.
+    node: Option<Arc<str>>,
 }
 
 /// Counters of the message transport.
@@ -109,8 +126,7 @@ pub struct Stats {
     pub delivered: AtomicU64,
     /// Copies that could not be delivered (a failure went back to the sender).
     pub undeliverable: AtomicU64,
-    /// Failures that could not be returned to their sender either (logged), and messages
-    /// routed while the directory lock was poisoned (a panic while it was held).
+    /// Failures that could not be returned to their sender either (logged).
     pub lost: AtomicU64,
     /// Messages an agent sent with a `:sender` naming another agent: refused, never
     /// delivered; the agent got a `failure` from the AMS.
@@ -126,6 +142,8 @@ pub struct Stats {
     /// buffered): with `delivered`, whether any message is still waiting or being handled
     /// ([`Platform::quiescent`]). A handler's own sends are delivered before it counts.
     pub handled: AtomicU64,
+    /// Nodes found lost (their lease ran out; see [`crate::liveness`]).
+    pub nodes_lost: AtomicU64,
 }
 
 /// One recorded message.
@@ -143,7 +161,14 @@ type Observer = Box<dyn Fn(&AclMessage) + Send + Sync>;
 struct Inner {
     name: String,
     timeouts: Timeouts,
-    directory: RwLock<HashMap<String, Entry>>,
+    /// The white pages: concurrent, so that routing takes no global lock.
+    directory: DashMap<String, Entry>,
+    /// This platform instance, unique across processes and runs: conversation ids carry
+    /// it, so that two processes never make the same one.
+    instance: uuid::Uuid,
+    /// Short form of `instance` in conversation ids.
+    instance_tag: String,
+    liveness: Liveness,
     sniffing: AtomicBool,
     trace: Mutex<Vec<TraceEntry>>,
     observers: RwLock<Vec<Observer>>,
@@ -173,11 +198,15 @@ impl Platform {
     /// Starts a platform with its AMS. Must be called inside a running actix `System`
     /// (`#[actix::main]`, `#[actix::test]`, or `System::new().block_on`).
     pub fn start(config: PlatformConfig) -> Platform {
+        let instance = uuid::Uuid::new_v4();
         let p = Platform {
             inner: Arc::new(Inner {
                 name: config.name,
                 timeouts: config.timeouts,
-                directory: RwLock::new(HashMap::new()),
+                directory: DashMap::new(),
+                instance,
+                instance_tag: instance.simple().to_string()[..12].to_string(),
+                liveness: Liveness::new(config.liveness),
                 services: RwLock::new(["ams".to_string()].into_iter().collect()),
                 mailbox: config.mailbox,
                 sniffing: AtomicBool::new(config.sniff),
@@ -191,7 +220,79 @@ impl Platform {
         if let Err(e) = p.spawn("ams", AmsAgent) {
             tracing::error!("could not start the AMS: {e}");
         }
+        p.start_keeper();
         p
+    }
+
+    /// The keeper thread: beats this process's nodes and finds the lost ones (see
+    /// [`crate::liveness`]). A thread of its own, so that a busy arbiter does not stop the
+    /// beats; it ends with the platform.
+    fn start_keeper(&self) {
+        let weak: Weak<Inner> = Arc::downgrade(&self.inner);
+        let period = self.inner.liveness.config().beat;
+        let r = std::thread::Builder::new()
+            .name(format!("rade-keeper-{}", self.inner.name))
+            .spawn(move || {
+                let mut expected = Instant::now() + period;
+                loop {
+                    std::thread::sleep(expected.saturating_duration_since(Instant::now()));
+                    let Some(inner) = weak.upgrade() else { return };
+                    if inner.shut_down.load(Ordering::Relaxed) {
+                        return;
+                    }
+                    let now = Instant::now();
+                    let late = now.saturating_duration_since(expected);
+                    let lost = inner.liveness.tick(now, late);
+                    let p = Platform { inner };
+                    for l in lost {
+                        p.node_lost(l);
+                    }
+                    expected = now + period;
+                }
+            });
+        if let Err(e) = r {
+            tracing::error!("could not start the liveness keeper: {e}");
+        }
+    }
+
+    /// Ends every open conversation with the agents of a lost node: each agent of this
+    /// process gets told, and feeds its sessions the AMS's `failure`.
+    fn node_lost(&self, lost: Lost) {
+        self.inner.stats.nodes_lost.fetch_add(1, Ordering::Relaxed);
+        tracing::warn!(node = %lost.node, "{}", lost.why);
+        let node: Arc<str> = lost.node.into();
+        let why: Arc<str> = lost.why.into();
+        let controls: Vec<Recipient<Control>> = self
+            .inner
+            .directory
+            .iter()
+            .map(|e| e.control.clone())
+            .collect();
+        for c in controls {
+            c.do_send(Control::NodeLost(node.clone(), why.clone()));
+        }
+    }
+
+    /// The leases of the nodes this process knows.
+    pub fn liveness(&self) -> &Liveness {
+        &self.inner.liveness
+    }
+
+    /// The node whose agent `name` is (a local agent spawned with [`Platform::spawn_on`]).
+    pub fn node_of(&self, name: &str) -> Option<Arc<str>> {
+        let full = self.full_name(name);
+        self.inner.directory.get(&full).and_then(|e| e.node.clone())
+    }
+
+    /// Whether `name`'s node was found lost.
+    pub fn lost_node_of(&self, name: &str) -> Option<Arc<str>> {
+        self.node_of(name)
+            .filter(|n| self.inner.liveness.is_lost(n))
+    }
+
+    /// This platform instance's id, unique across processes.
+    pub fn instance(&self) -> uuid::Uuid {
+        self.inner.instance
     }
 
     /// The platform name.
@@ -255,20 +356,46 @@ impl Platform {
         }
     }
 
-    /// A conversation id unique on this platform.
+    /// A conversation id unique across processes: a counter, the agent's local name and
+    /// 48 bits of this platform instance's uuid.
     pub fn new_conversation_id(&self, who: &str) -> String {
         let n = self
             .inner
             .conversation_counter
             .fetch_add(1, Ordering::Relaxed);
-        format!("C{n}-{}", who.split('@').next().unwrap_or(who))
+        format!(
+            "C{n}-{}-{}",
+            who.split('@').next().unwrap_or(who),
+            self.inner.instance_tag
+        )
     }
 
     /// Registers and starts an agent on the current arbiter. If the agent panics it is
     /// deregistered (use [`Platform::spawn_supervised`] to restart it instead).
     pub fn spawn<A: Agent>(&self, local_name: &str, agent: A) -> Result<AgentId, AmsError> {
-        self.spawn_inner(local_name, agent, None, RestartPolicy::Deregister)
+        self.spawn_inner(local_name, agent, None, RestartPolicy::Deregister, None)
             .map(|h| h.aid().clone())
+    }
+
+    /// [`Platform::spawn`] for an agent of `node` (a robotic platform or operator station
+    /// this process hosts): the node's lease is kept by this process from now on, and when
+    /// the node is lost ([`crate::liveness`]) every open conversation with its agents ends
+    /// in the AMS's `failure` and later messages to them are refused.
+    pub fn spawn_on<A: Agent>(
+        &self,
+        node: &str,
+        local_name: &str,
+        agent: A,
+    ) -> Result<AgentId, AmsError> {
+        self.inner.liveness.host(node, Instant::now());
+        self.spawn_inner(
+            local_name,
+            agent,
+            None,
+            RestartPolicy::Deregister,
+            Some(node.into()),
+        )
+        .map(|h| h.aid().clone())
     }
 
     /// [`Platform::spawn`], returning a handle that can await the agent's end and the value
@@ -279,7 +406,7 @@ impl Platform {
         local_name: &str,
         agent: A,
     ) -> Result<crate::AgentHandle<A>, AmsError> {
-        self.spawn_inner(local_name, agent, None, RestartPolicy::Deregister)
+        self.spawn_inner(local_name, agent, None, RestartPolicy::Deregister, None)
     }
 
     /// Registers and starts an agent that the platform rebuilds with `factory` after a
@@ -295,6 +422,7 @@ impl Platform {
             factory(),
             Some(Box::new(factory)),
             RestartPolicy::Restart { max_restarts },
+            None,
         )
         .map(|h| h.aid().clone())
     }
@@ -305,6 +433,7 @@ impl Platform {
         agent: A,
         factory: Option<Box<dyn Fn() -> A>>,
         policy: RestartPolicy,
+        node: Option<Arc<str>>,
     ) -> Result<crate::AgentHandle<A>, AmsError> {
         if self.inner.shut_down.load(Ordering::Relaxed) {
             return Err(AmsError::ShutDown);
@@ -314,14 +443,10 @@ impl Platform {
         }
         let full = self.full_name(local_name);
         let aid = AgentId::new(full.clone());
-        let mut dir = self
-            .inner
-            .directory
-            .write()
-            .map_err(|_| AmsError::ShutDown)?;
-        if dir.contains_key(&full) {
-            return Err(AmsError::AlreadyRegistered(full));
-        }
+        let slot = match self.inner.directory.entry(full.clone()) {
+            dashmap::Entry::Occupied(_) => return Err(AmsError::AlreadyRegistered(full)),
+            dashmap::Entry::Vacant(v) => v,
+        };
         let ending = crate::handle::Ending::new();
         let actor = AgentActor::new(
             aid.clone(),
@@ -336,33 +461,29 @@ impl Platform {
         let mut actor_ctx = actix::Context::new();
         actor_ctx.set_mailbox_capacity(self.inner.mailbox);
         let addr = actor_ctx.run(actor);
-        dir.insert(
-            full,
-            Entry {
-                aid: aid.clone(),
-                state: AgentState::Initiated,
-                mailbox: addr.clone().recipient(),
-                control: addr.clone().recipient(),
-                ending: ending.clone(),
-            },
-        );
+        slot.insert(Entry {
+            aid: aid.clone(),
+            state: AgentState::Initiated,
+            mailbox: addr.clone().recipient(),
+            control: addr.clone().recipient(),
+            ending: ending.clone(),
+            node,
+        });
         Ok(crate::AgentHandle::new(aid, addr, ending))
     }
 
     /// Applies a life-cycle transition in the white pages.
     pub(crate) fn transition(&self, name: &str, t: Transition) -> Result<AgentState, AmsError> {
         let full = self.full_name(name);
-        let mut dir = self
+        let mut e = self
             .inner
             .directory
-            .write()
-            .map_err(|_| AmsError::ShutDown)?;
-        let e = dir
             .get_mut(&full)
             .ok_or_else(|| AmsError::NotRegistered(full.clone()))?;
         let next = e.state.apply(t)?;
         if next == AgentState::Deleted {
-            dir.remove(&full);
+            drop(e);
+            self.inner.directory.remove(&full);
         } else {
             e.state = next;
         }
@@ -372,12 +493,9 @@ impl Platform {
     fn control(&self, name: &str, t: Transition, c: Control) -> Result<(), AmsError> {
         let full = self.full_name(name);
         let target = {
-            let dir = self
+            let e = self
                 .inner
                 .directory
-                .read()
-                .map_err(|_| AmsError::ShutDown)?;
-            let e = dir
                 .get(&full)
                 .ok_or_else(|| AmsError::NotRegistered(full.clone()))?;
             e.state.apply(t)?;
@@ -405,17 +523,18 @@ impl Platform {
 
     /// The state of an agent.
     pub fn state_of(&self, name: &str) -> Option<AgentState> {
-        let dir = self.inner.directory.read().ok()?;
-        dir.get(&self.full_name(name)).map(|e| e.state)
+        self.inner
+            .directory
+            .get(&self.full_name(name))
+            .map(|e| e.state)
     }
 
     /// Every registered agent.
     pub fn agents(&self) -> Vec<AgentInfo> {
-        let Ok(dir) = self.inner.directory.read() else {
-            return Vec::new();
-        };
-        let mut v: Vec<AgentInfo> = dir
-            .values()
+        let mut v: Vec<AgentInfo> = self
+            .inner
+            .directory
+            .iter()
             .map(|e| AgentInfo {
                 aid: e.aid.clone(),
                 state: e.state,
@@ -539,16 +658,7 @@ impl Platform {
         }
         let mut failed: Vec<(String, &'static str)> = Vec::new();
         {
-            let Ok(dir) = inner.directory.read() else {
-                // A handler panicked while holding the lock: nothing can be delivered
-                // any more, but nothing goes uncounted either.
-                inner.stats.lost.fetch_add(n as u64, Ordering::Relaxed);
-                tracing::error!(
-                    receivers = n,
-                    "message lost: the directory lock is poisoned"
-                );
-                return;
-            };
+            let dir = &inner.directory;
             // The AMS's notice that a message was not delivered reaches its sender even past
             // a full mailbox (at most one per message the sender sent): else it would be lost.
             let notice = msg.performative == Performative::Failure
@@ -563,6 +673,17 @@ impl Platform {
                     failed.push((name.clone(), "agent not found"));
                     continue;
                 };
+                if entry
+                    .node
+                    .as_deref()
+                    .is_some_and(|n| inner.liveness.is_lost(n))
+                {
+                    failed.push((
+                        entry.aid.name.clone(),
+                        "agent unreachable: its node was found lost (no heartbeat within its lease)",
+                    ));
+                    continue;
+                }
                 let copy = if i + 1 == n {
                     std::mem::replace(&mut msg, AclMessage::new(Performative::Inform))
                 } else {
@@ -616,6 +737,31 @@ impl Platform {
             content::aid_expr(about),
             Expr::string(why),
         ])]));
+        f
+    }
+
+    /// The AMS's `failure` telling `to` that its conversation `cid` with `about` ended
+    /// because `about`'s node was lost: the same form as an undeliverable message's.
+    pub(crate) fn lost_notice(
+        &self,
+        cid: &str,
+        to: &AgentId,
+        about: &AgentId,
+        why: &str,
+    ) -> AclMessage {
+        let mut f = AclMessage::new(Performative::Failure);
+        f.receivers = vec![to.clone()];
+        f.sender = Some(self.ams());
+        f.conversation_id = Some(cid.to_string());
+        f.content = Some(content::content_of([Expr::list([
+            Expr::word("MTS-error"),
+            content::aid_expr(about),
+            Expr::string(format!("agent unreachable: {why}")),
+        ])]));
+        f.user_params.push(rade_acl::UserParam {
+            name: UNDELIVERABLE_PARAM.into(),
+            value: Expr::string(about.name.clone()),
+        });
         f
     }
 
@@ -744,27 +890,6 @@ mod tests {
                     "{a} {b}"
                 );
             }
-        });
-    }
-
-    #[test]
-    fn a_message_routed_while_the_directory_is_poisoned_is_counted_as_lost() {
-        actix::System::new().block_on(async {
-            let p = Platform::start(PlatformConfig::named("poison"));
-            let inner = Arc::clone(&p.inner);
-            // A panic while the directory's write lock is held poisons it.
-            let _ = std::thread::spawn(move || {
-                let _guard = inner.directory.write();
-                panic!("poison the directory");
-            })
-            .join();
-            assert!(p.inner.directory.read().is_err(), "poisoned");
-            let m = AclMessage::new(Performative::Inform)
-                .with_sender("a")
-                .with_receiver("b")
-                .with_receiver("c");
-            p.route(m);
-            assert_eq!(p.stats().lost.load(Ordering::Relaxed), 2);
         });
     }
 }
