@@ -69,6 +69,6 @@ pub use handle::{AgentHandle, HandleError};
 pub use lifecycle::{AgentState, AmsError, Transition};
 pub use liveness::{Liveness, LivenessConfig};
 pub use platform::{
-    AgentInfo, AgentPlatform, GatewayError, Names, Platform, PlatformConfig, ShutdownError, Stats,
-    TraceEntry,
+    AgentInfo, AgentPlatform, GatewayError, InboundError, Names, Platform, PlatformConfig,
+    ShutdownError, Stats, TraceEntry, Transport,
 };

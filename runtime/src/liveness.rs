@@ -71,6 +71,9 @@ pub struct Lost {
 pub struct Liveness {
     config: LivenessConfig,
     leases: DashMap<String, Lease>,
+    /// The transport cannot hear other processes (its connection is down): their silence
+    /// is not theirs, so their leases are held until it hears again.
+    blind: std::sync::atomic::AtomicBool,
 }
 
 impl Liveness {
@@ -79,6 +82,7 @@ impl Liveness {
         Liveness {
             config,
             leases: DashMap::new(),
+            blind: std::sync::atomic::AtomicBool::new(false),
         }
     }
 
@@ -122,6 +126,35 @@ impl Liveness {
         }
     }
 
+    /// The transport's connection is down (`true`) or back (`false`): while it is down, no
+    /// other process's node is found lost for its silence.
+    pub fn set_blind(&self, blind: bool) {
+        self.blind.store(blind, std::sync::atomic::Ordering::SeqCst);
+    }
+
+    /// This process's nodes that beat now (not silenced, not lost): what a transport
+    /// announces to the others.
+    pub fn beating(&self) -> Vec<String> {
+        let mut v: Vec<String> = self
+            .leases
+            .iter()
+            .filter(|e| e.local && !e.silenced && !e.lost)
+            .map(|e| e.key().clone())
+            .collect();
+        v.sort();
+        v
+    }
+
+    /// Whether this process hosts any node.
+    pub fn hosts_any(&self) -> bool {
+        self.leases.iter().any(|e| e.local)
+    }
+
+    /// Whether `node` is one of this process's.
+    pub fn is_local(&self, node: &str) -> bool {
+        self.leases.get(node).is_some_and(|e| e.local)
+    }
+
     /// Whether `node` was found lost.
     pub fn is_lost(&self, node: &str) -> bool {
         self.leases.get(node).is_some_and(|e| e.lost)
@@ -149,11 +182,12 @@ impl Liveness {
     /// returns the nodes whose lease ran out, each once.
     pub fn tick(&self, now: Instant, late: Duration) -> Vec<Lost> {
         let mut lost = Vec::new();
+        let blind = self.blind.load(std::sync::atomic::Ordering::SeqCst);
         for mut e in self.leases.iter_mut() {
             if e.lost {
                 continue;
             }
-            if e.local && !e.silenced {
+            if (e.local && !e.silenced) || (blind && !e.local) {
                 e.last = now;
                 continue;
             }
@@ -228,6 +262,18 @@ mod tests {
         // With no beat after the stall, the lease runs out one lease later.
         assert!(l.tick(t0 + ms(5900), Duration::ZERO).is_empty());
         assert_eq!(l.tick(t0 + ms(6300), Duration::ZERO).len(), 1);
+    }
+
+    #[test]
+    fn while_blind_no_remote_node_is_lost() {
+        let l = Liveness::new(LivenessConfig::with_lease(ms(1000)));
+        let t0 = Instant::now();
+        l.beat("P1", t0);
+        l.set_blind(true);
+        assert!(l.tick(t0 + ms(5000), Duration::ZERO).is_empty());
+        l.set_blind(false);
+        assert!(l.tick(t0 + ms(5500), Duration::ZERO).is_empty());
+        assert_eq!(l.tick(t0 + ms(6100), Duration::ZERO).len(), 1);
     }
 
     #[test]

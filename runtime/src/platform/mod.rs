@@ -17,7 +17,10 @@ use rade_acl::protocol::{Timeouts, UNDELIVERABLE_PARAM};
 use rade_acl::{content, AclMessage, AgentId, Expr, Performative, Timestamp};
 
 mod ending;
+mod remote;
 mod view;
+
+pub use remote::{InboundError, Transport};
 
 pub use view::{AgentPlatform, Names};
 
@@ -144,6 +147,10 @@ pub struct Stats {
     pub handled: AtomicU64,
     /// Nodes found lost (their lease ran out; see [`crate::liveness`]).
     pub nodes_lost: AtomicU64,
+    /// Copies handed to the transport for another process's agent ([`Platform::attach`]).
+    pub carried: AtomicU64,
+    /// Copies a transport brought from another process and delivered here.
+    pub inbound: AtomicU64,
 }
 
 /// One recorded message.
@@ -169,6 +176,8 @@ struct Inner {
     /// Short form of `instance` in conversation ids.
     instance_tag: String,
     liveness: Liveness,
+    /// Carries messages to other processes' agents, once attached.
+    transport: std::sync::OnceLock<Arc<dyn Transport>>,
     sniffing: AtomicBool,
     trace: Mutex<Vec<TraceEntry>>,
     observers: RwLock<Vec<Observer>>,
@@ -207,6 +216,7 @@ impl Platform {
                 instance,
                 instance_tag: instance.simple().to_string()[..12].to_string(),
                 liveness: Liveness::new(config.liveness),
+                transport: std::sync::OnceLock::new(),
                 services: RwLock::new(["ams".to_string()].into_iter().collect()),
                 mailbox: config.mailbox,
                 sniffing: AtomicBool::new(config.sniff),
@@ -281,7 +291,10 @@ impl Platform {
     /// The node whose agent `name` is (a local agent spawned with [`Platform::spawn_on`]).
     pub fn node_of(&self, name: &str) -> Option<Arc<str>> {
         let full = self.full_name(name);
-        self.inner.directory.get(&full).and_then(|e| e.node.clone())
+        match self.inner.directory.get(&full) {
+            Some(e) => e.node.clone(),
+            None => self.remote_node_of(&full),
+        }
     }
 
     /// Whether `name`'s node was found lost.
@@ -656,7 +669,7 @@ impl Platform {
             self.bounce(&msg, "", "the message has no receiver");
             return;
         }
-        let mut failed: Vec<(String, &'static str)> = Vec::new();
+        let mut failed: Vec<(String, std::borrow::Cow<'static, str>)> = Vec::new();
         {
             let dir = &inner.directory;
             // The AMS's notice that a message was not delivered reaches its sender even past
@@ -670,7 +683,11 @@ impl Platform {
                 let name = &msg.receivers[i].name;
                 let entry = dir.get(name.as_str());
                 let Some(entry) = entry else {
-                    failed.push((name.clone(), "agent not found"));
+                    match self.carry(&msg.receivers[i], &msg) {
+                        Some(Ok(())) => {}
+                        Some(Err(why)) => failed.push((name.clone(), why)),
+                        None => failed.push((name.clone(), "agent not found".into())),
+                    }
                     continue;
                 };
                 if entry
@@ -680,11 +697,14 @@ impl Platform {
                 {
                     failed.push((
                         entry.aid.name.clone(),
-                        "agent unreachable: its node was found lost (no heartbeat within its lease)",
+                        "agent unreachable: its node was found lost (no heartbeat within its lease)"
+                            .into(),
                     ));
                     continue;
                 }
-                let copy = if i + 1 == n {
+                // The last copy takes the message itself, unless a failure still has to
+                // quote it to its sender.
+                let copy = if i + 1 == n && failed.is_empty() {
                     std::mem::replace(&mut msg, AclMessage::new(Performative::Inform))
                 } else {
                     msg.clone()
@@ -704,20 +724,24 @@ impl Platform {
                         inner.stats.full.fetch_add(1, Ordering::Relaxed);
                         failed.push((
                             entry.aid.name.clone(),
-                            "mailbox-full: the receiver has more messages waiting than its mailbox holds",
+                            "mailbox-full: the receiver has more messages waiting than its mailbox holds"
+                                .into(),
                         ));
                     }
                     Err(SendError::Closed(d)) => {
                         if i + 1 == n {
                             msg = d.0;
                         }
-                        failed.push((entry.aid.name.clone(), "agent unreachable: it has stopped"));
+                        failed.push((
+                            entry.aid.name.clone(),
+                            "agent unreachable: it has stopped".into(),
+                        ));
                     }
                 }
             }
         }
         for (to, why) in failed {
-            self.bounce(&msg, &to, why);
+            self.bounce(&msg, &to, &why);
         }
     }
 
