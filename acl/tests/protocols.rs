@@ -306,10 +306,21 @@ fn the_monitor_ends_a_conversation_whose_initiator_became_unreachable() {
     let trace = vec![sub.clone(), agree.clone(), note.clone(), back("init")];
     let r = check_trace(&trace);
     assert!(r.iter().all(|c| c.verdict == Verdict::Conforms), "{r:?}");
-    // After it, nothing more may be said in that conversation.
+    // A notification already in flight comes back too: not a violation.
     let mut more = trace.clone();
     more.push(note.clone());
-    assert!(check_trace(&more)
+    more.push(back("init"));
+    let r = check_trace(&more);
+    assert!(r.iter().all(|c| c.verdict == Verdict::Conforms), "{r:?}");
+    // But the initiator itself may say nothing more.
+    let mut late = trace.clone();
+    late.push(
+        AclMessage::new(P::Cancel)
+            .with_sender("init")
+            .with_receiver("df")
+            .with_conversation_id("s1"),
+    );
+    assert!(check_trace(&late)
         .iter()
         .any(|c| c.verdict != Verdict::Conforms));
     // A stranger named: still a violation.

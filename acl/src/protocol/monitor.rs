@@ -131,6 +131,9 @@ struct Conv {
     sessions: HashMap<String, MonSession>,
     messages: usize,
     verdict: Verdict,
+    /// The initiator was found unreachable: what a responder had already sent it is in
+    /// flight and comes back from the AMS too.
+    initiator_gone: bool,
 }
 
 /// Checks a whole trace. Reports come in the order conversations first appear.
@@ -194,6 +197,7 @@ fn open(id: String, index: usize, msg: &AclMessage) -> Conv {
         sessions: HashMap::new(),
         messages: 1,
         verdict: Verdict::Conforms,
+        initiator_gone: false,
     };
     let Some(name) = &msg.protocol else {
         c.verdict = Verdict::Unchecked;
@@ -280,6 +284,16 @@ fn check(c: &mut Conv, msg: &AclMessage) -> Result<(), ProtocolError> {
         }
         return Ok(());
     }
+    if c.initiator_gone {
+        // Nothing reaches the initiator any more: a responder's message to it was sent
+        // before the responder heard (it bounces), and so are the AMS's notices.
+        let to_initiator = msg.receivers.iter().all(|r| r.name == c.initiator);
+        let notice = undeliverable_to(msg).is_some()
+            && msg.sender.as_ref().is_some_and(|a| a.local_name() == "ams");
+        if (to_initiator && c.sessions.contains_key(sender)) || notice {
+            return Ok(());
+        }
+    }
     if let Some(s) = c.sessions.get_mut(sender) {
         check_in_reply_to(&c.id, sender, msg, &s.from_initiator)?;
         s.state = advance(&c.id, protocol, &s.state, Party::Responder, sender, msg)?;
@@ -303,6 +317,7 @@ fn check(c: &mut Conv, msg: &AclMessage) -> Result<(), ProtocolError> {
                 for s in c.sessions.values_mut() {
                     s.state = SessionState::Done(Outcome::Undeliverable);
                 }
+                c.initiator_gone = true;
                 return Ok(());
             }
         }
