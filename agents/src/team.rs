@@ -249,7 +249,7 @@ pub fn spawn_lender(
 }
 
 /// Messages by kind, as section 7.1 counts them (between different platforms) and the rest.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub struct MessageCounts {
     /// Auction messages between platforms (bid requests and answers).
     pub auction: u64,
@@ -263,6 +263,17 @@ pub struct MessageCounts {
     pub local: u64,
     /// Everything else (the operator's request to its own delegator, the AMS).
     pub other: u64,
+}
+
+impl std::ops::AddAssign for MessageCounts {
+    fn add_assign(&mut self, o: MessageCounts) {
+        self.auction += o.auction;
+        self.delegation += o.delegation;
+        self.constraint += o.constraint;
+        self.lookup += o.lookup;
+        self.local += o.local;
+        self.other += o.other;
+    }
 }
 
 impl MessageCounts {
@@ -298,16 +309,41 @@ pub struct MessageCounter {
 pub const KIND_GENERATION: usize = 1 << 16;
 
 impl MessageCounter {
-    /// Counts every message `agent_platform` routes from now on.
+    /// Counts every message `agent_platform` routes from now on. With agents in several
+    /// processes, each process counts the messages its own agents send (those that came in
+    /// from another process were counted there), while still learning each conversation's
+    /// kind from its opening message whichever process sent it: the counts of all the
+    /// processes add up to those of the same run in one process.
     pub fn attach(agent_platform: &Platform) -> Arc<std::sync::Mutex<MessageCounter>> {
         let counter = Arc::new(std::sync::Mutex::new(MessageCounter::default()));
         let c = counter.clone();
-        agent_platform.observe(move |m| {
+        agent_platform.observe_directed(move |m, inbound| {
             if let Ok(mut c) = c.lock() {
-                c.add(m);
+                if inbound {
+                    c.learn(m);
+                } else {
+                    c.add(m);
+                }
             }
         });
         counter
+    }
+
+    /// Learns the kind of `m`'s conversation, if it opens one, without counting it.
+    pub fn learn(&mut self, m: &AclMessage) {
+        if let Some(cid) = m.conversation_id.as_deref() {
+            if self
+                .kinds
+                .get(cid)
+                .or_else(|| self.older.get(cid))
+                .is_none()
+            {
+                if self.kinds.len() >= KIND_GENERATION {
+                    self.older = std::mem::take(&mut self.kinds);
+                }
+                self.kinds.insert(cid.to_string(), Kind::of(m));
+            }
+        }
     }
 
     /// Counts one message.

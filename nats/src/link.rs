@@ -576,6 +576,12 @@ fn take(s: &Shared, m: &async_nats::Message) -> String {
         Ok(msg) => msg,
         Err(e) => return format!("err: unreadable message: {e}"),
     };
+    // The subject's last token is the publisher's own key (the server's permissions see to
+    // it): a message is as good as a heartbeat for learning that process.
+    if from != s.process && !s.peers.contains_key(&from) {
+        s.peers.insert(from.clone(), ());
+        s.platform.liveness().beat(&from, Instant::now());
+    }
     let sender = msg.sender.as_ref().map(|a| a.local_name().to_string());
     let claimed = sender.as_deref().map(|l| s.owner_of(l));
     if claimed.as_deref() != Some(from.as_str()) || sender.as_deref() == Some("ams") {

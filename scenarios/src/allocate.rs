@@ -34,6 +34,8 @@ pub struct Run {
 #[derive(Debug, Clone)]
 pub struct AgentStats {
     pub messages: MessageCounts,
+    /// With `--distributed`: every process of the run.
+    pub processes: Vec<crate::distributed::ProcessInfo>,
     pub lookups: u64,
     pub delegations: u64,
     /// Allocations offered and not taken (refused, not approved, unanswered).
@@ -96,6 +98,7 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
     tst: &rade_tst::Node,
     settings: Settings,
     plan: Plan,
+    distributed: Option<&DistributedTeam>,
 ) -> anyhow::Result<Found> {
     let (find_tightest, use_portfolio) = (plan.tightest, plan.portfolio);
     use rade_acl::protocol::Timeouts;
@@ -121,19 +124,40 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
         };
         let p = Platform::start(PlatformConfig::named("rade").with_timeouts(timeouts));
         let counter = rade_agents::team::MessageCounter::attach(&p);
+        let mut cluster = None;
         let outcome = async {
             rade_df::start(&p).map_err(|e| anyhow::anyhow!("the DF: {e}"))?;
-            let op = rade_agents::team::spawn_team(
-                &p,
-                model.clone(),
-                knowledge,
-                |_| rade_agents::interface::approve_all(),
-                "OP",
-            )
+            let op = match distributed {
+                None => rade_agents::team::spawn_team(
+                    &p,
+                    model.clone(),
+                    knowledge,
+                    |_| rade_agents::interface::approve_all(),
+                    "OP",
+                ),
+                Some(d) => {
+                    let c = cluster.insert(crate::distributed::Cluster::start(
+                        &p,
+                        &d.instance,
+                        &d.faults,
+                        timeouts.result,
+                        &d.how,
+                        "OP",
+                    )?);
+                    c.ready(&p).await?;
+                    rade_agents::team::spawn_operator(&p, "OP", knowledge)
+                }
+            }
             .map_err(|e| anyhow::anyhow!("starting the agents: {e}"))?;
             wait_for_registrations(&p, model.platforms()).await?;
             let r = ask_operator(&p, &op, &req, timeouts.result + Duration::from_secs(5)).await?;
             settle(&p).await;
+            let mut processes = Vec::new();
+            let mut remote = MessageCounts::default();
+            if let Some(c) = cluster.as_mut() {
+                remote = c.counts(&p, Duration::from_secs(10)).await;
+                processes = c.processes();
+            }
             let outcome = if r.allocated {
                 Outcome::Allocated {
                     nodes: allocated_of(&*model, &r.nodes),
@@ -144,9 +168,11 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
             } else {
                 Outcome::Stopped
             };
-            let messages = counter.lock().map(|c| c.counts).unwrap_or_default();
+            let mut messages = counter.lock().map(|c| c.counts).unwrap_or_default();
+            messages += remote;
             let stats = AgentStats {
                 messages,
+                processes,
                 lookups: r.lookups,
                 delegations: r.delegations,
                 refused: r.refused,
@@ -177,6 +203,16 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
         p.shutdown();
         outcome
     })
+}
+
+/// A team spread over processes (`--distributed`): how, and what the nodes read.
+#[derive(Debug, Clone)]
+pub struct DistributedTeam {
+    pub how: crate::distributed::Distributed,
+    /// The instance the nodes read (each keeps its own platform's entry).
+    pub instance: Instance,
+    /// Faults, as the command line gave them.
+    pub faults: Vec<String>,
 }
 
 /// Waits (at most 2 s) until the agent platform is quiescent (every delivered message
@@ -352,6 +388,7 @@ pub fn run(
     mut settings: Settings,
     plan: Plan,
     central: bool,
+    distributed: Option<&crate::distributed::Distributed>,
 ) -> anyhow::Result<Run> {
     let started = Instant::now();
     settings.bound = settings.bound.or(instance.bound);
@@ -361,12 +398,18 @@ pub fn run(
     let (outcome, tightest_proven, counters, agents, improvements) = if central {
         search(&Model::new(&instance), &tst, settings, plan)?
     } else {
+        let team = distributed.map(|how| DistributedTeam {
+            how: how.clone(),
+            instance: instance.clone(),
+            faults: Vec::new(),
+        });
         search_with_agents(
             Arc::new(Model::owned(instance.clone())),
             Arc::new(rade_platforms::told::CarrierKnowledge::new(&instance)),
             &tst,
             settings,
             plan,
+            team.as_ref(),
         )?
     };
     Ok(Run {
@@ -474,6 +517,9 @@ pub fn report(run: &Run) -> serde_json::Value {
     }
     if let Some(p) = run.tightest_proven {
         v["tightest_proven"] = json!(p);
+    }
+    if let Some(a) = run.agents.as_ref().filter(|a| !a.processes.is_empty()) {
+        v["processes"] = json!(a.processes);
     }
     if !run.improvements.is_empty() {
         v["improvements"] = run
@@ -617,6 +663,7 @@ pub fn run_scenario(
             &loaded.tst,
             settings,
             plan,
+            None,
         )?
     };
     Ok((o, proven, c, started.elapsed(), a))

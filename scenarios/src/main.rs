@@ -169,6 +169,32 @@ enum Command {
         /// backtracking) before the result; runs one strategy in this thread.
         #[arg(long, conflicts_with_all = ["tightest", "json"])]
         explain: bool,
+        #[command(flatten)]
+        spread: rade::distributed::SpreadFlags,
+    },
+    /// One platform's agents in a process of their own, joined to the others over NATS
+    /// (what `--distributed` starts for each platform).
+    Node {
+        /// The platform's id.
+        #[arg(long)]
+        platform: String,
+        /// The NATS server, nats://host:port (credentials in RADE_NATS_USER and
+        /// RADE_NATS_PASSWORD).
+        #[arg(long)]
+        nats: String,
+        /// The carrier-benchmark/1 instance file the platform is read from (only its entry
+        /// and the map are kept).
+        #[arg(long)]
+        instance: PathBuf,
+        /// A fault, repeatable, as `rade execute --fault`.
+        #[arg(long)]
+        fault: Vec<String>,
+        /// The protocol result deadline, in ms.
+        #[arg(long, default_value_t = 90_000)]
+        result_ms: u64,
+        /// The lease, in ms.
+        #[arg(long, default_value_t = 1000)]
+        lease_ms: u64,
     },
     /// The carrier benchmark's instances.
     Carrier {
@@ -554,6 +580,27 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             );
             Ok(ExitCode::SUCCESS)
         }
+        Command::Node {
+            platform,
+            nats,
+            instance,
+            fault,
+            result_ms,
+            lease_ms,
+        } => {
+            let args = rade::node::NodeArgs {
+                platform,
+                nats,
+                instance,
+                faults: fault,
+                result_ms,
+                lease_ms,
+            };
+            match rade::node::run(args) {
+                Ok(code) => Ok(ExitCode::from(code)),
+                Err(e) => Err(usage_error(format!("rade node: {e:#}"))),
+            }
+        }
         Command::Execute {
             scenario,
             instance,
@@ -601,7 +648,14 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             discsp_strategy,
             search,
             explain,
+            spread,
         } => {
+            let distributed = spread.parse().map_err(usage_error)?;
+            if distributed.is_some() && (central || explain || scenario.is_some()) {
+                return Err(usage_error(
+                    "--distributed runs the agents of a carrier instance (--instance), not --central, --explain or a scenario file",
+                ));
+            }
             if !improve.is_finite() || improve < 0.0 {
                 return Err(usage_error(format!(
                     "--improve must be a non-negative number of seconds, not {improve}"
@@ -697,8 +751,9 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                         portfolio: use_portfolio,
                         ..plan
                     };
-                    let run = rade::allocate::run(inst, settings, plan, central)
-                        .map_err(|e| usage_error(format!("{e:#}")))?;
+                    let run =
+                        rade::allocate::run(inst, settings, plan, central, distributed.as_ref())
+                            .map_err(|e| usage_error(format!("{e:#}")))?;
                     if json {
                         println!("{}", rade::allocate::report(&run));
                     } else {

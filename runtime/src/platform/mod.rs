@@ -162,8 +162,9 @@ pub struct TraceEntry {
     pub msg: AclMessage,
 }
 
-/// A function that sees every routed message ([`Platform::observe`]).
-type Observer = Box<dyn Fn(&AclMessage) + Send + Sync>;
+/// A function that sees every routed message ([`Platform::observe`]), and whether it came
+/// in from another process ([`Platform::observe_directed`]).
+type Observer = Box<dyn Fn(&AclMessage, bool) + Send + Sync>;
 
 struct Inner {
     name: String,
@@ -576,6 +577,13 @@ impl Platform {
     /// that keeps nothing: counters, filters, live displays). `f` must be quick: it runs in
     /// the sender's turn.
     pub fn observe(&self, f: impl Fn(&AclMessage) + Send + Sync + 'static) {
+        self.observe_directed(move |m, _| f(m));
+    }
+
+    /// [`Platform::observe`], told whether each message came in from another process (a
+    /// transport's [`Platform::deliver_inbound`]: `true`) or was sent by an agent of this
+    /// one (`false`): what counting each message once across processes needs.
+    pub fn observe_directed(&self, f: impl Fn(&AclMessage, bool) + Send + Sync + 'static) {
         if let Ok(mut o) = self.inner.observers.write() {
             o.push(Box::new(f));
         }
@@ -661,7 +669,7 @@ impl Platform {
         }
         if let Ok(observers) = inner.observers.read() {
             for f in observers.iter() {
-                f(&msg);
+                f(&msg, false);
             }
         }
         let n = msg.receivers.len();

@@ -116,7 +116,7 @@ impl Platform {
         }
         if let Ok(observers) = inner.observers.read() {
             for f in observers.iter() {
-                f(&msg);
+                f(&msg, true);
             }
         }
         let name = msg.receivers[0].name.clone();

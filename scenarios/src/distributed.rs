@@ -1,0 +1,425 @@
+//! `--distributed`: one `rade node` process per platform, joined over NATS, started and
+//! stopped by the command that runs the mission (the main process, which keeps the DF and
+//! the operator station).
+//!
+//! [`Cluster::start`] starts `nats-server` on a free loopback port (unless a URL is given),
+//! with one user per process whose subject permissions name it, joins it as the main
+//! process, starts every `rade node` (its credentials in its environment, its standard
+//! input and output the control lines of `crate::node`), and waits until each has said
+//! `ready` and beats. Nothing is left running: dropping the cluster (on success, on an
+//! error, on a panic) stops every node and the server; the nodes also stop when their input
+//! closes (the main process died) or when they stop hearing the main process; Ctrl-C reaches
+//! them all, being one process group.
+
+use std::io::{BufRead, Write};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{Receiver, TryRecvError};
+use std::time::{Duration, Instant};
+
+use rade_agents::team::MessageCounts;
+use rade_nats::server::{NatsServer, User};
+use rade_nats::{NatsLink, NatsOptions, MAIN};
+use rade_runtime::Platform;
+use serde::Serialize;
+
+/// How to spread the team.
+#[derive(Debug, Clone)]
+pub struct Distributed {
+    /// A NATS server to join instead of starting one (no credentials then: permissions
+    /// are the server's business).
+    pub nats: Option<String>,
+    /// The nodes' lease.
+    pub lease: Duration,
+}
+
+/// One process of the run, as the report names it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct ProcessInfo {
+    pub platform: String,
+    pub pid: u32,
+    pub host: String,
+}
+
+/// How the nodes are started.
+struct Launch {
+    url: String,
+    auth: bool,
+    faults: Vec<String>,
+    result: Duration,
+    lease: Duration,
+}
+
+struct Node {
+    platform: String,
+    child: Child,
+    stdin: Option<ChildStdin>,
+    lines: Receiver<String>,
+}
+
+/// The running nodes and server; stopped when dropped.
+pub struct Cluster {
+    nodes: Vec<Node>,
+    /// The platforms whose nodes are still to start, in the instance's order.
+    pending: Vec<User>,
+    launch: Option<Launch>,
+    link: Option<NatsLink>,
+    server: Option<NatsServer>,
+    _instance: tempfile_lite::TempFile,
+    operator: String,
+}
+
+impl std::fmt::Debug for Cluster {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Cluster")
+            .field(
+                "nodes",
+                &self.nodes.iter().map(|n| &n.platform).collect::<Vec<_>>(),
+            )
+            .finish()
+    }
+}
+
+/// This machine's name.
+pub fn host() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().to_string())
+        .unwrap_or_else(|_| "localhost".into())
+}
+
+impl Cluster {
+    /// Joins `p` (the main process's platform, hosting `operator`) and starts one node per
+    /// platform of `instance`, each told `faults`, its protocol result deadline `result`.
+    pub fn start(
+        p: &Platform,
+        instance: &rade_platforms::carrier::Instance,
+        faults: &[String],
+        result: Duration,
+        how: &Distributed,
+        operator: &str,
+    ) -> anyhow::Result<Cluster> {
+        let platforms: Vec<String> = instance.platforms.iter().map(|q| q.id.clone()).collect();
+        if let Some(bad) = platforms
+            .iter()
+            .find(|q| q.as_str() == MAIN || q.as_str() == "beat" || q.as_str() == "fence")
+        {
+            anyhow::bail!("--distributed: platform id {bad:?} is reserved");
+        }
+        let file = tempfile_lite::TempFile::new(
+            "instance.json",
+            serde_json::to_string(instance)?.as_bytes(),
+        )?;
+        let main_user = User::new(MAIN);
+        let users: Vec<User> = platforms.iter().map(|q| User::new(q)).collect();
+        let (server, url, auth) = match &how.nats {
+            Some(url) => (None, url.clone(), false),
+            None => {
+                let mut all = users.clone();
+                all.push(main_user.clone());
+                let s = NatsServer::start("rade", &all)?;
+                let url = s.url();
+                (Some(s), url, true)
+            }
+        };
+        let mut cluster = Cluster {
+            nodes: Vec::new(),
+            pending: Vec::new(),
+            launch: None,
+            link: None,
+            server,
+            _instance: file,
+            operator: operator.to_string(),
+        };
+        let mut options = NatsOptions::new(&url, MAIN);
+        if auth {
+            options = options.with_credentials(&main_user.process, &main_user.password);
+        }
+        cluster.link = Some(NatsLink::join(p, options)?);
+        cluster.pending = users;
+        cluster.launch = Some(Launch {
+            url,
+            auth,
+            faults: faults.to_vec(),
+            result,
+            lease: how.lease,
+        });
+        Ok(cluster)
+    }
+
+    /// Starts the nodes one after the other, in the instance's order, each once the one
+    /// before has said `ready`, is heard, has registered with the DF and everything is
+    /// quiet: the DF then lists the team in the same order as in one process, so that the
+    /// allocation and its messages are the same (at most 30 s a node). Async, so that the
+    /// main process's agents (the DF the nodes register with) go on meanwhile.
+    pub async fn ready(&mut self, p: &Platform) -> anyhow::Result<()> {
+        let users = std::mem::take(&mut self.pending);
+        for (i, u) in users.iter().enumerate() {
+            self.spawn(u)?;
+            let until = Instant::now() + Duration::from_secs(30);
+            let n = self.nodes.last_mut().expect("just spawned");
+            loop {
+                match n.lines.try_recv() {
+                    Ok(l) if l.starts_with("ready") => break,
+                    Ok(_) => continue,
+                    Err(TryRecvError::Empty) if Instant::now() < until => {
+                        actix::clock::sleep(Duration::from_millis(2)).await;
+                    }
+                    Err(_) => {
+                        let status = n.child.try_wait().ok().flatten();
+                        anyhow::bail!(
+                            "rade node {} did not get ready within 30 s{}",
+                            n.platform,
+                            status
+                                .map(|s| format!(" (it exited: {s})"))
+                                .unwrap_or_default()
+                        );
+                    }
+                }
+            }
+            while let Some(link) = &self.link {
+                if link.peers().contains(&u.process) {
+                    break;
+                }
+                if Instant::now() >= until {
+                    anyhow::bail!("rade node {} was not heard within 30 s", u.process);
+                }
+                actix::clock::sleep(Duration::from_millis(2)).await;
+            }
+            crate::allocate::wait_for_registrations(p, i + 1).await?;
+            let _ = self.counts(p, Duration::from_secs(5)).await;
+        }
+        Ok(())
+    }
+
+    fn spawn(&mut self, u: &User) -> anyhow::Result<()> {
+        let Some(l) = &self.launch else {
+            anyhow::bail!("the cluster was not started");
+        };
+        let exe = std::env::current_exe()?;
+        {
+            let mut cmd = Command::new(&exe);
+            cmd.arg("node")
+                .args(["--platform", &u.process, "--nats", &l.url, "--instance"])
+                .arg(&self._instance.0)
+                .args(["--result-ms", &l.result.as_millis().to_string()])
+                .args(["--lease-ms", &l.lease.as_millis().to_string()])
+                .args(["--memory-limit", "0"]);
+            for f in &l.faults {
+                cmd.args(["--fault", f]);
+            }
+            if l.auth {
+                cmd.env(crate::node::USER_VAR, &u.process)
+                    .env(crate::node::PASSWORD_VAR, &u.password);
+            }
+            let mut child = cmd
+                .stdin(Stdio::piped())
+                .stdout(Stdio::piped())
+                .stderr(Stdio::inherit())
+                .spawn()
+                .map_err(|e| anyhow::anyhow!("cannot start rade node for {}: {e}", u.process))?;
+            let stdout = child.stdout.take();
+            let (tx, rx) = std::sync::mpsc::channel();
+            if let Some(out) = stdout {
+                std::thread::spawn(move || {
+                    for line in std::io::BufReader::new(out).lines() {
+                        let Ok(line) = line else { return };
+                        if tx.send(line).is_err() {
+                            return;
+                        }
+                    }
+                });
+            }
+            self.nodes.push(Node {
+                platform: u.process.clone(),
+                stdin: child.stdin.take(),
+                child,
+                lines: rx,
+            });
+        }
+        Ok(())
+    }
+
+    /// Every process of the run: the main one (named after its operator station) and one
+    /// per platform.
+    pub fn processes(&self) -> Vec<ProcessInfo> {
+        let h = host();
+        let mut v = vec![ProcessInfo {
+            platform: self.operator.clone(),
+            pid: std::process::id(),
+            host: h.clone(),
+        }];
+        v.extend(self.nodes.iter().map(|n| ProcessInfo {
+            platform: n.platform.clone(),
+            pid: n.child.id(),
+            host: h.clone(),
+        }));
+        v
+    }
+
+    /// The pid of `platform`'s node.
+    pub fn pid_of(&self, platform: &str) -> Option<u32> {
+        self.nodes
+            .iter()
+            .find(|n| n.platform == platform)
+            .map(|n| n.child.id())
+    }
+
+    /// The messages the nodes' agents sent, once every process is quiescent with nothing
+    /// unacknowledged and nothing routed between two polls (at most `deadline`; then what
+    /// was counted last). `main` is the main process's platform.
+    pub async fn counts(&mut self, main: &Platform, deadline: Duration) -> MessageCounts {
+        let until = Instant::now() + deadline;
+        let mut last: Option<(u64, MessageCounts)> = None;
+        loop {
+            let mut total = MessageCounts::default();
+            let mut routed = main
+                .stats()
+                .routed
+                .load(std::sync::atomic::Ordering::SeqCst);
+            let mut calm =
+                main.quiescent() && self.link.as_ref().is_none_or(|l| l.unacknowledged() == 0);
+            for n in &mut self.nodes {
+                let Some(stdin) = n.stdin.as_mut() else {
+                    continue;
+                };
+                if writeln!(stdin, "counts")
+                    .and_then(|_| stdin.flush())
+                    .is_err()
+                {
+                    continue;
+                }
+                let asked = Instant::now();
+                let answer = loop {
+                    match n.lines.try_recv() {
+                        Ok(l) => {
+                            if let Some(j) = l.strip_prefix("counts ") {
+                                break serde_json::from_str::<serde_json::Value>(j).ok();
+                            }
+                        }
+                        Err(TryRecvError::Empty) if asked.elapsed() < Duration::from_secs(2) => {
+                            actix::clock::sleep(Duration::from_millis(1)).await;
+                        }
+                        Err(_) => break None,
+                    }
+                };
+                let Some(v) = answer else { continue };
+                if let Ok(c) = serde_json::from_value::<MessageCounts>(v["counts"].clone()) {
+                    total += c;
+                }
+                routed += v["routed"].as_u64().unwrap_or(0);
+                calm &= v["quiescent"].as_bool() == Some(true)
+                    && v["unacknowledged"].as_u64() == Some(0);
+            }
+            if calm && last.is_some_and(|(r, _)| r == routed) {
+                return total;
+            }
+            if Instant::now() >= until {
+                return last.map_or(total, |(_, c)| c);
+            }
+            last = Some((routed, total));
+            actix::clock::sleep(Duration::from_millis(5)).await;
+        }
+    }
+
+    /// Kills `platform`'s node at once (SIGKILL).
+    pub fn kill(&mut self, platform: &str) -> bool {
+        match self.nodes.iter_mut().find(|n| n.platform == platform) {
+            Some(n) => n.child.kill().is_ok(),
+            None => false,
+        }
+    }
+
+    /// Stops every node (asked first, killed after 3 s), then the link and the server.
+    pub fn stop(&mut self) {
+        for n in &mut self.nodes {
+            if let Some(mut s) = n.stdin.take() {
+                let _ = writeln!(s, "stop");
+            }
+        }
+        let until = Instant::now() + Duration::from_secs(3);
+        for n in &mut self.nodes {
+            while Instant::now() < until {
+                if let Ok(Some(_)) = n.child.try_wait() {
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            let _ = n.child.kill();
+            let _ = n.child.wait();
+        }
+        self.nodes.clear();
+        self.link = None;
+        if let Some(mut s) = self.server.take() {
+            s.stop();
+        }
+    }
+}
+
+impl Drop for Cluster {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+/// A file removed when dropped (the instance the nodes read).
+mod tempfile_lite {
+    /// Its path.
+    #[derive(Debug)]
+    pub struct TempFile(pub std::path::PathBuf);
+    impl TempFile {
+        pub fn new(name: &str, bytes: &[u8]) -> std::io::Result<TempFile> {
+            let dir = std::env::temp_dir().join(format!("rade-{}", uuid::Uuid::new_v4().simple()));
+            std::fs::create_dir_all(&dir)?;
+            let path = dir.join(name);
+            std::fs::write(&path, bytes)?;
+            Ok(TempFile(path))
+        }
+    }
+    impl Drop for TempFile {
+        fn drop(&mut self) {
+            if let Some(d) = self.0.parent() {
+                let _ = std::fs::remove_dir_all(d);
+            }
+        }
+    }
+}
+
+/// The flags that spread a run over processes.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct SpreadFlags {
+    /// Run each platform's agents in a process of its own (`rade node`), joined over NATS;
+    /// the DF and the operator station stay in this process. Starts nats-server on a free
+    /// loopback port unless --nats is given, and stops everything it started.
+    #[arg(long)]
+    pub distributed: bool,
+    /// With --distributed: the NATS server to join (nats://host:port) instead of starting one.
+    #[arg(long, requires = "distributed")]
+    pub nats: Option<String>,
+    /// How long a platform may go unheard before it is lost, in seconds (default 1).
+    #[arg(long)]
+    pub lease: Option<f64>,
+}
+
+impl SpreadFlags {
+    /// The spread asked for (`None`: one process); the error says which flag is wrong.
+    pub fn parse(self) -> Result<Option<Distributed>, String> {
+        let lease = match self.lease {
+            None => Duration::from_secs(1),
+            Some(s) if s.is_finite() && (0.01..=3600.0).contains(&s) => Duration::from_secs_f64(s),
+            Some(s) => {
+                return Err(format!(
+                    "--lease must be from 0.01 to 3600 seconds, not {s}"
+                ))
+            }
+        };
+        if self.lease.is_some() && !self.distributed {
+            return Err(
+                "--lease is for --distributed runs (in one process nothing is lost but by a fault)"
+                    .into(),
+            );
+        }
+        Ok(self.distributed.then_some(Distributed {
+            nats: self.nats,
+            lease,
+        }))
+    }
+}

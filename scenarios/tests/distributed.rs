@@ -1,0 +1,113 @@
+//! `--distributed` as a user runs it: one `rade node` process per platform over a
+//! nats-server the command starts itself. The same carrier instance gives the same
+//! allocation and the same message counts as in one process, every process is named in
+//! the report, and nothing is left running afterwards.
+
+mod common;
+
+use common::{carrier, rade, succeeded};
+
+fn allocate(instance: &str, extra: &[&str]) -> serde_json::Value {
+    let out = succeeded(
+        rade()
+            .args([
+                "allocate",
+                "--json",
+                "--improve",
+                "0",
+                "--strategy",
+                "lookahead",
+                "--instance",
+            ])
+            .arg(carrier(instance))
+            .args(extra)
+            .output()
+            .expect("runs"),
+    );
+    serde_json::from_slice(&out.stdout).expect("json")
+}
+
+fn alive(pid: u64) -> bool {
+    std::path::Path::new(&format!("/proc/{pid}")).exists()
+        && !std::fs::read_to_string(format!("/proc/{pid}/stat"))
+            .unwrap_or_default()
+            .contains(") Z ")
+}
+
+#[test]
+fn one_process_per_platform_allocates_as_one_process_does() {
+    for (instance, platforms) in [("C1-P2.json", 2), ("C2-P3.json", 3), ("C3-P4.json", 4)] {
+        let one = allocate(instance, &[]);
+        let spread = allocate(instance, &["--distributed"]);
+        for key in [
+            "allocated",
+            "expected_execution_time",
+            "elementary",
+            "messages",
+        ] {
+            assert_eq!(one[key], spread[key], "{instance}: {key}");
+        }
+        assert!(one.get("processes").is_none(), "{instance}: {one}");
+        let processes = spread["processes"].as_array().expect("processes");
+        assert_eq!(processes.len(), platforms + 1, "{instance}: {processes:?}");
+        let mut pids: Vec<u64> = processes
+            .iter()
+            .map(|p| p["pid"].as_u64().expect("pid"))
+            .collect();
+        pids.sort();
+        pids.dedup();
+        assert_eq!(
+            pids.len(),
+            platforms + 1,
+            "distinct processes: {processes:?}"
+        );
+        for (i, p) in processes.iter().skip(1).enumerate() {
+            assert_eq!(p["platform"], format!("P{i}"), "{p}");
+            assert!(!p["host"].as_str().unwrap_or("").is_empty());
+            let pid = p["pid"].as_u64().expect("pid");
+            assert!(
+                !alive(pid),
+                "{instance}: the node of {} is still running",
+                p["platform"]
+            );
+        }
+    }
+}
+
+#[test]
+fn distributed_flags_are_checked() {
+    let out = rade()
+        .args(["allocate", "--distributed", "--central", "--instance"])
+        .arg(carrier("C1-P2.json"))
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--distributed"), "{err}");
+    let out = rade()
+        .args(["allocate", "--lease", "0", "--distributed", "--instance"])
+        .arg(carrier("C1-P2.json"))
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--lease"));
+    // A node asked for a platform the instance does not have says so.
+    let out = rade()
+        .args([
+            "node",
+            "--platform",
+            "P9",
+            "--nats",
+            "nats://127.0.0.1:1",
+            "--instance",
+        ])
+        .arg(carrier("C1-P2.json"))
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("no platform P9") && err.contains("P0, P1"),
+        "{err}"
+    );
+}
