@@ -92,12 +92,21 @@ struct Pair {
 }
 
 fn pair(lease: Duration) -> Pair {
+    pair_with(lease, lease)
+}
+
+fn pair_with(lease: Duration, p0_lease: Duration) -> Pair {
     let users = vec![User::new(MAIN), User::new("P0"), User::new("P1")];
     let server =
         NatsServer::start("rade", &users).expect("nats-server (apt-get install nats-server)");
-    let config = PlatformConfig::named("rade").with_lease(lease);
-    let main = Platform::start(config.clone());
-    let p0 = Platform::start(config);
+    let main = Platform::start(PlatformConfig::named("rade").with_lease(lease));
+    let mut p0_config = PlatformConfig::named("rade");
+    // Beating as often as main expects, whatever lease it holds itself.
+    p0_config.liveness = rade_runtime::LivenessConfig {
+        lease: p0_lease,
+        beat: lease / 4,
+    };
+    let p0 = Platform::start(p0_config);
     let join = |p: &Platform, u: &User| {
         NatsLink::join(
             p,
@@ -326,4 +335,36 @@ async fn a_process_that_publishes_as_another_platforms_agent_is_refused() {
     let text = String::from_utf8_lossy(&reply.payload).to_string();
     assert_eq!(text, "ok");
     assert_eq!(t.p0_link.counters().received.load(Ordering::Relaxed), 1);
+}
+
+/// A process that stops beating (paused, say) is found lost; when it beats again it is told
+/// so and stops its agents, so that it does not go on with work repaired around.
+#[actix::test]
+async fn a_process_found_lost_that_beats_again_is_fenced_and_stops_its_agents() {
+    // P0's own keeper holds a long lease: its silence stands for a stopped process, which
+    // does not see itself stop.
+    let t = pair_with(Duration::from_millis(400), Duration::from_secs(30));
+    t.p0.spawn_on("P0", "P0-worker", Worker).expect("worker");
+    t.p0.liveness().silence("P0");
+    let until = Instant::now() + Duration::from_secs(5);
+    while !t.main.liveness().is_lost("P0") && Instant::now() < until {
+        actix::clock::sleep(Duration::from_millis(10)).await;
+    }
+    assert!(t.main.liveness().is_lost("P0"));
+    assert!(!t.p0_link.fenced());
+    // It comes back.
+    t.p0.liveness().resume("P0");
+
+    let until = Instant::now() + Duration::from_secs(5);
+    while !t.p0_link.fenced() && Instant::now() < until {
+        actix::clock::sleep(Duration::from_millis(10)).await;
+    }
+    assert!(t.p0_link.fenced(), "told it was found lost");
+    let until = Instant::now() + Duration::from_secs(5);
+    while t.p0.state_of("P0-worker").is_some() && Instant::now() < until {
+        actix::clock::sleep(Duration::from_millis(10)).await;
+    }
+    assert_eq!(t.p0.state_of("P0-worker"), None, "its agents stopped");
+    // And the main process still holds it lost: nothing it sends is taken back.
+    assert!(t.main.liveness().is_lost("P0"));
 }

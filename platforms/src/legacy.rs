@@ -20,15 +20,34 @@ use crate::scenario::Loaded;
 /// A fault to simulate.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Fault {
-    /// `lose:PLATFORM@T`: the platform stops answering from virtual time `T`.
-    Lose { platform: String, at: i64 },
+    /// `lose:PLATFORM@T`: the platform stops answering from virtual time `T`; with
+    /// `--distributed` also `kill:PLATFORM@T` (its process gets SIGKILL then) and
+    /// `pause:PLATFORM@T:S` (its process is stopped, SIGSTOP, for S seconds of wall time).
+    Lose {
+        platform: String,
+        at: i64,
+        how: Loss,
+    },
     /// `slow:ACTION:F`: every `ACTION` takes `F` times its model's duration.
     Slow { action: String, factor: f64 },
 }
 
+/// How a lost platform goes.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Loss {
+    /// It stops answering and beating (`lose:`), its process running on.
+    #[default]
+    Silent,
+    /// Its process is killed (`kill:`, distributed only).
+    Kill,
+    /// Its process is stopped for this many seconds of wall time (`pause:`, distributed
+    /// only), then goes on: the others have found it lost and fence it.
+    Pause { seconds: f64 },
+}
+
 /// Why a fault's text is not one.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("fault {text:?}: {why} (expected lose:PLATFORM@T or slow:ACTION:F)")]
+#[error("fault {text:?}: {why} (expected lose:PLATFORM@T, kill:PLATFORM@T, pause:PLATFORM@T:S or slow:ACTION:F)")]
 pub struct FaultError {
     pub text: String,
     pub why: String,
@@ -41,8 +60,23 @@ impl std::str::FromStr for Fault {
             text: s.to_string(),
             why: why.to_string(),
         };
-        if let Some(rest) = s.strip_prefix("lose:") {
+        let lost = [("lose:", 0), ("kill:", 1), ("pause:", 2)]
+            .into_iter()
+            .find_map(|(p, k)| s.strip_prefix(p).map(|r| (r, k)));
+        if let Some((rest, kind)) = lost {
             let (platform, at) = rest.split_once('@').ok_or_else(|| err("no @T"))?;
+            let (at, how) = match kind {
+                0 => (at, Loss::Silent),
+                1 => (at, Loss::Kill),
+                _ => {
+                    let (at, secs) = at.split_once(':').ok_or_else(|| err("no :S"))?;
+                    let seconds: f64 = secs.parse().map_err(|_| err("S is not a number"))?;
+                    if !seconds.is_finite() || !(0.01..=3600.0).contains(&seconds) {
+                        return Err(err("S outside 0.01..3600 seconds"));
+                    }
+                    (at, Loss::Pause { seconds })
+                }
+            };
             let at: i64 = at.parse().map_err(|_| err("T is not an integer"))?;
             if platform.is_empty() || !(0..=rade_constraints::limits::MAX_TIME).contains(&at) {
                 return Err(err("an empty platform, or T outside 0..2^40"));
@@ -50,6 +84,7 @@ impl std::str::FromStr for Fault {
             return Ok(Fault::Lose {
                 platform: platform.to_string(),
                 at,
+                how,
             });
         }
         if let Some(rest) = s.strip_prefix("slow:") {
@@ -124,7 +159,7 @@ impl SimulatedUav {
         for f in faults {
             match f {
                 Fault::Slow { action, factor } => slow.push((action.clone(), *factor)),
-                Fault::Lose { platform, at } if platform == name => {
+                Fault::Lose { platform, at, .. } if platform == name => {
                     lost = Some(lost.map_or(*at, |l: i64| l.min(*at)))
                 }
                 Fault::Lose { .. } => {}
@@ -297,9 +332,38 @@ mod tests {
             "lose:P1@50".parse::<Fault>(),
             Ok(Fault::Lose {
                 platform: "P1".into(),
-                at: 50
+                at: 50,
+                how: Loss::Silent,
             })
         );
+        assert_eq!(
+            "kill:P1@50".parse::<Fault>().map(|f| matches!(
+                f,
+                Fault::Lose {
+                    how: Loss::Kill,
+                    at: 50,
+                    ..
+                }
+            )),
+            Ok(true)
+        );
+        assert_eq!(
+            "pause:P2@7:1.5".parse::<Fault>(),
+            Ok(Fault::Lose {
+                platform: "P2".into(),
+                at: 7,
+                how: Loss::Pause { seconds: 1.5 },
+            })
+        );
+        for bad in [
+            "pause:P2@7",
+            "pause:P2@7:0",
+            "pause:P2@7:x",
+            "kill:P1",
+            "pause:P1@x:1",
+        ] {
+            assert!(bad.parse::<Fault>().is_err(), "{bad}");
+        }
         assert_eq!(
             "slow:flyto:1.5".parse::<Fault>(),
             Ok(Fault::Slow {

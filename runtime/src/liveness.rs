@@ -155,6 +155,16 @@ impl Liveness {
         self.leases.get(node).is_some_and(|e| e.local)
     }
 
+    /// Undoes [`Liveness::silence`] of a node not found lost yet: it beats again (a fault
+    /// that stops the node's process some other way takes over from the silence).
+    pub fn resume(&self, node: &str) {
+        if let Some(mut e) = self.leases.get_mut(node) {
+            if !e.lost {
+                e.silenced = false;
+            }
+        }
+    }
+
     /// Whether `node` was found lost.
     pub fn is_lost(&self, node: &str) -> bool {
         self.leases.get(node).is_some_and(|e| e.lost)
@@ -198,10 +208,11 @@ impl Liveness {
                 e.lost = true;
                 lost.push(Lost {
                     node: e.key().clone(),
+                    // No wall-clock figure: what a loss says must not depend on how busy
+                    // the machine was.
                     why: format!(
-                        "{} lost: no heartbeat for {:.1} s (lease {:.1} s)",
+                        "{} lost: no heartbeat within its lease of {:.1} s",
                         e.key(),
-                        silent_for.as_secs_f64(),
                         self.config.lease.as_secs_f64()
                     ),
                 });

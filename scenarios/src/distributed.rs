@@ -218,10 +218,12 @@ impl Cluster {
                 .map_err(|e| anyhow::anyhow!("cannot start rade node for {}: {e}", u.process))?;
             let stdout = child.stdout.take();
             let (tx, rx) = std::sync::mpsc::channel();
+            let pid = child.id();
             if let Some(out) = stdout {
                 std::thread::spawn(move || {
                     for line in std::io::BufReader::new(out).lines() {
                         let Ok(line) = line else { return };
+                        fault_signal(pid, &line);
                         if tx.send(line).is_err() {
                             return;
                         }
@@ -357,6 +359,28 @@ impl Cluster {
 impl Drop for Cluster {
     fn drop(&mut self) {
         self.stop();
+    }
+}
+
+/// A node reached the virtual time of its `kill:` or `pause:` fault: SIGKILL, or SIGSTOP
+/// then SIGCONT after the pause (by the system's `kill`, which rade's `forbid(unsafe)`
+/// leaves the way to signal a process).
+fn fault_signal(pid: u32, line: &str) {
+    let signal = |s: &str| {
+        let r = Command::new("kill").args([s, &pid.to_string()]).status();
+        if let Err(e) = r {
+            tracing::error!("kill {s} {pid}: {e}");
+        }
+    };
+    if line == "fault kill" {
+        tracing::info!("fault: SIGKILL to process {pid}");
+        signal("-KILL");
+    } else if let Some(secs) = line.strip_prefix("fault pause ") {
+        let secs: f64 = secs.parse().unwrap_or(1.0);
+        tracing::info!("fault: SIGSTOP to process {pid} for {secs} s");
+        signal("-STOP");
+        std::thread::sleep(Duration::from_secs_f64(secs.clamp(0.0, 3600.0)));
+        signal("-CONT");
     }
 }
 

@@ -24,6 +24,8 @@ pub struct Executed {
     pub result: AllocationResult,
     pub offers: Vec<crate::offers::Offer>,
     pub trace: Option<String>,
+    /// With `--distributed`: every process of the run.
+    pub processes: Vec<crate::distributed::ProcessInfo>,
 }
 
 /// The answers condition agents give, by agent name, then proposition (see
@@ -43,6 +45,7 @@ pub fn execute<M: PlatformModel + 'static>(
     conditions: &Conditions,
     options: &Options,
 ) -> anyhow::Result<Executed> {
+    let team = options.team.as_ref();
     let (realtime, trace) = (options.realtime, options.trace.is_some());
     let mut req = AllocateRequest::new(rade_tst::print(tst));
     req.strategy = Some(settings.strategy);
@@ -57,17 +60,32 @@ pub fn execute<M: PlatformModel + 'static>(
     system.block_on(async move {
         let (p, timeouts) = mission_platform(tst, settings.time_limit, options);
         let offers = crate::offers::watch(&p);
+        let mut cluster = None;
         let run = async {
             rade_df::start(&p).map_err(|e| anyhow::anyhow!("starting the DF: {e}"))?;
-            let op = rade_agents::team::spawn_team_with(
-                &p,
-                model.clone(),
-                knowledge,
-                |_| rade_agents::interface::approve_all(),
-                |_| rade_agents::resource::Publish::Specification,
-                legacy,
-                "OP",
-            )
+            let op = match team {
+                None => rade_agents::team::spawn_team_with(
+                    &p,
+                    model.clone(),
+                    knowledge,
+                    |_| rade_agents::interface::approve_all(),
+                    |_| rade_agents::resource::Publish::Specification,
+                    legacy,
+                    "OP",
+                ),
+                Some(d) => {
+                    let c = cluster.insert(crate::distributed::Cluster::start(
+                        &p,
+                        &d.instance,
+                        &d.faults,
+                        timeouts.result,
+                        &d.how,
+                        "OP",
+                    )?);
+                    c.ready(&p).await?;
+                    rade_agents::team::spawn_operator(&p, "OP", knowledge)
+                }
+            }
             .map_err(|e| anyhow::anyhow!("starting the agents: {e}"))?;
             for (name, answers) in conditions {
                 let mut agent = rade_agents::conditions::ScriptedConditions::new();
@@ -84,10 +102,12 @@ pub fn execute<M: PlatformModel + 'static>(
                 .lock()
                 .map(|o| o.offers().to_vec())
                 .unwrap_or_default();
+            let processes = cluster.as_ref().map(|c| c.processes()).unwrap_or_default();
             Ok(Executed {
                 result,
                 offers,
                 trace: trace.then(|| p.trace_json()),
+                processes,
             })
         }
         .await;
@@ -148,9 +168,15 @@ pub enum Mission {
 #[derive(Debug, Clone, Default)]
 pub struct Options {
     pub faults: Vec<rade_platforms::legacy::Fault>,
+    /// The faults as given (what each `rade node` is told).
+    pub fault_args: Vec<String>,
     pub trace: Option<std::path::PathBuf>,
     pub realtime: Option<f64>,
     pub json: bool,
+    /// One process per platform (`--distributed`).
+    pub distributed: Option<crate::distributed::Distributed>,
+    /// With `distributed`, what the nodes read (set by [`run`] for a carrier instance).
+    pub team: Option<crate::allocate::DistributedTeam>,
 }
 
 /// The command-line flags every mission command shares (`rade execute`, `victim-search`).
@@ -170,39 +196,55 @@ pub struct MissionFlags {
     /// Print the JSON report.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub spread: crate::distributed::SpreadFlags,
 }
 
 impl Options {
     /// The flags as given on the command line; the error says which is wrong.
     pub fn parse(flags: MissionFlags) -> Result<Options, String> {
         let MissionFlags {
-            fault: faults,
+            fault: fault_args,
             trace,
             realtime,
             json,
+            spread,
         } = flags;
+        let distributed = spread.parse()?;
+        if distributed.is_some() && (trace.is_some() || realtime.is_some()) {
+            return Err("--distributed does not take --trace or --realtime yet (each process would keep its own part)".into());
+        }
         if realtime.is_some_and(|f| !f.is_finite() || f <= 0.0 || f > 1e9) {
             return Err(format!(
                 "--realtime must be a positive number of time steps a second, not {}",
                 realtime.unwrap_or_default()
             ));
         }
-        let faults = faults
+        let faults: Vec<rade_platforms::legacy::Fault> = fault_args
             .iter()
             .map(|f| {
                 f.parse()
                     .map_err(|e: rade_platforms::legacy::FaultError| e.to_string())
             })
             .collect::<Result<_, _>>()?;
+        let signalled = faults.iter().any(|f: &rade_platforms::legacy::Fault| {
+            matches!(f, rade_platforms::legacy::Fault::Lose { how, .. } if *how != rade_platforms::legacy::Loss::Silent)
+        });
+        if signalled && distributed.is_none() {
+            return Err("kill: and pause: faults stop a platform's process: they need --distributed (lose: silences a platform in one process)".into());
+        }
         // The trace is written after the mission: find out now that it cannot be.
         if let Some(file) = &trace {
             std::fs::File::create(file).map_err(|e| format!("--trace {}: {e}", file.display()))?;
         }
         Ok(Options {
             faults,
+            fault_args,
             trace,
             realtime,
             json,
+            distributed,
+            team: None,
         })
     }
 }
@@ -233,7 +275,7 @@ fn check_faults(mission: &Mission, faults: &[rade_platforms::legacy::Fault]) -> 
     actions.dedup();
     for f in faults {
         match f {
-            Fault::Lose { platform, at } if !platforms.contains(&platform.as_str()) => {
+            Fault::Lose { platform, at, .. } if !platforms.contains(&platform.as_str()) => {
                 return Err(format!(
                     "--fault lose:{platform}@{at}: the mission has no platform {platform} (its platforms: {})",
                     platforms.join(", ")
@@ -259,6 +301,11 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
     check_faults(&mission, &options.faults).map_err(|e| anyhow::anyhow!(e))?;
     let faults = options.faults.clone();
     let (run, tst, carrier) = match mission {
+        Mission::Scenario(_) if options.distributed.is_some() => {
+            anyhow::bail!(
+                "--distributed runs carrier instances (--instance) for now, not scenario files"
+            )
+        }
         Mission::Scenario(loaded) => {
             let settings = Settings {
                 bound: settings.bound.or(loaded.scenario.bound),
@@ -286,6 +333,14 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
             };
             let model = Arc::new(rade_platforms::carrier::Model::owned(inst.clone()));
             let knowledge = Arc::new(rade_platforms::told::CarrierKnowledge::new(&inst));
+            let team = options
+                .distributed
+                .clone()
+                .map(|how| crate::allocate::DistributedTeam {
+                    how,
+                    instance: inst.clone(),
+                    faults: options.fault_args.clone(),
+                });
             let m = model.clone();
             let tst = inst.tst();
             let run = execute(
@@ -295,7 +350,10 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
                 &tst,
                 settings,
                 &Conditions::new(),
-                options,
+                &Options {
+                    team,
+                    ..options.clone()
+                },
             )?;
             (run, tst, Some(inst))
         }
@@ -303,6 +361,9 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
     let out = if options.json {
         let mut v = report(&run.result, &tst, carrier.as_ref());
         v["subtree_offers"] = serde_json::json!(run.offers);
+        if !run.processes.is_empty() {
+            v["processes"] = serde_json::json!(run.processes);
+        }
         format!("{v}\n")
     } else {
         let offers = crate::offers::Offers::text_of(&run.offers);

@@ -133,7 +133,31 @@ pub fn run(args: NodeArgs) -> anyhow::Result<u8> {
         )
         .map_err(|e| anyhow::anyhow!("starting the agents: {e}"))?;
         say(&format!("ready {}", std::process::id()));
+        // A kill: or pause: fault of this platform: once its execution reaches the time
+        // (it silences the node), the launcher is asked to signal this process.
+        use rade_platforms::legacy::{Fault, Loss};
+        let mut signal = faults.iter().find_map(|f| match f {
+            Fault::Lose { platform, how, .. }
+                if *platform == args.platform && *how != Loss::Silent =>
+            {
+                Some(*how)
+            }
+            _ => None,
+        });
         let code = loop {
+            if let Some(how) = signal {
+                if !p.liveness().beating().contains(&args.platform) {
+                    signal = None;
+                    match how {
+                        Loss::Pause { seconds } => {
+                            // Beats go on until the process itself is stopped.
+                            p.liveness().resume(&args.platform);
+                            say(&format!("fault pause {seconds}"));
+                        }
+                        _ => say("fault kill"),
+                    }
+                }
+            }
             let line = actix::clock::timeout(Duration::from_millis(100), lines.recv()).await;
             if link.fenced() {
                 say("fenced");

@@ -168,7 +168,10 @@ fn run_errors(
             }
         }
         for f in faults {
-            if let rade_platforms::legacy::Fault::Lose { platform: p, at } = f {
+            if let rade_platforms::legacy::Fault::Lose {
+                platform: p, at, ..
+            } = f
+            {
                 if p == platform && end > *at {
                     errors.push(format!(
                         "{node} was done by {platform} until {end}, after {platform} was lost at {at}"

@@ -111,3 +111,76 @@ fn distributed_flags_are_checked() {
         "{err}"
     );
 }
+
+fn execute(instance: &str, extra: &[&str]) -> (serde_json::Value, String) {
+    let out = rade()
+        .args(["execute", "--json", "--instance"])
+        .arg(carrier(instance))
+        .args(extra)
+        .output()
+        .expect("runs");
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (
+        serde_json::from_slice(&out.stdout).expect("json"),
+        String::from_utf8_lossy(&out.stderr).to_string(),
+    )
+}
+
+/// What a mission report says, less what differs by nature between two runs (the mission's
+/// uuid, how long a repair took on the wall clock, the processes).
+fn comparable(mut v: serde_json::Value) -> serde_json::Value {
+    let id = v["mission_id"].as_str().unwrap_or("").to_string();
+    let o = v.as_object_mut().expect("object");
+    o.remove("mission_id");
+    o.remove("processes");
+    for r in v["repairs"].as_array_mut().into_iter().flatten() {
+        let o = r.as_object_mut().expect("repair");
+        o.remove("took_ms");
+        if let Some(m) = o.get("mission").and_then(|m| m.as_str()) {
+            let m = m.replace(&id, "M");
+            o.insert("mission".into(), m.into());
+        }
+    }
+    v
+}
+
+#[test]
+fn a_mission_executes_the_same_in_one_process_and_distributed() {
+    let (one, _) = execute("C2-P3.json", &[]);
+    let (spread, _) = execute("C2-P3.json", &["--distributed"]);
+    assert_eq!(one["mission"], "completed");
+    assert_eq!(spread["processes"].as_array().map(Vec::len), Some(4));
+    assert_eq!(comparable(one), comparable(spread));
+}
+
+/// kill: sends SIGKILL to the platform's process when its execution reaches the time;
+/// pause: stops it (SIGSTOP) for a while: either way the others find it lost by its lease
+/// and repair around it exactly as around a platform lost in one process.
+#[test]
+fn a_killed_or_paused_platform_process_is_repaired_around_as_a_lost_one() {
+    let (lost, _) = execute("C2-P3.json", &["--fault", "lose:P2@100"]);
+    assert_eq!(lost["mission"], "completed");
+    assert_eq!(lost["repairs"].as_array().map(Vec::len), Some(1));
+    let (killed, _) = execute("C2-P3.json", &["--fault", "kill:P2@100", "--distributed"]);
+    assert_eq!(comparable(lost.clone()), comparable(killed));
+    // (That a process which comes back is fenced is `rade-nats`'s test
+    // `a_process_found_lost_that_beats_again_is_fenced_and_stops_its_agents`.)
+    let (paused, _) = execute(
+        "C2-P3.json",
+        &["--fault", "pause:P2@100:2.5", "--distributed"],
+    );
+    assert_eq!(comparable(lost), comparable(paused));
+    // In one process there is no process to signal.
+    let out = rade()
+        .args(["execute", "--fault", "kill:P2@100", "--instance"])
+        .arg(carrier("C2-P3.json"))
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("need --distributed"));
+}

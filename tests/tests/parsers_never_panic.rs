@@ -164,7 +164,7 @@ proptest! {
         let _ = text.parse::<Fault>();
         let lose = format!("lose:{id}@{at}");
         match lose.parse::<Fault>() {
-            Ok(Fault::Lose { platform, at: t }) => {
+            Ok(Fault::Lose { platform, at: t, .. }) => {
                 prop_assert_eq!((platform.as_str(), t), (id.as_str(), at));
                 prop_assert!((0..=MAX_TIME).contains(&at));
             }

@@ -238,7 +238,6 @@ impl ExecutionAgent {
                         mission: mission.to_string(),
                         node: node.clone(),
                         platform,
-                        within,
                     };
                     if let Err(e) = ctx.initiate(Protocol::Request, msg, handler) {
                         let why = format!("cannot start {node}: {e}");
@@ -447,7 +446,6 @@ struct Started {
     mission: String,
     node: String,
     platform: String,
-    within: Duration,
 }
 
 impl InitiatorHandler<ExecutionAgent> for Started {
@@ -483,6 +481,21 @@ impl InitiatorHandler<ExecutionAgent> for Started {
         };
         a.remote_answered(&self.mission, &self.node, answer, ctx);
     }
+    fn handle_undeliverable(
+        &mut self,
+        a: &mut ExecutionAgent,
+        _responder: &str,
+        reason: &str,
+        ctx: &mut AgentContext<ExecutionAgent>,
+    ) {
+        // The AMS's reason, without its SL wrapping: `(MTS-error <aid> "why")`.
+        let why = reason
+            .split_once('"')
+            .and_then(|(_, r)| r.rsplit_once('"'))
+            .map_or(reason, |(w, _)| w)
+            .to_string();
+        self.handle_no_result(a, &why, ctx);
+    }
     fn handle_no_result(
         &mut self,
         a: &mut ExecutionAgent,
@@ -492,10 +505,8 @@ impl InitiatorHandler<ExecutionAgent> for Started {
         tracing::info!(agent = %ctx.aid(), "start-node {}: {why}", self.node);
         a.saw_silent(&self.mission, vec![self.platform.clone()]);
         let why = format!(
-            "{} stopped answering: no end of {} within {:.1} s",
-            self.platform,
-            self.node,
-            self.within.as_secs_f64()
+            "{} stopped answering: no end of {} ({why})",
+            self.platform, self.node
         );
         a.remote_answered(&self.mission, &self.node, Err(why), ctx);
     }

@@ -168,11 +168,17 @@ impl<A: Agent> AgentActor<A> {
         for (cid, slot) in &self.core.initiators {
             for r in slot.machine.open_responders() {
                 if platform.node_of(&r.name).as_deref() == Some(node) {
-                    notices.push(platform.lost_notice(cid, &self.core.aid, r, why));
+                    notices.push((
+                        opened(cid),
+                        platform.lost_notice(cid, &self.core.aid, r, why),
+                    ));
                 }
             }
         }
-        for m in notices {
+        // In the order the conversations were opened, whatever the map's order: what a
+        // loss does next must not depend on a hash.
+        notices.sort_by(|a, b| a.0.cmp(&b.0));
+        for (_, m) in notices {
             self.guarded(ctx, |act, ctx| act.dispatch(m, ctx));
         }
     }
@@ -624,4 +630,15 @@ impl<A: Agent> Handler<Control> for AgentActor<A> {
             Control::NodeLost(node, why) => self.node_lost(&node, &why, ctx),
         }
     }
+}
+
+/// The order a conversation id of [`crate::Platform::new_conversation_id`] was made in (its
+/// counter), then the id itself.
+fn opened(cid: &str) -> (u64, String) {
+    let n = cid
+        .strip_prefix('C')
+        .and_then(|r| r.split('-').next())
+        .and_then(|d| d.parse().ok())
+        .unwrap_or(u64::MAX);
+    (n, cid.to_string())
 }
