@@ -98,7 +98,7 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
     tst: &rade_tst::Node,
     settings: Settings,
     plan: Plan,
-    distributed: Option<&DistributedTeam>,
+    distributed: Option<&crate::distributed::DistributedTeam>,
 ) -> anyhow::Result<Found> {
     let (find_tightest, use_portfolio) = (plan.tightest, plan.portfolio);
     use rade_acl::protocol::Timeouts;
@@ -138,7 +138,7 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
                 Some(d) => {
                     let c = cluster.insert(crate::distributed::Cluster::start(
                         &p,
-                        &d.instance,
+                        &d.source,
                         &d.faults,
                         timeouts.result,
                         &d.how,
@@ -149,13 +149,13 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
                 }
             }
             .map_err(|e| anyhow::anyhow!("starting the agents: {e}"))?;
-            wait_for_registrations(&p, model.platforms()).await?;
+            crate::distributed::wait_for_registrations(&p, model.platforms()).await?;
             let r = ask_operator(&p, &op, &req, timeouts.result + Duration::from_secs(5)).await?;
             settle(&p).await;
             let mut processes = Vec::new();
             let mut remote = MessageCounts::default();
             if let Some(c) = cluster.as_mut() {
-                remote = c.counts(&p, Duration::from_secs(10)).await;
+                remote = c.counts(&p, Duration::from_secs(10)).await.counts;
                 processes = c.processes();
             }
             let outcome = if r.allocated {
@@ -205,16 +205,6 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
     })
 }
 
-/// A team spread over processes (`--distributed`): how, and what the nodes read.
-#[derive(Debug, Clone)]
-pub struct DistributedTeam {
-    pub how: crate::distributed::Distributed,
-    /// The instance the nodes read (each keeps its own platform's entry).
-    pub instance: Instance,
-    /// Faults, as the command line gave them.
-    pub faults: Vec<String>,
-}
-
 /// Waits (at most 2 s) until the agent platform is quiescent (every delivered message
 /// handled, [`rade_runtime::Platform::quiescent`]) twice in a row a millisecond apart with
 /// nothing routed in between, so that the messages still travelling when the operator
@@ -261,32 +251,6 @@ pub(crate) async fn ask_operator(
     }
     AllocationResult::read(answer.content.as_deref().unwrap_or(""))
         .map_err(|e| anyhow::anyhow!("the allocation result: {e}"))
-}
-
-/// Waits (at most 5 s) until the DF lists a registration of every platform's resource agent.
-pub(crate) async fn wait_for_registrations(
-    p: &rade_runtime::Platform,
-    platforms: usize,
-) -> anyhow::Result<()> {
-    let df = rade_df::df_aid(p);
-    let deadline = Instant::now() + Duration::from_secs(5);
-    loop {
-        let msg = rade_df::client::search(&df, &Default::default(), None);
-        let answer = p
-            .request(msg, Duration::from_secs(5))
-            .await
-            .map_err(|e| anyhow::anyhow!("the DF: {e}"))?;
-        let n = rade_df::client::read_descriptions(answer.content.as_deref().unwrap_or(""))
-            .map(|d| d.len())
-            .unwrap_or(0);
-        if n >= platforms {
-            return Ok(());
-        }
-        if Instant::now() > deadline {
-            anyhow::bail!("only {n} of {platforms} platforms registered with the DF within 5 s");
-        }
-        actix::clock::sleep(Duration::from_millis(2)).await;
-    }
 }
 
 /// AllocateTST on any platform model: one search, the portfolio, or the tightest search
@@ -398,9 +362,9 @@ pub fn run(
     let (outcome, tightest_proven, counters, agents, improvements) = if central {
         search(&Model::new(&instance), &tst, settings, plan)?
     } else {
-        let team = distributed.map(|how| DistributedTeam {
+        let team = distributed.map(|how| crate::distributed::DistributedTeam {
             how: how.clone(),
-            instance: instance.clone(),
+            source: crate::distributed::TeamSource::Carrier(instance.clone()),
             faults: Vec::new(),
         });
         search_with_agents(

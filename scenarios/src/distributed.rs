@@ -32,6 +32,86 @@ pub struct Distributed {
     pub lease: Duration,
 }
 
+/// What the nodes read: a carrier instance or a scenario (each node keeps its own
+/// platform's entry and the map).
+#[derive(Debug, Clone)]
+pub enum TeamSource {
+    Carrier(rade_platforms::carrier::Instance),
+    Scenario(rade_platforms::scenario::Scenario),
+}
+
+impl TeamSource {
+    fn platforms(&self) -> Vec<String> {
+        match self {
+            TeamSource::Carrier(i) => i.platforms.iter().map(|q| q.id.clone()).collect(),
+            TeamSource::Scenario(s) => s.platforms.iter().map(|q| q.id.clone()).collect(),
+        }
+    }
+    fn file(&self) -> anyhow::Result<(&'static str, String)> {
+        Ok(match self {
+            TeamSource::Carrier(i) => ("--instance", serde_json::to_string(i)?),
+            TeamSource::Scenario(s) => ("--scenario", serde_json::to_string(s)?),
+        })
+    }
+}
+
+/// A team spread over processes (`--distributed`): how, and what the nodes read.
+#[derive(Debug, Clone)]
+pub struct DistributedTeam {
+    pub how: Distributed,
+    /// What the nodes read (each keeps its own platform's entry).
+    pub source: TeamSource,
+    /// Faults, as the command line gave them.
+    pub faults: Vec<String>,
+}
+
+/// Waits (at most 5 s) until the DF lists a registration of every platform's resource agent.
+pub async fn wait_for_registrations(
+    p: &rade_runtime::Platform,
+    platforms: usize,
+) -> anyhow::Result<()> {
+    let df = rade_df::df_aid(p);
+    let deadline = Instant::now() + Duration::from_secs(5);
+    loop {
+        let msg = rade_df::client::search(&df, &Default::default(), None);
+        let answer = p
+            .request(msg, Duration::from_secs(5))
+            .await
+            .map_err(|e| anyhow::anyhow!("the DF: {e}"))?;
+        let n = rade_df::client::read_descriptions(answer.content.as_deref().unwrap_or(""))
+            .map(|d| d.len())
+            .unwrap_or(0);
+        if n >= platforms {
+            return Ok(());
+        }
+        if Instant::now() > deadline {
+            anyhow::bail!("only {n} of {platforms} platforms registered with the DF within 5 s");
+        }
+        actix::clock::sleep(Duration::from_millis(2)).await;
+    }
+}
+
+/// What the nodes' agents did, gathered from them: the messages they sent, and the
+/// subtrees they offered (with when).
+#[derive(Debug, Clone, Default)]
+pub struct Tally {
+    pub counts: MessageCounts,
+    pub offers: Vec<(u64, crate::offers::Offer)>,
+}
+
+impl Tally {
+    /// `mine` (the main process's offers) and the nodes', in the order they were made.
+    pub fn merge_offers(
+        &self,
+        mine: Vec<(u64, crate::offers::Offer)>,
+    ) -> Vec<crate::offers::Offer> {
+        let mut all = mine;
+        all.extend(self.offers.iter().cloned());
+        all.sort_by_key(|(at, _)| *at);
+        all.into_iter().map(|(_, o)| o).collect()
+    }
+}
+
 /// One process of the run, as the report names it.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct ProcessInfo {
@@ -47,6 +127,8 @@ struct Launch {
     faults: Vec<String>,
     result: Duration,
     lease: Duration,
+    /// `--instance` or `--scenario`.
+    flag: &'static str,
 }
 
 struct Node {
@@ -91,23 +173,21 @@ impl Cluster {
     /// platform of `instance`, each told `faults`, its protocol result deadline `result`.
     pub fn start(
         p: &Platform,
-        instance: &rade_platforms::carrier::Instance,
+        source: &TeamSource,
         faults: &[String],
         result: Duration,
         how: &Distributed,
         operator: &str,
     ) -> anyhow::Result<Cluster> {
-        let platforms: Vec<String> = instance.platforms.iter().map(|q| q.id.clone()).collect();
+        let platforms = source.platforms();
         if let Some(bad) = platforms
             .iter()
             .find(|q| q.as_str() == MAIN || q.as_str() == "beat" || q.as_str() == "fence")
         {
             anyhow::bail!("--distributed: platform id {bad:?} is reserved");
         }
-        let file = tempfile_lite::TempFile::new(
-            "instance.json",
-            serde_json::to_string(instance)?.as_bytes(),
-        )?;
+        let (flag, text) = source.file()?;
+        let file = tempfile_lite::TempFile::new("team.json", text.as_bytes())?;
         let main_user = User::new(MAIN);
         let users: Vec<User> = platforms.iter().map(|q| User::new(q)).collect();
         let (server, url, auth) = match &how.nats {
@@ -141,6 +221,7 @@ impl Cluster {
             faults: faults.to_vec(),
             result,
             lease: how.lease,
+            flag,
         });
         Ok(cluster)
     }
@@ -184,7 +265,7 @@ impl Cluster {
                 }
                 actix::clock::sleep(Duration::from_millis(2)).await;
             }
-            crate::allocate::wait_for_registrations(p, i + 1).await?;
+            wait_for_registrations(p, i + 1).await?;
             let _ = self.counts(p, Duration::from_secs(5)).await;
         }
         Ok(())
@@ -194,11 +275,11 @@ impl Cluster {
         let Some(l) = &self.launch else {
             anyhow::bail!("the cluster was not started");
         };
-        let exe = std::env::current_exe()?;
+        let exe = rade_binary()?;
         {
             let mut cmd = Command::new(&exe);
             cmd.arg("node")
-                .args(["--platform", &u.process, "--nats", &l.url, "--instance"])
+                .args(["--platform", &u.process, "--nats", &l.url, l.flag])
                 .arg(&self._instance.0)
                 .args(["--result-ms", &l.result.as_millis().to_string()])
                 .args(["--lease-ms", &l.lease.as_millis().to_string()])
@@ -268,11 +349,11 @@ impl Cluster {
     /// The messages the nodes' agents sent, once every process is quiescent with nothing
     /// unacknowledged and nothing routed between two polls (at most `deadline`; then what
     /// was counted last). `main` is the main process's platform.
-    pub async fn counts(&mut self, main: &Platform, deadline: Duration) -> MessageCounts {
+    pub async fn counts(&mut self, main: &Platform, deadline: Duration) -> Tally {
         let until = Instant::now() + deadline;
-        let mut last: Option<(u64, MessageCounts)> = None;
+        let mut last: Option<(u64, Tally)> = None;
         loop {
-            let mut total = MessageCounts::default();
+            let mut total = Tally::default();
             let mut routed = main
                 .stats()
                 .routed
@@ -305,13 +386,18 @@ impl Cluster {
                 };
                 let Some(v) = answer else { continue };
                 if let Ok(c) = serde_json::from_value::<MessageCounts>(v["counts"].clone()) {
-                    total += c;
+                    total.counts += c;
+                }
+                if let Ok(o) =
+                    serde_json::from_value::<Vec<(u64, crate::offers::Offer)>>(v["offers"].clone())
+                {
+                    total.offers.extend(o);
                 }
                 routed += v["routed"].as_u64().unwrap_or(0);
                 calm &= v["quiescent"].as_bool() == Some(true)
                     && v["unacknowledged"].as_u64() == Some(0);
             }
-            if calm && last.is_some_and(|(r, _)| r == routed) {
+            if calm && last.as_ref().is_some_and(|(r, _)| *r == routed) {
                 return total;
             }
             if Instant::now() >= until {
@@ -359,6 +445,28 @@ impl Cluster {
 impl Drop for Cluster {
     fn drop(&mut self) {
         self.stop();
+    }
+}
+
+/// The `rade` binary that runs `rade node`: this program if it is `rade`, else the `rade`
+/// beside it (the mission binaries are built and installed together with it), or
+/// `RADE_BIN`.
+fn rade_binary() -> anyhow::Result<std::path::PathBuf> {
+    if let Ok(b) = std::env::var("RADE_BIN") {
+        return Ok(b.into());
+    }
+    let me = std::env::current_exe()?;
+    if me.file_stem().is_some_and(|n| n == "rade") {
+        return Ok(me);
+    }
+    let beside = me.with_file_name(format!("rade{}", std::env::consts::EXE_SUFFIX));
+    if beside.exists() {
+        Ok(beside)
+    } else {
+        anyhow::bail!(
+            "--distributed starts `rade node` for each platform, and there is no rade beside {} (set RADE_BIN)",
+            me.display()
+        )
     }
 }
 

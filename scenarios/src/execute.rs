@@ -76,7 +76,7 @@ pub fn execute<M: PlatformModel + 'static>(
                 Some(d) => {
                     let c = cluster.insert(crate::distributed::Cluster::start(
                         &p,
-                        &d.instance,
+                        &d.source,
                         &d.faults,
                         timeouts.result,
                         &d.how,
@@ -95,14 +95,22 @@ pub fn execute<M: PlatformModel + 'static>(
                 p.spawn(name, agent)
                     .map_err(|e| anyhow::anyhow!("starting the condition agent {name}: {e}"))?;
             }
-            crate::allocate::wait_for_registrations(&p, model.platforms()).await?;
+            crate::distributed::wait_for_registrations(&p, model.platforms()).await?;
             let wait = timeouts.result + Duration::from_secs(5);
             let result = crate::allocate::ask_operator(&p, &op, &req, wait).await?;
-            let offers = offers
-                .lock()
-                .map(|o| o.offers().to_vec())
-                .unwrap_or_default();
-            let processes = cluster.as_ref().map(|c| c.processes()).unwrap_or_default();
+            let mut offers = offers.lock().map(|o| o.timed()).unwrap_or_default();
+            let mut processes = Vec::new();
+            if let Some(c) = cluster.as_mut() {
+                crate::allocate::settle(&p).await;
+                let tally = c.counts(&p, Duration::from_secs(10)).await;
+                offers = tally
+                    .merge_offers(offers)
+                    .into_iter()
+                    .map(|o| (0, o))
+                    .collect();
+                processes = c.processes();
+            }
+            let offers = offers.into_iter().map(|(_, o)| o).collect();
             Ok(Executed {
                 result,
                 offers,
@@ -176,7 +184,7 @@ pub struct Options {
     /// One process per platform (`--distributed`).
     pub distributed: Option<crate::distributed::Distributed>,
     /// With `distributed`, what the nodes read (set by [`run`] for a carrier instance).
-    pub team: Option<crate::allocate::DistributedTeam>,
+    pub team: Option<crate::distributed::DistributedTeam>,
 }
 
 /// The command-line flags every mission command shares (`rade execute`, `victim-search`).
@@ -301,11 +309,6 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
     check_faults(&mission, &options.faults).map_err(|e| anyhow::anyhow!(e))?;
     let faults = options.faults.clone();
     let (run, tst, carrier) = match mission {
-        Mission::Scenario(_) if options.distributed.is_some() => {
-            anyhow::bail!(
-                "--distributed runs carrier instances (--instance) for now, not scenario files"
-            )
-        }
         Mission::Scenario(loaded) => {
             let settings = Settings {
                 bound: settings.bound.or(loaded.scenario.bound),
@@ -315,6 +318,16 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
             let l = loaded.clone();
             let tst = loaded.tst.clone();
             let conditions = loaded.scenario.conditions.clone();
+            // The nodes read the scenario with the TST the mission runs (goals planned).
+            let team = options.distributed.clone().map(|how| {
+                let mut scenario = loaded.scenario.clone();
+                scenario.tst = rade_tst::print(&loaded.tst);
+                crate::distributed::DistributedTeam {
+                    how,
+                    source: crate::distributed::TeamSource::Scenario(scenario),
+                    faults: options.fault_args.clone(),
+                }
+            });
             let run = execute(
                 loaded,
                 knowledge,
@@ -322,7 +335,10 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
                 &tst,
                 settings,
                 &conditions,
-                options,
+                &Options {
+                    team,
+                    ..options.clone()
+                },
             )?;
             (run, tst, None)
         }
@@ -336,9 +352,9 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
             let team = options
                 .distributed
                 .clone()
-                .map(|how| crate::allocate::DistributedTeam {
+                .map(|how| crate::distributed::DistributedTeam {
                     how,
-                    instance: inst.clone(),
+                    source: crate::distributed::TeamSource::Carrier(inst.clone()),
                     faults: options.fault_args.clone(),
                 });
             let m = model.clone();

@@ -184,8 +184,15 @@ enum Command {
         nats: String,
         /// The carrier-benchmark/1 instance file the platform is read from (only its entry
         /// and the map are kept).
+        #[arg(
+            long,
+            required_unless_present = "scenario",
+            conflicts_with = "scenario"
+        )]
+        instance: Option<PathBuf>,
+        /// Or a rade-scenario/1 file.
         #[arg(long)]
-        instance: PathBuf,
+        scenario: Option<PathBuf>,
         /// A fault, repeatable, as `rade execute --fault`.
         #[arg(long)]
         fault: Vec<String>,
@@ -584,14 +591,20 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             platform,
             nats,
             instance,
+            scenario,
             fault,
             result_ms,
             lease_ms,
         } => {
+            let is_scenario = scenario.is_some();
+            let Some(file) = instance.or(scenario) else {
+                return Err(usage_error("rade node: give --instance or --scenario"));
+            };
             let args = rade::node::NodeArgs {
                 platform,
                 nats,
-                instance,
+                file,
+                scenario: is_scenario,
                 faults: fault,
                 result_ms,
                 lease_ms,

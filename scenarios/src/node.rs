@@ -23,14 +23,22 @@ pub struct NodeArgs {
     pub platform: String,
     /// The NATS server.
     pub nats: String,
-    /// The carrier instance file.
-    pub instance: std::path::PathBuf,
+    /// The carrier instance file, or the scenario file.
+    pub file: std::path::PathBuf,
+    /// Whether `file` is a scenario (rade-scenario/1) rather than a carrier instance.
+    pub scenario: bool,
     /// Faults (`lose:P@T`, `slow:A:F`) as `rade execute` takes them.
     pub faults: Vec<String>,
     /// The protocol result deadline of the run (the launcher's, in ms).
     pub result_ms: u64,
     /// The lease, in ms.
     pub lease_ms: u64,
+}
+
+/// The one platform a node holds.
+enum Team {
+    Carrier(rade_platforms::carrier::Instance),
+    Scenario(Arc<rade_platforms::scenario::Loaded>),
 }
 
 /// The environment variables that carry the node's NATS credentials (not its arguments,
@@ -41,29 +49,8 @@ pub const PASSWORD_VAR: &str = "RADE_NATS_PASSWORD";
 
 /// Runs the node until it is stopped; the exit status.
 pub fn run(args: NodeArgs) -> anyhow::Result<u8> {
-    let text = std::fs::read_to_string(&args.instance)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", args.instance.display()))?;
-    let mut inst = rade_platforms::carrier::Instance::from_json(&text)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", args.instance.display()))?;
-    let Some(mine) = inst
-        .platforms
-        .iter()
-        .find(|p| p.id == args.platform)
-        .cloned()
-    else {
-        anyhow::bail!(
-            "{}: no platform {} (its platforms: {})",
-            args.instance.display(),
-            args.platform,
-            inst.platforms
-                .iter()
-                .map(|p| p.id.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-    };
-    // Only this platform's specification stays in the process.
-    inst.platforms = vec![mine];
+    let text = std::fs::read_to_string(&args.file)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", args.file.display()))?;
     let faults: Vec<rade_platforms::legacy::Fault> = args
         .faults
         .iter()
@@ -72,6 +59,39 @@ pub fn run(args: NodeArgs) -> anyhow::Result<u8> {
                 .map_err(|e: rade_platforms::legacy::FaultError| anyhow::anyhow!("{e}"))
         })
         .collect::<Result<_, _>>()?;
+    let no_such = |ids: Vec<&str>| {
+        anyhow::anyhow!(
+            "{}: no platform {} (its platforms: {})",
+            args.file.display(),
+            args.platform,
+            ids.join(", ")
+        )
+    };
+    // Only this platform's specification stays in the process.
+    let team: Team = if args.scenario {
+        let mut loaded = rade_platforms::scenario::Scenario::load(&text)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", args.file.display()))?;
+        let ids: Vec<&str> = loaded
+            .scenario
+            .platforms
+            .iter()
+            .map(|p| p.id.as_str())
+            .collect();
+        if !ids.contains(&args.platform.as_str()) {
+            return Err(no_such(ids));
+        }
+        loaded.scenario.platforms.retain(|p| p.id == args.platform);
+        Team::Scenario(Arc::new(loaded))
+    } else {
+        let mut inst = rade_platforms::carrier::Instance::from_json(&text)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", args.file.display()))?;
+        let ids: Vec<&str> = inst.platforms.iter().map(|p| p.id.as_str()).collect();
+        if !ids.contains(&args.platform.as_str()) {
+            return Err(no_such(ids));
+        }
+        inst.platforms.retain(|p| p.id == args.platform);
+        Team::Carrier(inst)
+    };
     let credentials = match (std::env::var(USER_VAR), std::env::var(PASSWORD_VAR)) {
         (Ok(u), Ok(p)) => Some((u, p)),
         _ => None,
@@ -115,22 +135,30 @@ pub fn run(args: NodeArgs) -> anyhow::Result<u8> {
         link.wait_for_peers(&[MAIN], Duration::from_secs(10))
             .map_err(|_| anyhow::anyhow!("the main process was not heard within 10 s"))?;
         let counter = MessageCounter::attach(&p);
-        let model = Arc::new(rade_platforms::carrier::Model::owned(inst.clone()));
-        let knowledge = Arc::new(rade_platforms::told::CarrierKnowledge::new(&inst));
-        let legacy = Box::new(rade_platforms::legacy::SimulatedUav::of_model(
-            model.clone(),
-            0,
-            &faults,
-        ));
-        spawn_platform(
-            &p,
-            model,
-            knowledge,
-            0,
-            rade_agents::interface::approve_all(),
-            rade_agents::resource::Publish::Specification,
-            legacy,
-        )
+        let offers = crate::offers::watch(&p);
+        let approve = rade_agents::interface::approve_all;
+        let publish = rade_agents::resource::Publish::Specification;
+        match &team {
+            Team::Carrier(inst) => {
+                let model = Arc::new(rade_platforms::carrier::Model::owned(inst.clone()));
+                let knowledge = Arc::new(rade_platforms::told::CarrierKnowledge::new(inst));
+                let legacy = Box::new(rade_platforms::legacy::SimulatedUav::of_model(
+                    model.clone(),
+                    0,
+                    &faults,
+                ));
+                spawn_platform(&p, model, knowledge, 0, approve(), publish, legacy)
+            }
+            Team::Scenario(loaded) => {
+                let knowledge = Arc::new(rade_platforms::told::ScenarioKnowledge::new(loaded));
+                let legacy = Box::new(rade_platforms::legacy::SimulatedUav::of_scenario(
+                    loaded.clone(),
+                    0,
+                    &faults,
+                ));
+                spawn_platform(&p, loaded.clone(), knowledge, 0, approve(), publish, legacy)
+            }
+        }
         .map_err(|e| anyhow::anyhow!("starting the agents: {e}"))?;
         say(&format!("ready {}", std::process::id()));
         // A kill: or pause: fault of this platform: once its execution reaches the time
@@ -170,8 +198,10 @@ pub fn run(args: NodeArgs) -> anyhow::Result<u8> {
             match line {
                 Ok(Some(l)) if l == "counts" => {
                     let counts = counter.lock().map(|c| c.counts).unwrap_or_default();
+                    let offers = offers.lock().map(|o| o.timed()).unwrap_or_default();
                     let v = serde_json::json!({
                         "counts": counts,
+                        "offers": offers,
                         "quiescent": p.quiescent(),
                         "unacknowledged": link.unacknowledged(),
                         "routed": p.stats().routed.load(Ordering::SeqCst),

@@ -23,7 +23,7 @@ use rade_runtime::Platform;
 use serde::Serialize;
 
 /// One offer of a subtree and its answer.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub struct Offer {
     /// The subtree's root.
     pub node: String,
@@ -37,10 +37,10 @@ pub struct Offer {
     pub answer: String,
     /// A refusal's conflict: the decisions given to the asked platform that its failure
     /// depends on.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub conflict: Vec<String>,
     /// A `failure` or `refuse` of the request itself: its content.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
 }
 
@@ -50,12 +50,21 @@ pub struct Offers {
     /// Open requests: (asker's agent name, conversation id) to the offer's index.
     open: HashMap<(String, String), usize>,
     offers: Vec<Offer>,
+    /// When each offer was made (µs since the epoch): offers seen in several processes
+    /// are merged in this order.
+    opened: Vec<u64>,
 }
 
 impl Offers {
     /// Reads one routed message: an `allocate-subtree` request from a delegation agent
     /// opens an offer; the answer to it (to that agent, in that conversation) settles it.
     pub fn observe(&mut self, m: &AclMessage) {
+        self.observe_directed(m, false)
+    }
+
+    /// [`Offers::observe`] for a message that came in from another process (`inbound`):
+    /// an offer is opened only where its asker runs, so that each is counted once.
+    pub fn observe_directed(&mut self, m: &AclMessage, inbound: bool) {
         if m.ontology.as_deref() != Some(rade_ontology::subtree::ALLOCATION_ONTOLOGY) {
             return;
         }
@@ -64,6 +73,9 @@ impl Offers {
         };
         let sender = m.sender_name();
         if m.performative == Performative::Request {
+            if inbound {
+                return;
+            }
             if !sender
                 .split('@')
                 .next()
@@ -92,6 +104,11 @@ impl Offers {
             };
             self.open
                 .insert((sender.to_string(), conv.to_string()), self.offers.len());
+            self.opened.push(
+                std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0, |d| d.as_micros() as u64),
+            );
             self.offers.push(Offer {
                 node: root.to_string(),
                 by: names::platform_of(sender).unwrap_or(sender).to_string(),
@@ -137,6 +154,15 @@ impl Offers {
         &self.offers
     }
 
+    /// The offers with when each was made (µs since the epoch).
+    pub fn timed(&self) -> Vec<(u64, Offer)> {
+        self.opened
+            .iter()
+            .copied()
+            .zip(self.offers.iter().cloned())
+            .collect()
+    }
+
     /// The offers as text, one line per subtree offered, its candidates in the order they
     /// were asked: `OBS offered tau1_relay2 to R1: refused (conflict tau1_hold1
     /// tau1_relay2), then to R2: allocated`. Empty if nothing was offered.
@@ -175,9 +201,9 @@ impl Offers {
 pub fn watch(p: &Platform) -> Arc<Mutex<Offers>> {
     let offers = Arc::new(Mutex::new(Offers::default()));
     let o = offers.clone();
-    p.observe(move |m| {
+    p.observe_directed(move |m, inbound| {
         if let Ok(mut o) = o.lock() {
-            o.observe(m);
+            o.observe_directed(m, inbound);
         }
     });
     offers

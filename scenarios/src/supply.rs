@@ -61,6 +61,11 @@ pub fn deliver(
     req.improve = Duration::ZERO;
     req.execute = true;
     req.realtime = options.realtime;
+    if options.distributed.is_some() {
+        anyhow::bail!(
+            "--distributed is not offered for supply-delivery yet: the lent platform's admission list is shared in memory with its lender (OP2), not carried by messages"
+        );
+    }
     let trace = options.trace.is_some();
     let faults = options.faults.clone();
     let system = actix::System::new();
@@ -112,7 +117,7 @@ pub fn deliver(
                 judge(deadline, judged.clone()),
             )
             .map_err(|e| anyhow::anyhow!("starting OP1: {e}"))?;
-            crate::allocate::wait_for_registrations(&p, inst.platforms.len()).await?;
+            crate::distributed::wait_for_registrations(&p, inst.platforms.len()).await?;
             let mut borrowed = None;
             if let (Some(b), Some(to)) = (&borrow, &lender) {
                 // OP1 asks OP2, through OP2's interface, for the platform: for OP1's

@@ -184,3 +184,45 @@ fn a_killed_or_paused_platform_process_is_repaired_around_as_a_lost_one() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("need --distributed"));
 }
+
+fn mission(bin: &str, extra: &[&str]) -> serde_json::Value {
+    let out = std::process::Command::new(bin)
+        .arg("--json")
+        .args(extra)
+        .output()
+        .expect("runs");
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{bin}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("json")
+}
+
+/// Sections 6.2 and 6.4 as their binaries run them, in one process and one process per
+/// platform: the same report, the subtrees offered between platforms in charge (Figure
+/// 6.22's refusal and next candidate) included.
+#[test]
+fn the_mission_binaries_report_the_same_distributed() {
+    for bin in [
+        env!("CARGO_BIN_EXE_victim-search"),
+        env!("CARGO_BIN_EXE_comm-relay"),
+    ] {
+        let one = mission(bin, &[]);
+        let spread = mission(bin, &["--distributed"]);
+        assert!(
+            spread["processes"].as_array().is_some_and(|p| p.len() > 2),
+            "{bin}"
+        );
+        assert_eq!(comparable(one), comparable(spread), "{bin}");
+    }
+    // supply-delivery's lent platform shares its admission list with its lender in memory:
+    // it says so rather than run half distributed.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_supply-delivery"))
+        .args(["--json", "--distributed"])
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not offered for supply-delivery"));
+}
