@@ -100,6 +100,17 @@ impl Agent for DfAgent {
         ctx.send(r);
     }
 
+    fn node_lost(&mut self, node: &str, ctx: &mut AgentContext<Self>) {
+        let platform = ctx.platform().clone();
+        let changes = self
+            .directory
+            .drop_owners(|owner| platform.node_of(owner).as_deref() == Some(node));
+        if !changes.is_empty() {
+            tracing::info!("DF: {node} was lost, its registrations are dropped");
+        }
+        notify(ctx, changes);
+    }
+
     fn handle_timer(&mut self, _tag: u64, ctx: &mut AgentContext<Self>) {
         let changes = self.directory.expire(Timestamp::now());
         notify(ctx, changes);

@@ -140,6 +140,24 @@ impl Directory {
         Ok(self.notify(Change::Removed(r.description)))
     }
 
+    /// Removes every entry whose owner `gone` says is gone (its node was found lost), and
+    /// says who must hear about it: as JADE's DF drops the entries of an agent that died.
+    pub fn drop_owners(&mut self, gone: impl Fn(&str) -> bool) -> Vec<(Subscription, Change)> {
+        let names: Vec<String> = self
+            .entries
+            .iter()
+            .filter(|(_, r)| gone(&r.owner))
+            .map(|(k, _)| k.clone())
+            .collect();
+        let mut out = Vec::new();
+        for k in names {
+            if let Some(r) = self.entries.remove(&k) {
+                out.extend(self.notify(Change::Removed(r.description)));
+            }
+        }
+        out
+    }
+
     /// The live entries matching `template`, at most `max` (all if `None`), in the order
     /// they were registered (a modification keeps an entry's place): the order agents
     /// came, which in one process is the order they were started.

@@ -104,6 +104,12 @@ pub trait Agent: Unpin + Sized + 'static {
         tracing::warn!(agent = %ctx.aid(), from = msg.sender_name(), "{err}");
     }
 
+    /// A node (a robotic platform's or operator station's agents) was found lost: its lease
+    /// ran out ([`crate::liveness`]). The agent's open conversations with its agents have
+    /// already ended in the AMS's `failure`s. The default does nothing more; the DF drops
+    /// the node's registrations.
+    fn node_lost(&mut self, _node: &str, _ctx: &mut AgentContext<Self>) {}
+
     /// Runs when the agent stops or is deleted.
     fn takedown(&mut self, _ctx: &mut AgentContext<Self>) {}
 }

@@ -226,3 +226,82 @@ fn the_mission_binaries_report_the_same_distributed() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("not offered for supply-delivery"));
 }
+
+/// The pid of the `rade node` process of `platform`, if one runs.
+fn node_pid(platform: &str) -> Option<u32> {
+    let want = format!("node\0--platform\0{platform}\0");
+    std::fs::read_dir("/proc").ok()?.flatten().find_map(|e| {
+        let pid: u32 = e.file_name().to_str()?.parse().ok()?;
+        let cmd = std::fs::read(e.path().join("cmdline")).ok()?;
+        String::from_utf8_lossy(&cmd).contains(&want).then_some(pid)
+    })
+}
+
+/// A platform process killed (SIGKILL, by hand) while the team allocates: its
+/// conversations end in failures within the lease, the allocators stop counting on it and
+/// AllocateTST goes on with the other candidates; the allocation names none of its tasks.
+#[test]
+fn a_platform_process_killed_during_allocation_is_allocated_around() {
+    let dir = std::env::temp_dir().join(format!("rade-kill-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let inst = dir.join("C100-P4.json");
+    let generated = succeeded(
+        rade()
+            .args(["carrier", "generate", "100", "4"])
+            .output()
+            .expect("runs"),
+    );
+    std::fs::write(&inst, &generated.stdout).expect("write");
+    let child = rade()
+        .args([
+            "allocate",
+            "--json",
+            "--improve",
+            "0",
+            "--strategy",
+            "lookahead",
+            "--distributed",
+            "--instance",
+        ])
+        .arg(&inst)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("starts");
+    // Once P3's node runs, every node has registered (they start in order): the
+    // allocation is under way.
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while node_pid("P3").is_none() && std::time::Instant::now() < until {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(700));
+    let victim = node_pid("P1").expect("P1's node runs");
+    let killed = std::process::Command::new("kill")
+        .args(["-KILL", &victim.to_string()])
+        .status()
+        .expect("kill");
+    assert!(killed.success());
+    let out = child.wait_with_output().expect("ends");
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(r["allocated"], true, "{r}");
+    let platforms: std::collections::BTreeSet<&str> = r["elementary"]
+        .as_array()
+        .expect("elementary")
+        .iter()
+        .filter_map(|e| e["platform"].as_str())
+        .collect();
+    assert!(!platforms.contains("P1"), "{platforms:?}");
+    assert!(platforms.len() >= 2, "{platforms:?}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("P1 lost: no heartbeat within its lease"),
+        "{err}"
+    );
+}

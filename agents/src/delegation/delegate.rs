@@ -6,14 +6,14 @@ use std::time::Duration;
 
 use rade_acl::protocol::Decision;
 use rade_acl::{content, AclMessage, Performative, Protocol};
-use rade_allocate::{Entry, Outcome};
+use rade_allocate::{Entry, Outcome, Settings};
 use rade_ontology::allocation::{AllocationResult, DisCspMode};
 use rade_ontology::delegation::{delegate_act, read_proposal};
 use rade_ontology::names;
 use rade_ontology::resource::ONTOLOGY;
 use rade_runtime::{AgentContext, InitiatorHandler};
 
-use super::{AfterCheck, DelegationAgent, Phase, Proposal, Verdict};
+use super::{me_of, AfterCheck, DelegationAgent, Phase, Proposal, Verdict};
 
 impl DelegationAgent {
     /// Offers the current search's allocation to the platform allocated the root.
@@ -111,8 +111,50 @@ impl DelegationAgent {
             self.finish_job(id, ctx, result);
             return;
         }
-        if let Some(s) = job.search.as_mut() {
-            s.with_dependent_mut(|_, s| s.next());
+        // A platform of this allocation was found lost: the search starts again, its
+        // auctions without that platform (`DelegationAgent::lost`), rather than take the
+        // next allocation of a search whose earlier decisions still count on it.
+        let lost = &self.lost;
+        let uses_lost = !lost.is_empty()
+            && job.search.as_ref().is_some_and(|c| {
+                c.with_dependent(|o, s| {
+                    s.allocated()
+                        .iter()
+                        .flatten()
+                        .any(|&p| p < o.model.platforms() && lost.contains(o.model.name(p)))
+                })
+            });
+        let restart = if uses_lost {
+            job.search.as_ref().map(|c| {
+                c.with_dependent(|_, s| Settings {
+                    time_limit: s.time_left(),
+                    ..s.settings().clone()
+                })
+            })
+        } else {
+            None
+        };
+        match restart {
+            Some(settings) => {
+                let dist = me_of(&self.team, &self.platform, &job.request);
+                match super::new_search(&self.team, &job.tst, settings, dist) {
+                    Ok(fresh) => {
+                        tracing::info!(agent = %ctx.aid(), "job {id}: a platform of the allocation was lost; searching again without it");
+                        job.bids.clear();
+                        job.search = Some(fresh);
+                    }
+                    Err(e) => {
+                        let why = format!("searching again without the lost platforms: {e}");
+                        self.fail_job(id, ctx, &why);
+                        return;
+                    }
+                }
+            }
+            None => {
+                if let Some(s) = job.search.as_mut() {
+                    s.with_dependent_mut(|_, s| s.next());
+                }
+            }
         }
         job.phase = Phase::Searching;
         job.resumed = true;

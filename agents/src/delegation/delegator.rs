@@ -138,9 +138,20 @@ impl DelegationAgent {
                         }
                         return;
                     };
+                    // A platform found lost takes no more tasks (AllocateTST goes on with
+                    // the next candidate, as for one that does not bid).
+                    let lost: Vec<usize> = if self.lost.is_empty() {
+                        Vec::new()
+                    } else {
+                        search.with_dependent(|o, _| {
+                            (0..o.model.platforms())
+                                .filter(|&p| self.lost.contains(o.model.name(p)))
+                                .collect()
+                        })
+                    };
                     let asked: Vec<usize> = candidates
                         .into_iter()
-                        .filter(|p| capable.contains(p))
+                        .filter(|p| capable.contains(p) && !lost.contains(p))
                         .collect();
                     if asked.is_empty() {
                         search.with_dependent_mut(|_, s| s.supply_auction(Vec::new()));

@@ -511,6 +511,9 @@ pub struct DelegationAgent {
     next_id: u64,
     /// Starts the DisCSP node agents of a check (given by whoever sets up the team).
     checks: StartChecks,
+    /// Platforms found lost (their lease ran out): no longer asked to bid or given a task,
+    /// whatever was remembered of their bids.
+    lost: std::collections::HashSet<String>,
 }
 
 impl std::fmt::Debug for DelegationAgent {
@@ -546,6 +549,7 @@ impl DelegationAgent {
             delegated: HashMap::new(),
             memories: HashMap::new(),
             next_id: 0,
+            lost: std::collections::HashSet::new(),
         }
     }
 
@@ -657,6 +661,11 @@ impl Agent for DelegationAgent {
             return;
         }
         tracing::warn!(agent = %ctx.aid(), "unsolicited: {}", msg.to_fipa_string());
+    }
+
+    fn node_lost(&mut self, node: &str, ctx: &mut AgentContext<Self>) {
+        tracing::info!(agent = %ctx.aid(), "{node} was lost: no more bids from it, no more tasks for it");
+        self.lost.insert(node.to_string());
     }
 
     fn handle_timer(&mut self, tag: u64, ctx: &mut AgentContext<Self>) {

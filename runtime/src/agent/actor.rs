@@ -181,6 +181,11 @@ impl<A: Agent> AgentActor<A> {
         for (_, m) in notices {
             self.guarded(ctx, |act, ctx| act.dispatch(m, ctx));
         }
+        let node = node.to_string();
+        self.guarded(ctx, |act, ctx| {
+            let AgentActor { agent, core, .. } = act;
+            agent.node_lost(&node, &mut Self::cx(core, ctx));
+        });
     }
 
     pub(super) fn fire_timer(&mut self, id: u64, tag: u64, ctx: &mut Context<Self>) {
