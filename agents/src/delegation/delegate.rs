@@ -128,7 +128,7 @@ impl DelegationAgent {
             job.search.as_ref().map(|c| {
                 c.with_dependent(|_, s| Settings {
                     time_limit: s.time_left(),
-                    ..s.settings().clone()
+                    ..*s.settings()
                 })
             })
         } else {
