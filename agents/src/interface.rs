@@ -19,7 +19,7 @@ use rade_acl::{content, AclMessage, AgentId, Performative};
 use rade_runtime::{Agent, AgentContext};
 
 /// Decides whether a request may reach the platform: `Err(reason)` to refuse it.
-pub type Approval = Box<dyn Fn(&AclMessage) -> Result<(), String>>;
+pub type Approval = Box<dyn Fn(&AclMessage) -> Result<(), String> + Send>;
 
 /// Which local agent takes a message, by (ontology, performative); `None` as the
 /// performative matches any.

@@ -953,3 +953,46 @@ async fn a_conversation_with_a_lost_node_ends_within_the_lease_not_the_deadline(
     let ev = next(&mut rx).await;
     assert!(ev.contains("its node was found lost"), "{ev}");
 }
+
+/// Issue 25: with a pool of arbiters the nodes' agents run on threads of their own (one
+/// node's agents together), and talk as they do on one thread.
+#[actix::test]
+async fn nodes_run_on_the_pool_of_arbiters_and_talk_across_threads() {
+    struct Where(std::sync::mpsc::Sender<std::thread::ThreadId>);
+    impl Agent for Where {
+        fn setup(&mut self, _: &mut AgentContext<Self>) {
+            let _ = self.0.send(std::thread::current().id());
+        }
+    }
+    let p = Platform::start(PlatformConfig::named("pool").with_arbiters(2));
+    let (tx, rx) = std::sync::mpsc::channel();
+    p.spawn_on("uav1", "uav1-a", Where(tx.clone())).expect("a");
+    p.spawn_on("uav1", "uav1-b", Where(tx.clone())).expect("b");
+    p.spawn_on("uav2", "uav2-a", Where(tx)).expect("c");
+    let t: Vec<_> = (0..3)
+        .map(|_| rx.recv_timeout(Duration::from_secs(5)).expect("started"))
+        .collect();
+    let here = std::thread::current().id();
+    assert!(t.iter().all(|id| *id != here), "not on the test's arbiter");
+    let distinct: std::collections::HashSet<_> = t.iter().collect();
+    assert_eq!(distinct.len(), 2, "two nodes, two arbiters: {t:?}");
+    // A request and its answer across the two threads.
+    p.spawn_on("uav1", "uav1-worker", Worker).expect("worker");
+    let (tx, mut rx) = unbounded_channel();
+    p.spawn_on(
+        "uav2",
+        "uav2-client",
+        Client {
+            to: "uav1-worker".into(),
+            content: "ok".into(),
+            tx,
+        },
+    )
+    .expect("client");
+    assert_eq!(next(&mut rx).await, "agree");
+    assert_eq!(next(&mut rx).await, "inform (done)");
+    assert_eq!(next(&mut rx).await, "finished");
+    p.shutdown_and_wait(Duration::from_secs(5))
+        .await
+        .expect("every agent ends");
+}

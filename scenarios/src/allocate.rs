@@ -99,6 +99,7 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
     settings: Settings,
     plan: Plan,
     distributed: Option<&crate::distributed::DistributedTeam>,
+    threads: usize,
 ) -> anyhow::Result<Found> {
     let (find_tightest, use_portfolio) = (plan.tightest, plan.portfolio);
     use rade_acl::protocol::Timeouts;
@@ -122,12 +123,20 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
             result: settings.time_limit + Duration::from_secs(60),
             ..Timeouts::default()
         };
-        let p = Platform::start(PlatformConfig::named("rade").with_timeouts(timeouts));
+        let p = Platform::start(
+            PlatformConfig::named("rade")
+                .with_timeouts(timeouts)
+                .with_arbiters(threads),
+        );
         let counter = rade_agents::team::MessageCounter::attach(&p);
         let mut cluster = None;
         let outcome = async {
             rade_df::start(&p).map_err(|e| anyhow::anyhow!("the DF: {e}"))?;
             let op = match distributed {
+                None if threads > 1 => {
+                    crate::distributed::spawn_team_in_order(&p, model.clone(), knowledge, None)
+                        .await
+                }
                 None => rade_agents::team::spawn_team(
                     &p,
                     model.clone(),
@@ -151,7 +160,7 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
             .map_err(|e| anyhow::anyhow!("starting the agents: {e}"))?;
             crate::distributed::wait_for_registrations(&p, model.platforms()).await?;
             let r = ask_operator(&p, &op, &req, timeouts.result + Duration::from_secs(5)).await?;
-            settle(&p).await;
+            crate::distributed::settle(&p).await;
             let mut processes = Vec::new();
             let mut remote = MessageCounts::default();
             if let Some(c) = cluster.as_mut() {
@@ -203,30 +212,6 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
         p.shutdown();
         outcome
     })
-}
-
-/// Waits (at most 2 s) until the agent platform is quiescent (every delivered message
-/// handled, [`rade_runtime::Platform::quiescent`]) twice in a row a millisecond apart with
-/// nothing routed in between, so that the messages still travelling when the operator
-/// answered (the last `inform`s of the Delegation Protocol down the tree, the hand-overs to
-/// the execution agents) are counted in every run alike: the counts of a run do not depend
-/// on how fast the machine was. (Before issue 24: ten polls without a routed message, which
-/// a loaded machine could pass with messages still waiting.)
-pub(crate) async fn settle(p: &rade_runtime::Platform) {
-    use std::sync::atomic::Ordering;
-    let deadline = std::time::Instant::now() + Duration::from_secs(2);
-    let mut last = p.stats().routed.load(Ordering::SeqCst);
-    let mut calm = 0;
-    while calm < 2 && std::time::Instant::now() < deadline {
-        actix::clock::sleep(Duration::from_millis(1)).await;
-        let now = p.stats().routed.load(Ordering::SeqCst);
-        if now == last && p.quiescent() {
-            calm += 1;
-        } else {
-            calm = 0;
-            last = now;
-        }
-    }
 }
 
 /// Asks the operator's delegation agent `op` for `req` (waiting at most `wait`) and reads
@@ -352,8 +337,9 @@ pub fn run(
     mut settings: Settings,
     plan: Plan,
     central: bool,
-    distributed: Option<&crate::distributed::Distributed>,
+    spread: &crate::distributed::Spread,
 ) -> anyhow::Result<Run> {
+    let distributed = spread.distributed.as_ref();
     let started = Instant::now();
     settings.bound = settings.bound.or(instance.bound);
     // The limit covers the whole run: what reading the instance took is spent.
@@ -374,6 +360,7 @@ pub fn run(
             settings,
             plan,
             team.as_ref(),
+            spread.threads,
         )?
     };
     Ok(Run {
@@ -614,6 +601,7 @@ pub fn run_scenario(
     mut settings: Settings,
     plan: Plan,
     central: bool,
+    threads: usize,
 ) -> anyhow::Result<ScenarioRun> {
     let started = Instant::now();
     // The limit covers the whole run: what reading the scenario took is spent.
@@ -628,6 +616,7 @@ pub fn run_scenario(
             settings,
             plan,
             None,
+            threads,
         )?
     };
     Ok((o, proven, c, started.elapsed(), a))

@@ -112,6 +112,63 @@ impl Tally {
     }
 }
 
+/// Waits (at most 2 s) until the agent platform is quiescent (every delivered message
+/// handled, [`rade_runtime::Platform::quiescent`]) twice in a row a millisecond apart with
+/// nothing routed in between, so that the messages still travelling when the operator
+/// answered (the last `inform`s of the Delegation Protocol down the tree, the hand-overs to
+/// the execution agents) are counted in every run alike: the counts of a run do not depend
+/// on how fast the machine was. (Before issue 24: ten polls without a routed message, which
+/// a loaded machine could pass with messages still waiting.)
+pub async fn settle(p: &rade_runtime::Platform) {
+    use std::sync::atomic::Ordering;
+    let deadline = std::time::Instant::now() + Duration::from_secs(2);
+    let mut last = p.stats().routed.load(Ordering::SeqCst);
+    let mut calm = 0;
+    while calm < 2 && std::time::Instant::now() < deadline {
+        actix::clock::sleep(Duration::from_millis(1)).await;
+        let now = p.stats().routed.load(Ordering::SeqCst);
+        if now == last && p.quiescent() {
+            calm += 1;
+        } else {
+            calm = 0;
+            last = now;
+        }
+    }
+}
+
+/// Starts every platform of `model` (each publishing its whole specification, its actions
+/// run by `legacy(p)`, or as planned) and then the operator station `OP`, one platform after
+/// the other once the one before has registered with the DF and the agent platform is
+/// quiet: with the platforms' agents on several arbiters, the DF then lists the team in the
+/// same order as on one, so that the allocation and its messages are the same.
+pub async fn spawn_team_in_order<M: rade_tst::PlatformModel + 'static>(
+    p: &Platform,
+    model: std::sync::Arc<M>,
+    knowledge: std::sync::Arc<dyn rade_tst::TeamKnowledge>,
+    legacy: Option<&dyn Fn(usize) -> Box<dyn rade_agents::execution::LegacySystem>>,
+) -> Result<rade_acl::AgentId, rade_runtime::AmsError> {
+    for i in 0..model.platforms() {
+        let legacy = match legacy {
+            Some(f) => f(i),
+            None => Box::new(rade_agents::execution::AsPlanned),
+        };
+        rade_agents::team::spawn_platform(
+            p,
+            model.clone(),
+            knowledge.clone(),
+            i,
+            rade_agents::interface::approve_all(),
+            rade_agents::resource::Publish::Specification,
+            legacy,
+        )?;
+        if wait_for_registrations(p, i + 1).await.is_err() {
+            tracing::warn!("platform {i} did not register in time");
+        }
+        settle(p).await;
+    }
+    rade_agents::team::spawn_operator(p, "OP", knowledge)
+}
+
 /// One process of the run, as the report names it.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct ProcessInfo {
@@ -515,6 +572,23 @@ mod tempfile_lite {
     }
 }
 
+/// How a run is spread: over processes, and over threads of one process.
+#[derive(Debug, Clone)]
+pub struct Spread {
+    pub distributed: Option<Distributed>,
+    /// Arbiters for the platforms' agents in one process (1: all on one).
+    pub threads: usize,
+}
+
+impl Default for Spread {
+    fn default() -> Self {
+        Spread {
+            distributed: None,
+            threads: 1,
+        }
+    }
+}
+
 /// The flags that spread a run over processes.
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct SpreadFlags {
@@ -529,11 +603,20 @@ pub struct SpreadFlags {
     /// How long a platform may go unheard before it is lost, in seconds (default 1).
     #[arg(long)]
     pub lease: Option<f64>,
+    /// In one process: run the platforms' agents on this many arbiters (threads), each
+    /// platform's agents together on one (default 1: all on one thread).
+    #[arg(long, conflicts_with = "distributed")]
+    pub threads: Option<usize>,
 }
 
 impl SpreadFlags {
     /// The spread asked for (`None`: one process); the error says which flag is wrong.
-    pub fn parse(self) -> Result<Option<Distributed>, String> {
+    pub fn parse(self) -> Result<Spread, String> {
+        let threads = match self.threads {
+            None => 1,
+            Some(n) if (1..=1024).contains(&n) => n,
+            Some(n) => return Err(format!("--threads must be from 1 to 1024, not {n}")),
+        };
         let lease = match self.lease {
             None => Duration::from_secs(1),
             Some(s) if s.is_finite() && (0.01..=3600.0).contains(&s) => Duration::from_secs_f64(s),
@@ -549,9 +632,12 @@ impl SpreadFlags {
                     .into(),
             );
         }
-        Ok(self.distributed.then_some(Distributed {
-            nats: self.nats,
-            lease,
-        }))
+        Ok(Spread {
+            distributed: self.distributed.then_some(Distributed {
+                nats: self.nats,
+                lease,
+            }),
+            threads,
+        })
     }
 }

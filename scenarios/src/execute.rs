@@ -64,6 +64,15 @@ pub fn execute<M: PlatformModel + 'static>(
         let run = async {
             rade_df::start(&p).map_err(|e| anyhow::anyhow!("starting the DF: {e}"))?;
             let op = match team {
+                None if options.threads > 1 => {
+                    crate::distributed::spawn_team_in_order(
+                        &p,
+                        model.clone(),
+                        knowledge,
+                        Some(&legacy),
+                    )
+                    .await
+                }
                 None => rade_agents::team::spawn_team_with(
                     &p,
                     model.clone(),
@@ -101,7 +110,7 @@ pub fn execute<M: PlatformModel + 'static>(
             let mut offers = offers.lock().map(|o| o.timed()).unwrap_or_default();
             let mut processes = Vec::new();
             if let Some(c) = cluster.as_mut() {
-                crate::allocate::settle(&p).await;
+                crate::distributed::settle(&p).await;
                 let tally = c.counts(&p, Duration::from_secs(10)).await;
                 offers = tally
                     .merge_offers(offers)
@@ -144,7 +153,9 @@ pub fn mission_platform(
             },
         ..Timeouts::default()
     };
-    let mut config = PlatformConfig::named("rade").with_timeouts(timeouts);
+    let mut config = PlatformConfig::named("rade")
+        .with_timeouts(timeouts)
+        .with_arbiters(options.threads);
     if options.trace.is_some() {
         config = config.sniffing();
     }
@@ -183,6 +194,8 @@ pub struct Options {
     pub json: bool,
     /// One process per platform (`--distributed`).
     pub distributed: Option<crate::distributed::Distributed>,
+    /// Arbiters for the platforms' agents in one process (`--threads`).
+    pub threads: usize,
     /// With `distributed`, what the nodes read (set by [`run`] for a carrier instance).
     pub team: Option<crate::distributed::DistributedTeam>,
 }
@@ -218,7 +231,10 @@ impl Options {
             json,
             spread,
         } = flags;
-        let distributed = spread.parse()?;
+        let crate::distributed::Spread {
+            distributed,
+            threads,
+        } = spread.parse()?;
         if distributed.is_some() && (trace.is_some() || realtime.is_some()) {
             return Err("--distributed does not take --trace or --realtime yet (each process would keep its own part)".into());
         }
@@ -252,6 +268,7 @@ impl Options {
             realtime,
             json,
             distributed,
+            threads,
             team: None,
         })
     }

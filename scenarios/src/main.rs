@@ -663,8 +663,8 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             explain,
             spread,
         } => {
-            let distributed = spread.parse().map_err(usage_error)?;
-            if distributed.is_some() && (central || explain || scenario.is_some()) {
+            let spread = spread.parse().map_err(usage_error)?;
+            if spread.distributed.is_some() && (central || explain || scenario.is_some()) {
                 return Err(usage_error(
                     "--distributed runs the agents of a carrier instance (--instance), not --central, --explain or a scenario file",
                 ));
@@ -749,8 +749,14 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                         portfolio: use_portfolio,
                         ..plan
                     };
-                    let run = rade::allocate::run_scenario(&loaded, settings, plan, central)
-                        .map_err(|e| usage_error(format!("{}: {e:#}", file.display())))?;
+                    let run = rade::allocate::run_scenario(
+                        &loaded,
+                        settings,
+                        plan,
+                        central,
+                        spread.threads,
+                    )
+                    .map_err(|e| usage_error(format!("{}: {e:#}", file.display())))?;
                     if json {
                         println!("{}", rade::allocate::scenario_report(&loaded, &run));
                     } else {
@@ -764,9 +770,8 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                         portfolio: use_portfolio,
                         ..plan
                     };
-                    let run =
-                        rade::allocate::run(inst, settings, plan, central, distributed.as_ref())
-                            .map_err(|e| usage_error(format!("{e:#}")))?;
+                    let run = rade::allocate::run(inst, settings, plan, central, &spread)
+                        .map_err(|e| usage_error(format!("{e:#}")))?;
                     if json {
                         println!("{}", rade::allocate::report(&run));
                     } else {

@@ -61,6 +61,9 @@ pub fn deliver(
     req.improve = Duration::ZERO;
     req.execute = true;
     req.realtime = options.realtime;
+    if options.threads > 1 {
+        anyhow::bail!("--threads is not offered for supply-delivery yet: its platforms start all at once, and the DF would list them in the order the threads happen to register them");
+    }
     if options.distributed.is_some() {
         anyhow::bail!(
             "--distributed is not offered for supply-delivery yet: the lent platform's admission list is shared in memory with its lender (OP2), not carried by messages"

@@ -305,3 +305,42 @@ fn a_platform_process_killed_during_allocation_is_allocated_around() {
         "{err}"
     );
 }
+
+/// `--threads N`: the platforms' agents on N arbiters of one process, each platform's
+/// together; started one after the other, they give the same allocation, counts and
+/// mission report as on one thread.
+#[test]
+fn the_platforms_on_several_threads_give_the_same_runs() {
+    for instance in ["C2-P3.json", "C3-P4.json"] {
+        let one = allocate(instance, &[]);
+        let three = allocate(instance, &["--threads", "3"]);
+        for key in [
+            "allocated",
+            "expected_execution_time",
+            "elementary",
+            "messages",
+        ] {
+            assert_eq!(one[key], three[key], "{instance}: {key}");
+        }
+    }
+    let (one, _) = execute("C2-P3.json", &["--fault", "lose:P2@100"]);
+    let (two, _) = execute("C2-P3.json", &["--fault", "lose:P2@100", "--threads", "2"]);
+    assert_eq!(comparable(one), comparable(two));
+    let bin = env!("CARGO_BIN_EXE_victim-search");
+    assert_eq!(
+        comparable(mission(bin, &[])),
+        comparable(mission(bin, &["--threads", "2"]))
+    );
+    for bad in [
+        &["--threads", "0"][..],
+        &["--threads", "2", "--distributed"][..],
+    ] {
+        let out = rade()
+            .args(["allocate", "--instance"])
+            .arg(carrier("C1-P2.json"))
+            .args(bad)
+            .output()
+            .expect("runs");
+        assert_eq!(out.status.code(), Some(2), "{bad:?}");
+    }
+}

@@ -34,7 +34,7 @@ pub fn compound_work<M: PlatformModel + ?Sized>(
 }
 
 /// What AllocateTST needs to know about the platforms.
-pub trait PlatformModel {
+pub trait PlatformModel: Send + Sync {
     /// How many platforms.
     fn platforms(&self) -> usize;
     /// A platform's name.
@@ -166,7 +166,7 @@ impl Published {
 /// modelled by lower bounds ([`PlatformModel::exact`] false), so that the search's bounds
 /// are weaker, never wrong; the bids and the platforms' own constraints in the DisCSP
 /// check then say what it really takes.
-pub trait TeamKnowledge {
+pub trait TeamKnowledge: Send + Sync {
     /// The team model for these platforms, in this order.
     fn team(&self, published: &[Published]) -> std::sync::Arc<dyn PlatformModel>;
 }

@@ -161,7 +161,7 @@ enum AfterCheck {
 
 /// Decides whether the delegator accepts an allocation the platforms proposed: `Err(reason)`
 /// rejects it, and the search goes on to the next one.
-pub type Approval = Box<dyn Fn(&[Entry]) -> Result<(), String>>;
+pub type Approval = Box<dyn Fn(&[Entry]) -> Result<(), String> + Send>;
 
 /// Accepts every proposed allocation.
 pub fn accept_all() -> Approval {

@@ -48,7 +48,7 @@ pub enum Verdict {
 
 /// The operator's judgement of proposals (it may keep state: a script, a person's
 /// answers).
-pub type Judge = Box<dyn FnMut(&Proposal<'_>) -> Verdict>;
+pub type Judge = Box<dyn FnMut(&Proposal<'_>) -> Verdict + Send>;
 
 /// A judge that approves everything.
 pub fn approve_everything() -> Judge {

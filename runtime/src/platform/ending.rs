@@ -27,6 +27,7 @@ impl Platform {
             }
         }
         if running.is_empty() {
+            self.stop_pool();
             Ok(())
         } else {
             Err(ShutdownError { deadline, running })

@@ -47,6 +47,11 @@ pub struct PlatformConfig {
     /// a lease (1 s by default) is lost, and every open conversation with its agents ends
     /// with the AMS's `failure`.
     pub liveness: LivenessConfig,
+    /// How many arbiters (threads) run the nodes' agents: with more than one, the agents
+    /// of each node ([`Platform::spawn_on`]) run together on one arbiter of a pool, the
+    /// nodes spread over the pool in the order they first spawn an agent. 1 (the default):
+    /// every agent runs on the arbiter that spawns it.
+    pub arbiters: usize,
 }
 
 /// The default mailbox capacity: 2^20 messages, far above what rade's benchmarks queue
@@ -62,6 +67,7 @@ impl Default for PlatformConfig {
             sniff: false,
             mailbox: DEFAULT_MAILBOX,
             liveness: LivenessConfig::default(),
+            arbiters: 1,
         }
     }
 }
@@ -96,6 +102,12 @@ impl PlatformConfig {
     /// Sets the nodes' lease.
     pub fn with_lease(mut self, lease: Duration) -> Self {
         self.liveness = LivenessConfig::with_lease(lease);
+        self
+    }
+
+    /// Runs the nodes' agents on `n` arbiters (see [`PlatformConfig::arbiters`]).
+    pub fn with_arbiters(mut self, n: usize) -> Self {
+        self.arbiters = n.max(1);
         self
     }
 }
@@ -179,6 +191,11 @@ struct Inner {
     liveness: Liveness,
     /// Carries messages to other processes' agents, once attached.
     transport: std::sync::OnceLock<Arc<dyn Transport>>,
+    /// The arbiters the nodes' agents run on (empty: the spawning one), and which node
+    /// runs on which.
+    pool: Mutex<Vec<Arbiter>>,
+    handles: Vec<ArbiterHandle>,
+    node_arbiter: DashMap<String, usize>,
     sniffing: AtomicBool,
     trace: Mutex<Vec<TraceEntry>>,
     observers: RwLock<Vec<Observer>>,
@@ -209,6 +226,11 @@ impl Platform {
     /// (`#[actix::main]`, `#[actix::test]`, or `System::new().block_on`).
     pub fn start(config: PlatformConfig) -> Platform {
         let instance = uuid::Uuid::new_v4();
+        let pool: Vec<Arbiter> = if config.arbiters > 1 {
+            (0..config.arbiters).map(|_| Arbiter::new()).collect()
+        } else {
+            Vec::new()
+        };
         let p = Platform {
             inner: Arc::new(Inner {
                 name: config.name,
@@ -218,6 +240,9 @@ impl Platform {
                 instance_tag: instance.simple().to_string()[..12].to_string(),
                 liveness: Liveness::new(config.liveness),
                 transport: std::sync::OnceLock::new(),
+                handles: pool.iter().map(|a| a.handle()).collect(),
+                pool: Mutex::new(pool),
+                node_arbiter: DashMap::new(),
                 services: RwLock::new(["ams".to_string()].into_iter().collect()),
                 mailbox: config.mailbox,
                 sniffing: AtomicBool::new(config.sniff),
@@ -395,21 +420,88 @@ impl Platform {
     /// this process hosts): the node's lease is kept by this process from now on, and when
     /// the node is lost ([`crate::liveness`]) every open conversation with its agents ends
     /// in the AMS's `failure` and later messages to them are refused.
-    pub fn spawn_on<A: Agent>(
+    pub fn spawn_on<A: Agent + Send>(
         &self,
         node: &str,
         local_name: &str,
         agent: A,
     ) -> Result<AgentId, AmsError> {
         self.inner.liveness.host(node, Instant::now());
-        self.spawn_inner(
-            local_name,
-            agent,
-            None,
-            RestartPolicy::Deregister,
-            Some(node.into()),
-        )
-        .map(|h| h.aid().clone())
+        if self.inner.handles.is_empty() {
+            return self
+                .spawn_inner(
+                    local_name,
+                    agent,
+                    None,
+                    RestartPolicy::Deregister,
+                    Some(node.into()),
+                )
+                .map(|h| h.aid().clone());
+        }
+        // (The count is read before the entry is taken: a map's length under one of its
+        // own entries would wait for itself.)
+        let next = self.inner.node_arbiter.len() % self.inner.handles.len();
+        let k = *self
+            .inner
+            .node_arbiter
+            .entry(node.to_string())
+            .or_insert(next);
+        self.spawn_pooled(local_name, agent, node, &self.inner.handles[k])
+    }
+
+    /// Starts an agent of `node` on arbiter `on` of the pool.
+    fn spawn_pooled<A: Agent + Send>(
+        &self,
+        local_name: &str,
+        agent: A,
+        node: &str,
+        on: &ArbiterHandle,
+    ) -> Result<AgentId, AmsError> {
+        if self.inner.shut_down.load(Ordering::Relaxed) {
+            return Err(AmsError::ShutDown);
+        }
+        if !rade_acl::expr::is_word(local_name) {
+            return Err(AmsError::BadName(local_name.to_string()));
+        }
+        let full = self.full_name(local_name);
+        let aid = AgentId::new(full.clone());
+        let slot = match self.inner.directory.entry(full.clone()) {
+            dashmap::Entry::Occupied(_) => return Err(AmsError::AlreadyRegistered(full)),
+            dashmap::Entry::Vacant(v) => v,
+        };
+        let ending = crate::handle::Ending::new();
+        // The mailbox is made here, with the platform's capacity, so that messages routed
+        // before the actor runs on its arbiter see that capacity; the actor is built there.
+        let (tx, rx) = actix::dev::channel::channel(self.inner.mailbox);
+        let addr: Addr<AgentActor<A>> = Addr::new(tx);
+        let (me, who, end) = (self.clone(), aid.clone(), ending.clone());
+        let started = on.spawn_fn(move || {
+            let mut ctx = actix::Context::with_receiver(rx);
+            ctx.set_mailbox_capacity(me.inner.mailbox);
+            let actor = AgentActor::new(who, me, agent, None, RestartPolicy::Deregister, end);
+            actix::spawn(ctx.into_future(actor));
+        });
+        if !started {
+            return Err(AmsError::ShutDown);
+        }
+        slot.insert(Entry {
+            aid: aid.clone(),
+            state: AgentState::Initiated,
+            mailbox: addr.clone().recipient(),
+            control: addr.recipient(),
+            ending,
+            node: Some(node.into()),
+        });
+        Ok(aid)
+    }
+
+    /// Stops the pool's arbiters (after every agent ended: [`Platform::shutdown_and_wait`]).
+    pub(crate) fn stop_pool(&self) {
+        if let Ok(mut pool) = self.inner.pool.lock() {
+            for a in pool.drain(..) {
+                a.stop();
+            }
+        }
     }
 
     /// [`Platform::spawn`], returning a handle that can await the agent's end and the value

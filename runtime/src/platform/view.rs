@@ -123,7 +123,7 @@ impl AgentPlatform {
         self.0.spawn(local_name, agent)
     }
     /// Starts another agent of `node` ([`Platform::spawn_on`]).
-    pub fn spawn_on<A: Agent>(
+    pub fn spawn_on<A: Agent + Send>(
         &self,
         node: &str,
         local_name: &str,
