@@ -14,6 +14,9 @@
 //!   protocol machines (31 messages), sequential.
 //! * Throughput with messages built per send (a fresh `AclMessage` each time, as agent code
 //!   usually does), beside the pre-built one.
+//! * Across threads: throughput, Request round trips and Contract Net rounds with the two
+//!   parties on two arbiters of the pool (`PlatformConfig::with_arbiters`), the throughput
+//!   beside raw actix `do_send` between actors started on two arbiters.
 
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
@@ -79,20 +82,37 @@ impl Handler<Go> for RawSender {
     }
 }
 
-/// Messages per second with raw actix `do_send`.
-pub async fn raw_actix(n: usize) -> f64 {
+/// Messages per second with raw actix `do_send`; `across`: sender and receiver on two
+/// arbiters (threads) of their own.
+pub async fn raw_actix(n: usize, across: bool) -> f64 {
     let msgs = vec![sample_message(); n];
     let (tx, rx) = oneshot::channel();
     let recv = RawReceiver {
         left: n,
         done: Some(tx),
-    }
-    .start();
-    let send = RawSender.start();
+    };
+    let (a, b) = (Arbiter::new(), Arbiter::new());
+    let (recv, send) = if across {
+        (
+            RawReceiver::start_in_arbiter(&a.handle(), |_| recv),
+            RawSender::start_in_arbiter(&b.handle(), |_| RawSender),
+        )
+    } else {
+        (recv.start(), RawSender.start())
+    };
     let t = Instant::now();
     send.do_send(Go(msgs, recv));
     let _ = rx.await;
-    n as f64 / t.elapsed().as_secs_f64()
+    let rate = n as f64 / t.elapsed().as_secs_f64();
+    a.stop();
+    b.stop();
+    rate
+}
+
+/// The agent platform of a benchmark: with `across`, two arbiters, so that the agents of
+/// two nodes run on two threads.
+fn bench_platform(name: &str, across: bool) -> Platform {
+    Platform::start(PlatformConfig::named(name).with_arbiters(if across { 2 } else { 1 }))
 }
 
 struct Counter {
@@ -268,13 +288,19 @@ impl InitiatorHandler<Manager> for Round {
 
 /// Times of `n` sequential Contract Net rounds with `bidders` bidders; the rounds whose
 /// winner informed must be all of them.
-pub async fn contract_net_rounds(n: usize, bidders: usize) -> anyhow::Result<Vec<Duration>> {
-    let p = Platform::start(PlatformConfig::named("cnet"));
+pub async fn contract_net_rounds(
+    n: usize,
+    bidders: usize,
+    across: bool,
+) -> anyhow::Result<Vec<Duration>> {
+    let p = bench_platform("cnet", across);
     for i in 0..bidders {
-        p.spawn(&format!("bidder{i}"), Bidder(i as u32 + 1))?;
+        p.spawn_on("bidders", &format!("bidder{i}"), Bidder(i as u32 + 1))?;
     }
     let (tx, rx) = oneshot::channel();
-    p.spawn(
+    // Its own node: the other arbiter.
+    p.spawn_on(
+        "managers",
         "manager",
         Manager {
             bidders,
@@ -295,12 +321,14 @@ pub async fn contract_net_rounds(n: usize, bidders: usize) -> anyhow::Result<Vec
     Ok(s)
 }
 
-/// Messages per second between two rade agents through the transport.
-pub async fn rade_transport(n: usize) -> anyhow::Result<f64> {
-    let p = Platform::start(PlatformConfig::named("bench"));
+/// Messages per second between two rade agents through the transport (`across`: on two
+/// threads).
+pub async fn rade_transport(n: usize, across: bool) -> anyhow::Result<f64> {
+    let p = bench_platform("bench", across);
     let msgs = vec![sample_message(); n];
     let (tx, rx) = oneshot::channel();
-    p.spawn(
+    p.spawn_on(
+        "receivers",
         "receiver",
         Counter {
             left: n,
@@ -308,7 +336,7 @@ pub async fn rade_transport(n: usize) -> anyhow::Result<f64> {
         },
     )?;
     let t = Instant::now();
-    p.spawn("sender", Blaster { msgs })?;
+    p.spawn_on("senders", "sender", Blaster { msgs })?;
     rx.await?;
     let rate = n as f64 / t.elapsed().as_secs_f64();
     anyhow::ensure!(
@@ -376,12 +404,13 @@ impl InitiatorHandler<Pinger> for PingEvents {
     }
 }
 
-/// Round-trip times of `n` sequential FIPA Requests.
-pub async fn request_round_trips(n: usize) -> anyhow::Result<Vec<Duration>> {
-    let p = Platform::start(PlatformConfig::named("rtt"));
-    p.spawn("server", Server)?;
+/// Round-trip times of `n` sequential FIPA Requests (`across`: on two threads).
+pub async fn request_round_trips(n: usize, across: bool) -> anyhow::Result<Vec<Duration>> {
+    let p = bench_platform("rtt", across);
+    p.spawn_on("servers", "server", Server)?;
     let (tx, rx) = oneshot::channel();
-    p.spawn(
+    p.spawn_on(
+        "pingers",
         "pinger",
         Pinger {
             left: n,
@@ -450,20 +479,28 @@ pub async fn messaging(
     let mut raw = Vec::new();
     let mut rade = Vec::new();
     let mut built = Vec::new();
+    let mut raw_x = Vec::new();
+    let mut rade_x = Vec::new();
     for _ in 0..rounds {
-        raw.push(raw_actix(messages).await);
-        rade.push(rade_transport(messages).await?);
+        raw.push(raw_actix(messages, false).await);
+        rade.push(rade_transport(messages, false).await?);
         built.push(rade_transport_built(messages).await?);
+        raw_x.push(raw_actix(messages, true).await);
+        rade_x.push(rade_transport(messages, true).await?);
     }
-    raw.sort_by(f64::total_cmp);
-    rade.sort_by(f64::total_cmp);
-    built.sort_by(f64::total_cmp);
+    for v in [&mut raw, &mut rade, &mut built, &mut raw_x, &mut rade_x] {
+        v.sort_by(f64::total_cmp);
+    }
     let cnet_rounds = (round_trips / 5).max(1);
-    let cnet = contract_net_rounds(cnet_rounds, 10).await?;
+    let cnet = contract_net_rounds(cnet_rounds, 10, false).await?;
     let cnet_mean = cnet.iter().sum::<Duration>() / cnet.len().max(1) as u32;
+    let cnet_x = contract_net_rounds(cnet_rounds, 10, true).await?;
+    let cnet_x_mean = cnet_x.iter().sum::<Duration>() / cnet_x.len().max(1) as u32;
     let med = |v: &[f64]| v[v.len() / 2];
-    let rtt = request_round_trips(round_trips).await?;
+    let rtt = request_round_trips(round_trips, false).await?;
     let mean = rtt.iter().sum::<Duration>() / rtt.len().max(1) as u32;
+    let rtt_x = request_round_trips(round_trips, true).await?;
+    let mean_x = rtt_x.iter().sum::<Duration>() / rtt_x.len().max(1) as u32;
     let (secs, delivered) = in_flight(agents, in_flight_n).await?;
     let mut out = String::new();
     out.push_str("| measure | rade | raw actix | ratio |\n|---|---|---|---|\n");
@@ -478,6 +515,24 @@ pub async fn messaging(
         med(&built),
         med(&raw),
         med(&built) / med(&raw)
+    ));
+    out.push_str(&format!(
+        "| throughput across two threads, {messages} msgs, median of {rounds} (msg/s) | {:.0} | {:.0} | {:.2} |\n",
+        med(&rade_x),
+        med(&raw_x),
+        med(&rade_x) / med(&raw_x)
+    ));
+    out.push_str(&format!(
+        "| Contract Net round across two threads (initiator on one, 10 responders on the other), {cnet_rounds} sequential | mean {:.1} µs, p50 {:.1} µs, p99 {:.1} µs | | |\n",
+        cnet_x_mean.as_secs_f64() * 1e6,
+        pct(&cnet_x, 0.5).as_secs_f64() * 1e6,
+        pct(&cnet_x, 0.99).as_secs_f64() * 1e6
+    ));
+    out.push_str(&format!(
+        "| FIPA Request round trip across two threads, {round_trips} sequential | mean {:.1} µs, p50 {:.1} µs, p99 {:.1} µs | | |\n",
+        mean_x.as_secs_f64() * 1e6,
+        pct(&rtt_x, 0.5).as_secs_f64() * 1e6,
+        pct(&rtt_x, 0.99).as_secs_f64() * 1e6
     ));
     out.push_str(&format!(
         "| Contract Net round, 1 initiator and 10 responders, {cnet_rounds} sequential | mean {:.1} µs, p50 {:.1} µs, p99 {:.1} µs | | |\n",
