@@ -62,7 +62,7 @@ impl Admitted {
     /// The interface approval policy that reads this list (an interface agent's
     /// `Approval`).
     #[allow(clippy::type_complexity)]
-    pub fn policy(&self) -> crate::interface::Approval {
+    pub fn policy(&self) -> Box<dyn Fn(&AclMessage) -> Result<(), String> + Send> {
         let me = self.clone();
         Box::new(move |m: &AclMessage| {
             if me.admits(m.sender_name()) {
