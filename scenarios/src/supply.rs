@@ -152,7 +152,9 @@ pub fn deliver(
             })
         }
         .await;
-        p.shutdown();
+        // Waited for, so that an agent started just before an early error still runs its
+        // setup and takedown while the runtime does (not as it is torn down).
+        let _ = p.shutdown_and_wait(Duration::from_secs(2)).await;
         run
     })
 }
