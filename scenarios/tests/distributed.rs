@@ -227,13 +227,23 @@ fn the_mission_binaries_report_the_same_distributed() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("not offered for supply-delivery"));
 }
 
-/// The pid of the `rade node` process of `platform`, if one runs.
-fn node_pid(platform: &str) -> Option<u32> {
+/// The pid of the `rade node` process of `platform` that `parent` started, if one runs (other
+/// tests run nodes of the same names at the same time).
+fn node_pid(platform: &str, parent: u32) -> Option<u32> {
     let want = format!("node\0--platform\0{platform}\0");
     std::fs::read_dir("/proc").ok()?.flatten().find_map(|e| {
         let pid: u32 = e.file_name().to_str()?.parse().ok()?;
         let cmd = std::fs::read(e.path().join("cmdline")).ok()?;
-        String::from_utf8_lossy(&cmd).contains(&want).then_some(pid)
+        let stat = std::fs::read_to_string(e.path().join("stat")).ok()?;
+        // `pid (comm) state ppid ...`: the fields after the command's closing parenthesis.
+        let ppid: u32 = stat
+            .rsplit_once(')')?
+            .1
+            .split_whitespace()
+            .nth(1)?
+            .parse()
+            .ok()?;
+        (ppid == parent && String::from_utf8_lossy(&cmd).contains(&want)).then_some(pid)
     })
 }
 
@@ -271,11 +281,12 @@ fn a_platform_process_killed_during_allocation_is_allocated_around() {
     // Once P3's node runs, every node has registered (they start in order): the
     // allocation is under way.
     let until = std::time::Instant::now() + std::time::Duration::from_secs(60);
-    while node_pid("P3").is_none() && std::time::Instant::now() < until {
+    let parent = child.id();
+    while node_pid("P3", parent).is_none() && std::time::Instant::now() < until {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     std::thread::sleep(std::time::Duration::from_millis(700));
-    let victim = node_pid("P1").expect("P1's node runs");
+    let victim = node_pid("P1", parent).expect("P1's node runs");
     let killed = std::process::Command::new("kill")
         .args(["-KILL", &victim.to_string()])
         .status()
