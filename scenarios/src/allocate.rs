@@ -145,15 +145,9 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
                     "OP",
                 ),
                 Some(d) => {
-                    let c = cluster.insert(crate::distributed::Cluster::start(
-                        &p,
-                        &d.source,
-                        &d.faults,
-                        timeouts.result,
-                        &d.how,
-                        "OP",
-                    )?);
-                    c.ready(&p).await?;
+                    let c =
+                        crate::distributed::Cluster::launch(&p, d, timeouts.result, "OP").await?;
+                    cluster = Some(c);
                     rade_agents::team::spawn_operator(&p, "OP", knowledge)
                 }
             }

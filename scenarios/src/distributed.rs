@@ -283,6 +283,19 @@ impl Cluster {
         Ok(cluster)
     }
 
+    /// [`Cluster::start`] for `team`, then [`Cluster::ready`]: the nodes run and have
+    /// registered.
+    pub async fn launch(
+        p: &Platform,
+        team: &DistributedTeam,
+        result: Duration,
+        operator: &str,
+    ) -> anyhow::Result<Cluster> {
+        let mut c = Cluster::start(p, &team.source, &team.faults, result, &team.how, operator)?;
+        c.ready(p).await?;
+        Ok(c)
+    }
+
     /// Starts the nodes one after the other, in the instance's order, each once the one
     /// before has said `ready`, is heard, has registered with the DF and everything is
     /// quiet: the DF then lists the team in the same order as in one process, so that the

@@ -14,9 +14,9 @@ use std::sync::atomic::Ordering;
 use std::sync::Arc;
 
 use actix::prelude::*;
-use rade_acl::{AclMessage, AgentId, Timestamp};
+use rade_acl::{AclMessage, AgentId};
 
-use super::{Platform, TraceEntry};
+use super::Platform;
 use crate::agent::Deliver;
 
 /// Carries messages to agents of other processes (`rade-nats` is one).
@@ -106,19 +106,7 @@ impl Platform {
             return Err(InboundError::FromAms);
         }
         self.qualify(&mut msg);
-        if inner.sniffing.load(Ordering::Relaxed) {
-            if let Ok(mut t) = inner.trace.lock() {
-                t.push(TraceEntry {
-                    at: Timestamp::now(),
-                    msg: msg.clone(),
-                });
-            }
-        }
-        if let Ok(observers) = inner.observers.read() {
-            for f in observers.iter() {
-                f(&msg, true);
-            }
-        }
+        self.witness(&msg, true);
         let name = msg.receivers[0].name.clone();
         let mailbox = match inner.directory.get(&name) {
             Some(e) => e.mailbox.clone(),
