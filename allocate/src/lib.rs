@@ -144,7 +144,7 @@ mod windows;
 use std::collections::{BTreeSet, HashMap};
 use std::time::{Duration, Instant};
 
-use rade_constraints::temporal::{Conflict, EdgeId, Point, Stn, ORIGIN};
+use rade_constraints::temporal::{Conflict, Edge, EdgeId, Point, Stn, ORIGIN};
 use rade_tst::{Node, Task};
 
 use crate::chains::Chains;
@@ -154,14 +154,14 @@ pub use backtrack::{UpDown, UpDownStep};
 pub use failure_point::FailurePoint;
 pub use model::{PlatformModel, COORDINATE};
 pub use settings::{
-    Allocated, AuctionStrategy, Backtracking, Counters, Event, Outcome, Settings, LOOKAHEAD,
+    Allocated, AuctionStrategy, Backtracking, Counters, Event, Outcome, Prune, Settings, LOOKAHEAD,
 };
 pub use tighten::{
     next_bound, portfolio, tightest, tightest_from, tightest_with, TighteningPlan, Tightest,
 };
 pub use windows::{improve_by_windows, WindowWalk, Windows};
 
-use prune::Failed;
+use prune::{Cut, Failed};
 
 struct Decision {
     platform: usize,
@@ -381,6 +381,8 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     /// of those released.
     children: HashMap<usize, Search<'a, M>>,
     released_work: Counters,
+    /// [`Search::duration_floor`]'s answers, by platform and node.
+    floors: HashMap<(usize, usize), i64>,
     pub counters: Counters,
 }
 
@@ -512,6 +514,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         self.fixed = fixed;
         // Built anew on first use, with these platforms allowed.
         self.chains = None;
+        self.floors.clear();
         self.symmetric = false;
         self.failed.clear();
         self.failed_size = 0;

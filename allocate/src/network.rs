@@ -52,7 +52,9 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                     }
                 }
             }
-            if n.is_leaf() {
+            if n.is_leaf() && settings.prune >= Prune::Bounds {
+                // The least duration of a leaf not yet allocated (its allocation adds the
+                // platform's own).
                 structure(&mut stn, start[i], end[i], model.min_duration(n))?;
             }
         }
@@ -231,6 +233,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             children: HashMap::new(),
             released_work: Counters::default(),
             fixed: Vec::new(),
+            floors: HashMap::new(),
             counters: Counters::default(),
         })
     }
@@ -340,13 +343,8 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                     self.edge_support.insert(id, support);
                     ids.push(id);
                 }
-                Err(Conflict { cycle, .. }) => {
-                    let mut why: BTreeSet<usize> = (support.0..=support.1).collect();
-                    for e in cycle {
-                        if let Some(&(a, b)) = self.edge_support.get(&e) {
-                            why.extend(a..=b);
-                        }
-                    }
+                Err(Conflict { cycle, rejected }) => {
+                    let mut why = self.explain_rejection(p, j, &cycle, rejected, &ids, support);
                     for id in ids.into_iter().rev() {
                         self.stn.remove(id);
                         self.edge_support.remove(&id);
@@ -362,6 +360,150 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             triples,
             support,
         })
+    }
+
+    /// The decisions a rejection of `j` on `p` depends on (with `j` itself, which the
+    /// caller removes): those of the cycle's edges, narrowed where the cycle stays positive
+    /// without them. The cycle's total gap is its slack; a leaf's duration edge depends on
+    /// every decision since its platform's previous task (they decide which task that is),
+    /// but if the cycle is still positive with the duration lowered to what the leaf takes
+    /// after any history ([`Search::duration_floor`]), it depends on the leaf's own decision
+    /// only, and if still positive at the leaf's least duration on any platform (an edge
+    /// every allocation of it keeps), on none. Lowered greedily, the try's own duration
+    /// first, then the latest decisions' first, so that the search can jump furthest.
+    fn explain_rejection(
+        &mut self,
+        p: usize,
+        j: usize,
+        cycle: &[EdgeId],
+        rejected: Edge,
+        added: &[EdgeId],
+        support: (usize, usize),
+    ) -> BTreeSet<usize> {
+        let range = |(a, b): (usize, usize)| a..=b;
+        // Each edge of the cycle: its gap, and the decisions it depends on (`None`: the
+        // structure's).
+        // The rejected edge closes the cycle; it is not in the network, so its id (not
+        // allocated) is left out of the cycle's live edges and added here.
+        let items: Vec<(Edge, Option<(usize, usize)>)> = cycle
+            .iter()
+            .filter_map(|&e| {
+                let edge = self.stn.edge(e)?;
+                Some(if added.contains(&e) {
+                    (edge, Some(support))
+                } else {
+                    (edge, self.edge_support.get(&e).copied())
+                })
+            })
+            .chain(std::iter::once((rejected, Some(support))))
+            .collect();
+        let mut slack: i64 = items
+            .iter()
+            .fold(0i64, |acc, (e, _)| acc.saturating_add(e.gap));
+        let mut why = BTreeSet::new();
+        if slack <= 0 {
+            for (_, s) in &items {
+                why.extend(s.map(range).into_iter().flatten());
+            }
+            return why;
+        }
+        // Which of them are leaf duration edges: the node's, or `None`.
+        let duration_of = |e: &Edge, s: Option<(usize, usize)>| {
+            let (_, k) = s?;
+            (k < self.order.len()
+                && self.order[k].is_leaf()
+                && e.from == self.start[k]
+                && e.to == self.end[k])
+                .then_some(k)
+        };
+        let mut kept: Vec<Option<(usize, usize)>> = items.iter().map(|x| x.1).collect();
+        let mut order: Vec<(usize, usize)> = items
+            .iter()
+            .enumerate()
+            .filter_map(|(i, (e, s))| duration_of(e, *s).map(|k| (i, k)))
+            .collect();
+        // The earlier decisions' edges, latest first; the try's own (k = j) last, when the
+        // rest of the conflict is known: a decision in it that put its node on another
+        // platform cannot be `p`'s previous task in any state the conflict describes.
+        order.sort_by_key(|&(_, k)| (k == j, std::cmp::Reverse(k)));
+        for (i, k) in order {
+            let gap = items[i].0.gap;
+            if k == j {
+                let mut fixed = BTreeSet::new();
+                for (x, s) in kept.iter().enumerate() {
+                    if x != i {
+                        fixed.extend(s.map(range).into_iter().flatten());
+                    }
+                }
+                // Lower than this and the cycle is no longer positive.
+                let need = gap.saturating_sub(slack).saturating_add(1);
+                if self.duration_floor(p, k) >= need || self.floor_at_least(p, k, &fixed, need) {
+                    kept[i] = Some((k, k));
+                }
+                continue;
+            }
+            // An edge every allocation of node k keeps: its least duration.
+            let least = self.model.min_duration(self.order[k]);
+            let r = gap.saturating_sub(least);
+            if slack.saturating_sub(r) > 0 {
+                slack -= r;
+                kept[i] = None;
+                continue;
+            }
+            let r = gap.saturating_sub(self.duration_floor(self.decisions[k].platform, k));
+            if r >= 0 && slack.saturating_sub(r) > 0 {
+                slack -= r;
+                kept[i] = Some((k, k));
+            }
+        }
+        for s in kept.into_iter().flatten() {
+            why.extend(range(s));
+        }
+        why
+    }
+
+    /// Does leaf `k` take at least `need` on `p` after every history in which the
+    /// decisions `fixed` stay as they are (those on other platforms are then never `p`'s
+    /// previous task)? Stops at the first history that takes less.
+    fn floor_at_least(&self, p: usize, k: usize, fixed: &BTreeSet<usize>, need: i64) -> bool {
+        let node = self.order[k];
+        if self.model.duration(p, &[], node) < need {
+            return false;
+        }
+        (0..k).all(|i| {
+            let prev = self.order[i];
+            let elsewhere = fixed.contains(&i) && self.decisions[i].platform != p;
+            elsewhere
+                || !(prev.is_leaf() && self.model.exclusive(prev) && self.allowed(p, i))
+                || self
+                    .model
+                    .duration_after(p, prev, node)
+                    .unwrap_or_else(|| self.model.min_duration(node))
+                    >= need
+        })
+    }
+
+    /// A lower bound on leaf `k`'s duration on `p` after any history (its last task none,
+    /// or any earlier exclusive leaf `p` may take), memoised: what the leaf takes on `p`
+    /// however the decisions before it change.
+    pub(super) fn duration_floor(&mut self, p: usize, k: usize) -> i64 {
+        if let Some(&d) = self.floors.get(&(p, k)) {
+            return d;
+        }
+        let node = self.order[k];
+        let mut d = self.model.duration(p, &[], node);
+        for i in 0..k {
+            let prev = self.order[i];
+            if prev.is_leaf() && self.model.exclusive(prev) && self.allowed(p, i) {
+                let after = self
+                    .model
+                    .duration_after(p, prev, node)
+                    .unwrap_or_else(|| self.model.min_duration(node));
+                d = d.min(after);
+            }
+        }
+        self.floors.insert((p, k), d);
+        d
     }
 
     /// Removes the latest decision without counting it as an undo of the search.

@@ -51,7 +51,69 @@ impl Failed {
 /// How many times the failed-state store keeps at most (about 16 MB).
 pub(super) const FAILED_CAPACITY: usize = 2_000_000;
 
+/// A cut made before node `j`'s auction, for [`Search::cut_conflict`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Cut {
+    /// The energy bound: the platforms' free times and the least work left.
+    Energy,
+    /// The chain bound: the free times, and each platform's first leg from its last task.
+    Chains,
+    /// A failed state dominates this one: the platforms' states and free times, and the
+    /// frontier's times.
+    Dominance,
+}
+
 impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
+    /// The decisions before `j` that a cut at `j` depends on: with them unchanged, the cut
+    /// holds whatever the other decisions before `j` are. Conflict-directed backjumping
+    /// jumps over the rest.
+    ///
+    /// Why each is enough (the models' durations and state keys depend on a platform's
+    /// history through its last task, as [`Search::support_for`] assumes too):
+    /// - A platform `p`'s free time is the end of its last exclusive task `q` before `j`.
+    ///   That end is no earlier while the edges of its longest path stay, and they stay
+    ///   while the decisions they depend on do ([`Stn::path_to`], each edge's support). A
+    ///   decision after `q` that moved to `p` would book after `q` and only make `p` free
+    ///   later; one that left another platform is that platform's last task, or on its
+    ///   path, or changes nothing it depends on. So the energy bound, which only sums free
+    ///   times with the least work left (fixed by the TST), depends on each platform's last
+    ///   task and its path.
+    /// - The chain bound also takes each platform's first leg from its last task: a decision
+    ///   after `q` that `p` could take would change that leg, so those are added.
+    /// - Dominance also compares the platforms' state keys (the same decisions as the legs)
+    ///   and the frontier's earliest times (their paths); a failed state no better stays
+    ///   no better while every time is at least as late.
+    pub(super) fn cut_conflict(&self, j: usize, cut: Cut) -> BTreeSet<usize> {
+        let mut why = BTreeSet::new();
+        let path = |why: &mut BTreeSet<usize>, pt: Point| {
+            for e in self.stn.path_to(pt) {
+                if let Some(&(a, b)) = self.edge_support.get(&e) {
+                    why.extend(a..=b);
+                }
+            }
+        };
+        for p in 0..self.model.platforms() {
+            let last = self.previous(p, j);
+            if let Some(q) = last {
+                why.insert(q);
+                path(&mut why, self.end[q]);
+            }
+            if cut != Cut::Energy {
+                let from = last.map_or(0, |q| q + 1);
+                why.extend((from..j).filter(|&k| self.allowed(p, k)));
+            }
+        }
+        if cut == Cut::Dominance {
+            if let Some(points) = self.frontier.as_ref().and_then(|f| f.get(j)) {
+                for &pt in points {
+                    path(&mut why, pt);
+                }
+            }
+        }
+        why.retain(|&d| d < j);
+        why
+    }
+
     /// The state at node `j` (the decisions before it made), if it can be compared: per
     /// platform its class, state key and free time, and the frontier's earliest times.
     /// Interchangeable platforms are listed sorted by key and time, so two states that differ

@@ -89,6 +89,41 @@ impl Backtracking {
     }
 }
 
+/// Which of rade's prunings the search uses beyond the TST's own constraints (thesis
+/// chapter 4's search has none of them). Each keeps the search complete; each only removes
+/// states that have no allocation under the bound.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Prune {
+    /// Only the TST's constraints and those of the allocations made: an unallocated leaf
+    /// may take no time at all, and no bound is checked ahead of the allocations. The
+    /// thesis's search.
+    None,
+    /// Every unallocated leaf kept at its least duration in the network, and the energy and
+    /// chain bounds: cuts that compare what is left to do with the time left.
+    Bounds,
+    /// Bounds, and dominance of failed states (up to interchangeable platforms). The default.
+    All,
+}
+
+impl Prune {
+    /// Every level.
+    pub const ALL: [Prune; 3] = [Prune::None, Prune::Bounds, Prune::All];
+
+    /// Its command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Prune::None => "none",
+            Prune::Bounds => "bounds",
+            Prune::All => "all",
+        }
+    }
+
+    /// Looks a name up.
+    pub fn from_name(s: &str) -> Option<Prune> {
+        Prune::ALL.into_iter().find(|p| p.name() == s)
+    }
+}
+
 /// What the search did, step by step (see [`Search::record`]), with node and platform names.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Event {
@@ -133,6 +168,9 @@ pub struct Settings {
     /// bound's least-work assignment (see [`crate::chains`]), then the others in bid order.
     /// `false`: strictly in bid order, as the thesis does.
     pub steer: bool,
+    /// Which of rade's prunings to use ([`Prune::All`], the default; [`Prune::None`]: the
+    /// thesis's search).
+    pub prune: Prune,
 }
 
 impl Default for Settings {
@@ -145,6 +183,7 @@ impl Default for Settings {
             lookahead: LOOKAHEAD,
             discrepancies: None,
             steer: true,
+            prune: Prune::All,
         }
     }
 }

@@ -84,21 +84,28 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                     continue;
                 }
                 self.suggested = None;
-                if let Some(b) = self.settings.bound {
-                    if self.energy_bound(j) > b
-                        || (j == self.decisions.len() && self.chains_exceed(j))
-                    {
+                let prune = self.settings.prune;
+                if let Some(b) = self.settings.bound.filter(|_| prune >= Prune::Bounds) {
+                    let cut = if self.energy_bound(j) > b {
+                        Some(self.cut_conflict(j, Cut::Energy))
+                    } else if j == self.decisions.len() && self.chains_exceed(j) {
+                        Some(self.cut_conflict(j, Cut::Chains))
+                    } else {
+                        None
+                    };
+                    if let Some(why) = cut {
                         self.counters.energy_cuts += 1;
                         self.stack.pop();
-                        // It depends on every earlier decision.
-                        self.fail_up((0..j).collect());
+                        self.fail_up(why);
                         continue;
                     }
                 }
-                if self.settings.bound.is_some() && self.frame_state(top, j) {
+                if self.settings.bound.is_some() && prune >= Prune::All && self.frame_state(top, j)
+                {
                     self.counters.dominance_cuts += 1;
+                    let why = self.cut_conflict(j, Cut::Dominance);
                     self.stack.pop();
-                    self.fail_up((0..j).collect());
+                    self.fail_up(why);
                     continue;
                 }
                 let candidates: Vec<usize> = (0..self.model.platforms())

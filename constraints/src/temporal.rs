@@ -39,12 +39,13 @@ pub struct Edge {
     pub gap: i64,
 }
 
-/// Why an edge was rejected: the edges of a cycle of positive total gap (or of a path that
-/// would push the origin), the rejected edge included.
+/// Why an edge was rejected: the edges of the network that, with the rejected edge, close a
+/// cycle of positive total gap (or a path that would push the origin). The rejected edge
+/// is not among them (it has no id in the network): it is `rejected`.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("temporally inconsistent: a cycle of {} constraints has positive total gap", cycle.len())]
 pub struct Conflict {
-    /// The rejected edge's id is not allocated; the others are ids in the network.
+    /// Ids of edges in the network.
     pub cycle: Vec<EdgeId>,
     pub rejected: Edge,
 }
@@ -117,6 +118,26 @@ impl Stn {
     /// The earliest schedule of every point.
     pub fn schedule(&self) -> &[i64] {
         &self.earliest
+    }
+
+    /// Why `p` is as late as it is: the edges of a longest path from the origin to `p`,
+    /// last edge first (empty when nothing holds `p` above 0). As long as these edges stay,
+    /// `p` can be no earlier; a search explains a bound's cut by them.
+    pub fn path_to(&self, p: Point) -> Vec<EdgeId> {
+        let mut out = Vec::new();
+        let mut cur = p.0 as usize;
+        // A consistent network's reasons form no cycle; the guard only bounds the walk.
+        while let Some(e) = self.reason.get(cur).copied().flatten() {
+            out.push(e);
+            if out.len() > self.len() {
+                break;
+            }
+            match self.edges.get(e.0 as usize).copied().flatten() {
+                Some(edge) if edge.from != ORIGIN => cur = edge.from.0 as usize,
+                _ => break,
+            }
+        }
+        out
     }
 
     /// The live edges.
@@ -453,6 +474,29 @@ mod tests {
         assert_eq!(s.earliest(a), 3);
         s.remove(back);
         assert_eq!(s.schedule(), &[0, 3, 8]);
+    }
+
+    #[test]
+    fn a_points_path_names_the_edges_that_make_it_late() {
+        let mut s = Stn::new();
+        let (a, b, c) = (s.add_point(), s.add_point(), s.add_point());
+        let e1 = s.add(ORIGIN, a, 3).expect("a ≥ 3");
+        let e2 = s.add(a, b, 5).expect("b ≥ a + 5");
+        // A looser way to b: not on its path.
+        s.add(c, b, 1).expect("b ≥ c + 1");
+        assert_eq!(s.path_to(b), vec![e2, e1]);
+        assert!(s.path_to(c).is_empty(), "nothing holds c above 0");
+        // c made later than a + 5 - 1: the path moves to it.
+        let e4 = s.add(ORIGIN, c, 20).expect("c ≥ 20");
+        assert_eq!(s.earliest(b), 21);
+        assert_eq!(s.path_to(b).len(), 2);
+        assert_eq!(s.path_to(b)[1], e4);
+        // Undone, the old path is back; after a recomputation too.
+        s.remove(e4);
+        assert_eq!(s.path_to(b), vec![e2, e1]);
+        s.remove(e1);
+        assert_eq!(s.path_to(b), vec![e2]);
+        assert_eq!(s.earliest(b), 5);
     }
 
     #[test]

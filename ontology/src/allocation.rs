@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use rade_acl::{content, Expr};
 
-use rade_allocate::{AuctionStrategy, Backtracking, Counters, Entry, LOOKAHEAD};
+use rade_allocate::{AuctionStrategy, Backtracking, Counters, Entry, Prune, LOOKAHEAD};
 
 use crate::records::{entries_expr, read_entries};
 use crate::slot;
@@ -51,6 +51,9 @@ pub struct AllocateRequest {
     /// ([`rade_allocate::Settings::steer`]; `:order chains`, the default) or strictly in bid order
     /// (`:order bids`, the thesis's).
     pub steer: bool,
+    /// Which of rade's prunings the searches use (`:prune all`, the default; `:prune none`:
+    /// the thesis's search; [`rade_allocate::Prune`]).
+    pub prune: Prune,
     /// Once the allocation is delegated and accepted, execute it (`:execute true`): the
     /// answer then comes when the mission is over, with its report
     /// ([`AllocationResult::mission`]).
@@ -87,6 +90,7 @@ impl AllocateRequest {
             improve: Duration::ZERO,
             in_charge: true,
             steer: true,
+            prune: Prune::All,
             execute: false,
             realtime: None,
             exclude: Vec::new(),
@@ -133,6 +137,9 @@ impl AllocateRequest {
             Expr::word(":order"),
             Expr::word(if self.steer { "chains" } else { "bids" }),
         ]);
+        if self.prune != Prune::All {
+            v.extend([Expr::word(":prune"), Expr::word(self.prune.name())]);
+        }
         if let Some(a) = self.attempts {
             v.extend([Expr::word(":attempts"), Expr::Num(a.to_string())]);
         }
@@ -252,6 +259,10 @@ impl AllocateRequest {
                 "bids" => false,
                 other => return Err(format!(":order {other:?} is not chains or bids")),
             };
+        }
+        if let Some(d) = slot::text(&f, "prune")? {
+            r.prune = Prune::from_name(d)
+                .ok_or_else(|| format!(":prune {d:?} is not none, bounds or all"))?;
         }
         Ok(r)
     }
@@ -602,6 +613,7 @@ mod tests {
         r.awcs = true;
         r.improve = Duration::from_millis(250);
         r.steer = false;
+        r.prune = Prune::None;
         r.exclude = vec!["P1".into(), "uav-7".into()];
         r.repair = false;
         r.mission = Some("a mission".into());

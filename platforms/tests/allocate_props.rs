@@ -11,7 +11,7 @@ mod common;
 use common::brute_force;
 use proptest::prelude::*;
 use rade_allocate::{
-    improve_by_windows, portfolio, tightest, Backtracking, Counters, Outcome, PlatformModel,
+    improve_by_windows, portfolio, tightest, Backtracking, Counters, Outcome, PlatformModel, Prune,
     Settings, Windows,
 };
 use rade_platforms::carrier::{canonical, recompute, Instance, Model};
@@ -222,11 +222,30 @@ proptest! {
         inst.validate().expect("a valid instance");
         let want = brute_force(&inst).expect("some assignment is capable");
         for backtracking in Backtracking::ALL {
-            let model = Model::new(&inst);
-            let t = tightest(&model, &inst.tst(), Settings { backtracking, time_limit: Duration::from_secs(120), ..Default::default() }).expect("searchable");
-            prop_assert!(t.proven);
-            let Outcome::Allocated { makespan, .. } = t.best else { panic!("allocates") };
-            prop_assert_eq!(makespan, want, "{:?}", backtracking);
+            for prune in Prune::ALL {
+                let model = Model::new(&inst);
+                let t = tightest(&model, &inst.tst(), Settings { backtracking, prune, time_limit: Duration::from_secs(120), ..Default::default() }).expect("searchable");
+                prop_assert!(t.proven);
+                let Outcome::Allocated { makespan, .. } = t.best else { panic!("allocates") };
+                prop_assert_eq!(makespan, want, "{:?} {:?}", backtracking, prune);
+            }
+        }
+    }
+
+    /// Conflict-directed backjumping jumps over the decisions a cut does not depend on;
+    /// on two patterns (too many for brute force) it must prove what chronological
+    /// backtracking proves, with every pruning.
+    #[test]
+    fn backjumping_keeps_the_tightest(inst in instance_of(2)) {
+        inst.validate().expect("a valid instance");
+        for prune in Prune::ALL {
+            let run = |backtracking| {
+                let settings = Settings { backtracking, prune, time_limit: Duration::from_secs(120), ..Default::default() };
+                let t = tightest(&Model::new(&inst), &inst.tst(), settings).expect("searchable");
+                assert!(t.proven, "not proven");
+                match t.best { Outcome::Allocated { makespan, .. } => Some(makespan), _ => None }
+            };
+            prop_assert_eq!(run(Backtracking::Backjumping), run(Backtracking::Chronological), "{:?}", prune);
         }
     }
 

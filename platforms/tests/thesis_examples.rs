@@ -37,7 +37,7 @@ use rade_acl::protocol::monitor::check_trace;
 use rade_acl::{content, AclMessage, Performative as P};
 use rade_agents::interface::approve_all;
 use rade_agents::team::spawn_team;
-use rade_allocate::{AuctionStrategy, Backtracking, Outcome, Search, Settings};
+use rade_allocate::{AuctionStrategy, Backtracking, Outcome, Prune, Search, Settings};
 use rade_ontology::{names, AllocateRequest, AllocationResult};
 use rade_platforms::scenario::{Loaded, Scenario};
 use rade_runtime::{Platform, PlatformConfig};
@@ -210,6 +210,50 @@ fn section_5_4_9_backjumping_walk_through() {
     let (chrono, same) = steps(&loaded, Backtracking::Chronological);
     assert!(chrono.contains(&"reject tau3 on P1: inconsistent".to_string()));
     assert_eq!(platforms(&same), platforms(&outcome));
+}
+
+#[test]
+fn section_5_4_9_conflict_directed_backjumping_jumps_too() {
+    // The same failure, explained: tau4 is rejected on P0 by the cycle "tau2 on P1 ends at
+    // 102, tau1 ends after it, tau4 flies 12 after tau3, the bound is 108". tau4's 12
+    // depends on P0's previous task (tau3), but from anywhere P0 could be Dest4 is at
+    // least 12 away, so the rejection holds whatever tau3 does; on P1 it depends on tau2.
+    // The conflict set is tau2 (and above), and the search jumps over tau3 to it, without
+    // trying tau3 on P1 — with every pruning and with none (the thesis's search).
+    let loaded = load("section_5_4_9.json");
+    for prune in Prune::ALL {
+        let tst = loaded.tst.clone();
+        let run = |backtracking| {
+            let mut s = Search::new(
+                &loaded,
+                &tst,
+                Settings {
+                    strategy: AuctionStrategy::MarginalCost,
+                    backtracking,
+                    bound: loaded.scenario.bound,
+                    steer: false,
+                    prune,
+                    ..Default::default()
+                },
+            )
+            .expect("searchable");
+            s.record();
+            let o = s.run();
+            let steps: Vec<String> = s.events().iter().map(|e| e.to_string()).collect();
+            (steps, o, s.counters)
+        };
+        let (steps, outcome, counters) = run(Backtracking::Backjumping);
+        assert!(
+            steps.contains(&"no candidate fits tau4: back to tau2".to_string()),
+            "{prune:?}: {steps:#?}"
+        );
+        assert!(!steps.contains(&"reject tau3 on P1: inconsistent".to_string()));
+        assert_eq!(counters.backjumps, 1, "{prune:?}");
+        let (chrono, same, c) = run(Backtracking::Chronological);
+        assert!(chrono.contains(&"no candidate fits tau4: back to tau3".to_string()));
+        assert_eq!((c.backjumps, c.tries), (0, counters.tries + 1), "{prune:?}");
+        assert_eq!(platforms(&same), platforms(&outcome));
+    }
 }
 
 /// Runs a scenario by agents: every platform's four agents, an operator station `OP`.

@@ -74,6 +74,9 @@ pub struct Plan {
     /// By agents: distribute the search by who is in charge of each subtree (the default),
     /// or let the operator's delegator search the whole TST.
     pub in_charge: bool,
+    /// By agents: what each platform publishes in the DF, its whole specification or its
+    /// capabilities only (its resource constraints then stay on it, thesis 6.3.2 and 7.7).
+    pub publish: rade_agents::resource::Publish,
 }
 
 /// The outcome of a search, whether the tightest was proven, the counters, (with agents)
@@ -112,6 +115,7 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
     req.time_limit = settings.time_limit;
     req.lookahead = settings.lookahead;
     req.steer = settings.steer;
+    req.prune = settings.prune;
     req.improve = plan.improve;
     req.discsp = plan.discsp;
     req.awcs = plan.awcs;
@@ -134,14 +138,21 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
             rade_df::start(&p).map_err(|e| anyhow::anyhow!("the DF: {e}"))?;
             let op = match distributed {
                 None if threads > 1 => {
-                    crate::distributed::spawn_team_in_order(&p, model.clone(), knowledge, None)
-                        .await
+                    crate::distributed::spawn_team_in_order(
+                        &p,
+                        model.clone(),
+                        knowledge,
+                        None,
+                        plan.publish,
+                    )
+                    .await
                 }
-                None => rade_agents::team::spawn_team(
+                None => rade_agents::team::spawn_team_publishing(
                     &p,
                     model.clone(),
                     knowledge,
                     |_| rade_agents::interface::approve_all(),
+                    |_| plan.publish,
                     "OP",
                 ),
                 Some(d) => {
@@ -348,6 +359,7 @@ pub fn run(
             how: how.clone(),
             source: crate::distributed::TeamSource::Carrier(instance.clone()),
             faults: Vec::new(),
+            publish: plan.publish,
         });
         search_with_agents(
             Arc::new(Model::owned(instance.clone())),

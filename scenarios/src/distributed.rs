@@ -63,6 +63,8 @@ pub struct DistributedTeam {
     pub source: TeamSource,
     /// Faults, as the command line gave them.
     pub faults: Vec<String>,
+    /// What every platform publishes in the DF (`rade node --publish`).
+    pub publish: rade_agents::resource::Publish,
 }
 
 /// Waits (at most 5 s) until the DF lists a registration of every platform's resource agent.
@@ -146,6 +148,7 @@ pub async fn spawn_team_in_order<M: rade_tst::PlatformModel + 'static>(
     model: std::sync::Arc<M>,
     knowledge: std::sync::Arc<dyn rade_tst::TeamKnowledge>,
     legacy: Option<&dyn Fn(usize) -> Box<dyn rade_agents::execution::LegacySystem>>,
+    publish: rade_agents::resource::Publish,
 ) -> Result<rade_acl::AgentId, rade_runtime::AmsError> {
     for i in 0..model.platforms() {
         let legacy = match legacy {
@@ -158,7 +161,7 @@ pub async fn spawn_team_in_order<M: rade_tst::PlatformModel + 'static>(
             knowledge.clone(),
             i,
             rade_agents::interface::approve_all(),
-            rade_agents::resource::Publish::Specification,
+            publish,
             legacy,
         )?;
         if wait_for_registrations(p, i + 1).await.is_err() {
@@ -186,6 +189,7 @@ struct Launch {
     lease: Duration,
     /// `--instance` or `--scenario`.
     flag: &'static str,
+    publish: rade_agents::resource::Publish,
 }
 
 struct Node {
@@ -279,6 +283,7 @@ impl Cluster {
             result,
             lease: how.lease,
             flag,
+            publish: rade_agents::resource::Publish::Specification,
         });
         Ok(cluster)
     }
@@ -292,6 +297,9 @@ impl Cluster {
         operator: &str,
     ) -> anyhow::Result<Cluster> {
         let mut c = Cluster::start(p, &team.source, &team.faults, result, &team.how, operator)?;
+        if let Some(l) = c.launch.as_mut() {
+            l.publish = team.publish;
+        }
         c.ready(p).await?;
         Ok(c)
     }
@@ -353,6 +361,7 @@ impl Cluster {
                 .arg(&self._instance.0)
                 .args(["--result-ms", &l.result.as_millis().to_string()])
                 .args(["--lease-ms", &l.lease.as_millis().to_string()])
+                .args(["--publish", crate::profile::publish_name(l.publish)])
                 .args(["--memory-limit", "0"]);
             for f in &l.faults {
                 cmd.args(["--fault", f]);

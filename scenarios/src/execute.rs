@@ -54,6 +54,10 @@ pub fn execute<M: PlatformModel + 'static>(
     // The limit covers the whole run: what reading the mission took is spent.
     req.time_limit = crate::time_left(settings.time_limit);
     req.steer = settings.steer;
+    req.prune = settings.prune;
+    (req.discsp, req.awcs) = options
+        .profile
+        .discsp(rade_ontology::DisCspMode::Final, false);
     req.execute = true;
     req.realtime = realtime;
     let system = actix::System::new();
@@ -70,6 +74,7 @@ pub fn execute<M: PlatformModel + 'static>(
                         model.clone(),
                         knowledge,
                         Some(&legacy),
+                        options.profile.publish,
                     )
                     .await
                 }
@@ -78,7 +83,7 @@ pub fn execute<M: PlatformModel + 'static>(
                     model.clone(),
                     knowledge,
                     |_| rade_agents::interface::approve_all(),
-                    |_| rade_agents::resource::Publish::Specification,
+                    |_| options.profile.publish,
                     legacy,
                     "OP",
                 ),
@@ -194,6 +199,8 @@ pub struct Options {
     pub threads: usize,
     /// With `distributed`, what the nodes read (set by [`run`] for a carrier instance).
     pub team: Option<crate::distributed::DistributedTeam>,
+    /// `--profile`, `--prune`, `--publish`.
+    pub profile: crate::profile::Profile,
 }
 
 /// The command-line flags every mission command shares (`rade execute`, `victim-search`).
@@ -215,6 +222,8 @@ pub struct MissionFlags {
     pub json: bool,
     #[command(flatten)]
     pub spread: crate::distributed::SpreadFlags,
+    #[command(flatten)]
+    pub profile: crate::profile::ProfileFlags,
 }
 
 impl Options {
@@ -226,7 +235,9 @@ impl Options {
             realtime,
             json,
             spread,
+            profile,
         } = flags;
+        let profile = crate::profile::Profile::parse(&profile)?;
         let crate::distributed::Spread {
             distributed,
             threads,
@@ -266,6 +277,7 @@ impl Options {
             distributed,
             threads,
             team: None,
+            profile,
         })
     }
 }
@@ -321,6 +333,7 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
     use rade_platforms::legacy::SimulatedUav;
     check_faults(&mission, &options.faults).map_err(|e| anyhow::anyhow!(e))?;
     let faults = options.faults.clone();
+    let settings = options.profile.settings(settings);
     let (run, tst, carrier) = match mission {
         Mission::Scenario(loaded) => {
             let settings = Settings {
@@ -339,6 +352,7 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
                     how,
                     source: crate::distributed::TeamSource::Scenario(scenario),
                     faults: options.fault_args.clone(),
+                    publish: options.profile.publish,
                 }
             });
             let run = execute(
@@ -369,6 +383,7 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
                     how,
                     source: crate::distributed::TeamSource::Carrier(inst.clone()),
                     faults: options.fault_args.clone(),
+                    publish: options.profile.publish,
                 });
             let m = model.clone();
             let tst = inst.tst();

@@ -15,6 +15,7 @@ pub mod execute;
 pub mod guard;
 pub mod node;
 pub mod offers;
+pub mod profile;
 pub mod report_check;
 pub mod study;
 pub mod supply;

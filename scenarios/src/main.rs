@@ -122,7 +122,7 @@ enum Command {
         /// The auction strategy: portfolio (every strategy, the best allocation kept),
         /// lookahead (team-aware with rollout), makespan (team-aware), earliest-finish,
         /// marginal-cost (the thesis's).
-        #[arg(long, default_value = "portfolio")]
+        #[arg(long, default_value = "portfolio", conflicts_with = "profile")]
         strategy: String,
         /// Leaves the lookahead strategy rolls out per bid.
         #[arg(long, default_value_t = rade_allocate::LOOKAHEAD)]
@@ -130,7 +130,7 @@ enum Command {
         /// With a bound, the order candidates are tried in: chains (the candidate heading
         /// the node's chain in the chain bound's least-work assignment first, then bid
         /// order) or bids (strictly bid order, as the thesis does).
-        #[arg(long, default_value = "chains", value_parser = ["chains", "bids"])]
+        #[arg(long, default_value = "chains", value_parser = ["chains", "bids"], conflicts_with = "profile")]
         order: String,
         /// Print the allocation report as JSON instead of a Gantt chart.
         #[arg(long)]
@@ -153,11 +153,11 @@ enum Command {
         /// By agents: when the platforms' DisCSP nodes check the constraint network: off,
         /// final (each allocation before it is delegated), or each-step (after every
         /// allocation step, as the thesis does; slow on large TSTs).
-        #[arg(long, default_value = "final", value_parser = ["off", "final", "each-step"])]
+        #[arg(long, default_value = "final", value_parser = ["off", "final", "each-step"], conflicts_with = "profile")]
         discsp: String,
         /// By agents: the DisCSP algorithm, bounds (distributed bounds propagation) or awcs
         /// (asynchronous weak-commitment search, the thesis's; small networks only).
-        #[arg(long, default_value = "bounds", value_parser = ["bounds", "awcs"])]
+        #[arg(long, default_value = "bounds", value_parser = ["bounds", "awcs"], conflicts_with = "profile")]
         discsp_strategy: String,
         /// By agents: in-charge (the search distributed as the thesis's section 4.5 has it:
         /// the platform allocated a composite node allocates its subtree, activated again
@@ -171,6 +171,8 @@ enum Command {
         explain: bool,
         #[command(flatten)]
         spread: rade::distributed::SpreadFlags,
+        #[command(flatten)]
+        profile: rade::profile::ProfileFlags,
     },
     /// One platform's agents in a process of their own, joined to the others over NATS
     /// (what `--distributed` starts for each platform).
@@ -202,6 +204,9 @@ enum Command {
         /// The lease, in ms.
         #[arg(long, default_value_t = 1000)]
         lease_ms: u64,
+        /// What the platform publishes in the DF: specification or capabilities.
+        #[arg(long, default_value = "specification", value_parser = ["specification", "capabilities"])]
+        publish: String,
     },
     /// The carrier benchmark's instances.
     Carrier {
@@ -483,6 +488,7 @@ fn allocation_settings(
             lookahead,
             discrepancies: None,
             steer: order == "chains",
+            prune: rade_allocate::Prune::All,
         },
         use_portfolio,
     ))
@@ -595,6 +601,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             fault,
             result_ms,
             lease_ms,
+            publish,
         } => {
             let is_scenario = scenario.is_some();
             let Some(file) = instance.or(scenario) else {
@@ -608,6 +615,8 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 faults: fault,
                 result_ms,
                 lease_ms,
+                publish: rade::profile::publish_from_name(&publish)
+                    .unwrap_or(rade_agents::resource::Publish::Specification),
             };
             match rade::node::run(args) {
                 Ok(code) => Ok(ExitCode::from(code)),
@@ -662,8 +671,15 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             search,
             explain,
             spread,
+            profile,
         } => {
             let spread = spread.parse().map_err(usage_error)?;
+            let profile = rade::profile::Profile::parse(&profile).map_err(usage_error)?;
+            let (discsp_mode, awcs) = profile.discsp(
+                rade_ontology::DisCspMode::from_name(&discsp)
+                    .unwrap_or(rade_ontology::DisCspMode::Final),
+                discsp_strategy == "awcs",
+            );
             if spread.distributed.is_some() && (central || explain || scenario.is_some()) {
                 return Err(usage_error(
                     "--distributed runs the agents of a carrier instance (--instance), not --central, --explain or a scenario file",
@@ -677,11 +693,17 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             let plan = rade::allocate::Plan {
                 tightest,
                 portfolio: false,
-                improve: std::time::Duration::from_secs_f64(improve.min(86_400.0)),
-                discsp: rade_ontology::DisCspMode::from_name(&discsp)
-                    .unwrap_or(rade_ontology::DisCspMode::Final),
-                awcs: discsp_strategy == "awcs",
+                // The anytime improvement is rade's: the thesis's profile stops at the
+                // first allocation.
+                improve: if profile.thesis {
+                    std::time::Duration::ZERO
+                } else {
+                    std::time::Duration::from_secs_f64(improve.min(86_400.0))
+                },
+                discsp: discsp_mode,
+                awcs,
                 in_charge: search == "in-charge",
+                publish: profile.publish,
             };
             let (settings, use_portfolio) = allocation_settings(
                 &strategy,
@@ -691,6 +713,9 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 lookahead,
                 &order,
             )?;
+            let settings = profile.settings(settings);
+            // The thesis's profile runs one strategy, the thesis's marginal cost.
+            let use_portfolio = use_portfolio && !profile.thesis;
             if explain {
                 let steps = match (&scenario, &instance) {
                     (Some(file), None) => {

@@ -33,6 +33,8 @@ pub struct NodeArgs {
     pub result_ms: u64,
     /// The lease, in ms.
     pub lease_ms: u64,
+    /// What the platform publishes in the DF.
+    pub publish: rade_agents::resource::Publish,
 }
 
 /// The one platform a node holds.
@@ -137,7 +139,7 @@ pub fn run(args: NodeArgs) -> anyhow::Result<u8> {
         let counter = MessageCounter::attach(&p);
         let offers = crate::offers::watch(&p);
         let approve = rade_agents::interface::approve_all;
-        let publish = rade_agents::resource::Publish::Specification;
+        let publish = args.publish;
         match &team {
             Team::Carrier(inst) => {
                 let model = Arc::new(rade_platforms::carrier::Model::owned(inst.clone()));

@@ -219,8 +219,10 @@ fn slowdown(faults: &[rade_platforms::legacy::Fault], action: &str) -> f64 {
 }
 
 /// Re-validates an executed scenario mission's JSON report (`rade execute SCENARIO --json`,
-/// `victim-search --json`, `comm-relay --json`) against the scenario's platform models
-/// ([`rade_platforms::checks::check_nodes_executed`]), goal nodes planned as `rade execute`
+/// `victim-search --json`, `comm-relay --json`) against the scenario's platforms as its
+/// specification describes them ([`rade_platforms::checks::SpecModel`], the checker's own
+/// reading of the file) by [`rade_platforms::checks::check_nodes_executed`], goal nodes
+/// planned as `rade execute`
 /// plans them: the broken rules, empty if none; `Err` if it is not such a report or the
 /// scenario's TST expands loops or selects at run time (their iterations are not in it).
 pub fn check_scenario_executed(
@@ -263,8 +265,11 @@ pub fn check_scenario_executed(
     }
     let slow = |action: &str| slowdown(faults, action);
     let mut errors = records.errors;
+    // The durations from the scenario's specification by the checker's own reading of
+    // it, not the planner's.
+    let spec = rade_platforms::checks::SpecModel::new(&loaded.scenario);
     errors.extend(rade_platforms::checks::check_nodes_executed(
-        loaded,
+        &spec,
         &loaded.tst,
         &done,
         &slow,

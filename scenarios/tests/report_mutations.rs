@@ -456,3 +456,70 @@ fn every_mutation_of_a_genuine_report_gets_the_recomputations_verdict() {
     // Both verdicts occur: the comparison can fail either way.
     assert!(refused > 500 && kept > 20, "refused {refused}, kept {kept}");
 }
+
+#[test]
+fn forgeries_of_whole_reports_are_refused_with_their_reason() {
+    let gs = genuine();
+    let c2 = gs.iter().find(|g| g.name == "C2-P3").expect("C2-P3");
+    let n = c2.report["executed"].as_array().map_or(0, Vec::len);
+    assert_eq!(n, 18, "C2-P3 has 18 elementary nodes");
+    // Nothing at all: not a report.
+    let errors = c2.mission.check(&json!({"executed": []}));
+    assert!(
+        errors.iter().any(|e| e.contains("no \"mission\"")),
+        "{errors:?}"
+    );
+    // Completed, with no records, or cut to 3 of its 18.
+    let empty = json!({"mission": "completed", "executed": [], "actual_makespan": 0});
+    let errors = c2.mission.check(&empty);
+    assert_eq!(
+        errors.iter().filter(|e| e.contains("was not done")).count(),
+        18,
+        "{errors:?}"
+    );
+    let mut cut = c2.report.clone();
+    if let Some(x) = cut["executed"].as_array_mut() {
+        x.truncate(3);
+    }
+    let errors = c2.mission.check(&cut);
+    assert_eq!(
+        errors.iter().filter(|e| e.contains("was not done")).count(),
+        15,
+        "{errors:?}"
+    );
+    // Two records of one platform with their times swapped: one starts before the other
+    // ended, or takes less than its least duration.
+    let mut swapped = c2.report.clone();
+    let recs = swapped["executed"].as_array().cloned().unwrap_or_default();
+    let first = recs
+        .iter()
+        .position(|r| r["platform"] == recs[0]["platform"] && r != &recs[0])
+        .expect("a platform with two records");
+    for f in ["actual_start", "actual_end"] {
+        let (a, b) = (recs[0][f].clone(), recs[first][f].clone());
+        swapped["executed"][0][f] = b;
+        swapped["executed"][first][f] = a;
+    }
+    assert!(!c2.mission.check(&swapped).is_empty());
+    // A scenario report against a slower specification: the checker's durations come from
+    // the file it is given, so the genuine report no longer keeps them.
+    let vs = gs
+        .iter()
+        .find(|g| g.name == "victim-search")
+        .expect("victim-search");
+    let Mission::Scenario(l) = &vs.mission else {
+        panic!("a scenario")
+    };
+    let mut slower = (**l).clone();
+    for p in &mut slower.scenario.platforms {
+        if let Some(v) = p.attributes.get_mut("max_speed") {
+            *v /= 4.0;
+        }
+    }
+    let errors = rade::report_check::check_scenario_executed(&slower, &vs.report, None, &[])
+        .expect("a report");
+    assert!(
+        errors.iter().any(|e| e.contains("it takes at least")),
+        "{errors:?}"
+    );
+}

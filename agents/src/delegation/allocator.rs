@@ -106,6 +106,7 @@ impl DelegationAgent {
             lookahead: r.request.lookahead,
             discrepancies: r.discrepancies,
             steer: r.request.steer,
+            prune: r.request.prune,
         };
         let cell = SearchCell::try_new(
             Owner {

@@ -71,6 +71,7 @@ impl DelegationAgent {
                 request.bound = settings.bound;
                 request.lookahead = settings.lookahead;
                 request.steer = settings.steer;
+                request.prune = settings.prune;
                 request.time_limit = left;
                 request.tightest = false;
                 request.improve = Duration::ZERO;

@@ -617,6 +617,7 @@ fn settings_of(r: &AllocateRequest, strategy: AuctionStrategy, left: Duration) -
         lookahead: r.lookahead,
         discrepancies: None,
         steer: r.steer,
+        prune: r.prune,
     }
 }
 

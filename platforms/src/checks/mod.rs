@@ -13,11 +13,16 @@
 //! compound tasks). Both refuse a time outside 0..=2^40 or an end before its start before
 //! any arithmetic (no difference can wrap); [`missing_nodes`] and [`missing_jobs`] say
 //! what a completed mission left undone. A repaired run is checked the same way: who did
-//! an action is whoever the record says.
+//! an action is whoever the record says. [`SpecModel`] is the scenario's platforms read
+//! from its specification by the checker's own code, so that a scenario report is checked
+//! against the format, not against the planner's durations.
 
 use std::collections::HashMap;
 
 use rade_constraints::limits::MAX_TIME;
+
+mod spec;
+pub use spec::SpecModel;
 
 use crate::carrier::{readme_duration, Instance};
 
@@ -535,7 +540,7 @@ mod tests {
     #[test]
     fn a_relation_the_actual_times_break_is_named() {
         let s = crate::scenario::Scenario::load(include_str!(
-            "../data/scenarios/comm_relay_goal_6_4.json"
+            "../../data/scenarios/comm_relay_goal_6_4.json"
         ))
         .expect("loads");
         let tst = rade_tst::parse(
