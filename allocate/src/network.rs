@@ -506,6 +506,55 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         d
     }
 
+    /// Why the allocation so far breaks constraints the search does not hold (platforms'
+    /// own, gathered by a DisCSP check): `free` says node `j` cannot start before `t` (its
+    /// platform's bookings, private ones included), `least` that leaf `j` takes at least `d`
+    /// on its platform after what that platform does before it. The decisions they and the
+    /// network's cycle depend on (each free time on node `j`'s own decision, each duration
+    /// on every decision since its platform's previous task), or `None` if the search's
+    /// network stays consistent with them (the inconsistency is not temporal). The network
+    /// is left as it was.
+    pub fn explain_own(
+        &mut self,
+        free: &[(usize, i64)],
+        least: &[(usize, i64)],
+    ) -> Option<BTreeSet<usize>> {
+        let made = self.decisions.len();
+        let mut edges = Vec::new();
+        for &(j, t) in free.iter().filter(|&&(j, _)| j < made) {
+            edges.push((ORIGIN, self.start[j], t, (j, j)));
+        }
+        for &(j, d) in least.iter().filter(|&&(j, _)| j < made) {
+            edges.push((self.start[j], self.end[j], d, self.decisions[j].support));
+        }
+        let mut added = Vec::new();
+        let mut why = None;
+        for (a, b, gap, support) in edges {
+            self.counters.checks += 1;
+            match self.stn.add(a, b, gap) {
+                Ok(id) => {
+                    self.edge_support.insert(id, support);
+                    added.push(id);
+                }
+                Err(Conflict { cycle, .. }) => {
+                    let mut w: BTreeSet<usize> = (support.0..=support.1).collect();
+                    for e in cycle {
+                        if let Some(&(x, y)) = self.edge_support.get(&e) {
+                            w.extend(x..=y);
+                        }
+                    }
+                    why = Some(w);
+                    break;
+                }
+            }
+        }
+        for id in added.into_iter().rev() {
+            self.stn.remove(id);
+            self.edge_support.remove(&id);
+        }
+        why
+    }
+
     /// Removes the latest decision without counting it as an undo of the search.
     pub(super) fn drop_last(&mut self) {
         if let Some(d) = self.pop_decision() {

@@ -203,6 +203,42 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         self.resume((0..self.ceiling).collect());
     }
 
+    /// While [`Step::NeedAuction`] waits for node `j`'s auction: the allocation of the nodes
+    /// before `j` breaks constraints the search cannot see (a platform's own, which a
+    /// DisCSP check found), and the inconsistency depends on the decisions in `conflict`
+    /// (node indices before `j`; every one of them when the checker cannot say). The
+    /// search takes it as the failure of node `j`'s prefix: it backtracks as after a node
+    /// no candidate fits, chronologically or to the latest decision in `conflict`. Returns
+    /// false, and does nothing, in any other state.
+    pub fn reject_prefix(&mut self, conflict: BTreeSet<usize>) -> bool {
+        let Some(top) = self.stack.len().checked_sub(1) else {
+            return false;
+        };
+        let j = self.stack[top].j;
+        if self.awaiting.is_none()
+            || self.finished.is_some()
+            || self.stack[top].candidates.is_some()
+            || j != self.decisions.len()
+            || j == 0
+        {
+            return false;
+        }
+        self.awaiting = None;
+        // The auction asked for is not run.
+        self.counters.auctions = self.counters.auctions.saturating_sub(1);
+        self.stack.pop();
+        let why: BTreeSet<usize> = match self.settings.backtracking {
+            Backtracking::Chronological => (0..j).collect(),
+            _ => conflict.into_iter().filter(|&d| d < j).collect(),
+        };
+        self.log(|s| Event::Backtrack {
+            failed: s.order[j].name.clone(),
+            to: why.iter().max().map(|&k| s.order[k].name.clone()),
+        });
+        self.fail_up(why);
+        true
+    }
+
     pub(super) fn succeed(&mut self) {
         // The stack stays: [`Search::next`] resumes from it.
         let nodes = self

@@ -319,6 +319,8 @@ pub(crate) fn work_expr(c: &Counters, extra: &Extra) -> Expr {
         (&"lookups", extra.lookups),
         (&"cached-bids", extra.cached_bids),
         (&"discsp-checks", extra.discsp_checks),
+        (&"awcs-invocations", extra.awcs_invocations),
+        (&"check-rejections", extra.check_rejections),
     ]) {
         v.push(Expr::word(format!(":{k}")));
         v.push(Expr::Num(n.to_string()));
@@ -334,6 +336,9 @@ pub struct Extra {
     pub lookups: u64,
     pub cached_bids: u64,
     pub discsp_checks: u64,
+    /// Of those, the ones run by AWCS, and the ones that said no.
+    pub awcs_invocations: u64,
+    pub check_rejections: u64,
 }
 
 pub(crate) fn read_work(e: Option<&Expr>) -> Result<(Counters, Extra), String> {
@@ -364,6 +369,8 @@ pub(crate) fn read_work(e: Option<&Expr>) -> Result<(Counters, Extra), String> {
             lookups: n("lookups")?,
             cached_bids: n("cached-bids")?,
             discsp_checks: n("discsp-checks")?,
+            awcs_invocations: n("awcs-invocations")?,
+            check_rejections: n("check-rejections")?,
         },
     ))
 }
@@ -514,6 +521,8 @@ mod tests {
             lookups: 2,
             cached_bids: 3,
             discsp_checks: 0,
+            awcs_invocations: 0,
+            check_rejections: 0,
         };
         let action = content::action(&AgentId::new("P0-delegation@x"), release_act(1));
         for reply in [

@@ -65,6 +65,22 @@ pub struct PlatformSpec {
     #[serde(default)]
     pub attributes: BTreeMap<String, f64>,
     pub capabilities: Vec<String>,
+    /// Bookings the platform holds before any mission (its other commitments), which it
+    /// honours and does not publish: its resource agent bids, books and states its own
+    /// constraints after them, while delegators do not see them (thesis 6.3.2: resource
+    /// constraints stay on the platform). Only the platform's DisCSP node can say no.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub private_bookings: Vec<PrivateBooking>,
+}
+
+/// A booking a platform keeps to itself (see [`PlatformSpec::private_bookings`]).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PrivateBooking {
+    /// What it is booked for (free text).
+    #[serde(default)]
+    pub what: String,
+    pub start: i64,
+    pub end: i64,
 }
 
 /// The resource model of a capability.
@@ -180,6 +196,19 @@ impl Scenario {
                 reason,
             }
         })?;
+        for p in &scenario.platforms {
+            for (i, b) in p.private_bookings.iter().enumerate() {
+                if !(0..=MAX_TIME).contains(&b.start) || !(b.start..=MAX_TIME).contains(&b.end) {
+                    return Err(ScenarioError::Model {
+                        context: format!("platform {:?}, private_bookings[{i}]", p.id),
+                        reason: format!(
+                            "from {} to {}: a booking is from 0 to 2^40 and ends no earlier than it starts",
+                            b.start, b.end
+                        ),
+                    });
+                }
+            }
+        }
         for n in tst.walk() {
             let ctx = || format!("node {}", n.name);
             if matches!(n.task, Task::Goal { .. }) {
@@ -568,6 +597,13 @@ impl rade_tst::PlatformModel for Loaded {
         // Exact when `prev` ends at a named place; otherwise where it ends depends on where
         // the platform was before.
         self.duration_from(p, self.end_place(prev)?, node).ok()
+    }
+    fn private_bookings(&self, p: usize) -> Vec<(i64, i64)> {
+        self.scenario.platforms[p]
+            .private_bookings
+            .iter()
+            .map(|b| (b.start, b.end))
+            .collect()
     }
     fn state_key(&self, p: usize, history: &[&Node]) -> Option<[u64; 2]> {
         // Durations depend on the platform's attributes (fixed) and its position.

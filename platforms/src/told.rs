@@ -295,6 +295,8 @@ fn scenario_spec(p: &Published) -> Option<PlatformSpec> {
         start: [number("start-x")?, number("start-y")?],
         attributes,
         capabilities: p.capabilities.clone(),
+        // A platform keeps its private bookings to itself.
+        private_bookings: Vec::new(),
     })
 }
 

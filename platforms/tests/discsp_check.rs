@@ -115,3 +115,80 @@ async fn without_a_bound_the_platforms_later_schedule_stands() {
     }
     common::conforms(&p);
 }
+
+/// `private_bookings.json`: P0, the fastest for AreaA, is busy until 120 with a booking it
+/// honours and does not publish; the bound is 60. The search alone (which sees only what
+/// is published) puts AreaA on P0; by agents, the platforms' DisCSP check says no, each
+/// step (the step fails and the search backtracks) or before delegating (the next
+/// allocation), and the allocation that stands keeps every platform's own constraints.
+#[actix::test]
+async fn private_bookings_are_rejected_by_the_check_then_allocated_around() {
+    use rade_agents::resource::Publish;
+    use rade_allocate::{Outcome, Search, Settings};
+    use std::sync::Arc;
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/data/scenarios/private_bookings.json"
+    ))
+    .expect("reads");
+    let loaded = rade_platforms::scenario::Scenario::load(&text).expect("loads");
+    assert_eq!(
+        rade_tst::PlatformModel::private_bookings(&loaded, 0),
+        vec![(0, 120)]
+    );
+    let settings = Settings {
+        strategy: AuctionStrategy::MarginalCost,
+        steer: false,
+        bound: loaded.scenario.bound,
+        ..Settings::default()
+    };
+    let tst = loaded.tst.clone();
+    let Outcome::Allocated { nodes, .. } = Search::new(&loaded, &tst, settings)
+        .expect("searchable")
+        .run()
+    else {
+        panic!("the search alone allocates")
+    };
+    assert_eq!(nodes[1].platform, 0, "alone, AreaA goes to P0: {nodes:?}");
+    for (mode, publish, awcs) in [
+        (DisCspMode::Final, Publish::Specification, false),
+        (DisCspMode::EachStep, Publish::Specification, false),
+        (DisCspMode::EachStep, Publish::Capabilities, true),
+    ] {
+        let p = rade_runtime::Platform::start(rade_runtime::PlatformConfig::named("private"));
+        rade_df::start(&p).expect("df");
+        let op = rade_agents::team::spawn_team_publishing(
+            &p,
+            Arc::new(loaded.clone()),
+            Arc::new(rade_platforms::told::ScenarioKnowledge::new(&loaded)),
+            |_| rade_agents::interface::approve_all(),
+            |_| publish,
+            "OP",
+        )
+        .expect("the agents start");
+        common::registered(&p, 3).await;
+        let mut req = AllocateRequest::new(rade_tst::print(&loaded.tst));
+        req.strategy = Some(AuctionStrategy::MarginalCost);
+        req.steer = false;
+        req.bound = loaded.scenario.bound;
+        req.discsp = mode;
+        req.awcs = awcs;
+        let (r, _) = common::ask(&p, &op, &req, WAIT).await;
+        let what = format!("{mode:?} {publish:?}");
+        assert!(r.allocated, "{what}: {r:?}");
+        assert!(r.check_rejections >= 1, "{what}: the check never said no");
+        let a = platform_of(&r, "tau1");
+        assert_ne!(a.platform, "P0", "{what}: {r:?}");
+        // Every leaf on P0 starts after its private booking; every one ends by the bound.
+        for e in r.nodes.iter().filter(|e| e.node != "tau0") {
+            assert!(e.platform != "P0" || e.start >= 120, "{what}: {e:?}");
+            assert!(e.end <= 60, "{what}: {e:?}");
+        }
+        assert!(!r.rescheduled, "{what}");
+        if awcs {
+            assert!(r.awcs_invocations >= 2, "{what}: {r:?}");
+        }
+        common::conforms(&p);
+        p.shutdown_and_wait(Duration::from_secs(5)).await;
+    }
+}

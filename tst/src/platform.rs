@@ -125,6 +125,12 @@ pub trait PlatformModel: Send + Sync {
     fn release(&self, _p: usize) -> i64 {
         0
     }
+    /// Bookings platform `p` holds before any mission (start, end), which it honours but
+    /// does not publish: its own agents read them, a delegator's model of it never has
+    /// them. Empty (the default): none.
+    fn private_bookings(&self, _p: usize) -> Vec<(i64, i64)> {
+        Vec::new()
+    }
     /// The capability (the DF service type) a platform needs to take `node`: the action's
     /// name for a leaf, [`COORDINATE`] for a composite node.
     fn capability(&self, node: &Node) -> String {

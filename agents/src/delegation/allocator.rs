@@ -164,6 +164,8 @@ impl DelegationAgent {
             lookups: std::mem::take(&mut job.lookups),
             cached_bids: std::mem::take(&mut job.cached_bids),
             discsp_checks: std::mem::take(&mut job.discsp_checks),
+            awcs_invocations: std::mem::take(&mut job.awcs_invocations),
+            check_rejections: std::mem::take(&mut job.check_rejections),
         };
         let reply = match &outcome {
             Outcome::Allocated { .. } => search.with_dependent(|_, s| {

@@ -247,6 +247,8 @@ impl DelegationAgent {
                 job.lookups += extra.lookups;
                 job.cached_bids += extra.cached_bids;
                 job.discsp_checks += extra.discsp_checks;
+                job.awcs_invocations += extra.awcs_invocations;
+                job.check_rejections += extra.check_rejections;
                 point
             }
             None => None,
@@ -422,6 +424,8 @@ impl DelegationAgent {
             lookups: std::mem::take(&mut job.lookups),
             cached_bids: std::mem::take(&mut job.cached_bids),
             discsp_checks: std::mem::take(&mut job.discsp_checks),
+            awcs_invocations: std::mem::take(&mut job.awcs_invocations),
+            check_rejections: std::mem::take(&mut job.check_rejections),
         };
         if let Some(sub) = job.sub.as_mut() {
             sub.expires = Instant::now() + sub.keep;

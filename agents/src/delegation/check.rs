@@ -72,6 +72,15 @@ pub(super) struct Checking {
     problem: rade_constraints::discsp::Problem,
     net: rade_allocate::Network,
     after: AfterCheck,
+    own: Own,
+}
+
+/// The platforms' own constraints a check gathered, by node index: no start before a
+/// free time, and each leaf's least duration (for [`rade_allocate::Search::explain_own`]).
+#[derive(Debug, Default)]
+struct Own {
+    free: Vec<(usize, i64)>,
+    least: Vec<(usize, i64)>,
 }
 
 /// The answer of a platform asked for its own constraints.
@@ -215,7 +224,7 @@ impl DelegationAgent {
                 // A platform that does not state its constraints cannot vouch for its part.
                 let after = g.after;
                 tracing::info!(agent = %ctx.aid(), "DisCSP check of job {id}: {why}");
-                self.check_said_no(id, after, &why, ctx);
+                self.check_said_no(id, after, &why, None, ctx);
             }
         }
     }
@@ -238,10 +247,20 @@ impl DelegationAgent {
             Ok(p) => p,
             Err(why) => {
                 let after = g.after;
-                self.check_said_no(id, after, &why, ctx);
+                self.check_said_no(id, after, &why, None, ctx);
                 return;
             }
         };
+        let mut own = Own::default();
+        for (&platform, answer) in &g.answers {
+            let tasks = g.tasks.get(&platform).map(Vec::as_slice).unwrap_or(&[]);
+            own.free.extend(tasks.iter().map(|&j| (j, answer.free)));
+            for (node, d) in &answer.least {
+                if let Some(&j) = tasks.iter().find(|&&j| names_of.get(j) == Some(node)) {
+                    own.least.push((j, *d));
+                }
+            }
+        }
         let k = CHECKS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let agent_names: Vec<String> = (0..team.platforms())
             .map(|p| names::discsp(team.name(p), k))
@@ -266,18 +285,21 @@ impl DelegationAgent {
                     problem,
                     net: g.net,
                     after: g.after,
+                    own,
                 });
             }
             Err(e) => self.fail_job(id, ctx, &format!("the DisCSP check: {e}")),
         }
     }
 
-    /// The check rejects the allocation (or, after a step, its prefix).
+    /// The check rejects the allocation (or, after a step, its prefix). `own`: the
+    /// platforms' constraints it gathered, which explain the rejection to the search.
     fn check_said_no(
         &mut self,
         id: u64,
         after: AfterCheck,
         why: &str,
+        own: Option<&Own>,
         ctx: &mut AgentContext<Self>,
     ) {
         let Some(job) = self.jobs.get_mut(&id) else {
@@ -292,11 +314,23 @@ impl DelegationAgent {
                 self.delegation_failed(id, &format!("DisCSP check: {why}"), ctx);
             }
             AfterCheck::Search => {
-                // The search cannot take back one step from outside; the check before the
-                // allocation is delegated rejects every completion of this prefix.
+                // The verdict decides (thesis 4.4): the step fails, and the search
+                // backtracks to the latest decision the platforms' constraints say it
+                // depends on (every decision made, if they do not explain it).
+                job.check_rejections += 1;
+                let rejected = job.search.as_mut().is_some_and(|search| {
+                    search.with_dependent_mut(|_, s| {
+                        let made = s.allocated().iter().take_while(|p| p.is_some()).count();
+                        let conflict = own
+                            .and_then(|o| s.explain_own(&o.free, &o.least))
+                            .unwrap_or_else(|| (0..made).collect());
+                        s.reject_prefix(conflict)
+                    })
+                });
                 tracing::info!(
                     agent = %ctx.aid(),
-                    "DisCSP check after a step of job {id}: {why}; the check before delegating decides"
+                    "DisCSP check after a step of job {id} says no: {why}{}",
+                    if rejected { "; the search backtracks" } else { "" }
                 );
                 job.phase = Phase::Searching;
                 self.advance(id, ctx);
@@ -333,7 +367,7 @@ impl DelegationAgent {
         let solution = match solution {
             Ok(s) => s,
             Err(why) => {
-                self.check_said_no(id, c.after, &why, ctx);
+                self.check_said_no(id, c.after, &why, Some(&c.own), ctx);
                 return;
             }
         };

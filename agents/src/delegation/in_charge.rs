@@ -149,6 +149,8 @@ impl DelegationAgent {
                 job.lookups += extra.lookups;
                 job.cached_bids += extra.cached_bids;
                 job.discsp_checks += extra.discsp_checks;
+                job.awcs_invocations += extra.awcs_invocations;
+                job.check_rejections += extra.check_rejections;
                 match reply {
                     SubtreeReply::Succeeded { handle, nodes } => {
                         search.with_dependent(|o, _| {

@@ -96,6 +96,9 @@ pub struct ResourceAgent<M: PlatformModel + 'static> {
     /// Free no earlier than this, whatever the bookings say: a cancelled mission's tasks
     /// ran until then (`cancel-mission :free-from`).
     floor: i64,
+    /// The platform's private bookings (start, end): honoured, never published
+    /// ([`PlatformModel::private_bookings`]).
+    private: Vec<(i64, i64)>,
 }
 
 impl<M: PlatformModel + 'static> std::fmt::Debug for ResourceAgent<M> {
@@ -114,7 +117,9 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
     /// holds that platform alone (e.g. `rade_platforms::carrier::Instance::only`) is all it
     /// needs.
     pub fn new(model: Arc<M>, platform: usize) -> Self {
+        let private = model.private_bookings(platform);
         ResourceAgent {
+            private,
             model,
             platform,
             publish: Publish::default(),
@@ -135,7 +140,18 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
         &self.bookings
     }
 
+    /// When the platform is free: after its bookings, its private ones included.
     fn free(&self) -> i64 {
+        self.private
+            .iter()
+            .map(|b| b.1)
+            .max()
+            .unwrap_or(0)
+            .max(self.public_free())
+    }
+
+    /// When the platform says it is free: after the bookings it publishes.
+    fn public_free(&self) -> i64 {
         self.bookings
             .iter()
             .map(|b| b.end)
@@ -220,7 +236,7 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
             );
         }
         if !self.bookings.is_empty() || self.floor > 0 {
-            properties.push(("free-from".into(), self.free().to_string()));
+            properties.push(("free-from".into(), self.public_free().to_string()));
         }
         let services = self
             .model
@@ -597,6 +613,13 @@ impl<M: PlatformModel + 'static> ResourceAgent<M> {
                             Some(action),
                             "booking-conflict",
                             Some(&format!("{} is booked {}..{}", b.node, b.start, b.end)),
+                        ));
+                    }
+                    if let Some(&(a, b)) = r.private.iter().find(|&&(a, b)| start < b && a < end) {
+                        return Reply::Failure(content::reason(
+                            Some(action),
+                            "booking-conflict",
+                            Some(&format!("the platform is booked {a}..{b}")),
                         ));
                     }
                 }
