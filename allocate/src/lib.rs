@@ -41,6 +41,18 @@
 //! neighbourhoods of the best one ([`Windows`]); the tightest search tightens the bound
 //! ([`TighteningPlan`]).
 //!
+//! What rade adds to the thesis's search has a switch, so that the thesis's own algorithm
+//! runs beside it: [`Settings::prune`] ([`Prune::None`]: only the TST's constraints and
+//! those of the allocations made, as the thesis searches; [`Prune::Bounds`]: least
+//! durations, energy and chain bounds; [`Prune::All`], the default: and dominance) and
+//! [`Settings::steer`]. Conflict-directed backjumping jumps because every failure names
+//! only what it depends on: a rejection's cycle is narrowed where it stays positive with a
+//! leaf's duration lowered to what the leaf takes after any history its conflict allows,
+//! and each cut's conflict set holds the platforms' last tasks and the paths that make them
+//! late (`prune.rs`, `Search::cut_conflict`), not every earlier decision. A DisCSP check's
+//! no, with the platforms' own constraints, is explained the same way
+//! ([`Search::explain_own`]) and fails the step ([`Search::reject_prefix`]).
+//!
 //! This crate is what one allocator computes; the delegation agents (`rade_agents::delegation`)
 //! run it with the auctions as ACL conversations ([`Search::step`] asks for one,
 //! [`Search::supply_auction`] answers with the bidders' order and durations), the subtree

@@ -189,6 +189,6 @@ async fn private_bookings_are_rejected_by_the_check_then_allocated_around() {
             assert!(r.awcs_invocations >= 2, "{what}: {r:?}");
         }
         common::conforms(&p);
-        p.shutdown_and_wait(Duration::from_secs(5)).await;
+        let _ = p.shutdown_and_wait(Duration::from_secs(5)).await;
     }
 }

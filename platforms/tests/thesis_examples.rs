@@ -423,6 +423,9 @@ async fn every_shipped_scenario_allocates_alone_and_by_agents_alike() {
         .filter_map(|e| e.ok())
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .filter(|n| n.ends_with(".json"))
+        // A platform there keeps a booking to itself, which the search alone cannot see and
+        // the agents' DisCSP check refuses: they differ by design (tests/discsp_check.rs).
+        .filter(|n| n != "private_bookings.json")
         .collect();
     files.sort();
     assert!(files.len() >= 5, "{files:?}");

@@ -61,6 +61,14 @@ pub fn deliver(
     req.improve = Duration::ZERO;
     req.execute = true;
     req.realtime = options.realtime;
+    // `--profile`, `--prune`, `--publish`.
+    req.prune = options
+        .profile
+        .settings(rade_allocate::Settings::default())
+        .prune;
+    (req.discsp, req.awcs) = options
+        .profile
+        .discsp(rade_ontology::DisCspMode::Final, false);
     if options.threads > 1 {
         anyhow::bail!("--threads is not offered for supply-delivery yet: its platforms start all at once, and the DF would list them in the order the threads happen to register them");
     }
@@ -99,7 +107,7 @@ pub fn deliver(
                     knowledge.clone(),
                     i,
                     approval,
-                    rade_agents::resource::Publish::Specification,
+                    options.profile.publish,
                     Box::new(legacy),
                 )
                 .map_err(|e| anyhow::anyhow!("starting {}: {e}", plat.id))?;

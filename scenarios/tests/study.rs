@@ -113,6 +113,8 @@ fn the_quick_study_runs_every_experiment_and_its_results_agree() {
     for r in rows(&out, "discsp").iter().filter(|r| r["boxes"] == 1) {
         assert_eq!(r["verdict"], "solved", "{r}");
         assert_eq!(r["expected_execution_time"], r["tightest"], "{r}");
+        // AWCS's own values, re-validated by the benchmark's rules like every allocation.
+        assert_eq!(r["valid"], true, "{r}");
     }
     // Runs repeated give the same counts.
     let repeat: Vec<serde_json::Value> = std::fs::read_to_string(out.join("repeat.jsonl"))
@@ -129,6 +131,8 @@ fn the_quick_study_runs_every_experiment_and_its_results_agree() {
         "![Messages between platforms",
         "| C2-P3 | 181 | yes |",
         "| B1-P2 |",
+        "| instance | proven tightest | proved by | not proved by |",
+        "| C2-P3 | 181 | rade alone, pumpkin, rade by agents | – |",
     ] {
         assert!(summary.contains(text), "{text} missing from {summary}");
     }
@@ -212,7 +216,7 @@ fn the_quick_study_runs_every_experiment_and_its_results_agree() {
     let (code, err) = report_only("forged makespan");
     assert_eq!(code, Some(2), "{err}");
     assert!(
-        err.contains("scalability.jsonl: row 1") && err.contains("but the schedule's makespan"),
+        err.contains("scalability.jsonl: row 1") && err.contains("but the schedule ends at"),
         "{err}"
     );
     std::fs::write(&path, genuine.clone() + "not a row\n").expect("write");

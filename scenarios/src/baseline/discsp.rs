@@ -73,6 +73,9 @@ pub struct Formulation {
     pub problem: Problem,
     /// The task selector of each job.
     pub selectors: Vec<Var>,
+    /// Each job's start and end variables.
+    pub starts: Vec<Var>,
+    pub ends: Vec<Var>,
     pub horizon: i64,
 }
 
@@ -155,6 +158,8 @@ pub fn formulate(inst: &Instance, bound: Option<i64>) -> Formulation {
     Formulation {
         problem,
         selectors,
+        starts: start,
+        ends: end,
         horizon,
     }
 }
@@ -168,8 +173,16 @@ pub struct DisCspOutcome {
     pub constraints: usize,
     /// "solved", "no solution", or "gave up" (the delivery budget spent).
     pub verdict: String,
-    /// The solution's expected execution time (recomputed by the benchmark's rules).
+    /// AWCS found a solution (`verdict` "solved").
+    pub allocated: bool,
+    /// The solution's expected execution time: the last end of AWCS's own values.
     pub expected_execution_time: Option<i64>,
+    /// The earliest schedule of AWCS's assignment, by the benchmark's rules
+    /// ([`recompute`]): no later than the solution's.
+    pub earliest_execution_time: Option<i64>,
+    /// The solution as an allocation report lists it (action, pattern, index, platform,
+    /// start, end: AWCS's values), for the study to re-validate.
+    pub elementary: Vec<serde_json::Value>,
     /// AWCS messages between the virtual agents, by kind, and termination detection's.
     pub messages: u64,
     pub seconds: f64,
@@ -181,17 +194,28 @@ pub fn run(inst: &Instance, bound: Option<i64>, budget: u64) -> DisCspOutcome {
     let started = Instant::now();
     let result = simulate::<Awcs>(&f.problem, 1, budget);
     let seconds = started.elapsed().as_secs_f64();
+    let jobs = inst.jobs();
+    let mut elementary = Vec::new();
+    let mut earliest = None;
     let (verdict, expected, messages) = match result {
         Ok(report) => {
             let messages = report.messages.algorithm() + report.messages.detection;
             match report.verdict {
                 Verdict::Consistent(values) => {
-                    let a: Vec<usize> = f
-                        .selectors
-                        .iter()
-                        .map(|v| values[v.0 as usize] as usize)
-                        .collect();
-                    let mk = recompute(inst, &a).ok().map(|(mk, _)| mk);
+                    let value = |v: &Var| values.get(v.0 as usize).copied().unwrap_or(-1);
+                    let a: Vec<usize> = f.selectors.iter().map(|v| value(v) as usize).collect();
+                    earliest = recompute(inst, &a).ok().map(|(mk, _)| mk);
+                    for (i, job) in jobs.iter().enumerate() {
+                        elementary.push(serde_json::json!({
+                            "action": job.action,
+                            "pattern": job.pattern,
+                            "index": job.index,
+                            "platform": inst.platforms.get(a[i]).map(|p| p.id.clone()),
+                            "start": value(&f.starts[i]),
+                            "end": value(&f.ends[i]),
+                        }));
+                    }
+                    let mk = f.ends.iter().map(value).max();
                     ("solved".to_string(), mk, messages)
                 }
                 _ => ("no solution".to_string(), None, messages),
@@ -205,8 +229,11 @@ pub fn run(inst: &Instance, bound: Option<i64>, budget: u64) -> DisCspOutcome {
         bound,
         variables: f.problem.vars.len(),
         constraints: f.problem.constraints.len(),
+        allocated: verdict == "solved",
         verdict,
         expected_execution_time: expected,
+        earliest_execution_time: earliest,
+        elementary,
         messages,
         seconds,
     }

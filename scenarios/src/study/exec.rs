@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use rade_platforms::carrier::{recompute, Action, Instance};
+use rade_platforms::carrier::{Action, Instance};
 use serde_json::{json, Map, Value};
 
 /// A run to do: which experiment it belongs to, a key unique within the experiment (what
@@ -112,7 +112,10 @@ pub fn run(binary: &Path, job: &Job) -> Row {
         .and_then(|t| Instance::from_json(&t).ok());
     let valid = match (&instance, report.get("elementary")) {
         (Some(inst), Some(Value::Array(elems))) if report["allocated"] == json!(true) => {
-            let bound = bound_of(&job.args).or(inst.bound);
+            // The bound asked for, else the one the run reports it kept, else the file's.
+            let bound = bound_of(&job.args)
+                .or(report["bound"].as_i64())
+                .or(inst.bound);
             // What `--report-only` re-validates the row by: the allocation, the instance
             // file and the bound it was checked against.
             row.insert("schedule".into(), schedule_of(elems));
@@ -282,10 +285,15 @@ pub fn flatten_report(report: &Value, row: &mut Row) {
     }
 }
 
-/// Re-validates an allocation report against the instance with the benchmark's rules:
-/// every job once, by a capable platform; the reported times equal the earliest schedule
-/// of that assignment ([`recompute`]); the expected execution time is its makespan and
-/// within `bound`.
+/// Re-validates an allocation report against the instance with the benchmark's rules
+/// (shared/benchmarks/carrier/README.md), written here again, apart from the search, the
+/// carrier model and `rade_platforms::carrier::recompute` (which the centralized baseline
+/// takes its times from): every job once, by a platform with its capability; each
+/// platform's jobs one at a time in the order they start, each at least its duration
+/// (the empty leg from where the platform's previous job ended, from its start at first,
+/// the fixed time, the loaded leg, each leg `ceil(distance / speed - 1e-9)`) long; a
+/// pattern's loads before its flight and the flight before its unloads; the expected
+/// execution time the last end, and within `bound`.
 pub fn validate(inst: &Instance, report: &Value, bound: Option<i64>) -> Result<(), String> {
     let jobs = inst.jobs();
     let Some(Value::Array(elems)) = report.get("elementary") else {
@@ -311,49 +319,81 @@ pub fn validate(inst: &Instance, report: &Value, bound: Option<i64>) -> Result<(
         if assignment[j] != usize::MAX {
             return Err(format!("job {j} listed twice"));
         }
+        if !inst.platforms[p]
+            .capabilities
+            .iter()
+            .any(|c| c == action.name())
+        {
+            return Err(format!("job {j}: {platform} cannot {}", action.name()));
+        }
+        let (start, end) = (e["start"].as_i64(), e["end"].as_i64());
+        let (Some(start), Some(end)) = (start, end) else {
+            return Err(format!("job {j}: no integer start and end"));
+        };
+        if start < 0 || end < start || end > rade_constraints::limits::MAX_TIME {
+            return Err(format!("job {j}: from {start} to {end}"));
+        }
         assignment[j] = p;
-        times[j] = (
-            e["start"].as_i64().unwrap_or(-1),
-            e["end"].as_i64().unwrap_or(-1),
-        );
+        times[j] = (start, end);
     }
     if let Some(j) = assignment.iter().position(|&p| p == usize::MAX) {
         return Err(format!("job {j} not allocated"));
     }
-    let (makespan, earliest) = recompute(inst, &assignment)?;
+    let leg = |a: [f64; 2], b: [f64; 2], v: f64| -> i64 {
+        let d = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        (d / v - 1e-9).ceil() as i64
+    };
+    // Per platform, its jobs in the order they start.
+    for (p, platform) in inst.platforms.iter().enumerate() {
+        let mut mine: Vec<usize> = (0..jobs.len()).filter(|&j| assignment[j] == p).collect();
+        mine.sort_by_key(|&j| (times[j].0, times[j].1, j));
+        let (mut at, mut free) = (platform.start, 0i64);
+        for j in mine {
+            let job = &jobs[j];
+            let (fixed, loaded) = match job.action {
+                Action::FlyCarrier => (inst.constants.attach_time, platform.speed_carrier),
+                _ => (inst.constants.load_time, platform.speed_box),
+            };
+            let least =
+                leg(at, job.go, platform.speed_empty) + fixed + leg(job.from, job.to, loaded);
+            let (s, e) = times[j];
+            if s < free {
+                return Err(format!(
+                    "job {j}: {} starts it at {s}, before its previous job ended at {free}",
+                    platform.id
+                ));
+            }
+            if e - s < least {
+                return Err(format!(
+                    "job {j}: {} takes {} for it, at least {least} by the benchmark's rules",
+                    platform.id,
+                    e - s
+                ));
+            }
+            at = job.to;
+            free = e;
+        }
+    }
+    // Phases: every job of a pattern's phase after every job of its previous phase.
+    for (j, job) in jobs.iter().enumerate() {
+        for (k, before) in jobs.iter().enumerate() {
+            if before.pattern == job.pattern
+                && before.action.phase() + 1 == job.action.phase()
+                && times[k].1 > times[j].0
+            {
+                return Err(format!(
+                    "job {j} starts at {}, before job {k} of the phase before ended at {}",
+                    times[j].0, times[k].1
+                ));
+            }
+        }
+    }
+    let makespan = times.iter().map(|t| t.1).max().unwrap_or(0);
     if report["expected_execution_time"].as_i64() != Some(makespan) {
         return Err(format!(
-            "expected execution time {} but the schedule's makespan is {makespan}",
+            "expected execution time {} but the schedule ends at {makespan}",
             report["expected_execution_time"]
         ));
-    }
-    // The reported times: each at least its earliest (a platform free, the previous
-    // phase done) and at least its minimum duration long; one platform at a time.
-    let mut free = vec![0i64; inst.platforms.len()];
-    let mut phase_end = std::collections::HashMap::new();
-    for (j, job) in jobs.iter().enumerate() {
-        let (s, e) = times[j];
-        let p = assignment[j];
-        let ready = if job.action.phase() > 0 {
-            phase_end
-                .get(&(job.pattern, job.action.phase() - 1))
-                .copied()
-                .unwrap_or(0)
-        } else {
-            0
-        };
-        let min = earliest[j].1 - earliest[j].0;
-        if s < free[p].max(ready) || e - s < min {
-            return Err(format!(
-                "job {j}: reported {:?} is not consistent (platform free at {}, ready at {ready}, earliest {:?})",
-                times[j], free[p], earliest[j]
-            ));
-        }
-        free[p] = e;
-        let k = phase_end
-            .entry((job.pattern, job.action.phase()))
-            .or_insert(0);
-        *k = (*k).max(e);
     }
     if bound.is_some_and(|b| makespan > b) {
         return Err(format!("makespan {makespan} breaks the bound"));

@@ -38,7 +38,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Value};
 
 use exec::{Job, Row};
-use plan::{Scope, EXPERIMENTS};
+use plan::{Scope, EXPERIMENTS, RADE_DEFAULT, THESIS_DEFAULT};
 
 /// `rade study`'s arguments.
 #[derive(clap::Args, Debug)]
@@ -66,6 +66,11 @@ pub struct StudyArgs {
     /// Run nothing: write the CSV, JSON, plots and summary from the results under --out.
     #[arg(long)]
     pub report_only: bool,
+    /// rade: the experiments above with rade's algorithm; thesis: the tightest, and the
+    /// scalability and bounded sweeps again in the thesis's profile (`rade allocate
+    /// --profile thesis`), into the same --out, so that the summary puts both side by side.
+    #[arg(long, default_value = "rade", value_parser = ["rade", "thesis"])]
+    pub profile: String,
 }
 
 /// Runs the study; the exit status is 0 when every run's allocation re-validated, 1 when
@@ -137,11 +142,15 @@ fn study(args: StudyArgs) -> Result<bool, String> {
         instances_dir: out.join("instances"),
     };
     let mut wanted: BTreeSet<&str> = if args.experiments.is_empty() {
-        EXPERIMENTS.iter().copied().collect()
+        if args.profile == "thesis" {
+            THESIS_DEFAULT.iter().copied().collect()
+        } else {
+            RADE_DEFAULT.iter().copied().collect()
+        }
     } else {
         args.experiments.iter().map(String::as_str).collect()
     };
-    if wanted.contains("bounded") {
+    if wanted.contains("bounded") || wanted.contains("thesis-bounded") {
         wanted.insert("tightest");
     }
     if !args.report_only {
@@ -154,17 +163,22 @@ fn study(args: StudyArgs) -> Result<bool, String> {
                 "bounded" => scope.bounded(&read_rows(&out, "tightest"))?,
                 "strategies" => scope.strategies()?,
                 "central" => scope.central()?,
-                _ => scope.discsp(),
+                "thesis-scalability" => scope.thesis_scalability()?,
+                "thesis-bounded" => scope.thesis_bounded(&read_rows(&out, "tightest"))?,
+                _ => scope.discsp()?,
             };
             run_jobs(&binary, &out, e, &jobs)?;
             // Some runs of each allocating experiment are run again for the determinism
             // check: spread over the experiment, so small and large instances alike.
-            if matches!(*e, "scalability" | "bounded" | "strategies") {
+            if matches!(
+                *e,
+                "scalability" | "bounded" | "strategies" | "thesis-scalability" | "thesis-bounded"
+            ) {
                 // Of the bounded sweeps, the hardest points: at and just below the tightest.
                 let pool: Vec<&Job> = jobs
                     .iter()
                     .filter(|j| {
-                        *e != "bounded"
+                        !e.ends_with("bounded")
                             || j.meta
                                 .get("compactness")
                                 .and_then(Value::as_f64)
@@ -334,9 +348,11 @@ fn run_jobs(binary: &Path, out: &Path, experiment: &str, jobs: &[Job]) -> Result
     Ok(())
 }
 
-/// The fields a repeated run must reproduce exactly.
-const REPRODUCED: [&str; 12] = [
+/// The fields a repeated run must reproduce exactly: the allocation itself (every node's
+/// platform and times, as the row keeps them) and the counts.
+const REPRODUCED: [&str; 13] = [
     "allocated",
+    "schedule",
     "expected_execution_time",
     "messages_total",
     "messages_auction",

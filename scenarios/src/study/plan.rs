@@ -35,8 +35,22 @@ pub struct Scope {
     pub instances_dir: PathBuf,
 }
 
-/// Experiments in the order they run (the bounded sweep needs the tightest first).
-pub const EXPERIMENTS: [&str; 6] = [
+/// Experiments in the order they run (the bounded sweep needs the tightest first). The
+/// last two are the scalability and bounded sweeps in the thesis's profile (`rade study
+/// --profile thesis`).
+pub const EXPERIMENTS: [&str; 8] = [
+    "scalability",
+    "tightest",
+    "bounded",
+    "strategies",
+    "central",
+    "discsp",
+    "thesis-scalability",
+    "thesis-bounded",
+];
+
+/// The experiments `rade study` runs by default, and with `--profile thesis`.
+pub const RADE_DEFAULT: [&str; 6] = [
     "scalability",
     "tightest",
     "bounded",
@@ -44,6 +58,26 @@ pub const EXPERIMENTS: [&str; 6] = [
     "central",
     "discsp",
 ];
+pub const THESIS_DEFAULT: [&str; 3] = ["tightest", "thesis-scalability", "thesis-bounded"];
+
+/// `job` in the thesis's profile (`--profile thesis`, which fixes the strategy, the order
+/// of candidates, the pruning, the publication and the DisCSP check), as `experiment`.
+fn in_thesis_profile(mut job: Job, experiment: &'static str) -> Job {
+    let mut args = Vec::with_capacity(job.args.len() + 2);
+    let mut it = job.args.into_iter();
+    while let Some(a) = it.next() {
+        if a == "--strategy" || a == "--order" {
+            it.next();
+            continue;
+        }
+        args.push(a);
+    }
+    args.extend([s("--profile"), s("thesis")]);
+    job.args = args;
+    job.experiment = experiment;
+    job.meta.insert("profile".into(), json!("thesis"));
+    job
+}
 
 /// The auction strategies `rade allocate --strategy` offers.
 pub const STRATEGIES: [&str; 5] = [
@@ -156,6 +190,11 @@ impl Scope {
 
     /// Section 7.3: Cx-Py for x = 1..100 and a sparse sweep to 1000, y = 2..4.
     pub fn scalability(&self) -> Result<Vec<Job>, String> {
+        self.scalability_jobs(None)
+    }
+
+    /// The scalability runs, for the sizes `only` if given.
+    fn scalability_jobs(&self, only: Option<&[usize]>) -> Result<Vec<Job>, String> {
         let mut runs: Vec<(Inst, &'static str)> = Vec::new();
         let modes_all = ["in-charge", "delegator", "alone"];
         if let Some(g) = &self.given {
@@ -165,10 +204,10 @@ impl Scope {
                 }
             }
         } else {
-            let xs: Vec<usize> = if self.quick {
-                vec![1, 2, 4, 8, 16, 32]
-            } else {
-                (1..=100).collect()
+            let xs: Vec<usize> = match only {
+                Some(xs) => xs.to_vec(),
+                None if self.quick => vec![1, 2, 4, 8, 16, 32],
+                None => (1..=100).collect(),
             };
             for y in 2..=4 {
                 for &x in &xs {
@@ -176,7 +215,7 @@ impl Scope {
                         runs.push((generated(&self.instances_dir, x, y)?, m));
                     }
                 }
-                if !self.quick {
+                if !self.quick && only.is_none() {
                     for x in [150, 200, 300, 500, 1000] {
                         let modes: &[&str] = if x <= 300 {
                             &["in-charge", "alone"]
@@ -228,6 +267,48 @@ impl Scope {
                     deadline: Duration::from_secs(900),
                 }
             })
+            .collect())
+    }
+
+    /// Section 7.3 in the thesis's profile: the small end of the scalability sweep (the
+    /// DisCSP check by AWCS after every step enumerates time points' values, so the large
+    /// instances are out of its reach; the summary says so).
+    pub fn thesis_scalability(&self) -> Result<Vec<Job>, String> {
+        let xs: &[usize] = if self.quick {
+            &[1, 2, 4]
+        } else {
+            &[1, 2, 3, 4, 5, 10, 20]
+        };
+        let keep = |j: &Job| {
+            self.given.is_some()
+                || j.meta
+                    .get("x")
+                    .and_then(Value::as_u64)
+                    .is_some_and(|x| xs.contains(&(x as usize)))
+        };
+        let limit = format!("{}", self.time_limit);
+        Ok(self
+            .scalability_jobs(if self.given.is_some() { None } else { Some(xs) })?
+            .into_iter()
+            .filter(keep)
+            .map(|mut j| {
+                // The same limit as every bounded run: AWCS may not finish.
+                if let Some(i) = j.args.iter().position(|a| a == "--time-limit") {
+                    j.args[i + 1] = limit.clone();
+                }
+                j.deadline = self.deadline();
+                in_thesis_profile(j, "thesis-scalability")
+            })
+            .collect())
+    }
+
+    /// Section 7.4 in the thesis's profile: the bounded sweep's runs, each backtracking
+    /// method, with the thesis's algorithm.
+    pub fn thesis_bounded(&self, tightest: &[Row]) -> Result<Vec<Job>, String> {
+        Ok(self
+            .bounded(tightest)?
+            .into_iter()
+            .map(|j| in_thesis_profile(j, "thesis-bounded"))
             .collect())
     }
 
@@ -442,8 +523,9 @@ impl Scope {
     }
 
     /// Section 7.6: B1..B3 x P1..P4 as one variable per virtual agent, solved by AWCS at
-    /// the tightest bound.
-    pub fn discsp(&self) -> Vec<Job> {
+    /// the tightest bound. Each case is written as an instance file, so that AWCS's
+    /// solution is re-validated by the benchmark's rules like every other row.
+    pub fn discsp(&self) -> Result<Vec<Job>, String> {
         // --quick: the cases that finish in seconds even in a debug build.
         let (cases, budget): (Vec<(usize, usize)>, u64) = if self.quick {
             (
@@ -458,6 +540,13 @@ impl Scope {
         };
         let mut jobs = Vec::new();
         for (b, p) in cases {
+            let file = self.instances_dir.join(format!("B{b}-P{p}.json"));
+            if !file.exists() {
+                std::fs::create_dir_all(&self.instances_dir)
+                    .map_err(|e| format!("{}: {e}", self.instances_dir.display()))?;
+                std::fs::write(&file, crate::baseline::discsp::case(b, p).to_json())
+                    .map_err(|e| format!("{}: {e}", file.display()))?;
+            }
             jobs.push(Job {
                 experiment: "discsp",
                 key: format!("B{b}-P{p}"),
@@ -474,7 +563,7 @@ impl Scope {
                     s("--budget"),
                     s(budget),
                 ],
-                instance: None,
+                instance: Some(file),
                 meta: meta(&[
                     ("instance", json!(format!("B{b}-P{p}"))),
                     ("boxes", json!(b)),
@@ -484,6 +573,62 @@ impl Scope {
                 deadline: Duration::from_secs(if self.quick { 120 } else { 600 }),
             });
         }
-        jobs
+        Ok(jobs)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_thesis_profiles_runs_are_the_same_runs_with_the_profile() {
+        let dir = std::env::temp_dir().join(format!("rade-plan-{}", std::process::id()));
+        let scope = Scope {
+            quick: true,
+            time_limit: 5.0,
+            given: None,
+            instances_dir: dir.clone(),
+        };
+        let tight = |label: &str, t: i64| {
+            let mut r = Row::new();
+            r.insert("instance".into(), json!(label));
+            r.insert("expected_execution_time".into(), json!(t));
+            r
+        };
+        let rows = vec![tight("C1-P2", 146), tight("C2-P3", 181)];
+        let rade = scope.bounded(&rows).expect("jobs");
+        let thesis = scope.thesis_bounded(&rows).expect("jobs");
+        assert_eq!(rade.len(), thesis.len());
+        for (a, b) in rade.iter().zip(&thesis) {
+            assert_eq!(
+                (a.key.as_str(), b.experiment),
+                (b.key.as_str(), "thesis-bounded")
+            );
+            // The profile fixes the strategy and the order: they are not passed.
+            assert!(
+                b.args.ends_with(&[s("--profile"), s("thesis")]),
+                "{:?}",
+                b.args
+            );
+            assert!(!b.args.iter().any(|x| x == "--strategy" || x == "--order"));
+            let kept: Vec<&String> = a
+                .args
+                .iter()
+                .filter(|x| {
+                    !["--strategy", "--order", "marginal-cost", "bids"].contains(&x.as_str())
+                })
+                .collect();
+            assert_eq!(kept, b.args[..b.args.len() - 2].iter().collect::<Vec<_>>());
+            assert_eq!(b.meta.get("profile"), Some(&json!("thesis")));
+        }
+        let scal = scope.thesis_scalability().expect("jobs");
+        assert!(!scal.is_empty());
+        assert!(scal.iter().all(|j| j.experiment == "thesis-scalability"
+            && j.meta
+                .get("x")
+                .and_then(Value::as_u64)
+                .is_some_and(|x| x <= 4)));
+        let _ = std::fs::remove_dir_all(dir);
     }
 }
