@@ -109,7 +109,7 @@ pub fn run(binary: &Path, job: &Job) -> Row {
         .instance
         .as_ref()
         .and_then(|p| std::fs::read_to_string(p).ok())
-        .and_then(|t| Instance::from_json(&t).ok());
+        .and_then(|t| read_instance(&t).ok());
     let valid = match (&instance, report.get("elementary")) {
         (Some(inst), Some(Value::Array(elems))) if report["allocated"] == json!(true) => {
             // The bound asked for, else the one the run reports it kept, else the file's.
@@ -188,7 +188,7 @@ pub fn revalidate(
     };
     if !instances.contains_key(file) {
         let text = std::fs::read_to_string(file).map_err(|e| format!("{file}: {e}"))?;
-        let inst = Instance::from_json(&text).map_err(|e| format!("{file}: {e}"))?;
+        let inst = read_instance(&text).map_err(|e| format!("{file}: {e}"))?;
         instances.insert(file.to_string(), inst);
     }
     let inst = &instances[file];
@@ -283,6 +283,18 @@ pub fn flatten_report(report: &Value, row: &mut Row) {
         // platforms (lookups with the DF and messages inside a platform apart).
         row.insert("messages_total".into(), json!(between));
     }
+}
+
+/// An instance file the study runs on: a carrier-benchmark/1 instance, or one of section
+/// 7.6's DisCSP cases (`B1-P2`: fewer boxes than the format's four, which only the DisCSP
+/// baseline reads), whose fields are the format's all the same.
+fn read_instance(text: &str) -> Result<Instance, String> {
+    Instance::from_json(text).or_else(|e| {
+        serde_json::from_str::<Instance>(text)
+            .ok()
+            .filter(|i| i.name.starts_with('B'))
+            .ok_or_else(|| e.to_string())
+    })
 }
 
 /// Re-validates an allocation report against the instance with the benchmark's rules
