@@ -184,6 +184,31 @@ struct Decision {
     support: (usize, usize),
 }
 
+/// Which decisions each edge of the network depends on, by edge id (ids are dense: the
+/// network reuses those of removed edges), so that looking one up costs an index.
+#[derive(Debug, Default)]
+struct Supports(Vec<Option<(usize, usize)>>);
+
+impl Supports {
+    fn insert(&mut self, id: EdgeId, support: (usize, usize)) {
+        let i = id.0 as usize;
+        if self.0.len() <= i {
+            self.0.resize(i + 1, None);
+        }
+        self.0[i] = Some(support);
+    }
+
+    fn remove(&mut self, id: &EdgeId) {
+        if let Some(s) = self.0.get_mut(id.0 as usize) {
+            *s = None;
+        }
+    }
+
+    fn get(&self, id: &EdgeId) -> Option<&(usize, usize)> {
+        self.0.get(id.0 as usize).and_then(Option::as_ref)
+    }
+}
+
 /// `earlier.P = later.P` (`equal`) or `earlier.P != later.P`, by node index.
 #[derive(Debug, Clone, Copy)]
 struct PlatformLink {
@@ -322,7 +347,7 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     root_end: Point,
     decisions: Vec<Decision>,
     /// Which decisions each edge depends on (edges of the structure depend on none).
-    edge_support: HashMap<EdgeId, (usize, usize)>,
+    edge_support: Supports,
     settings: Settings,
     deadline: Instant,
     /// A work budget besides the deadline: stop once this many tries were made

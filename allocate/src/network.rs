@@ -196,7 +196,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             stn,
             root_end,
             decisions: Vec::new(),
-            edge_support: HashMap::new(),
+            edge_support: Supports::default(),
             settings,
             deadline,
             max_tries: None,
@@ -380,7 +380,6 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         added: &[EdgeId],
         support: (usize, usize),
     ) -> BTreeSet<usize> {
-        let range = |(a, b): (usize, usize)| a..=b;
         // Each edge of the cycle: its gap, and the decisions it depends on (`None`: the
         // structure's).
         // The rejected edge closes the cycle; it is not in the network, so its id (not
@@ -400,12 +399,8 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         let mut slack: i64 = items
             .iter()
             .fold(0i64, |acc, (e, _)| acc.saturating_add(e.gap));
-        let mut why = BTreeSet::new();
         if slack <= 0 {
-            for (_, s) in &items {
-                why.extend(s.map(range).into_iter().flatten());
-            }
-            return why;
+            return prune::merged(items.iter().filter_map(|x| x.1).collect(), usize::MAX);
         }
         // Which of them are leaf duration edges: the node's, or `None`.
         let duration_of = |e: &Edge, s: Option<(usize, usize)>| {
@@ -429,15 +424,25 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         for (i, k) in order {
             let gap = items[i].0.gap;
             if k == j {
-                let mut fixed = BTreeSet::new();
-                for (x, s) in kept.iter().enumerate() {
-                    if x != i {
-                        fixed.extend(s.map(range).into_iter().flatten());
-                    }
-                }
                 // Lower than this and the cycle is no longer positive.
                 let need = gap.saturating_sub(slack).saturating_add(1);
-                if self.duration_floor(p, k) >= need || self.floor_at_least(p, k, &fixed, need) {
+                let (from, _) = items[i].1.unwrap_or((k, k));
+                if from == k {
+                    continue;
+                }
+                if self.duration_floor(p, k) >= need {
+                    kept[i] = Some((k, k));
+                    continue;
+                }
+                // The rest of the conflict, as sorted ranges.
+                let mut fixed: Vec<(usize, usize)> = kept
+                    .iter()
+                    .enumerate()
+                    .filter(|&(x, _)| x != i)
+                    .filter_map(|(_, s)| *s)
+                    .collect();
+                fixed.sort_unstable();
+                if self.floor_at_least(p, k, &fixed, need) {
                     kept[i] = Some((k, k));
                 }
                 continue;
@@ -456,23 +461,22 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                 kept[i] = Some((k, k));
             }
         }
-        for s in kept.into_iter().flatten() {
-            why.extend(range(s));
-        }
-        why
+        prune::merged(kept.into_iter().flatten().collect(), usize::MAX)
     }
 
     /// Does leaf `k` take at least `need` on `p` after every history in which the
-    /// decisions `fixed` stay as they are (those on other platforms are then never `p`'s
+    /// decisions in the ranges `fixed` stay as they are (those on other platforms are then never `p`'s
     /// previous task)? Stops at the first history that takes less.
-    fn floor_at_least(&self, p: usize, k: usize, fixed: &BTreeSet<usize>, need: i64) -> bool {
+    fn floor_at_least(&self, p: usize, k: usize, fixed: &[(usize, usize)], need: i64) -> bool {
         let node = self.order[k];
         if self.model.duration(p, &[], node) < need {
             return false;
         }
+        // Is decision `i` in one of the sorted ranges `fixed`?
+        let held = |i: usize| fixed.iter().any(|&(a, b)| a <= i && i <= b);
         (0..k).all(|i| {
             let prev = self.order[i];
-            let elsewhere = fixed.contains(&i) && self.decisions[i].platform != p;
+            let elsewhere = self.decisions[i].platform != p && held(i);
             elsewhere
                 || !(prev.is_leaf() && self.model.exclusive(prev) && self.allowed(p, i))
                 || self

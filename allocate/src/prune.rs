@@ -51,6 +51,24 @@ impl Failed {
 /// How many times the failed-state store keeps at most (about 16 MB).
 pub(super) const FAILED_CAPACITY: usize = 2_000_000;
 
+/// The decisions below `limit` in `ranges` (inclusive), as a set: sorted and merged first,
+/// so that each decision is inserted once, in order.
+pub(super) fn merged(mut ranges: Vec<(usize, usize)>, limit: usize) -> BTreeSet<usize> {
+    ranges.sort_unstable();
+    let mut out: Vec<usize> = Vec::new();
+    let mut next = 0usize;
+    for (a, b) in ranges {
+        let (a, b) = (a.max(next), b.min(limit.saturating_sub(1)));
+        if limit == 0 || a > b {
+            continue;
+        }
+        out.extend(a..=b);
+        next = b + 1;
+    }
+    // Sorted and unique: built in bulk.
+    out.into_iter().collect()
+}
+
 /// A cut made before node `j`'s auction, for [`Search::cut_conflict`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum Cut {
@@ -84,34 +102,45 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
     ///   and the frontier's earliest times (their paths); a failed state no better stays
     ///   no better while every time is at least as late.
     pub(super) fn cut_conflict(&self, j: usize, cut: Cut) -> BTreeSet<usize> {
-        let mut why = BTreeSet::new();
-        let path = |why: &mut BTreeSet<usize>, pt: Point| {
+        // Gathered as ranges (they overlap a lot), merged once.
+        let mut ranges: Vec<(usize, usize)> = Vec::new();
+        let path = |ranges: &mut Vec<(usize, usize)>, pt: Point| {
             for e in self.stn.path_to(pt) {
-                if let Some(&(a, b)) = self.edge_support.get(&e) {
-                    why.extend(a..=b);
+                if let Some(&r) = self.edge_support.get(&e) {
+                    ranges.push(r);
                 }
             }
         };
         for p in 0..self.model.platforms() {
             let last = self.previous(p, j);
             if let Some(q) = last {
-                why.insert(q);
-                path(&mut why, self.end[q]);
+                ranges.push((q, q));
+                path(&mut ranges, self.end[q]);
             }
-            if cut != Cut::Energy {
+            if cut != Cut::Energy && j > 0 {
                 let from = last.map_or(0, |q| q + 1);
-                why.extend((from..j).filter(|&k| self.allowed(p, k)));
+                let mut k = from;
+                while k < j {
+                    if !self.allowed(p, k) {
+                        k += 1;
+                        continue;
+                    }
+                    let start = k;
+                    while k < j && self.allowed(p, k) {
+                        k += 1;
+                    }
+                    ranges.push((start, k - 1));
+                }
             }
         }
         if cut == Cut::Dominance {
             if let Some(points) = self.frontier.as_ref().and_then(|f| f.get(j)) {
                 for &pt in points {
-                    path(&mut why, pt);
+                    path(&mut ranges, pt);
                 }
             }
         }
-        why.retain(|&d| d < j);
-        why
+        merged(ranges, j)
     }
 
     /// The state at node `j` (the decisions before it made), if it can be compared: per
