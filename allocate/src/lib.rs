@@ -419,7 +419,10 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     children: HashMap<usize, Search<'a, M>>,
     released_work: Counters,
     /// [`Search::duration_floor`]'s answers, by platform and node.
-    floors: HashMap<(usize, usize), i64>,
+    floors: HashMap<(usize, usize), std::sync::Arc<Vec<(i64, usize)>>>,
+    /// Each node's least duration on any platform ([`PlatformModel::min_duration`]; 0 for
+    /// a composite node).
+    least: Vec<i64>,
     pub counters: Counters,
 }
 

@@ -102,10 +102,21 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                 ))
             })?;
         }
+        // Each leaf's least duration on any platform (0 for composite nodes), asked once.
+        let least: Vec<i64> = order
+            .iter()
+            .map(|n| {
+                if n.is_leaf() {
+                    model.min_duration(n)
+                } else {
+                    0
+                }
+            })
+            .collect();
         let mut remaining = vec![0i64; order.len() + 1];
         for j in (0..order.len()).rev() {
             let w = if order[j].is_leaf() && model.exclusive(order[j]) {
-                model.min_duration(order[j])
+                least[j]
             } else {
                 0
             };
@@ -234,6 +245,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
             released_work: Counters::default(),
             fixed: Vec::new(),
             floors: HashMap::new(),
+            least,
             counters: Counters::default(),
         })
     }
@@ -448,7 +460,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
                 continue;
             }
             // An edge every allocation of node k keeps: its least duration.
-            let least = self.model.min_duration(self.order[k]);
+            let least = self.least[k];
             let r = gap.saturating_sub(least);
             if slack.saturating_sub(r) > 0 {
                 slack -= r;
@@ -465,49 +477,53 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
     }
 
     /// Does leaf `k` take at least `need` on `p` after every history in which the
-    /// decisions in the ranges `fixed` stay as they are (those on other platforms are then never `p`'s
-    /// previous task)? Stops at the first history that takes less.
-    fn floor_at_least(&self, p: usize, k: usize, fixed: &[(usize, usize)], need: i64) -> bool {
-        let node = self.order[k];
-        if self.model.duration(p, &[], node) < need {
-            return false;
-        }
-        // Is decision `i` in one of the sorted ranges `fixed`?
+    /// decisions in the ranges `fixed` stay as they are (those on other platforms are then
+    /// never `p`'s previous task)? Walks [`Search::floors_of`]'s list from the shortest and
+    /// stops at the first history that may still happen.
+    fn floor_at_least(&mut self, p: usize, k: usize, fixed: &[(usize, usize)], need: i64) -> bool {
         let held = |i: usize| fixed.iter().any(|&(a, b)| a <= i && i <= b);
-        (0..k).all(|i| {
-            let prev = self.order[i];
-            let elsewhere = self.decisions[i].platform != p && held(i);
-            elsewhere
-                || !(prev.is_leaf() && self.model.exclusive(prev) && self.allowed(p, i))
-                || self
-                    .model
-                    .duration_after(p, prev, node)
-                    .unwrap_or_else(|| self.model.min_duration(node))
-                    >= need
-        })
+        let list = self.floors_of(p, k);
+        for &(d, i) in list.iter() {
+            if d >= need {
+                return true;
+            }
+            let elsewhere = i != usize::MAX && self.decisions[i].platform != p && held(i);
+            if !elsewhere {
+                return false;
+            }
+        }
+        true
     }
 
     /// A lower bound on leaf `k`'s duration on `p` after any history (its last task none,
-    /// or any earlier exclusive leaf `p` may take), memoised: what the leaf takes on `p`
-    /// however the decisions before it change.
+    /// or any earlier exclusive leaf `p` may take): what the leaf takes on `p` however the
+    /// decisions before it change.
     pub(super) fn duration_floor(&mut self, p: usize, k: usize) -> i64 {
-        if let Some(&d) = self.floors.get(&(p, k)) {
-            return d;
+        self.floors_of(p, k).first().map_or(0, |x| x.0)
+    }
+
+    /// Leaf `k`'s durations on `p` after each possible previous task (`usize::MAX`: none),
+    /// shortest first, memoised by platform and node.
+    fn floors_of(&mut self, p: usize, k: usize) -> std::sync::Arc<Vec<(i64, usize)>> {
+        if let Some(list) = self.floors.get(&(p, k)) {
+            return list.clone();
         }
         let node = self.order[k];
-        let mut d = self.model.duration(p, &[], node);
+        let mut list = vec![(self.model.duration(p, &[], node), usize::MAX)];
         for i in 0..k {
             let prev = self.order[i];
             if prev.is_leaf() && self.model.exclusive(prev) && self.allowed(p, i) {
                 let after = self
                     .model
                     .duration_after(p, prev, node)
-                    .unwrap_or_else(|| self.model.min_duration(node));
-                d = d.min(after);
+                    .unwrap_or(self.least[k]);
+                list.push((after, i));
             }
         }
-        self.floors.insert((p, k), d);
-        d
+        list.sort_unstable();
+        let list = std::sync::Arc::new(list);
+        self.floors.insert((p, k), list.clone());
+        list
     }
 
     /// Why the allocation so far breaks constraints the search does not hold (platforms'
