@@ -184,6 +184,10 @@ struct Decision {
     support: (usize, usize),
 }
 
+/// A leaf's durations on a platform after each possible previous task (`usize::MAX`: none),
+/// shortest first (see `Search::floors_of`).
+type Floors = std::sync::Arc<Vec<(i64, usize)>>;
+
 /// Which decisions each edge of the network depends on, by edge id (ids are dense: the
 /// network reuses those of removed edges), so that looking one up costs an index.
 #[derive(Debug, Default)]
@@ -419,7 +423,7 @@ pub struct Search<'a, M: PlatformModel + ?Sized> {
     children: HashMap<usize, Search<'a, M>>,
     released_work: Counters,
     /// [`Search::duration_floor`]'s answers, by platform and node.
-    floors: HashMap<(usize, usize), std::sync::Arc<Vec<(i64, usize)>>>,
+    floors: HashMap<(usize, usize), Floors>,
     /// Each node's least duration on any platform ([`PlatformModel::min_duration`]; 0 for
     /// a composite node).
     least: Vec<i64>,

@@ -504,7 +504,7 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
 
     /// Leaf `k`'s durations on `p` after each possible previous task (`usize::MAX`: none),
     /// shortest first, memoised by platform and node.
-    fn floors_of(&mut self, p: usize, k: usize) -> std::sync::Arc<Vec<(i64, usize)>> {
+    fn floors_of(&mut self, p: usize, k: usize) -> Floors {
         if let Some(list) = self.floors.get(&(p, k)) {
             return list.clone();
         }
