@@ -688,7 +688,9 @@ fn thesis_beside_rade(s: &mut String, results: &Results) {
          about 25 nodes allocated from about 110% compactness, backjumping sending fewer \
          messages than chronological backtracking below the tightest.\n"
     );
-    if let (Some(rade), Some(thesis)) = (results.get("bounded"), thesis) {
+    if let Some(thesis) = thesis {
+        // rade's own sweep, if this study ran it too (else its column stays empty).
+        let rade: &[Row] = results.get("bounded").map_or(&[], |r| r.as_slice());
         let _ = writeln!(
             s,
             "| instance | bound (% of tightest) | backtracking | rade: tries / messages / s | thesis: tries / messages / s / backjumps / AWCS |\n|---|---|---|---|---|"
@@ -702,7 +704,7 @@ fn thesis_beside_rade(s: &mut String, results: &Results) {
                 "{} / {} / {}",
                 cell(Some(r), "tries"),
                 cell(Some(r), "messages_total"),
-                cell(Some(r), "seconds")
+                cell(Some(r), "wall_seconds")
             )
         };
         for t in thesis.iter().filter(|r| {
@@ -812,7 +814,7 @@ fn thesis_beside_rade(s: &mut String, results: &Results) {
                 cell(Some(r), "messages_total"),
                 cell(Some(r), "messages_constraint"),
                 cell(Some(r), "awcs_invocations"),
-                cell(Some(r), "seconds"),
+                cell(Some(r), "wall_seconds"),
             );
         }
         s.push('\n');
