@@ -56,6 +56,16 @@ fn load(file: &str) -> Loaded {
 
 /// The steps one search takes, as `rade allocate --explain` prints them.
 fn steps(loaded: &Loaded, backtracking: Backtracking) -> (Vec<String>, Outcome) {
+    let (steps, outcome, _) = steps_with(loaded, backtracking, Prune::All);
+    (steps, outcome)
+}
+
+/// [`steps`] with `prune`, and the search's counters.
+fn steps_with(
+    loaded: &Loaded,
+    backtracking: Backtracking,
+    prune: Prune,
+) -> (Vec<String>, Outcome, rade_allocate::Counters) {
     let tst = loaded.tst.clone();
     let mut s = Search::new(
         loaded,
@@ -66,13 +76,18 @@ fn steps(loaded: &Loaded, backtracking: Backtracking) -> (Vec<String>, Outcome) 
             bound: loaded.scenario.bound,
             // The thesis tries candidates in bid order.
             steer: false,
+            prune,
             ..Default::default()
         },
     )
     .expect("searchable");
     s.record();
     let o = s.run();
-    (s.events().iter().map(|e| e.to_string()).collect(), o)
+    (
+        s.events().iter().map(|e| e.to_string()).collect(),
+        o,
+        s.counters,
+    )
 }
 
 /// Each node with the id of its platform in the scenario file.
@@ -222,26 +237,7 @@ fn section_5_4_9_conflict_directed_backjumping_jumps_too() {
     // trying tau3 on P1 — with every pruning and with none (the thesis's search).
     let loaded = load("section_5_4_9.json");
     for prune in Prune::ALL {
-        let tst = loaded.tst.clone();
-        let run = |backtracking| {
-            let mut s = Search::new(
-                &loaded,
-                &tst,
-                Settings {
-                    strategy: AuctionStrategy::MarginalCost,
-                    backtracking,
-                    bound: loaded.scenario.bound,
-                    steer: false,
-                    prune,
-                    ..Default::default()
-                },
-            )
-            .expect("searchable");
-            s.record();
-            let o = s.run();
-            let steps: Vec<String> = s.events().iter().map(|e| e.to_string()).collect();
-            (steps, o, s.counters)
-        };
+        let run = |backtracking| steps_with(&loaded, backtracking, prune);
         let (steps, outcome, counters) = run(Backtracking::Backjumping);
         assert!(
             steps.contains(&"no candidate fits tau4: back to tau2".to_string()),

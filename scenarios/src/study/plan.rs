@@ -49,15 +49,9 @@ pub const EXPERIMENTS: [&str; 8] = [
     "thesis-bounded",
 ];
 
-/// The experiments `rade study` runs by default, and with `--profile thesis`.
-pub const RADE_DEFAULT: [&str; 6] = [
-    "scalability",
-    "tightest",
-    "bounded",
-    "strategies",
-    "central",
-    "discsp",
-];
+/// The experiments `rade study` runs by default (every one but the thesis profile's), and
+/// with `--profile thesis`.
+pub const RADE_DEFAULT: &[&str] = EXPERIMENTS.split_at(6).0;
 pub const THESIS_DEFAULT: [&str; 3] = ["tightest", "thesis-scalability", "thesis-bounded"];
 
 /// `job` in the thesis's profile (`--profile thesis`, which fixes the strategy, the order
