@@ -30,6 +30,32 @@ struct LocalVar {
     neighbors: BTreeSet<Var>,
     nogoods: Vec<Nogood>,
     nogood_sent: BTreeSet<Nogood>,
+    /// The constraints that mention it (indices into the node's constraints).
+    touching: Vec<usize>,
+}
+
+/// A local variable's checks, prepared by [`AwcsNode::frame`].
+struct Frame {
+    me: Var,
+    /// The constraints that bind it (every other variable known and of higher priority),
+    /// in order, with the others' values.
+    binding: Vec<(usize, Nogood)>,
+    /// The constraints whose other variables are all known, with their values.
+    known: Vec<(usize, Nogood)>,
+    /// The nogoods whose other variables hold their values at higher priority: the others,
+    /// and the value of this variable they exclude (`None`: every value).
+    nogoods: Vec<(Nogood, Option<i64>)>,
+}
+
+/// Does `c` hold with `me = d` and the others' values in `pairs`?
+fn holds_with(c: &Constraint, me: Var, d: i64, pairs: &[(Var, i64)]) -> bool {
+    c.holds(&|x: Var| {
+        if x == me {
+            d
+        } else {
+            pairs.iter().find(|(y, _)| *y == x).map_or(0, |p| p.1)
+        }
+    })
 }
 
 /// An AWCS node.
@@ -38,10 +64,13 @@ pub struct AwcsNode {
     id: NodeId,
     owner: Vec<NodeId>,
     local: Vec<LocalVar>,
-    index: HashMap<Var, usize>,
+    /// Each variable's place among the local ones, by variable number.
+    index: Vec<Option<usize>>,
     constraints: Vec<Constraint>,
+    /// Each constraint's variables, sorted, each once.
+    cvars: Vec<Vec<Var>>,
     /// The latest (value, priority) of every variable this node hears of.
-    view: HashMap<Var, (i64, u64)>,
+    view: Vec<Option<(i64, u64)>>,
     /// For each local variable, the other variables (anywhere) that must hear of it.
     subscribers: HashMap<Var, BTreeSet<Var>>,
     no_solution: bool,
@@ -56,8 +85,17 @@ impl Strategy for Awcs {
     const NAME: &'static str = "awcs";
     fn node(problem: &Problem, id: NodeId) -> Result<AwcsNode, ProblemError> {
         let constraints = problem.touching(id);
+        let cvars: Vec<Vec<Var>> = constraints
+            .iter()
+            .map(|c| {
+                let mut vs = c.vars();
+                vs.sort_unstable();
+                vs.dedup();
+                vs
+            })
+            .collect();
         let mut local = Vec::new();
-        let mut index = HashMap::new();
+        let mut index = vec![None; problem.vars.len()];
         let mut subscribers: HashMap<Var, BTreeSet<Var>> = HashMap::new();
         for (i, d) in problem.vars.iter().enumerate() {
             if d.owner != id {
@@ -68,14 +106,15 @@ impl Strategy for Awcs {
             }
             let var = Var(i as u32);
             let mut neighbors = BTreeSet::new();
-            for c in &constraints {
-                let vs = c.vars();
-                if vs.contains(&var) {
-                    neighbors.extend(vs.into_iter().filter(|v| *v != var));
+            let mut touching = Vec::new();
+            for (ci, vs) in cvars.iter().enumerate() {
+                if vs.binary_search(&var).is_ok() {
+                    neighbors.extend(vs.iter().copied().filter(|v| *v != var));
+                    touching.push(ci);
                 }
             }
             subscribers.insert(var, neighbors.clone());
-            index.insert(var, local.len());
+            index[i] = Some(local.len());
             local.push(LocalVar {
                 var,
                 lo: d.lo,
@@ -85,6 +124,7 @@ impl Strategy for Awcs {
                 neighbors,
                 nogoods: Vec::new(),
                 nogood_sent: BTreeSet::new(),
+                touching,
             });
         }
         let owner = problem.vars.iter().map(|d| d.owner).collect();
@@ -94,7 +134,8 @@ impl Strategy for Awcs {
             local,
             index,
             constraints,
-            view: HashMap::new(),
+            cvars,
+            view: vec![None; problem.vars.len()],
             subscribers,
             no_solution: false,
         })
@@ -105,13 +146,13 @@ impl AwcsNode {
     /// Is local variable `x`'s current value consistent with what this node knows
     /// (higher-priority constraints and nogoods)? `None` if `x` is not this node's.
     pub fn is_consistent(&self, x: Var) -> Option<bool> {
-        let i = *self.index.get(&x)?;
-        Some(self.reason(i, self.local[i].value).is_none())
+        let i = self.local_index(x)?;
+        Some(!self.excluded_now(i, self.local[i].value))
     }
 
     /// The nogoods stored at and sent by a local variable.
     pub fn nogoods_of(&self, x: Var) -> Option<(&[Nogood], Vec<&Nogood>)> {
-        let l = &self.local[*self.index.get(&x)?];
+        let l = &self.local[self.local_index(x)?];
         Some((&l.nogoods, l.nogood_sent.iter().collect()))
     }
 
@@ -125,17 +166,25 @@ impl AwcsNode {
 
     /// This node's view of other nodes' variables as (variable, value, priority).
     pub fn view(&self) -> Vec<(Var, i64, u64)> {
-        let mut view: Vec<(Var, i64, u64)> =
-            self.view.iter().map(|(k, v)| (*k, v.0, v.1)).collect();
+        let mut view: Vec<(Var, i64, u64)> = self
+            .view
+            .iter()
+            .enumerate()
+            .filter_map(|(k, v)| v.map(|v| (Var(k as u32), v.0, v.1)))
+            .collect();
         view.sort();
         view
     }
 
     fn value_of(&self, x: Var) -> Option<(i64, u64)> {
-        match self.index.get(&x) {
-            Some(&i) => Some((self.local[i].value, self.local[i].priority)),
-            None => self.view.get(&x).copied(),
+        match self.local_index(x) {
+            Some(i) => Some((self.local[i].value, self.local[i].priority)),
+            None => self.view.get(x.0 as usize).copied().flatten(),
         }
+    }
+
+    fn local_index(&self, x: Var) -> Option<usize> {
+        self.index.get(x.0 as usize).copied().flatten()
     }
 
     /// Does `a` (with priority pa) outrank `b`? Higher priority wins; ties go to the lower id.
@@ -143,99 +192,134 @@ impl AwcsNode {
         (pa, std::cmp::Reverse(a.0)) > (pb, std::cmp::Reverse(b.0))
     }
 
-    /// Why `v = d` is excluded, if it is: the other (variable, value) pairs of the first
-    /// violated higher-priority constraint or matching nogood.
-    fn reason(&self, li: usize, d: i64) -> Option<Nogood> {
+    /// What the checks of local variable `li` need of the other variables, gathered once:
+    /// it does not depend on the value tried, only on the values and priorities known.
+    fn frame(&self, li: usize) -> Frame {
         let lv = &self.local[li];
         let (me, mp) = (lv.var, lv.priority);
-        for c in &self.constraints {
-            let vs = c.vars();
-            if !vs.contains(&me) {
-                continue;
-            }
-            let others: BTreeSet<Var> = vs.into_iter().filter(|x| *x != me).collect();
+        let mut frame = Frame {
+            me,
+            binding: Vec::new(),
+            known: Vec::new(),
+            nogoods: Vec::new(),
+        };
+        for &ci in &lv.touching {
             let mut pairs = Vec::new();
-            let mut applies = true;
-            for x in &others {
-                match self.value_of(*x) {
-                    Some((val, p)) if Self::outranks(p, *x, mp, me) => pairs.push((*x, val)),
-                    _ => {
-                        applies = false;
+            let (mut known, mut higher) = (true, true);
+            for &x in &self.cvars[ci] {
+                if x == me {
+                    continue;
+                }
+                match self.value_of(x) {
+                    Some((val, p)) => {
+                        higher &= Self::outranks(p, x, mp, me);
+                        pairs.push((x, val));
+                    }
+                    None => {
+                        known = false;
                         break;
                     }
                 }
             }
-            if !applies {
-                continue;
+            if known && higher {
+                frame.binding.push((ci, pairs.clone()));
             }
-            let holds = c.holds(&|x: Var| {
-                if x == me {
-                    d
-                } else {
-                    pairs
-                        .iter()
-                        .find(|(y, _)| *y == x)
-                        .map(|p| p.1)
-                        .unwrap_or(0)
-                }
-            });
-            if !holds {
-                return Some(pairs);
+            if known {
+                frame.known.push((ci, pairs));
             }
         }
         // A nogood is a constraint like any other: its lowest-priority variable checks it.
-        for ng in &lv.nogoods {
+        'nogoods: for ng in &lv.nogoods {
             let mut others = Vec::new();
-            let mut matches = true;
+            let mut mine: Option<i64> = None;
             for &(x, val) in ng {
-                let cur = if x == me {
-                    Some(d)
-                } else {
-                    match self.value_of(x) {
-                        Some((v, p)) if Self::outranks(p, x, mp, me) => Some(v),
-                        _ => None,
+                if x == me {
+                    if mine.is_some_and(|m| m != val) {
+                        continue 'nogoods;
                     }
-                };
-                if cur != Some(val) {
-                    matches = false;
-                    break;
+                    mine = Some(val);
+                    continue;
                 }
-                if x != me {
-                    others.push((x, val));
+                match self.value_of(x) {
+                    Some((v, p)) if Self::outranks(p, x, mp, me) && v == val => {
+                        others.push((x, val))
+                    }
+                    _ => continue 'nogoods,
                 }
             }
-            if matches {
-                return Some(others);
-            }
+            frame.nogoods.push((others, mine));
         }
-        None
+        frame
     }
 
-    /// Conflicts of `v = d` with variables of lower priority (all known, all constraints).
-    fn conflicts(&self, li: usize, d: i64) -> usize {
-        let lv = &self.local[li];
-        let me = lv.var;
-        self.constraints
+    /// Why `v = d` is excluded, if it is: the other (variable, value) pairs of the first
+    /// violated higher-priority constraint or matching nogood.
+    fn reason(&self, frame: &Frame, d: i64) -> Option<Nogood> {
+        for (ci, pairs) in &frame.binding {
+            if !holds_with(&self.constraints[*ci], frame.me, d, pairs) {
+                return Some(pairs.clone());
+            }
+        }
+        frame
+            .nogoods
             .iter()
-            .filter(|c| c.vars().contains(&me))
-            .filter(|c| {
-                let vals: Option<Vec<(Var, i64)>> = c
-                    .vars()
-                    .into_iter()
-                    .filter(|x| *x != me)
-                    .map(|x| self.value_of(x).map(|v| (x, v.0)))
-                    .collect();
-                match vals {
-                    Some(vals) => !c.holds(&|x: Var| {
-                        if x == me {
-                            d
-                        } else {
-                            vals.iter().find(|(y, _)| *y == x).map(|p| p.1).unwrap_or(0)
-                        }
-                    }),
-                    None => false,
-                }
+            .find(|(_, mine)| mine.is_none_or(|m| m == d))
+            .map(|(others, _)| others.clone())
+    }
+
+    /// Is `v = d` excluded? As [`Self::reason`], without building the reason.
+    fn excluded(&self, frame: &Frame, d: i64) -> bool {
+        frame
+            .binding
+            .iter()
+            .any(|(ci, pairs)| !holds_with(&self.constraints[*ci], frame.me, d, pairs))
+            || frame
+                .nogoods
+                .iter()
+                .any(|(_, mine)| mine.is_none_or(|m| m == d))
+    }
+
+    /// Is local variable `li`'s value `d` excluded? As [`Self::excluded`] without a frame:
+    /// most checks find the current value still consistent, and allocate nothing.
+    fn excluded_now(&self, li: usize, d: i64) -> bool {
+        let lv = &self.local[li];
+        let (me, mp) = (lv.var, lv.priority);
+        let value = |x: Var| {
+            if x == me {
+                d
+            } else {
+                self.value_of(x).map_or(0, |v| v.0)
+            }
+        };
+        let binds = |ci: usize| {
+            self.cvars[ci].iter().all(|&x| {
+                x == me
+                    || self
+                        .value_of(x)
+                        .is_some_and(|(_, p)| Self::outranks(p, x, mp, me))
             })
+        };
+        lv.touching
+            .iter()
+            .any(|&ci| binds(ci) && !self.constraints[ci].holds(&value))
+            || lv.nogoods.iter().any(|ng| {
+                ng.iter().all(|&(x, val)| {
+                    if x == me {
+                        val == d
+                    } else {
+                        self.value_of(x)
+                            .is_some_and(|(v, p)| v == val && Self::outranks(p, x, mp, me))
+                    }
+                })
+            })
+    }
+
+    /// Conflicts of `v = d` with the variables whose values are known (all constraints).
+    fn conflicts(&self, frame: &Frame, d: i64) -> usize {
+        frame
+            .known
+            .iter()
+            .filter(|(ci, vals)| !holds_with(&self.constraints[*ci], frame.me, d, vals))
             .count()
     }
 
@@ -264,17 +348,18 @@ impl AwcsNode {
             return;
         }
         let cur = self.local[li].value;
-        if self.reason(li, cur).is_none() {
+        if !self.excluded_now(li, cur) {
             return;
         }
+        let frame = self.frame(li);
         let (lo, hi) = (self.local[li].lo, self.local[li].hi);
         let mut best: Option<(usize, i64)> = None;
         let mut nogood: BTreeMap<Var, i64> = BTreeMap::new();
         for d in lo..=hi {
-            match self.reason(li, d) {
+            match self.reason(&frame, d) {
                 Some(r) => nogood.extend(r),
                 None => {
-                    let c = self.conflicts(li, d);
+                    let c = self.conflicts(&frame, d);
                     if best.is_none_or(|(bc, _)| c < bc) {
                         best = Some((c, d));
                     }
@@ -305,7 +390,7 @@ impl AwcsNode {
         for (x, _) in &ng {
             let o = self.owner[x.0 as usize];
             if o == self.id {
-                if let Some(&xi) = self.index.get(x) {
+                if let Some(xi) = self.local_index(*x) {
                     self.take_nogood(xi, ng.clone(), out);
                     internal.push_back(*x);
                 }
@@ -327,8 +412,9 @@ impl AwcsNode {
         // Under its new priority the variable sees fewer constraints as binding: take a
         // value consistent with what still binds it if there is one, the fewest conflicts
         // first; then look at itself again, as its choice may still be excluded.
+        let frame = self.frame(li);
         let best = (lo..=hi)
-            .min_by_key(|&d| (self.reason(li, d).is_some(), self.conflicts(li, d), d))
+            .min_by_key(|&d| (self.excluded(&frame, d), self.conflicts(&frame, d), d))
             .unwrap_or(lo);
         self.local[li].value = best;
         self.announce(li, out, internal);
@@ -347,7 +433,9 @@ impl AwcsNode {
             if o == self.id {
                 self.subscribers.entry(y).or_default().insert(me);
             } else {
-                self.view.entry(y).or_insert((val, 0));
+                if let Some(slot @ None) = self.view.get_mut(y.0 as usize) {
+                    *slot = Some((val, 0));
+                }
                 out.push((
                     o,
                     AwcsMsg::AddLink {
@@ -388,8 +476,9 @@ impl DisCspNode for AwcsNode {
         let mut out = Vec::new();
         let mut internal = VecDeque::new();
         for i in 0..self.local.len() {
+            let frame = self.frame(i);
             let best = (self.local[i].lo..=self.local[i].hi)
-                .find(|&d| self.reason(i, d).is_none())
+                .find(|&d| !self.excluded(&frame, d))
                 .unwrap_or(self.local[i].lo);
             self.local[i].value = best;
             self.announce(i, &mut out, &mut internal);
@@ -408,12 +497,14 @@ impl DisCspNode for AwcsNode {
                 value,
                 priority,
             } => {
-                self.view.insert(var, (value, priority));
+                if let Some(slot) = self.view.get_mut(var.0 as usize) {
+                    *slot = Some((value, priority));
+                }
                 internal.push_back(var);
             }
             AwcsMsg::Nogood(ng) => {
                 for (x, _) in ng.clone() {
-                    if let Some(&xi) = self.index.get(&x) {
+                    if let Some(xi) = self.local_index(x) {
                         self.take_nogood(xi, ng.clone(), &mut out);
                         internal.push_back(x);
                     }
@@ -421,7 +512,7 @@ impl DisCspNode for AwcsNode {
             }
             AwcsMsg::AddLink { var, requester } => {
                 self.subscribers.entry(var).or_default().insert(requester);
-                if let Some(&i) = self.index.get(&var) {
+                if let Some(i) = self.local_index(var) {
                     let lv = &self.local[i];
                     out.push((
                         self.owner[requester.0 as usize],
