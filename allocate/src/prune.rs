@@ -345,3 +345,132 @@ impl<'a, M: PlatformModel + ?Sized> Search<'a, M> {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two UAVs that scan, uav0 in 20 time steps and uav1 in 5, wherever they are; with
+    /// `b_by_uav1_only`, uav0 cannot scan B (tau3).
+    struct Team {
+        b_by_uav1_only: bool,
+    }
+    impl PlatformModel for Team {
+        fn platforms(&self) -> usize {
+            2
+        }
+        fn name(&self, p: usize) -> &str {
+            ["uav0", "uav1"][p]
+        }
+        fn capabilities(&self, _: usize) -> Vec<String> {
+            vec!["scan".into()]
+        }
+        fn capable(&self, p: usize, node: &Node) -> bool {
+            !(self.b_by_uav1_only && p == 0 && node.name == "tau3")
+        }
+        fn duration(&self, p: usize, _: &[&Node], _: &Node) -> i64 {
+            [20, 5][p]
+        }
+        fn min_duration(&self, _: &Node) -> i64 {
+            5
+        }
+        fn exclusive(&self, node: &Node) -> bool {
+            node.is_leaf()
+        }
+        fn state_key(&self, _: usize, _: &[&Node]) -> Option<[u64; 2]> {
+            Some([0, 0])
+        }
+    }
+
+    /// Two scans at once (A by tau2, B by tau3), then C (tau4), then D (tau5).
+    fn tst() -> Node {
+        rade_tst::parse(
+            "tau0(TS0, TE0) = with TS1, TE1, TS4, TE4, TS5, TE5 sequence \
+               tau1(TS1, TE1) = with TS2, TE2, TS3, TE3 concurrent \
+                 tau2(TS2, TE2) = scan(TS2, TE2, A); tau3(TS3, TE3) = scan(TS3, TE3, B) \
+               where TS1 <= TS2 and TE2 <= TE1 and TS1 <= TS3 and TE3 <= TE1; \
+               tau4(TS4, TE4) = scan(TS4, TE4, C); \
+               tau5(TS5, TE5) = scan(TS5, TE5, D) \
+             where TS0 <= TS1 and TE1 <= TS4 and TE4 <= TS5 and TE5 <= TE0",
+        )
+        .expect("parses")
+    }
+
+    /// The conflict sets of the energy, chain and dominance cuts before tau5's auction, as
+    /// node names, after A went to uav0 (0..20), B to uav1 (0..5) and C to uav1 (20..25:
+    /// it waits for A); the composite nodes go to the first candidate.
+    fn conflicts_at_tau5(team: &Team) -> [BTreeSet<String>; 3] {
+        let plan = [("tau2", 0), ("tau3", 1), ("tau4", 1)];
+        let tst = tst();
+        let mut s = Search::new(team, &tst, Settings::default()).expect("a search");
+        let target = s
+            .order()
+            .iter()
+            .position(|n| n.name == "tau5")
+            .expect("tau5");
+        loop {
+            match s.step() {
+                Step::NeedAuction { node, candidates } if node != target => {
+                    let name = s.order()[node].name.clone();
+                    let p = plan
+                        .iter()
+                        .find(|(n, _)| *n == name)
+                        .map_or(candidates[0], |x| x.1);
+                    s.supply_bids(vec![p]);
+                }
+                Step::NeedAuction { .. } => break,
+                other => panic!("the search asks for an auction, not {other:?}"),
+            }
+        }
+        let names = |set: BTreeSet<usize>| -> BTreeSet<String> {
+            set.into_iter().map(|k| s.order()[k].name.clone()).collect()
+        };
+        [Cut::Energy, Cut::Chains, Cut::Dominance].map(|c| names(s.cut_conflict(target, c)))
+    }
+
+    fn set(names: &[&str]) -> BTreeSet<String> {
+        names.iter().map(|n| n.to_string()).collect()
+    }
+
+    #[test]
+    fn each_cut_blames_only_the_decisions_it_depends_on() {
+        let [energy, chains, dominance] = conflicts_at_tau5(&Team {
+            b_by_uav1_only: false,
+        });
+        // The energy bound reads the free times: uav0's is A's end, and A is its first
+        // task, whose duration depends on every decision before it (any could have given
+        // uav0 an earlier task: tau0, tau1); uav1's is C's end, which waits for A. B is on
+        // no such path: it ends at 5, and C's duration is its least on any platform, so
+        // C's end does not depend on what uav1 did before it. Chronological backtracking
+        // would blame B too.
+        assert_eq!(energy, set(&["tau0", "tau1", "tau2", "tau4"]));
+        // The chain bound also reads each platform's first leg from its last task: uav0
+        // could have taken B after A, and would then be elsewhere.
+        assert_eq!(chains, set(&["tau0", "tau1", "tau2", "tau3", "tau4"]));
+        // Dominance adds the frontier's times: D waits for C's end (the same path).
+        assert_eq!(dominance, chains);
+    }
+
+    #[test]
+    fn a_decision_the_platform_could_not_have_taken_is_not_blamed() {
+        // uav0 cannot scan B: B's decision changes neither uav0's leg nor any free time.
+        let [energy, chains, dominance] = conflicts_at_tau5(&Team {
+            b_by_uav1_only: true,
+        });
+        let without_b = set(&["tau0", "tau1", "tau2", "tau4"]);
+        assert_eq!(energy, without_b);
+        assert_eq!(chains, without_b);
+        assert_eq!(dominance, without_b);
+    }
+
+    #[test]
+    fn merged_ranges_are_cut_at_the_limit_and_counted_once() {
+        let got = merged(vec![(4, 6), (0, 1), (1, 2), (5, 9)], 8);
+        assert_eq!(
+            got.into_iter().collect::<Vec<_>>(),
+            vec![0, 1, 2, 4, 5, 6, 7]
+        );
+        assert!(merged(vec![(0, 3)], 0).is_empty());
+        assert!(merged(vec![(3, 2)], 10).is_empty());
+    }
+}
