@@ -101,7 +101,14 @@ pub fn run(binary: &Path, job: &Job) -> Row {
     let Some(report) = report else {
         let code = status.and_then(|s| s.code()).unwrap_or(-1);
         let why = stderr.lines().last().unwrap_or("no output").to_string();
-        row.insert("status".into(), json!(format!("error: exit {code}: {why}")));
+        if code == 3 {
+            // `rade allocate` stopped itself past its time limit and the grace after it
+            // (one step ran over): a run the time limit stopped, with no counts to show.
+            row.insert("status".into(), json!("time limit"));
+            row.insert("note".into(), json!(why));
+        } else {
+            row.insert("status".into(), json!(format!("error: exit {code}: {why}")));
+        }
         return row;
     };
     flatten_report(&report, &mut row);

@@ -28,6 +28,7 @@ pub mod exec;
 pub mod plan;
 pub mod plots;
 pub mod summary;
+pub mod thesis;
 
 use std::collections::{BTreeSet, HashSet};
 use std::io::Write;

@@ -134,7 +134,8 @@ pub fn str_of<'a>(r: &'a Row, key: &str) -> &'a str {
     r.get(key).and_then(Value::as_str).unwrap_or("")
 }
 
-fn cell(r: Option<&Row>, key: &str) -> String {
+/// A row's value as a table cell ("–" if absent).
+pub fn cell(r: Option<&Row>, key: &str) -> String {
     match r.and_then(|r| r.get(key)) {
         None | Some(Value::Null) => "–".into(),
         Some(Value::Number(n)) => match n.as_f64() {
@@ -502,7 +503,7 @@ pub fn markdown(results: &Results, plots: &[(String, String)], settings: &Value)
         );
     }
 
-    thesis_beside_rade(&mut s, results);
+    super::thesis::beside_rade(&mut s, results);
 
     if let Some(rows) = results.get("strategies") {
         let _ = writeln!(s, "## Auction strategies\n");
@@ -657,166 +658,4 @@ pub fn markdown(results: &Results, plots: &[(String, String)], settings: &Value)
         s.push('\n');
     }
     s
-}
-
-/// The thesis's profile beside rade's: the bounded sweeps point by point (tries, messages,
-/// seconds, backjumps), what the bounds allocate from, and the small end of the
-/// scalability sweep, with the thesis's published figures.
-fn thesis_beside_rade(s: &mut String, results: &Results) {
-    let thesis = results.get("thesis-bounded").filter(|r| !r.is_empty());
-    let thesis_scal = results.get("thesis-scalability").filter(|r| !r.is_empty());
-    if thesis.is_none() && thesis_scal.is_none() {
-        return;
-    }
-    let _ = writeln!(
-        s,
-        "## The thesis's algorithm beside rade's
-"
-    );
-    let _ = writeln!(
-        s,
-        "`rade study --profile thesis` reruns the sweeps with `rade allocate --profile thesis`: \
-         marginal-cost auctions tried in bid order, no pruning beyond the TST's constraints \
-         (`--prune none`: no least durations of unallocated leaves, no energy, chain or \
-         dominance cuts), platforms publishing their capabilities only, and the DisCSP check \
-         by AWCS after every allocation step, whose no fails the step. rade's profile adds \
-         the pruning (which makes a bounded search fail as early as the structure allows, \
-         and cuts states no better than one that failed), publication of specifications \
-         (delegators model the platforms exactly, so the DisCSP check rarely has anything to \
-         add) and the check once per allocation by bounds propagation. The thesis (section \
-         7.4, Figures 7.5-7.13): a hill of work peaking just below the tightest, TSTs of \
-         about 25 nodes allocated from about 110% compactness, backjumping sending fewer \
-         messages than chronological backtracking below the tightest.\n"
-    );
-    if let Some(thesis) = thesis {
-        // rade's own sweep, if this study ran it too (else its column stays empty).
-        let rade: &[Row] = results.get("bounded").map_or(&[], |r| r.as_slice());
-        let _ = writeln!(
-            s,
-            "| instance | bound (% of tightest) | backtracking | rade: tries / messages / s | thesis: tries / messages / s / backjumps / AWCS |\n|---|---|---|---|---|"
-        );
-        let pick = [100.0, 110.0, 150.0];
-        let triple = |r: &Row| {
-            if str_of(r, "status") != "ok" {
-                return str_of(r, "status").to_string();
-            }
-            format!(
-                "{} / {} / {}",
-                cell(Some(r), "tries"),
-                cell(Some(r), "messages_total"),
-                cell(Some(r), "wall_seconds")
-            )
-        };
-        for t in thesis.iter().filter(|r| {
-            num(r, "compactness").is_some_and(|c| pick.iter().any(|p| (p - c).abs() < 0.5))
-        }) {
-            let twin = rade.iter().find(|r| {
-                str_of(r, "instance") == str_of(t, "instance")
-                    && num(r, "bound") == num(t, "bound")
-                    && str_of(r, "backtracking") == str_of(t, "backtracking")
-            });
-            let _ = writeln!(
-                s,
-                "| {} | {} ({}%) | {} | {} | {} / {} / {} |",
-                str_of(t, "instance"),
-                cell(Some(t), "bound"),
-                cell(Some(t), "compactness"),
-                str_of(t, "backtracking"),
-                twin.map_or("–".into(), triple),
-                triple(t),
-                cell(Some(t), "backjumps"),
-                cell(Some(t), "awcs_invocations"),
-            );
-        }
-        s.push('\n');
-        // Where each profile first allocates, per instance, and whether backtracking
-        // methods differ.
-        let from = |rows: &[Row], inst: &str| {
-            rows.iter()
-                .filter(|r| str_of(r, "instance") == inst)
-                .filter(|r| r.get("allocated") == Some(&Value::Bool(true)))
-                .filter_map(|r| num(r, "compactness"))
-                .fold(f64::INFINITY, f64::min)
-        };
-        let mut insts: Vec<&str> = thesis.iter().map(|r| str_of(r, "instance")).collect();
-        insts.dedup();
-        let mut seen = std::collections::BTreeSet::new();
-        insts.retain(|i| seen.insert(*i));
-        let show = |f: f64| {
-            if f.is_finite() {
-                format!("{f}%")
-            } else {
-                "–".into()
-            }
-        };
-        let _ = writeln!(
-            s,
-            "| instance | rade allocates from | thesis profile allocates from | backjumps (thesis profile, backjumping) | chronological and backjumping differ at |\n|---|---|---|---|---|"
-        );
-        for inst in insts {
-            let mine: Vec<&Row> = thesis
-                .iter()
-                .filter(|r| str_of(r, "instance") == inst)
-                .collect();
-            let jumps: f64 = mine
-                .iter()
-                .filter(|r| str_of(r, "backtracking") == "backjumping")
-                .filter_map(|r| num(r, "backjumps"))
-                .sum();
-            let mut differ = 0;
-            for r in mine
-                .iter()
-                .filter(|r| str_of(r, "backtracking") == "backjumping")
-            {
-                let chrono = mine.iter().find(|c| {
-                    str_of(c, "backtracking") == "chronological"
-                        && num(c, "bound") == num(r, "bound")
-                });
-                if chrono.is_some_and(|c| {
-                    num(c, "tries") != num(r, "tries")
-                        || num(c, "messages_total") != num(r, "messages_total")
-                }) {
-                    differ += 1;
-                }
-            }
-            let _ = writeln!(
-                s,
-                "| {inst} | {} | {} | {jumps} | {differ} of {} bounds |",
-                show(from(rade, inst)),
-                show(from(thesis, inst)),
-                mine.iter()
-                    .filter(|r| str_of(r, "backtracking") == "backjumping")
-                    .count()
-            );
-        }
-        s.push('\n');
-    }
-    if let Some(rows) = thesis_scal {
-        let _ = writeln!(
-            s,
-            "The small end of the scalability sweep in the thesis's profile (AWCS enumerates \
-             each time point's values, so the large instances are out of its reach within \
-             the time limit: the thesis's own Figures 7.2-7.3 go further because its DisCSP \
-             ran on its own machines for hours):\n"
-        );
-        let _ = writeln!(
-            s,
-            "| instance | mode | status | expected execution time | messages | constraint messages | AWCS invocations | seconds |\n|---|---|---|---|---|---|---|---|"
-        );
-        for r in rows {
-            let _ = writeln!(
-                s,
-                "| {} | {} | {} | {} | {} | {} | {} | {} |",
-                str_of(r, "instance"),
-                str_of(r, "mode"),
-                str_of(r, "status"),
-                cell(Some(r), "expected_execution_time"),
-                cell(Some(r), "messages_total"),
-                cell(Some(r), "messages_constraint"),
-                cell(Some(r), "awcs_invocations"),
-                cell(Some(r), "wall_seconds"),
-            );
-        }
-        s.push('\n');
-    }
 }

@@ -1,0 +1,412 @@
+//! The study summary's section on the thesis's profile (`rade study --profile thesis`):
+//! its bounded and scalability runs beside rade's, and each of section 7.4's findings
+//! checked against the rows, with the reason where the rows do not reproduce it.
+
+use std::fmt::Write;
+
+use serde_json::Value;
+
+use super::exec::Row;
+use super::summary::{cell, num, str_of, Results};
+
+/// The thesis's profile beside rade's: the bounded sweeps point by point (tries, messages,
+/// seconds, backjumps), what the bounds allocate from, and the small end of the
+/// scalability sweep, with the thesis's published figures.
+pub fn beside_rade(s: &mut String, results: &Results) {
+    let thesis = results.get("thesis-bounded").filter(|r| !r.is_empty());
+    let thesis_scal = results.get("thesis-scalability").filter(|r| !r.is_empty());
+    if thesis.is_none() && thesis_scal.is_none() {
+        return;
+    }
+    let _ = writeln!(
+        s,
+        "## The thesis's algorithm beside rade's
+"
+    );
+    let _ = writeln!(
+        s,
+        "`rade study --profile thesis` reruns the sweeps with `rade allocate --profile thesis`: \
+         marginal-cost auctions tried in bid order, no pruning beyond the TST's constraints \
+         (`--prune none`: no least durations of unallocated leaves, no energy, chain or \
+         dominance cuts), platforms publishing their capabilities only, and the DisCSP check \
+         by AWCS after every allocation step, whose no fails the step. rade's profile adds \
+         the pruning (which makes a bounded search fail as early as the structure allows, \
+         and cuts states no better than one that failed), publication of specifications \
+         (delegators model the platforms exactly, so the DisCSP check rarely has anything to \
+         add) and the check once per allocation by bounds propagation. The thesis (section \
+         7.4, Figures 7.5-7.13): a hill of work peaking just below the tightest, TSTs of \
+         about 25 nodes allocated from about 110% compactness, backjumping sending fewer \
+         messages than chronological backtracking below the tightest.\n"
+    );
+    if let Some(thesis) = thesis {
+        findings(
+            s,
+            thesis,
+            results.get("bounded").map_or(&[], |r| r.as_slice()),
+        );
+        // rade's own sweep, if this study ran it too (else its column stays empty).
+        let rade: &[Row] = results.get("bounded").map_or(&[], |r| r.as_slice());
+        let _ = writeln!(
+            s,
+            "| instance | bound (% of tightest) | backtracking | rade: tries / messages / s | thesis: tries / messages / s / backjumps / AWCS |\n|---|---|---|---|---|"
+        );
+        let pick = [100.0, 110.0, 150.0];
+        let triple = |r: &Row| {
+            if str_of(r, "status") != "ok" {
+                return str_of(r, "status").to_string();
+            }
+            format!(
+                "{} / {} / {}",
+                cell(Some(r), "tries"),
+                cell(Some(r), "messages_total"),
+                cell(Some(r), "wall_seconds")
+            )
+        };
+        for t in thesis.iter().filter(|r| {
+            num(r, "compactness").is_some_and(|c| pick.iter().any(|p| (p - c).abs() < 0.5))
+        }) {
+            let twin = rade.iter().find(|r| {
+                str_of(r, "instance") == str_of(t, "instance")
+                    && num(r, "bound") == num(t, "bound")
+                    && str_of(r, "backtracking") == str_of(t, "backtracking")
+            });
+            let _ = writeln!(
+                s,
+                "| {} | {} ({}%) | {} | {} | {} / {} / {} |",
+                str_of(t, "instance"),
+                cell(Some(t), "bound"),
+                cell(Some(t), "compactness"),
+                str_of(t, "backtracking"),
+                twin.map_or("–".into(), triple),
+                triple(t),
+                cell(Some(t), "backjumps"),
+                cell(Some(t), "awcs_invocations"),
+            );
+        }
+        s.push('\n');
+        // Where each profile first allocates, per instance, and whether backtracking
+        // methods differ.
+        let from = |rows: &[Row], inst: &str| {
+            rows.iter()
+                .filter(|r| str_of(r, "instance") == inst)
+                .filter(|r| r.get("allocated") == Some(&Value::Bool(true)))
+                .filter_map(|r| num(r, "compactness"))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let mut insts: Vec<&str> = thesis.iter().map(|r| str_of(r, "instance")).collect();
+        insts.dedup();
+        let mut seen = std::collections::BTreeSet::new();
+        insts.retain(|i| seen.insert(*i));
+        let show = |f: f64| {
+            if f.is_finite() {
+                format!("{f}%")
+            } else {
+                "–".into()
+            }
+        };
+        let _ = writeln!(
+            s,
+            "| instance | rade allocates from | thesis profile allocates from | backjumps (thesis profile, backjumping) | chronological and backjumping differ (both finished) at |\n|---|---|---|---|---|"
+        );
+        for inst in insts {
+            let mine: Vec<&Row> = thesis
+                .iter()
+                .filter(|r| str_of(r, "instance") == inst)
+                .collect();
+            let jumps: f64 = mine
+                .iter()
+                .filter(|r| str_of(r, "backtracking") == "backjumping")
+                .filter_map(|r| num(r, "backjumps"))
+                .sum();
+            let mut differ = 0;
+            for r in mine
+                .iter()
+                .filter(|r| str_of(r, "backtracking") == "backjumping")
+            {
+                let chrono = mine.iter().find(|c| {
+                    str_of(c, "backtracking") == "chronological"
+                        && num(c, "bound") == num(r, "bound")
+                });
+                let done = |r: &Row| str_of(r, "status") == "ok";
+                if done(r)
+                    && chrono.is_some_and(|c| {
+                        done(c)
+                            && (num(c, "tries") != num(r, "tries")
+                                || num(c, "messages_total") != num(r, "messages_total"))
+                    })
+                {
+                    differ += 1;
+                }
+            }
+            let _ = writeln!(
+                s,
+                "| {inst} | {} | {} | {jumps} | {differ} of {} bounds |",
+                show(from(rade, inst)),
+                show(from(thesis, inst)),
+                mine.iter()
+                    .filter(|r| str_of(r, "backtracking") == "backjumping")
+                    .count()
+            );
+        }
+        s.push('\n');
+    }
+    if let Some(rows) = thesis_scal {
+        let _ = writeln!(
+            s,
+            "The small end of the scalability sweep in the thesis's profile (AWCS enumerates \
+             each time point's values, so the large instances are out of its reach within \
+             the time limit: the thesis's own Figures 7.2-7.3 go further because its DisCSP \
+             ran on its own machines for hours):\n"
+        );
+        let _ = writeln!(
+            s,
+            "| instance | mode | status | expected execution time | messages | constraint messages | AWCS invocations | seconds |\n|---|---|---|---|---|---|---|---|"
+        );
+        for r in rows {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {} |",
+                str_of(r, "instance"),
+                str_of(r, "mode"),
+                str_of(r, "status"),
+                cell(Some(r), "expected_execution_time"),
+                cell(Some(r), "messages_total"),
+                cell(Some(r), "messages_constraint"),
+                cell(Some(r), "awcs_invocations"),
+                cell(Some(r), "wall_seconds"),
+            );
+        }
+        s.push('\n');
+    }
+}
+
+/// Section 7.4's findings, each checked against the thesis profile's bounded rows: what the
+/// thesis says, what the rows show, and whether they reproduce it; where they do not, why
+/// (runs the time limit stopped, or a method that never differed). Computed from the rows,
+/// so a sweep that shows no hill, or a backjumping that never jumps, says "no".
+fn findings(s: &mut String, thesis: &[Row], rade: &[Row]) {
+    let ok = |r: &Row| str_of(r, "status") == "ok";
+    let msgs = |r: &Row| num(r, "messages_total").unwrap_or(0.0);
+    let comp = |r: &Row| num(r, "compactness").unwrap_or(0.0);
+    let platforms = |r: &Row| num(r, "y").unwrap_or(0.0);
+    let mut insts: Vec<&str> = Vec::new();
+    for r in thesis.iter().filter(|r| platforms(r) >= 2.0) {
+        if !insts.contains(&str_of(r, "instance")) {
+            insts.push(str_of(r, "instance"));
+        }
+    }
+    let of = |inst: &str, bt: &str| -> Vec<&Row> {
+        thesis
+            .iter()
+            .filter(|r| str_of(r, "instance") == inst && str_of(r, "backtracking") == bt)
+            .collect()
+    };
+    let stopped_near = |rows: &[&Row]| -> Vec<String> {
+        rows.iter()
+            .filter(|r| !ok(r) && (90.0..=110.0).contains(&comp(r)))
+            .map(|r| format!("{}%", comp(r)))
+            .collect()
+    };
+    let yes_no = |b: bool| if b { "yes" } else { "no" };
+    let mut table: Vec<[String; 4]> = Vec::new();
+
+    // 1. The hill: work peaks just below the tightest and falls after it.
+    let (mut hills, mut why) = (Vec::new(), Vec::new());
+    for &inst in &insts {
+        let rows = of(inst, "backjumping");
+        let done: Vec<&&Row> = rows.iter().filter(|r| ok(r)).collect();
+        let peak = done.iter().max_by(|a, b| {
+            msgs(a)
+                .total_cmp(&msgs(b))
+                .then(comp(b).total_cmp(&comp(a)))
+        });
+        let far = done.iter().filter(|r| comp(r) >= 150.0).map(|r| msgs(r));
+        let stopped = stopped_near(&rows);
+        match peak {
+            Some(p) if (90.0..=101.0).contains(&comp(p)) && far.clone().all(|m| m < msgs(p)) => {
+                hills.push(inst.to_string())
+            }
+            Some(p) if !stopped.is_empty() => why.push(format!(
+                "{inst} (the time limit stopped {}; the finished peak is at {}%)",
+                stopped.join(", "),
+                comp(p)
+            )),
+            Some(p) => why.push(format!("{inst} (peak at {}%)", comp(p))),
+            None => why.push(format!("{inst} (no run finished)")),
+        }
+    }
+    table.push([
+        "A hill: messages rise steeply towards the tightest bound and level out above it \
+         (section 7.4.6, Figures 7.5-7.13)"
+            .into(),
+        format!(
+            "backjumping's most messages at 90-101% of the tightest, and fewer at 150% and \
+             above: {} of {} instances",
+            hills.len(),
+            insts.len()
+        ),
+        yes_no(!insts.is_empty() && why.is_empty()).into(),
+        if why.is_empty() {
+            "–".into()
+        } else {
+            format!("not at {}", why.join("; "))
+        },
+    ]);
+
+    // 2. How compact an allocation the algorithm finds, by TST size.
+    for (xs, nodes, figure) in [(&[2.0][..], "25", 110.0), (&[3.0, 4.0][..], "37-49", 130.0)] {
+        let mut found = Vec::new();
+        let mut short = Vec::new();
+        for &inst in &insts {
+            let rows: Vec<&Row> = thesis
+                .iter()
+                .filter(|r| str_of(r, "instance") == inst)
+                .filter(|r| num(r, "x").is_some_and(|x| xs.contains(&x)))
+                .collect();
+            if rows.is_empty() {
+                continue;
+            }
+            let from = rows
+                .iter()
+                .filter(|r| ok(r) && r.get("allocated") == Some(&Value::Bool(true)))
+                .map(|r| comp(r))
+                .fold(f64::INFINITY, f64::min);
+            if from <= figure {
+                found.push(format!("{inst} {from}%"));
+            } else {
+                let limit = rows
+                    .iter()
+                    .filter(|r| !ok(r) && comp(r) >= 100.0 && comp(r) <= figure)
+                    .count();
+                short.push(if from.is_finite() {
+                    format!("{inst} only from {from}% ({limit} runs at 100-{figure}% stopped by the time limit)")
+                } else {
+                    format!("{inst} nowhere ({limit} runs at 100-{figure}% stopped by the time limit)")
+                });
+            }
+        }
+        if found.is_empty() && short.is_empty() {
+            continue;
+        }
+        table.push([
+            format!(
+                "TSTs of {nodes} nodes allocated with bounds of at most {figure}% compactness \
+                 (section 7.4.6)"
+            ),
+            format!("allocated from: {}", found.join(", ")),
+            yes_no(short.is_empty()).into(),
+            if short.is_empty() {
+                "–".into()
+            } else {
+                short.join("; ")
+            },
+        ]);
+    }
+
+    // 3. Backjumping against chronological backtracking below the tightest.
+    let (mut fewer, mut same, mut more, mut stopped) = (0, 0, 0, 0);
+    let mut jumps = 0.0;
+    for r in thesis
+        .iter()
+        .filter(|r| str_of(r, "backtracking") == "backjumping" && comp(r) < 100.0)
+    {
+        jumps += num(r, "backjumps").unwrap_or(0.0);
+        let chrono = thesis.iter().find(|c| {
+            str_of(c, "backtracking") == "chronological"
+                && str_of(c, "instance") == str_of(r, "instance")
+                && num(c, "bound") == num(r, "bound")
+        });
+        match chrono {
+            Some(c) if ok(c) && ok(r) => match msgs(r).total_cmp(&msgs(c)) {
+                std::cmp::Ordering::Less => fewer += 1,
+                std::cmp::Ordering::Equal => same += 1,
+                std::cmp::Ordering::Greater => more += 1,
+            },
+            Some(_) => stopped += 1,
+            None => {}
+        }
+    }
+    table.push([
+        "Below the tightest, backjumping sends fewer messages than chronological \
+         backtracking where it can cancel the allocation early, similar elsewhere (section \
+         7.4.5)"
+            .into(),
+        format!(
+            "bounds below the tightest where both finished: backjumping fewer at {fewer}, \
+             the same at {same}, more at {more}; {jumps} backjumps in all"
+        ),
+        yes_no(fewer > 0).into(),
+        if fewer > 0 {
+            "–".into()
+        } else if jumps == 0.0 {
+            format!(
+                "backjumping never jumped where it finished ({stopped} points stopped by the \
+                 time limit in one method or both)"
+            )
+        } else {
+            format!("its jumps saved no messages ({stopped} points stopped by the time limit)")
+        },
+    ]);
+
+    // 4. The DisCSP's work as section 7.1 counts it.
+    let done: Vec<&Row> = thesis.iter().filter(|r| ok(r)).collect();
+    let sum = |k: &str| done.iter().filter_map(|r| num(r, k)).sum::<f64>();
+    let (awcs, tries, constraint) = (
+        sum("awcs_invocations"),
+        sum("tries"),
+        sum("messages_constraint"),
+    );
+    table.push([
+        "AllocateTST checks every allocation step with AWCS across the platforms (sections \
+         5.4, 7.1): AWCS invocations and constraint messages grow with the search"
+            .into(),
+        format!(
+            "over {} finished runs: {awcs} AWCS invocations for {tries} tries ({:.2} per try), \
+             {constraint} constraint messages ({:.0} per invocation)",
+            done.len(),
+            if tries > 0.0 { awcs / tries } else { 0.0 },
+            if awcs > 0.0 { constraint / awcs } else { 0.0 }
+        ),
+        yes_no(awcs > 0.0 && constraint > 0.0).into(),
+        if awcs > 0.0 {
+            "–".into()
+        } else {
+            "no finished run invoked AWCS".into()
+        },
+    ]);
+
+    // What rade's additions change, where both profiles finished the same point.
+    let mut pairs = 0;
+    let (mut t_thesis, mut t_rade) = (0.0, 0.0);
+    for t in thesis.iter().filter(|r| ok(r)) {
+        if let Some(r) = rade.iter().find(|r| {
+            ok(r)
+                && str_of(r, "instance") == str_of(t, "instance")
+                && num(r, "bound") == num(t, "bound")
+                && str_of(r, "backtracking") == str_of(t, "backtracking")
+        }) {
+            pairs += 1;
+            t_thesis += num(t, "tries").unwrap_or(0.0);
+            t_rade += num(r, "tries").unwrap_or(0.0);
+        }
+    }
+
+    let _ = writeln!(
+        s,
+        "Section 7.4's findings against the thesis profile's runs (computed from the rows):\n\n\
+         | the thesis | here | reproduced | where not, and why |\n|---|---|---|---|"
+    );
+    for [a, b, c, d] in table {
+        let _ = writeln!(s, "| {a} | {b} | {c} | {d} |");
+    }
+    if pairs > 0 {
+        let _ = writeln!(
+            s,
+            "\nWhat rade's additions change, at the {pairs} points both profiles finished: \
+             {t_thesis} tries in the thesis's profile, {t_rade} in rade's (pruning cuts what \
+             cannot fit the bound before it is tried; rade's profile checks the DisCSP once \
+             per allocation, by bounds propagation, instead of AWCS after every step)."
+        );
+    }
+    s.push('\n');
+}
