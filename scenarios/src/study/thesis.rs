@@ -410,3 +410,125 @@ fn findings(s: &mut String, thesis: &[Row], rade: &[Row]) {
     }
     s.push('\n');
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    /// A finished bounded row of C2-P2 (tightest 200) at `compactness`%.
+    fn row(bt: &str, compactness: f64, messages: u64, allocated: bool) -> Row {
+        let v = json!({
+            "instance": "C2-P2", "x": 2, "y": 2, "backtracking": bt, "status": "ok",
+            "compactness": compactness, "bound": (compactness * 2.0) as i64,
+            "messages_total": messages, "allocated": allocated, "tries": messages / 10,
+            "backjumps": if bt == "backjumping" { 1 } else { 0 },
+            "awcs_invocations": messages / 20, "messages_constraint": messages / 2,
+        });
+        v.as_object().expect("an object").clone()
+    }
+
+    fn sweep(peak_at: f64) -> Vec<Row> {
+        let mut rows = Vec::new();
+        for (c, m) in [
+            (80.0, 50),
+            (99.0, 400),
+            (100.0, 300),
+            (110.0, 100),
+            (150.0, 40),
+        ] {
+            let m = if c == peak_at { 900 } else { m };
+            rows.push(row("backjumping", c, m, c >= 100.0));
+            // Chronological backtracking: more messages below the tightest.
+            rows.push(row(
+                "chronological",
+                c,
+                if c < 100.0 { m * 2 } else { m },
+                c >= 100.0,
+            ));
+        }
+        rows
+    }
+
+    fn findings_of(rows: &[Row]) -> Vec<String> {
+        let mut s = String::new();
+        findings(&mut s, rows, &[]);
+        s.lines()
+            .filter(|l| l.starts_with("| ") && !l.starts_with("| the thesis"))
+            .map(str::to_string)
+            .collect()
+    }
+
+    #[test]
+    fn the_findings_say_yes_where_the_rows_show_them() {
+        let lines = findings_of(&sweep(99.0));
+        assert!(lines[0].contains("1 of 1 instances | yes"), "{lines:?}");
+        assert!(lines[1].contains("C2-P2 100% | yes"), "{lines:?}");
+        assert!(
+            lines[2].contains("fewer at 2, the same at 0, more at 0"),
+            "{lines:?}"
+        );
+        assert!(lines[2].contains("| yes |"), "{lines:?}");
+    }
+
+    #[test]
+    fn the_findings_say_no_with_the_reason_where_the_rows_do_not() {
+        // The peak above the tightest: no hill.
+        let lines = findings_of(&sweep(150.0));
+        assert!(
+            lines[0].contains("| no | not at C2-P2 (peak at 150%)"),
+            "{lines:?}"
+        );
+        // Runs the time limit stopped near the tightest are named as the reason.
+        let mut rows = sweep(150.0);
+        for r in rows
+            .iter_mut()
+            .filter(|r| num(r, "compactness") == Some(100.0))
+        {
+            r.insert("status".into(), json!("time limit"));
+        }
+        let lines = findings_of(&rows);
+        assert!(
+            lines[0].contains("the time limit stopped 100%"),
+            "{lines:?}"
+        );
+        // Allocated only from 110%: still within the thesis's figure; from 150%: not.
+        for r in rows
+            .iter_mut()
+            .filter(|r| num(r, "compactness") == Some(110.0))
+        {
+            r.insert("allocated".into(), json!(false));
+        }
+        let lines = findings_of(&rows);
+        assert!(lines[1].contains("C2-P2 only from 150%"), "{lines:?}");
+        assert!(lines[1].contains("| no |"), "{lines:?}");
+        // Backjumping no better than chronological: no.
+        let same: Vec<Row> = sweep(99.0)
+            .into_iter()
+            .map(|mut r| {
+                if str_of(&r, "backtracking") == "chronological" {
+                    let twin = r.get("compactness").cloned();
+                    let m = sweep(99.0)
+                        .into_iter()
+                        .find(|b| {
+                            str_of(b, "backtracking") == "backjumping"
+                                && b.get("compactness") == twin.as_ref()
+                        })
+                        .and_then(|b| b.get("messages_total").cloned());
+                    r.insert("messages_total".into(), m.unwrap_or(json!(0)));
+                }
+                r
+            })
+            .collect();
+        let lines = findings_of(&same);
+        assert!(lines[2].contains("fewer at 0"), "{lines:?}");
+        assert!(
+            lines[2].contains("| no | its jumps saved no messages"),
+            "{lines:?}"
+        );
+        // No rows at all: nothing claimed.
+        assert!(findings_of(&[])
+            .iter()
+            .all(|l| !l.contains("| yes |") || l.contains("AWCS")));
+    }
+}
