@@ -153,10 +153,11 @@ pub fn beside_rade(s: &mut String, results: &Results) {
     if let Some(rows) = thesis_scal {
         let _ = writeln!(
             s,
-            "The small end of the scalability sweep in the thesis's profile (AWCS enumerates \
-             each time point's values, so the large instances are out of its reach within \
-             the time limit: the thesis's own Figures 7.2-7.3 go further because its DisCSP \
-             ran on its own machines for hours):\n"
+            "The small end of the scalability sweep in the thesis's profile, unbounded, each \
+             run within the study's time limit (the thesis, section 7.3 and Figure 7.2: TSTs \
+             up to C10, 121 nodes, allocated; C11-P2, C12-P3 and C12-P4 failed on exhausted \
+             memory, with no time limit stated; here AWCS after every step enumerates each \
+             time point's values, and the status says where the time limit stopped a run):\n"
         );
         let _ = writeln!(
             s,
