@@ -294,7 +294,11 @@ fn findings(s: &mut String, thesis: &[Row], rade: &[Row]) {
                 "TSTs of {nodes} nodes allocated with bounds of at most {figure}% compactness \
                  (section 7.4.6)"
             ),
-            format!("allocated from: {}", found.join(", ")),
+            if found.is_empty() {
+                "allocated from: none within the thesis's figure".to_string()
+            } else {
+                format!("allocated from: {}", found.join(", "))
+            },
             yes_no(short.is_empty()).into(),
             if short.is_empty() {
                 "–".into()
