@@ -110,7 +110,7 @@ fn study(args: StudyArgs) -> Result<bool, String> {
         let _ = std::fs::remove_file(out.join("study.json"));
     }
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let settings = json!({
+    let mut settings = json!({
         "quick": args.quick,
         "time_limit": time_limit,
         "instances": given.as_ref().map(|g| g.iter().map(|i| i.file.display().to_string()).collect::<Vec<_>>()),
@@ -120,7 +120,11 @@ fn study(args: StudyArgs) -> Result<bool, String> {
         Ok(text) => {
             let old: Value = serde_json::from_str(&text)
                 .map_err(|e| format!("{}: not the study's settings: {e}", manifest.display()))?;
-            if old != settings && !args.report_only {
+            if args.report_only {
+                // The summary describes the results as they were made, not this command's
+                // defaults.
+                settings = old;
+            } else if old != settings {
                 return Err(format!(
                     "{} holds results made with other settings ({old}); now {settings}: \
                      add --fresh to start again, or choose another --out",
