@@ -62,6 +62,13 @@ pub fn beside_rade(s: &mut String, results: &Results) {
                 cell(Some(r), "wall_seconds")
             )
         };
+        if rade.is_empty() {
+            let _ = writeln!(
+                s,
+                "rade's columns are empty: this --out holds no rade-profile sweep. Run `rade \
+                 study` with the same --out and settings first (or after) to fill them.\n"
+            );
+        }
         for t in thesis.iter().filter(|r| {
             num(r, "compactness").is_some_and(|c| pick.iter().any(|p| (p - c).abs() < 0.5))
         }) {
@@ -70,17 +77,30 @@ pub fn beside_rade(s: &mut String, results: &Results) {
                     && num(r, "bound") == num(t, "bound")
                     && str_of(r, "backtracking") == str_of(t, "backtracking")
             });
+            let theirs = if str_of(t, "status") == "ok" {
+                format!(
+                    "{} / {} / {}",
+                    triple(t),
+                    cell(Some(t), "backjumps"),
+                    cell(Some(t), "awcs_invocations")
+                )
+            } else {
+                // A stopped run: what it had done when it stopped, if it said.
+                format!(
+                    "{} (backjumps {}, AWCS {})",
+                    str_of(t, "status"),
+                    cell(Some(t), "backjumps"),
+                    cell(Some(t), "awcs_invocations")
+                )
+            };
             let _ = writeln!(
                 s,
-                "| {} | {} ({}%) | {} | {} | {} / {} / {} |",
+                "| {} | {} ({}%) | {} | {} | {theirs} |",
                 str_of(t, "instance"),
                 cell(Some(t), "bound"),
                 cell(Some(t), "compactness"),
                 str_of(t, "backtracking"),
                 twin.map_or("–".into(), triple),
-                triple(t),
-                cell(Some(t), "backjumps"),
-                cell(Some(t), "awcs_invocations"),
             );
         }
         s.push('\n');
@@ -157,7 +177,8 @@ pub fn beside_rade(s: &mut String, results: &Results) {
              run within the study's time limit (the thesis, section 7.3 and Figure 7.2: TSTs \
              up to C10, 121 nodes, allocated; C11-P2, C12-P3 and C12-P4 failed on exhausted \
              memory, with no time limit stated; here AWCS after every step enumerates each \
-             time point's values, and the status says where the time limit stopped a run):\n"
+             time point's values, and the status says where the time limit stopped a run; `alone` \
+             is the search alone, in one thread, with no DisCSP check, hence no AWCS):\n"
         );
         let _ = writeln!(
             s,
@@ -209,10 +230,21 @@ fn findings(s: &mut String, thesis: &[Row], rade: &[Row]) {
             .collect()
     };
     let yes_no = |b: bool| if b { "yes" } else { "no" };
+    // Where every counter-example is a run the time limit stopped, the rows cannot tell.
+    let verdict = |shown: bool, only_limit: bool| {
+        if shown {
+            "yes"
+        } else if only_limit {
+            "not shown: the time limit (a longer --time-limit may show it)"
+        } else {
+            "no"
+        }
+    };
     let mut table: Vec<[String; 4]> = Vec::new();
 
     // 1. The hill: work peaks just below the tightest and falls after it.
     let (mut hills, mut why) = (Vec::new(), Vec::new());
+    let mut hill_limited = true;
     for &inst in &insts {
         let rows = of(inst, "backjumping");
         let done: Vec<&&Row> = rows.iter().filter(|r| ok(r)).collect();
@@ -232,7 +264,10 @@ fn findings(s: &mut String, thesis: &[Row], rade: &[Row]) {
                 stopped.join(", "),
                 comp(p)
             )),
-            Some(p) => why.push(format!("{inst} (peak at {}%)", comp(p))),
+            Some(p) => {
+                hill_limited = false;
+                why.push(format!("{inst} (peak at {}%)", comp(p)))
+            }
             None => why.push(format!("{inst} (no run finished)")),
         }
     }
@@ -242,11 +277,11 @@ fn findings(s: &mut String, thesis: &[Row], rade: &[Row]) {
             .into(),
         format!(
             "backjumping's most messages at 90-101% of the tightest, and fewer at 150% and \
-             above: {} of {} instances",
+             above: {} of {} instances with two platforms or more",
             hills.len(),
             insts.len()
         ),
-        yes_no(!insts.is_empty() && why.is_empty()).into(),
+        verdict(!insts.is_empty() && why.is_empty(), hill_limited).into(),
         if why.is_empty() {
             "–".into()
         } else {
@@ -258,6 +293,7 @@ fn findings(s: &mut String, thesis: &[Row], rade: &[Row]) {
     for (xs, nodes, figure) in [(&[2.0][..], "25", 110.0), (&[3.0, 4.0][..], "37-49", 130.0)] {
         let mut found = Vec::new();
         let mut short = Vec::new();
+        let mut limited = true;
         for &inst in &insts {
             let rows: Vec<&Row> = thesis
                 .iter()
@@ -279,6 +315,7 @@ fn findings(s: &mut String, thesis: &[Row], rade: &[Row]) {
                     .iter()
                     .filter(|r| !ok(r) && comp(r) >= 100.0 && comp(r) <= figure)
                     .count();
+                limited &= limit > 0;
                 short.push(if from.is_finite() {
                     format!("{inst} only from {from}% ({limit} runs at 100-{figure}% stopped by the time limit)")
                 } else {
@@ -299,7 +336,7 @@ fn findings(s: &mut String, thesis: &[Row], rade: &[Row]) {
             } else {
                 format!("allocated from: {}", found.join(", "))
             },
-            yes_no(short.is_empty()).into(),
+            verdict(short.is_empty(), limited).into(),
             if short.is_empty() {
                 "–".into()
             } else {
@@ -340,7 +377,11 @@ fn findings(s: &mut String, thesis: &[Row], rade: &[Row]) {
             "bounds below the tightest where both finished: backjumping fewer at {fewer}, \
              the same at {same}, more at {more}; {jumps} backjumps in all"
         ),
-        yes_no(fewer > 0).into(),
+        if fewer == 0 && more == 0 && same > 0 && stopped == 0 {
+            "partly: similar everywhere, never fewer".into()
+        } else {
+            verdict(fewer > 0, stopped > 0).into()
+        },
         if fewer > 0 {
             "–".into()
         } else if jumps == 0.0 {
@@ -467,7 +508,10 @@ mod tests {
     #[test]
     fn the_findings_say_yes_where_the_rows_show_them() {
         let lines = findings_of(&sweep(99.0));
-        assert!(lines[0].contains("1 of 1 instances | yes"), "{lines:?}");
+        assert!(
+            lines[0].contains("1 of 1 instances with two platforms or more | yes"),
+            "{lines:?}"
+        );
         assert!(lines[1].contains("C2-P2 100% | yes"), "{lines:?}");
         assert!(
             lines[2].contains("fewer at 2, the same at 0, more at 0"),
@@ -492,12 +536,25 @@ mod tests {
         {
             r.insert("status".into(), json!("time limit"));
         }
+        // ... and the verdict is then that the rows cannot tell, not "no".
         let lines = findings_of(&rows);
         assert!(
-            lines[0].contains("the time limit stopped 100%"),
+            lines[0].contains("| not shown: the time limit")
+                && lines[0].contains("the time limit stopped 100%"),
             "{lines:?}"
         );
-        // Allocated only from 110%: still within the thesis's figure; from 150%: not.
+        // Allocated only from 150% with nothing stopped: no; with runs stopped at
+        // 100-110%: not shown.
+        let mut late = sweep(99.0);
+        for r in late
+            .iter_mut()
+            .filter(|r| num(r, "compactness") < Some(150.0))
+        {
+            r.insert("allocated".into(), json!(false));
+        }
+        let lines = findings_of(&late);
+        assert!(lines[1].contains("C2-P2 only from 150%"), "{lines:?}");
+        assert!(lines[1].contains("| no |"), "{lines:?}");
         for r in rows
             .iter_mut()
             .filter(|r| num(r, "compactness") == Some(110.0))
@@ -506,7 +563,10 @@ mod tests {
         }
         let lines = findings_of(&rows);
         assert!(lines[1].contains("C2-P2 only from 150%"), "{lines:?}");
-        assert!(lines[1].contains("| no |"), "{lines:?}");
+        assert!(
+            lines[1].contains("| not shown: the time limit"),
+            "{lines:?}"
+        );
         // Backjumping no better than chronological: no.
         let same: Vec<Row> = sweep(99.0)
             .into_iter()
@@ -528,7 +588,7 @@ mod tests {
         let lines = findings_of(&same);
         assert!(lines[2].contains("fewer at 0"), "{lines:?}");
         assert!(
-            lines[2].contains("| no | its jumps saved no messages"),
+            lines[2].contains("| partly: similar everywhere, never fewer |"),
             "{lines:?}"
         );
         // No rows at all: nothing claimed.
