@@ -544,6 +544,15 @@ fn agents_line(m: &MessageCounts, a: &AgentStats, c: &Counters) -> String {
 
 /// A text Gantt chart: one row per platform, one letter per job (L load, F fly, U unload,
 /// lower case for odd patterns), time scaled to at most 100 columns.
+/// With `--tightest`: whether the allocation shown is proven the tightest.
+fn proof_note(proven: Option<bool>) -> &'static str {
+    match proven {
+        Some(true) => ", proven the tightest",
+        Some(false) => ", the tightest found but not proven (the time limit stopped the proof)",
+        None => "",
+    }
+}
+
 pub fn gantt(run: &Run) -> String {
     let Outcome::Allocated { makespan, .. } = &run.outcome else {
         return match run.outcome {
@@ -555,9 +564,10 @@ pub fn gantt(run: &Run) -> String {
     let width = 100usize;
     let scale = (*makespan as f64 / width as f64).max(1.0);
     let mut out = format!(
-        "{}: expected execution time {makespan} ({} elementary actions)\n",
+        "{}: expected execution time {makespan} ({} elementary actions){}\n",
         run.instance.name,
-        el.len()
+        el.len(),
+        proof_note(run.tightest_proven)
     );
     if let Some(a) = &run.agents {
         out.push_str(&agents_line(&a.messages, a, &run.counters));
@@ -769,8 +779,9 @@ pub fn scenario_gantt(loaded: &rade_platforms::scenario::Loaded, run: &ScenarioR
         .filter(|n| loaded.tst.find(&n.node).is_some_and(|x| x.is_leaf()))
         .collect();
     let mut out = format!(
-        "{}: expected execution time {makespan}\n",
-        loaded.scenario.name
+        "{}: expected execution time {makespan}{}\n",
+        loaded.scenario.name,
+        proof_note(run.1)
     );
     if let Some(a) = &run.4 {
         out.push_str(&agents_line(&a.messages, a, &run.2));

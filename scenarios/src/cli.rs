@@ -101,7 +101,9 @@ pub(crate) enum Command {
         #[arg(long, default_value_t = 60.0)]
         time_limit: f64,
         /// Run the search alone in this thread instead of by agents (no DF, auctions,
-        /// delegation or DisCSP messages; the same allocations, faster).
+        /// delegation or DisCSP messages; the same allocations, faster, where every
+        /// platform publishes its whole specification; refused where one keeps private
+        /// bookings, which only its DisCSP node checks).
         #[arg(long)]
         central: bool,
         /// Without --bound or --tightest: after the portfolio, search neighbourhoods of the

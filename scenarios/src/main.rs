@@ -223,6 +223,30 @@ fn main() -> ExitCode {
 
 /// Prints a failure of the `rade` command itself (not of what it checks) and gives exit
 /// status 2.
+/// A search alone (`--central`, `--explain`) has no DisCSP nodes, so it cannot honour the
+/// bookings a platform keeps to itself: refused, rather than an allocation that breaks them.
+fn refuse_private_alone(
+    loaded: &rade_platforms::scenario::Loaded,
+    file: &Path,
+    flag: &str,
+) -> Result<(), ExitCode> {
+    match loaded
+        .scenario
+        .platforms
+        .iter()
+        .find(|p| !p.private_bookings.is_empty())
+    {
+        Some(p) => Err(usage_error(format!(
+            "{}: platform {} keeps private bookings, which only its own DisCSP node checks; \
+             {flag} searches alone, without them: allocate by agents (without --central \
+             and --explain)",
+            file.display(),
+            p.id
+        ))),
+        None => Ok(()),
+    }
+}
+
 fn usage_error(message: impl std::fmt::Display) -> ExitCode {
     eprintln!("{message}");
     ExitCode::from(2)
@@ -396,6 +420,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 let steps = match (&scenario, &instance) {
                     (Some(file), None) => {
                         let loaded = load(file, rade_platforms::scenario::Scenario::load_planned)?;
+                        refuse_private_alone(&loaded, file, "--explain")?;
                         let settings = rade_allocate::Settings {
                             bound: settings.bound.or(loaded.scenario.bound),
                             ..settings
@@ -442,6 +467,9 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             let outcome = match (scenario, instance) {
                 (Some(file), None) => {
                     let loaded = load(&file, rade_platforms::scenario::Scenario::load_planned)?;
+                    if central {
+                        refuse_private_alone(&loaded, &file, "--central")?;
+                    }
                     let settings = rade_allocate::Settings {
                         bound: settings.bound.or(loaded.scenario.bound),
                         ..settings

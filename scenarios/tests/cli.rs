@@ -518,3 +518,48 @@ fn a_closed_pipe_ends_the_output_quietly() {
     assert!(!err.contains("panicked"), "{err}");
     assert_eq!(out.status.code(), Some(0), "{err}");
 }
+
+#[test]
+fn a_search_alone_refuses_a_scenario_with_private_bookings_and_agents_allocate_around_them() {
+    let file = repo("platforms/data/scenarios/private_bookings.json");
+    for flag in ["--central", "--explain"] {
+        let out = rade()
+            .args(["allocate", flag])
+            .arg(&file)
+            .output()
+            .expect("runs");
+        assert_eq!(out.status.code(), Some(2), "{flag}");
+        let err = String::from_utf8(out.stderr).expect("utf-8");
+        assert!(
+            err.contains("platform P0 keeps private bookings") && err.contains(flag),
+            "{flag}: {err}"
+        );
+    }
+    // By agents, P0's DisCSP node refuses the plan that breaks its booking.
+    let out = succeeded(
+        rade()
+            .args(["allocate", "--json"])
+            .arg(&file)
+            .output()
+            .expect("runs"),
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["expected_execution_time"], 18, "{v}");
+}
+
+#[test]
+fn tightest_says_in_text_whether_it_was_proven() {
+    let out = succeeded(
+        rade()
+            .args(["allocate", "--central", "--tightest", "--instance"])
+            .arg(carrier("C1-P4.json"))
+            .output()
+            .expect("runs"),
+    );
+    let text = String::from_utf8(out.stdout).expect("utf-8");
+    assert!(
+        text.lines().next().is_some_and(|l| l
+            .ends_with("expected execution time 122 (9 elementary actions), proven the tightest")),
+        "{text}"
+    );
+}
