@@ -37,11 +37,9 @@ struct LocalVar {
 /// A local variable's checks, prepared by [`AwcsNode::frame`].
 struct Frame {
     me: Var,
-    /// The constraints that bind it (every other variable known and of higher priority),
-    /// in order, with the others' values.
-    binding: Vec<(usize, Nogood)>,
-    /// The constraints whose other variables are all known, with their values.
-    known: Vec<(usize, Nogood)>,
+    /// The constraints whose other variables are all known, in order, with their values
+    /// and whether they bind it (every other variable of higher priority).
+    known: Vec<(usize, Nogood, bool)>,
     /// The nogoods whose other variables hold their values at higher priority: the others,
     /// and the value of this variable they exclude (`None`: every value).
     nogoods: Vec<(Nogood, Option<i64>)>,
@@ -199,7 +197,6 @@ impl AwcsNode {
         let (me, mp) = (lv.var, lv.priority);
         let mut frame = Frame {
             me,
-            binding: Vec::new(),
             known: Vec::new(),
             nogoods: Vec::new(),
         };
@@ -221,11 +218,8 @@ impl AwcsNode {
                     }
                 }
             }
-            if known && higher {
-                frame.binding.push((ci, pairs.clone()));
-            }
             if known {
-                frame.known.push((ci, pairs));
+                frame.known.push((ci, pairs, higher));
             }
         }
         // A nogood is a constraint like any other: its lowest-priority variable checks it.
@@ -255,7 +249,7 @@ impl AwcsNode {
     /// Why `v = d` is excluded, if it is: the other (variable, value) pairs of the first
     /// violated higher-priority constraint or matching nogood.
     fn reason(&self, frame: &Frame, d: i64) -> Option<Nogood> {
-        for (ci, pairs) in &frame.binding {
+        for (ci, pairs, _) in frame.known.iter().filter(|k| k.2) {
             if !holds_with(&self.constraints[*ci], frame.me, d, pairs) {
                 return Some(pairs.clone());
             }
@@ -269,14 +263,12 @@ impl AwcsNode {
 
     /// Is `v = d` excluded? As [`Self::reason`], without building the reason.
     fn excluded(&self, frame: &Frame, d: i64) -> bool {
-        frame
-            .binding
+        frame.known.iter().any(|(ci, pairs, binds)| {
+            *binds && !holds_with(&self.constraints[*ci], frame.me, d, pairs)
+        }) || frame
+            .nogoods
             .iter()
-            .any(|(ci, pairs)| !holds_with(&self.constraints[*ci], frame.me, d, pairs))
-            || frame
-                .nogoods
-                .iter()
-                .any(|(_, mine)| mine.is_none_or(|m| m == d))
+            .any(|(_, mine)| mine.is_none_or(|m| m == d))
     }
 
     /// Is local variable `li`'s value `d` excluded? As [`Self::excluded`] without a frame:
@@ -319,7 +311,7 @@ impl AwcsNode {
         frame
             .known
             .iter()
-            .filter(|(ci, vals)| !holds_with(&self.constraints[*ci], frame.me, d, vals))
+            .filter(|(ci, vals, _)| !holds_with(&self.constraints[*ci], frame.me, d, vals))
             .count()
     }
 
