@@ -6,7 +6,8 @@
 use proptest::prelude::*;
 
 use rade_constraints::discsp::{
-    simulate, simulate_with_schedule, verify, Awcs, Bounds, Problem, Verdict,
+    simulate, simulate_parts, simulate_with_schedule, verify, Awcs, Bounds, Malformed, Problem,
+    Verdict,
 };
 use rade_constraints::model::{Cmp, Constraint, Linear, Var};
 use rade_constraints::temporal::{Point, Stn, ORIGIN};
@@ -288,4 +289,81 @@ proptest! {
             Verdict::Inconsistent => prop_assert!(!want, "AWCS says inconsistent, the centralized solver found a colouring"),
         }
     }
+
+    /// What a check spread over processes relies on: each node built from its own part
+    /// (its variables' domains, the constraints touching them, the whole problem's
+    /// horizon) runs exactly as when built from the whole problem: same verdict, same
+    /// messages of every kind.
+    #[test]
+    fn nodes_built_from_their_parts_run_as_from_the_whole(
+        points in 2usize..7,
+        nodes in 1usize..5,
+        gaps in prop::collection::vec((0usize..7, 0usize..7, -4i64..6), 1..10),
+        deadline in prop::option::of((0usize..7, 0i64..14)),
+        seed in 1u64..1000,
+    ) {
+        let p = temporal(points, nodes, &gaps, deadline, 14);
+        let whole = simulate::<Bounds>(&p, seed, BUDGET).expect("bounds finishes");
+        let parts = simulate_parts::<Bounds>(&p, seed, BUDGET).expect("bounds finishes");
+        prop_assert_eq!(&whole.verdict, &parts.verdict);
+        prop_assert_eq!(&whole.messages, &parts.messages);
+        let whole = simulate::<Awcs>(&p, seed, BUDGET).expect("awcs finishes");
+        let parts = simulate_parts::<Awcs>(&p, seed, BUDGET).expect("awcs finishes");
+        prop_assert_eq!(&whole.verdict, &parts.verdict);
+        prop_assert_eq!(&whole.messages, &parts.messages);
+    }
+}
+
+#[test]
+fn a_part_holds_only_what_its_node_needs() {
+    // Node 1 has a private lower bound (its domain starts at 7) and a private duration.
+    let mut p = Problem::default();
+    let a = p.var("a", 0, 0, 20);
+    let b = p.var("b", 1, 7, 20);
+    let c = p.var("c", 1, 0, 20);
+    p.constrain(Constraint::difference(a, b, -2)); // shared: b ≥ a + 2
+    p.constrain(Constraint::difference(b, c, -5)); // node 1's own: c ≥ b + 5
+    let part = p.part(0);
+    assert_eq!(part.constraints.len(), 1, "node 0 does not see node 1's own constraint");
+    assert_eq!((part.vars[1].lo, part.vars[1].hi), (0, 20), "nor node 1's bound");
+    assert_eq!((part.vars[0].lo, part.vars[0].hi), (0, 20));
+    assert_eq!(p.part(1).constraints.len(), 2);
+    // The whole problem's horizon, not one computed from the part: 2 + 5 + 7.
+    assert_eq!(part.horizon, Some(14));
+    assert_eq!(
+        simulate_parts::<Bounds>(&p, 1, BUDGET).unwrap().verdict,
+        Verdict::Consistent(vec![0, 7, 12])
+    );
+}
+
+#[test]
+fn a_malformed_problem_from_a_peer_is_refused_with_what_is_wrong() {
+    let mut p = Problem::default();
+    let a = p.var("a", 0, 0, 20);
+    let b = p.var("b", 1, 0, 20);
+    p.constrain(Constraint::difference(a, b, -2));
+    assert_eq!(p.check(1), Ok(()));
+    assert_eq!(p.check(2), Err(Malformed::Node { node: 2, nodes: 2 }));
+    let mut bad = p.clone();
+    bad.constrain(Constraint::difference(a, Var(9), 0));
+    assert!(matches!(bad.check(0), Err(Malformed::UnknownVar { index: 1, var: 9, .. })));
+    let mut bad = p.clone();
+    bad.vars[1].owner = 1 << 40;
+    assert!(matches!(bad.check(0), Err(Malformed::Owner { var: 1, .. })));
+    let mut bad = p.clone();
+    bad.vars[0].hi = i64::MAX;
+    assert!(matches!(bad.check(0), Err(Malformed::Domain { var: 0, .. })));
+    let mut bad = p.clone();
+    bad.constrain(Constraint::difference(a, b, i64::MIN / 2));
+    assert!(matches!(bad.check(0), Err(Malformed::Number { index: 1, .. })));
+    let mut deep = Constraint::difference(a, b, 0);
+    for _ in 0..40 {
+        deep = Constraint::Or(vec![deep]);
+    }
+    let mut bad = p.clone();
+    bad.constrain(deep);
+    assert_eq!(bad.check(0), Err(Malformed::Nesting { index: 1 }));
+    // Every message names what is wrong.
+    let text = bad.check(0).unwrap_err().to_string();
+    assert!(text.contains("constraint 1") && text.contains("32"), "{text}");
 }

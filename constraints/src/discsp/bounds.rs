@@ -38,6 +38,18 @@ pub struct BoundsNode {
     all_nodes: usize,
 }
 
+/// The horizon a bounds node computes from the whole `problem` (the sum of positive gaps
+/// and the latest lower bound), `None` if a constraint is not a difference constraint.
+pub(super) fn horizon_of(problem: &Problem) -> Option<i64> {
+    let mut sum = 0i64;
+    for c in &problem.constraints {
+        for (_, _, gap) in crate::temporal::gaps_of(c)? {
+            sum = sum.saturating_add(gap.max(0));
+        }
+    }
+    Some(sum.saturating_add(problem.vars.iter().map(|d| d.lo.max(0)).max().unwrap_or(0)))
+}
+
 /// The distributed bounds strategy (difference constraints only).
 #[derive(Debug)]
 pub struct Bounds;
@@ -63,8 +75,10 @@ impl Strategy for Bounds {
                 return Err(ProblemError::EmptyDomain(d.name.clone()));
             }
         }
-        let horizon: i64 = gaps.iter().map(|g| g.gap.max(0)).sum::<i64>()
-            + problem.vars.iter().map(|d| d.lo.max(0)).max().unwrap_or(0);
+        let horizon = problem.horizon.unwrap_or_else(|| {
+            gaps.iter().map(|g| g.gap.max(0)).sum::<i64>()
+                + problem.vars.iter().map(|d| d.lo.max(0)).max().unwrap_or(0)
+        });
         let owner: Vec<NodeId> = problem.vars.iter().map(|d| d.owner).collect();
         let mine: Vec<Var> = (0..problem.vars.len())
             .filter(|&i| owner[i] == id)

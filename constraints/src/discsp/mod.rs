@@ -50,7 +50,7 @@ pub use sim::*;
 pub type NodeId = usize;
 
 /// A variable of a distributed problem.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct VarDef {
     pub name: String,
     pub owner: NodeId,
@@ -59,11 +59,50 @@ pub struct VarDef {
 }
 
 /// A distributed CSP: variable `i` is `Var(i)`.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Problem {
     pub vars: Vec<VarDef>,
     pub constraints: Vec<Constraint>,
+    /// A bound on the earliest times of a solution for [`Bounds`], which otherwise computes
+    /// one from the constraints and domains it is given: [`Problem::part`] sets it from the
+    /// whole problem, so that a node given only its part bounds its search as it would
+    /// with the whole.
+    #[serde(default)]
+    pub horizon: Option<i64>,
 }
+
+/// The most nodes a problem may spread its variables over (a node is a platform).
+pub const MAX_NODES: usize = 1 << 12;
+
+/// Why a problem received from elsewhere (a peer's message) cannot be run.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Malformed {
+    #[error("{0} variables, more than the {max} a problem may hold", max = crate::limits::MAX_POINTS)]
+    TooManyVars(usize),
+    #[error("variable {var} belongs to node {owner}, past the {max} nodes a problem may have", max = MAX_NODES)]
+    Owner { var: usize, owner: NodeId },
+    #[error("variable {var}'s domain {lo}..={hi} is outside ±{max}", max = crate::limits::MAX_TIME)]
+    Domain { var: usize, lo: i64, hi: i64 },
+    #[error("constraint {index} names variable {var}, but there are {vars}")]
+    UnknownVar { index: usize, var: u32, vars: usize },
+    #[error("constraint {index}: {what} {value} is outside ±{max}")]
+    Number {
+        index: usize,
+        what: &'static str,
+        value: i64,
+        max: i64,
+    },
+    #[error("constraint {index} nests deeper than {max} levels", max = MAX_NESTING)]
+    Nesting { index: usize },
+    #[error("node {node} of a problem with {nodes} nodes")]
+    Node { node: NodeId, nodes: usize },
+    #[error("the horizon {0} is outside ±{max}", max = crate::limits::MAX_TIME)]
+    Horizon(i64),
+}
+
+/// How deep a received constraint may nest `Or` and `Implies`.
+pub const MAX_NESTING: usize = 32;
 
 impl Problem {
     /// Adds a variable owned by `owner`.
@@ -98,6 +137,138 @@ impl Problem {
             .filter(|c| c.vars().iter().any(|v| self.owner(*v) == node))
             .cloned()
             .collect()
+    }
+
+    /// What node `node` needs of the problem, and nothing more: every variable (so that
+    /// numbering stays the same), its own with their domains and every other node's with
+    /// the problem's whole range in place of its domain, only the constraints that touch
+    /// its own variables, and the horizon of the whole problem. A strategy's node built
+    /// from the part behaves exactly as one built from the whole: both strategies read
+    /// only their own variables' domains and the constraints touching them.
+    pub fn part(&self, node: NodeId) -> Problem {
+        let lo = self.vars.iter().map(|d| d.lo).min().unwrap_or(0);
+        let hi = self.vars.iter().map(|d| d.hi).max().unwrap_or(0);
+        Problem {
+            vars: self
+                .vars
+                .iter()
+                .map(|d| {
+                    if d.owner == node {
+                        d.clone()
+                    } else {
+                        VarDef {
+                            name: d.name.clone(),
+                            owner: d.owner,
+                            lo,
+                            hi,
+                        }
+                    }
+                })
+                .collect(),
+            constraints: self.touching(node),
+            horizon: self.horizon.or_else(|| bounds::horizon_of(self)),
+        }
+    }
+
+    /// Checks a problem that came from elsewhere before any node is built from it:
+    /// variables, owners, domains, constants and coefficients within rade's limits, every
+    /// constraint naming known variables, nesting bounded, and `node` one of its nodes.
+    pub fn check(&self, node: NodeId) -> Result<(), Malformed> {
+        use crate::limits::{time_ok, MAX_COEFFICIENT, MAX_POINTS, MAX_TIME};
+        if self.vars.len() > MAX_POINTS {
+            return Err(Malformed::TooManyVars(self.vars.len()));
+        }
+        for (var, d) in self.vars.iter().enumerate() {
+            if d.owner >= MAX_NODES {
+                return Err(Malformed::Owner {
+                    var,
+                    owner: d.owner,
+                });
+            }
+            if !time_ok(d.lo) || !time_ok(d.hi) {
+                return Err(Malformed::Domain {
+                    var,
+                    lo: d.lo,
+                    hi: d.hi,
+                });
+            }
+        }
+        if let Some(h) = self.horizon.filter(|h| !time_ok(*h)) {
+            return Err(Malformed::Horizon(h));
+        }
+        if node >= self.nodes() {
+            return Err(Malformed::Node {
+                node,
+                nodes: self.nodes(),
+            });
+        }
+        fn walk(
+            c: &Constraint,
+            index: usize,
+            depth: usize,
+            vars: usize,
+        ) -> Result<(), Malformed> {
+            if depth > MAX_NESTING {
+                return Err(Malformed::Nesting { index });
+            }
+            let var = |x: Var| {
+                if (x.0 as usize) < vars {
+                    Ok(())
+                } else {
+                    Err(Malformed::UnknownVar {
+                        index,
+                        var: x.0,
+                        vars,
+                    })
+                }
+            };
+            let number = |what: &'static str, value: i64, max: i64| {
+                if (-max..=max).contains(&value) {
+                    Ok(())
+                } else {
+                    Err(Malformed::Number {
+                        index,
+                        what,
+                        value,
+                        max,
+                    })
+                }
+            };
+            match c {
+                Constraint::Linear { expr, .. } => {
+                    number("a constant", expr.constant, MAX_TIME)?;
+                    for &(a, x) in &expr.terms {
+                        number("a coefficient", a, MAX_COEFFICIENT)?;
+                        var(x)?;
+                    }
+                }
+                Constraint::Quotient {
+                    end,
+                    start,
+                    amount,
+                    speed,
+                } => {
+                    number("an amount", *amount, MAX_TIME)?;
+                    for x in [end, start, speed] {
+                        var(*x)?;
+                    }
+                }
+                Constraint::Or(cs) => {
+                    for c in cs {
+                        walk(c, index, depth + 1, vars)?;
+                    }
+                }
+                Constraint::Implies(a, b) => {
+                    walk(a, index, depth + 1, vars)?;
+                    walk(b, index, depth + 1, vars)?;
+                }
+            }
+            Ok(())
+        }
+        for (index, c) in self.constraints.iter().enumerate() {
+            walk(c, index, 0, self.vars.len())?;
+        }
+        Ok(())
     }
 }
 

@@ -49,10 +49,29 @@ pub fn simulate<S: Strategy>(
     seed: u64,
     budget: u64,
 ) -> Result<Report, SimError> {
+    run::<S>(problem, seed, budget, |id| S::node(problem, id))
+}
+
+/// [`simulate`] with every node built from its own [`Problem::part`], as the nodes of a
+/// check spread over processes are: the same verdict and the same messages.
+pub fn simulate_parts<S: Strategy>(
+    problem: &Problem,
+    seed: u64,
+    budget: u64,
+) -> Result<Report, SimError> {
+    run::<S>(problem, seed, budget, |id| S::node(&problem.part(id), id))
+}
+
+fn run<S: Strategy>(
+    problem: &Problem,
+    seed: u64,
+    budget: u64,
+    node: impl Fn(NodeId) -> Result<S::Node, ProblemError>,
+) -> Result<Report, SimError> {
     let n = problem.nodes();
     let mut nodes: Vec<Terminating<S::Node>> = Vec::with_capacity(n);
     for id in 0..n {
-        nodes.push(Terminating::new(S::node(problem, id)?, id, n));
+        nodes.push(Terminating::new(node(id)?, id, n));
     }
     let mut channels: Channels<<S::Node as DisCspNode>::Msg> = BTreeMap::new();
     let mut counts = Counts::default();
