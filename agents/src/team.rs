@@ -10,9 +10,10 @@
 //! delegation agent knows the other platforms from their DF descriptions alone.
 //!
 //! This module is the one composition root that knows every agent: the agents themselves
-//! know each other only through the messages of `rade-ontology`. It gives each delegation
-//! agent the way to start DisCSP node agents ([`discsp_checks`]) and each operator station
-//! that lends platforms its lender ([`spawn_lender`]).
+//! know each other only through the messages of `rade-ontology`. It gives each platform
+//! its DisCSP host ([`DisCspHost`], which starts the platform's node of every check in the
+//! platform's process) and each operator station that lends platforms its lender
+//! ([`spawn_lender`]).
 //!
 //! [`MessageCounts::of`] counts a sniffed trace as section 7.1 does: only messages between
 //! agents of different platforms, by kind (auction, delegation, constraint), plus the
@@ -31,8 +32,8 @@ use rade_ontology::lending::LENDING_ONTOLOGY;
 use rade_ontology::names;
 use rade_ontology::resource::ONTOLOGY;
 
-use crate::delegation::{CheckStart, DelegationAgent, StartChecks, TeamKnowledge};
-use crate::discsp::{start_check, Reporter};
+use crate::delegation::{DelegationAgent, TeamKnowledge};
+use crate::discsp::DisCspHost;
 use crate::execution::{AsPlanned, ExecutionAgent, LegacySystem};
 use crate::interface::{Approval, InterfaceAgent, Routes};
 use crate::lending::{Admitted, LendingAgent};
@@ -58,6 +59,7 @@ pub fn spawn_platform<M: PlatformModel + 'static>(
         &names::resource(&id),
         ResourceAgent::new(model.clone(), p).publishing(publish),
     )?;
+    agent_platform.spawn_on(&id, &names::discsp_host(&id), DisCspHost::new(&id))?;
     let execution = agent_platform.spawn_on(
         &id,
         &names::execution(&id),
@@ -66,7 +68,7 @@ pub fn spawn_platform<M: PlatformModel + 'static>(
     let delegation = agent_platform.spawn_on(
         &id,
         &names::delegation(&id),
-        DelegationAgent::new(knowledge, Some(id.clone()), discsp_checks()),
+        DelegationAgent::new(knowledge, Some(id.clone())),
     )?;
     agent_platform.spawn_on(
         &id,
@@ -194,35 +196,7 @@ pub fn spawn_operator_with(
     agent_platform.spawn_on(
         name,
         &names::delegation(name),
-        DelegationAgent::new(knowledge, None, discsp_checks()).with_judge(judge),
-    )
-}
-
-/// How a delegation agent starts a distributed check: one [`crate::discsp::DisCspAgent`] per node on the
-/// delegator's agent platform, node 0 reporting to the delegator.
-pub fn discsp_checks() -> StartChecks {
-    Arc::new(
-        |agent_platform: &rade_runtime::AgentPlatform, start: CheckStart| {
-            let report = Reporter::Message(start.report_to);
-            let started = if start.awcs {
-                start_check::<rade_constraints::discsp::Awcs>(
-                    agent_platform,
-                    start.problem,
-                    &start.names,
-                    start.deadline,
-                    report,
-                )
-            } else {
-                start_check::<rade_constraints::discsp::Bounds>(
-                    agent_platform,
-                    start.problem,
-                    &start.names,
-                    start.deadline,
-                    report,
-                )
-            };
-            started.map_err(|e| e.to_string())
-        },
+        DelegationAgent::new(knowledge, None).with_judge(judge),
     )
 }
 
@@ -257,6 +231,13 @@ pub struct MessageCounts {
     pub delegation: u64,
     /// Constraint (DisCSP) messages between platforms.
     pub constraint: u64,
+    /// Of `constraint`, those between the DisCSP node agents of a check (the algorithm's
+    /// and its termination detection's). Their number depends on the order in which
+    /// messages arrive, so it can differ between runs whose nodes run in parallel (on
+    /// several threads or processes); the rest of `constraint` (gathering the platforms'
+    /// constraints, starting the nodes, results and verdicts) does not.
+    #[serde(default)]
+    pub discsp_nodes: u64,
     /// Capability lookups: messages with the DF.
     pub lookup: u64,
     /// Messages inside a platform (interface relays, bookings, execution hand-overs).
@@ -270,6 +251,7 @@ impl std::ops::AddAssign for MessageCounts {
         self.auction += o.auction;
         self.delegation += o.delegation;
         self.constraint += o.constraint;
+        self.discsp_nodes += o.discsp_nodes;
         self.lookup += o.lookup;
         self.local += o.local;
         self.other += o.other;
@@ -369,7 +351,13 @@ impl MessageCounter {
                 (Some(a), Some(b)) if a != b => match kind {
                     Kind::Auction => c.auction += 1,
                     Kind::Delegation => c.delegation += 1,
-                    Kind::Constraint => c.constraint += 1,
+                    Kind::Constraint => {
+                        c.constraint += 1;
+                        if names::is_discsp_node(m.sender_name()) && names::is_discsp_node(&r.name)
+                        {
+                            c.discsp_nodes += 1;
+                        }
+                    }
                     Kind::Lookup | Kind::Other => c.other += 1,
                 },
                 (Some(_), Some(_)) => c.local += 1,

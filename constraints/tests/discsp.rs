@@ -324,14 +324,24 @@ fn a_part_holds_only_what_its_node_needs() {
     p.constrain(Constraint::difference(a, b, -2)); // shared: b ≥ a + 2
     p.constrain(Constraint::difference(b, c, -5)); // node 1's own: c ≥ b + 5
     let part = p.part(0);
-    assert_eq!(part.constraints.len(), 1, "node 0 does not see node 1's own constraint");
-    assert_eq!((part.vars[1].lo, part.vars[1].hi), (0, 20), "nor node 1's bound");
+    assert_eq!(
+        part.constraints.len(),
+        1,
+        "node 0 does not see node 1's own constraint"
+    );
+    assert_eq!(
+        (part.vars[1].lo, part.vars[1].hi),
+        (0, 20),
+        "nor node 1's bound"
+    );
     assert_eq!((part.vars[0].lo, part.vars[0].hi), (0, 20));
     assert_eq!(p.part(1).constraints.len(), 2);
     // The whole problem's horizon, not one computed from the part: 2 + 5 + 7.
     assert_eq!(part.horizon, Some(14));
     assert_eq!(
-        simulate_parts::<Bounds>(&p, 1, BUDGET).unwrap().verdict,
+        simulate_parts::<Bounds>(&p, 1, BUDGET)
+            .expect("finishes")
+            .verdict,
         Verdict::Consistent(vec![0, 7, 12])
     );
 }
@@ -346,16 +356,29 @@ fn a_malformed_problem_from_a_peer_is_refused_with_what_is_wrong() {
     assert_eq!(p.check(2), Err(Malformed::Node { node: 2, nodes: 2 }));
     let mut bad = p.clone();
     bad.constrain(Constraint::difference(a, Var(9), 0));
-    assert!(matches!(bad.check(0), Err(Malformed::UnknownVar { index: 1, var: 9, .. })));
+    assert!(matches!(
+        bad.check(0),
+        Err(Malformed::UnknownVar {
+            index: 1,
+            var: 9,
+            ..
+        })
+    ));
     let mut bad = p.clone();
     bad.vars[1].owner = 1 << 40;
     assert!(matches!(bad.check(0), Err(Malformed::Owner { var: 1, .. })));
     let mut bad = p.clone();
     bad.vars[0].hi = i64::MAX;
-    assert!(matches!(bad.check(0), Err(Malformed::Domain { var: 0, .. })));
+    assert!(matches!(
+        bad.check(0),
+        Err(Malformed::Domain { var: 0, .. })
+    ));
     let mut bad = p.clone();
     bad.constrain(Constraint::difference(a, b, i64::MIN / 2));
-    assert!(matches!(bad.check(0), Err(Malformed::Number { index: 1, .. })));
+    assert!(matches!(
+        bad.check(0),
+        Err(Malformed::Number { index: 1, .. })
+    ));
     let mut deep = Constraint::difference(a, b, 0);
     for _ in 0..40 {
         deep = Constraint::Or(vec![deep]);
@@ -364,6 +387,9 @@ fn a_malformed_problem_from_a_peer_is_refused_with_what_is_wrong() {
     bad.constrain(deep);
     assert_eq!(bad.check(0), Err(Malformed::Nesting { index: 1 }));
     // Every message names what is wrong.
-    let text = bad.check(0).unwrap_err().to_string();
-    assert!(text.contains("constraint 1") && text.contains("32"), "{text}");
+    let text = bad.check(0).expect_err("refused").to_string();
+    assert!(
+        text.contains("constraint 1") && text.contains("32"),
+        "{text}"
+    );
 }

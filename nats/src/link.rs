@@ -32,6 +32,11 @@ pub struct NatsOptions {
     pub give_up: Duration,
     /// How long [`NatsLink::join`] waits for the connection.
     pub connect_timeout: Duration,
+    /// At most this many messages unacknowledged at once; the next wait, in routing
+    /// order, until one is acknowledged. A receiver's backlog stays far below its
+    /// subscription's capacity, so a burst (a DisCSP check's thousands of messages) is
+    /// slowed down rather than dropped as a slow consumer and retried in a storm.
+    pub window: usize,
 }
 
 impl NatsOptions {
@@ -45,6 +50,7 @@ impl NatsOptions {
             ack_timeout: Duration::from_millis(250),
             give_up: Duration::from_secs(30),
             connect_timeout: Duration::from_secs(10),
+            window: 1024,
         }
     }
     /// With these credentials.
@@ -120,6 +126,8 @@ struct Pending {
     out: Arc<Out>,
     first: Instant,
     last: Instant,
+    /// How often it was published again: each retry waits twice as long, up to 8 acks.
+    tries: u32,
 }
 
 struct Shared {
@@ -136,6 +144,8 @@ struct Shared {
     fenced: AtomicBool,
     tx: UnboundedSender<Arc<Out>>,
     options: NatsOptions,
+    /// One permit per message that may be unacknowledged ([`NatsOptions::window`]).
+    window: Arc<tokio::sync::Semaphore>,
 }
 
 /// How many message ids a process remembers to drop repeats.
@@ -151,6 +161,11 @@ impl Shared {
                 .map(String::as_str)
                 .chain(std::iter::once(self.process.as_str())),
         )
+    }
+
+    /// A pending message is settled (acknowledged, refused or given back): the next may go.
+    fn settled(&self) {
+        self.window.add_permits(1);
     }
 
     fn give_back(&self, out: &Out, why: &str) {
@@ -256,6 +271,7 @@ impl NatsLink {
             fenced: AtomicBool::new(false),
             process: key,
             tx,
+            window: Arc::new(tokio::sync::Semaphore::new(options.window.max(1))),
             options,
         });
         let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), NatsError>>();
@@ -458,6 +474,11 @@ async fn send_out(s: &Shared, client: &Client, out: &Out) {
 /// agents keep their order.
 async fn publish(s: Arc<Shared>, client: Client, mut rx: UnboundedReceiver<Arc<Out>>) {
     while let Some(out) = rx.recv().await {
+        match s.window.clone().acquire_owned().await {
+            // Given back by `settled`.
+            Ok(permit) => permit.forget(),
+            Err(_) => return,
+        }
         let now = Instant::now();
         s.pending.insert(
             out.id,
@@ -465,6 +486,7 @@ async fn publish(s: Arc<Shared>, client: Client, mut rx: UnboundedReceiver<Arc<O
                 out: out.clone(),
                 first: now,
                 last: now,
+                tries: 0,
             },
         );
         s.counters.sent.fetch_add(1, Ordering::Relaxed);
@@ -490,6 +512,7 @@ async fn acknowledged(s: Arc<Shared>, mut acks: async_nats::Subscriber) {
         let Some((_, p)) = s.pending.remove(&id) else {
             continue;
         };
+        s.settled();
         let text = String::from_utf8_lossy(&m.payload);
         if text == "ok" {
             s.counters.acked.fetch_add(1, Ordering::Relaxed);
@@ -508,7 +531,9 @@ async fn retry(s: Arc<Shared>, client: Client) {
         let due: Vec<u64> = s
             .pending
             .iter()
-            .filter(|p| now.saturating_duration_since(p.last) >= o.ack_timeout)
+            .filter(|p| {
+                now.saturating_duration_since(p.last) >= o.ack_timeout * (1 << p.tries.min(3))
+            })
             .map(|p| *p.key())
             .collect();
         for id in due {
@@ -520,6 +545,7 @@ async fn retry(s: Arc<Shared>, client: Client) {
             if lost || expired {
                 drop(p);
                 if let Some((_, p)) = s.pending.remove(&id) {
+                    s.settled();
                     let why = if lost {
                         "agent unreachable: its node was found lost (no heartbeat within its lease)"
                             .to_string()
@@ -535,6 +561,7 @@ async fn retry(s: Arc<Shared>, client: Client) {
                 continue;
             }
             p.last = now;
+            p.tries += 1;
             let out = p.out.clone();
             drop(p);
             s.counters.retried.fetch_add(1, Ordering::Relaxed);

@@ -10,6 +10,12 @@ pub fn discsp(platform: &str, k: u64) -> String {
     format!("{platform}-discsp{k}")
 }
 
+/// `platform`'s DisCSP host: the agent that starts the platform's node of each check in
+/// the platform's own process.
+pub fn discsp_host(platform: &str) -> String {
+    format!("{platform}-discsp")
+}
+
 pub fn interface(platform: &str) -> String {
     format!("{platform}-interface")
 }
@@ -21,6 +27,15 @@ pub fn delegation(platform: &str) -> String {
 }
 pub fn execution(platform: &str) -> String {
     format!("{platform}-execution")
+}
+
+/// Is `agent` a DisCSP node agent of a check ([`discsp`]; not a host)?
+pub fn is_discsp_node(agent: &str) -> bool {
+    let local = agent.split('@').next().unwrap_or(agent);
+    local.rsplit_once('-').is_some_and(|(_, role)| {
+        role.strip_prefix("discsp")
+            .is_some_and(|k| !k.is_empty() && k.bytes().all(|b| b.is_ascii_digit()))
+    })
 }
 
 /// The platform an agent belongs to, from its name (`None` for the agent platform's own

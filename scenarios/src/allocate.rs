@@ -169,8 +169,10 @@ pub fn search_with_agents<M: PlatformModel + 'static>(
             let mut processes = Vec::new();
             let mut remote = MessageCounts::default();
             if let Some(c) = cluster.as_mut() {
-                remote = c.counts(&p, Duration::from_secs(10)).await.counts;
-                processes = c.processes();
+                let tally = c.counts(&p, Duration::from_secs(10)).await;
+                remote = tally.counts;
+                let main = counter.lock().map(|c| c.counts).ok();
+                processes = c.processes_counted(main, Some(&tally));
             }
             let outcome = if r.allocated {
                 Outcome::Allocated {
@@ -393,6 +395,7 @@ fn agents_json(a: &Option<AgentStats>) -> (serde_json::Value, serde_json::Value)
                 "auction": a.messages.auction,
                 "delegation": a.messages.delegation,
                 "constraint": a.messages.constraint,
+                "discsp_nodes": a.messages.discsp_nodes,
                 "lookup": a.messages.lookup,
                 "local": a.messages.local,
             }),
@@ -508,11 +511,12 @@ pub fn peak_rss_kb() -> Option<u64> {
 /// search was distributed.
 fn agents_line(m: &MessageCounts, a: &AgentStats, c: &Counters) -> String {
     let mut out = format!(
-        "  by agents: {} messages between platforms (auction {}, delegation {}, constraint {}), {} with the DF, {} inside platforms\n",
+        "  by agents: {} messages between platforms (auction {}, delegation {}, constraint {}, of which {} between DisCSP nodes), {} with the DF, {} inside platforms\n",
         m.between_platforms(),
         m.auction,
         m.delegation,
         m.constraint,
+        m.discsp_nodes,
         m.lookup,
         m.local
     );

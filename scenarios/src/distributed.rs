@@ -99,6 +99,8 @@ pub async fn wait_for_registrations(
 pub struct Tally {
     pub counts: MessageCounts,
     pub offers: Vec<(u64, crate::offers::Offer)>,
+    /// What each node's agents sent, by platform.
+    pub sent: Vec<(String, MessageCounts)>,
 }
 
 impl Tally {
@@ -178,6 +180,9 @@ pub struct ProcessInfo {
     pub platform: String,
     pub pid: u32,
     pub host: String,
+    /// The messages this process's agents sent, by kind (when they were counted).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sent: Option<MessageCounts>,
 }
 
 /// How the nodes are started.
@@ -403,16 +408,33 @@ impl Cluster {
     /// Every process of the run: the main one (named after its operator station) and one
     /// per platform.
     pub fn processes(&self) -> Vec<ProcessInfo> {
+        self.processes_counted(None, None)
+    }
+
+    /// [`Cluster::processes`] with what each sent: `main` the main process's counts,
+    /// `tally` the nodes' ([`Cluster::counts`]).
+    pub fn processes_counted(
+        &self,
+        main: Option<MessageCounts>,
+        tally: Option<&Tally>,
+    ) -> Vec<ProcessInfo> {
         let h = host();
         let mut v = vec![ProcessInfo {
             platform: self.operator.clone(),
             pid: std::process::id(),
             host: h.clone(),
+            sent: main,
         }];
         v.extend(self.nodes.iter().map(|n| ProcessInfo {
             platform: n.platform.clone(),
             pid: n.child.id(),
             host: h.clone(),
+            sent: tally.and_then(|t| {
+                t.sent
+                    .iter()
+                    .find(|(p, _)| *p == n.platform)
+                    .map(|(_, c)| *c)
+            }),
         }));
         v
     }
@@ -466,6 +488,7 @@ impl Cluster {
                 let Some(v) = answer else { continue };
                 if let Ok(c) = serde_json::from_value::<MessageCounts>(v["counts"].clone()) {
                     total.counts += c;
+                    total.sent.push((n.platform.clone(), c));
                 }
                 if let Ok(o) =
                     serde_json::from_value::<Vec<(u64, crate::offers::Offer)>>(v["offers"].clone())

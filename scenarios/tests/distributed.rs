@@ -27,6 +27,22 @@ fn allocate(instance: &str, extra: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("json")
 }
 
+/// A report's message counts with the DisCSP nodes' own messages taken out of `constraint`:
+/// their number depends on the order in which messages arrive once the nodes run in
+/// parallel (threads, processes); every other count does not. Both runs must have had
+/// node messages, and as many as the algorithm can send for this check.
+fn deterministic_messages(report: &serde_json::Value, what: &str) -> serde_json::Value {
+    let mut m = report["messages"].clone();
+    let nodes = m["discsp_nodes"].as_u64().unwrap_or(0);
+    let constraint = m["constraint"].as_u64().unwrap_or(0);
+    assert!(nodes > 0, "{what}: no DisCSP node messages in {m}");
+    assert!(nodes < constraint, "{what}: {m}");
+    let o = m.as_object_mut().expect("messages");
+    o.remove("discsp_nodes");
+    o.insert("constraint".into(), (constraint - nodes).into());
+    m
+}
+
 fn alive(pid: u64) -> bool {
     std::path::Path::new(&format!("/proc/{pid}")).exists()
         && !std::fs::read_to_string(format!("/proc/{pid}/stat"))
@@ -39,16 +55,25 @@ fn one_process_per_platform_allocates_as_one_process_does() {
     for (instance, platforms) in [("C1-P2.json", 2), ("C2-P3.json", 3), ("C3-P4.json", 4)] {
         let one = allocate(instance, &[]);
         let spread = allocate(instance, &["--distributed"]);
-        for key in [
-            "allocated",
-            "expected_execution_time",
-            "elementary",
-            "messages",
-        ] {
+        for key in ["allocated", "expected_execution_time", "elementary"] {
             assert_eq!(one[key], spread[key], "{instance}: {key}");
         }
+        assert_eq!(
+            deterministic_messages(&one, instance),
+            deterministic_messages(&spread, instance),
+            "{instance}: messages"
+        );
         assert!(one.get("processes").is_none(), "{instance}: {one}");
         let processes = spread["processes"].as_array().expect("processes");
+        // Each platform's DisCSP node ran in the platform's own process: the main
+        // process (the operator's) sent no node message, the platforms' all of them.
+        let nodes_of = |p: &serde_json::Value| p["sent"]["discsp_nodes"].as_u64().expect("sent");
+        assert_eq!(nodes_of(&processes[0]), 0, "{instance}: {processes:?}");
+        assert_eq!(
+            processes.iter().map(nodes_of).sum::<u64>(),
+            spread["messages"]["discsp_nodes"].as_u64().unwrap_or(0),
+            "{instance}: {processes:?}"
+        );
         assert_eq!(processes.len(), platforms + 1, "{instance}: {processes:?}");
         let mut pids: Vec<u64> = processes
             .iter()
@@ -325,14 +350,14 @@ fn the_platforms_on_several_threads_give_the_same_runs() {
     for instance in ["C2-P3.json", "C3-P4.json"] {
         let one = allocate(instance, &[]);
         let three = allocate(instance, &["--threads", "3"]);
-        for key in [
-            "allocated",
-            "expected_execution_time",
-            "elementary",
-            "messages",
-        ] {
+        for key in ["allocated", "expected_execution_time", "elementary"] {
             assert_eq!(one[key], three[key], "{instance}: {key}");
         }
+        assert_eq!(
+            deterministic_messages(&one, instance),
+            deterministic_messages(&three, instance),
+            "{instance}: messages"
+        );
     }
     let (one, _) = execute("C2-P3.json", &["--fault", "lose:P2@100"]);
     let (two, _) = execute("C2-P3.json", &["--fault", "lose:P2@100", "--threads", "2"]);

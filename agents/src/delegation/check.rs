@@ -18,40 +18,24 @@
 //! (no bound, or room under it), the allocation stands with the platforms' schedule:
 //! the offered times and the makespan become theirs, and the result says `rescheduled`.
 //!
-//! All node agents run in this process, so the root's independent re-verification of a
-//! claimed solution reads every constraint, the private ones included; no other node acts
-//! on a constraint that does not involve its own points.
+//! Each node runs in its platform's process: the delegator asks every platform's DisCSP
+//! host (`{platform}-discsp`) by a `fipa-request` ([`rade_ontology::discsp::StartNode`],
+//! counted as constraint messages) to start its node with only its part of the problem
+//! (its own points' domains and the constraints touching them, so one platform's own
+//! constraints go to its node alone), node 0's host last, once every other node runs. Node 0
+//! re-verifies a claimed solution against its part; the delegator, which holds the whole
+//! network, re-verifies it against every constraint before it stands.
 
 use std::collections::HashMap;
-use std::sync::Arc;
-use std::time::Duration;
 
 use rade_acl::{AclMessage, AgentId, Protocol};
+use rade_ontology::discsp::{start_content, StartNode};
 use rade_ontology::names;
 use rade_ontology::resource::{constraints_act, read_constraints, request, OwnConstraints};
 use rade_runtime::{AgentContext, InitiatorHandler};
 use rade_tst::Node;
 
 use super::{AfterCheck, DelegationAgent, Phase};
-
-/// What a delegator asks of [`StartChecks`]: a distributed check of `problem`, node `i` an
-/// agent named `names[i]`, giving its verdict within `deadline` (by AWCS if `awcs`, else by
-/// bounds propagation) as an `inform` in ontology [`rade_ontology::discsp::ONTOLOGY`] to
-/// `report_to` (content [`rade_ontology::discsp::ReportMessage`]).
-#[derive(Debug, Clone)]
-pub struct CheckStart {
-    pub problem: rade_constraints::discsp::Problem,
-    pub names: Vec<String>,
-    pub deadline: Duration,
-    pub awcs: bool,
-    pub report_to: AgentId,
-}
-
-/// Starts the node agents of a check on the agent platform and returns the check's
-/// conversation id (or why they could not be started). The delegation agent does not
-/// know the node agents' code: the composition root gives it this function.
-pub type StartChecks =
-    Arc<dyn Fn(&rade_runtime::AgentPlatform, CheckStart) -> Result<String, String> + Send + Sync>;
 
 /// A check gathering the platforms' own constraints.
 pub(super) struct Gathering {
@@ -69,6 +53,10 @@ pub(super) struct Gathering {
 /// A check running on the platforms' DisCSP nodes.
 pub(super) struct Checking {
     pub(super) conversation: String,
+    /// Nodes whose host has not said yet that they run, node 0's excluded.
+    waiting: usize,
+    /// Node 0's host and request, sent once every other node runs.
+    first: Option<(AgentId, String)>,
     problem: rade_constraints::discsp::Problem,
     net: rade_allocate::Network,
     after: AfterCheck,
@@ -261,35 +249,125 @@ impl DelegationAgent {
                 }
             }
         }
-        let k = CHECKS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let agent_names: Vec<String> = (0..team.platforms())
-            .map(|p| names::discsp(team.name(p), k))
+        // Node agents are named by a number no other check of any process takes: a hash
+        // of the check's conversation id, which is unique across processes.
+        let conversation = ctx.platform().new_conversation_id(&ctx.aid().name);
+        let k = fnv(&conversation) >> 11;
+        self.checks += 1;
+        // One node per platform that owns a point: a platform with none (one lost, for
+        // a repair) takes no part.
+        let mut problem = problem;
+        let mut owners: Vec<usize> = problem.vars.iter().map(|v| v.owner).collect();
+        owners.sort_unstable();
+        owners.dedup();
+        for v in &mut problem.vars {
+            v.owner = owners.binary_search(&v.owner).unwrap_or(0);
+        }
+        let n = problem.nodes();
+        let platforms: Vec<String> = (0..n)
+            .map(|i| team.name(owners.get(i).copied().unwrap_or(0)).to_string())
+            .collect();
+        let peers: Vec<String> = platforms
+            .iter()
+            .map(|p| ctx.platform().full_name(&names::discsp(p, k)))
             .collect();
         let deadline = ctx.platform().timeouts().result;
-        let start = CheckStart {
-            problem: problem.clone(),
-            names: agent_names,
-            deadline,
-            awcs: job.request.awcs,
-            report_to: ctx.aid().clone(),
-        };
-        let started = (self.checks)(ctx.platform(), start);
-        match started {
-            Ok(conversation) => {
-                job.discsp_checks += 1;
-                if job.request.awcs {
-                    job.awcs_invocations += 1;
-                }
-                job.phase = Phase::Checking(Checking {
-                    conversation,
-                    problem,
-                    net: g.net,
-                    after: g.after,
-                    own,
-                });
-            }
-            Err(e) => self.fail_job(id, ctx, &format!("the DisCSP check: {e}")),
+        let mut requests = Vec::with_capacity(n);
+        for (node, p) in platforms.iter().enumerate() {
+            let start = StartNode {
+                conversation: conversation.clone(),
+                node,
+                peers: peers.clone(),
+                platforms: platforms.clone(),
+                awcs: job.request.awcs,
+                deadline_ms: deadline.as_millis().clamp(1, u128::from(u64::MAX)) as u64,
+                report_to: ctx.aid().name.clone(),
+                part: problem.part(node),
+            };
+            let host = Self::aid(ctx, &names::discsp_host(p));
+            requests.push((host, start_content(&start)));
         }
+        job.discsp_checks += 1;
+        if job.request.awcs {
+            job.awcs_invocations += 1;
+        }
+        let mut requests = requests.into_iter();
+        let first = requests.next();
+        let rest: Vec<(AgentId, String)> = requests.collect();
+        job.phase = Phase::Checking(Checking {
+            conversation,
+            waiting: rest.len(),
+            first,
+            problem,
+            net: g.net,
+            after: g.after,
+            own,
+        });
+        tracing::debug!(agent = %ctx.aid(), "job {id}: a DisCSP check on {n} nodes starts");
+        if rest.is_empty() {
+            self.start_first_node(id, ctx);
+        }
+        for (node, (host, content)) in rest.into_iter().enumerate() {
+            self.ask_host(id, node + 1, host, content, ctx);
+        }
+    }
+
+    /// Asks a DisCSP host to start node `node` of job `id`'s check.
+    fn ask_host(
+        &mut self,
+        id: u64,
+        node: usize,
+        host: AgentId,
+        content: String,
+        ctx: &mut AgentContext<Self>,
+    ) {
+        let msg = AclMessage::new(rade_acl::Performative::Request)
+            .with_receiver(host)
+            .with_ontology(rade_ontology::discsp::ONTOLOGY)
+            .with_language("json")
+            .with_content(content);
+        if let Err(e) = ctx.initiate(Protocol::Request, msg, HostAnswer { job: id, node }) {
+            self.node_not_started(id, node, &format!("cannot ask: {e}"), ctx);
+        }
+    }
+
+    /// Node 0 starts the check once every other node runs.
+    fn start_first_node(&mut self, id: u64, ctx: &mut AgentContext<Self>) {
+        let Some(Phase::Checking(c)) = self.jobs.get_mut(&id).map(|j| &mut j.phase) else {
+            return;
+        };
+        if let Some((host, content)) = c.first.take() {
+            self.ask_host(id, 0, host, content, ctx);
+        }
+    }
+
+    /// A host says its node runs.
+    fn node_started(&mut self, id: u64, node: usize, ctx: &mut AgentContext<Self>) {
+        let Some(Phase::Checking(c)) = self.jobs.get_mut(&id).map(|j| &mut j.phase) else {
+            return;
+        };
+        if node == 0 {
+            return;
+        }
+        c.waiting = c.waiting.saturating_sub(1);
+        if c.waiting == 0 {
+            self.start_first_node(id, ctx);
+        }
+    }
+
+    /// A host could not start its node (or could not be reached): the platform cannot
+    /// vouch for its part, and the check says no.
+    fn node_not_started(&mut self, id: u64, node: usize, why: &str, ctx: &mut AgentContext<Self>) {
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
+        let Phase::Checking(c) = std::mem::replace(&mut job.phase, Phase::Delegating) else {
+            // A late answer for a check that is over.
+            return;
+        };
+        let why = format!("DisCSP node {node} did not start: {why}");
+        tracing::info!(agent = %ctx.aid(), "check of job {id}: {why}");
+        self.check_said_no(id, c.after, &why, None, ctx);
     }
 
     /// The check rejects the allocation (or, after a step, its prefix). `own`: the
@@ -352,6 +430,7 @@ impl DelegationAgent {
         let Phase::Checking(c) = std::mem::replace(&mut job.phase, Phase::Delegating) else {
             return;
         };
+        tracing::debug!(agent = %ctx.aid(), "job {id}: the DisCSP check's verdict arrived");
         let verdict = rade_ontology::discsp::read_report(msg.content.as_deref().unwrap_or(""));
         let solution = match verdict {
             Err(e) => Err(e),
@@ -364,6 +443,12 @@ impl DelegationAgent {
                 (None, Some(s)) => Ok(s),
             },
         };
+        // The nodes each verified their part; the whole network is checked here.
+        let solution = solution.and_then(|s| {
+            rade_constraints::discsp::verify(&c.problem, &s)
+                .map(|()| s)
+                .map_err(|e| format!("the nodes' schedule breaks the network: {e}"))
+        });
         let solution = match solution {
             Ok(s) => s,
             Err(why) => {
@@ -405,8 +490,37 @@ impl DelegationAgent {
     }
 }
 
-/// Numbers the DisCSP checks of this process, for unique agent names.
-pub(super) static CHECKS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+/// FNV-1a, 64 bits: the same number for the same text in every process.
+fn fnv(text: &str) -> u64 {
+    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// A DisCSP host's answer to a request to start a node.
+struct HostAnswer {
+    job: u64,
+    node: usize,
+}
+
+impl InitiatorHandler<DelegationAgent> for HostAnswer {
+    fn handle_inform(
+        &mut self,
+        a: &mut DelegationAgent,
+        _m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.node_started(self.job, self.node, ctx);
+    }
+    fn handle_no_result(
+        &mut self,
+        a: &mut DelegationAgent,
+        why: &str,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.node_not_started(self.job, self.node, why, ctx);
+    }
+}
 
 /// The allocation's constraint network as a distributed CSP: one variable per time point
 /// (the origin is fixed at 0, so its edges become domain bounds), owned by the DisCSP node

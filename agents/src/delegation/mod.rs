@@ -113,7 +113,6 @@
 mod allocator;
 mod backjump;
 mod check;
-pub use check::{CheckStart, StartChecks};
 mod delegate;
 mod delegatee;
 mod delegator;
@@ -509,8 +508,8 @@ pub struct DelegationAgent {
     delegated: HashMap<u64, Delegated>,
     memories: HashMap<String, Memory>,
     next_id: u64,
-    /// Starts the DisCSP node agents of a check (given by whoever sets up the team).
-    checks: StartChecks,
+    /// Numbers this agent's DisCSP checks (their node agents' names).
+    checks: u64,
     /// Platforms found lost (their lease ran out): no longer asked to bid or given a task,
     /// whatever was remembered of their bids.
     lost: std::collections::HashSet<String>,
@@ -531,16 +530,11 @@ impl DelegationAgent {
     /// other platforms only from their DF descriptions, which `knowledge` turns into the
     /// model its searches use.
     ///
-    /// `checks` starts the DisCSP node agents of a distributed check ([`StartChecks`]): the
-    /// node agents are not this agent's code, so whoever sets up the team gives it the way
-    /// to start them (`rade_agents::team` starts `rade_agents::discsp`'s).
-    pub fn new(
-        knowledge: Arc<dyn TeamKnowledge>,
-        platform: Option<String>,
-        checks: StartChecks,
-    ) -> Self {
+    /// Its DisCSP checks run on the platforms' DisCSP hosts (`rade_agents::discsp`), which
+    /// it knows only by their names and messages ([`rade_ontology::discsp::StartNode`]).
+    pub fn new(knowledge: Arc<dyn TeamKnowledge>, platform: Option<String>) -> Self {
         DelegationAgent {
-            checks,
+            checks: 0,
             team: knowledge.team(&[]),
             view: view::TeamView::new(knowledge),
             platform,

@@ -36,6 +36,8 @@ pub struct BoundsNode {
     horizon: i64,
     no_solution: bool,
     all_nodes: usize,
+    /// This node's variables whose lower bound rose since the last flush.
+    dirty: BTreeSet<Var>,
 }
 
 /// The horizon a bounds node computes from the whole `problem` (the sum of positive gaps
@@ -128,6 +130,7 @@ impl Strategy for Bounds {
             horizon,
             no_solution: false,
             all_nodes: problem.nodes(),
+            dirty: BTreeSet::new(),
         })
     }
 }
@@ -176,17 +179,9 @@ impl BoundsNode {
                 }
             }
         }
-        for v in changed {
-            for &n in self.audience.get(&v).into_iter().flatten() {
-                out.push((
-                    n,
-                    BoundsMsg::Lower {
-                        var: v,
-                        lower: self.lower[&v],
-                    },
-                ));
-            }
-        }
+        // Sent when flushed: a bound raised again by the messages still waiting goes out
+        // once, with its latest value.
+        self.dirty.extend(changed);
     }
 
     fn fail(&mut self, out: &mut Vec<(NodeId, BoundsMsg)>) {
@@ -245,6 +240,30 @@ impl DisCspNode for BoundsNode {
             BoundsMsg::NoSolution => self.no_solution = true,
         }
         out
+    }
+
+    fn flush(&mut self) -> Vec<(NodeId, BoundsMsg)> {
+        let mut out = Vec::new();
+        if self.no_solution {
+            self.dirty.clear();
+            return out;
+        }
+        for v in std::mem::take(&mut self.dirty) {
+            for &n in self.audience.get(&v).into_iter().flatten() {
+                out.push((
+                    n,
+                    BoundsMsg::Lower {
+                        var: v,
+                        lower: self.lower[&v],
+                    },
+                ));
+            }
+        }
+        out
+    }
+
+    fn pending(&self) -> bool {
+        !self.no_solution && !self.dirty.is_empty()
     }
 
     fn result(&self) -> NodeResult {

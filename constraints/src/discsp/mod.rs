@@ -202,12 +202,7 @@ impl Problem {
                 nodes: self.nodes(),
             });
         }
-        fn walk(
-            c: &Constraint,
-            index: usize,
-            depth: usize,
-            vars: usize,
-        ) -> Result<(), Malformed> {
+        fn walk(c: &Constraint, index: usize, depth: usize, vars: usize) -> Result<(), Malformed> {
             if depth > MAX_NESTING {
                 return Err(Malformed::Nesting { index });
             }
@@ -325,6 +320,18 @@ pub trait DisCspNode {
     fn result(&self) -> NodeResult;
     /// A short label per message kind, for counting.
     fn kind(msg: &Self::Msg) -> &'static str;
+    /// Messages the node held back to send the latest of several at once ([`Bounds`]
+    /// sends each lower bound that rose only when flushed, so that bounds raised again by
+    /// the messages already waiting for it go out once). A driver flushes a node that has
+    /// some ([`DisCspNode::pending`]) once it has no message waiting for it; until then the
+    /// node is not passive. By default nothing is held.
+    fn flush(&mut self) -> Vec<(NodeId, Self::Msg)> {
+        Vec::new()
+    }
+    /// Does the node hold messages back?
+    fn pending(&self) -> bool {
+        false
+    }
 }
 
 /// A DisCSP algorithm: builds the node for each participant.
@@ -403,7 +410,7 @@ impl<N: DisCspNode> Terminating<N> {
         &mut self,
         mut out: Vec<(NodeId, Wrapped<N::Msg>)>,
     ) -> Vec<(NodeId, Wrapped<N::Msg>)> {
-        if self.deficit == 0 && self.engaged {
+        if self.deficit == 0 && self.engaged && !self.inner.pending() {
             if self.id == 0 {
                 self.terminated = true;
             } else if let Some(p) = self.parent.take() {
@@ -412,6 +419,18 @@ impl<N: DisCspNode> Terminating<N> {
             }
         }
         out
+    }
+
+    /// Does the node hold messages back ([`DisCspNode::flush`])?
+    pub fn pending(&self) -> bool {
+        self.inner.pending()
+    }
+
+    /// Sends what the node held back: call it once no message is waiting for the node.
+    pub fn flush(&mut self) -> Vec<(NodeId, Wrapped<N::Msg>)> {
+        let held = self.inner.flush();
+        let out = self.wrap(held);
+        self.settle(out)
     }
 
     /// Node 0: starts the computation.

@@ -103,7 +103,16 @@ fn run<S: Strategy>(
             .map(|(k, _)| *k)
             .collect();
         if ready.is_empty() {
-            break;
+            // Nothing travels: every node that held messages back sends them.
+            let held: Vec<NodeId> = (0..n).filter(|&i| nodes[i].pending()).collect();
+            if held.is_empty() {
+                break;
+            }
+            for i in held {
+                let out = nodes[i].flush();
+                post(i, out, &mut channels, &mut counts);
+            }
+            continue;
         }
         if deliveries >= budget {
             return Err(SimError::Budget(budget));
@@ -116,7 +125,12 @@ fn run<S: Strategy>(
         let Some(m) = channels.get_mut(&(from, to)).and_then(VecDeque::pop_front) else {
             continue;
         };
-        let out = nodes[to].handle(from, m);
+        let mut out = nodes[to].handle(from, m);
+        // Flushed once nothing more waits for it, as the actor does.
+        let waiting = channels.iter().any(|((_, r), q)| *r == to && !q.is_empty());
+        if !waiting && nodes[to].pending() {
+            out.extend(nodes[to].flush());
+        }
         post(to, out, &mut channels, &mut counts);
     }
     let results: Vec<NodeResult> = nodes.iter().map(|t| t.inner.result()).collect();
