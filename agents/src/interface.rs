@@ -13,9 +13,11 @@
 //! Both conversations are ordinary protocol conversations, so both pass the conformance
 //! monitor. Late or stray answers are logged, never forwarded twice.
 
-use std::collections::HashMap;
+use std::collections::{BTreeSet, HashMap};
+use std::sync::{Arc, Mutex};
 
 use rade_acl::{content, AclMessage, AgentId, Performative};
+use rade_ontology::names;
 use rade_runtime::{Agent, AgentContext};
 
 /// Decides whether a request may reach the platform: `Err(reason)` to refuse it.
@@ -69,6 +71,64 @@ pub fn only_from(allowed: Vec<String>) -> Approval {
     })
 }
 
+/// Who may use a platform: platform and station names (`P1`, `OP1`), each admitting every
+/// agent of that platform or station. Shared between the platform's interface (which
+/// reads it) and its owner (who extends it).
+#[derive(Debug, Clone, Default)]
+pub struct Admitted(Arc<Mutex<BTreeSet<String>>>);
+
+impl Admitted {
+    /// Admitting `names` at first.
+    pub fn new<S: Into<String>>(names: impl IntoIterator<Item = S>) -> Self {
+        Admitted(Arc::new(Mutex::new(
+            names.into_iter().map(Into::into).collect(),
+        )))
+    }
+
+    /// Admits `names` from now on.
+    pub fn admit<S: Into<String>>(&self, names: impl IntoIterator<Item = S>) {
+        if let Ok(mut s) = self.0.lock() {
+            s.extend(names.into_iter().map(Into::into));
+        }
+    }
+
+    /// Does it admit the agent named `sender` (qualified or not)?
+    pub fn admits(&self, sender: &str) -> bool {
+        let local = sender.split('@').next().unwrap_or(sender);
+        let owner = names::platform_of(sender).unwrap_or(local);
+        self.0
+            .lock()
+            .map(|s| s.contains(owner) || s.contains(local))
+            .unwrap_or(false)
+    }
+
+    /// Every name admitted.
+    pub fn names(&self) -> Vec<String> {
+        self.0
+            .lock()
+            .map(|s| s.iter().cloned().collect())
+            .unwrap_or_default()
+    }
+
+    /// The interface approval policy that reads this list (an interface agent's
+    /// `Approval`).
+    #[allow(clippy::type_complexity)]
+    pub fn policy(&self) -> Box<dyn Fn(&AclMessage) -> Result<(), String> + Send> {
+        let me = self.clone();
+        Box::new(move |m: &AclMessage| {
+            if me.admits(m.sender_name()) {
+                Ok(())
+            } else {
+                Err(format!(
+                    "{} may not use this platform (it takes requests from {})",
+                    m.sender_name(),
+                    me.names().join(", ")
+                ))
+            }
+        })
+    }
+}
+
 /// An open relay: the caller's message and the internal conversation carrying it.
 struct Relay {
     original: AclMessage,
@@ -94,6 +154,9 @@ pub struct InterfaceAgent {
     /// Timer tag → the relay it bounds.
     deadlines: HashMap<u64, String>,
     next_tag: u64,
+    /// The station that owns the platform, and the list its policy reads: the owner may
+    /// extend it by `(admit ...)` ([`rade_ontology::lending`]), from any process.
+    owner: Option<(String, Admitted)>,
     /// Requests refused by the policy.
     pub refused: u64,
 }
@@ -117,7 +180,50 @@ impl InterfaceAgent {
             outer: HashMap::new(),
             deadlines: HashMap::new(),
             next_tag: 0,
+            owner: None,
             refused: 0,
+        }
+    }
+
+    /// An interface whose policy is `admitted`'s list, which station `owner` (and nobody
+    /// else) extends by `(admit :names ...)`: a platform that `owner` may lend.
+    pub fn owned_by(owner: &str, admitted: Admitted, routes: Routes) -> Self {
+        let mut i = InterfaceAgent::new(admitted.policy(), routes);
+        i.owner = Some((owner.to_string(), admitted));
+        i
+    }
+
+    /// An `admit` from the platform's owner extends the list; from anyone else it is
+    /// refused. `None`: not an `admit` (the message goes the usual way).
+    fn admission(&self, msg: &AclMessage) -> Option<(Performative, String)> {
+        let (owner, admitted) = self.owner.as_ref()?;
+        if msg.performative != Performative::Request
+            || msg.ontology.as_deref() != Some(rade_ontology::lending::LENDING_ONTOLOGY)
+        {
+            return None;
+        }
+        let (action, act) = content::read_request(msg.content.as_deref().unwrap_or("")).ok()?;
+        let admit = rade_ontology::lending::AdmitAct::from_act(&act)?;
+        let refuse = |kind: &str, why: &str| {
+            (
+                Performative::Refuse,
+                content::reason(Some(&action), kind, Some(why)),
+            )
+        };
+        let sender = msg.sender_name();
+        let local = sender.split('@').next().unwrap_or(sender);
+        if !local.starts_with(&format!("{owner}-")) {
+            return Some(refuse(
+                "unauthorised",
+                &format!("only the platform's owner {owner} says whom it admits"),
+            ));
+        }
+        match admit {
+            Err(why) => Some(refuse("unrecognised-value", &why)),
+            Ok(a) => {
+                admitted.admit(a.names);
+                Some((Performative::Inform, content::done(&action)))
+            }
         }
     }
 
@@ -288,6 +394,10 @@ impl Agent for InterfaceAgent {
             tracing::warn!(agent = %ctx.aid(), "stray message for the interface: {}", msg.performative);
             return;
         }
+        if let Some((performative, text)) = self.admission(&msg) {
+            self.answer(ctx, &msg, performative, text);
+            return;
+        }
         if let Err(reason) = (self.approval)(&msg) {
             self.refused += 1;
             self.answer(
@@ -378,5 +488,83 @@ impl Agent for InterfaceAgent {
                 self.answer(ctx, &relay.original, Performative::Failure, why);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod admission_tests {
+    use super::*;
+
+    fn admit(from: &str, names: &str) -> AclMessage {
+        let to = AgentId::new("P3-interface@ap");
+        let act =
+            rade_acl::Expr::parse(&format!("(admit :names (sequence {names}))")).expect("parses");
+        AclMessage::new(Performative::Request)
+            .with_sender(AgentId::new(from))
+            .with_receiver(to.clone())
+            .with_ontology(rade_ontology::lending::LENDING_ONTOLOGY)
+            .with_language(content::SL0)
+            .with_content(content::content_of([content::action(&to, act)]))
+    }
+
+    #[test]
+    fn only_the_owner_says_whom_a_lent_platform_admits() {
+        let admitted = Admitted::new(["OP2", "P3"]);
+        let i = InterfaceAgent::owned_by("OP2", admitted.clone(), Routes::default());
+        // Another operator (or a platform) cannot admit itself.
+        let (p, why) = i
+            .admission(&admit("OP1-delegation@ap", "OP1 P1"))
+            .expect("an admit");
+        assert_eq!(p, Performative::Refuse);
+        assert!(why.contains("owner OP2"), "{why}");
+        assert!(!admitted.admits("OP1-delegation@ap"));
+        let (p, _) = i
+            .admission(&admit("OP2x-lending@ap", "OP1"))
+            .expect("an admit");
+        assert_eq!(
+            p,
+            Performative::Refuse,
+            "a station whose name only starts like OP2's"
+        );
+        // The owner's lender can.
+        let (p, _) = i
+            .admission(&admit("OP2-lending@ap", "OP1 P1"))
+            .expect("an admit");
+        assert_eq!(p, Performative::Inform);
+        assert!(admitted.admits("OP1-delegation@ap") && admitted.admits("P1-resource@ap"));
+        // An admit naming nobody says so; other requests go the usual way.
+        let (p, why) = i.admission(&admit("OP2-lending@ap", "")).expect("an admit");
+        assert_eq!(p, Performative::Refuse);
+        assert!(why.contains("nobody"), "{why}");
+        let other = AclMessage::new(Performative::Request)
+            .with_sender(AgentId::new("OP2-lending@ap"))
+            .with_ontology("rade-delegation")
+            .with_content("((action (agent-identifier :name P3-interface@ap) (bid)))");
+        assert!(i.admission(&other).is_none());
+        // An interface nobody owns takes no admit at all.
+        let plain = InterfaceAgent::new(approve_all(), Routes::default());
+        assert!(plain.admission(&admit("OP2-lending@ap", "OP1")).is_none());
+    }
+}
+
+#[cfg(test)]
+mod admitted_tests {
+    use super::*;
+    use rade_acl::AgentId;
+
+    #[test]
+    fn an_admitted_list_admits_whole_platforms_and_grows() {
+        let a = Admitted::new(["OP2", "P3"]);
+        assert!(a.admits("OP2-delegation@rade"));
+        assert!(a.admits("P3-execution@rade"));
+        assert!(!a.admits("P1-delegation@rade"));
+        let policy = a.policy();
+        let from =
+            |s: &str| AclMessage::new(rade_acl::Performative::Request).with_sender(AgentId::new(s));
+        let why = policy(&from("P1-delegation@rade")).expect_err("not yet");
+        assert!(why.contains("OP2, P3"), "{why}");
+        a.admit(["OP1", "P1"]);
+        assert!(policy(&from("P1-delegation@rade")).is_ok());
+        assert!(a.admits("OP1-delegation@rade"));
     }
 }

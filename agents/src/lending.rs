@@ -1,7 +1,7 @@
 //! Platforms lent between operators (issue 14; thesis section 6.3.1: "P3 is currently idle
 //! and OP1 is therefore allowed to borrow it"). A platform's interface admits the
-//! platforms and stations of an [`Admitted`] list, which its owner can extend while the
-//! platform runs; the owner's station answers requests to lend through its interface agent
+//! platforms and stations of an [`crate::interface::Admitted`] list, which its owner
+//! extends while the platform runs by `(admit ...)`; the owner's station answers requests to lend through its interface agent
 //! (`rade_agents::team::spawn_lender`: the interface routes ontology
 //! [`rade_ontology::lending::LENDING_ONTOLOGY`] to the station's [`LendingAgent`]; the
 //! contents are in [`rade_ontology::lending`]).
@@ -13,84 +13,28 @@
 //! ```
 
 use std::collections::{BTreeSet, HashMap};
-use std::sync::{Arc, Mutex};
 
-use rade_acl::{content, AclMessage, Protocol};
+use rade_acl::{content, AclMessage, AgentId, Protocol};
 use rade_ontology::lending::LendAct;
 use rade_ontology::names;
-use rade_runtime::{Agent, AgentContext, Reply, ResponderHandler};
+use rade_runtime::{Agent, AgentContext, InitiatorHandler, Reply, ResponderHandler};
 
-/// Who may use a platform: platform and station names (`P1`, `OP1`), each admitting every
-/// agent of that platform or station. Shared between the platform's interface (which
-/// reads it) and its owner (who extends it).
-#[derive(Debug, Clone, Default)]
-pub struct Admitted(Arc<Mutex<BTreeSet<String>>>);
-
-impl Admitted {
-    /// Admitting `names` at first.
-    pub fn new<S: Into<String>>(names: impl IntoIterator<Item = S>) -> Self {
-        Admitted(Arc::new(Mutex::new(
-            names.into_iter().map(Into::into).collect(),
-        )))
-    }
-
-    /// Admits `names` from now on.
-    pub fn admit<S: Into<String>>(&self, names: impl IntoIterator<Item = S>) {
-        if let Ok(mut s) = self.0.lock() {
-            s.extend(names.into_iter().map(Into::into));
-        }
-    }
-
-    /// Does it admit the agent named `sender` (qualified or not)?
-    pub fn admits(&self, sender: &str) -> bool {
-        let local = sender.split('@').next().unwrap_or(sender);
-        let owner = names::platform_of(sender).unwrap_or(local);
-        self.0
-            .lock()
-            .map(|s| s.contains(owner) || s.contains(local))
-            .unwrap_or(false)
-    }
-
-    /// Every name admitted.
-    pub fn names(&self) -> Vec<String> {
-        self.0
-            .lock()
-            .map(|s| s.iter().cloned().collect())
-            .unwrap_or_default()
-    }
-
-    /// The interface approval policy that reads this list (an interface agent's
-    /// `Approval`).
-    #[allow(clippy::type_complexity)]
-    pub fn policy(&self) -> Box<dyn Fn(&AclMessage) -> Result<(), String> + Send> {
-        let me = self.clone();
-        Box::new(move |m: &AclMessage| {
-            if me.admits(m.sender_name()) {
-                Ok(())
-            } else {
-                Err(format!(
-                    "{} may not use this platform (it takes requests from {})",
-                    m.sender_name(),
-                    me.names().join(", ")
-                ))
-            }
-        })
-    }
-}
-
-/// An operator station's lender: lends its idle platforms, each to one other operator.
+/// An operator station's lender: lends its idle platforms, each to one other operator. A
+/// platform is lent by telling its interface, by `(admit ...)`, whom to admit as well
+/// (the interface was made with [`crate::interface::InterfaceAgent::owned_by`] this
+/// station): the borrower's answer comes once the platform has said so, wherever it runs.
 #[derive(Debug, Default)]
 pub struct LendingAgent {
-    platforms: HashMap<String, Admitted>,
+    platforms: BTreeSet<String>,
     /// Platform → the operator it is lent to.
     lent: HashMap<String, String>,
 }
 
 impl LendingAgent {
-    /// Lending the platforms in `platforms` (name → its interface's list).
-    pub fn new(platforms: HashMap<String, Admitted>) -> Self {
+    /// Lending the platforms named.
+    pub fn new<S: Into<String>>(platforms: impl IntoIterator<Item = S>) -> Self {
         LendingAgent {
-            platforms,
+            platforms: platforms.into_iter().map(Into::into).collect(),
             lent: HashMap::new(),
         }
     }
@@ -109,7 +53,7 @@ impl ResponderHandler<LendingAgent> for Lend {
         &mut self,
         a: &mut LendingAgent,
         m: &AclMessage,
-        _: &mut AgentContext<LendingAgent>,
+        ctx: &mut AgentContext<LendingAgent>,
     ) -> Reply {
         let (action, act) = match content::read_request(m.content.as_deref().unwrap_or("")) {
             Ok(x) => x,
@@ -135,36 +79,70 @@ impl ResponderHandler<LendingAgent> for Lend {
         };
         let (platform, to) = (lend.platform.as_str(), &lend.to);
         let borrower = to[0].clone();
-        let Some(admitted) = a.platforms.get(platform) else {
+        if !a.platforms.contains(platform) {
             return refuse(format!("{platform} is not a platform of this station"));
-        };
+        }
         if let Some(other) = a.lent.get(platform).filter(|o| **o != borrower) {
             return refuse(format!("{platform} is lent to {other}"));
         }
-        admitted.admit(to.iter().cloned());
-        a.lent.insert(platform.to_string(), borrower);
-        Reply::Inform(content::done(&action))
+        let interface = AgentId::new(ctx.platform().full_name(&names::interface(platform)));
+        let admit = rade_ontology::lending::admit_request(&interface, to);
+        let asked = Asked {
+            conversation: m.conversation_id.clone().unwrap_or_default(),
+            borrower_agent: m.sender_name().to_string(),
+            action: action.clone(),
+            platform: platform.to_string(),
+            borrower,
+        };
+        match ctx.initiate(Protocol::Request, admit, asked) {
+            Ok(_) => Reply::Later,
+            Err(e) => Reply::Failure(content::reason(
+                Some(&action),
+                "internal-error",
+                Some(&format!("cannot tell {platform}: {e}")),
+            )),
+        }
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use rade_acl::AgentId;
+/// A lend waiting for the platform's word.
+struct Asked {
+    conversation: String,
+    borrower_agent: String,
+    action: rade_acl::Expr,
+    platform: String,
+    borrower: String,
+}
 
-    #[test]
-    fn an_admitted_list_admits_whole_platforms_and_grows() {
-        let a = Admitted::new(["OP2", "P3"]);
-        assert!(a.admits("OP2-delegation@rade"));
-        assert!(a.admits("P3-execution@rade"));
-        assert!(!a.admits("P1-delegation@rade"));
-        let policy = a.policy();
-        let from =
-            |s: &str| AclMessage::new(rade_acl::Performative::Request).with_sender(AgentId::new(s));
-        let why = policy(&from("P1-delegation@rade")).expect_err("not yet");
-        assert!(why.contains("OP2, P3"), "{why}");
-        a.admit(["OP1", "P1"]);
-        assert!(policy(&from("P1-delegation@rade")).is_ok());
-        assert!(a.admits("OP1-delegation@rade"));
+impl InitiatorHandler<LendingAgent> for Asked {
+    fn handle_inform(
+        &mut self,
+        a: &mut LendingAgent,
+        _m: &AclMessage,
+        ctx: &mut AgentContext<LendingAgent>,
+    ) {
+        a.lent.insert(self.platform.clone(), self.borrower.clone());
+        let reply = Reply::Inform(content::done(&self.action));
+        if let Err(e) = ctx.respond(&self.conversation, &self.borrower_agent, reply) {
+            tracing::warn!(agent = %ctx.aid(), "could not answer the borrower: {e}");
+        }
+    }
+    fn handle_no_result(
+        &mut self,
+        _a: &mut LendingAgent,
+        why: &str,
+        ctx: &mut AgentContext<LendingAgent>,
+    ) {
+        let reply = Reply::Failure(content::reason(
+            Some(&self.action),
+            "internal-error",
+            Some(&format!(
+                "{} did not take the lending: {why}",
+                self.platform
+            )),
+        ));
+        if let Err(e) = ctx.respond(&self.conversation, &self.borrower_agent, reply) {
+            tracing::warn!(agent = %ctx.aid(), "could not answer the borrower: {e}");
+        }
     }
 }

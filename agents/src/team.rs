@@ -35,8 +35,8 @@ use rade_ontology::resource::ONTOLOGY;
 use crate::delegation::{DelegationAgent, TeamKnowledge};
 use crate::discsp::DisCspHost;
 use crate::execution::{AsPlanned, ExecutionAgent, LegacySystem};
-use crate::interface::{Approval, InterfaceAgent, Routes};
-use crate::lending::{Admitted, LendingAgent};
+use crate::interface::{Admitted, Approval, InterfaceAgent, Routes};
+use crate::lending::LendingAgent;
 use crate::resource::{Publish, ResourceAgent};
 
 /// Starts the agents of platform `p` of `model` on `agent_platform`; `approval` is its
@@ -52,6 +52,50 @@ pub fn spawn_platform<M: PlatformModel + 'static>(
     approval: Approval,
     publish: Publish,
     legacy: Box<dyn LegacySystem>,
+) -> Result<AgentId, AmsError> {
+    spawn_platform_behind(
+        agent_platform,
+        model,
+        knowledge,
+        p,
+        publish,
+        legacy,
+        |routes| InterfaceAgent::new(approval, routes),
+    )
+}
+
+/// [`spawn_platform`] for a platform that station `owner` may lend: at first its interface
+/// takes requests from `owner`'s agents and its own only, and `owner`'s lender extends
+/// that by `(admit ...)` ([`InterfaceAgent::owned_by`], [`spawn_lender`]).
+pub fn spawn_owned_platform<M: PlatformModel + 'static>(
+    agent_platform: &Platform,
+    model: Arc<M>,
+    knowledge: Arc<dyn TeamKnowledge>,
+    p: usize,
+    owner: &str,
+    publish: Publish,
+    legacy: Box<dyn LegacySystem>,
+) -> Result<AgentId, AmsError> {
+    let admitted = Admitted::new([owner.to_string(), model.name(p).to_string()]);
+    spawn_platform_behind(
+        agent_platform,
+        model,
+        knowledge,
+        p,
+        publish,
+        legacy,
+        |routes| InterfaceAgent::owned_by(owner, admitted, routes),
+    )
+}
+
+fn spawn_platform_behind<M: PlatformModel + 'static>(
+    agent_platform: &Platform,
+    model: Arc<M>,
+    knowledge: Arc<dyn TeamKnowledge>,
+    p: usize,
+    publish: Publish,
+    legacy: Box<dyn LegacySystem>,
+    interface: impl FnOnce(Routes) -> InterfaceAgent,
 ) -> Result<AgentId, AmsError> {
     let id = model.name(p).to_string();
     let resource = agent_platform.spawn_on(
@@ -73,8 +117,7 @@ pub fn spawn_platform<M: PlatformModel + 'static>(
     agent_platform.spawn_on(
         &id,
         &names::interface(&id),
-        InterfaceAgent::new(
-            approval,
+        interface(
             Routes::default()
                 .route(ONTOLOGY, Some(Performative::Cfp), delegation.clone())
                 .route(
@@ -205,7 +248,7 @@ pub fn spawn_operator_with(
 pub fn spawn_lender(
     agent_platform: &Platform,
     name: &str,
-    platforms: HashMap<String, Admitted>,
+    platforms: Vec<String>,
 ) -> Result<AgentId, AmsError> {
     let lender = agent_platform.spawn_on(
         name,

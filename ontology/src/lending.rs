@@ -5,6 +5,9 @@
 //! (lend :platform P3 :to (sequence OP1 P1 P2))
 //!     inform done: P3 now takes requests from OP1's station and platforms P1, P2
 //!     refuse: P3 is not this station's, or is lent to another operator already
+//! (admit :names (sequence OP1 P1 P2))
+//!     the lender to the lent platform's interface (in the platform's own process):
+//!     inform done, or refuse if the sender is not the platform's owner
 //! ```
 
 use rade_acl::{content, AclMessage, AgentId, Expr};
@@ -78,6 +81,53 @@ pub fn lend_request(to: &AgentId, platform: &str, borrowers: &[&str]) -> AclMess
         .with_content(content::content_of([content::action(to, act)]))
 }
 
+/// An `admit` act: the platform's owner tells its interface to take requests from these
+/// stations and platforms too.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct AdmitAct {
+    pub names: Vec<String>,
+}
+
+impl AdmitAct {
+    /// `(admit :names (sequence N ...))`.
+    pub fn to_act(&self) -> Expr {
+        let mut l = vec![Expr::word("sequence")];
+        l.extend(self.names.iter().map(|b| Expr::word(b.clone())));
+        Expr::list([Expr::word("admit"), Expr::word(":names"), Expr::List(l)])
+    }
+
+    /// Reads an `admit` act: `None` if `act` is another act.
+    pub fn from_act(act: &Expr) -> Option<Result<AdmitAct, String>> {
+        let f = act.frame().filter(|f| f.is("admit"))?;
+        let Some(l) = f.slot("names").and_then(Expr::as_list) else {
+            return Some(Err(":names is missing".into()));
+        };
+        let names: Vec<String> = l
+            .iter()
+            .filter(|e| !e.is_word("sequence") && !e.is_word("set"))
+            .filter_map(|e| e.as_text().map(str::to_string))
+            .collect();
+        if names.is_empty() {
+            return Some(Err(":names names nobody".into()));
+        }
+        Some(Ok(AdmitAct { names }))
+    }
+}
+
+/// `(admit :names (sequence ...))` to platform `interface`.
+pub fn admit_request(interface: &AgentId, names: &[String]) -> AclMessage {
+    let act = AdmitAct {
+        names: names.to_vec(),
+    }
+    .to_act();
+    AclMessage::new(rade_acl::Performative::Request)
+        .with_receiver(interface.clone())
+        .with_protocol("fipa-request")
+        .with_language(content::SL0)
+        .with_ontology(LENDING_ONTOLOGY)
+        .with_content(content::content_of([content::action(interface, act)]))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -100,6 +150,22 @@ mod tests {
         assert_eq!(
             read("(lend :platform P3 :to (sequence))"),
             Some(Err(":to names nobody".into()))
+        );
+    }
+
+    #[test]
+    fn an_admit_act_reads_back_and_says_what_it_lacks() {
+        let act = AdmitAct {
+            names: vec!["OP1".into(), "P1".into()],
+        };
+        let back = AdmitAct::from_act(&Expr::parse(&act.to_act().to_string()).expect("parses"));
+        assert_eq!(back, Some(Ok(act)));
+        let read = |t: &str| AdmitAct::from_act(&Expr::parse(t).expect("parses"));
+        assert_eq!(read("(lend :platform P3)"), None);
+        assert_eq!(read("(admit)"), Some(Err(":names is missing".into())));
+        assert_eq!(
+            read("(admit :names (sequence))"),
+            Some(Err(":names names nobody".into()))
         );
     }
 }

@@ -362,6 +362,7 @@ pub fn run(
             source: crate::distributed::TeamSource::Carrier(instance.clone()),
             faults: Vec::new(),
             publish: plan.publish,
+            owners: Vec::new(),
         });
         search_with_agents(
             Arc::new(Model::owned(instance.clone())),

@@ -168,6 +168,11 @@ pub(crate) enum Command {
         /// What the platform publishes in the DF: specification or capabilities.
         #[arg(long, default_value = "specification", value_parser = ["specification", "capabilities"])]
         publish: String,
+        /// The operator station that owns this platform and may lend it: at first the
+        /// platform takes requests from that station's agents only, until it says whom
+        /// else to admit (supply-delivery's borrowed platform).
+        #[arg(long)]
+        owned_by: Option<String>,
     },
     /// The carrier benchmark's instances.
     Carrier {

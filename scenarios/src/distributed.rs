@@ -65,6 +65,9 @@ pub struct DistributedTeam {
     pub faults: Vec<String>,
     /// What every platform publishes in the DF (`rade node --publish`).
     pub publish: rade_agents::resource::Publish,
+    /// Platforms an operator station owns and may lend (platform, station:
+    /// `rade node --owned-by`).
+    pub owners: Vec<(String, String)>,
 }
 
 /// Waits (at most 5 s) until the DF lists a registration of every platform's resource agent.
@@ -195,6 +198,7 @@ struct Launch {
     /// `--instance` or `--scenario`.
     flag: &'static str,
     publish: rade_agents::resource::Publish,
+    owners: Vec<(String, String)>,
 }
 
 struct Node {
@@ -289,6 +293,7 @@ impl Cluster {
             lease: how.lease,
             flag,
             publish: rade_agents::resource::Publish::Specification,
+            owners: Vec::new(),
         });
         Ok(cluster)
     }
@@ -304,6 +309,7 @@ impl Cluster {
         let mut c = Cluster::start(p, &team.source, &team.faults, result, &team.how, operator)?;
         if let Some(l) = c.launch.as_mut() {
             l.publish = team.publish;
+            l.owners = team.owners.clone();
         }
         c.ready(p).await?;
         Ok(c)
@@ -370,6 +376,9 @@ impl Cluster {
                 .args(["--memory-limit", "0"]);
             for f in &l.faults {
                 cmd.args(["--fault", f]);
+            }
+            if let Some((_, owner)) = l.owners.iter().find(|(q, _)| *q == u.process) {
+                cmd.args(["--owned-by", owner]);
             }
             if l.auth {
                 cmd.env(crate::node::USER_VAR, &u.process)

@@ -353,6 +353,7 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
                     source: crate::distributed::TeamSource::Scenario(scenario),
                     faults: options.fault_args.clone(),
                     publish: options.profile.publish,
+                    owners: Vec::new(),
                 }
             });
             let run = execute(
@@ -384,6 +385,7 @@ pub fn run(mission: Mission, settings: Settings, options: &Options) -> anyhow::R
                     source: crate::distributed::TeamSource::Carrier(inst.clone()),
                     faults: options.fault_args.clone(),
                     publish: options.profile.publish,
+                    owners: Vec::new(),
                 });
             let m = model.clone();
             let tst = inst.tst();

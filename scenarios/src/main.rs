@@ -302,6 +302,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             result_ms,
             lease_ms,
             publish,
+            owned_by,
         } => {
             let is_scenario = scenario.is_some();
             let Some(file) = instance.or(scenario) else {
@@ -317,6 +318,7 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 lease_ms,
                 publish: rade::profile::publish_from_name(&publish)
                     .unwrap_or(rade_agents::resource::Publish::Specification),
+                owned_by,
             };
             match rade::node::run(args) {
                 Ok(code) => Ok(ExitCode::from(code)),

@@ -35,6 +35,8 @@ pub struct NodeArgs {
     pub lease_ms: u64,
     /// What the platform publishes in the DF.
     pub publish: rade_agents::resource::Publish,
+    /// The station that owns the platform and may lend it (`--owned-by`).
+    pub owned_by: Option<String>,
 }
 
 /// The one platform a node holds.
@@ -149,7 +151,12 @@ pub fn run(args: NodeArgs) -> anyhow::Result<u8> {
                     0,
                     &faults,
                 ));
-                spawn_platform(&p, model, knowledge, 0, approve(), publish, legacy)
+                match &args.owned_by {
+                    Some(owner) => rade_agents::team::spawn_owned_platform(
+                        &p, model, knowledge, 0, owner, publish, legacy,
+                    ),
+                    None => spawn_platform(&p, model, knowledge, 0, approve(), publish, legacy),
+                }
             }
             Team::Scenario(loaded) => {
                 let knowledge = Arc::new(rade_platforms::told::ScenarioKnowledge::new(loaded));
@@ -158,7 +165,20 @@ pub fn run(args: NodeArgs) -> anyhow::Result<u8> {
                     0,
                     &faults,
                 ));
-                spawn_platform(&p, loaded.clone(), knowledge, 0, approve(), publish, legacy)
+                match &args.owned_by {
+                    Some(owner) => rade_agents::team::spawn_owned_platform(
+                        &p,
+                        loaded.clone(),
+                        knowledge,
+                        0,
+                        owner,
+                        publish,
+                        legacy,
+                    ),
+                    None => {
+                        spawn_platform(&p, loaded.clone(), knowledge, 0, approve(), publish, legacy)
+                    }
+                }
             }
         }
         .map_err(|e| anyhow::anyhow!("starting the agents: {e}"))?;

@@ -7,12 +7,10 @@
 //! default: `Verdict::Deadline`), and the platforms allocate again under it, with
 //! backjumping; OP1 approves and the mission executes in virtual time.
 
-use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use rade_agents::delegation::{Judge, Verdict};
-use rade_agents::lending::Admitted;
 use rade_ontology::{AllocateRequest, AllocationResult};
 use rade_platforms::carrier::Instance;
 
@@ -37,6 +35,8 @@ pub struct Delivered {
     pub borrowed: Option<(String, String)>,
     pub proposals: Vec<Judged>,
     pub trace: Option<String>,
+    /// With `--distributed`, every process of the run.
+    pub processes: Vec<crate::distributed::ProcessInfo>,
 }
 
 /// Runs the mission of `inst` with `borrow` (a platform of `inst` that belongs to OP2 and
@@ -72,53 +72,80 @@ pub fn deliver(
     if options.threads > 1 {
         anyhow::bail!("--threads is not offered for supply-delivery yet: its platforms start all at once, and the DF would list them in the order the threads happen to register them");
     }
-    if options.distributed.is_some() {
-        anyhow::bail!(
-            "--distributed is not offered for supply-delivery yet: the lent platform's admission list is shared in memory with its lender (OP2), not carried by messages"
-        );
-    }
+    // With --distributed every platform runs in its own process; OP1, OP2 (and the DF)
+    // stay in this one. The borrowed platform is told by OP2's lender, by a message,
+    // whom to admit.
+    let team = options
+        .distributed
+        .clone()
+        .map(|how| crate::distributed::DistributedTeam {
+            how,
+            source: crate::distributed::TeamSource::Carrier(inst.clone()),
+            faults: options.fault_args.clone(),
+            publish: options.profile.publish,
+            owners: borrow
+                .iter()
+                .map(|b| (b.clone(), "OP2".to_string()))
+                .collect(),
+        });
     let trace = options.trace.is_some();
     let faults = options.faults.clone();
     let system = actix::System::new();
     system.block_on(async move {
         // Two allocations at most: the first, and the one under the deadline.
         let (p, timeouts) = crate::execute::mission_platform(&tst, req.time_limit * 2, options);
+        let mut cluster = None;
         let run = async {
             rade_df::start(&p).map_err(|e| anyhow::anyhow!("starting the DF: {e}"))?;
             let model = Arc::new(rade_platforms::carrier::Model::owned(inst.clone()));
             let knowledge = Arc::new(rade_platforms::told::CarrierKnowledge::new(&inst));
-            // The borrowed platform takes requests from its owner's station only, until
-            // it is lent.
-            let mut lent = HashMap::new();
-            for (i, plat) in inst.platforms.iter().enumerate() {
-                let approval = if borrow.as_ref() == Some(&plat.id) {
-                    let admitted = Admitted::new(["OP2".to_string(), plat.id.clone()]);
-                    let policy = admitted.policy();
-                    lent.insert(plat.id.clone(), admitted);
-                    policy
-                } else {
-                    rade_agents::interface::approve_all()
-                };
-                let legacy =
-                    rade_platforms::legacy::SimulatedUav::of_model(model.clone(), i, &faults);
-                rade_agents::team::spawn_platform(
-                    &p,
-                    model.clone(),
-                    knowledge.clone(),
-                    i,
-                    approval,
-                    options.profile.publish,
-                    Box::new(legacy),
-                )
-                .map_err(|e| anyhow::anyhow!("starting {}: {e}", plat.id))?;
+            match &team {
+                Some(d) => {
+                    let c =
+                        crate::distributed::Cluster::launch(&p, d, timeouts.result, "OP1").await?;
+                    cluster = Some(c);
+                }
+                None => {
+                    for (i, plat) in inst.platforms.iter().enumerate() {
+                        let legacy = Box::new(rade_platforms::legacy::SimulatedUav::of_model(
+                            model.clone(),
+                            i,
+                            &faults,
+                        ));
+                        let publish = options.profile.publish;
+                        // The borrowed platform takes requests from its owner's station
+                        // only, until it is lent.
+                        if borrow.as_ref() == Some(&plat.id) {
+                            rade_agents::team::spawn_owned_platform(
+                                &p,
+                                model.clone(),
+                                knowledge.clone(),
+                                i,
+                                "OP2",
+                                publish,
+                                legacy,
+                            )
+                        } else {
+                            rade_agents::team::spawn_platform(
+                                &p,
+                                model.clone(),
+                                knowledge.clone(),
+                                i,
+                                rade_agents::interface::approve_all(),
+                                publish,
+                                legacy,
+                            )
+                        }
+                        .map_err(|e| anyhow::anyhow!("starting {}: {e}", plat.id))?;
+                    }
+                }
             }
-            let lender = if lent.is_empty() {
-                None
-            } else {
-                Some(
-                    rade_agents::team::spawn_lender(&p, "OP2", lent)
+            let lender = match &borrow {
+                None => None,
+                Some(b) => Some(
+                    rade_agents::team::spawn_lender(&p, "OP2", vec![b.clone()])
                         .map_err(|e| anyhow::anyhow!("starting OP2: {e}"))?,
-                )
+                ),
             };
             let judged = Arc::new(Mutex::new(Vec::new()));
             let op = rade_agents::team::spawn_operator_with(
@@ -152,11 +179,18 @@ pub fn deliver(
             let wait = timeouts.result + Duration::from_secs(5);
             let result = crate::allocate::ask_operator(&p, &op, &req, wait).await?;
             let proposals = judged.lock().map(|v| v.clone()).unwrap_or_default();
+            let mut processes = Vec::new();
+            if let Some(c) = cluster.as_mut() {
+                crate::distributed::settle(&p).await;
+                let _ = c.counts(&p, Duration::from_secs(10)).await;
+                processes = c.processes();
+            }
             Ok(Delivered {
                 result,
                 borrowed,
                 proposals,
                 trace: trace.then(|| p.trace_json()),
+                processes,
             })
         }
         .await;
@@ -227,6 +261,9 @@ pub fn run(
             .iter()
             .map(|j| serde_json::json!({ "makespan": j.makespan, "verdict": j.verdict }))
             .collect::<Vec<_>>());
+        if !d.processes.is_empty() {
+            r["processes"] = serde_json::json!(d.processes);
+        }
         format!("{r}\n")
     } else {
         let mut out = String::new();

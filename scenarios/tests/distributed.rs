@@ -233,6 +233,7 @@ fn the_mission_binaries_report_the_same_distributed() {
     for bin in [
         env!("CARGO_BIN_EXE_victim-search"),
         env!("CARGO_BIN_EXE_comm-relay"),
+        env!("CARGO_BIN_EXE_supply-delivery"),
     ] {
         let one = mission(bin, &[]);
         let spread = mission(bin, &["--distributed"]);
@@ -240,16 +241,19 @@ fn the_mission_binaries_report_the_same_distributed() {
             spread["processes"].as_array().is_some_and(|p| p.len() > 2),
             "{bin}"
         );
-        assert_eq!(comparable(one), comparable(spread), "{bin}");
+        assert_eq!(comparable(one), comparable(spread.clone()), "{bin}");
+        if bin.ends_with("supply-delivery") {
+            // OP2's lender, in the main process, told P3's interface, in P3's process,
+            // whom to admit: P3 takes part in OP1's mission.
+            assert_eq!(spread["borrowed"]["answer"], "inform", "{spread}");
+            let on_p3 = spread["elementary"]
+                .as_array()
+                .expect("elementary")
+                .iter()
+                .any(|e| e["platform"] == "P3");
+            assert!(on_p3, "{spread}");
+        }
     }
-    // supply-delivery's lent platform shares its admission list with its lender in memory:
-    // it says so rather than run half distributed.
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_supply-delivery"))
-        .args(["--json", "--distributed"])
-        .output()
-        .expect("runs");
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("not offered for supply-delivery"));
 }
 
 /// The pid of the `rade node` process of `platform` that `parent` started, if one runs (other
