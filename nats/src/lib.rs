@@ -20,8 +20,11 @@
 //!   processes is of no use.
 //! - **No responders, slow consumers**: a message published before the receiver's
 //!   subscription exists gets the server's "no responders" status and is retried like an
-//!   unacknowledged one; a subscription that overflows (a slow consumer) drops messages
-//!   that are then retried, and is counted.
+//!   unacknowledged one. At most `window` messages (1024) are unacknowledged at once, the
+//!   next waiting their turn in routing order, so a burst (a DisCSP check's thousands of
+//!   messages) cannot overflow a receiver's subscription; should one overflow anyway (a
+//!   slow consumer), the dropped messages are retried, each retry waiting twice as long as
+//!   the one before (up to 8 `ack_timeout`s), and the event is counted.
 //! - **Heartbeats**: every `beat` the process publishes its key, and the platform's
 //!   [`rade_runtime::Liveness`] keeps a lease on every process it hears. A process found
 //!   lost is fenced: told so on its fence subject, it stops its agents, so that a process
@@ -30,7 +33,11 @@
 //! - **Who speaks as whom**: each process connects with its own user, whose subject
 //!   permissions let it publish messages only on subjects ending in its own key; the
 //!   receiver refuses (and counts) a message whose `:sender` is not an agent of that key
-//!   ([`subjects::owner`]).
+//!   ([`subjects::owner`]). Acknowledgements too end in the acknowledging process's key
+//!   ([`subjects::ack`]), and a sender takes one only from the process it published to,
+//!   so nobody can make a message look delivered; a process hears only its own inbox,
+//!   its own acks, everybody's beats and its own fence notice, and only the main process
+//!   may publish a fence notice ([`subjects::Subjects::permissions`]).
 //!
 //! The I/O runs on a tokio runtime of its own, on its own thread, so that a busy arbiter
 //! neither delays the beats nor the acknowledgements.

@@ -109,6 +109,8 @@ pub struct Counters {
     pub refused_senders: AtomicU64,
     /// Slow-consumer events reported by the client.
     pub slow_consumers: AtomicU64,
+    /// Acknowledgements from a process the message did not go to (ignored).
+    pub forged_acks: AtomicU64,
     /// Heartbeats heard.
     pub beats_heard: AtomicU64,
 }
@@ -262,7 +264,7 @@ impl NatsLink {
             platform: platform.clone(),
             subjects: Subjects::new(platform.name()),
             instance: platform.instance().simple().to_string(),
-            inbox: format!("_INBOX.{}", uuid::Uuid::new_v4().simple()),
+            inbox: crate::subjects::inbox(&key, &uuid::Uuid::new_v4().simple().to_string()),
             peers: DashMap::new(),
             pending: DashMap::new(),
             next_id: AtomicU64::new(0),
@@ -436,7 +438,7 @@ async fn start(s: Arc<Shared>, rx: UnboundedReceiver<Arc<Out>>) -> Result<(), Na
         }
     };
     let inbound = sub(s.subjects.inbox_of(&s.process)).await?;
-    let acks = sub(format!("{}.*", s.inbox)).await?;
+    let acks = sub(crate::subjects::acks_of(&s.process)).await?;
     let beats = sub(s.subjects.beats()).await?;
     let fence = sub(s.subjects.fence(&s.process)).await?;
     client.flush().await.map_err(|e| NatsError::Connect {
@@ -460,7 +462,7 @@ async fn send_out(s: &Shared, client: &Client, out: &Out) {
     if let Err(e) = client
         .publish_with_reply_and_headers(
             out.subject.clone(),
-            format!("{}.{}", s.inbox, out.id),
+            crate::subjects::ack(&s.inbox, out.id, &out.process),
             h,
             out.payload.clone(),
         )
@@ -496,17 +498,22 @@ async fn publish(s: Arc<Shared>, client: Client, mut rx: UnboundedReceiver<Arc<O
 
 async fn acknowledged(s: Arc<Shared>, mut acks: async_nats::Subscriber) {
     while let Some(m) = acks.next().await {
-        let Some(id) = m
-            .subject
-            .rsplit('.')
-            .next()
-            .and_then(|t| t.parse::<u64>().ok())
-        else {
+        let Some((id, from)) = crate::subjects::parse_ack(&m.subject) else {
             continue;
         };
+        if !m.subject.starts_with(&s.inbox) {
+            continue;
+        }
         if m.status == Some(StatusCode::NO_RESPONDERS) {
             // Nobody subscribed (yet): the retry publishes it again.
             s.counters.no_responders.fetch_add(1, Ordering::Relaxed);
+            continue;
+        }
+        // Only the process the message went to acknowledges it (the subject's last token
+        // is the publisher's key: the server's permissions see to it).
+        if s.pending.get(&id).is_some_and(|p| p.out.process != from) {
+            s.counters.forged_acks.fetch_add(1, Ordering::Relaxed);
+            tracing::warn!(from = %from, "an acknowledgement from a process the message did not go to; ignored");
             continue;
         }
         let Some((_, p)) = s.pending.remove(&id) else {
@@ -670,8 +677,9 @@ async fn hear(s: Arc<Shared>, client: Client, mut beats: async_nats::Subscriber)
         }
         s.counters.beats_heard.fetch_add(1, Ordering::Relaxed);
         s.peers.insert(key.clone(), ());
-        if !s.platform.liveness().beat(&key, Instant::now()) {
-            // Found lost before: it must not go on with work repaired around.
+        if !s.platform.liveness().beat(&key, Instant::now()) && s.process == MAIN {
+            // Found lost before: it must not go on with work repaired around. (The main
+            // process, which hears every beat, tells it; a platform may not fence another.)
             let _ = client.publish(s.subjects.fence(&key), Bytes::new()).await;
         }
     }

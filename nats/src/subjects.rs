@@ -61,6 +61,31 @@ pub fn owner<'a>(local: &str, known: impl IntoIterator<Item = &'a str>) -> Strin
         .to_string()
 }
 
+/// The inbox process `key` hears acknowledgements on (with a per-connection `uuid`):
+/// `_INBOX.{key}.{uuid}`.
+pub fn inbox(key: &str, uuid: &str) -> String {
+    format!("_INBOX.{}.{}", token(key), token(uuid))
+}
+
+/// Every acknowledgement to process `key`: `_INBOX.{key}.*.*.*`.
+pub fn acks_of(key: &str) -> String {
+    format!("_INBOX.{}.*.*.*", token(key))
+}
+
+/// The subject on which the receiver `to` acknowledges message `id` to `inbox`: the last
+/// token is the receiver's key, which the server's permissions let only `to` publish.
+pub fn ack(inbox: &str, id: u64, to: &str) -> String {
+    format!("{inbox}.{id}.{}", token(to))
+}
+
+/// Message id and acknowledging process of an [`ack`] subject.
+pub fn parse_ack(subject: &str) -> Option<(u64, String)> {
+    let mut t = subject.rsplit('.');
+    let from = untoken(t.next()?)?;
+    let id = t.next()?.parse().ok()?;
+    Some((id, from))
+}
+
 /// The subjects of one agent platform `ap`.
 #[derive(Debug, Clone)]
 pub struct Subjects {
@@ -96,18 +121,31 @@ impl Subjects {
     pub fn beats(&self) -> String {
         format!("{}.beat.*", self.root)
     }
-    /// The notice that process `of` was found lost.
+    /// The notice that process `of` was found lost (only the main process sends it).
     pub fn fence(&self, of: &str) -> String {
         format!("{}.fence.{}", self.root, token(of))
     }
     /// What the server lets process `key` publish and subscribe to (its `permissions`
     /// block in nats-server's configuration, as JSON-like text).
+    ///
+    /// A process publishes messages and beats only under its own key, acknowledgements
+    /// only on subjects ending in its own key ([`ack`]: the sender checks that the ack
+    /// comes from the receiver it published to, so nobody acknowledges for another and
+    /// makes a message look delivered), and fence notices only if it is the main process
+    /// (which hears every beat), so that no platform can stop another. It subscribes to
+    /// its own inbox, everybody's beats, its own fence notice and its own acks only.
     pub fn permissions(&self, key: &str) -> String {
         let k = token(key);
         let r = &self.root;
+        let fence = if key == crate::MAIN {
+            format!(", \"{r}.fence.*\"")
+        } else {
+            String::new()
+        };
         format!(
-            "{{ publish: {{ allow: [\"{r}.*.*.{k}\", \"{r}.beat.{k}\", \"{r}.fence.*\", \"_INBOX.>\"] }}, \
-             subscribe: {{ allow: [\"{r}.{k}.*.*\", \"{r}.beat.*\", \"{r}.fence.{k}\", \"_INBOX.>\"] }} }}"
+            "{{ publish: {{ allow: [\"{r}.*.*.{k}\", \"{r}.beat.{k}\"{fence}, \"_INBOX.*.*.*.{k}\"] }}, \
+             subscribe: {{ allow: [\"{r}.{k}.*.*\", \"{r}.beat.*\", \"{r}.fence.{k}\", \"{}\"] }} }}",
+            acks_of(key)
         )
     }
     /// The receiver's local name and the sending process of a message subject; `None` if

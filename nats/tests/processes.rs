@@ -271,6 +271,32 @@ async fn messages_sent_while_the_server_restarts_are_delivered_once_after_it() {
 /// A process that publishes as another platform's agent: with its own credentials it may
 /// only publish on subjects that name it, and a message on those that claims another
 /// process's agent as `:sender` is refused and counted.
+/// What a hand-made client (with process `me`'s credentials) hears back from process `to`
+/// for `payload` on `subject`: it may hear acknowledgements only on its own inbox, and `to`
+/// may publish them only on subjects ending in its own key. `None`: nothing within 500 ms.
+async fn ask(
+    client: &async_nats::Client,
+    me: &str,
+    to: &str,
+    subject: &str,
+    payload: String,
+    n: u64,
+) -> Option<String> {
+    use futures_util::StreamExt;
+    let inbox = format!("_INBOX.{me}.hand-made");
+    let reply = format!("{inbox}.{n}.{to}");
+    let mut sub = client.subscribe(reply.clone()).await.expect("subscribes");
+    client
+        .publish_with_reply(subject.to_string(), reply, payload.into())
+        .await
+        .expect("publishes");
+    client.flush().await.expect("flush");
+    let m = tokio::time::timeout(Duration::from_millis(500), sub.next())
+        .await
+        .ok()??;
+    Some(String::from_utf8_lossy(&m.payload).to_string())
+}
+
 #[actix::test]
 async fn a_process_that_publishes_as_another_platforms_agent_is_refused() {
     let t = pair(Duration::from_secs(1));
@@ -288,11 +314,16 @@ async fn a_process_that_publishes_as_another_platforms_agent_is_refused() {
         .with_conversation_id("forged-1")
         .with_content("steal");
     // On its own subject, claiming the operator's agent: refused by the receiver.
-    let reply = intruder
-        .request("rade.rade.P0.P0-worker.P1", forged.to_fipa_string().into())
-        .await
-        .expect("an answer");
-    let text = String::from_utf8_lossy(&reply.payload).to_string();
+    let text = ask(
+        &intruder,
+        "P1",
+        "P0",
+        "rade.rade.P0.P0-worker.P1",
+        forged.to_fipa_string(),
+        1,
+    )
+    .await
+    .expect("an answer");
     assert!(
         text.starts_with("refused: the sender operator-client is not an agent of process P1"),
         "{text}"
@@ -302,16 +333,42 @@ async fn a_process_that_publishes_as_another_platforms_agent_is_refused() {
         1
     );
     // On the operator's subject: the server does not let it publish there at all.
-    let r = intruder
-        .send_request(
-            "rade.rade.P0.P0-worker.main",
-            async_nats::Request::new()
-                .payload(forged.to_fipa_string().into())
-                .timeout(Some(Duration::from_millis(500))),
-        )
-        .await;
-    assert!(r.is_err(), "the server let P1 publish as main: {r:?}");
+    let r = ask(
+        &intruder,
+        "P1",
+        "P0",
+        "rade.rade.P0.P0-worker.main",
+        forged.to_fipa_string(),
+        2,
+    )
+    .await;
+    assert!(r.is_none(), "the server let P1 publish as main: {r:?}");
     assert_eq!(t.p0_link.counters().received.load(Ordering::Relaxed), 0);
+    // Nor fence P0, which only the main process may (P0 would stop its agents).
+    intruder
+        .publish("rade.rade.fence.P0", Vec::new().into())
+        .await
+        .expect("publishes");
+    intruder.flush().await.expect("flush");
+    // Nor hear the acknowledgements that go to the main process (the next test of the
+    // subscription is a message main sends P0: the intruder must not see its ack).
+    {
+        use futures_util::StreamExt;
+        let mut eavesdrop = intruder
+            .subscribe("_INBOX.main.>")
+            .await
+            .expect("the client sends the subscription");
+        intruder.flush().await.expect("flush");
+        let m = AclMessage::new(P::Inform)
+            .with_sender("operator-client@rade")
+            .with_receiver("P0-worker@rade")
+            .with_content("heard?");
+        t.main.route(m);
+        let heard = tokio::time::timeout(Duration::from_millis(500), eavesdrop.next()).await;
+        assert!(heard.is_err(), "P1 heard main's acks: {heard:?}");
+    }
+    actix::clock::sleep(Duration::from_millis(200)).await;
+    assert!(!t.p0_link.fenced(), "P1 fenced P0");
     // As itself, P1's agent is heard.
     let honest = AclMessage::new(P::Request)
         .with_sender("P1-delegation@rade")
@@ -328,13 +385,19 @@ async fn a_process_that_publishes_as_another_platforms_agent_is_refused() {
     t.p0_link
         .wait_for_peers(&["P1"], Duration::from_secs(5))
         .expect("P0 hears P1");
-    let reply = intruder
-        .request("rade.rade.P0.P0-worker.P1", honest.to_fipa_string().into())
-        .await
-        .expect("an answer");
-    let text = String::from_utf8_lossy(&reply.payload).to_string();
+    let text = ask(
+        &intruder,
+        "P1",
+        "P0",
+        "rade.rade.P0.P0-worker.P1",
+        honest.to_fipa_string(),
+        3,
+    )
+    .await
+    .expect("an answer");
     assert_eq!(text, "ok");
-    assert_eq!(t.p0_link.counters().received.load(Ordering::Relaxed), 1);
+    // One from P1, one from main (the inform above).
+    assert_eq!(t.p0_link.counters().received.load(Ordering::Relaxed), 2);
 }
 
 /// A process that stops beating (paused, say) is found lost; when it beats again it is told

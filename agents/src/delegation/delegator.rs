@@ -335,6 +335,7 @@ impl DelegationAgent {
         if !a.asked.contains(&platform) || a.answers.contains_key(&platform) {
             return;
         }
+        tracing::debug!(agent = %ctx.aid(), "job {id}: node {} bid from platform {platform}: {bid:?}", a.node);
         a.answers.insert(platform, bid);
         if let (Some(b), Some(key)) = (bid, a.keys.get(&platform)) {
             if job.bids.len() < BID_CACHE {
