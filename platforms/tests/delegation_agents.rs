@@ -555,3 +555,43 @@ async fn a_node_with_a_single_candidate_is_delegated_without_an_auction() {
     );
     run.platform.shutdown();
 }
+
+/// A platform the request leaves out (`:exclude`, as a repair leaves out a lost one) takes
+/// no part in the search's model, not only in the auctions: the allocation is the one a
+/// team without it finds, whether or not the DF still lists it. (Before, the platforms'
+/// lookahead still counted on it until the DF's word of its loss arrived, so a repair
+/// across processes on a loaded machine could plan otherwise than in one process.)
+#[actix::test]
+async fn a_platform_the_request_leaves_out_is_no_part_of_the_search() {
+    for (file, out) in [("C2-P3", "P2"), ("C3-P4", "P1"), ("C3-P4", "P3")] {
+        let instance = canonical_instance(file);
+        let tst = rade_tst::print(&instance.tst());
+        let mut req = AllocateRequest::new(tst.clone());
+        req.strategy = Some(AuctionStrategy::Lookahead);
+        req.exclude = vec![out.to_string()];
+        let with = allocate(&instance, req, |_| approve_all()).await;
+        let mut fewer = instance.clone();
+        fewer.platforms.retain(|q| q.id != out);
+        let mut req = AllocateRequest::new(tst);
+        req.strategy = Some(AuctionStrategy::Lookahead);
+        let without = allocate(&fewer, req, |_| approve_all()).await;
+        let on = |r: &Run| -> Vec<(String, String, i64)> {
+            r.result
+                .nodes
+                .iter()
+                .map(|e| (e.node.clone(), e.platform.clone(), e.start))
+                .collect()
+        };
+        assert!(with.result.allocated, "{file} without {out}");
+        assert!(!on(&with).iter().any(|(_, p, _)| p == out), "{file}");
+        assert_eq!(on(&with), on(&without), "{file} without {out}");
+    }
+}
+
+fn canonical_instance(name: &str) -> Instance {
+    let path = format!(
+        "{}/../../shared/benchmarks/carrier/{name}.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    Instance::from_json(&std::fs::read_to_string(&path).expect("instance")).expect("reads")
+}

@@ -39,7 +39,7 @@ impl DelegationAgent {
                 Some("an operator station takes no tasks"),
             ));
         };
-        let team = self.team.clone();
+        let team = self.team_for(&r.request);
         let Some(me) = platform_named(&*team, &me_name) else {
             return refuse(format!("{me_name} is not in this delegator's team"));
         };

@@ -48,7 +48,7 @@ impl DelegationAgent {
         let first = strategies.remove(0);
         let settings = settings_of(&request, first, request.time_limit);
         let dist = self.distribution(&request);
-        let search = match new_search(&self.team, &tst, settings, dist) {
+        let search = match new_search(&self.team_for(&request), &tst, settings, dist) {
             Ok(s) => s,
             Err(SearchError::Structure(why)) => {
                 // Refuted before any search: nothing can be allocated.

@@ -566,6 +566,17 @@ impl DelegationAgent {
         AgentId::new(ctx.platform().full_name(name))
     }
 
+    /// The team model a job of `request` searches: the current view, with the platforms
+    /// the request leaves out (`:exclude`, the lost ones of a repair) taking nothing. So a
+    /// repair plans the same whether or not the DF's word of a lost platform has arrived.
+    pub(super) fn team_for(&self, request: &AllocateRequest) -> Arc<Team> {
+        if request.exclude.is_empty() {
+            self.team.clone()
+        } else {
+            self.view.without(&request.exclude)
+        }
+    }
+
     fn distribution(&self, request: &AllocateRequest) -> Option<Option<usize>> {
         me_of(&self.team, &self.platform, request)
     }

@@ -82,7 +82,8 @@ impl DelegationAgent {
         let strategy = request.strategy.unwrap_or(AuctionStrategy::ALL[0]);
         let settings = settings_of(&request, strategy, request.time_limit);
         let dist = self.distribution(&request);
-        let (search, refuted) = match new_search(&self.team, &old.tst, settings, dist) {
+        let (search, refuted) = match new_search(&self.team_for(&request), &old.tst, settings, dist)
+        {
             Ok(s) => (Some(s), None),
             Err(e) => (None, Some(e)),
         };

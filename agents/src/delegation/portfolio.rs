@@ -14,9 +14,17 @@ use super::allocator::retire;
 use super::{me_of, new_search, settings_of, DelegationAgent, Job, Probe, Tighten};
 
 impl DelegationAgent {
+    /// The team model job `id`'s next search uses ([`DelegationAgent::team_for`]).
+    fn job_team(&self, id: u64) -> std::sync::Arc<super::Team> {
+        match self.jobs.get(&id) {
+            Some(job) => self.team_for(&job.request),
+            None => self.team.clone(),
+        }
+    }
+
     /// A search of job `id` ended: go on with the portfolio, tighten, or delegate.
     pub(super) fn search_done(&mut self, id: u64, outcome: Outcome, ctx: &mut AgentContext<Self>) {
-        let team = self.team.clone();
+        let team = self.job_team(id);
         let Some(job) = self.jobs.get_mut(&id) else {
             return;
         };
@@ -140,7 +148,7 @@ impl DelegationAgent {
         ctx: &mut AgentContext<Self>,
     ) -> bool {
         const KS: [Option<u32>; 5] = [Some(0), Some(1), Some(2), Some(3), None];
-        let team = self.team.clone();
+        let team = self.job_team(id);
         let mut plan = rade_allocate::TighteningPlan::default();
         // Every auction here is a conversation, several times the cost of one computed
         // alone: give each probe correspondingly longer.
@@ -259,7 +267,7 @@ impl DelegationAgent {
         deadline: Instant,
         ctx: &mut AgentContext<Self>,
     ) -> bool {
-        let team = self.team.clone();
+        let team = self.job_team(id);
         let plan = Windows::default();
         let Some(job) = self.jobs.get_mut(&id) else {
             return false;

@@ -474,7 +474,7 @@ impl DelegationAgent {
         let strategy = request.strategy.unwrap_or(AuctionStrategy::ALL[0]);
         let settings = settings_of(&request, strategy, request.time_limit);
         let dist = self.distribution(&request);
-        match new_search(&self.team, &part, settings, dist) {
+        match new_search(&self.team_for(&request), &part, settings, dist) {
             Ok(search) => {
                 let mut job = Job::answering(old.cid, old.initiator, request, part, Some(search));
                 if old.request.strategy.is_none() {

@@ -69,6 +69,20 @@ impl TeamView {
         }
     }
 
+    /// The team model with the platforms named in `left_out` taking nothing (their slots
+    /// kept, as for a platform the DF no longer lists).
+    pub(super) fn without(&self, left_out: &[String]) -> Arc<Team> {
+        let mut platforms = self.platforms.clone();
+        for p in platforms
+            .iter_mut()
+            .filter(|p| left_out.contains(&p.platform))
+        {
+            p.capabilities.clear();
+            p.properties.clear();
+        }
+        self.knowledge.team(&platforms)
+    }
+
     /// Takes in the entries of a DF answer or notification; the team model they make.
     pub(super) fn apply(&mut self, entries: &[DfAgentDescription]) -> Arc<Team> {
         self.heard = true;
