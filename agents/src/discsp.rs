@@ -191,10 +191,10 @@ where
             self.send(ctx, to, &Envelope::Node(m));
         }
         // What the node holds back goes once the messages already in its mailbox are
-        // handled: a zero timer comes after them.
+        // handled (decided by the queue, not the clock: the same counts on any machine).
         if self.node.pending() && !self.flushing {
             self.flushing = true;
-            ctx.schedule(Duration::ZERO, FLUSH);
+            ctx.wake(FLUSH);
         }
         self.maybe_gather(ctx);
     }

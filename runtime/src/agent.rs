@@ -167,6 +167,8 @@ pub(crate) enum Control {
     Kill,
     /// A node was found lost (its name, why): its open conversations end in `failure`s.
     NodeLost(std::sync::Arc<str>, std::sync::Arc<str>),
+    /// [`AgentContext::wake`]: `handle_timer(tag)` once what was queued before is handled.
+    Wake(u64),
 }
 
 /// What happens to an agent whose handler panics.
@@ -516,6 +518,14 @@ impl<'a, A: Agent> AgentContext<'a, A> {
             .run_later(after, move |act, ctx| act.fire_timer(id, tag, ctx));
         self.core.timers.insert(id, h);
         TimerId(id)
+    }
+
+    /// Calls [`Agent::handle_timer`] with `tag` once the messages already in this agent's
+    /// mailbox are handled: "after what is queued", decided by the queue alone. (A zero
+    /// [`AgentContext::schedule`] fires when the clock's next tick comes, so how many
+    /// messages go before it depends on the machine's speed.)
+    pub fn wake(&mut self, tag: u64) {
+        self.actx.address().do_send(Control::Wake(tag));
     }
 
     /// Cancels a timer (no effect if it already fired).

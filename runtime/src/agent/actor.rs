@@ -633,6 +633,10 @@ impl<A: Agent> Handler<Control> for AgentActor<A> {
             }
             Control::Kill => self.finish(ctx, Transition::Destroy),
             Control::NodeLost(node, why) => self.node_lost(&node, &why, ctx),
+            Control::Wake(tag) => self.guarded(ctx, |act, ctx| {
+                let AgentActor { agent, core, .. } = act;
+                agent.handle_timer(tag, &mut Self::cx(core, ctx));
+            }),
         }
     }
 }
