@@ -1,4 +1,6 @@
-//! `supply-delivery`: the thesis's section 6.3 mission end to end in one process. Figure
+//! `supply-delivery`: the thesis's section 6.3 mission end to end, in one process or one
+//! process per platform (`--distributed`: OP2's lender reaches the borrowed platform by a
+//! message, `(admit ...)`, wherever it runs). Figure
 //! 6.8's load-fly-unload carrier pattern (`platforms/data/carrier/supply_delivery_6_3.json`,
 //! or any carrier-benchmark instance) is allocated by agents among operator OP1's
 //! platforms and one it borrows from a second operator, OP2, through OP2's interface agent

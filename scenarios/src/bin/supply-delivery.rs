@@ -1,4 +1,5 @@
-//! `supply-delivery`: the thesis's section 6.3 mission end to end in one process (see
+//! `supply-delivery`: the thesis's section 6.3 mission end to end, in one process or with
+//! `--distributed` one per platform (see
 //! `rade::supply`): Figure 6.8's carrier pattern allocated among OP1's platforms and P3,
 //! borrowed from OP2 through its interface agent; OP1 rejects the first proposal adding a
 //! 30-minute deadline, the platforms allocate again under it, and the mission executes.
