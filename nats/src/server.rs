@@ -132,6 +132,13 @@ impl NatsServer {
     }
 }
 
+impl NatsServer {
+    /// The folder of its configuration (removed when it is dropped).
+    pub fn dir(&self) -> &std::path::Path {
+        &self.dir
+    }
+}
+
 impl Drop for NatsServer {
     fn drop(&mut self) {
         self.stop();

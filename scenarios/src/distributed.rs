@@ -258,6 +258,7 @@ impl Cluster {
         }
         let (flag, text) = source.file()?;
         let file = tempfile_lite::TempFile::new("team.json", text.as_bytes())?;
+        remember(None, file.0.parent());
         let main_user = User::new(MAIN);
         let users: Vec<User> = platforms.iter().map(|q| User::new(q)).collect();
         let (server, url, auth) = match &how.nats {
@@ -266,6 +267,7 @@ impl Cluster {
                 let mut all = users.clone();
                 all.push(main_user.clone());
                 let s = NatsServer::start("rade", &all)?;
+                remember(s.pid(), Some(s.dir()));
                 let url = s.url();
                 (Some(s), url, true)
             }
@@ -393,6 +395,7 @@ impl Cluster {
             let stdout = child.stdout.take();
             let (tx, rx) = std::sync::mpsc::channel();
             let pid = child.id();
+            remember(Some(pid), None);
             if let Some(out) = stdout {
                 std::thread::spawn(move || {
                     for line in std::io::BufReader::new(out).lines() {
@@ -529,6 +532,19 @@ impl Cluster {
 
     /// Stops every node (asked first, killed after 3 s), then the link and the server.
     pub fn stop(&mut self) {
+        let pids: Vec<u32> = self
+            .nodes
+            .iter()
+            .map(|n| n.child.id())
+            .chain(self.server.as_ref().and_then(NatsServer::pid))
+            .collect();
+        let dirs: Vec<std::path::PathBuf> = self
+            .server
+            .as_ref()
+            .map(|s| s.dir().to_path_buf())
+            .into_iter()
+            .chain(self._instance.0.parent().map(std::path::Path::to_path_buf))
+            .collect();
         for n in &mut self.nodes {
             if let Some(mut s) = n.stdin.take() {
                 let _ = writeln!(s, "stop");
@@ -550,6 +566,7 @@ impl Cluster {
         if let Some(mut s) = self.server.take() {
             s.stop();
         }
+        forget(&pids, &dirs);
     }
 }
 
@@ -601,6 +618,69 @@ fn fault_signal(pid: u32, line: &str) {
         std::thread::sleep(Duration::from_secs_f64(secs.clamp(0.0, 3600.0)));
         signal("-CONT");
     }
+}
+
+/// What a signal must not leave behind: the processes and folders of the runs under way.
+static LEFTOVERS: std::sync::Mutex<(Vec<u32>, Vec<std::path::PathBuf>)> =
+    std::sync::Mutex::new((Vec::new(), Vec::new()));
+
+/// Remembers `pid` (and `dir`) for [`guard_signals`] until [`forget`].
+fn remember(pid: Option<u32>, dir: Option<&std::path::Path>) {
+    guard_signals();
+    if let Ok(mut l) = LEFTOVERS.lock() {
+        l.0.extend(pid);
+        l.1.extend(dir.map(std::path::Path::to_path_buf));
+    }
+}
+
+/// Forgets what a cluster that stopped in order left nothing of.
+fn forget(pids: &[u32], dirs: &[std::path::PathBuf]) {
+    if let Ok(mut l) = LEFTOVERS.lock() {
+        l.0.retain(|p| !pids.contains(p));
+        l.1.retain(|d| !dirs.contains(d));
+    }
+}
+
+/// On SIGINT, SIGTERM or SIGHUP sent to this process alone (not to its process group, as a
+/// terminal's Ctrl-C is), the nodes and the NATS server it started would outlive it, with
+/// their folders: a thread waits for those signals, kills what is remembered, removes the
+/// folders and exits with 128 + the signal.
+fn guard_signals() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+        let mut signals = match signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) {
+            Ok(s) => s,
+            Err(e) => {
+                tracing::warn!("cannot watch for signals (the nodes may outlive a kill): {e}");
+                return;
+            }
+        };
+        let r = std::thread::Builder::new()
+            .name("rade-signals".into())
+            .spawn(move || {
+                if let Some(sig) = signals.forever().next() {
+                    let (pids, dirs) = LEFTOVERS
+                        .lock()
+                        .map(|l| (l.0.clone(), l.1.clone()))
+                        .unwrap_or_default();
+                    for pid in pids {
+                        let _ = Command::new("kill")
+                            .args(["-KILL", &pid.to_string()])
+                            .stderr(Stdio::null())
+                            .status();
+                    }
+                    for d in dirs {
+                        let _ = std::fs::remove_dir_all(d);
+                    }
+                    eprintln!("rade: stopped by signal {sig}; its nodes and NATS server with it");
+                    std::process::exit(128 + sig);
+                }
+            });
+        if let Err(e) = r {
+            tracing::warn!("cannot watch for signals: {e}");
+        }
+    });
 }
 
 /// A file removed when dropped (the instance the nodes read).

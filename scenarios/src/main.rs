@@ -304,6 +304,14 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
             publish,
             owned_by,
         } => {
+            if owned_by.as_deref().is_some_and(|o| o.trim().is_empty()) {
+                return Err(usage_error("rade node: --owned-by names no station"));
+            }
+            if lease_ms == 0 || result_ms == 0 {
+                return Err(usage_error(format!(
+                    "rade node: --lease-ms and --result-ms must be above 0 (not {lease_ms} and {result_ms})"
+                )));
+            }
             let is_scenario = scenario.is_some();
             let Some(file) = instance.or(scenario) else {
                 return Err(usage_error("rade node: give --instance or --scenario"));

@@ -135,6 +135,28 @@ fn distributed_flags_are_checked() {
         err.contains("no platform P9") && err.contains("P0, P1"),
         "{err}"
     );
+    // Refused at once, not after waiting 10 s for a main process.
+    for (bad, says) in [
+        (&["--owned-by", " "][..], "--owned-by names no station"),
+        (&["--lease-ms", "0"][..], "must be above 0"),
+        (&["--result-ms", "0"][..], "must be above 0"),
+    ] {
+        let started = std::time::Instant::now();
+        let out = rade()
+            .args(["node", "--platform", "P0", "--nats", "nats://127.0.0.1:1"])
+            .args(bad)
+            .arg("--instance")
+            .arg(carrier("C1-P2.json"))
+            .output()
+            .expect("runs");
+        assert_eq!(out.status.code(), Some(2), "{bad:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(says), "{bad:?}: {err}");
+        assert!(
+            started.elapsed() < std::time::Duration::from_secs(5),
+            "{bad:?}"
+        );
+    }
 }
 
 fn execute(instance: &str, extra: &[&str]) -> (serde_json::Value, String) {
@@ -259,7 +281,11 @@ fn the_mission_binaries_report_the_same_distributed() {
 /// The pid of the `rade node` process of `platform` that `parent` started, if one runs (other
 /// tests run nodes of the same names at the same time).
 fn node_pid(platform: &str, parent: u32) -> Option<u32> {
-    let want = format!("node\0--platform\0{platform}\0");
+    child_pid(&format!("node\0--platform\0{platform}\0"), parent)
+}
+
+/// The pid of a process `parent` started whose command line contains `want`.
+fn child_pid(want: &str, parent: u32) -> Option<u32> {
     std::fs::read_dir("/proc").ok()?.flatten().find_map(|e| {
         let pid: u32 = e.file_name().to_str()?.parse().ok()?;
         let cmd = std::fs::read(e.path().join("cmdline")).ok()?;
@@ -272,7 +298,7 @@ fn node_pid(platform: &str, parent: u32) -> Option<u32> {
             .nth(1)?
             .parse()
             .ok()?;
-        (ppid == parent && String::from_utf8_lossy(&cmd).contains(&want)).then_some(pid)
+        (ppid == parent && String::from_utf8_lossy(&cmd).contains(want)).then_some(pid)
     })
 }
 
@@ -382,5 +408,63 @@ fn the_platforms_on_several_threads_give_the_same_runs() {
             .output()
             .expect("runs");
         assert_eq!(out.status.code(), Some(2), "{bad:?}");
+    }
+}
+
+/// A distributed run stopped by a signal sent to it alone (not to its process group, as
+/// a terminal's Ctrl-C is) takes its nodes and its NATS server with it, and their folders.
+#[test]
+fn a_signal_to_the_main_process_alone_leaves_nothing_running() {
+    let dir = std::env::temp_dir().join(format!("rade-signal-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let inst = dir.join("C100-P4.json");
+    let generated = succeeded(
+        rade()
+            .args(["carrier", "generate", "100", "4"])
+            .output()
+            .expect("runs"),
+    );
+    std::fs::write(&inst, &generated.stdout).expect("write");
+    let mut child = rade()
+        .args([
+            "allocate",
+            "--json",
+            "--improve",
+            "0",
+            "--distributed",
+            "--instance",
+        ])
+        .arg(&inst)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("starts");
+    let parent = child.id();
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while node_pid("P3", parent).is_none() && std::time::Instant::now() < until {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let nodes: Vec<u32> = ["P0", "P1", "P2", "P3"]
+        .iter()
+        .filter_map(|p| node_pid(p, parent))
+        .collect();
+    let server = child_pid("nats-server", parent).expect("its nats-server runs");
+    assert_eq!(nodes.len(), 4, "every node runs");
+    let sent = std::process::Command::new("kill")
+        .args(["-TERM", &parent.to_string()])
+        .status()
+        .expect("kill");
+    assert!(sent.success());
+    let status = child.wait().expect("ends");
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(status.code(), Some(143), "exits with 128 + SIGTERM");
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(5);
+    while nodes.iter().chain([&server]).any(|p| alive(u64::from(*p)))
+        && std::time::Instant::now() < until
+    {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    for p in nodes.iter().chain([&server]) {
+        assert!(!alive(u64::from(*p)), "process {p} outlived the run");
     }
 }
