@@ -194,19 +194,33 @@ pub fn run(args: NodeArgs) -> anyhow::Result<u8> {
             }
             _ => None,
         });
+        // A pause shorter than the lease: the platform's execution went silent at T (as
+        // with `lose:`), so its beats stay off for a lease and a half at least, or it
+        // would beat on, never found lost, while its mission waits for it forever.
+        let lease = Duration::from_millis(args.lease_ms);
+        let mut resume_at: Option<std::time::Instant> = None;
         let code = loop {
             if let Some(how) = signal {
                 if !p.liveness().beating().contains(&args.platform) {
                     signal = None;
                     match how {
                         Loss::Pause { seconds } => {
-                            // Beats go on until the process itself is stopped.
-                            p.liveness().resume(&args.platform);
+                            let pause = Duration::from_secs_f64(seconds.clamp(0.0, 3600.0));
+                            if pause >= lease * 3 / 2 {
+                                // Beats go on until the process itself is stopped.
+                                p.liveness().resume(&args.platform);
+                            } else {
+                                resume_at = Some(std::time::Instant::now() + lease * 3 / 2);
+                            }
                             say(&format!("fault pause {seconds}"));
                         }
                         _ => say("fault kill"),
                     }
                 }
+            }
+            if resume_at.is_some_and(|t| std::time::Instant::now() >= t) {
+                resume_at = None;
+                p.liveness().resume(&args.platform);
             }
             let line = actix::clock::timeout(Duration::from_millis(100), lines.recv()).await;
             if link.fenced() {

@@ -221,7 +221,16 @@ fn a_killed_or_paused_platform_process_is_repaired_around_as_a_lost_one() {
         "C2-P3.json",
         &["--fault", "pause:P2@100:2.5", "--distributed"],
     );
-    assert_eq!(comparable(lost), comparable(paused));
+    assert_eq!(comparable(lost.clone()), comparable(paused));
+    // A pause shorter than the lease: the platform went silent at 100 all the same, so it
+    // must be found lost (its beats stay off for a lease and a half), not hang the mission.
+    let started = std::time::Instant::now();
+    let (short, _) = execute(
+        "C2-P3.json",
+        &["--fault", "pause:P2@100:0.3", "--distributed"],
+    );
+    assert_eq!(comparable(lost), comparable(short));
+    assert!(started.elapsed() < std::time::Duration::from_secs(30));
     // In one process there is no process to signal.
     let out = rade()
         .args(["execute", "--fault", "kill:P2@100", "--instance"])
