@@ -311,12 +311,10 @@ fn child_pid(want: &str, parent: u32) -> Option<u32> {
     })
 }
 
-/// A platform process killed (SIGKILL, by hand) while the team allocates: its
-/// conversations end in failures within the lease, the allocators stop counting on it and
-/// AllocateTST goes on with the other candidates; the allocation names none of its tasks.
-#[test]
-fn a_platform_process_killed_during_allocation_is_allocated_around() {
-    let dir = std::env::temp_dir().join(format!("rade-kill-{}", std::process::id()));
+/// A fresh folder for test `what` holding C100-P4 as `rade carrier generate` writes it:
+/// (the folder, the instance file).
+fn generated_c100_p4(what: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    let dir = std::env::temp_dir().join(format!("rade-{what}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("dir");
     let inst = dir.join("C100-P4.json");
     let generated = succeeded(
@@ -326,6 +324,15 @@ fn a_platform_process_killed_during_allocation_is_allocated_around() {
             .expect("runs"),
     );
     std::fs::write(&inst, &generated.stdout).expect("write");
+    (dir, inst)
+}
+
+/// A platform process killed (SIGKILL, by hand) while the team allocates: its
+/// conversations end in failures within the lease, the allocators stop counting on it and
+/// AllocateTST goes on with the other candidates; the allocation names none of its tasks.
+#[test]
+fn a_platform_process_killed_during_allocation_is_allocated_around() {
+    let (dir, inst) = generated_c100_p4("kill");
     let child = rade()
         .args([
             "allocate",
@@ -424,16 +431,7 @@ fn the_platforms_on_several_threads_give_the_same_runs() {
 /// a terminal's Ctrl-C is) takes its nodes and its NATS server with it, and their folders.
 #[test]
 fn a_signal_to_the_main_process_alone_leaves_nothing_running() {
-    let dir = std::env::temp_dir().join(format!("rade-signal-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("dir");
-    let inst = dir.join("C100-P4.json");
-    let generated = succeeded(
-        rade()
-            .args(["carrier", "generate", "100", "4"])
-            .output()
-            .expect("runs"),
-    );
-    std::fs::write(&inst, &generated.stdout).expect("write");
+    let (dir, inst) = generated_c100_p4("signal");
     let mut child = rade()
         .args([
             "allocate",

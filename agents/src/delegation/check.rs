@@ -253,7 +253,6 @@ impl DelegationAgent {
         // of the check's conversation id, which is unique across processes.
         let conversation = ctx.platform().new_conversation_id(&ctx.aid().name);
         let k = fnv(&conversation) >> 11;
-        self.checks += 1;
         // One node per platform that owns a point: a platform with none (one lost, for
         // a repair) takes no part.
         let mut problem = problem;

@@ -137,11 +137,7 @@ impl DelegationAgent {
         match restart {
             Some(settings) => {
                 let dist = me_of(&self.team, &self.platform, &job.request);
-                let team = if job.request.exclude.is_empty() {
-                    self.team.clone()
-                } else {
-                    self.view.without(&job.request.exclude)
-                };
+                let team = super::team_of(&self.team, &self.view, &job.request);
                 match super::new_search(&team, &job.tst, settings, dist) {
                     Ok(fresh) => {
                         tracing::info!(agent = %ctx.aid(), "job {id}: a platform of the allocation was lost; searching again without it");

@@ -508,8 +508,6 @@ pub struct DelegationAgent {
     delegated: HashMap<u64, Delegated>,
     memories: HashMap<String, Memory>,
     next_id: u64,
-    /// Numbers this agent's DisCSP checks (their node agents' names).
-    checks: u64,
     /// Platforms found lost (their lease ran out): no longer asked to bid or given a task,
     /// whatever was remembered of their bids.
     lost: std::collections::HashSet<String>,
@@ -534,7 +532,6 @@ impl DelegationAgent {
     /// it knows only by their names and messages ([`rade_ontology::discsp::StartNode`]).
     pub fn new(knowledge: Arc<dyn TeamKnowledge>, platform: Option<String>) -> Self {
         DelegationAgent {
-            checks: 0,
             team: knowledge.team(&[]),
             view: view::TeamView::new(knowledge),
             platform,
@@ -570,11 +567,7 @@ impl DelegationAgent {
     /// the request leaves out (`:exclude`, the lost ones of a repair) taking nothing. So a
     /// repair plans the same whether or not the DF's word of a lost platform has arrived.
     pub(super) fn team_for(&self, request: &AllocateRequest) -> Arc<Team> {
-        if request.exclude.is_empty() {
-            self.team.clone()
-        } else {
-            self.view.without(&request.exclude)
-        }
+        team_of(&self.team, &self.view, request)
     }
 
     fn distribution(&self, request: &AllocateRequest) -> Option<Option<usize>> {
@@ -623,6 +616,15 @@ fn settings_of(r: &AllocateRequest, strategy: AuctionStrategy, left: Duration) -
         discrepancies: None,
         steer: r.steer,
         prune: r.prune,
+    }
+}
+
+/// [`DelegationAgent::team_for`] from its parts (for callers holding a job borrowed).
+fn team_of(team: &Arc<Team>, view: &view::TeamView, request: &AllocateRequest) -> Arc<Team> {
+    if request.exclude.is_empty() {
+        team.clone()
+    } else {
+        view.without(&request.exclude)
     }
 }
 
