@@ -144,6 +144,7 @@ pub mod expand;
 mod failure_point;
 mod in_charge;
 mod model;
+pub mod monitor;
 mod network;
 mod prune;
 mod records;

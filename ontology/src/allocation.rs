@@ -354,6 +354,9 @@ pub struct MissionReport {
     pub repairs: Vec<rade_allocate::repair::Repair>,
     /// The loop and select nodes expanded at run time, in order.
     pub expansions: Vec<rade_allocate::expand::Expansion>,
+    /// The actions that ended past their booked end even at their best, in the order the
+    /// monitor was asked, and whether the delay stood (`rade_allocate::monitor`).
+    pub deviations: Vec<rade_allocate::monitor::Deviation>,
 }
 
 impl AllocationResult {
@@ -450,6 +453,11 @@ impl AllocationResult {
                 l.extend(m.expansions.iter().map(crate::records::expansion_expr));
                 v.extend([Expr::word(":expansions"), Expr::List(l)]);
             }
+            if !m.deviations.is_empty() {
+                let mut l = vec![Expr::word("sequence")];
+                l.extend(m.deviations.iter().map(crate::records::deviation_expr));
+                v.extend([Expr::word(":deviations"), Expr::List(l)]);
+            }
         }
         Expr::List(v)
     }
@@ -529,6 +537,14 @@ impl AllocationResult {
                             .iter()
                             .skip(1)
                             .map(crate::records::read_expansion)
+                            .collect::<Result<_, _>>()?,
+                    },
+                    deviations: match f.slot("deviations").and_then(Expr::as_list) {
+                        None => Vec::new(),
+                        Some(l) => l
+                            .iter()
+                            .skip(1)
+                            .map(crate::records::read_deviation)
                             .collect::<Result<_, _>>()?,
                     },
                 }),
@@ -695,6 +711,16 @@ mod tests {
                     iteration: Some(4),
                     at: 120,
                     asked: "cond".into(),
+                }],
+                deviations: vec![rade_allocate::monitor::Deviation {
+                    node: "tau1".into(),
+                    platform: "P2".into(),
+                    planned_start: 10,
+                    planned_end: 40,
+                    start: 12,
+                    end: 47,
+                    absorbed: true,
+                    why: "the constraints hold; the mission now ends at \"99\"".into(),
                 }],
             }),
         };

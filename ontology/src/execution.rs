@@ -4,10 +4,17 @@
 //! ```text
 //! (execute-tst :mission "M" :tst "<sub-TST>" :allocation (sequence (node ...) ...))
 //!     the delegation agent hands its execution agent an accepted sub-TST; inform done
-//! (start-node :mission "M" :node N :at T :within MS)
-//!     start held root N at virtual time T; answered, when it is over, by
+//! (start-node :mission "M" :node N :at T :within MS [:monitor AGENT])
+//!     start held root N at virtual time T (AGENT monitors the mission: see `absorb`);
+//!     answered, when it is over, by
 //!     inform  (node-done :node N :start S :end E :executed (sequence (executed ...) ...))
 //!     failure (node-failed :node N :reason "..." :executed (...))
+//! (absorb :mission "M" :node N :platform P :start S :end E)
+//!     to the mission's monitor, from the execution agent of P, whose elementary node N
+//!     started at S ends at E, past its booked end even at its best: may the delay stand?
+//!     inform (absorbed :node N :mission-end T) if the mission's constraints hold with it
+//!     (what follows starts later), refuse with the constraint it breaks otherwise (N
+//!     fails at its booked end); `rade_allocate::monitor` decides
 //! (tasks)
 //!     inform (sequence (task :node N :start S :end E) ...): every node held, as planned
 //! (abort-mission :mission "M")
@@ -93,12 +100,89 @@ pub fn start_request(
     at: i64,
     within: Duration,
     realtime: Option<f64>,
+    monitor: Option<&str>,
 ) -> AclMessage {
     request(
         to,
-        start_node_act(mission, node, at, within.as_millis() as u64, realtime),
+        with_monitor(
+            start_node_act(mission, node, at, within.as_millis() as u64, realtime),
+            monitor,
+        ),
         within,
     )
+}
+
+/// A `(start-node ...)` with `:monitor AGENT` (the agent late actions ask), if any.
+pub fn with_monitor(act: Expr, monitor: Option<&str>) -> Expr {
+    match (act, monitor) {
+        (Expr::List(mut v), Some(m)) => {
+            v.extend([Expr::word(":monitor"), Expr::string(m.to_string())]);
+            Expr::List(v)
+        }
+        (act, _) => act,
+    }
+}
+
+/// The `:monitor` of a `(start-node ...)`, if it names one.
+pub fn monitor_of(f: &rade_acl::expr::Frame<'_>) -> Option<String> {
+    f.slot("monitor")
+        .and_then(Expr::as_text)
+        .filter(|m| !m.is_empty())
+        .map(str::to_string)
+}
+
+/// `(absorb ...)`: `platform`'s `node` of `mission`, started at `start`, ends at `end`.
+pub fn absorb_act(mission: &str, node: &str, platform: &str, start: i64, end: i64) -> Expr {
+    Expr::list([
+        Expr::word("absorb"),
+        Expr::word(":mission"),
+        Expr::string(mission.to_string()),
+        Expr::word(":node"),
+        Expr::word(node.to_string()),
+        Expr::word(":platform"),
+        Expr::word(platform.to_string()),
+        Expr::word(":start"),
+        Expr::Num(start.to_string()),
+        Expr::word(":end"),
+        Expr::Num(end.to_string()),
+    ])
+}
+
+/// What an `absorb` asks: mission, node, platform, start, end.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Absorb {
+    pub mission: String,
+    pub node: String,
+    pub platform: String,
+    pub start: i64,
+    pub end: i64,
+}
+
+/// Reads `(absorb ...)`, saying which slot is missing or wrong.
+pub fn read_absorb(f: &rade_acl::expr::Frame<'_>) -> Result<Absorb, String> {
+    let time = |s: &str| {
+        num(f.slot(s))
+            .filter(|t| (0..=rade_constraints::limits::MAX_TIME).contains(t))
+            .ok_or_else(|| format!(":{s} is missing, not an integer, or outside 0..2^40"))
+    };
+    Ok(Absorb {
+        mission: text(f, "mission")?,
+        node: text(f, "node")?,
+        platform: text(f, "platform")?,
+        start: time("start")?,
+        end: time("end")?,
+    })
+}
+
+/// The monitor's leave: `(absorbed :node N :mission-end T)`.
+pub fn absorbed_expr(node: &str, mission_end: i64) -> Expr {
+    Expr::list([
+        Expr::word("absorbed"),
+        Expr::word(":node"),
+        Expr::word(node.to_string()),
+        Expr::word(":mission-end"),
+        Expr::Num(mission_end.to_string()),
+    ])
 }
 
 /// `(tasks)`: asks an execution agent for the tasks it holds.
@@ -401,6 +485,47 @@ pub fn read_outcome(content_text: &str) -> Result<(String, NodeOutcome, Vec<Exec
 mod tests {
     use super::*;
     use rade_acl::AgentId;
+
+    #[test]
+    fn an_absorb_reads_back_and_a_bad_one_says_what_is_wrong() {
+        let act = absorb_act("m-1", "tau2", "P1", 10, 25);
+        let read = |e: &Expr| read_absorb(&e.frame().expect("a frame"));
+        assert_eq!(
+            read(&act),
+            Ok(Absorb {
+                mission: "m-1".into(),
+                node: "tau2".into(),
+                platform: "P1".into(),
+                start: 10,
+                end: 25
+            })
+        );
+        for (bad, slot) in [
+            ("(absorb :mission m :node n :platform P :start 1)", ":end"),
+            (
+                "(absorb :mission m :node n :platform P :start -1 :end 3)",
+                ":start",
+            ),
+            (
+                "(absorb :mission m :node n :platform P :start 1 :end 2000000000000)",
+                ":end",
+            ),
+            ("(absorb :mission m :platform P :start 1 :end 3)", ":node"),
+        ] {
+            let e = read(&Expr::parse(bad).expect("parses")).expect_err(bad);
+            assert!(e.contains(slot), "{bad}: {e}");
+        }
+        let start = with_monitor(
+            start_node_act("m", "tau0", 0, 5, None),
+            Some("OP-delegation"),
+        );
+        assert_eq!(
+            monitor_of(&start.frame().expect("a frame")).as_deref(),
+            Some("OP-delegation")
+        );
+        let plain = start_node_act("m", "tau0", 0, 5, None);
+        assert_eq!(monitor_of(&plain.frame().expect("a frame")), None);
+    }
 
     #[test]
     fn outcomes_read_back_what_was_written() {

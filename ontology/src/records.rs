@@ -186,6 +186,67 @@ pub fn expansion_expr(expansion: &Expansion) -> Expr {
     Expr::List(v)
 }
 
+/// `(deviation :node N :platform P :planned-start S :planned-end E :start S :end E
+/// :absorbed true|false :why "...")`: one late action and what the monitor did.
+pub fn deviation_expr(d: &rade_allocate::monitor::Deviation) -> Expr {
+    Expr::list([
+        Expr::word("deviation"),
+        Expr::word(":node"),
+        Expr::word(d.node.clone()),
+        Expr::word(":platform"),
+        Expr::word(d.platform.clone()),
+        Expr::word(":planned-start"),
+        Expr::Num(d.planned_start.to_string()),
+        Expr::word(":planned-end"),
+        Expr::Num(d.planned_end.to_string()),
+        Expr::word(":start"),
+        Expr::Num(d.start.to_string()),
+        Expr::word(":end"),
+        Expr::Num(d.end.to_string()),
+        Expr::word(":absorbed"),
+        Expr::word(d.absorbed.to_string()),
+        Expr::word(":why"),
+        Expr::string(d.why.clone()),
+    ])
+}
+
+/// Reads what [`deviation_expr`] wrote.
+pub fn read_deviation(e: &Expr) -> Result<rade_allocate::monitor::Deviation, String> {
+    let f = e
+        .frame()
+        .filter(|f| f.is("deviation"))
+        .ok_or("not a (deviation ...)")?;
+    let text = |s: &str| {
+        f.slot(s)
+            .and_then(Expr::as_text)
+            .map(str::to_string)
+            .ok_or_else(|| format!("the deviation's :{s} is missing"))
+    };
+    let time = |s: &str| -> Result<i64, String> {
+        text(s)?
+            .parse()
+            .map_err(|_| format!("the deviation's :{s} is not an integer"))
+    };
+    Ok(rade_allocate::monitor::Deviation {
+        node: text("node")?,
+        platform: text("platform")?,
+        planned_start: time("planned-start")?,
+        planned_end: time("planned-end")?,
+        start: time("start")?,
+        end: time("end")?,
+        absorbed: match text("absorbed")?.as_str() {
+            "true" => true,
+            "false" => false,
+            other => {
+                return Err(format!(
+                    "the deviation's :absorbed {other:?} is not true or false"
+                ))
+            }
+        },
+        why: text("why")?,
+    })
+}
+
 /// Reads what [`expansion_expr`] wrote.
 pub fn read_expansion(e: &Expr) -> Result<Expansion, String> {
     let f = e

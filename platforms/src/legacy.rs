@@ -7,8 +7,12 @@
 //! Faults ([`Fault`], `--fault` on the command line): `slow:ACTION:F` makes every `ACTION`
 //! take `F` times its model's duration (a head wind), which the UAV absorbs by flying
 //! faster within its speed range when it can still end by its booked end, and otherwise
-//! fails the action; `lose:PLATFORM@T` makes the platform stop answering from virtual
-//! time `T` on.
+//! ends late ([`LeafRun::Late`]: the execution agent asks the mission's monitor whether
+//! the delay can stand); `lose:PLATFORM@T` makes the platform stop answering from virtual
+//! time `T` on. `disturb:SEED:SPREAD` (`--disturb SEED:SPREAD`) makes every action's
+//! duration vary around its model's, by a factor in `1 ± SPREAD` drawn from the seed, the
+//! platform and the node ([`disturbance`]): the same run every time, and actions that end
+//! neither exactly when planned nor all late.
 
 use std::sync::Arc;
 
@@ -30,6 +34,38 @@ pub enum Fault {
     },
     /// `slow:ACTION:F`: every `ACTION` takes `F` times its model's duration.
     Slow { action: String, factor: f64 },
+    /// `disturb:SEED:SPREAD` (`--disturb SEED:SPREAD`): every action takes its model's
+    /// duration times a factor in `1 - SPREAD ..= 1 + SPREAD` ([`disturbance`]).
+    Disturb { seed: u64, spread: f64 },
+}
+
+/// The largest spread `disturb:` takes: an action never takes less than a tenth of its
+/// model's duration.
+pub const MAX_SPREAD: f64 = 0.9;
+
+/// The factor `disturb:SEED:SPREAD` gives node `node` on platform `platform`: uniform in
+/// `1 - spread ..= 1 + spread`, a function of the three alone (splitmix64 of the seed and
+/// the names' FNV-1a hashes), so that every process, every thread and every rerun draws
+/// the same one; exactly 1 for a spread of 0.
+pub fn disturbance(seed: u64, spread: f64, platform: &str, node: &str) -> f64 {
+    if spread == 0.0 {
+        return 1.0;
+    }
+    fn fnv(s: &str) -> u64 {
+        s.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+        })
+    }
+    fn mix(mut z: u64) -> u64 {
+        z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    let h = mix(seed ^ mix(fnv(platform) ^ mix(fnv(node))));
+    // 53 random bits as a number in [0, 1], then in [-1, 1].
+    let u = (h >> 11) as f64 / ((1u64 << 53) - 1) as f64;
+    1.0 + spread * (2.0 * u - 1.0)
 }
 
 /// How a lost platform goes.
@@ -47,7 +83,7 @@ pub enum Loss {
 
 /// Why a fault's text is not one.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("fault {text:?}: {why} (expected lose:PLATFORM@T, kill:PLATFORM@T, pause:PLATFORM@T:S or slow:ACTION:F)")]
+#[error("fault {text:?}: {why} (expected lose:PLATFORM@T, kill:PLATFORM@T, pause:PLATFORM@T:S, slow:ACTION:F or disturb:SEED:SPREAD)")]
 pub struct FaultError {
     pub text: String,
     pub why: String,
@@ -98,6 +134,17 @@ impl std::str::FromStr for Fault {
                 factor,
             });
         }
+        if let Some(rest) = s.strip_prefix("disturb:") {
+            let (seed, spread) = rest.split_once(':').ok_or_else(|| err("no :SPREAD"))?;
+            let seed: u64 = seed
+                .parse()
+                .map_err(|_| err("SEED is not a whole number from 0 to 2^64-1"))?;
+            let spread: f64 = spread.parse().map_err(|_| err("SPREAD is not a number"))?;
+            if !spread.is_finite() || !(0.0..=MAX_SPREAD).contains(&spread) {
+                return Err(err(&format!("SPREAD outside 0..{MAX_SPREAD}")));
+            }
+            return Ok(Fault::Disturb { seed, spread });
+        }
         Err(err("unknown kind"))
     }
 }
@@ -115,6 +162,10 @@ pub struct SimulatedUav {
     durations: Durations,
     p: usize,
     slow: Vec<(String, f64)>,
+    /// `disturb:` (seed, spread), if the run has one.
+    disturb: Option<(u64, f64)>,
+    /// Its platform's name (what `disturb:` draws from).
+    name: String,
     lost: Option<i64>,
     position: Point2<f64>,
     path: Vec<Point2<f64>>,
@@ -156,9 +207,11 @@ impl SimulatedUav {
     fn new(durations: Durations, p: usize, name: &str, faults: &[Fault]) -> SimulatedUav {
         let mut slow = Vec::new();
         let mut lost = None;
+        let mut disturb = None;
         for f in faults {
             match f {
                 Fault::Slow { action, factor } => slow.push((action.clone(), *factor)),
+                Fault::Disturb { seed, spread } => disturb = Some((*seed, *spread)),
                 Fault::Lose { platform, at, .. } if platform == name => {
                     lost = Some(lost.map_or(*at, |l: i64| l.min(*at)))
                 }
@@ -169,6 +222,8 @@ impl SimulatedUav {
             durations,
             p,
             slow,
+            disturb,
+            name: name.to_string(),
             lost,
             position: Point2::origin(),
             path: Vec::new(),
@@ -186,12 +241,36 @@ impl SimulatedUav {
         &self.path
     }
 
-    fn factor(&self, action: &str) -> f64 {
-        self.slow
+    /// The factor on `node`'s model duration: its action's slowdowns times its
+    /// disturbance.
+    fn factor(&self, node: &Node) -> f64 {
+        let slow: f64 = self
+            .slow
             .iter()
-            .filter(|(a, _)| a == action)
+            .filter(|(a, _)| a == node.kind())
             .map(|(_, f)| *f)
-            .product()
+            .product();
+        match self.disturb {
+            Some((seed, spread)) => slow * disturbance(seed, spread, &self.name, &node.name),
+            None => slow,
+        }
+    }
+}
+
+impl SimulatedUav {
+    /// `node` was done: where the UAV is now, and its history.
+    fn record(&mut self, node: &Node) {
+        if let Durations::Scenario(loaded) = &self.durations {
+            let mut h: Vec<&Node> = self.done.iter().collect();
+            h.push(node);
+            let [x, y] = loaded.position_after(self.p, &h);
+            let next = Point2::new(x, y);
+            if nalgebra::distance(&self.position, &next) > 0.0 {
+                self.path.push(next);
+            }
+            self.position = next;
+        }
+        self.done.push(node.clone());
     }
 }
 
@@ -214,7 +293,7 @@ impl LegacySystem for SimulatedUav {
         planned: i64,
         booked: &[(String, String)],
     ) -> LeafRun {
-        let f = self.factor(node.kind());
+        let f = self.factor(node);
         let hist: Vec<&Node> = self.done.iter().collect();
         let fail = |reason: String| LeafRun::Failed {
             at: start + window.max(0),
@@ -278,14 +357,19 @@ impl LegacySystem for SimulatedUav {
             }
         };
         if took > window {
-            return fail(format!(
-                "it takes {took} at best (booked {planned}{}), {window} are left until its booked end",
-                if f != 1.0 {
-                    format!(", slowed {f}x")
-                } else {
-                    String::new()
-                }
-            ));
+            // It ends late: whether that may stand is the mission monitor's call.
+            return LeafRun::Late {
+                end: start + took,
+                reason: format!(
+                    "it takes {took} at best (booked {planned}{}), {window} are left until its booked end",
+                    match (f == 1.0, self.disturb) {
+                        (true, _) => String::new(),
+                        (false, None) => format!(", slowed {f}x"),
+                        (false, Some(_)) => format!(", {f:.3}x its model"),
+                    }
+                ),
+                parameters,
+            };
         }
         // An action that holds (a relay keeping its position) lasts until its booked end.
         let took = match &self.durations {
@@ -300,21 +384,15 @@ impl LegacySystem for SimulatedUav {
             }
             _ => took,
         };
-        if let Durations::Scenario(loaded) = &self.durations {
-            let mut h = hist.clone();
-            h.push(node);
-            let [x, y] = loaded.position_after(self.p, &h);
-            let next = Point2::new(x, y);
-            if nalgebra::distance(&self.position, &next) > 0.0 {
-                self.path.push(next);
-            }
-            self.position = next;
-        }
-        self.done.push(node.clone());
+        self.record(node);
         LeafRun::Done {
             end: start + took,
             parameters,
         }
+    }
+
+    fn ran_late(&mut self, node: &Node) {
+        self.record(node);
     }
 
     fn lost_at(&self) -> Option<i64> {
@@ -325,6 +403,28 @@ impl LegacySystem for SimulatedUav {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn disturbances_are_reproducible_spread_both_ways_and_none_at_zero() {
+        let draws: Vec<f64> = (0..400)
+            .map(|k| disturbance(7, 0.2, "P1", &format!("tau{k}")))
+            .collect();
+        assert!(draws.iter().all(|g| (0.8..=1.2).contains(g)), "{draws:?}");
+        let below = draws.iter().filter(|g| **g < 1.0).count();
+        assert!((120..=280).contains(&below), "{below} of 400 below 1");
+        assert_eq!(
+            disturbance(7, 0.2, "P1", "tau3"),
+            draws[3],
+            "the same draw again"
+        );
+        assert_ne!(disturbance(8, 0.2, "P1", "tau3"), draws[3], "another seed");
+        assert_ne!(
+            disturbance(7, 0.2, "P2", "tau3"),
+            draws[3],
+            "another platform"
+        );
+        assert_eq!(disturbance(7, 0.0, "P1", "tau3"), 1.0);
+    }
 
     #[test]
     fn faults_read_or_say_what_is_wrong() {
@@ -371,6 +471,24 @@ mod tests {
                 factor: 1.5
             })
         );
+        assert_eq!(
+            "disturb:7:0.2".parse::<Fault>(),
+            Ok(Fault::Disturb {
+                seed: 7,
+                spread: 0.2
+            })
+        );
+        for bad in [
+            "disturb:7",
+            "disturb:-1:0.2",
+            "disturb:x:0.2",
+            "disturb:7:0.95",
+            "disturb:7:-0.1",
+            "disturb:7:nan",
+        ] {
+            let e = bad.parse::<Fault>().expect_err(bad);
+            assert!(e.to_string().contains(bad), "{e}");
+        }
         for bad in [
             "lose:P1",
             "lose:@3",

@@ -177,7 +177,7 @@ async fn a_mission_executes_as_planned_deterministically_and_every_conversation_
 }
 
 #[actix::test]
-async fn a_slow_action_is_absorbed_by_flying_faster_until_it_cannot_be() {
+async fn a_slow_action_is_absorbed_by_flying_faster_then_by_the_monitor_until_it_cannot_be() {
     let loaded = load("../tests/data/scenarios/execute_slack.json");
     // Booked at speed 5 for 100 steps; a 1.5x head wind: at 8 it takes 94.
     let (r, _) = execute(&loaded, &["slow:flyto:1.5"]).await;
@@ -186,32 +186,40 @@ async fn a_slow_action_is_absorbed_by_flying_faster_until_it_cannot_be() {
     let e = &m.executed[0];
     assert_eq!((e.actual_start, e.actual_end), (Some(0), Some(95)));
     assert_eq!(e.parameters, vec![("Speed0".to_string(), "8".to_string())]);
-    // 2.5x: even at 10 it takes 125 of the 100 it agreed to.
+    // 2.5x: even at 10 it takes 125 of the 100 it agreed to. Nothing in the mission
+    // needs it done by 100: the monitor lets the delay stand.
+    let (r, _) = execute_with(&loaded, &["slow:flyto:2.5"], false).await;
+    let m = r.mission.as_ref().expect("executed");
+    assert!(m.completed, "{m:?}");
+    assert_eq!(m.executed[0].actual_end, Some(125));
+    let [d] = &m.deviations[..] else {
+        panic!("one late action: {:?}", m.deviations);
+    };
+    assert!(d.absorbed && d.late_by() == 25, "{d:?}");
+    // With TE0 <= 110 it cannot stand: the action fails at its booked end.
+    let loaded = load("../tests/data/scenarios/execute_deadline.json");
     let (r, _) = execute_with(&loaded, &["slow:flyto:2.5"], false).await;
     let m = r.mission.as_ref().expect("executed");
     assert!(!m.completed);
     let why = m.reason.as_deref().unwrap_or("");
     assert!(why.contains("tau0") && why.contains("125"), "{why}");
+    assert!(
+        why.contains("TE0 <= 110"),
+        "the monitor says which constraint: {why}"
+    );
     assert_eq!(m.executed[0].status, "failed");
+    assert!(!m.deviations[0].absorbed);
     assert!(m.repairs.is_empty(), ":repair false");
-    // Repaired, it is booked again on the only platform, which is as slow each time:
-    // the most repairs a mission gets, each reported, then a clean failure.
+    // Repaired, nothing can end by 110 any more: a clean failure after one repair that
+    // found no allocation.
     let (r, _) = execute(&loaded, &["slow:flyto:2.5"]).await;
     let m = r.mission.as_ref().expect("executed");
     assert!(!m.completed);
-    assert_eq!(m.repairs.len(), 3, "{:?}", m.repairs);
-    assert!(m
-        .repairs
-        .iter()
-        .all(|x| x.outcome == "failed" && x.reallocated == ["tau0"]));
-    // Each starts where the previous attempt gave up.
-    assert!(
-        m.repairs.windows(2).all(|w| w[0].at < w[1].at),
-        "{:?}",
-        m.repairs
-    );
-    let why = m.reason.as_deref().unwrap_or("");
-    assert!(why.contains("after 3 repairs"), "{why}");
+    let [fix] = &m.repairs[..] else {
+        panic!("one repair: {:?}", m.repairs);
+    };
+    assert_eq!(fix.outcome, "no-allocation", "{fix:?}");
+    assert!(fix.failure.contains("TE0 <= 110"), "{fix:?}");
     assert_eq!(m.executed.len(), 1);
     assert_eq!(m.executed[0].status, "failed");
 }

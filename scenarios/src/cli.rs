@@ -257,6 +257,10 @@ pub(crate) enum ReportCommand {
         /// lose:P@T (P did nothing that ended after T).
         #[arg(long)]
         fault: Vec<String>,
+        /// The run's `--disturb SEED:SPREAD`: every action took at least (1 - SPREAD)
+        /// times its least duration (the seed is not used: the check does not redraw).
+        #[arg(long, value_name = "SEED:SPREAD")]
+        disturb: Option<String>,
         /// The bound the mission ran with, if `rade execute --bound` overrode the file's.
         #[arg(long)]
         bound: Option<i64>,

@@ -207,9 +207,19 @@ pub struct Options {
 #[derive(Debug, Clone, clap::Args)]
 pub struct MissionFlags {
     /// A fault, repeatable: lose:PLATFORM@T (the platform stops answering at virtual time
-    /// T) or slow:ACTION:F (that action takes F times its model's duration).
+    /// T), kill:PLATFORM@T or pause:PLATFORM@T:S (with --distributed: its process gets
+    /// SIGKILL, or SIGSTOP for S seconds) or slow:ACTION:F (that action takes F times its
+    /// model's duration).
     #[arg(long)]
     pub fault: Vec<String>,
+    /// Actions that deviate: every action's duration is its model's times a factor drawn
+    /// in 1-SPREAD..1+SPREAD from SEED, the platform and the node (reproducible; SPREAD
+    /// from 0 to 0.9). A late action first flies faster within its range; then the
+    /// mission's monitor lets the delay stand if the constraints still hold (what follows
+    /// starts later), and only otherwise is the rest repaired. The report lists every
+    /// late action and what was done.
+    #[arg(long, value_name = "SEED:SPREAD")]
+    pub disturb: Option<String>,
     /// Write every ACL message of the run to FILE (the form `rade trace check` reads).
     #[arg(long)]
     pub trace: Option<std::path::PathBuf>,
@@ -230,7 +240,8 @@ impl Options {
     /// The flags as given on the command line; the error says which is wrong.
     pub fn parse(flags: MissionFlags) -> Result<Options, String> {
         let MissionFlags {
-            fault: fault_args,
+            fault: mut fault_args,
+            disturb,
             trace,
             realtime,
             json,
@@ -250,6 +261,10 @@ impl Options {
                 "--realtime must be a positive number of time steps a second, not {}",
                 realtime.unwrap_or_default()
             ));
+        }
+        if let Some(d) = disturb {
+            // Carried as a fault, so that every platform's process is told it alike.
+            fault_args.push(format!("disturb:{d}"));
         }
         let faults: Vec<rade_platforms::legacy::Fault> = fault_args
             .iter()
@@ -544,7 +559,7 @@ pub fn report(
             "start": done.and_then(|d| d.actual_start), "end": done.and_then(|d| d.actual_end),
         }));
     }
-    serde_json::json!({
+    let mut out = serde_json::json!({
         "instance": carrier.map(|i| i.name.clone()),
         "expected_execution_time": r.makespan,
         "elementary": planned,
@@ -575,7 +590,26 @@ pub fn report(
         "allocated": r.allocated,
         "complete": r.complete,
         "delegations": r.delegations,
-    })
+    });
+    // Only a run with late actions has them (so a run without is reported as before).
+    let deviations = mission.map(|m| m.deviations.as_slice()).unwrap_or(&[]);
+    if let (false, Some(o)) = (deviations.is_empty(), out.as_object_mut()) {
+        o.insert(
+            "deviations".into(),
+            deviations
+                .iter()
+                .map(|d| {
+                    serde_json::json!({
+                        "node": d.node, "platform": d.platform,
+                        "planned_start": d.planned_start, "planned_end": d.planned_end,
+                        "start": d.start, "end": d.end, "late_by": d.late_by(),
+                        "absorbed": d.absorbed, "why": d.why,
+                    })
+                })
+                .collect(),
+        );
+    }
+    out
 }
 
 /// Who was delegated what, and the plan beside the execution as a text Gantt chart: per
@@ -724,6 +758,21 @@ pub fn text(r: &AllocationResult) -> String {
                 out.push_str(&format!(
                     "  at {}: {}'s condition, asked of {}: {} ({which})\n",
                     x.at, x.node, x.asked, x.holds
+                ));
+            }
+            for d in &m.deviations {
+                out.push_str(&format!(
+                    "  late: {} on {} ends at {}, {} after its booked {}: {}\n",
+                    d.node,
+                    d.platform,
+                    d.end,
+                    d.late_by(),
+                    d.planned_end,
+                    if d.absorbed {
+                        format!("the delay stands ({})", d.why)
+                    } else {
+                        format!("refused, it fails at {} ({})", d.planned_end, d.why)
+                    }
                 ));
             }
             for (k, x) in m.repairs.iter().enumerate() {

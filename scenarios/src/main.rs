@@ -567,11 +567,13 @@ fn run(command: Command) -> Result<ExitCode, ExitCode> {
                 ReportCommand::Check {
                     instance,
                     scenario,
-                    fault,
+                    mut fault,
+                    disturb,
                     bound,
                     report,
                 },
         } => {
+            fault.extend(disturb.map(|d| format!("disturb:{d}")));
             let checked = rade::report_check::check_files(
                 instance.as_deref(),
                 scenario.as_deref(),

@@ -205,14 +205,16 @@ fn int_field(k: usize, e: &serde_json::Value, f: &str) -> Result<i64, String> {
         .ok_or_else(|| format!("executed[{k}]: no integer \"{f}\""))
 }
 
-/// The product of the slowdowns `faults` give `action`.
+/// The product of the slowdowns `faults` give `action`; a disturbance lets every action
+/// take as little as (1 - spread) times its least duration (the bound of the draw, not the
+/// draw: the check does not recompute what the simulation drew).
 fn slowdown(faults: &[rade_platforms::legacy::Fault], action: &str) -> f64 {
+    use rade_platforms::legacy::Fault;
     faults
         .iter()
         .filter_map(|f| match f {
-            rade_platforms::legacy::Fault::Slow { action: a, factor } if a == action => {
-                Some(*factor)
-            }
+            Fault::Slow { action: a, factor } if a == action => Some(*factor),
+            Fault::Disturb { spread, .. } => Some(1.0 - spread),
             _ => None,
         })
         .product::<f64>()

@@ -398,7 +398,8 @@ fn the_study_survives_a_closed_stderr() {
 /// A platform slowed by a fault flies faster within its range: the legacy system used to
 /// try every whole speed (seconds at a `max_speed` of 1e7), and meanwhile the platform was
 /// reported "stopped answering", which was false. Now the speed is bisected, and the
-/// mission fails for what is true: even at its fastest the slowed flight does not fit.
+/// flight is what is true: even at its fastest the slowed flight does not fit its booked
+/// interval (since issue 27 the mission's monitor lets that delay stand: no bound).
 #[test]
 fn a_wide_speed_range_is_searched_without_losing_the_platform() {
     let out = rade()
@@ -407,14 +408,12 @@ fn a_wide_speed_range_is_searched_without_losing_the_platform() {
         .output()
         .expect("runs");
     let text = String::from_utf8_lossy(&out.stdout);
-    assert_eq!(out.status.code(), Some(4), "{text}");
+    assert_eq!(out.status.code(), Some(0), "{text}");
     assert!(!text.contains("stopped answering"), "{text}");
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
-    let reason = report["reason"].as_str().unwrap_or("");
-    assert!(
-        reason.contains("at best") && reason.contains("slowed 2x"),
-        "{reason}"
-    );
+    let late = &report["deviations"][0];
+    assert_eq!(late["node"], "tau4", "{report}");
+    assert_eq!(late["absorbed"], true, "{report}");
 }
 
 /// A run that passes its memory limit, or its time limit and grace in a phase that does

@@ -180,18 +180,51 @@ fn execute_runs_a_loop_whose_conditions_the_scenario_answers() {
 #[test]
 fn execute_reports_a_failed_mission_and_refuses_bad_faults() {
     let scenario = repo("platforms/data/scenarios/victim_search_6_2.json");
+    // 1.3x: tau4 ends 64 late, inside the bound (1800): the monitor lets it stand.
     let out = rade()
         .args(["execute", "--json", "--fault", "slow:flyto:1.3"])
+        .arg(&scenario)
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(0));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(r["actual_makespan"], 1339, "{r}");
+    assert_eq!(r["deviations"][0]["node"], "tau4", "{r}");
+    assert_eq!(r["deviations"][0]["absorbed"], true, "{r}");
+    // 4x: past the bound, the delay is refused and tau4 repaired (a repair plans
+    // without the bound, the whole mission's target: it stands there).
+    let out = rade()
+        .args(["execute", "--json", "--fault", "slow:flyto:4"])
+        .arg(&scenario)
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(0));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(r["deviations"][0]["absorbed"], false, "{r}");
+    assert!(
+        r["deviations"][0]["why"]
+            .as_str()
+            .is_some_and(|w| w.contains("TE0 <= 1800")),
+        "{r}"
+    );
+    assert_eq!(r["repairs"][0]["reallocated"], serde_json::json!(["tau4"]));
+    // Both scanners lost: nothing is left to repair with.
+    let out = rade()
+        .args([
+            "execute",
+            "--json",
+            "--fault",
+            "lose:P1@10",
+            "--fault",
+            "lose:P2@10",
+        ])
         .arg(&scenario)
         .output()
         .expect("runs");
     assert_eq!(out.status.code(), Some(4), "a failed mission exits 4");
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(r["mission"], "failed");
-    assert!(
-        r["reason"].as_str().is_some_and(|w| w.contains("tau4")),
-        "{r}"
-    );
+    assert!(r["reason"].as_str().is_some_and(|w| !w.is_empty()), "{r}");
     let out = rade()
         .args(["execute", "--fault", "slow:flyto:fast"])
         .arg(&scenario)
@@ -461,8 +494,17 @@ fn victim_search_runs_section_6_2s_mission_to_the_end() {
         text.contains("P1 plan |") && text.contains("P1 done |"),
         "{text}"
     );
+    // A head wind on the way back: tau4 ends late, inside the bound. Both UAVs lost:
+    // the mission fails.
     let out = std::process::Command::new(bin)
         .args(["--json", "--fault", "slow:flyto:1.5"])
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(0));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(r["deviations"][0]["absorbed"], true, "{r}");
+    let out = std::process::Command::new(bin)
+        .args(["--json", "--fault", "lose:P1@10", "--fault", "lose:P2@10"])
         .output()
         .expect("runs");
     assert_eq!(out.status.code(), Some(4));

@@ -15,6 +15,14 @@ pub enum LeafRun {
     },
     /// It could not be done, and why.
     Failed { at: i64, reason: String },
+    /// It ran, but even at its best (its fastest speed) it ends past the window, at `end`:
+    /// done if the mission's monitor lets the delay stand (thesis section 4.2, step 4),
+    /// failed at the window's end otherwise; `reason` says how late and why.
+    Late {
+        end: i64,
+        parameters: Vec<(String, String)>,
+        reason: String,
+    },
 }
 
 /// A platform's legacy system, which runs elementary actions (thesis section 5.1: the
@@ -24,7 +32,8 @@ pub trait LegacySystem: Send {
     /// (its tasks executed before, in order), with `window` time steps left until the end
     /// it booked (`planned` steps were booked; `booked` are the parameters it booked with):
     /// what it did. A platform may change its own parameters (fly faster within its range)
-    /// to end within the window; if it cannot, the action fails.
+    /// to end within the window; if it cannot, the action fails, or, if the system can go
+    /// on past its booked end, ends [`LeafRun::Late`].
     fn run(
         &mut self,
         node: &Node,
@@ -34,6 +43,12 @@ pub trait LegacySystem: Send {
         planned: i64,
         booked: &[(String, String)],
     ) -> LeafRun;
+
+    /// The action [`LegacySystem::run`] said would end [`LeafRun::Late`] went on to its
+    /// late end (the mission's monitor let the delay stand): the platform is where the
+    /// action leaves it. Not called when the delay is refused (the action fails, as if it
+    /// had not been flown).
+    fn ran_late(&mut self, _node: &Node) {}
 
     /// The virtual time from which the platform is lost (it stops answering), if it is.
     fn lost_at(&self) -> Option<i64> {

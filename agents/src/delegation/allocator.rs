@@ -406,6 +406,7 @@ impl ResponderHandler<DelegationAgent> for Allocations {
                 | Some("activate-failure-point")
                 | Some("search-downwards")
                 | Some("abort-mission")
+                | Some("absorb")
         );
         if let (false, false, Some(why)) = (a.view.heard, control, &a.view.failed) {
             return Reply::Refuse(content::reason(None, "unavailable", Some(why)));
@@ -441,6 +442,7 @@ impl ResponderHandler<DelegationAgent> for Allocations {
                     Err(why) => bad(why),
                 }
             }
+            Some("absorb") => a.absorb(ctx, &act),
             Some("abort-mission") => {
                 let (mission, reason) = match read_operator_abort(&act) {
                     Ok(x) => x,

@@ -262,9 +262,29 @@ impl DelegationAgent {
         if let Some(c) = job.repair.as_mut() {
             c.accepted();
         }
+        // The mission's monitor, asked by late actions (a repair's replaces the last one,
+        // whose decisions the mission's report keeps).
+        let (tst, nodes, bound) = (job.tst.clone(), result.nodes.clone(), job.request.bound);
+        let before = self.monitor_mission(id, &mission, &tst, &nodes, at, bound);
+        if let Some(c) = self.jobs.get_mut(&id).and_then(|j| j.repair.as_mut()) {
+            c.deviations.extend(before);
+        }
+        let me = ctx
+            .aid()
+            .name
+            .split('@')
+            .next()
+            .unwrap_or_default()
+            .to_string();
         let to = Self::aid(ctx, &names::interface(&root.platform));
         let msg = rade_ontology::execution::start_request(
-            &to, &mission, &root.node, at, within, realtime,
+            &to,
+            &mission,
+            &root.node,
+            at,
+            within,
+            realtime,
+            Some(&me),
         );
         let handler = MissionRun {
             job: id,

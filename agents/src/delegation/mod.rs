@@ -117,6 +117,7 @@ mod delegate;
 mod delegatee;
 mod delegator;
 mod in_charge;
+mod monitor;
 pub mod operator;
 mod portfolio;
 mod repair;
@@ -511,6 +512,8 @@ pub struct DelegationAgent {
     /// Platforms found lost (their lease ran out): no longer asked to bid or given a task,
     /// whatever was remembered of their bids.
     lost: std::collections::HashSet<String>,
+    /// The monitors of the missions this agent started, by mission id, with their job.
+    monitors: HashMap<String, (u64, rade_allocate::monitor::Monitor)>,
 }
 
 impl std::fmt::Debug for DelegationAgent {
@@ -541,6 +544,7 @@ impl DelegationAgent {
             memories: HashMap::new(),
             next_id: 0,
             lost: std::collections::HashSet::new(),
+            monitors: HashMap::new(),
         }
     }
 

@@ -42,6 +42,8 @@ pub(super) struct Carry {
     records: Vec<Executed>,
     repairs: Vec<Repair>,
     pub(super) expansions: Vec<Expansion>,
+    /// The monitors' decisions on late actions, over every allocation so far.
+    pub(super) deviations: Vec<rade_allocate::monitor::Deviation>,
     /// Iterations of each loop so far.
     pub(super) iterations: HashMap<String, u32>,
     /// The current allocation starts no earlier than this (0 for the first).
@@ -78,6 +80,7 @@ impl Carry {
             records: Vec::new(),
             repairs: Vec::new(),
             expansions: Vec::new(),
+            deviations: Vec::new(),
             iterations: HashMap::new(),
             at: 0,
             lost: Vec::new(),
@@ -143,6 +146,7 @@ impl Carry {
             records,
             repairs,
             expansions,
+            deviations,
             ..
         } = self;
         let mut original = original.unwrap_or_else(AllocationResult::nothing);
@@ -156,6 +160,7 @@ impl Carry {
             executed: records,
             repairs,
             expansions,
+            deviations,
         });
         original
     }
@@ -183,6 +188,10 @@ impl DelegationAgent {
             return;
         }
         let mission = job.mission.clone().unwrap_or_default();
+        let deviations = self.monitor_over(id);
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
         let carry = match (job.repair.take(), &outcome) {
             (None, Ok((_, end))) => {
                 // One allocation, executed: the plain answer.
@@ -194,11 +203,13 @@ impl DelegationAgent {
                     executed,
                     repairs: Vec::new(),
                     expansions: Vec::new(),
+                    deviations,
                 });
                 self.finish_job(id, ctx, result);
                 return;
             }
             (Some(mut c), _) => {
+                c.deviations.extend(deviations);
                 c.records = repair::merge(c.records.drain(..).chain(executed));
                 c.job_over(result, &job.offered, outcome.is_ok());
                 c
@@ -206,6 +217,7 @@ impl DelegationAgent {
             (None, Err(_)) => {
                 result.mission = None;
                 let mut c = Carry::new(mission.clone(), job.tst.clone(), Some(result));
+                c.deviations = deviations;
                 c.records = repair::merge(executed);
                 c.stages = 1;
                 Box::new(c)

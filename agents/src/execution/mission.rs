@@ -215,6 +215,13 @@ impl Mission {
                 self.free = end;
                 (Some(end), "done", None, parameters, Ok((start, end)))
             }
+            // Late without a monitor's leave: it fails when its booked end comes.
+            LeafRun::Late { reason, .. } => {
+                let at = self.entries[&n].end.max(start);
+                self.free = at;
+                let why = format!("{n} on {}: {reason}", self.me);
+                (None, "failed", Some(reason), e.parameters.clone(), Err(why))
+            }
             LeafRun::Failed { at, reason } => {
                 self.free = at;
                 let why = format!("{n} on {}: {reason}", self.me);
@@ -255,6 +262,14 @@ impl Mission {
         self.finished(node, outcome, &mut out);
         self.run_leaves(&mut out);
         Ok(out)
+    }
+
+    /// When `node` started, if it is the one running now.
+    pub fn in_flight_start(&self, node: &str) -> Option<i64> {
+        self.in_flight
+            .as_ref()
+            .filter(|(n, _)| n == node)
+            .map(|(_, s)| *s)
     }
 
     /// The records of this platform's own elementary nodes that ran, in order.
@@ -515,6 +530,45 @@ mod tests {
         assert_eq!(m.last_end(), Some(40));
         assert_eq!(m.start("t0", 0), Err(MissionError::Started("t0".into())));
         assert_eq!(m.start("t1", 0), Err(MissionError::NotHeld("t1".into())));
+    }
+
+    #[test]
+    fn a_late_action_without_the_monitors_leave_fails_at_its_booked_end() {
+        let mut m = Mission::new("A");
+        m.hold(&tst(), &plan()).expect("holds");
+        let cmds = m.start("t0", 0).expect("starts");
+        let Some(Command::RunLeaf { node, start, .. }) = cmds.last().cloned() else {
+            panic!("t1 runs first: {cmds:?}");
+        };
+        assert_eq!((node.as_str(), start), ("t1", 0));
+        assert_eq!(m.in_flight_start("t1"), Some(0));
+        assert_eq!(m.in_flight_start("t5"), None);
+        let out = m
+            .leaf_ran(
+                "t1",
+                LeafRun::Late {
+                    end: 14,
+                    parameters: Vec::new(),
+                    reason: "it takes 14".into(),
+                },
+            )
+            .expect("waited for");
+        let [Command::Report {
+            outcome, executed, ..
+        }] = &out[..]
+        else {
+            panic!("the root fails at once: {out:?}");
+        };
+        assert!(
+            outcome.as_ref().is_err_and(|w| w.contains("it takes 14")),
+            "{outcome:?}"
+        );
+        assert_eq!(executed[0].status, "failed");
+        assert_eq!(
+            m.last_end(),
+            Some(10),
+            "failed at its booked end, not at 14"
+        );
     }
 
     #[test]

@@ -55,8 +55,9 @@ impl LegacySystem for AsPlanned {
         booked: &[(String, String)],
     ) -> LeafRun {
         if planned > window {
-            return LeafRun::Failed {
-                at: start + window,
+            return LeafRun::Late {
+                end: start + planned,
+                parameters: booked.to_vec(),
                 reason: format!("it takes {planned}, {window} are left until its booked end"),
             };
         }
@@ -91,6 +92,9 @@ struct MissionState {
     /// `--realtime F` (carried by `start-node`): an action of `d` time steps takes `d / F`
     /// seconds of wall time; `None`: virtual time only.
     realtime: Option<f64>,
+    /// The mission's monitor (carried by `start-node`), asked whether a late action's
+    /// delay may stand; `None`: a late action fails at its booked end.
+    monitor: Option<String>,
 }
 
 /// A platform's execution agent.
@@ -191,8 +195,29 @@ impl ExecutionAgent {
                         planned,
                         &e.parameters,
                     );
+                    if let (LeafRun::Late { end, .. }, Some(monitor)) = (&run, &state.monitor) {
+                        // Past its booked end even at its best: the monitor decides.
+                        let to = AgentId::new(ctx.platform().full_name(monitor));
+                        let act = rade_ontology::execution::absorb_act(
+                            mission,
+                            &node,
+                            &self.me.clone().unwrap_or_default(),
+                            start,
+                            *end,
+                        );
+                        let msg = request(&to, act, WAIT_STEP);
+                        let handler = Absorbing {
+                            mission: mission.to_string(),
+                            node: node.clone(),
+                            run: Some(run),
+                        };
+                        if let Err(e) = ctx.initiate(Protocol::Request, msg, handler) {
+                            tracing::warn!(agent = %ctx.aid(), "cannot ask the monitor: {e}");
+                        }
+                        continue;
+                    }
                     let end = match &run {
-                        LeafRun::Done { end, .. } => *end,
+                        LeafRun::Done { end, .. } | LeafRun::Late { end, .. } => *end,
                         LeafRun::Failed { at, .. } => *at,
                     };
                     if self.legacy.lost_at().is_some_and(|t| t <= end) {
@@ -226,12 +251,15 @@ impl ExecutionAgent {
                         .saturating_sub(WAIT_STEP)
                         .max(WAIT_STEP);
                     let to = AgentId::new(ctx.platform().full_name(&names::interface(&platform)));
-                    let act = start_node_act(
-                        mission,
-                        &node,
-                        at,
-                        within.as_millis() as u64,
-                        state.realtime,
+                    let act = rade_ontology::execution::with_monitor(
+                        start_node_act(
+                            mission,
+                            &node,
+                            at,
+                            within.as_millis() as u64,
+                            state.realtime,
+                        ),
+                        state.monitor.as_deref(),
                     );
                     let msg = request(&to, act, within);
                     let handler = Started {
@@ -442,6 +470,138 @@ impl Agent for ExecutionAgent {
     }
 }
 
+impl ExecutionAgent {
+    /// What the legacy system did with `node`, once decided (the monitor's answer to a
+    /// late action): the machine is told, against the wall clock if the mission runs so.
+    fn leaf_decided(
+        &mut self,
+        mission: &str,
+        node: &str,
+        start: i64,
+        run: LeafRun,
+        ctx: &mut AgentContext<Self>,
+    ) {
+        let Some(state) = self.missions.get_mut(mission) else {
+            return;
+        };
+        if state.silent || state.aborted {
+            return;
+        }
+        let end = match &run {
+            LeafRun::Done { end, .. } | LeafRun::Late { end, .. } => *end,
+            LeafRun::Failed { at, .. } => *at,
+        };
+        if self.legacy.lost_at().is_some_and(|t| t <= end) {
+            tracing::info!(agent = %ctx.aid(), "lost at {:?} during {node}: silent from now on", self.legacy.lost_at());
+            state.silent = true;
+            ctx.silence_node();
+            return;
+        }
+        if let Some(f) = state.realtime {
+            let tag = self.next_tag;
+            self.next_tag += 1;
+            self.running
+                .insert(tag, (mission.to_string(), node.to_string(), run));
+            let secs = ((end - start).max(0) as f64 / f).min(86_400.0);
+            ctx.schedule(Duration::from_secs_f64(secs), tag);
+            return;
+        }
+        match state.m.leaf_ran(node, run) {
+            Ok(more) => self.obey(mission, more, ctx),
+            Err(e) => tracing::warn!(agent = %ctx.aid(), "{e}"),
+        }
+    }
+}
+
+/// A late action's question to the mission's monitor.
+struct Absorbing {
+    mission: String,
+    node: String,
+    run: Option<LeafRun>,
+}
+
+impl Absorbing {
+    /// The answer: `Ok` the delay stands, `Err` why not.
+    fn decided(
+        &mut self,
+        a: &mut ExecutionAgent,
+        answer: Result<(), String>,
+        ctx: &mut AgentContext<ExecutionAgent>,
+    ) {
+        let Some(LeafRun::Late {
+            end,
+            parameters,
+            reason,
+        }) = self.run.take()
+        else {
+            return;
+        };
+        let start = a
+            .missions
+            .get(&self.mission)
+            .and_then(|s| s.m.in_flight_start(&self.node))
+            .unwrap_or(end);
+        if answer.is_ok() {
+            if let Some(task) = a
+                .missions
+                .get(&self.mission)
+                .and_then(|s| s.m.task(&self.node))
+            {
+                let task = task.clone();
+                a.legacy.ran_late(&task);
+            }
+        }
+        let run = match answer {
+            Ok(()) => LeafRun::Done { end, parameters },
+            Err(why) => LeafRun::Late {
+                end,
+                parameters,
+                reason: format!("{reason}; the monitor: {why}"),
+            },
+        };
+        a.leaf_decided(&self.mission, &self.node, start, run, ctx);
+    }
+}
+
+impl InitiatorHandler<ExecutionAgent> for Absorbing {
+    fn handle_inform(
+        &mut self,
+        a: &mut ExecutionAgent,
+        _: &AclMessage,
+        ctx: &mut AgentContext<ExecutionAgent>,
+    ) {
+        self.decided(a, Ok(()), ctx);
+    }
+    fn handle_refuse(
+        &mut self,
+        a: &mut ExecutionAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<ExecutionAgent>,
+    ) {
+        // `(<action> (<reason> "detail"))`: the detail says which constraint breaks.
+        let text = m.content.as_deref().unwrap_or("");
+        let why = content::terms(text)
+            .ok()
+            .and_then(|t| {
+                t.last()
+                    .and_then(Expr::as_list)
+                    .and_then(|r| r.get(1))
+                    .and_then(Expr::as_text)
+                    .map(str::to_string)
+            })
+            .unwrap_or_else(|| text.to_string());
+        self.decided(a, Err(why), ctx);
+    }
+    fn handle_no_result(
+        &mut self,
+        a: &mut ExecutionAgent,
+        why: &str,
+        ctx: &mut AgentContext<ExecutionAgent>,
+    ) {
+        self.decided(a, Err(format!("no answer ({why})")), ctx);
+    }
+}
+
 struct Started {
     mission: String,
     node: String,
@@ -552,6 +712,7 @@ impl ResponderHandler<ExecutionAgent> for Requests {
                         aborted: false,
                         silent_seen: Vec::new(),
                         realtime: None,
+                        monitor: None,
                     });
                 match state.m.hold(&tst, &entries) {
                     Ok(()) => Reply::Inform(content::done(&action)),
@@ -575,6 +736,9 @@ impl ResponderHandler<ExecutionAgent> for Requests {
                 }
                 if realtime.is_some() {
                     state.realtime = realtime;
+                }
+                if let Some(m) = rade_ontology::execution::monitor_of(&f) {
+                    state.monitor = Some(m);
                 }
                 let cmds = match state.m.start(&node, at) {
                     Ok(c) => c,
