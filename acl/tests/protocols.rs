@@ -542,6 +542,51 @@ fn contract_net_responder_times_out_waiting_for_the_decision() {
 }
 
 #[test]
+fn contract_net_awaits_a_carried_out_task_as_long_as_the_initiator_says() {
+    // A task whose result is its execution: the initiator waits 5 s, not the default
+    // 500 ms, and says so in the accept's reply-by.
+    let (mut ini, mut rs, _) = start(Protocol::ContractNet, P::Cfp, &["b"]);
+    let propose = as_from(rs[0].reply(P::Propose, None, at(1)).expect("propose"), "b");
+    ini.handle(&propose, at(1)).expect("propose");
+    ini.set_result_within(Duration::from_secs(5));
+    let accept = ini
+        .award(at(2), |_| Decision::Accept(None))
+        .expect("award")
+        .remove(0);
+    assert_eq!(
+        accept.reply_by.map(|t| t.resolve(at(2))),
+        Some(at(5_002)),
+        "{accept:?}"
+    );
+    assert_eq!(ini.next_deadline(), Some(at(5_002)));
+    assert!(
+        ini.poll(at(600)).is_empty(),
+        "the default would have timed out"
+    );
+    rs[0]
+        .handle(&as_from(accept, "init"), at(3))
+        .expect("accept");
+    let inform = as_from(
+        rs[0].reply(P::Inform, None, at(4_000)).expect("inform"),
+        "b",
+    );
+    assert_eq!(
+        perfs(&ini.handle(&inform, at(4_000)).expect("inform")),
+        ["inform", "finished"]
+    );
+    // Without it, the default holds and the accept carries no reply-by.
+    let (mut ini, mut rs, _) = start(Protocol::ContractNet, P::Cfp, &["b"]);
+    let propose = as_from(rs[0].reply(P::Propose, None, at(1)).expect("propose"), "b");
+    ini.handle(&propose, at(1)).expect("propose");
+    let accept = ini
+        .award(at(2), |_| Decision::Accept(None))
+        .expect("award")
+        .remove(0);
+    assert_eq!(accept.reply_by, None);
+    assert_eq!(perfs(&ini.poll(at(502))), ["timeout:b", "finished"]);
+}
+
+#[test]
 fn contract_net_failure_after_accept_and_wrong_decisions() {
     let (mut ini, mut rs, _) = start(Protocol::ContractNet, P::Cfp, &["b"]);
     let propose = as_from(rs[0].reply(P::Propose, None, at(1)).expect("propose"), "b");

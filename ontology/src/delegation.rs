@@ -1,7 +1,8 @@
 //! The Delegation Protocol's contents (section 5.3.2, an extension of `fipa-contract-net`,
 //! ontology [`crate::resource::ONTOLOGY`]): the `cfp` that offers a sub-TST with its
 //! allocation ([`DelegateAct`]), the `propose` of the allocation a delegatee booked
-//! ([`proposal_content`]), its final `inform` ([`delegated_content`]), and the operator's
+//! ([`proposal_content`]), its final `inform` or `failure` (the sub-TST's execution, or
+//! [`delegated_content`] for an allocation that is not executed), and the operator's
 //! `abort-mission` to the delegator of a mission ([`operator_abort_act`]).
 
 use rade_acl::{content, Expr};
@@ -11,20 +12,31 @@ use crate::records::{entries_expr, read_entries};
 use crate::slot;
 
 /// The Delegation Protocol's `cfp`: `(delegate :tst "<sub-TST>" :allocation (sequence ...)
-/// :mission "M")`, the sub-TST offered with its allocation; the mission's id (unique across
-/// processes) names what the platforms execute. Answered, once every part is booked and
-/// handed over, by `inform` [`delegated_content`].
+/// :mission "M" [:execute true])`, the sub-TST offered with its allocation; the mission's
+/// id (unique across processes) names what the platforms execute. Accepted, it is
+/// answered, with `:execute true`, once the sub-TST has executed (thesis 5.3.2: the
+/// Contract Net's result is the task carried out): `inform ((result <action> (node-done
+/// ...)))` or `failure (<action> (node-failed ...))` with the records of every elementary
+/// node below it (`rade_ontology::execution::outcome_expr`); without, once every part is
+/// booked and handed over, by `inform` [`delegated_content`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct DelegateAct {
     pub tst: rade_tst::Node,
     pub entries: Vec<Entry>,
     /// `None` if the cfp names none (the conversation id stands for it then).
     pub mission: Option<String>,
+    /// The sub-TST will be executed: the final answer reports its execution.
+    pub execute: bool,
 }
 
 impl DelegateAct {
     pub fn to_act(&self) -> Expr {
-        delegate_act(&self.tst, &self.entries, self.mission.as_deref())
+        delegate_act(
+            &self.tst,
+            &self.entries,
+            self.mission.as_deref(),
+            self.execute,
+        )
     }
 
     /// Reads what [`DelegateAct::to_act`] wrote, saying what is wrong with anything else.
@@ -40,17 +52,24 @@ impl DelegateAct {
         let tst = rade_tst::parse(text).map_err(|e| format!("the sub-TST: {e}"))?;
         let entries = read_entries(f.slot("allocation").ok_or(":allocation is missing")?)?;
         let mission = slot::text(&f, "mission")?.map(str::to_string);
+        let execute = slot::flag(&f, "execute")?.unwrap_or(false);
         Ok(DelegateAct {
             tst,
             entries,
             mission,
+            execute,
         })
     }
 }
 
 /// [`DelegateAct::to_act`] from borrowed parts (what a delegator sends, without copying
 /// its sub-TST into a `DelegateAct` first).
-pub fn delegate_act(tst: &rade_tst::Node, entries: &[Entry], mission: Option<&str>) -> Expr {
+pub fn delegate_act(
+    tst: &rade_tst::Node,
+    entries: &[Entry],
+    mission: Option<&str>,
+    execute: bool,
+) -> Expr {
     let mut v = vec![
         Expr::word("delegate"),
         Expr::word(":tst"),
@@ -60,6 +79,9 @@ pub fn delegate_act(tst: &rade_tst::Node, entries: &[Entry], mission: Option<&st
     ];
     if let Some(m) = mission {
         v.extend([Expr::word(":mission"), Expr::string(m.to_string())]);
+    }
+    if execute {
+        v.extend([Expr::word(":execute"), Expr::word("true")]);
     }
     Expr::List(v)
 }
@@ -116,6 +138,16 @@ pub fn read_proposal(text: &str) -> Result<Vec<Entry>, String> {
 mod tests {
     use super::*;
 
+    fn bad_execute() -> String {
+        DelegateAct::from_act(
+            &Expr::parse(
+                "(delegate :tst \"t(TS, TE) = a(TS, TE)\" :allocation (sequence) :execute maybe)",
+            )
+            .expect("parses"),
+        )
+        .expect_err("not a flag")
+    }
+
     #[test]
     fn a_delegate_act_and_an_abort_read_back() {
         let tst = rade_tst::parse("tau0(TS0, TE0) = scan(TS0, TE0, \"Area A\")").expect("parses");
@@ -129,12 +161,23 @@ mod tests {
                 parameters: Vec::new(),
             }],
             mission: Some("m-1".into()),
+            execute: true,
         };
         let text = d.to_act().to_string();
         assert_eq!(
             DelegateAct::from_act(&Expr::parse(&text).expect("parses")),
-            Ok(d)
+            Ok(d.clone())
         );
+        let plain = DelegateAct {
+            execute: false,
+            ..d
+        };
+        assert!(!plain.to_act().to_string().contains(":execute"));
+        assert_eq!(
+            DelegateAct::from_act(&Expr::parse(&plain.to_act().to_string()).expect("parses")),
+            Ok(plain)
+        );
+        assert!(bad_execute().contains(":execute"));
         let bad = |t: &str| DelegateAct::from_act(&Expr::parse(t).expect("parses")).expect_err(t);
         assert_eq!(bad("(delegate :allocation (sequence))"), ":tst is missing");
         assert!(bad("(delegate :tst \"x(\" :allocation (sequence))").starts_with("the sub-TST"));

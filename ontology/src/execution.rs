@@ -9,6 +9,10 @@
 //!     answered, when it is over, by
 //!     inform  (node-done :node N :start S :end E :executed (sequence (executed ...) ...))
 //!     failure (node-failed :node N :reason "..." :executed (...))
+//! (await-node :mission "M" :node N)
+//!     from the platform's delegation agent, for a held root it handed over: answered
+//!     when that node is over as `start-node` is (at once if it is over already), so
+//!     that the Delegation Protocol's final answer reports the execution
 //! (absorb :mission "M" :node N :platform P :start S :end E)
 //!     to the mission's monitor, from the execution agent of P, whose elementary node N
 //!     started at S ends at E, past its booked end even at its best: may the delay stand?
@@ -129,6 +133,22 @@ pub fn monitor_of(f: &rade_acl::expr::Frame<'_>) -> Option<String> {
         .and_then(Expr::as_text)
         .filter(|m| !m.is_empty())
         .map(str::to_string)
+}
+
+/// `(await-node :mission "M" :node N)`.
+pub fn await_node_act(mission: &str, node: &str) -> Expr {
+    Expr::list([
+        Expr::word("await-node"),
+        Expr::word(":mission"),
+        Expr::string(mission.to_string()),
+        Expr::word(":node"),
+        Expr::word(node.to_string()),
+    ])
+}
+
+/// Reads `(await-node ...)`: mission and node.
+pub fn read_await_node(f: &rade_acl::expr::Frame<'_>) -> Result<(String, String), String> {
+    Ok((text(f, "mission")?, text(f, "node")?))
 }
 
 /// `(absorb ...)`: `platform`'s `node` of `mission`, started at `start`, ends at `end`.

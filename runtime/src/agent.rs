@@ -662,6 +662,28 @@ impl<'a, A: Agent> AgentContext<'a, A> {
         Ok(())
     }
 
+    /// Contract Net: the result of a proposal this agent accepts in conversation
+    /// `conversation_id` (from now on) is awaited for `within` instead of the platform's
+    /// result timeout, and the accept-proposal's reply-by says so: for a task whose result
+    /// is its execution.
+    pub fn set_result_within(
+        &mut self,
+        conversation_id: &str,
+        within: std::time::Duration,
+    ) -> Result<(), ProtocolError> {
+        let slot = self
+            .core
+            .initiators
+            .get_mut(conversation_id)
+            .ok_or_else(|| ProtocolError::NotReady {
+                conversation: conversation_id.to_string(),
+                action: "set_result_within",
+                reason: "this agent runs no such conversation".into(),
+            })?;
+        slot.machine.set_result_within(within);
+        Ok(())
+    }
+
     /// Installs the handler that answers every conversation of `protocol` opened with
     /// this agent.
     pub fn register_responder(&mut self, protocol: Protocol, handler: impl ResponderHandler<A>) {

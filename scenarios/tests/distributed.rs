@@ -432,7 +432,7 @@ fn the_platforms_on_several_threads_give_the_same_runs() {
 #[test]
 fn a_signal_to_the_main_process_alone_leaves_nothing_running() {
     let (dir, inst) = generated_c100_p4("signal");
-    let mut child = rade()
+    let child = rade()
         .args([
             "allocate",
             "--json",
@@ -462,9 +462,14 @@ fn a_signal_to_the_main_process_alone_leaves_nothing_running() {
         .status()
         .expect("kill");
     assert!(sent.success());
-    let status = child.wait().expect("ends");
+    let out = child.wait_with_output().expect("ends");
     let _ = std::fs::remove_dir_all(&dir);
-    assert_eq!(status.code(), Some(143), "exits with 128 + SIGTERM");
+    assert_eq!(
+        out.status.code(),
+        Some(143),
+        "exits with 128 + SIGTERM: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let until = std::time::Instant::now() + std::time::Duration::from_secs(5);
     while nodes.iter().chain([&server]).any(|p| alive(u64::from(*p)))
         && std::time::Instant::now() < until

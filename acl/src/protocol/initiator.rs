@@ -4,6 +4,7 @@ use crate::aid::AgentId;
 use crate::message::AclMessage;
 use crate::performative::Performative;
 use crate::time::{AclDateTime, Timestamp};
+use std::time::Duration;
 
 use super::{
     expected, step, undeliverable_to, Outcome, Party, Performatives, Protocol, ProtocolError,
@@ -83,9 +84,19 @@ pub struct Initiator {
     all_responses_reported: bool,
     finished_reported: bool,
     awarded: bool,
+    /// Contract Net: how long the result of an accepted proposal is awaited, if not
+    /// `timeouts.result` ([`Initiator::set_result_within`]).
+    result_within: Option<Duration>,
 }
 
 impl Initiator {
+    /// Contract Net: await the result of every proposal accepted from now on for `within`
+    /// (a task whose result comes when it has been carried out, say), and say so in the
+    /// accept-proposal's reply-by.
+    pub fn set_result_within(&mut self, within: Duration) {
+        self.result_within = Some(within);
+    }
+
     /// Starts a conversation. `msg` must have an initiating performative of `protocol` and
     /// at least one receiver. Its conversation-id is kept (one is made from the sender and
     /// `now` if it has none); its reply-by, if set, is the deadline for the first
@@ -149,6 +160,7 @@ impl Initiator {
                 all_responses_reported: false,
                 finished_reported: false,
                 awarded: false,
+                result_within: None,
             },
             out,
         ))
@@ -407,7 +419,11 @@ impl Initiator {
             m.reply_with = Some(rw.clone());
             s.sent_reply_with.push(rw);
             s.state = if p == Performative::AcceptProposal {
-                s.deadline = Some(now.after(self.timeouts.result));
+                let by = now.after(self.result_within.unwrap_or(self.timeouts.result));
+                if self.result_within.is_some() {
+                    m.reply_by = Some(AclDateTime::from_timestamp(by));
+                }
+                s.deadline = Some(by);
                 SessionState::AwaitingResult
             } else {
                 SessionState::Done(Outcome::Rejected)

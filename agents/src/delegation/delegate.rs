@@ -74,7 +74,7 @@ impl DelegationAgent {
             .mission
             .get_or_insert_with(|| asked.unwrap_or_else(|| uuid::Uuid::new_v4().to_string()))
             .clone();
-        let act = delegate_act(&job.tst, &entries, Some(&mission));
+        let act = delegate_act(&job.tst, &entries, Some(&mission), job.request.execute);
         let cfp = AclMessage::new(Performative::Cfp)
             .with_receiver(to.clone())
             .with_protocol("fipa-contract-net")
@@ -224,6 +224,21 @@ impl DelegationAgent {
         self.finish_job(id, ctx, *result);
     }
 
+    /// How long job `id`'s execution is awaited: a step per level of its TST and two more,
+    /// and against the wall clock (`--realtime`) the mission's planned time too.
+    pub(super) fn execution_wait(&self, id: u64) -> Duration {
+        let Some(job) = self.jobs.get(&id) else {
+            return rade_ontology::execution::WAIT_STEP;
+        };
+        let mut within =
+            rade_ontology::execution::WAIT_STEP * rade_ontology::execution::levels(&job.tst);
+        let makespan = job.offered.iter().map(|e| e.end).max();
+        if let (Some(f), Some(m)) = (job.request.realtime, makespan) {
+            within += Duration::from_secs_f64((m.max(0) as f64 / f).min(86_400.0));
+        }
+        within
+    }
+
     /// The accepted allocation executes: the root's platform is asked to start the root
     /// at virtual time 0; the job answers when the mission is over.
     fn start_mission(&mut self, id: u64, result: AllocationResult, ctx: &mut AgentContext<Self>) {
@@ -248,15 +263,13 @@ impl DelegationAgent {
             return;
         }
         job.running = Some(result.clone());
-        // Each level waits one step less than the one above it.
-        let mut within =
-            rade_ontology::execution::WAIT_STEP * rade_ontology::execution::levels(&job.tst);
         let realtime = job.request.realtime;
-        if let (Some(f), Some(m)) = (realtime, result.makespan) {
-            // Against the wall clock, the whole mission's time too.
-            within += Duration::from_secs_f64((m.max(0) as f64 / f).min(86_400.0));
-        }
         job.phase = Phase::Executing;
+        // Each level waits one step less than the one above it.
+        let within = self.execution_wait(id);
+        let Some(job) = self.jobs.get_mut(&id) else {
+            return;
+        };
         // A repair starts from the latest time its records know of.
         let at = job.repair.as_ref().map_or(0, |c| c.at);
         if let Some(c) = job.repair.as_mut() {
@@ -440,6 +453,19 @@ impl InitiatorHandler<DelegationAgent> for TopDelegation {
                         }
                     }
                 }
+                // With `:execute`, the Delegation Protocol's result is the execution: it is
+                // awaited as long as the mission's start is, and the mission starts now
+                // (the platforms hand over as the acceptance reaches them; a start that
+                // comes first waits for its hand-over).
+                let execute = a.jobs.get(&self.job).is_some_and(|j| j.request.execute);
+                if execute {
+                    let within = a.execution_wait(self.job);
+                    let cid = p.conversation_id.clone().unwrap_or_default();
+                    if let Err(e) = ctx.set_result_within(&cid, within) {
+                        tracing::warn!(agent = %ctx.aid(), "delegation: {e}");
+                    }
+                    a.delegation_done(self.job, ctx);
+                }
                 vec![Decision::Accept(None)]
             }
             Err((why, deadline)) => {
@@ -458,9 +484,15 @@ impl InitiatorHandler<DelegationAgent> for TopDelegation {
     fn handle_inform(
         &mut self,
         a: &mut DelegationAgent,
-        _: &AclMessage,
+        m: &AclMessage,
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
+        if a.jobs.get(&self.job).is_some_and(|j| j.request.execute) {
+            // The root's sub-TST executed, as its platform reports it (the mission's own
+            // report comes by its start, with the platforms found silent).
+            tracing::debug!(agent = %ctx.aid(), "delegation of job {} reported: {}", self.job, m.content.as_deref().unwrap_or(""));
+            return;
+        }
         a.delegation_done(self.job, ctx);
     }
     fn handle_no_result(
@@ -469,6 +501,8 @@ impl InitiatorHandler<DelegationAgent> for TopDelegation {
         why: &str,
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
+        // After the acceptance of an executed allocation the job is past delegating:
+        // a failure reports the execution, which the mission's start reports too.
         a.delegation_failed(self.job, why, ctx);
     }
 }

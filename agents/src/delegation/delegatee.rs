@@ -10,10 +10,12 @@ use rade_allocate::Entry;
 use rade_ontology::delegation::{
     delegate_act, delegated_content, proposal_content, read_proposal, DelegateAct,
 };
+use rade_ontology::execution::WAIT_STEP;
 use rade_ontology::names;
 use rade_ontology::resource::{book_for, request, ONTOLOGY};
 use rade_runtime::{AgentContext, InitiatorHandler, Reply, ResponderHandler};
 use rade_tst::Node;
+use std::time::Duration;
 
 use super::delegate::same_allocation;
 use super::{Delegated, DelegationAgent, Item};
@@ -38,6 +40,7 @@ impl DelegationAgent {
             .ok()
             .and_then(|d| d.mission.clone())
             .unwrap_or_else(|| cfp.conversation_id.clone().unwrap_or_default());
+        let execute = parsed.as_ref().is_ok_and(|d| d.execute);
         let parsed = parsed.map(|d| (d.tst, d.entries));
         let (tst, entries) = match parsed {
             Ok(x) => x,
@@ -105,6 +108,11 @@ impl DelegationAgent {
                 outstanding: 0,
                 failed: None,
                 accepted: false,
+                action,
+                execute,
+                within: rade_ontology::execution::WAIT_STEP,
+                outcome: None,
+                child_failed: None,
             },
         );
         self.work(id, ctx);
@@ -174,7 +182,7 @@ impl DelegationAgent {
                     .with_ontology(ONTOLOGY)
                     .with_content(content::content_of([content::action(
                         &to,
-                        delegate_act(&sub, &entries, Some(&d.mission)),
+                        delegate_act(&sub, &entries, Some(&d.mission), d.execute),
                     )]));
                 match ctx.initiate(
                     Protocol::ContractNet,
@@ -193,6 +201,12 @@ impl DelegationAgent {
 
     pub(super) fn item_failed(&mut self, id: u64, ctx: &mut AgentContext<Self>, why: &str) {
         if let Some(d) = self.delegated.get_mut(&id) {
+            if d.accepted && d.execute {
+                // The final answer reports the execution: it waits for the rest.
+                d.child_failed.get_or_insert_with(|| why.to_string());
+                self.part_done(id, ctx);
+                return;
+            }
             if d.accepted {
                 // After acceptance a failure ends the conversation with failure.
                 let (cid, initiator) = (d.cid.clone(), d.initiator.clone());
@@ -229,7 +243,15 @@ impl DelegationAgent {
         }
     }
 
-    pub(super) fn accepted(&mut self, id: u64, ctx: &mut AgentContext<Self>) -> Reply {
+    /// The proposal was accepted (the accept's reply-by, if any, is how long the
+    /// delegator awaits the result): the children's proposals are accepted, the sub-TST
+    /// handed over, and, with `:execute`, its execution awaited for the final answer.
+    pub(super) fn accepted(
+        &mut self,
+        id: u64,
+        result_within: Option<Duration>,
+        ctx: &mut AgentContext<Self>,
+    ) -> Reply {
         let me = self.platform.clone().unwrap_or_default();
         let Some(d) = self.delegated.get_mut(&id) else {
             return Reply::Failure(content::reason(
@@ -239,14 +261,29 @@ impl DelegationAgent {
             ));
         };
         d.accepted = true;
-        // One hand-over: the sub-TST with its allocation, for the execution agent.
-        d.outstanding = d.children.len() + 1;
+        if let Some(w) = result_within {
+            d.within = w;
+        }
+        // One hand-over: the sub-TST with its allocation, for the execution agent; with
+        // `:execute` also its end, awaited from the execution agent.
+        d.outstanding = d.children.len() + if d.execute { 2 } else { 1 };
         let children = d.children.clone();
+        // Each level waits a step less than the one above it, as the starts do.
+        let below = d.within.saturating_sub(WAIT_STEP).max(WAIT_STEP);
+        let execute = d.execute;
         for cid in &children {
+            if execute {
+                if let Err(e) = ctx.set_result_within(cid, below) {
+                    tracing::warn!(agent = %ctx.aid(), "sub-delegation: {e}");
+                }
+            }
             if let Err(e) = ctx.award(cid, |_| Decision::Accept(None)) {
                 tracing::warn!(agent = %ctx.aid(), "accept sub-delegation: {e}");
             }
         }
+        let Some(d) = self.delegated.get_mut(&id) else {
+            return Reply::Later;
+        };
         let to = Self::aid(ctx, &names::execution(&me));
         let mut entries = d.entries.clone();
         // The booked parameters (a speed) are what the platform executes with.
@@ -266,19 +303,71 @@ impl DelegationAgent {
         Reply::Later
     }
 
-    /// One accepted part (a child's inform, an execution hand-over) is done.
+    /// The sub-TST was handed over: with `:execute`, its end is asked for.
+    fn handed(&mut self, id: u64, ctx: &mut AgentContext<Self>) {
+        let me = self.platform.clone().unwrap_or_default();
+        if let Some(d) = self.delegated.get(&id).filter(|d| d.execute) {
+            let to = Self::aid(ctx, &names::execution(&me));
+            let act = rade_ontology::execution::await_node_act(&d.mission, &d.tst.name);
+            let msg = rade_ontology::execution::request(&to, act, d.within);
+            if let Err(e) = ctx.initiate(Protocol::Request, msg, Awaited { id }) {
+                self.ended(
+                    id,
+                    Err(format!("cannot await the execution: {e}")),
+                    Vec::new(),
+                    ctx,
+                );
+            }
+        }
+        self.part_done(id, ctx);
+    }
+
+    /// The sub-TST's root ended (or failed, or could not be awaited).
+    fn ended(
+        &mut self,
+        id: u64,
+        outcome: rade_allocate::NodeOutcome,
+        executed: Vec<rade_allocate::Executed>,
+        ctx: &mut AgentContext<Self>,
+    ) {
+        if let Some(d) = self.delegated.get_mut(&id) {
+            d.outcome.get_or_insert((outcome, executed));
+        }
+        self.part_done(id, ctx);
+    }
+
+    /// One accepted part (a child's final answer, the hand-over, the execution's end) is
+    /// done: once all are, the final answer.
     pub(super) fn part_done(&mut self, id: u64, ctx: &mut AgentContext<Self>) {
         let Some(d) = self.delegated.get_mut(&id) else {
             return;
         };
         d.outstanding = d.outstanding.saturating_sub(1);
-        if d.outstanding == 0 {
-            let (cid, initiator) = (d.cid.clone(), d.initiator.clone());
-            self.delegated.remove(&id);
-            let done = delegated_content();
-            if let Err(e) = ctx.respond(&cid, &initiator, Reply::Inform(done)) {
-                tracing::warn!(agent = %ctx.aid(), "cannot inform: {e}");
+        if d.outstanding > 0 {
+            return;
+        }
+        let Some(d) = self.delegated.remove(&id) else {
+            return;
+        };
+        let reply = if !d.execute {
+            Reply::Inform(delegated_content())
+        } else {
+            let root = d.tst.name.clone();
+            let (outcome, executed) = d
+                .outcome
+                .unwrap_or_else(|| (Err("its execution was not reported".into()), Vec::new()));
+            let outcome = match (outcome, d.child_failed) {
+                (Ok(_), Some(why)) => Err(why),
+                (o, _) => o,
+            };
+            let value = rade_ontology::execution::outcome_expr(&root, &outcome, &executed);
+            match outcome {
+                Ok(_) => Reply::Inform(content::result(&d.action, value)),
+                Err(_) => Reply::Failure(content::content_of([d.action.clone(), value])),
             }
+        };
+        if let Err(e) = ctx.respond(&d.cid, &d.initiator, reply) {
+            tracing::warn!(agent = %ctx.aid(), "cannot answer the delegation: {e}");
         }
     }
 
@@ -385,7 +474,7 @@ impl InitiatorHandler<DelegationAgent> for Handed {
         _: &AclMessage,
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
-        a.part_done(self.id, ctx);
+        a.handed(self.id, ctx);
     }
     fn handle_no_result(
         &mut self,
@@ -393,7 +482,71 @@ impl InitiatorHandler<DelegationAgent> for Handed {
         why: &str,
         ctx: &mut AgentContext<DelegationAgent>,
     ) {
-        a.item_failed(self.id, ctx, &format!("hand-over: {why}"));
+        let why = format!("hand-over: {why}");
+        if a.delegated.get(&self.id).is_some_and(|d| d.execute) {
+            // Nothing to await either.
+            a.ended(self.id, Err(why), Vec::new(), ctx);
+            a.part_done(self.id, ctx);
+            return;
+        }
+        a.item_failed(self.id, ctx, &why);
+    }
+}
+
+/// The end of the handed-over sub-TST, awaited from this platform's execution agent
+/// (`await-node`), for the Delegation Protocol's final answer.
+pub(super) struct Awaited {
+    id: u64,
+}
+
+impl Awaited {
+    fn answered(
+        &self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        let text = m.content.as_deref().unwrap_or("");
+        let (outcome, executed) = match rade_ontology::execution::read_outcome(text) {
+            Ok((_, o, ex)) => (o, ex),
+            Err(_) => (
+                Err(format!("{} could not be awaited: {text}", m.sender_name())),
+                Vec::new(),
+            ),
+        };
+        a.ended(self.id, outcome, executed, ctx);
+    }
+}
+
+impl InitiatorHandler<DelegationAgent> for Awaited {
+    fn handle_inform(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        self.answered(a, m, ctx);
+    }
+    fn handle_failure(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        self.answered(a, m, ctx);
+    }
+    fn handle_no_result(
+        &mut self,
+        a: &mut DelegationAgent,
+        why: &str,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        a.ended(
+            self.id,
+            Err(format!("the execution's end: {why}")),
+            Vec::new(),
+            ctx,
+        );
     }
 }
 
@@ -426,12 +579,17 @@ impl ResponderHandler<DelegationAgent> for Delegations {
         &mut self,
         a: &mut DelegationAgent,
         opening: &AclMessage,
-        _: &AclMessage,
+        accept: &AclMessage,
         ctx: &mut AgentContext<DelegationAgent>,
     ) -> Reply {
         let cid = opening.conversation_id.clone().unwrap_or_default();
+        // How long the delegator awaits the result, if it says.
+        let within = accept.reply_by.map(|t| {
+            let now = rade_acl::Timestamp::now();
+            Duration::from_millis(t.resolve(now).0.saturating_sub(now.0))
+        });
         match a.find_delegated(&cid, opening.sender_name()) {
-            Some(id) => a.accepted(id, ctx),
+            Some(id) => a.accepted(id, within, ctx),
             None => Reply::Failure(content::reason(
                 None,
                 "internal-error",

@@ -484,6 +484,16 @@ struct Delegated {
     outstanding: usize,
     failed: Option<String>,
     accepted: bool,
+    /// The cfp's action (what the final answer is about).
+    action: rade_acl::Expr,
+    /// The sub-TST will be executed (`:execute true`): the final answer reports it.
+    execute: bool,
+    /// After acceptance, with `execute`: how long the execution is awaited.
+    within: std::time::Duration,
+    /// The execution of the sub-TST's root, as this platform's execution agent reported it.
+    outcome: Option<(rade_allocate::NodeOutcome, Vec<rade_allocate::Executed>)>,
+    /// A child's delegation that failed after acceptance.
+    child_failed: Option<String>,
 }
 
 enum Item {

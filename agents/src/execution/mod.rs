@@ -18,25 +18,27 @@
 //! mission executes in the time its messages take. A platform the legacy system says is
 //! lost (`--fault lose:P@T`) stops answering from virtual time `T` on.
 
+mod late;
 mod mission;
 #[cfg(test)]
 mod props;
+mod requests;
 
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 use rade_acl::{content, AclMessage, AgentId, Expr, Protocol};
-use rade_runtime::{Agent, AgentContext, InitiatorHandler, Reply, ResponderHandler};
+use rade_runtime::{Agent, AgentContext, InitiatorHandler, Reply};
+
+use late::Absorbing;
 use rade_tst::Node;
+use requests::Requests;
 
 pub use mission::{Command, Mission, MissionError};
 pub use rade_tst::{LeafRun, LegacySystem};
 
 use rade_allocate::{Executed, NodeOutcome};
-use rade_ontology::execution::{
-    outcome_expr, read_execute_tst, read_outcome, read_start_node, request, start_node_act,
-    tasks_answer, WAIT_STEP,
-};
+use rade_ontology::execution::{outcome_expr, read_outcome, request, start_node_act, WAIT_STEP};
 use rade_ontology::names;
 
 /// A legacy system whose every action takes exactly its booked time: what the allocation
@@ -78,6 +80,24 @@ struct Starter {
     deadline: Instant,
 }
 
+/// An `await-node` answer for a root that was over already: (who, node, outcome, records,
+/// platforms found silent).
+type Deferred = (Starter, String, NodeOutcome, Vec<Executed>, Vec<String>);
+
+/// A `start-node` being served, or waiting for its sub-TST's hand-over.
+#[derive(Debug, Clone)]
+struct Start {
+    mission: String,
+    node: String,
+    at: i64,
+    realtime: Option<f64>,
+    monitor: Option<String>,
+    starter: Starter,
+    /// How long it waits for the hand-over (the Delegation Protocol's acceptance and this
+    /// start travel different ways: either may come first).
+    hold_by: Instant,
+}
+
 #[derive(Debug)]
 struct MissionState {
     m: Mission,
@@ -95,6 +115,12 @@ struct MissionState {
     /// The mission's monitor (carried by `start-node`), asked whether a late action's
     /// delay may stand; `None`: a late action fails at its booked end.
     monitor: Option<String>,
+    /// Who awaits a held root's end (`await-node`: the delegation agent that handed it
+    /// over, for its Delegation Protocol answer), by node.
+    awaiters: HashMap<String, Vec<Starter>>,
+    /// Held roots that are over, with their outcome and records (an `await-node` that
+    /// comes later is answered at once).
+    over: HashMap<String, (NodeOutcome, Vec<Executed>)>,
 }
 
 /// A platform's execution agent.
@@ -108,6 +134,10 @@ pub struct ExecutionAgent {
     /// legacy system did).
     running: HashMap<u64, (String, String, LeafRun)>,
     next_tag: u64,
+    /// Starts of sub-TSTs not handed over yet, by timer tag.
+    waiting: HashMap<u64, Start>,
+    /// `await-node` answers for roots already over, sent once their `Later` is registered.
+    answers: Vec<Deferred>,
 }
 
 impl std::fmt::Debug for ExecutionAgent {
@@ -139,6 +169,8 @@ impl ExecutionAgent {
             pending: Vec::new(),
             running: HashMap::new(),
             next_tag: 1,
+            waiting: HashMap::new(),
+            answers: Vec::new(),
         }
     }
 
@@ -279,21 +311,16 @@ impl ExecutionAgent {
                     outcome,
                     executed,
                 } => {
+                    for w in state.awaiters.remove(&node).unwrap_or_default() {
+                        answer_end(ctx, &w, &node, &outcome, &executed, &state.silent_seen);
+                    }
+                    state
+                        .over
+                        .insert(node.clone(), (outcome.clone(), executed.clone()));
                     let Some(s) = state.starters.remove(&node) else {
                         continue;
                     };
-                    let action = content::action(ctx.aid(), s.act.clone());
-                    let mut value = outcome_expr(&node, &outcome, &executed);
-                    if outcome.is_err() {
-                        value = rade_ontology::execution::with_silent(value, &state.silent_seen);
-                    }
-                    let reply = match outcome {
-                        Ok(_) => Reply::Inform(content::result(&action, value)),
-                        Err(_) => Reply::Failure(content::content_of([action, value])),
-                    };
-                    if let Err(e) = ctx.respond(&s.cid, &s.initiator, reply) {
-                        tracing::warn!(agent = %ctx.aid(), "cannot report {node}: {e}");
-                    }
+                    answer_end(ctx, &s, &node, &outcome, &executed, &state.silent_seen);
                 }
             }
         }
@@ -325,6 +352,54 @@ impl ExecutionAgent {
 }
 
 impl ExecutionAgent {
+    /// Serves `start`: the held root starts at its virtual time (its answer owed, `Later`),
+    /// or, if its sub-TST has not been handed over yet, waits for it until `hold_by`; `Err`
+    /// with the refusal otherwise.
+    fn begin(&mut self, start: Start, ctx: &mut AgentContext<Self>) -> Result<(), String> {
+        let lost = self.legacy.lost_at().is_some_and(|t| t <= start.at);
+        let held = self
+            .missions
+            .get(&start.mission)
+            .is_some_and(|s| s.m.roots().any(|r| r == start.node));
+        if !held {
+            if Instant::now() >= start.hold_by {
+                return Err(match self.missions.contains_key(&start.mission) {
+                    true => format!("{} is not the root of a sub-TST held here", start.node),
+                    false => format!("no mission {} is held here", start.mission),
+                });
+            }
+            let tag = self.next_tag;
+            self.next_tag += 1;
+            ctx.schedule(start.hold_by.saturating_duration_since(Instant::now()), tag);
+            self.waiting.insert(tag, start);
+            return Ok(());
+        }
+        let Some(state) = self.missions.get_mut(&start.mission) else {
+            return Err(format!("no mission {} is held here", start.mission));
+        };
+        if state.silent || lost {
+            state.silent = true;
+            ctx.silence_node();
+            // Lost: no answer at all; the asker notices by its deadline.
+            return Ok(());
+        }
+        if start.realtime.is_some() {
+            state.realtime = start.realtime;
+        }
+        if let Some(m) = start.monitor {
+            state.monitor = Some(m);
+        }
+        let cmds = state
+            .m
+            .start(&start.node, start.at)
+            .map_err(|e| e.to_string())?;
+        state.starters.insert(start.node, start.starter);
+        // Carried out after this answer (`Later`) is registered.
+        self.pending.push((start.mission, cmds));
+        ctx.schedule(Duration::ZERO, 0);
+        Ok(())
+    }
+
     /// Platforms found silent below this platform's part of `mission`.
     fn saw_silent(&mut self, mission: &str, silent: Vec<String>) {
         if let Some(s) = self.missions.get_mut(mission) {
@@ -374,6 +449,12 @@ impl ExecutionAgent {
             let reply = Reply::Failure(content::content_of([asked, value]));
             let _ = ctx.respond(&s.cid, &s.initiator, reply);
         }
+        for (node, waiting) in std::mem::take(&mut state.awaiters) {
+            for w in waiting.into_iter().filter(|w| w.deadline > now) {
+                let err = Err("the mission was aborted".to_string());
+                answer_end(ctx, &w, &node, &err, state.m.own_records(), &[]);
+            }
+        }
         let records = state.m.own_records().to_vec();
         let keep: Vec<String> = records
             .iter()
@@ -400,6 +481,29 @@ impl ExecutionAgent {
                 Some(&format!("the resource agent: {e}")),
             )),
         }
+    }
+}
+
+/// Answers `w` (a starter or an awaiter of held root `node`) with its end or failure.
+fn answer_end(
+    ctx: &mut AgentContext<ExecutionAgent>,
+    w: &Starter,
+    node: &str,
+    outcome: &Result<(i64, i64), String>,
+    executed: &[Executed],
+    silent: &[String],
+) {
+    let action = content::action(ctx.aid(), w.act.clone());
+    let mut value = outcome_expr(node, outcome, executed);
+    if outcome.is_err() {
+        value = rade_ontology::execution::with_silent(value, silent);
+    }
+    let reply = match outcome {
+        Ok(_) => Reply::Inform(content::result(&action, value)),
+        Err(_) => Reply::Failure(content::content_of([action, value])),
+    };
+    if let Err(e) = ctx.respond(&w.cid, &w.initiator, reply) {
+        tracing::warn!(agent = %ctx.aid(), "cannot report {node}: {e}");
     }
 }
 
@@ -453,6 +557,18 @@ impl Agent for ExecutionAgent {
     }
 
     fn handle_timer(&mut self, tag: u64, ctx: &mut AgentContext<Self>) {
+        if let Some(w) = self.waiting.remove(&tag) {
+            // Not handed over in time: refused now.
+            let (cid, initiator) = (w.starter.cid.clone(), w.starter.initiator.clone());
+            if let Err(why) = self.begin(w, ctx) {
+                let r = Reply::Refuse(content::reason(None, "unrecognised-value", Some(&why)));
+                let _ = ctx.respond(&cid, &initiator, r);
+            }
+            return;
+        }
+        for (w, node, outcome, executed, silent) in std::mem::take(&mut self.answers) {
+            answer_end(ctx, &w, &node, &outcome, &executed, &silent);
+        }
         if let Some((mission, node, run)) = self.running.remove(&tag) {
             let more = match self.missions.get_mut(&mission) {
                 Some(s) if !s.silent && !s.aborted => s.m.leaf_ran(&node, run),
@@ -467,138 +583,6 @@ impl Agent for ExecutionAgent {
         for (mission, cmds) in std::mem::take(&mut self.pending) {
             self.obey(&mission, cmds, ctx);
         }
-    }
-}
-
-impl ExecutionAgent {
-    /// What the legacy system did with `node`, once decided (the monitor's answer to a
-    /// late action): the machine is told, against the wall clock if the mission runs so.
-    fn leaf_decided(
-        &mut self,
-        mission: &str,
-        node: &str,
-        start: i64,
-        run: LeafRun,
-        ctx: &mut AgentContext<Self>,
-    ) {
-        let Some(state) = self.missions.get_mut(mission) else {
-            return;
-        };
-        if state.silent || state.aborted {
-            return;
-        }
-        let end = match &run {
-            LeafRun::Done { end, .. } | LeafRun::Late { end, .. } => *end,
-            LeafRun::Failed { at, .. } => *at,
-        };
-        if self.legacy.lost_at().is_some_and(|t| t <= end) {
-            tracing::info!(agent = %ctx.aid(), "lost at {:?} during {node}: silent from now on", self.legacy.lost_at());
-            state.silent = true;
-            ctx.silence_node();
-            return;
-        }
-        if let Some(f) = state.realtime {
-            let tag = self.next_tag;
-            self.next_tag += 1;
-            self.running
-                .insert(tag, (mission.to_string(), node.to_string(), run));
-            let secs = ((end - start).max(0) as f64 / f).min(86_400.0);
-            ctx.schedule(Duration::from_secs_f64(secs), tag);
-            return;
-        }
-        match state.m.leaf_ran(node, run) {
-            Ok(more) => self.obey(mission, more, ctx),
-            Err(e) => tracing::warn!(agent = %ctx.aid(), "{e}"),
-        }
-    }
-}
-
-/// A late action's question to the mission's monitor.
-struct Absorbing {
-    mission: String,
-    node: String,
-    run: Option<LeafRun>,
-}
-
-impl Absorbing {
-    /// The answer: `Ok` the delay stands, `Err` why not.
-    fn decided(
-        &mut self,
-        a: &mut ExecutionAgent,
-        answer: Result<(), String>,
-        ctx: &mut AgentContext<ExecutionAgent>,
-    ) {
-        let Some(LeafRun::Late {
-            end,
-            parameters,
-            reason,
-        }) = self.run.take()
-        else {
-            return;
-        };
-        let start = a
-            .missions
-            .get(&self.mission)
-            .and_then(|s| s.m.in_flight_start(&self.node))
-            .unwrap_or(end);
-        if answer.is_ok() {
-            if let Some(task) = a
-                .missions
-                .get(&self.mission)
-                .and_then(|s| s.m.task(&self.node))
-            {
-                let task = task.clone();
-                a.legacy.ran_late(&task);
-            }
-        }
-        let run = match answer {
-            Ok(()) => LeafRun::Done { end, parameters },
-            Err(why) => LeafRun::Late {
-                end,
-                parameters,
-                reason: format!("{reason}; the monitor: {why}"),
-            },
-        };
-        a.leaf_decided(&self.mission, &self.node, start, run, ctx);
-    }
-}
-
-impl InitiatorHandler<ExecutionAgent> for Absorbing {
-    fn handle_inform(
-        &mut self,
-        a: &mut ExecutionAgent,
-        _: &AclMessage,
-        ctx: &mut AgentContext<ExecutionAgent>,
-    ) {
-        self.decided(a, Ok(()), ctx);
-    }
-    fn handle_refuse(
-        &mut self,
-        a: &mut ExecutionAgent,
-        m: &AclMessage,
-        ctx: &mut AgentContext<ExecutionAgent>,
-    ) {
-        // `(<action> (<reason> "detail"))`: the detail says which constraint breaks.
-        let text = m.content.as_deref().unwrap_or("");
-        let why = content::terms(text)
-            .ok()
-            .and_then(|t| {
-                t.last()
-                    .and_then(Expr::as_list)
-                    .and_then(|r| r.get(1))
-                    .and_then(Expr::as_text)
-                    .map(str::to_string)
-            })
-            .unwrap_or_else(|| text.to_string());
-        self.decided(a, Err(why), ctx);
-    }
-    fn handle_no_result(
-        &mut self,
-        a: &mut ExecutionAgent,
-        why: &str,
-        ctx: &mut AgentContext<ExecutionAgent>,
-    ) {
-        self.decided(a, Err(format!("no answer ({why})")), ctx);
     }
 }
 
@@ -669,112 +653,5 @@ impl InitiatorHandler<ExecutionAgent> for Started {
             self.platform, self.node
         );
         a.remote_answered(&self.mission, &self.node, Err(why), ctx);
-    }
-}
-
-struct Requests;
-
-impl ResponderHandler<ExecutionAgent> for Requests {
-    fn prepare_response(
-        &mut self,
-        agent: &mut ExecutionAgent,
-        request: &AclMessage,
-        ctx: &mut AgentContext<ExecutionAgent>,
-    ) -> Reply {
-        let (action, act) = match content::read_request(request.content.as_deref().unwrap_or("")) {
-            Ok(x) => x,
-            Err(why) => return Reply::NotUnderstood(why),
-        };
-        let Some(f) = act.frame() else {
-            return Reply::NotUnderstood(content::reason(Some(&action), "unsupported-act", None));
-        };
-        let refuse = |why: String| {
-            Reply::Refuse(content::reason(
-                Some(&action),
-                "unrecognised-value",
-                Some(&why),
-            ))
-        };
-        match f.head {
-            "execute-tst" => {
-                let (mission, tst, entries) = match read_execute_tst(&f) {
-                    Ok(x) => x,
-                    Err(why) => return refuse(why),
-                };
-                let me = agent.platform();
-                let state = agent
-                    .missions
-                    .entry(mission)
-                    .or_insert_with(|| MissionState {
-                        m: Mission::new(&me),
-                        starters: HashMap::new(),
-                        silent: false,
-                        aborted: false,
-                        silent_seen: Vec::new(),
-                        realtime: None,
-                        monitor: None,
-                    });
-                match state.m.hold(&tst, &entries) {
-                    Ok(()) => Reply::Inform(content::done(&action)),
-                    Err(e) => refuse(e.to_string()),
-                }
-            }
-            "start-node" => {
-                let (mission, node, at, within, realtime) = match read_start_node(&f) {
-                    Ok(x) => x,
-                    Err(why) => return refuse(why),
-                };
-                let lost = agent.legacy.lost_at().is_some_and(|t| t <= at);
-                let Some(state) = agent.missions.get_mut(&mission) else {
-                    return refuse(format!("no mission {mission} is held here"));
-                };
-                if state.silent || lost {
-                    state.silent = true;
-                    ctx.silence_node();
-                    // Lost: no answer at all; the asker notices by its deadline.
-                    return Reply::Later;
-                }
-                if realtime.is_some() {
-                    state.realtime = realtime;
-                }
-                if let Some(m) = rade_ontology::execution::monitor_of(&f) {
-                    state.monitor = Some(m);
-                }
-                let cmds = match state.m.start(&node, at) {
-                    Ok(c) => c,
-                    Err(e) => return refuse(e.to_string()),
-                };
-                state.starters.insert(
-                    node,
-                    Starter {
-                        cid: request.conversation_id.clone().unwrap_or_default(),
-                        initiator: request.sender_name().to_string(),
-                        act: act.clone(),
-                        deadline: Instant::now() + Duration::from_millis(within),
-                    },
-                );
-                // Carried out after this answer (`Later`) is registered.
-                agent.pending.push((mission, cmds));
-                ctx.schedule(Duration::ZERO, 0);
-                Reply::Later
-            }
-            "abort-mission" => match f.slot("mission").and_then(Expr::as_text) {
-                None => refuse(":mission is missing or not a word".into()),
-                Some(mission) => agent.abort(mission.to_string(), request, &action, ctx),
-            },
-            "tasks" => {
-                let held: Vec<(String, i64, i64)> = agent
-                    .held()
-                    .into_iter()
-                    .map(|t| (t.node, t.start, t.end))
-                    .collect();
-                Reply::Inform(content::result(&action, tasks_answer(&held)))
-            }
-            other => Reply::Refuse(content::reason(
-                Some(&action),
-                "unsupported-function",
-                Some(other),
-            )),
-        }
     }
 }
