@@ -314,6 +314,11 @@ impl InterfaceAgent {
         fwd.reply_with = Some(format!("{internal}.{}", relay.hops));
         fwd.content = msg.content.clone();
         fwd.language = msg.language.clone().or(fwd.language);
+        // How long the caller awaits the result (an accepted task that reports its
+        // execution says so in its reply-by): passed on, and kept open as long.
+        fwd.reply_by = msg.reply_by.clone();
+        let now = rade_acl::Timestamp::now();
+        let until = msg.reply_by.as_ref().map(|d| now.until(d.resolve(now)));
         relay.original = msg;
         relay.done = false;
         let rejected = fwd.performative == Performative::RejectProposal;
@@ -323,8 +328,8 @@ impl InterfaceAgent {
             self.close(ctx, internal);
             return;
         }
-        let t = ctx.platform().timeouts().result;
-        self.arm(ctx, internal, t);
+        let t = ctx.platform().timeouts();
+        self.arm(ctx, internal, until.map_or(t.result, |u| u + t.response));
     }
 }
 

@@ -10,16 +10,24 @@
 //! it predicts: every node from the mission's start by the execution's own semantics (a
 //! sequence's children one after the other, a concurrent node's at once, a composite ending
 //! with its last child, each platform's elementary nodes in booking order, none before its
-//! booked start), with the actual times of every delay it let stand, the late action at its
-//! asked end, and every other action at its booked duration. Every `where` relation and
-//! structural constraint of the TST ([`rade_tst::derive`]) is evaluated on those times;
+//! booked start), with the actual times of the delays it let stand in the late action's
+//! past, the late action at its asked end, and every other action at its booked duration.
+//! Every `where` relation and structural constraint of the TST ([`rade_tst::derive`]) is
+//! evaluated on those times;
 //! the first one broken refuses the delay, with the relation and its values, and the action
 //! fails at its booked end as before (the mission is then repaired). What follows a delay
 //! that stood asks again when it in turn ends past its booked end: it is predicted with
-//! the delays already let stand, so each answer accounts for the others. Delays in
-//! branches that run side by side are decided in the order their questions arrive: with
-//! a constraint between such branches, which of two delays stands can depend on that
-//! order (never both, if together they break it); without one, the decisions do not.
+//! the delays already let stand in its past (what happened before it started). Delays in
+//! branches that run beside it are not counted: whether their question came first is the
+//! order of arrival, and counting them would make the answer, and with it the repair,
+//! depend on it (`--threads`, processes). Sound for what the TSTs' constraints are made
+//! of: precedences and containment the execution keeps by itself, and deadlines on a
+//! composite's end, which is the latest of its branches' ends, each branch's delay judged
+//! with the others at their plan and what follows both judged with both when it in turn
+//! is late. A relation between two side-by-side branches' times (not used by any shipped
+//! mission) is judged for each delay alone, and the independent check says if together
+//! they broke it. The allocation's bound is not a constraint here: a repair does not keep
+//! it either (`delegation/repair.rs`), so a delay past it stands, and says so.
 //!
 //! Why not a decoupled slack per node, given to each platform at hand-over: a composite's
 //! times are the maximum of its children's, so a box of independent windows is either
@@ -80,6 +88,9 @@ pub struct Monitor {
     /// Actual (start, end) of the actions whose delay stood.
     facts: HashMap<usize, (i64, i64)>,
     log: Vec<Deviation>,
+    /// The allocation's bound: a delay past it stands (a repair would not keep it
+    /// either), and its deviation says so.
+    bound: Option<i64>,
 }
 
 #[derive(Debug, Clone)]
@@ -120,8 +131,8 @@ pub enum MonitorError {
 }
 
 impl Monitor {
-    /// The monitor of `tst` executed from virtual time `at` with allocation `entries`,
-    /// within `bound` if the mission has one (its root ends by then).
+    /// The monitor of `tst` executed from virtual time `at` with allocation `entries`;
+    /// `bound`, the allocation's target if it had one, is reported when a delay passes it.
     pub fn new(tst: &Node, entries: &[Entry], at: i64, bound: Option<i64>) -> Monitor {
         let by: HashMap<&str, &Entry> = entries.iter().map(|e| (e.node.as_str(), e)).collect();
         let walk = tst.walk();
@@ -177,7 +188,7 @@ impl Monitor {
             times.insert(n.start(), (i, true));
             times.insert(n.end(), (i, false));
         }
-        let mut relations: Vec<(Relation, String)> = rade_tst::derive(tst)
+        let relations: Vec<(Relation, String)> = rade_tst::derive(tst)
             .constraints
             .into_iter()
             .map(|c| {
@@ -189,16 +200,6 @@ impl Monitor {
                 (c.relation, from)
             })
             .collect();
-        if let Some(b) = bound {
-            relations.push((
-                Relation {
-                    lhs: rade_constraints::expr::Expr::name(tst.end()),
-                    cmp: Cmp::Le,
-                    rhs: rade_constraints::expr::Expr::Num(b),
-                },
-                tst.name.clone(),
-            ));
-        }
         Monitor {
             nodes,
             index,
@@ -207,6 +208,7 @@ impl Monitor {
             at,
             facts: HashMap::new(),
             log: Vec::new(),
+            bound,
         }
     }
 
@@ -250,8 +252,9 @@ impl Monitor {
                 end,
             });
         }
-        let verdict = self.predict_with(i, start, end).and_then(|times| {
-            self.broken(&times, &self.past(i))
+        let past = self.past(i);
+        let verdict = self.predict_with(i, start, end, &past).and_then(|times| {
+            self.broken(&times, &past)
                 .map(|(relation, detail)| {
                     Err(MonitorError::Breaks {
                         node: node.to_string(),
@@ -262,11 +265,13 @@ impl Monitor {
                 })
                 .unwrap_or(Ok(times[0].1))
         });
-        // The predicted end is not in the text: it depends on which other delays were
-        // decided first, which concurrent branches leave to the order of arrival.
-        let why = match &verdict {
-            Ok(_) => "the mission's constraints hold with it".to_string(),
-            Err(e) => e.to_string(),
+        let why = match (&verdict, self.bound) {
+            (Ok(m), Some(b)) if *m > b => format!(
+                "the TST's constraints hold with it; the mission now ends at {m}, past its bound {b} \
+                 (the allocation's target, which a repair does not keep either)"
+            ),
+            (Ok(m), _) => format!("the constraints hold with it; the mission now ends at {m}"),
+            (Err(e), _) => e.to_string(),
         };
         self.log.push(Deviation {
             node: node.to_string(),
@@ -291,6 +296,7 @@ impl Monitor {
         late: usize,
         start: i64,
         end: i64,
+        past: &[bool],
     ) -> Result<Vec<(i64, i64)>, MonitorError> {
         let n = self.nodes.len();
         // Points 2i (start of node i) and 2i + 1 (its end), evaluated depth-first after
@@ -301,7 +307,7 @@ impl Monitor {
             if i == late {
                 Some((start, end))
             } else {
-                self.facts.get(&i).copied()
+                self.facts.get(&i).copied().filter(|_| past[2 * i + 1])
             }
         };
         let deps = |p: usize| -> Vec<usize> {
@@ -397,17 +403,14 @@ impl Monitor {
         }
     }
 
-    /// The points that happened before node `i` started (its start included), or before
-    /// a delay that stood: fixed by now, whatever the monitor decides.
+    /// The points that happened before node `i` started (its start included): fixed by
+    /// now, whatever the monitor decides, and the only ones whose delays the prediction
+    /// counts (a delay that stood in such a point's past was decided before `i` could
+    /// start; one in a branch beside `i` may or may not have been asked yet, so counting it
+    /// would make the answer depend on the order questions arrive in).
     fn past(&self, i: usize) -> Vec<bool> {
         let mut past = vec![false; 2 * self.nodes.len()];
-        // The delays that stood have happened too (their ends included).
-        for &f in self.facts.keys() {
-            past[2 * f + 1] = true;
-        }
-        let mut stack: Vec<usize> = std::iter::once(2 * i)
-            .chain(self.facts.keys().map(|&f| 2 * f))
-            .collect();
+        let mut stack = vec![2 * i];
         while let Some(p) = stack.pop() {
             if !std::mem::replace(&mut past[p], true) {
                 stack.extend(self.deps(p));
@@ -530,7 +533,7 @@ mod tests {
             (d[0].late_by(), d[0].absorbed, d[2].absorbed),
             (5, true, false)
         );
-        assert!(d[0].why.contains("constraints hold"), "{}", d[0].why);
+        assert!(d[0].why.contains("now ends at 45"), "{}", d[0].why);
     }
 
     #[test]
@@ -539,9 +542,12 @@ mod tests {
         // t4 on B is late to 30: t3 (B's next, booked at 20) waits for it: 30..50 holds.
         let mut m = Monitor::new(&tst, &entries, 0, None);
         assert_eq!(m.absorb("t4", "B", 0, 30), Ok(50));
-        // With that delay standing, t1's delay of 1 pushes nothing past B's order (t3
-        // starts at max(21, 30) = 30): still 50.
-        assert_eq!(m.absorb("t1", "A", 0, 11), Ok(50));
+        // t4 runs beside t1: whether its question came first is the order of arrival, so
+        // t1's answer does not count it (t3, after both, counts both when it asks).
+        assert_eq!(m.absorb("t1", "A", 0, 11), Ok(41));
+        // t3 started at 30 (after t4 on B) ends at 50: both delays are in its past.
+        assert_eq!(m.absorb("t3", "B", 30, 50), Ok(50));
+        assert!(m.absorb("t3", "B", 30, 51).is_err());
         // But t4 at 31 would push t3 to 51: refused, whoever asks.
         let mut m = Monitor::new(&tst, &entries, 0, None);
         assert!(m.absorb("t4", "B", 0, 31).is_err());
@@ -597,10 +603,12 @@ mod tests {
         assert_eq!(m.absorb("t3", "B", 20, 35), Ok(35));
         // Past the deadline it is still refused.
         assert!(m.absorb("t3", "B", 20, 36).is_err());
-        // The mission's bound counts as a deadline too.
+        // The allocation's bound is a target, not a constraint (a repair does not keep it
+        // either): a delay past it stands, and says so.
         let mut m = Monitor::new(&tst, &entries, 0, Some(31));
-        let e = m.absorb("t1", "A", 0, 12).expect_err("32 > 31");
-        assert!(e.to_string().contains("TE0 <= 31"), "{e}");
+        assert_eq!(m.absorb("t1", "A", 0, 12), Ok(32));
+        let why = &m.deviations()[0].why;
+        assert!(why.contains("past its bound 31"), "{why}");
     }
 
     #[test]

@@ -263,8 +263,22 @@ impl Options {
             ));
         }
         if let Some(d) = disturb {
+            format!("disturb:{d}")
+                .parse::<rade_platforms::legacy::Fault>()
+                .map_err(|e| format!("--disturb {d}: {} (expected SEED:SPREAD, SEED a whole number, SPREAD from 0 to {})", e.why, rade_platforms::legacy::MAX_SPREAD))?;
             // Carried as a fault, so that every platform's process is told it alike.
             fault_args.push(format!("disturb:{d}"));
+        }
+        if fault_args
+            .iter()
+            .filter(|f| f.starts_with("disturb:"))
+            .count()
+            > 1
+        {
+            return Err(
+                "one disturbance a run: --disturb (or --fault disturb:...) given more than once"
+                    .into(),
+            );
         }
         let faults: Vec<rade_platforms::legacy::Fault> = fault_args
             .iter()
@@ -300,7 +314,10 @@ impl Options {
 /// Every fault names something of `mission`: a `lose` fault one of its platforms, a `slow`
 /// fault an action of its TST. A fault naming nothing would be ignored silently and the
 /// mission reported as if it had been tried.
-fn check_faults(mission: &Mission, faults: &[rade_platforms::legacy::Fault]) -> Result<(), String> {
+pub(crate) fn check_faults(
+    mission: &Mission,
+    faults: &[rade_platforms::legacy::Fault],
+) -> Result<(), String> {
     use rade_platforms::legacy::Fault;
     let built;
     let (platforms, tst): (Vec<&str>, &rade_tst::Node) = match mission {

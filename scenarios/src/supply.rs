@@ -71,6 +71,12 @@ pub fn deliver(
     (req.discsp, req.awcs) = options
         .profile
         .discsp(rade_ontology::DisCspMode::Final, false);
+    // A fault that names nothing of the mission would be ignored silently.
+    crate::execute::check_faults(
+        &crate::execute::Mission::Carrier(inst.clone()),
+        &options.faults,
+    )
+    .map_err(|e| anyhow::anyhow!(e))?;
     if options.threads > 1 {
         anyhow::bail!("--threads is not offered for supply-delivery yet: its platforms start all at once, and the DF would list them in the order the threads happen to register them");
     }

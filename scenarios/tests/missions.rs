@@ -191,8 +191,8 @@ fn execute_reports_a_failed_mission_and_refuses_bad_faults() {
     assert_eq!(r["actual_makespan"], 1339, "{r}");
     assert_eq!(r["deviations"][0]["node"], "tau4", "{r}");
     assert_eq!(r["deviations"][0]["absorbed"], true, "{r}");
-    // 4x: past the bound, the delay is refused and tau4 repaired (a repair plans
-    // without the bound, the whole mission's target: it stands there).
+    // 4x: past the bound (the allocation's target, which a repair would not keep either):
+    // the delay stands, and says so.
     let out = rade()
         .args(["execute", "--json", "--fault", "slow:flyto:4"])
         .arg(&scenario)
@@ -200,14 +200,14 @@ fn execute_reports_a_failed_mission_and_refuses_bad_faults() {
         .expect("runs");
     assert_eq!(out.status.code(), Some(0));
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
-    assert_eq!(r["deviations"][0]["absorbed"], false, "{r}");
+    assert_eq!(r["actual_makespan"], 1911, "{r}");
     assert!(
         r["deviations"][0]["why"]
             .as_str()
-            .is_some_and(|w| w.contains("TE0 <= 1800")),
+            .is_some_and(|w| w.contains("past its bound 1800")),
         "{r}"
     );
-    assert_eq!(r["repairs"][0]["reallocated"], serde_json::json!(["tau4"]));
+    assert_eq!(r["repairs"], serde_json::json!([]));
     // Both scanners lost: nothing is left to repair with.
     let out = rade()
         .args([

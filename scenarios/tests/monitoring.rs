@@ -104,34 +104,70 @@ fn a_disturbed_carrier_mission_completes_with_its_delays_standing_and_checks() {
 }
 
 #[test]
-fn a_delay_past_the_bound_is_refused_and_the_mission_repaired_or_failed_saying_why() {
+fn a_delay_past_the_bound_stands_and_says_so() {
     let scenario = repo("platforms/data/scenarios/victim_search_6_2.json");
-    // tau3 draws 1.26x: 268 late; the bound 1300 cannot hold it.
-    let out = rade()
-        .args(["execute", "--json", "--disturb", "3:0.5", "--bound", "1300"])
-        .arg(&scenario)
-        .output()
-        .expect("runs");
-    let r = json(&out);
-    let deviations = r["deviations"].as_array().expect("late actions listed");
-    let refused: Vec<_> = deviations
-        .iter()
-        .filter(|d| d["absorbed"] == false)
-        .collect();
-    assert!(!refused.is_empty(), "{r}");
-    assert!(
-        refused[0]["why"]
-            .as_str()
-            .is_some_and(|w| w.contains("<= 1300")),
-        "the refusal names the bound: {}",
-        refused[0]
+    // tau3 draws 1.26x: 268 late. The bound (1300 here) is the allocation's target, which a
+    // repair would not keep either: the delay stands, and its deviation says so.
+    let out = succeeded(
+        rade()
+            .args(["execute", "--json", "--disturb", "3:0.5", "--bound", "1300"])
+            .arg(&scenario)
+            .output()
+            .expect("runs"),
     );
-    // A refused delay fails the action at its booked end: the mission is repaired.
-    assert!(!r["repairs"].as_array().expect("repairs").is_empty(), "{r}");
-    match out.status.code() {
-        Some(0) => assert_eq!(r["mission"], "completed"),
-        Some(4) => assert!(r["reason"].as_str().is_some_and(|w| !w.is_empty()), "{r}"),
-        other => panic!("exit {other:?}: {r}"),
+    let r = json(&out);
+    assert_eq!(r["mission"], "completed", "{r}");
+    assert_eq!(r["repairs"], serde_json::json!([]), "nothing repaired: {r}");
+    let deviations = r["deviations"].as_array().expect("late actions listed");
+    assert!(deviations.iter().all(|d| d["absorbed"] == true), "{r}");
+    assert!(
+        deviations.iter().any(|d| d["why"]
+            .as_str()
+            .is_some_and(|w| w.contains("past its bound 1300"))),
+        "{r}"
+    );
+}
+
+/// What the monitor decides, and what it says, does not depend on which platform's
+/// question arrives first: C10-P4's 70 late actions get the same answers, with the same
+/// predicted ends, on one thread and on two, run after run. (Before, the prediction
+/// counted every delay already decided, so its text, and with a deadline its answer,
+/// followed the order of arrival.)
+#[test]
+fn the_monitors_decisions_are_the_same_on_any_number_of_threads() {
+    let gen = succeeded(
+        rade()
+            .args(["carrier", "generate", "10", "4"])
+            .output()
+            .expect("runs"),
+    );
+    let inst = TempFile::new("monitoring-threads-C10-P4.json", &gen.stdout);
+    let run = |threads: &str| {
+        let out = rade()
+            .args([
+                "execute",
+                "--json",
+                "--disturb",
+                "7:0.3",
+                "--threads",
+                threads,
+            ])
+            .arg("--instance")
+            .arg(&inst.0)
+            .output()
+            .expect("runs");
+        comparable(json(&succeeded(out)))
+    };
+    let one = run("1");
+    let whys: std::collections::HashSet<&str> = one["deviations"]
+        .as_array()
+        .expect("deviations")
+        .iter()
+        .filter_map(|d| d["why"].as_str())
+        .collect();
+    assert!(whys.len() > 3, "the predictions differ by delay: {whys:?}");
+    for _ in 0..3 {
+        assert_eq!(run("2"), one);
     }
 }
 

@@ -279,7 +279,12 @@ impl DelegationAgent {
                 peers: peers.clone(),
                 platforms: platforms.clone(),
                 awcs: job.request.awcs,
-                deadline_ms: deadline.as_millis().clamp(1, u128::from(u64::MAX)) as u64,
+                // A check is not a mission: `--realtime` stretches the result timeout by
+                // a whole day, which no node needs (and the hosts refuse past an hour).
+                deadline_ms: deadline
+                    .as_millis()
+                    .clamp(1, u128::from(rade_ontology::discsp::MAX_DEADLINE_MS))
+                    as u64,
                 report_to: ctx.aid().name.clone(),
                 part: problem.part(node),
             };

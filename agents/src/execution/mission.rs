@@ -355,12 +355,22 @@ impl Mission {
         if self.in_flight.is_some() {
             return;
         }
-        let Some(n) = self.leaves.get(self.next_leaf).cloned() else {
-            return;
+        let n = loop {
+            let Some(n) = self.leaves.get(self.next_leaf).cloned() else {
+                return;
+            };
+            if !self.ready.contains_key(&n) {
+                return;
+            }
+            // A sibling's failure failed its parent here: what is left of that part does
+            // not start (the mission is aborted and repaired from the failure on).
+            if self.under_failed(&n) {
+                self.next_leaf += 1;
+                continue;
+            }
+            break n;
         };
-        let Some(&ready) = self.ready.get(&n) else {
-            return;
-        };
+        let ready = self.ready[&n];
         let e = &self.entries[&n];
         let start = ready.max(e.start).max(self.free);
         self.in_flight = Some((n.clone(), start));
@@ -369,6 +379,21 @@ impl Mission {
             node: n,
             start,
         });
+    }
+
+    /// Whether a composite above `node` on this platform has failed.
+    fn under_failed(&self, node: &str) -> bool {
+        let mut p = self.info.get(node).and_then(|i| i.parent.clone());
+        while let Some(name) = p {
+            if !self.is_mine(&name) {
+                return false;
+            }
+            if self.running.get(&name).is_some_and(|r| r.failed) {
+                return true;
+            }
+            p = self.info.get(&name).and_then(|i| i.parent.clone());
+        }
+        false
     }
 
     fn finished(
@@ -569,6 +594,47 @@ mod tests {
             Some(10),
             "failed at its booked end, not at 14"
         );
+    }
+
+    #[test]
+    fn what_is_left_of_a_failed_part_does_not_start() {
+        // t4 and t5 at once under t2; with t4 on A too, t5 fails: t4 does not start.
+        let mut p = plan();
+        p[3].platform = "A".into();
+        p[3].end = 25;
+        let mut m = Mission::new("A");
+        m.hold(&tst(), &p).expect("holds");
+        let mut cmds = m.start("t0", 0).expect("starts");
+        let mut ran = Vec::new();
+        while let Some(c) = cmds.pop() {
+            let more = match c {
+                Command::RunLeaf { node, start, .. } => {
+                    ran.push(node.clone());
+                    let e = m.entry(&node).expect("held").clone();
+                    let run = if node == "t5" {
+                        LeafRun::Failed {
+                            at: 15,
+                            reason: "broken".into(),
+                        }
+                    } else {
+                        LeafRun::Done {
+                            end: start + (e.end - e.start),
+                            parameters: Vec::new(),
+                        }
+                    };
+                    m.leaf_ran(&node, run).expect("waited for")
+                }
+                Command::Report { outcome, .. } => {
+                    assert!(outcome.is_err());
+                    Vec::new()
+                }
+                Command::StartRemote { .. } => panic!("all on A"),
+            };
+            cmds.extend(more);
+        }
+        // Booking order: t1 (0..10), t5 (10..20), t4 (10..25): t4 after t5's failure.
+        assert_eq!(ran, ["t1", "t5"], "t4 and t3 do not start");
+        assert_eq!(m.last_end(), Some(15));
     }
 
     #[test]
