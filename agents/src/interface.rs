@@ -316,7 +316,7 @@ impl InterfaceAgent {
         fwd.language = msg.language.clone().or(fwd.language);
         // How long the caller awaits the result (an accepted task that reports its
         // execution says so in its reply-by): passed on, and kept open as long.
-        fwd.reply_by = msg.reply_by.clone();
+        fwd.reply_by = msg.reply_by;
         let now = rade_acl::Timestamp::now();
         let until = msg.reply_by.as_ref().map(|d| now.until(d.resolve(now)));
         relay.original = msg;
