@@ -10,8 +10,10 @@
 //! `search-up-down`). Plain types that read and write SL expressions; the delegation agent
 //! (`rade_agents::delegation`) sends and serves them.
 //!
-//! All three are `fipa-request`s answered by `inform`, as section 5.4.9's protocol "is based
-//! on the FIPA-request protocol":
+//! All three are `fipa-request`s answered by `inform` (an allocation found, or stopped) or
+//! `refuse` (none fits: `allocation-failed` is the refusal's reason, as section 6.4's
+//! platform refuses a relay it cannot take), as section 5.4.9's protocol "is based on the
+//! FIPA-request protocol":
 //!
 //! ```text
 //! (allocate-subtree :request (allocate ...) :root N :given ((tau0 P0 none) (tau1 P1 12) ...)
@@ -380,7 +382,17 @@ impl SubtreeReply {
     /// `((result (action by (allocate-subtree)) <the reply>))`, read by [`SubtreeReply::read`].
     pub fn to_content(&self, by: &rade_acl::AgentId, work: &Counters, extra: &Extra) -> String {
         let action = content::action(by, Expr::list([Expr::word("allocate-subtree")]));
-        content::result(&action, self.to_expr(work, extra))
+        match self {
+            // No allocation of the subtree fits: the request is refused (as section 6.4's
+            // platform refuses the relay it cannot take), the value its reason.
+            SubtreeReply::Failed { .. } => content::content_of([action, self.to_expr(work, extra)]),
+            _ => content::result(&action, self.to_expr(work, extra)),
+        }
+    }
+
+    /// Whether the answer is a refusal (`refuse`, not `inform`): no allocation fits.
+    pub fn refuses(&self) -> bool {
+        matches!(self, SubtreeReply::Failed { .. })
     }
 
     /// The answer with the work done for it.
@@ -424,14 +436,16 @@ impl SubtreeReply {
         Expr::List(v)
     }
 
-    /// Reads an `inform`'s content: `((result (action ...) (allocation-... ...)))`.
+    /// Reads an `inform`'s content, `((result (action ...) (allocation-... ...)))`, or a
+    /// `refuse`'s, `((action ...) (allocation-failed ...))`.
     pub fn read(content_text: &str) -> Result<(SubtreeReply, Counters, Extra), String> {
         let terms = content::terms(content_text).map_err(|e| e.to_string())?;
-        let value = terms
-            .first()
-            .and_then(Expr::as_list)
-            .and_then(|l| l.last())
-            .ok_or("the answer is not (result (action ...) value)")?;
+        let value = match terms.as_slice() {
+            // A refusal: `(action ...) (allocation-failed ...)`.
+            [_, reason] => Some(reason),
+            _ => terms.first().and_then(Expr::as_list).and_then(|l| l.last()),
+        }
+        .ok_or("the answer is not (result (action ...) value) nor (action ...) reason")?;
         let f = value.frame().ok_or("the answer's value is not an act")?;
         let (work, extra) = read_work(f.slot("work"))?;
         let reply = if f.is("allocation-succeeded") {

@@ -140,7 +140,14 @@ impl Offers {
                 // An `agree` or another inform of the conversation: not the answer.
                 Err(_) => return,
             },
-            Performative::Failure | Performative::Refuse | Performative::NotUnderstood => {
+            Performative::Refuse => {
+                offer.answer = "refused".into();
+                match SubtreeReply::read(text) {
+                    Ok((SubtreeReply::Failed { conflict }, _, _)) => offer.conflict = conflict,
+                    _ => offer.reason = Some(text.to_string()),
+                }
+            }
+            Performative::Failure | Performative::NotUnderstood => {
                 offer.answer = "refused".into();
                 offer.reason = Some(text.to_string());
             }

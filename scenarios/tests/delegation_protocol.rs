@@ -100,6 +100,25 @@ fn check_mission(name: &str, cmd: &mut std::process::Command) {
         }
     }
     assert!(accepted > 0, "{name}: nothing accepted");
+    // A subtree no allocation of which fits is refused (Figure 6.22), not informed.
+    let failed = |perf: &str| {
+        lines
+            .iter()
+            .filter(|l| {
+                l["message"]["performative"] == perf
+                    && l["message"]["content"]
+                        .as_str()
+                        .is_some_and(|c| c.contains("(allocation-failed :conflict"))
+            })
+            .count()
+    };
+    assert_eq!(failed("inform"), 0, "{name}");
+    if name == "comm-relay" {
+        assert!(
+            failed("refuse") > 0,
+            "{name}: Figure 6.22's refusal is a refuse"
+        );
+    }
 }
 
 #[test]

@@ -243,7 +243,12 @@ impl DelegationAgent {
         } else if let Some(job) = self.jobs.remove(&id) {
             retire_job(ctx, &team, &job);
         }
-        if let Err(e) = ctx.respond(&cid, &initiator, Reply::Inform(text)) {
+        let answer = if reply.refuses() {
+            Reply::Refuse(text)
+        } else {
+            Reply::Inform(text)
+        };
+        if let Err(e) = ctx.respond(&cid, &initiator, answer) {
             tracing::warn!(agent = %ctx.aid(), "cannot answer the subtree request: {e}");
         }
     }

@@ -279,6 +279,28 @@ impl InitiatorHandler<DelegationAgent> for SubtreeAsk {
         };
         a.subtree_answered(self.job, self.node, self.platform, reply, ctx);
     }
+    fn handle_refuse(
+        &mut self,
+        a: &mut DelegationAgent,
+        m: &AclMessage,
+        ctx: &mut AgentContext<DelegationAgent>,
+    ) {
+        // No allocation of the subtree fits (with the decisions it depends on), or the
+        // request itself was refused (a malformed one: no conflict to learn from).
+        match SubtreeReply::read(m.content.as_deref().unwrap_or("")) {
+            Ok(r) if r.0.refuses() => {
+                a.subtree_answered(self.job, self.node, self.platform, Some(r), ctx)
+            }
+            _ => {
+                let why = format!(
+                    "{} refused: {}",
+                    m.sender_name(),
+                    m.content.as_deref().unwrap_or("")
+                );
+                self.handle_no_result(a, &why, ctx);
+            }
+        }
+    }
     fn handle_no_result(
         &mut self,
         a: &mut DelegationAgent,

@@ -39,8 +39,8 @@
 //!   [`Search::within`] the given allocation, itself in charge (its composite children on
 //!   others are asked of them the same way), with its own lookups and auctions, and answers
 //!   `allocation-succeeded` (the subtree's nodes, their platforms and stated durations, and
-//!   a handle), `allocation-failed` (the given decisions the failure depends on) or
-//!   `allocation-stopped`; answers carry the work done, which the delegator adds to its
+//!   a handle), a `refuse` with `allocation-failed` (the given decisions the failure
+//!   depends on) or `allocation-stopped`; answers carry the work done, which the delegator adds to its
 //!   report. When a later failure depends on decisions inside the subtree, the delegator
 //!   sends `(activate :handle H :conflict (...))` (a subtree activation, rade's: see
 //!   [`rade_ontology::subtree`]): the allocator resumes its kept search with the conflict
