@@ -608,23 +608,26 @@ impl<'a, A: Agent> AgentContext<'a, A> {
         Ok(cid)
     }
 
-    /// Cancels (part of) a conversation this agent initiated.
-    pub fn cancel(
+    /// The machine of conversation `conversation_id`, which this agent initiated (`action`
+    /// names what was asked of it, for the error).
+    fn initiator_slot(
         &mut self,
         conversation_id: &str,
-        responder: Option<&str>,
-        content: Option<String>,
-    ) -> Result<(), ProtocolError> {
-        let slot = self
-            .core
+        action: &'static str,
+    ) -> Result<&mut InitiatorSlot<A>, ProtocolError> {
+        self.core
             .initiators
             .get_mut(conversation_id)
             .ok_or_else(|| ProtocolError::NotReady {
                 conversation: conversation_id.to_string(),
-                action: "cancel",
+                action,
                 reason: "this agent runs no such conversation".into(),
-            })?;
-        let out = slot.machine.cancel(responder, content, Timestamp::now())?;
+            })
+    }
+
+    /// Sends `out`, the next messages of conversation `conversation_id` that this agent
+    /// initiated, and re-arms its deadline.
+    fn send_in(&mut self, conversation_id: &str, out: Vec<AclMessage>) {
         for mut m in out {
             m.sender = Some(self.core.aid.clone());
             self.core.platform.route_from(&self.core.aid, m);
@@ -632,6 +635,18 @@ impl<'a, A: Agent> AgentContext<'a, A> {
         self.core
             .rearm
             .push(Rearm::Initiator(conversation_id.to_string()));
+    }
+
+    /// Cancels (part of) a conversation this agent initiated.
+    pub fn cancel(
+        &mut self,
+        conversation_id: &str,
+        responder: Option<&str>,
+        content: Option<String>,
+    ) -> Result<(), ProtocolError> {
+        let slot = self.initiator_slot(conversation_id, "cancel")?;
+        let out = slot.machine.cancel(responder, content, Timestamp::now())?;
+        self.send_in(conversation_id, out);
         Ok(())
     }
 
@@ -642,23 +657,9 @@ impl<'a, A: Agent> AgentContext<'a, A> {
         conversation_id: &str,
         mut decide: impl FnMut(&AclMessage) -> rade_acl::protocol::Decision,
     ) -> Result<(), ProtocolError> {
-        let slot = self
-            .core
-            .initiators
-            .get_mut(conversation_id)
-            .ok_or_else(|| ProtocolError::NotReady {
-                conversation: conversation_id.to_string(),
-                action: "award",
-                reason: "this agent runs no such conversation".into(),
-            })?;
+        let slot = self.initiator_slot(conversation_id, "award")?;
         let out = slot.machine.award(Timestamp::now(), &mut decide)?;
-        for mut m in out {
-            m.sender = Some(self.core.aid.clone());
-            self.core.platform.route_from(&self.core.aid, m);
-        }
-        self.core
-            .rearm
-            .push(Rearm::Initiator(conversation_id.to_string()));
+        self.send_in(conversation_id, out);
         Ok(())
     }
 
@@ -671,15 +672,7 @@ impl<'a, A: Agent> AgentContext<'a, A> {
         conversation_id: &str,
         within: std::time::Duration,
     ) -> Result<(), ProtocolError> {
-        let slot = self
-            .core
-            .initiators
-            .get_mut(conversation_id)
-            .ok_or_else(|| ProtocolError::NotReady {
-                conversation: conversation_id.to_string(),
-                action: "set_result_within",
-                reason: "this agent runs no such conversation".into(),
-            })?;
+        let slot = self.initiator_slot(conversation_id, "set_result_within")?;
         slot.machine.set_result_within(within);
         Ok(())
     }

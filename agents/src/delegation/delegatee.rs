@@ -586,7 +586,7 @@ impl ResponderHandler<DelegationAgent> for Delegations {
         // How long the delegator awaits the result, if it says.
         let within = accept.reply_by.map(|t| {
             let now = rade_acl::Timestamp::now();
-            Duration::from_millis(t.resolve(now).0.saturating_sub(now.0))
+            now.until(t.resolve(now))
         });
         match a.find_delegated(&cid, opening.sender_name()) {
             Some(id) => a.accepted(id, within, ctx),

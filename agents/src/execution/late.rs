@@ -1,17 +1,46 @@
 //! A late action (`LeafRun::Late`) and the mission's monitor: the question (`absorb`),
 //! and the action decided by its answer, against the wall clock if the mission runs so.
 
-use std::time::Duration;
-
-use rade_acl::{content, AclMessage, Expr};
+use rade_acl::{content, AclMessage, AgentId, Expr, Protocol};
+use rade_ontology::execution::WAIT_STEP;
 use rade_runtime::{AgentContext, InitiatorHandler};
 
 use super::{ExecutionAgent, LeafRun};
 
 impl ExecutionAgent {
-    /// What the legacy system did with `node`, once decided (the monitor's answer to a
-    /// late action): the machine is told, against the wall clock if the mission runs so.
-    pub(super) fn leaf_decided(
+    /// Asks `monitor` whether `node` of `mission`, started at `start`, may end when `run`
+    /// (a [`LeafRun::Late`], which waits for the answer) says.
+    pub(super) fn ask_monitor(
+        &mut self,
+        monitor: &str,
+        mission: &str,
+        node: &str,
+        start: i64,
+        run: LeafRun,
+        ctx: &mut AgentContext<Self>,
+    ) {
+        let LeafRun::Late { end, .. } = &run else {
+            // Not late: nothing to ask.
+            self.leaf_decided(mission, node, start, run, ctx);
+            return;
+        };
+        let end = *end;
+        let to = AgentId::new(ctx.platform().full_name(monitor));
+        let me = self.me.clone().unwrap_or_default();
+        let act = rade_ontology::execution::absorb_act(mission, node, &me, start, end);
+        let msg = rade_ontology::execution::request(&to, act, WAIT_STEP);
+        let handler = Absorbing {
+            mission: mission.to_string(),
+            node: node.to_string(),
+            run: Some(run),
+        };
+        if let Err(e) = ctx.initiate(Protocol::Request, msg, handler) {
+            tracing::warn!(agent = %ctx.aid(), "cannot ask the monitor: {e}");
+        }
+    }
+
+    /// What the legacy system did with a late `node`, decided by the monitor's answer.
+    fn leaf_decided(
         &mut self,
         mission: &str,
         node: &str,
@@ -19,43 +48,16 @@ impl ExecutionAgent {
         run: LeafRun,
         ctx: &mut AgentContext<Self>,
     ) {
-        let Some(state) = self.missions.get_mut(mission) else {
-            return;
-        };
-        if state.silent || state.aborted {
-            return;
-        }
-        let end = match &run {
-            LeafRun::Done { end, .. } | LeafRun::Late { end, .. } => *end,
-            LeafRun::Failed { at, .. } => *at,
-        };
-        if self.legacy.lost_at().is_some_and(|t| t <= end) {
-            tracing::info!(agent = %ctx.aid(), "lost at {:?} during {node}: silent from now on", self.legacy.lost_at());
-            state.silent = true;
-            ctx.silence_node();
-            return;
-        }
-        if let Some(f) = state.realtime {
-            let tag = self.next_tag;
-            self.next_tag += 1;
-            self.running
-                .insert(tag, (mission.to_string(), node.to_string(), run));
-            let secs = ((end - start).max(0) as f64 / f).min(86_400.0);
-            ctx.schedule(Duration::from_secs_f64(secs), tag);
-            return;
-        }
-        match state.m.leaf_ran(node, run) {
-            Ok(more) => self.obey(mission, more, ctx),
-            Err(e) => tracing::warn!(agent = %ctx.aid(), "{e}"),
-        }
+        let more = self.settle(mission, node, start, run, ctx);
+        self.obey(mission, more, ctx);
     }
 }
 
 /// A late action's question to the mission's monitor.
-pub(super) struct Absorbing {
-    pub(super) mission: String,
-    pub(super) node: String,
-    pub(super) run: Option<LeafRun>,
+struct Absorbing {
+    mission: String,
+    node: String,
+    run: Option<LeafRun>,
 }
 
 impl Absorbing {

@@ -30,7 +30,6 @@ use std::time::{Duration, Instant};
 use rade_acl::{content, AclMessage, AgentId, Expr, Protocol};
 use rade_runtime::{Agent, AgentContext, InitiatorHandler, Reply};
 
-use late::Absorbing;
 use rade_tst::Node;
 use requests::Requests;
 
@@ -227,50 +226,13 @@ impl ExecutionAgent {
                         planned,
                         &e.parameters,
                     );
-                    if let (LeafRun::Late { end, .. }, Some(monitor)) = (&run, &state.monitor) {
+                    if let (LeafRun::Late { .. }, Some(monitor)) = (&run, &state.monitor) {
                         // Past its booked end even at its best: the monitor decides.
-                        let to = AgentId::new(ctx.platform().full_name(monitor));
-                        let act = rade_ontology::execution::absorb_act(
-                            mission,
-                            &node,
-                            &self.me.clone().unwrap_or_default(),
-                            start,
-                            *end,
-                        );
-                        let msg = request(&to, act, WAIT_STEP);
-                        let handler = Absorbing {
-                            mission: mission.to_string(),
-                            node: node.clone(),
-                            run: Some(run),
-                        };
-                        if let Err(e) = ctx.initiate(Protocol::Request, msg, handler) {
-                            tracing::warn!(agent = %ctx.aid(), "cannot ask the monitor: {e}");
-                        }
+                        let monitor = monitor.clone();
+                        self.ask_monitor(&monitor, mission, &node, start, run, ctx);
                         continue;
                     }
-                    let end = match &run {
-                        LeafRun::Done { end, .. } | LeafRun::Late { end, .. } => *end,
-                        LeafRun::Failed { at, .. } => *at,
-                    };
-                    if self.legacy.lost_at().is_some_and(|t| t <= end) {
-                        tracing::info!(agent = %ctx.aid(), "lost at {:?} during {node}: silent from now on", self.legacy.lost_at());
-                        state.silent = true;
-                        ctx.silence_node();
-                        continue;
-                    }
-                    if let Some(f) = state.realtime {
-                        // The answer comes when the wall clock has caught up.
-                        let tag = self.next_tag;
-                        self.next_tag += 1;
-                        self.running.insert(tag, (mission.to_string(), node, run));
-                        let secs = ((end - start).max(0) as f64 / f).min(86_400.0);
-                        ctx.schedule(Duration::from_secs_f64(secs), tag);
-                        continue;
-                    }
-                    match state.m.leaf_ran(&node, run) {
-                        Ok(more) => cmds.extend(more),
-                        Err(e) => tracing::warn!(agent = %ctx.aid(), "{e}"),
-                    }
+                    cmds.extend(self.settle(mission, &node, start, run, ctx));
                 }
                 Command::StartRemote { node, platform, at } => {
                     // Until a step before this platform's own asker gives up.
@@ -311,19 +273,58 @@ impl ExecutionAgent {
                     outcome,
                     executed,
                 } => {
-                    for w in state.awaiters.remove(&node).unwrap_or_default() {
-                        answer_end(ctx, &w, &node, &outcome, &executed, &state.silent_seen);
+                    let waiting = state.awaiters.remove(&node).unwrap_or_default();
+                    for w in waiting.iter().chain(state.starters.remove(&node).as_ref()) {
+                        answer_end(ctx, w, &node, &outcome, &executed, &state.silent_seen);
                     }
-                    state
-                        .over
-                        .insert(node.clone(), (outcome.clone(), executed.clone()));
-                    let Some(s) = state.starters.remove(&node) else {
-                        continue;
-                    };
-                    answer_end(ctx, &s, &node, &outcome, &executed, &state.silent_seen);
+                    // Kept for an `await-node` that comes later.
+                    state.over.insert(node, (outcome, executed));
                 }
             }
         }
+    }
+
+    /// What the legacy system did with `node` (started at `start`), decided: a platform
+    /// lost by then goes silent; against the wall clock the answer waits for it (a timer);
+    /// otherwise the machine is told at once, and its next commands are returned.
+    fn settle(
+        &mut self,
+        mission: &str,
+        node: &str,
+        start: i64,
+        run: LeafRun,
+        ctx: &mut AgentContext<Self>,
+    ) -> Vec<Command> {
+        let Some(state) = self.missions.get_mut(mission) else {
+            return Vec::new();
+        };
+        if state.silent || state.aborted {
+            return Vec::new();
+        }
+        let end = match &run {
+            LeafRun::Done { end, .. } | LeafRun::Late { end, .. } => *end,
+            LeafRun::Failed { at, .. } => *at,
+        };
+        if self.legacy.lost_at().is_some_and(|t| t <= end) {
+            tracing::info!(agent = %ctx.aid(), "lost at {:?} during {node}: silent from now on", self.legacy.lost_at());
+            state.silent = true;
+            ctx.silence_node();
+            return Vec::new();
+        }
+        if let Some(f) = state.realtime {
+            // The answer comes when the wall clock has caught up.
+            let tag = self.next_tag;
+            self.next_tag += 1;
+            self.running
+                .insert(tag, (mission.to_string(), node.to_string(), run));
+            let secs = ((end - start).max(0) as f64 / f).min(86_400.0);
+            ctx.schedule(Duration::from_secs_f64(secs), tag);
+            return Vec::new();
+        }
+        state.m.leaf_ran(node, run).unwrap_or_else(|e| {
+            tracing::warn!(agent = %ctx.aid(), "{e}");
+            Vec::new()
+        })
     }
 
     /// A remote child answered (or not: `None`).

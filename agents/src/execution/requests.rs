@@ -120,14 +120,11 @@ impl ResponderHandler<ExecutionAgent> for Requests {
                     cid: request.conversation_id.clone().unwrap_or_default(),
                     initiator: request.sender_name().to_string(),
                     act: act.clone(),
-                    deadline: request
-                        .reply_by
-                        .map(|t| t.resolve(rade_acl::Timestamp::now()))
-                        .map_or(Instant::now() + WAIT_STEP, |t| {
-                            Instant::now()
-                                + Duration::from_millis(
-                                    t.0.saturating_sub(rade_acl::Timestamp::now().0),
-                                )
+                    // Until the asker's reply-by (a step if it sets none).
+                    deadline: Instant::now()
+                        + request.reply_by.map_or(WAIT_STEP, |t| {
+                            let now = rade_acl::Timestamp::now();
+                            now.until(t.resolve(now))
                         }),
                 };
                 if let Some((outcome, executed)) = state.over.get(&node) {
